@@ -1,0 +1,59 @@
+# HeadForge. Two commands for a newcomer: `make demo` and `make test` (both set everything up).
+SHELL := /bin/bash
+.DELETE_ON_ERROR:
+.SECONDARY:
+
+PYTHON   ?= python3
+VENV     := .venv
+PY       := $(VENV)/bin/python
+HF       := $(VENV)/bin/headforge
+MAKEHUMAN ?= ../shared/assets/makehuman
+SUBJECT  ?= data/examples/example
+OUT      ?= out/model
+APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libosmesa6
+
+export OMP_NUM_THREADS ?= 2
+
+.PHONY: setup sysdeps demo test bench generic-head model batch clean fuzz
+
+setup: sysdeps $(VENV)/.stamp
+
+# apt packages: installed only when missing, and only as root (otherwise we say what is missing).
+sysdeps:
+	@missing=$$(for p in $(APT_PKGS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "ok installed" || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing system packages: $$missing"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing >/dev/null; \
+	  else echo "warning: missing system packages (run as root to install): $$missing"; fi; \
+	fi
+
+$(VENV)/.stamp: pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q -U pip
+	$(PY) -m pip install -q -e '.[dev]'
+	@touch $@
+
+test: setup
+	$(PY) -m pytest
+
+fuzz: setup
+	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests -k fuzz
+
+bench: setup
+	$(PY) bench/run.py
+
+generic-head: setup
+	$(PY) tools/build_generic_head.py --makehuman $(MAKEHUMAN) -o data/generic_head
+
+demo: setup
+	$(HF) demo -o out/demo
+
+model: setup
+	$(HF) build $(SUBJECT) -o $(OUT)
+
+batch: setup
+	$(HF) batch $(or $(ROOT),data/examples) -o $(or $(OUTROOT),out/batch)
+
+clean:
+	rm -rf out build

@@ -1,0 +1,69 @@
+"""Small geometric kernels on plain arrays: rotations, normals, areas.
+
+Everything here is vectorized; shapes are given in each docstring.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["axis_angle_matrix", "matrix_axis_angle", "apply_matrix", "vertex_normals",
+           "face_normals", "triangle_areas"]
+
+
+def axis_angle_matrix(axis, angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` radians about ``axis`` (3,), right-hand rule.
+
+    A zero axis gives the identity (VRML readers see ``0 0 0 0`` in the wild).
+    """
+    axis = np.asarray(axis, dtype=np.float64)
+    n = np.linalg.norm(axis)
+    if n < 1e-15 or angle == 0.0:
+        return np.eye(3)
+    x, y, z = axis / n
+    c, s = np.cos(angle), np.sin(angle)
+    C = 1.0 - c
+    return np.array([
+        [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+        [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+        [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
+    ])
+
+
+def matrix_axis_angle(R: np.ndarray) -> np.ndarray:
+    """(4,) axis x y z + angle of a (3, 3) rotation; identity gives (0, 0, 1, 0)."""
+    from scipy.spatial.transform import Rotation
+
+    rv = Rotation.from_matrix(np.asarray(R, dtype=np.float64)).as_rotvec()
+    angle = float(np.linalg.norm(rv))
+    if angle < 1e-15:
+        return np.array([0.0, 0.0, 1.0, 0.0])
+    return np.concatenate([rv / angle, [angle]])
+
+
+def apply_matrix(points: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """points (N, 3), M (4, 4) affine -> (N, 3)."""
+    points = np.asarray(points, dtype=np.float64)
+    return points @ M[:3, :3].T + M[:3, 3]
+
+
+def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """V (N, 3), F (T, 3) -> (T, 3) unit normals (zero for degenerate triangles)."""
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
+
+
+def triangle_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """V (N, 3), F (T, 3) -> (T,) areas."""
+    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+
+
+def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """V (N, 3), F (T, 3) -> (N, 3) area-weighted unit vertex normals."""
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    out = np.zeros_like(V, dtype=np.float64)
+    for k in range(3):
+        np.add.at(out, F[:, k], n)
+    ln = np.linalg.norm(out, axis=1, keepdims=True)
+    return np.divide(out, ln, out=np.zeros_like(out), where=ln > 0)

@@ -1,0 +1,38 @@
+"""The ``headforge`` command line.
+
+Each command lives in its own module under ``pipeline/commands_*.py`` and registers itself
+on :data:`app`.  Heavy libraries are imported inside the commands, so ``--help`` is fast.
+User errors (:class:`headmodel.errors.InputError`) end in one line on stderr and exit 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="HeadForge: personalized MPEG-4 talking heads from scans and photos.")
+
+COMMAND_MODULES = (
+    "pipeline.commands_model",     # show, demo
+    "pipeline.commands_play",      # pose, animate, sheet
+)
+
+for _mod in COMMAND_MODULES:
+    importlib.import_module(_mod)
+
+
+def main() -> None:
+    from headmodel.errors import InputError
+
+    try:
+        app()
+    except InputError as e:
+        print(f"headforge: error: {e}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()
