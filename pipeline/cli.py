@@ -15,9 +15,18 @@ import typer
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="HeadForge: personalized MPEG-4 talking heads from scans and photos.")
 
+
+@app.callback()
+def _root() -> None:
+    """HeadForge: personalized MPEG-4 talking heads from scans and photos."""
+    # A callback keeps typer in sub-command mode even while only one command exists
+    # (otherwise `headforge show X` would read "show" as X).
+
+
 COMMAND_MODULES = (
     "pipeline.commands_model",     # show, demo
     "pipeline.commands_play",      # pose, animate, sheet
+    "pipeline.commands_eval",      # evaluate
 )
 
 for _mod in COMMAND_MODULES:

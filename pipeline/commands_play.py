@@ -1,5 +1,171 @@
-"""Commands that play FAPs on a model: ``pose``, ``animate``, ``sheet``."""
+"""Commands that play FAPs on a model: ``pose``, ``animate``, ``sheet``.
+
+MODEL is a model directory, its ``<name>.wrl`` or ``<name>.adt`` (:mod:`pipeline.model_dir`).
+``--values`` syntax: :mod:`pipeline.pose_values`.  ``--frame K`` is a frame number of the
+.fap file (normally 0..N-1).
+
+The contact sheet shows every parameter table of the ADT at its minimum and maximum, beside
+the neutral face.  The extremes are the table's outer interval borders, the range the model
+was defined over (past them the motion is extrapolated); a table with only Transform blocks
+has no borders and uses the FAP's usable range from the FAP table (Greta's slider range),
+else ±1024 FAP units.  Visemes and expressions run over their intensity range 0..63.
+"""
 
 from __future__ import annotations
 
-from pipeline.cli import app  # noqa: F401  (commands are added here by the ADT engine work)
+from pathlib import Path
+
+import typer
+
+from headmodel.errors import InputError
+from pipeline.cli import app
+
+VIEWS = ("front", "three_quarter", "side")
+_MISSING = ("hold", "default", "zero")
+
+
+def _check_choice(name: str, value: str, choices) -> None:
+    if value not in choices:
+        raise InputError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+
+
+def _check_backend(backend: str) -> None:
+    from headmodel.render import BACKENDS, resolve_backend
+
+    _check_choice("--backend", backend, BACKENDS)
+    try:
+        resolve_backend(backend)
+    except RuntimeError as e:
+        raise InputError(f"--backend {backend}: {e}") from None
+
+
+def _read_stream(fap_file: Path, missing: str = "hold"):
+    from headmodel.formats import fap
+
+    _check_choice("--missing", missing, _MISSING)
+    return fap.read(fap_file, missing=missing)
+
+
+@app.command()
+def pose(
+    model: Path = typer.Argument(..., help="model directory, <name>.wrl or <name>.adt"),
+    output: Path = typer.Option(..., "-o", "--output", help="the posed model (.wrl)"),
+    values: list[str] = typer.Option([], "--values", help="e.g. open_jaw=512,viseme=aa:ih:32,"
+                                     "expression=joy:40 (repeatable)"),
+    fap_file: Path = typer.Option(None, "--fap", help="take the values from a .fap stream"),
+    frame: int = typer.Option(None, "--frame", help="frame number in --fap (default: the first)"),
+) -> None:
+    """The model deformed by FAP values, written as VRML 97."""
+    from headmodel.adt_eval import compile_adt
+    from headmodel.formats import vrml97
+    from pipeline.model_dir import load_model
+    from pipeline.pose_values import frame_values, merge_values, parse_values
+
+    if not output.name.lower().endswith(".wrl"):
+        raise InputError("-o must name a .wrl file", path=output)
+    if fap_file is None and frame is not None:
+        raise InputError("--frame needs --fap")
+    if fap_file is None and not values:
+        raise InputError("give --values NAME=VALUE,... or --fap FILE [--frame K]")
+    parsed = parse_values(values)
+    base = None
+    if fap_file is not None:
+        stream = _read_stream(fap_file)
+        base = frame_values(stream, _row(stream, frame, fap_file))
+    scene, adt, _, _ = load_model(model)
+    posed = compile_adt(adt, scene).apply(scene, merge_values(base, parsed))
+    vrml97.write(posed, output)
+
+
+def _row(stream, frame: int | None, path: Path) -> int:
+    if stream.n_frames == 0:
+        raise InputError("the FAP stream has no frames", path=path)
+    k = stream.first_frame if frame is None else frame
+    last = stream.first_frame + stream.n_frames - 1
+    if not stream.first_frame <= k <= last:
+        raise InputError(f"--frame {k} is out of range: the stream has frames "
+                         f"{stream.first_frame}..{last}", path=path)
+    return k - stream.first_frame
+
+
+@app.command()
+def animate(
+    model: Path = typer.Argument(..., help="model directory, <name>.wrl or <name>.adt"),
+    fap_file: Path = typer.Option(..., "--fap", help="the .fap stream to play"),
+    output: str = typer.Option(..., "-o", "--output", help="OUT.mp4, or DIR/ for PNG frames"),
+    view: str = typer.Option("front", "--view", help="front | three_quarter | side"),
+    size: str = typer.Option("256", "--size", help="N or WxH pixels (mp4: rounded up to even)"),
+    backend: str = typer.Option("auto", "--backend", help="auto | numpy | open3d"),
+    missing: str = typer.Option("hold", "--missing", help="untransmitted FAPs: hold | default | zero"),
+) -> None:
+    """Play a FAP stream on a model at the stream's frame rate: an mp4 or PNG frames."""
+    from pipeline.model_dir import load_model
+    from pipeline.player import Player, output_kind, parse_size, write_mp4, write_png_dir
+    from pipeline.pose_values import frame_values
+
+    _check_choice("--view", view, VIEWS)
+    _check_backend(backend)
+    out = Path(output)
+    kind = output_kind(out, output)
+    w, h = parse_size(size)
+    if kind == "mp4":
+        w, h = w + w % 2, h + h % 2         # yuv420p needs even sides
+    stream = _read_stream(fap_file, missing)
+    if stream.n_frames == 0:
+        raise InputError("the FAP stream has no frames", path=fap_file)
+    scene, adt, base_dir, name = load_model(model)
+    player = Player(scene, adt, view, (w, h), backend=backend, base_dir=base_dir)
+    frames = (player.render(frame_values(stream, i)) for i in _progress(stream, name))
+    if kind == "mp4":
+        write_mp4(frames, out, stream.fps)
+    else:
+        write_png_dir(frames, out)
+
+
+def _progress(stream, name: str):
+    """Row indices 0..N-1 with a rich progress bar on stderr."""
+    from rich.console import Console
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
+
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("{task.fields[clock]}"), TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=Console(stderr=True)) as progress:
+        task = progress.add_task(f"{name}: {stream.name or 'stream'} @ {stream.fps:g} fps",
+                                 total=stream.n_frames, clock="")
+        for i in range(stream.n_frames):
+            yield i
+            progress.update(task, advance=1, clock=f"t={(i + 1) / stream.fps:6.2f} s")
+
+
+@app.command()
+def sheet(
+    model: Path = typer.Argument(..., help="model directory, <name>.wrl or <name>.adt"),
+    output: Path = typer.Option(..., "-o", "--output", help="the contact sheet (.png)"),
+    view: str = typer.Option("front", "--view", help="front | three_quarter | side"),
+    size: str = typer.Option("160", "--size", help="N or WxH pixels per tile"),
+    backend: str = typer.Option("auto", "--backend", help="auto | numpy | open3d"),
+) -> None:
+    """Every parameter of the model's ADT at its minimum and maximum, beside the neutral."""
+    from headmodel.render import contact_sheet, save_png
+    from pipeline.model_dir import load_model
+    from pipeline.player import Player, parse_size
+    from pipeline.pose_values import merge_values
+    from pipeline.sheet_ranges import table_extremes
+
+    _check_choice("--view", view, VIEWS)
+    _check_backend(backend)
+    if output.suffix.lower() != ".png":
+        raise InputError("-o must name a .png file", path=output)
+    scene, adt, base_dir, _ = load_model(model)
+    if not adt.tables:
+        raise InputError("the model's ADT defines no parameters", path=model)
+    player = Player(scene, adt, view, parse_size(size), backend=backend, base_dir=base_dir,
+                    frame_on="Face")
+    neutral = player.render(merge_values(None, {}))
+    images, labels = [], []
+    for label, lo, hi in table_extremes(adt):
+        images += [neutral, player.render(lo[1]), player.render(hi[1])]
+        labels += ["neutral", f"{label} = {lo[0]:g}", f"{label} = {hi[0]:g}"]
+    tile_w = neutral.shape[1]
+    save_png(output, contact_sheet(images, labels, cols=3, fontsize=max(5.0, min(9.0, tile_w / 24))))

@@ -1,0 +1,306 @@
+"""Optimal-step non-rigid ICP (Amberg, Romdhani and Vetter, CVPR 2007) on scipy.sparse.
+
+Every control node j carries an affine X_j (4, 3); a template vertex moves to
+sum_j W_ij [v_i 1] X_j.  On a small template the nodes are the vertices and W = I, which is
+Amberg's method exactly.  On a large one (a 15k-vertex skin) the unknowns live on ~2-3k
+nodes (embedded deformation, Sumner et al. 2007): W blends each vertex's nearest nodes, so
+every vertex still has a data term while each solve stays a small sparse factorisation.
+
+Energy per step, for a stiffness alpha (decreasing over the schedule):
+    alpha^2 |(M kron G) X|^2  +  |W_d (D X - U)|^2  +  beta^2 |D_l X - L|^2
+with M the node-arc incidence matrix of the node graph, G = diag(1, 1, 1, gamma), U the
+closest scan points projected onto the scan's tangent planes (no sampling bias), and W_d
+zero where the closest scan point lies on the scan's border (holes: no pull toward them),
+is too far, or faces the other way.  The landmark term stays to the end (trimesh's default
+schedule drops it).  Vertices without data follow their neighbours through the stiffness.
+A last small solve moves every vertex along its normal onto the scan (Laplacian-smoothed
+heights), which recovers detail finer than the node spacing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["NricpResult", "ControlGraph", "control_graph", "nricp", "DEFAULT_SCHEDULE"]
+
+# (stiffness alpha, max correspondence distance mm, ICP iterations)
+DEFAULT_SCHEDULE = ((50.0, 20.0, 3), (20.0, 12.0, 3), (8.0, 8.0, 3), (3.0, 5.0, 3),
+                    (1.2, 4.0, 3))
+
+
+@dataclass
+class ControlGraph:
+    """nodes (K,) vertex ids; edges (E, 2) node pairs; W (V, K) csr blend weights, rows sum to 1."""
+
+    nodes: np.ndarray
+    edges: np.ndarray
+    W: sp.csr_matrix
+
+
+@dataclass
+class NricpResult:
+    """points (V, 3) mm fitted; residual (V,) mm point-to-plane distance to the scan (NaN
+    where no valid correspondence); valid (V,) bool; info: timings and counts."""
+
+    points: np.ndarray
+    residual: np.ndarray
+    valid: np.ndarray
+    info: dict = field(default_factory=dict)
+
+
+def _mesh_edges(F: np.ndarray) -> np.ndarray:
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    return np.unique(E, axis=0)
+
+
+def control_graph(V: np.ndarray, F: np.ndarray, max_nodes: int = 2500, k: int = 6) -> ControlGraph:
+    """Nodes, node graph and blend weights for a template V (n, 3), F (m, 3).
+
+    n <= max_nodes: every vertex is a node (W = I).  Otherwise nodes are voxel-grid picks
+    of vertices; node cells are geodesic (multi-source Dijkstra over mesh edges), two nodes
+    are linked when their cells touch, and a vertex blends its k nearest nodes with
+    Sumner's weights (1 - d/d_max)^2, restricted to nodes within two links of its own cell
+    (so the upper lip is not tied to the lower one).
+    """
+    from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
+
+    n = len(V)
+    E = _mesh_edges(F)
+    if n <= max_nodes:
+        return ControlGraph(np.arange(n), E, sp.identity(n, format="csr"))
+    ext = np.ptp(V, axis=0)
+    h = float(np.sqrt((ext[0] * ext[1] + ext[1] * ext[2] + ext[0] * ext[2]) / max_nodes))
+    for _ in range(8):  # adjust the voxel so the node count lands near max_nodes
+        key = np.floor((V - V.min(axis=0)) / h).astype(np.int64)
+        _, inv = np.unique(key, axis=0, return_inverse=True)
+        inv = inv.reshape(-1)
+        if 0.8 * max_nodes <= inv.max() + 1 <= max_nodes:
+            break
+        h *= np.sqrt((inv.max() + 1) / (0.9 * max_nodes))
+    centre = np.zeros((inv.max() + 1, 3))
+    np.add.at(centre, inv, V)
+    centre /= np.bincount(inv)[:, None]
+    dist = np.linalg.norm(V - centre[inv], axis=1)
+    order = np.lexsort((dist, inv))
+    first = order[np.r_[True, np.diff(inv[order]) != 0]]
+    nodes = np.sort(first)
+    lengths = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1) + 1e-9
+    G = sp.coo_matrix((lengths, (E[:, 0], E[:, 1])), shape=(n, n)).tocsr()
+    _, _, src = dijkstra(G, directed=False, indices=nodes, min_only=True, return_predecessors=True)
+    node_of = -np.ones(n, np.int64)
+    node_of[nodes] = np.arange(len(nodes))
+    cell = np.where(src >= 0, node_of[np.maximum(src, 0)], -1)
+    cell[cell < 0] = cKDTree(V[nodes]).query(V[cell < 0])[1]  # islands without a node
+    cross = cell[E[:, 0]] != cell[E[:, 1]]
+    NE = np.unique(np.sort(np.c_[cell[E[cross, 0]], cell[E[cross, 1]]], axis=1), axis=0)
+    K = len(nodes)
+    A = sp.coo_matrix((np.ones(len(NE)), (NE[:, 0], NE[:, 1])), shape=(K, K))
+    A = (A + A.T + sp.identity(K)).tocsr()
+    A2 = (A @ A).tocoo()
+    ring2 = np.unique(A2.row.astype(np.int64) * K + A2.col)
+    d, j = cKDTree(V[nodes]).query(V, k=k + 1)
+    w = np.clip(1.0 - d[:, :k] / d[:, k:k + 1], 0.0, None) ** 2
+    w *= np.isin(cell[:, None] * K + j[:, :k], ring2)
+    own = w.sum(axis=1) <= 0
+    rows = np.repeat(np.arange(n), k)
+    W = sp.coo_matrix((w.ravel(), (rows, j[:, :k].ravel())), shape=(n, K)).tocsr()
+    W = W + sp.coo_matrix((own.astype(float)[own], (np.flatnonzero(own), cell[own])), shape=(n, K))
+    W = sp.diags(1.0 / np.asarray(W.sum(axis=1)).ravel()) @ W
+    return ControlGraph(nodes, NE, W.tocsr())
+
+
+def _data_matrix(W: sp.csr_matrix, Vh: np.ndarray) -> sp.csr_matrix:
+    """D (n, 4K): row i holds W_ij [v_i 1] in columns 4j .. 4j+3."""
+    Wc = W.tocoo()
+    vals = Wc.data[:, None] * Vh[Wc.row]
+    rows = np.repeat(Wc.row, 4)
+    cols = (4 * Wc.col[:, None] + np.arange(4)).ravel()
+    return sp.csr_matrix((vals.ravel(), (rows, cols)), shape=(W.shape[0], 4 * W.shape[1]))
+
+
+def _landmark_rows(D: sp.csr_matrix, landmarks) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Rows of D for landmarks given as (vertex ids (L,) or (L, 3) ids with bary (L, 3),
+    positions (L, 3)): D_l (L, 4K), L (L, 3)."""
+    if landmarks is None:
+        return None, None
+    ids, pos = landmarks[0], np.asarray(landmarks[-1], dtype=np.float64)
+    ids = np.asarray(ids, dtype=np.int64)
+    if ids.ndim == 1:
+        return D[ids], pos
+    bary = np.asarray(landmarks[1], dtype=np.float64)
+    B = sp.csr_matrix((bary.ravel(), (np.repeat(np.arange(len(ids)), 3), ids.ravel())),
+                      shape=(len(ids), D.shape[0]))
+    return (B @ D).tocsr(), pos
+
+
+def _factor(A: sp.spmatrix):
+    from scipy.sparse.linalg import splu
+
+    # symmetric positive definite: a symmetric ordering and no pivoting make SuperLU act
+    # like a sparse Cholesky (3x fewer fill-ins than COLAMD here)
+    return splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                options=dict(SymmetricMode=True))
+
+
+def _solve(A: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
+    return _factor(A).solve(rhs)
+
+
+def _pcg(A: sp.csr_matrix, rhs: np.ndarray, x0: np.ndarray, lu, tol: float = 1e-10,
+         maxiter: int = 30) -> np.ndarray:
+    """Solve A x = rhs (columns at once) by CG preconditioned with the factor ``lu`` of a
+    nearby matrix (the same stiffness, earlier correspondences): a few iterations suffice."""
+    x = x0.copy()
+    r = rhs - A @ x
+    z = lu.solve(r)
+    p = z.copy()
+    rz = np.einsum("ij,ij->j", r, z)
+    ref = np.einsum("ij,ij->j", rhs, rhs) + 1e-300
+    for _ in range(maxiter):
+        Ap = A @ p
+        a = rz / np.maximum(np.einsum("ij,ij->j", p, Ap), 1e-300)
+        x += a * p
+        r -= a * Ap
+        if np.all(np.einsum("ij,ij->j", r, r) < tol * ref):
+            break
+        z = lu.solve(r)
+        rz_new = np.einsum("ij,ij->j", r, z)
+        p = z + (rz_new / np.maximum(rz, 1e-300)) * p
+        rz = rz_new
+    return x
+
+
+def _correspond(Y, Ny, target, max_dist, min_cos):
+    """Closest scan points of Y (n, 3) with normals Ny: (targets (n, 3) on the scan's tangent
+    planes, valid (n,) bool, signed point-to-plane residual (n,), cosine between normals (n,))."""
+    P, N, border, tree = target
+    d, j = tree.query(Y, distance_upper_bound=max_dist)
+    ok = np.isfinite(d)
+    j = np.where(ok, j, 0)
+    n = N[j]
+    r = np.einsum("ij,ij->i", P[j] - Y, n)
+    cos = np.einsum("ij,ij->i", Ny, n)
+    ok &= cos > min_cos
+    if border is not None:
+        ok &= ~border[j]
+    U = Y + r[:, None] * n
+    return U, ok, r, cos
+
+
+def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normals: np.ndarray,
+          target_border: np.ndarray | None = None, *, landmarks=None, landmark_weight: float = 3.0,
+          fit_mask: np.ndarray | None = None, schedule=DEFAULT_SCHEDULE, gamma: float = 1.0,
+          max_nodes: int = 2500, min_cos: float = 0.5, refine_steps: int = 2,
+          refine_smooth: float = 1.0, graph: ControlGraph | None = None) -> NricpResult:
+    """Fit template V (n, 3) mm, F (m, 3) to a scan (target_points (M, 3) mm, unit normals
+    (M, 3), border flags (M,) bool).  landmarks: (vertex ids (L,), positions (L, 3)) or
+    (vertex ids (L, 3), bary (L, 3), positions (L, 3)); fit_mask (n,) bool: vertices allowed
+    a data term.  Returns NricpResult with points (n, 3).
+    """
+    import time
+
+    from scipy.spatial import cKDTree
+
+    from headmodel.geometry import vertex_normals
+
+    t0 = time.perf_counter()
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    target = (np.asarray(target_points, float), np.asarray(target_normals, float),
+              None if target_border is None else np.asarray(target_border, bool),
+              cKDTree(target_points))
+    g = graph or control_graph(V, F, max_nodes)
+    c = V.mean(axis=0)
+    S = float(np.linalg.norm(np.ptp(V, axis=0)))
+    Vh = np.c_[(V - c) / S, np.ones(len(V))]
+    D = _data_matrix(g.W, Vh)
+    K = len(g.nodes)
+    ne = len(g.edges)
+    M = sp.coo_matrix((np.r_[-np.ones(ne), np.ones(ne)], (np.r_[np.arange(ne), np.arange(ne)],
+                       np.r_[g.edges[:, 0], g.edges[:, 1]])), shape=(ne, K)).tocsr()
+    MG = sp.kron(M, sp.diags([1.0, 1.0, 1.0, gamma])).tocsr()
+    KtK = (MG.T @ MG).tocsr()
+    Dl, Lpos = _landmark_rows(D, landmarks)
+    X = np.tile(np.vstack([np.eye(3), np.zeros((1, 3))]), (K, 1))
+    mask = np.ones(len(V), bool) if fit_mask is None else np.asarray(fit_mask, bool)
+    # stiffness per node, independent of how many vertices each node carries
+    scale = len(V) / K
+    t_setup = time.perf_counter() - t0
+    solves = 0
+    for alpha, max_dist, iters in schedule:
+        lu = None
+        for _ in range(iters):
+            Y = D @ X * S + c
+            U, ok, _, _ = _correspond(Y, vertex_normals(Y, F), target, max_dist, min_cos)
+            w = (ok & mask).astype(float)
+            A = alpha ** 2 * scale * KtK + D.T @ sp.diags(w) @ D
+            rhs = D.T @ (w[:, None] * (U - c) / S)
+            if Dl is not None:
+                beta2 = landmark_weight ** 2 * scale
+                A = A + beta2 * (Dl.T @ Dl)
+                rhs = rhs + beta2 * (Dl.T @ ((Lpos - c) / S))
+            A = A.tocsr()
+            if lu is None:
+                lu = _factor(A)
+                X_new = lu.solve(rhs)
+            else:
+                X_new = _pcg(A, rhs, X, lu)
+            solves += 1
+            step = float(np.abs(X_new - X).max())
+            X = X_new
+            if step < 1e-4:
+                break
+    Y = D @ X * S + c
+    t_nricp = time.perf_counter() - t0
+    Y = _normal_refine(Y, F, target, mask, landmarks, refine_steps, refine_smooth,
+                       max_dist=schedule[-1][1], min_cos=min_cos)
+    _, ok, r, _ = _correspond(Y, vertex_normals(Y, F), target, schedule[-1][1], min_cos)
+    ok &= mask
+    res = np.where(ok, np.abs(r), np.nan)
+    info = {"nodes": K, "solves": solves, "setup_s": t_setup, "nricp_s": t_nricp,
+            "total_s": time.perf_counter() - t0}
+    return NricpResult(Y, res, ok, info)
+
+
+def _landmark_positions(Y, landmarks):
+    ids = np.asarray(landmarks[0], dtype=np.int64)
+    if ids.ndim == 1:
+        return Y[ids]
+    return np.einsum("lk,lkj->lj", np.asarray(landmarks[1], float), Y[ids])
+
+
+def _normal_refine(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, min_cos):
+    """Move vertices along their normals by heights h (n,) minimising
+    sum w_i (h_i - r_i)^2 + smooth * sum_edges (h_a - h_b)^2 (+ landmarks, normal part)."""
+    from headmodel.geometry import vertex_normals
+
+    if steps <= 0:
+        return Y
+    n = len(Y)
+    E = _mesh_edges(F)
+    ne = len(E)
+    M = sp.coo_matrix((np.r_[-np.ones(ne), np.ones(ne)], (np.r_[np.arange(ne), np.arange(ne)],
+                       np.r_[E[:, 0], E[:, 1]])), shape=(ne, n)).tocsr()
+    L = (M.T @ M).tocsr()
+    for _ in range(steps):
+        Nv = vertex_normals(Y, F)
+        _, ok, r, cos = _correspond(Y, Nv, target, min(max_dist, 3.0), min_cos)
+        ok &= mask
+        # moving by h along the vertex normal changes the point-to-plane residual by h * cos
+        w = np.where(ok, cos ** 2, 0.0)
+        rr = np.where(ok, r / np.maximum(cos, min_cos), 0.0)
+        if landmarks is not None:
+            ids = np.asarray(landmarks[0], np.int64)
+            if ids.ndim == 1:
+                lw = 100.0
+                rl = np.einsum("ij,ij->i", np.asarray(landmarks[-1], float) - Y[ids], Nv[ids])
+                w[ids] += lw
+                rr[ids] = (rr[ids] * (w[ids] - lw) + lw * rl) / w[ids]
+        A = sp.diags(w + 1e-4) + smooth * L
+        h = _solve(A, w * rr)
+        Y = Y + h[:, None] * Nv
+    return Y

@@ -1,0 +1,404 @@
+"""The profile of a head scan: symmetry plane, profile line, nose tip and the profile features.
+
+Following the seed (section 3.2.1), the features along the vertical profile line - chin,
+lips, nose base, nose bridge, forehead - are found from the nose tip.  Steps:
+
+1. facing direction: the mean normal of the front-facing points, iterated from +z (the
+   scan is within ~30 degrees of frontal, y up);
+2. symmetry plane: mirror the scan across a first plane (through the most forward point,
+   across the facing direction) and ICP the mirror image onto the scan; the composition
+   of mirror and ICP is the reflection across the symmetry plane (Tukey kernel, so a hole
+   over one cheek does not tilt it);
+3. profile line: the band of scan points near the plane, as a curve b(a) (a up, b forward,
+   the outermost point per 1 mm bin, smoothed);
+4. features: the nose tip is the most forward point; the others are extrema of b or
+   deepest points under chords, searched in anthropometric windows below and above it.
+
+``profile_features`` returns each feature's position and a confidence in [0, 1] (how
+pronounced the extremum is); ``MPEG4_LABELS`` maps them to MPEG-4 feature points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Profile", "ReferenceProfile", "PROFILE_FEATURES", "MPEG4_LABELS", "facing_direction",
+           "symmetry_plane", "profile_curve", "reference_profile", "profile_features"]
+
+PROFILE_FEATURES = ("forehead", "nose_bridge", "nose_tip", "nose_base", "upper_lip", "mouth",
+                    "lower_lip", "chin_boss", "chin_bottom")
+# nose_bridge (nasion) has no single MPEG-4 point; forehead is the hairline by facial thirds
+MPEG4_LABELS = {"nose_tip": "9.3", "nose_base": "9.15", "upper_lip": "8.1", "mouth": "2.2",
+                "lower_lip": "8.2", "chin_boss": "2.10", "chin_bottom": "2.1", "forehead": "11.1"}
+
+
+@dataclass
+class Profile:
+    """plane_normal, plane_point, facing, up : (3,) float64 (normal ~ the face's left, +x);
+    features : name -> (position (3,), confidence); curve_a, curve_b : (B,) profile curve
+    (mm up and forward from plane_point, NaN where the scan has no data)."""
+
+    plane_normal: np.ndarray
+    plane_point: np.ndarray
+    facing: np.ndarray
+    up: np.ndarray
+    features: dict = field(default_factory=dict)
+    curve_a: np.ndarray | None = None
+    curve_b: np.ndarray | None = None
+    symmetry: float = np.nan  # fraction of mirrored points landing on the scan
+
+    def landmarks(self, min_confidence: float = 0.0) -> dict[str, np.ndarray]:
+        """Feature name -> position (3,) for features at least this confident."""
+        return {k: p for k, (p, c) in self.features.items() if c >= min_confidence}
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v)
+
+
+def facing_direction(normals: np.ndarray, guess=(0.0, 0.0, 1.0), *, cone_deg: float = 60.0,
+                     iterations: int = 5) -> np.ndarray:
+    """(3,) unit mean of the normals (N, 3) within ``cone_deg`` of the running estimate."""
+    d = _unit(guess)
+    c = np.cos(np.radians(cone_deg))
+    for _ in range(iterations):
+        sel = normals @ d > c
+        if sel.sum() < 10:
+            break
+        d = _unit(normals[sel].mean(axis=0))
+    return d
+
+
+def _subsample(P, N, voxel: float):
+    key = np.floor((P - P.min(axis=0)) / voxel).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return P[first], N[first]
+
+
+def _mirror_round(Ps, Ns, n, m, dist, tree):
+    """One mirror-ICP round: the refined plane (n, m) and the fraction of mirrored points
+    landing within 2 mm of the scan (how symmetric the scan is about that plane)."""
+    from fitting.rigid import icp, reflection_matrix
+
+    Rf = reflection_matrix(n, m)
+    Q = Ps @ Rf[:3, :3].T + Rf[:3, 3]
+    T, _ = icp(Q, Ps, Ns, max_dist=dist, iterations=30)
+    S = T @ Rf
+    _, vec = np.linalg.eigh(0.5 * (S[:3, :3] + S[:3, :3].T))
+    n_new = _unit(vec[:, 0] * np.sign(vec[:, 0] @ n))
+    c = Ps.mean(axis=0)
+    m_new = 0.5 * (c + S[:3, :3] @ c + S[:3, 3])
+    d, _ = tree.query(Q @ T[:3, :3].T + T[:3, 3], distance_upper_bound=2.0)
+    return n_new, m_new, float(np.isfinite(d).mean())
+
+
+def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.0, 0.0), *,
+                   yaw_starts_deg=(-30.0, -15.0, 0.0, 15.0, 30.0)) -> tuple[np.ndarray, np.ndarray, float]:
+    """Mirror-ICP symmetry plane of a head cloud P (N, 3) with normals N (N, 3).
+
+    Mirror ICP converges only from within ~20 degrees, so it starts from planes turned
+    about ``up`` by each of ``yaw_starts_deg`` and keeps the most symmetric; two rounds on
+    the front-facing points then refine it.
+    returns (normal (3,) pointing to the face's left, point (3,) on the plane, the
+    fraction of mirrored points that land on the scan)
+    """
+    from scipy.spatial import cKDTree
+    from scipy.spatial.transform import Rotation
+
+    Ps, Ns = _subsample(P, N, 4.0)
+    tree = cKDTree(Ps)
+    best = None
+    for yaw in yaw_starts_deg:
+        R = Rotation.from_rotvec(np.radians(yaw) * _unit(up)).as_matrix()
+        f = R @ facing
+        m = Ps[np.argsort(Ps @ f)[-20:]].mean(axis=0)
+        n, m, score = _mirror_round(Ps, Ns, _unit(np.cross(up, f)), m, 20.0, tree)
+        if best is None or score > best[2]:
+            best = (n, m, score)
+    n, m, score = best
+    d = facing_direction(Ns - np.outer(Ns @ n, n), facing)
+    front = Ns @ d > 0.3  # the face, not the skull, decides the plane the profile lies in
+    if front.sum() > 50:
+        Pf, Nf = Ps[front], Ns[front]
+        tree = cKDTree(Pf)
+        for dist in (8.0, 4.0):
+            n, m, score = _mirror_round(Pf, Nf, n, m, dist, tree)
+    return n, m, score
+
+
+def profile_curve(P: np.ndarray, origin, up, facing, normal, *, band: float = 10.0,
+                  bin_mm: float = 1.0, sigma_mm: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
+    """Outermost forward depth per height bin of the points within ``band`` of the plane.
+
+    The band is wide on purpose: a face's horizontal sections are convex at the midline, so
+    the most forward point per height is on the profile even when the plane is a few mm off.
+
+    returns a (B,) heights (mm along up from origin), b (B,) depth along facing, NaN
+    where there is no data (gaps up to 4 bins are bridged)
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    X = P - origin
+    sel = np.abs(X @ normal) < band
+    a, b = X[sel] @ up, X[sel] @ facing
+    if len(a) < 20:
+        raise ValueError("profile band has almost no points")
+    lo, hi = np.floor(a.min()), np.ceil(a.max())
+    k = ((a - lo) / bin_mm).astype(np.int64)
+    nb = int(k.max()) + 1
+    curve = np.full(nb, -np.inf)
+    np.maximum.at(curve, k, b)
+    grid = lo + (np.arange(nb) + 0.5) * bin_mm
+    have = np.isfinite(curve)
+    idx = np.arange(nb)
+    filled = np.interp(idx, idx[have], curve[have])
+    # bridge only short gaps: the nearest bins with data on either side
+    last = np.maximum.accumulate(np.where(have, idx, -10 ** 9))
+    nxt = np.minimum.accumulate(np.where(have, idx, 10 ** 9)[::-1])[::-1]
+    ok = have | (nxt - last <= 5)
+    smooth = gaussian_filter1d(filled, sigma_mm / bin_mm, mode="nearest")
+    return grid, np.where(ok, smooth, np.nan)
+
+
+def nose_tip_index(a: np.ndarray, b: np.ndarray, reach_mm: float = 25.0) -> int:
+    """Bin of the nose tip on a profile curve a, b (B,): the point most prominent over the
+    chord between the curve ``reach_mm`` above and below (the forehead may be as forward
+    as the nose when the facing estimate tilts up; it is never as prominent)."""
+    step = float(np.median(np.diff(a)))
+    k = max(1, int(round(reach_mm / step)))
+    up = np.concatenate([b[k:], np.full(k, np.nan)])
+    dn = np.concatenate([np.full(k, np.nan), b[:-k]])
+    prom = b - 0.5 * (up + dn)
+    prom[b < np.nanmax(b) - 25.0] = np.nan  # the nose is among the most forward points
+    if not np.any(np.isfinite(prom)):
+        return int(np.nanargmax(b))
+    return int(np.nanargmax(prom))
+
+
+def _window(a, b, lo, hi):
+    sel = (a >= lo) & (a <= hi) & np.isfinite(b)
+    return np.flatnonzero(sel)
+
+
+def _chord_depth(a, b, i0, i1):
+    """Index of the deepest point of b below the chord between bins i0 and i1, and the depth."""
+    lo, hi = sorted((i0, i1))
+    idx = np.arange(lo, hi + 1)
+    idx = idx[np.isfinite(b[idx])]
+    if len(idx) < 3:
+        return None, 0.0
+    chord = b[lo] + (b[hi] - b[lo]) * (a[idx] - a[lo]) / (a[hi] - a[lo])
+    depth = chord - b[idx]
+    j = int(np.argmax(depth))
+    return int(idx[j]), float(depth[j])
+
+
+def _argmax_in(a, b, lo, hi):
+    idx = _window(a, b, lo, hi)
+    if len(idx) == 0:
+        return None
+    return int(idx[np.argmax(b[idx])])
+
+
+def _conf(x: float, full: float) -> float:
+    return float(np.clip(x / full, 0.0, 1.0))
+
+
+def _features_on_curve(a: np.ndarray, b: np.ndarray) -> dict[str, tuple[float, float]]:
+    """name -> (height a, confidence) from the profile curve; windows in mm for adult heads."""
+    out: dict[str, tuple[int, float]] = {}
+    i_n = nose_tip_index(a, b)
+    an = a[i_n]
+    around = _window(a, b, an - 35, an + 35)
+    ring = around[np.abs(a[around] - an) > 25]
+    prom = b[i_n] - (np.max(b[ring]) if len(ring) else np.nanmin(b))
+    out["nose_tip"] = (i_n, _conf(prom, 12.0))
+    # mouth: the deepest notch between two forward bumps below the nose
+    best = None
+    for i in _window(a, b, an - 55, an - 18):
+        up_i = _argmax_in(a, b, a[i] + 1, a[i] + 14)
+        dn_i = _argmax_in(a, b, a[i] - 14, a[i] - 1)
+        if up_i is None or dn_i is None:
+            continue
+        depth = min(b[up_i], b[dn_i]) - b[i]
+        if best is None or depth > best[1]:
+            best = (i, depth, up_i, dn_i)
+    if best is None:
+        return {"nose_tip": (an, out["nose_tip"][1])}
+    i_m, depth, i_ul, i_ll = best
+    out["mouth"] = (i_m, _conf(depth, 2.0))
+    out["upper_lip"] = (i_ul, _conf(depth, 2.0))
+    out["lower_lip"] = (i_ll, _conf(depth, 2.0))
+    i_b, d_b = _chord_depth(a, b, i_n, i_ul)
+    if i_b is not None:
+        out["nose_base"] = (i_b, _conf(d_b, 4.0))
+    # chin boss: forward bump below the mentolabial sulcus
+    i_s = None
+    idx = _window(a, b, a[i_ll] - 22, a[i_ll] - 4)
+    if len(idx):
+        i_s = int(idx[np.argmin(b[idx])])
+    i_c = _argmax_in(a, b, a[i_ll] - 45, (a[i_s] if i_s is not None else a[i_ll] - 8) - 2)
+    if i_c is not None:
+        sulcus = b[i_c] - b[i_s] if i_s is not None else 0.0
+        out["chin_boss"] = (i_c, _conf(sulcus, 2.0))
+        # chin bottom: where the profile turns under the chin (slope 45 degrees)
+        below = _window(a, b, a[i_c] - 40, a[i_c] - 1)[::-1]
+        if len(below) > 2:
+            slope = (b[i_c] - b[below]) / np.maximum(a[i_c] - a[below], 1e-9)
+            steep = below[slope >= 1.0]
+            if len(steep):
+                out["chin_bottom"] = (int(steep[0]), 0.8)
+            else:
+                out["chin_bottom"] = (int(below[-1]), 0.3)
+    # nose bridge: deepest under the chord from the nose tip to the forehead
+    i_f = _argmax_in(a, b, an + 40, an + 95)
+    if i_f is not None:
+        i_nb, d_nb = _chord_depth(a, b, i_n, i_f)
+        if i_nb is not None and a[i_nb] > an + 12:
+            out["nose_bridge"] = (i_nb, _conf(d_nb, 5.0))
+            if "nose_base" in out:
+                # facial thirds: hairline to nasion ~ nasion to subnasale
+                a_f = a[i_nb] + (a[i_nb] - a[out["nose_base"][0]])
+                j = int(np.argmin(np.abs(a - a_f)))
+                if np.isfinite(b[j]) and abs(a[j] - a_f) < 3:
+                    out["forehead"] = (j, 0.5 * out["nose_bridge"][1])
+    return {k: (float(a[i]), c) for k, (i, c) in out.items()}
+
+
+@dataclass
+class ReferenceProfile:
+    """The generic head's profile: curve_a, curve_b (B,) mm relative to its nose tip, and
+    heights: feature name -> a (mm above the nose tip) on that curve."""
+
+    curve_a: np.ndarray
+    curve_b: np.ndarray
+    heights: dict
+
+
+def _frame(P, N, guess_facing, up):
+    d = facing_direction(N, guess_facing)
+    n, m, rmse = symmetry_plane(P, N, d, up)
+    d = facing_direction(N - np.outer(N @ n, n), d)  # the facing within the plane
+    d = _unit(d - (d @ n) * n)
+    return n, m, d, _unit(np.cross(d, n)), rmse
+
+
+def reference_profile(P: np.ndarray, N: np.ndarray, features: dict | None = None, *,
+                      guess_facing=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0)) -> ReferenceProfile:
+    """Profile of the generic head from surface samples P (N, 3), normals N (N, 3).
+
+    features : name -> position (3,) of known profile features (from the generic head's
+    feature points); names missing are detected on the curve.
+    """
+    n, m, d, u, _ = _frame(np.asarray(P, float), np.asarray(N, float), guess_facing, up)
+    a, b = profile_curve(P, m, u, d, n)
+    found = _features_on_curve(a, b)
+    heights = {k: v[0] for k, v in found.items()}
+    for k, p in (features or {}).items():
+        heights[k] = float((np.asarray(p) - m) @ u)
+    i_n = int(np.argmin(np.abs(a - heights["nose_tip"])))
+    ok = np.isfinite(b)
+    i_n = i_n if ok[i_n] else nose_tip_index(a, b)
+    a0, b0 = a[i_n], b[i_n]
+    return ReferenceProfile(a[ok] - a0, b[ok] - b0, {k: h - a0 for k, h in heights.items()})
+
+
+def _procrustes_2d(X, Y, w):
+    """Weighted similarity (s, R (2, 2), t (2,)) taking X (K, 2) onto Y (K, 2)."""
+    w = w / w.sum()
+    mx, my = w @ X, w @ Y
+    xc, yc = X - mx, Y - my
+    C = (yc * w[:, None]).T @ xc
+    U, S, Vt = np.linalg.svd(C)
+    D = np.diag([1.0, np.sign(np.linalg.det(U @ Vt))])
+    R = U @ D @ Vt
+    s = float(np.trace(np.diag(S) @ D) / (w @ np.einsum("ij,ij->i", xc, xc)))
+    return s, R, my - s * R @ mx
+
+
+def _match_curves(ref: ReferenceProfile, A: np.ndarray, B: np.ndarray):
+    """Similarity (s, R, t) taking the reference curve (relative to its nose tip) onto the
+    scan curve (A, B) (relative to the scan's nose tip), and the mean residual (mm)."""
+    from scipy.spatial import cKDTree
+
+    ok = np.isfinite(B)
+    S = np.c_[A[ok], B[ok]]
+    tree = cKDTree(S)
+    lo = min(ref.heights.get("chin_bottom", -60.0), -40.0) - 10.0
+    hi = max(ref.heights.get("forehead", 60.0), 40.0) + 10.0
+    sel = (ref.curve_a > lo) & (ref.curve_a < hi)
+    X = np.c_[ref.curve_a[sel], ref.curve_b[sel]]
+    best = None
+    for sc in np.linspace(0.8, 1.25, 10):
+        for th in np.radians(np.linspace(-15, 15, 7)):
+            R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+            d, _ = tree.query(sc * X @ R.T)
+            cost = float(np.minimum(d, 4.0).mean())
+            if best is None or cost < best[0]:
+                best = (cost, sc, R, np.zeros(2))
+    _, sc, R, t = best
+    for _ in range(15):
+        Y = sc * X @ R.T + t
+        d, j = tree.query(Y)
+        w = (d < 4.0).astype(float) + 1e-9
+        s2, R2, t2 = _procrustes_2d(Y, S[j], w)
+        sc, R, t = s2 * sc, R2 @ R, s2 * R2 @ t + t2
+    d, _ = tree.query(sc * X @ R.T + t)
+    return sc, R, t, float(np.median(d))
+
+
+# what each feature is on the curve: a forward bump, a notch, or only a place
+_KIND = {"nose_tip": "max", "upper_lip": "max", "lower_lip": "max", "chin_boss": "max",
+         "mouth": "min", "nose_bridge": "min"}
+
+
+def _features_from_reference(ref: ReferenceProfile, a, b):
+    """name -> (height a, confidence): reference heights mapped by curve matching, then
+    snapped to the nearest extremum of the scan curve for bumps and notches."""
+    i_n = nose_tip_index(a, b)
+    A, B = a - a[i_n], b - b[i_n]
+    sc, R, t, res = _match_curves(ref, A, B)
+    fit_conf = float(np.exp(-(res / 1.0) ** 2))
+    out = {}
+    for name, h in ref.heights.items():
+        j0 = int(np.argmin(np.abs(ref.curve_a - h)))
+        p = sc * R @ np.array([ref.curve_a[j0], ref.curve_b[j0]]) + t
+        ah = float(p[0])
+        idx = _window(A, B, ah - 4.0, ah + 4.0)
+        if len(idx) == 0:
+            continue
+        conf = fit_conf
+        kind = _KIND.get(name)
+        if kind is not None:
+            k = idx[np.argmax(B[idx])] if kind == "max" else idx[np.argmin(B[idx])]
+            interior = idx[0] < k < idx[-1]
+            ah = float(A[k]) if interior else ah
+            conf *= 1.0 if interior else 0.6
+        out[name] = (ah + a[i_n], conf)
+    return out
+
+
+def profile_features(P: np.ndarray, N: np.ndarray, reference: ReferenceProfile | None = None, *,
+                     guess_facing=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0)) -> Profile:
+    """Symmetry plane, profile curve and profile features of a head scan.
+
+    P : (N, 3) float64 mm, N : (N, 3) unit outward normals; the head within ~30 degrees of
+    frontal (y up, facing +z).  With a ``reference`` (the generic head's profile) the
+    features are the reference's, carried over by matching the curves; without, they are
+    searched in adult anthropometric windows.  ValueError when no profile can be found.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    N = np.asarray(N, dtype=np.float64)
+    n, m, d, u, rmse = _frame(P, N, guess_facing, up)
+    a, b = profile_curve(P, m, u, d, n)
+    if np.sum(np.isfinite(b)) < 30:
+        raise ValueError("the scan's profile line is too short to be a face")
+    feats = _features_from_reference(reference, a, b) if reference else _features_on_curve(a, b)
+    out = {}
+    for name, (ai, conf) in feats.items():
+        j = int(np.argmin(np.abs(a - ai)))
+        out[name] = (m + ai * u + b[j] * d, conf)
+    return Profile(n, m, d, u, out, a, b, rmse)

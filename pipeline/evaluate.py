@@ -1,0 +1,189 @@
+"""Fitted model versus ground truth: the numbers behind ``headforge evaluate``.
+
+The truth folder's layout is ``pipeline/synth/TRUTH.md``.  Every key names its unit (``_mm``,
+``_deg``, ``_share`` in [0, 1]); distance summaries are
+:func:`headmodel.surface_distance.distance_stats` plus the sample count ``n``.
+
+- ``face_vertex_error_mm``: |fitted Face vertex i - true Face vertex i| over the face region,
+  when the two Faces share the generic topology (``all_face_vertex_error_mm``: every vertex);
+- ``face_fit_to_truth_mm`` / ``face_truth_to_fit_mm``: one-sided point-to-surface distances
+  from one head's face-region vertices to the other's whole Face, so the region's border does
+  not inflate them (fitting-anchors §4);
+- ``face_normal_deviation_deg``: fitted vertex normals against the true surface normal at the
+  closest points;
+- ``feature_point_error_mm``: per MPEG-4 feature point;
+- ``scan_to_model_error_mm``: true face-region points sent to the scan by the true pose and
+  back by the fit's ``scan_to_model``; ``scan_to_fit_mm``, ``scan_to_truth_mm``: scan points
+  to the fitted / true whole head (``scan_inliers_to_fit_mm`` without the known outliers).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from headmodel.errors import InputError
+from pipeline.synth.truth import FACE, Truth, as_mask, as_matrix, head_arrays, read_json, read_truth
+
+__all__ = ["evaluate", "write_report", "face_region"]
+
+
+def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto") -> dict:
+    """Compare a fitted model (a model directory or its .wrl) with a truth folder.
+
+    scan    : scan file for the scan metrics (default: the one scan_pose.json names, if any)
+    heatmap : PNG path for the per-vertex error picture on the fitted Face, or None
+    backend : renderer for the heat map ('auto' | 'numpy' | 'open3d')
+    returns the report dict (NaN becomes null in :func:`write_report`)
+    """
+    from headmodel import surface_distance as sd
+    from headmodel.formats import vrml97
+    from headmodel.geometry import vertex_normals
+    from pipeline.commands_model import find_model_file
+
+    wrl = find_model_file(Path(model))
+    fitted = vrml97.read(wrl)
+    truth = read_truth(truth_dir)
+    Vf, Ff = _face(fitted, wrl)
+    Vt, Ft = _face(truth.scene, truth.root / "neutral.wrl")
+    shared = Vf.shape == Vt.shape and Ff.shape == Ft.shape and bool((Ff == Ft).all())
+    mask_f, region = face_region(len(Vf), truth.face_mask if shared else None)
+    mask_t = mask_f if shared else face_region(len(Vt), truth.face_mask)[0]
+    report: dict = {"model": str(wrl), "truth": str(truth.root), "topology_shared": shared,
+                    "face_region": region, "face_region_vertices": int(mask_f.sum())}
+    err = None
+    if shared:
+        err = np.linalg.norm(Vf - Vt, axis=1)
+        report["face_vertex_error_mm"] = _stats(err[mask_f])
+        report["face_vertex_under_1mm_share"] = float(np.mean(err[mask_f] < 1.0)) if mask_f.any() else None
+        report["all_face_vertex_error_mm"] = _stats(err)
+    d_all, _, tri, bary = sd.point_to_surface(Vf, Vt, Ft)
+    report["face_fit_to_truth_mm"] = _stats(d_all[mask_f])
+    report["face_truth_to_fit_mm"] = _stats(sd.point_to_surface(Vt[mask_t], Vf, Ff)[0])
+    dev = sd.normal_deviation_deg(Vf[mask_f], vertex_normals(Vf, Ff)[mask_f], Vt, Ft,
+                                  tri=tri[mask_f], bary=bary[mask_f])
+    report["face_normal_deviation_deg"] = _stats(dev)
+    report.update(_feature_point_errors(fitted, wrl, truth, shared))
+    report.update(_scan_metrics(fitted, wrl, truth, scan, Vt[mask_t]))
+    if heatmap is not None:
+        _heatmap(Vf, Ff, err if shared else d_all, mask_f, heatmap, backend)
+        report["heatmap"] = str(heatmap)
+    return report
+
+
+def write_report(report: dict, path) -> None:
+    """Write the report as JSON (atomically), NaN as null."""
+    from headmodel.atomic import atomic_write_text
+
+    atomic_write_text(path, json.dumps(_json_ready(report), indent=1) + "\n")
+
+
+def face_region(n: int, truth_mask=None) -> tuple[np.ndarray, str]:
+    """(n,) bool face region over a Face of n vertices, and where it came from: the truth's
+    face_mask.npy, else the generic head's 'face' region, else every vertex."""
+    if truth_mask is not None and len(truth_mask) == n:
+        return truth_mask, "truth face_mask.npy"
+    try:
+        from headmodel.generic import generic_regions
+
+        return as_mask(generic_regions()["face"], n, "generic face region"), "generic face region"
+    except (ImportError, KeyError, OSError, ValueError):   # InputError is a ValueError
+        return np.ones(n, bool), "all Face vertices"
+
+
+# -- the parts of the report ---------------------------------------------------------------
+def _feature_point_errors(fitted, wrl: Path, truth: Truth, shared: bool) -> dict:
+    """Per-point errors; the fit's points come from its own feature_points.json, else (same
+    topology) from the truth's definitions evaluated on the fitted head."""
+    from headmodel.feature_points import feature_point_positions, read_feature_points
+
+    own = wrl.parent / "feature_points.json"
+    try:
+        true_pos = truth.positions or feature_point_positions(truth.scene, truth.points)
+        defs = read_feature_points(own) if own.is_file() else (truth.points if shared else {})
+        fit_pos = feature_point_positions(fitted, defs)
+    except (ValueError, KeyError, IndexError, TypeError) as e:
+        raise InputError(f"feature points do not fit the model ({e})", path=own) from None
+    per = {k: float(np.linalg.norm(fit_pos[k] - true_pos[k])) for k in true_pos if k in fit_pos}
+    if not per:
+        return {}
+    return {"feature_point_error_mm": per, "feature_point_error_stats_mm": _stats(list(per.values()))}
+
+
+def _scan_metrics(fitted, wrl: Path, truth: Truth, scan, true_face) -> dict:
+    from headmodel import surface_distance as sd
+    from headmodel.geometry import apply_matrix
+
+    out: dict = {}
+    metrics = wrl.parent / "metrics.json"
+    s2m = None
+    if metrics.is_file():
+        value = read_json(metrics).get("scan_to_model")
+        s2m = None if value is None else as_matrix(value, metrics, "scan_to_model")
+    if s2m is not None and truth.scan_pose is not None:
+        back = apply_matrix(apply_matrix(true_face, truth.scan_pose), s2m)
+        out["scan_to_model_error_mm"] = _stats(np.linalg.norm(back - true_face, axis=1))
+    path = Path(scan) if scan is not None else truth.scan_path
+    if path is None or (scan is None and not path.is_file()):
+        return out
+    from headmodel.formats import read_mesh
+
+    P = read_mesh(path).points
+    out["scan"] = str(path)
+    inliers = None
+    if scan is None and truth.scan_outlier is not None and len(truth.scan_outlier) == len(P):
+        inliers = ~truth.scan_outlier
+    if truth.scan_pose is not None:
+        Vh, Fh, _ = head_arrays(truth.scene)
+        d = sd.point_to_surface(apply_matrix(P, np.linalg.inv(truth.scan_pose)), Vh, Fh)[0]
+        out["scan_to_truth_mm"] = _stats(d)
+    if s2m is not None:
+        Vh, Fh, _ = head_arrays(fitted)
+        d = sd.point_to_surface(apply_matrix(P, s2m), Vh, Fh)[0]
+        out["scan_to_fit_mm"] = _stats(d)
+        if inliers is not None:
+            out["scan_inliers_to_fit_mm"] = _stats(d[inliers])
+    return out
+
+
+def _heatmap(V, F, err, mask, path, backend: str) -> None:
+    """Front and three-quarter views of the fitted Face coloured by err (V,) mm, 0 .. p95."""
+    from headmodel import render
+
+    vmax = max(float(np.percentile(err[mask] if mask.any() else err, 95)), 1e-6)
+    colors = render.heat_colors(err, 0.0, vmax)
+    try:
+        tiles = [render.render_arrays(V, F, render.camera_preset(view, V.min(0), V.max(0), (384, 384)),
+                                      colors=colors, backend=backend) for view in ("front", "three_quarter")]
+    except (ValueError, RuntimeError) as e:
+        raise InputError(f"cannot draw the heat map: {e}") from None
+    sheet = render.contact_sheet(tiles, ["front", "three-quarter"], cols=2)
+    render.save_png(path, render.add_colorbar(sheet, 0.0, vmax, label="Face error (mm)"))
+
+
+def _face(scene, path) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) world points and (T, 3) triangles of the Face."""
+    try:
+        ifs = scene.node(FACE)
+    except KeyError:
+        raise InputError(f"the model has no IndexedFaceSet DEF {FACE}", path=path) from None
+    return scene.world_points(FACE), ifs.triangles()
+
+
+def _stats(d) -> dict:
+    from headmodel.surface_distance import distance_stats
+
+    d = np.asarray(d, dtype=np.float64).reshape(-1)
+    return {**distance_stats(d), "n": int(len(d))}
+
+
+def _json_ready(x):
+    if isinstance(x, dict):
+        return {k: _json_ready(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_ready(v) for v in x]
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x

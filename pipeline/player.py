@@ -1,0 +1,156 @@
+"""Playing FAP values on a model: compiled ADT + fixed camera -> frames -> mp4 or PNG folder.
+
+The ADT is compiled once (:func:`headmodel.adt_eval.compile_adt`), so a frame costs one sparse
+product per animated IndexedFaceSet plus setting the few animated Transform fields on one
+working copy of the scene; the renderer draws the deformed points as overrides.  The camera
+is framed once on the neutral model, so the head does not jitter from frame to frame.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from headmodel.errors import InputError
+
+__all__ = ["Player", "parse_size", "output_kind", "write_mp4", "write_png_dir", "FRAME_PATTERN"]
+
+FRAME_PATTERN = "frame_{:05d}.png"
+_FRAME_RE = re.compile(r"frame_\d{5,}\.png\Z")
+
+
+class Player:
+    """Renders FAPValues of one model from one camera.
+
+    scene, adt : the neutral model (not modified)
+    camera     : a Camera, or a preset view name framed on ``frame_on`` (a mesh DEF name:
+                 the face for contact sheets) or on the whole neutral scene
+    size       : (width, height) used with a preset view
+    """
+
+    def __init__(self, scene, adt, camera="front", size=(256, 256), *, backend="auto",
+                 base_dir=None, frame_on: str | None = None):
+        from headmodel.adt_eval import compile_adt
+        from headmodel.render import camera_preset, scene_camera
+
+        self.compiled = compile_adt(adt, scene)
+        self.work = scene.copy()
+        self._nodes = self.work.names()
+        self.backend, self.base_dir = backend, base_dir
+        if not isinstance(camera, str):
+            self.camera = camera
+        elif frame_on is not None and frame_on in self._nodes:
+            pts = scene.world_points(frame_on)
+            self.camera = camera_preset(camera, pts.min(axis=0), pts.max(axis=0), size)
+        else:
+            self.camera = scene_camera(scene, camera, size)
+
+    def pose(self, values) -> dict[str, np.ndarray]:
+        """Set the animated Transform fields of the working scene for ``values``; returns the
+        deformed points {mesh DEF name: (V, 3) float64 local points}."""
+        for name, fields in self.compiled.transform_fields(values).items():
+            node = self._nodes[name]
+            for field, v in fields.items():
+                setattr(node, field, np.asarray(v, dtype=np.float64))
+        return self.compiled.deform(values)
+
+    def render(self, values) -> np.ndarray:
+        """(H, W, 3) uint8 picture of the model posed by ``values``."""
+        from headmodel.render import render_scene
+
+        overrides = self.pose(values)
+        return render_scene(self.work, self.camera, backend=self.backend, base_dir=self.base_dir,
+                            overrides=overrides)
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'256' -> (256, 256); '320x240' -> (320, 240); InputError otherwise (16..4096)."""
+    m = re.fullmatch(r"\s*(\d+)\s*(?:[xX]\s*(\d+))?\s*", str(text))
+    if not m:
+        raise InputError(f"--size must be N or WxH in pixels, got {text!r}")
+    w = int(m.group(1))
+    h = int(m.group(2)) if m.group(2) else w
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise InputError(f"--size must be between 16 and 4096 pixels per side, got {text!r}")
+    return w, h
+
+
+def output_kind(path: Path, raw: str) -> str:
+    """'mp4' for a .mp4 target, 'png' for a folder (ends with '/', is a folder, or has no
+    suffix); InputError for anything else or a file where a folder is wanted."""
+    if path.suffix.lower() == ".mp4" and not raw.endswith(("/", os.sep)):
+        if path.is_dir():
+            raise InputError("is a folder; give a .mp4 file name", path=path)
+        return "mp4"
+    if raw.endswith(("/", os.sep)) or path.is_dir() or not path.suffix:
+        if path.exists() and not path.is_dir():
+            raise InputError("exists and is not a folder (PNG frames need a folder)", path=path)
+        if path.is_dir() and any(not _FRAME_RE.match(p.name) for p in path.iterdir()):
+            raise InputError("the folder holds files other than frame_NNNNN.png; refusing to "
+                             "replace it", path=path)
+        return "png"
+    raise InputError("-o must be a .mp4 file or a folder for PNG frames", path=path)
+
+
+def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float) -> int:
+    """H.264 yuv420p mp4 of (H, W, 3) uint8 frames (even H, W), written atomically.
+    Returns the number of frames written."""
+    import imageio.v2 as imageio
+
+    from headmodel.atomic import atomic_path
+
+    n = 0
+    with atomic_path(path, suffix=".mp4") as tmp:
+        writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
+                                    pixelformat="yuv420p", macro_block_size=2,
+                                    ffmpeg_log_level="error", output_params=["-crf", "18"])
+        try:
+            for img in frames:
+                writer.append_data(img)
+                n += 1
+        finally:
+            writer.close()
+    return n
+
+
+def write_png_dir(frames: Iterable[np.ndarray], path: Path) -> int:
+    """frame_00000.png ... into a temporary folder beside ``path``, then swapped in for it
+    (a previous frames folder is replaced whole).  Returns the number of frames written."""
+    import imageio.v3 as iio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)           # mkdtemp's 0700 would hide the frames from others
+    n = 0
+    try:
+        for img in frames:
+            iio.imwrite(tmp / FRAME_PATTERN.format(n), img, extension=".png")
+            n += 1
+        _swap_in(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return n
+
+
+def _swap_in(new: Path, path: Path) -> None:
+    if not path.exists():
+        os.replace(new, path)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=path.parent))
+    os.rmdir(old)
+    os.replace(path, old)
+    try:
+        os.replace(new, path)
+    except BaseException:
+        os.replace(old, path)
+        raise
+    shutil.rmtree(old, ignore_errors=True)

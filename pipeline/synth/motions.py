@@ -1,0 +1,167 @@
+"""The three kinds of ground-truth motion a synthetic FAP is made of.
+
+Every motion maps an amplitude (FAP units) to world displacements of the head's meshes,
+{mesh: (V, 3)}, relative to the subject's neutral, and is normalised on its feature point:
+the feature point's coordinate along the FAP's direction moves by
+
+    sign * a_max * FAPU * g(a / a_max)        (FAPU = the subject's U0 / 1024, mm)
+
+with g(t) = t for rigid and linear motions (so the feature point honours the FAP's unit
+exactly) and g(t) = t**p for an accelerating one (a smile).  What is not linear is the rest
+of the motion: rotations move along arcs, weighted rotations bend the skin, two units
+blend.
+
+- :class:`UnitMotion`: a MakeHuman expression unit (linear offsets) scaled along g.
+- :class:`RotationMotion`: a rotation about an axis through a pivot, each vertex turning by
+  its weight times the angle (jaw about its joint, eyelid over the eyeball, a rigid eyeball
+  with weight 1); the angle for an amplitude is solved on the feature point.
+- :class:`CompositeMotion`: the sum of others (expressions, visemes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["FPRef", "UnitMotion", "RotationMotion", "CompositeMotion", "rotate_weighted"]
+
+
+@dataclass(frozen=True)
+class FPRef:
+    """A feature point on a mesh: vertex indices (k,) and weights (k,) summing to 1."""
+
+    mesh: str
+    vertices: np.ndarray
+    weights: np.ndarray
+
+    def position(self, world: dict[str, np.ndarray]) -> np.ndarray:
+        return self.weights @ world[self.mesh][self.vertices]
+
+
+def rotate_weighted(P: np.ndarray, w: np.ndarray, pivot: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """P (N, 3) each turned by w (N,) * angle radians about ``axis`` (3,) through ``pivot`` (3,).
+
+    Rodrigues per point, so every point moves on a circle about the axis.
+    """
+    k = axis / np.linalg.norm(axis)
+    th = (w * angle)[:, None]
+    v = P - pivot
+    c, s = np.cos(th), np.sin(th)
+    return pivot + v * c + np.cross(k, v) * s + np.outer(v @ k, k) * (1 - c)
+
+
+@dataclass
+class UnitMotion:
+    """Linear offsets, one pattern per sign of the amplitude.
+
+    pos, neg : {mesh: (V, 3)} displacement patterns (mm) for a > 0 and a < 0 (neg may be
+               None for a unidirectional FAP); each is scaled so that at |a| = a_max the
+               feature point moves sign * a_max * FAPU along ``axis``
+    power    : exponent p of g(t) = t**p
+    """
+
+    fp: FPRef
+    axis: int
+    sign: float
+    fapu: float
+    a_max: float
+    a_min: float
+    pos: dict
+    neg: dict | None = None
+    power: float = 1.0
+
+    def __post_init__(self) -> None:
+        self._scale = {}
+        for key, pat, amp in (("pos", self.pos, self.a_max), ("neg", self.neg, self.a_min)):
+            if pat is None or amp == 0:
+                continue
+            d = self.fp.weights @ pat[self.fp.mesh][self.fp.vertices]
+            want = self.sign * amp * self.fapu
+            if abs(d[self.axis]) < 1e-9:
+                raise ValueError(f"motion pattern does not move its feature point along axis {self.axis}")
+            self._scale[key] = want / d[self.axis]
+
+    def displacement(self, a: float, world0: dict) -> dict:
+        key, amp = ("pos", self.a_max) if a >= 0 else ("neg", self.a_min)
+        if a == 0 or key not in self._scale:
+            if a != 0:
+                raise ValueError(f"amplitude {a} on the side this FAP does not move")
+            return {}
+        t = a / amp                                  # in [0, 1] inside the range, both signs
+        s = self._scale[key] * t ** self.power
+        pat = self.pos if key == "pos" else self.neg
+        return {m: s * d for m, d in pat.items()}
+
+
+@dataclass
+class RotationMotion:
+    """Weighted rotation about ``axis`` through ``pivot``.
+
+    weights : {mesh: (V,) float in [0, 1]} (meshes not named do not move)
+    angle_per_unit : None to solve the angle on the feature point (sign * a * FAPU along
+                     ``axis``), or radians per FAP unit (eyeballs: 1e-5, angle = a * AU)
+    """
+
+    fp: FPRef
+    axis: int
+    sign: float
+    fapu: float
+    pivot: np.ndarray
+    rot_axis: np.ndarray
+    weights: dict
+    angle_per_unit: float | None = None
+    max_angle: float = 1.2
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def angle(self, a: float, world0: dict) -> float:
+        if self.angle_per_unit is not None:
+            return a * self.angle_per_unit
+        if a == 0:
+            return 0.0
+        from scipy.optimize import brentq
+
+        m = self.fp.mesh
+        P = world0[m][self.fp.vertices]
+        w = self.weights[m][self.fp.vertices]
+        start = self.fp.weights @ P
+        want = self.sign * a * self.fapu
+
+        def f(th: float) -> float:
+            return (self.fp.weights @ rotate_weighted(P, w, self.pivot, self.rot_axis, th))[self.axis] \
+                - start[self.axis] - want
+
+        lo, hi = -self.max_angle, self.max_angle
+        grid = np.linspace(lo, hi, 49)
+        vals = np.array([f(t) for t in grid])
+        # the root nearest zero angle: the motion starts from the neutral
+        cross = np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))
+        if not len(cross):
+            raise ValueError(f"amplitude {a} is out of this motion's reach")
+        k = cross[np.argmin(np.abs(grid[cross]))]
+        return float(brentq(f, grid[k], grid[k + 1], xtol=1e-12))
+
+    def displacement(self, a: float, world0: dict) -> dict:
+        th = self.angle(a, world0)
+        out = {}
+        for m, w in self.weights.items():
+            P = world0[m]
+            out[m] = rotate_weighted(P, w, self.pivot, self.rot_axis, th) - P
+        return out
+
+
+@dataclass
+class CompositeMotion:
+    """Sum of motions at amplitudes given by ``schedule(intensity) -> [(motion, a), ...]``."""
+
+    parts: list
+    max_intensity: float = 63.0
+
+    def displacement(self, i: float, world0: dict) -> dict:
+        out: dict = {}
+        t = i / self.max_intensity
+        for motion, a_full, power in self.parts:
+            a = a_full * (abs(t) ** power) * np.sign(t)
+            for m, d in motion.displacement(a, world0).items():
+                out[m] = out[m] + d if m in out else d.copy()
+        return out

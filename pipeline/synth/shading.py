@@ -1,0 +1,177 @@
+"""Picture formation of the synthetic photos: rasterize, texture, light, blur, noise.
+
+The head renderer (:mod:`headmodel.render`) has one fixed studio light; a photo needs a
+light that changes from subject to subject and stays put between the front and the side
+view, so this module reuses only the rasterizer (:func:`headmodel._raster.rasterize`) and
+shades by itself: Lambert from one coloured key light fixed in the world, an ambient term,
+a weak fill from the camera (on-camera flash) and a little specular.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Light", "PhotoPart", "Frame", "rasterize_parts", "shade_frame", "sample_bilinear",
+           "finish"]
+
+
+@dataclass(frozen=True)
+class Light:
+    """direction (3,) unit, world, pointing from the scene to the key light; colour (3,)."""
+
+    direction: tuple[float, float, float]
+    color: tuple[float, float, float]
+    key: float
+    ambient: float
+    fill: float
+    specular: float
+
+
+@dataclass
+class PhotoPart:
+    """One mesh of a photo, world coordinates.
+
+    V (N, 3) float64, F (T, 3) int64, corner_uv (T, 3, 2) float64 or None,
+    texture (h, w, 3) uint8 or None, color (3,) float used without a texture,
+    paint (h, w) float32 in [0, 1] or None: grid paint coverage in the texture's pixels
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    corner_uv: np.ndarray | None = None
+    texture: np.ndarray | None = None
+    color: tuple[float, float, float] = (0.8, 0.8, 0.8)
+    paint: np.ndarray | None = None
+
+
+@dataclass
+class Frame:
+    """What the rasterizer saw: per covered pixel its part, triangle and surface point.
+
+    pixel (M,) flat pixel index, part (M,) int64, tri (M,) int64 triangle within the part,
+    P (M, 3) world point, N (M, 3) interpolated normal, uv (M, 2) texture coordinate
+    (zeros without a texture), depth (H, W) float64 (inf where empty)
+    """
+
+    width: int
+    height: int
+    pixel: np.ndarray
+    part: np.ndarray
+    tri: np.ndarray
+    P: np.ndarray
+    N: np.ndarray
+    uv: np.ndarray
+    depth: np.ndarray
+
+
+def rasterize_parts(parts: list[PhotoPart], camera) -> Frame:
+    """Visible surface per pixel of ``camera`` (headmodel.camera.Camera) over all parts."""
+    from headmodel._raster import rasterize
+    from headmodel.geometry import vertex_normals
+
+    offsets = np.cumsum([0] + [len(p.V) for p in parts])
+    toff = np.cumsum([0] + [len(p.F) for p in parts])
+    V = np.concatenate([p.V for p in parts])
+    F = np.concatenate([p.F + o for p, o in zip(parts, offsets)])
+    normals = np.concatenate([vertex_normals(p.V, p.F) for p in parts])
+    cuv = np.concatenate([p.corner_uv if p.corner_uv is not None else np.zeros((len(p.F), 3, 2))
+                          for p in parts])
+    xy, depth = camera.project(V)
+    inv_z = np.divide(1.0, depth, out=np.zeros_like(depth), where=depth > camera.near)
+    tri, bary = rasterize(xy, inv_z, F, camera.width, camera.height)
+    hit = np.flatnonzero(tri >= 0)
+    t = tri[hit]
+    corners = F[t]
+    bp = bary[hit] * inv_z[corners]
+    bp /= bp.sum(axis=1, keepdims=True)
+    P = np.einsum("mk,mkj->mj", bp, V[corners])
+    N = np.einsum("mk,mkj->mj", bp, normals[corners])
+    uv = np.einsum("mk,mkj->mj", bp, cuv[t])
+    part = np.searchsorted(toff, t, side="right") - 1
+    dmap = np.full(camera.width * camera.height, np.inf)
+    dmap[hit] = (P @ camera.R.T + camera.t)[:, 2]
+    return Frame(camera.width, camera.height, hit, part, t - toff[part], P, N, uv,
+                 dmap.reshape(camera.height, camera.width))
+
+
+def sample_bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear lookup, (0, 0) the image's bottom-left (VRML), edges clamped.
+
+    image : (h, w) or (h, w, c), any dtype; uv (M, 2) -> (M,) or (M, c) float64
+    (only the four texels per sample are converted, so big uint8 textures stay cheap)
+    """
+    h, w = image.shape[:2]
+    x = np.clip(uv[:, 0] * w - 0.5, 0, w - 1)
+    y = np.clip((1.0 - uv[:, 1]) * h - 0.5, 0, h - 1)
+    x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    fx, fy = x - x0, y - y0
+    if image.ndim == 3:
+        fx, fy = fx[:, None], fy[:, None]
+    g = lambda yy, xx: image[yy, xx].astype(np.float64)  # noqa: E731
+    top = g(y0, x0) * (1 - fx) + g(y0, x1) * fx
+    bot = g(y1, x0) * (1 - fx) + g(y1, x1) * fx
+    return top * (1 - fy) + bot * fy
+
+
+def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, background: np.ndarray,
+                paint_color: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear-light picture and paint coverage.
+
+    background : (H, W, 3) float64 linear in [0, 1]; paint_color (3,) sRGB float
+    returns image (H, W, 3) float64 in [0, 1] and paint (H, W) float64 coverage
+    """
+    M = len(frame.pixel)
+    albedo = np.empty((M, 3))
+    paint = np.zeros(M)
+    for k, p in enumerate(parts):
+        sel = np.flatnonzero(frame.part == k)
+        if not len(sel):
+            continue
+        if p.texture is not None:
+            albedo[sel] = sample_bilinear(p.texture, frame.uv[sel]) / 255.0
+        else:
+            albedo[sel] = np.asarray(p.color)
+        albedo[sel] **= 2.2       # textures and colours are sRGB; light adds up linearly
+        if p.paint is not None:
+            paint[sel] = sample_bilinear(p.paint, frame.uv[sel])
+    albedo = albedo * (1 - paint[:, None]) + paint[:, None] * np.asarray(paint_color) ** 2.2
+    n = _unit(frame.N)
+    v = _unit(camera.center - frame.P)
+    ndv = np.einsum("ij,ij->i", n, v)
+    n = np.where((ndv < 0)[:, None], -n, n)
+    ndv = np.abs(ndv)
+    key = np.asarray(light.direction, dtype=np.float64)
+    ndl = np.clip(n @ key, 0.0, None)
+    h = _unit(v + key)
+    spec = np.clip(np.einsum("ij,ij->i", n, h), 0.0, None) ** 30 * (ndl > 0)
+    col = np.asarray(light.color)
+    rgb = albedo * (light.ambient + light.key * ndl[:, None] * col + light.fill * ndv[:, None])
+    rgb += light.specular * spec[:, None] * col
+    img = background.reshape(-1, 3).copy()
+    img[frame.pixel] = rgb
+    cover = np.zeros(frame.width * frame.height)
+    cover[frame.pixel] = paint
+    return np.clip(img, 0.0, 1.0).reshape(frame.height, frame.width, 3), cover.reshape(frame.height, frame.width)
+
+
+def finish(image: np.ndarray, rng: np.random.Generator, blur_sigma: float, noise_sigma: float) -> np.ndarray:
+    """Lens blur (Gaussian, pixels), sRGB encoding and sensor noise (8-bit levels) -> uint8.
+
+    image (H, W, 3) float64 linear in [0, 1] -> (H, W, 3) uint8
+    """
+    import cv2
+
+    img = image.astype(np.float32)
+    if blur_sigma > 0:
+        img = cv2.GaussianBlur(img, (0, 0), blur_sigma)
+    img = np.where(img <= 0.0031308, 12.92 * img, 1.055 * np.power(np.clip(img, 0, 1), 1 / 2.4) - 0.055)
+    img = img * 255.0 + rng.normal(0.0, noise_sigma, img.shape).astype(np.float32)
+    return np.clip(np.round(img), 0, 255).astype(np.uint8)
+
+
+def _unit(a: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(a, axis=1, keepdims=True)
+    return np.divide(a, n, out=np.zeros_like(a), where=n > 0)
