@@ -195,11 +195,15 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
           target_border: np.ndarray | None = None, *, landmarks=None, landmark_weight: float = 3.0,
           fit_mask: np.ndarray | None = None, schedule=DEFAULT_SCHEDULE, gamma: float = 1.0,
           max_nodes: int = 2500, min_cos: float = 0.5, refine_steps: int = 2,
-          refine_smooth: float = 1.0, graph: ControlGraph | None = None) -> NricpResult:
+          refine_smooth: float = 1.0, graph: ControlGraph | None = None,
+          init_points: np.ndarray | None = None) -> NricpResult:
     """Fit template V (n, 3) mm, F (m, 3) to a scan (target_points (M, 3) mm, unit normals
     (M, 3), border flags (M,) bool).  landmarks: (vertex ids (L,), positions (L, 3)) or
     (vertex ids (L, 3), bary (L, 3), positions (L, 3)); fit_mask (n,) bool: vertices allowed
-    a data term.  Returns NricpResult with points (n, 3).
+    a data term.  init_points (n, 3): a first guess of the fit (the seed's scaling); the
+    affines start there, while the stiffness keeps measuring against the template V, so
+    the kinks of a piecewise initialisation are not frozen in.  Returns NricpResult with
+    points (n, 3).
     """
     import time
 
@@ -229,6 +233,9 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     mask = np.ones(len(V), bool) if fit_mask is None else np.asarray(fit_mask, bool)
     # stiffness per node, independent of how many vertices each node carries
     scale = len(V) / K
+    if init_points is not None:  # the smooth affine field closest to the first guess
+        A = 0.05 * scale * KtK + D.T @ D
+        X = _solve(A, D.T @ ((np.asarray(init_points, float) - c) / S))
     t_setup = time.perf_counter() - t0
     solves = 0
     for alpha, max_dist, iters in schedule:

@@ -73,8 +73,9 @@ def facing_direction(normals: np.ndarray, guess=(0.0, 0.0, 1.0), *, cone_deg: fl
 
 
 def _subsample(P, N, voxel: float):
-    key = np.floor((P - P.min(axis=0)) / voxel).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
+    from fitting.scan_cleaning import _cell_ids
+
+    _, first = np.unique(_cell_ids(P, voxel), return_index=True)
     return P[first], N[first]
 
 
@@ -85,7 +86,7 @@ def _mirror_round(Ps, Ns, n, m, dist, tree):
 
     Rf = reflection_matrix(n, m)
     Q = Ps @ Rf[:3, :3].T + Rf[:3, 3]
-    T, _ = icp(Q, Ps, Ns, max_dist=dist, iterations=30)
+    T, _ = icp(Q, Ps, Ns, max_dist=dist, iterations=20)
     S = T @ Rf
     _, vec = np.linalg.eigh(0.5 * (S[:3, :3] + S[:3, :3].T))
     n_new = _unit(vec[:, 0] * np.sign(vec[:, 0] @ n))
@@ -108,7 +109,7 @@ def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.
     from scipy.spatial import cKDTree
     from scipy.spatial.transform import Rotation
 
-    Ps, Ns = _subsample(P, N, 4.0)
+    Ps, Ns = _subsample(P, N, 6.0)
     tree = cKDTree(Ps)
     best = None
     for yaw in yaw_starts_deg:
@@ -120,6 +121,7 @@ def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.
             best = (n, m, score)
     n, m, score = best
     d = facing_direction(Ns - np.outer(Ns @ n, n), facing)
+    Ps, Ns = _subsample(P, N, 3.0)
     front = Ns @ d > 0.3  # the face, not the skull, decides the plane the profile lies in
     if front.sum() > 50:
         Pf, Nf = Ps[front], Ns[front]
@@ -175,7 +177,10 @@ def nose_tip_index(a: np.ndarray, b: np.ndarray, reach_mm: float = 25.0) -> int:
     prom[b < np.nanmax(b) - 25.0] = np.nan  # the nose is among the most forward points
     if not np.any(np.isfinite(prom)):
         return int(np.nanargmax(b))
-    return int(np.nanargmax(prom))
+    i = int(np.nanargmax(prom))
+    # the chord's slope biases the prominence peak; the tip is the most forward point there
+    near = np.flatnonzero((np.abs(a - a[i]) <= 8.0) & np.isfinite(b))
+    return int(near[np.argmax(b[near])])
 
 
 def _window(a, b, lo, hi):
@@ -299,10 +304,11 @@ def reference_profile(P: np.ndarray, N: np.ndarray, features: dict | None = None
     heights = {k: v[0] for k, v in found.items()}
     for k, p in (features or {}).items():
         heights[k] = float((np.asarray(p) - m) @ u)
-    i_n = int(np.argmin(np.abs(a - heights["nose_tip"])))
     ok = np.isfinite(b)
-    i_n = i_n if ok[i_n] else nose_tip_index(a, b)
-    a0, b0 = a[i_n], b[i_n]
+    if not np.isfinite(np.interp(heights["nose_tip"], a, b)):
+        heights["nose_tip"] = float(a[nose_tip_index(a, b)])
+    a0 = float(heights["nose_tip"])
+    b0 = float(np.interp(a0, a[ok], b[ok]))
     return ReferenceProfile(a[ok] - a0, b[ok] - b0, {k: h - a0 for k, h in heights.items()})
 
 

@@ -142,6 +142,15 @@ def _read_with_open3d(path: Path):
     return P, None, N, C
 
 
+def _cell_ids(P: np.ndarray, size: float) -> np.ndarray:
+    """(N,) int64 inverse index of each point's grid cell of edge ``size`` (cells numbered
+    densely); one scalar key per point, far faster than np.unique over rows."""
+    k = np.floor((P - P.min(axis=0)) / size).astype(np.int64)
+    dims = k.max(axis=0) + 1
+    key = (k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2]
+    return np.unique(key, return_inverse=True)[1].reshape(-1)
+
+
 def _subset(P, N, C, F, keep: np.ndarray):
     """Keep points where ``keep`` (N,) bool; triangles touching a dropped point go too."""
     new = np.cumsum(keep) - 1
@@ -151,17 +160,20 @@ def _subset(P, N, C, F, keep: np.ndarray):
     return P[keep], None if N is None else N[keep], None if C is None else C[keep], F
 
 
-def clean_scan(scan: ScanCloud, *, min_component_fraction: float = 0.05) -> ScanCloud:
+def clean_scan(scan: ScanCloud, *, min_component_fraction: float = 0.05,
+               outliers_and_normals: bool = True) -> ScanCloud:
     """Duplicates, floating components smaller than ``min_component_fraction`` of the largest,
     outliers; then outward normals where the file had none.  Returns a new ScanCloud.
+
+    ``outliers_and_normals=False`` leaves the last two to :func:`working_cloud`, which does
+    them on far fewer points (the fitter's way: 200k-point scans in a fraction of a second).
     """
     P, N, C, F = scan.points, scan.normals, scan.colors, scan.faces
-    key = np.round(P / 1e-4).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
+    inv = _cell_ids(P + 0.5e-4, 1e-4)
+    _, first = np.unique(inv, return_index=True)
     keep = np.zeros(len(P), bool)
     keep[first] = True
     if F is not None:  # weld duplicates (STL) instead of cutting their triangles
-        _, inv = np.unique(key, axis=0, return_inverse=True)
         rep = np.zeros(inv.max() + 1, np.int64)
         rep[inv[first]] = first
         F = rep[inv.reshape(-1)][F]
@@ -173,10 +185,11 @@ def clean_scan(scan: ScanCloud, *, min_component_fraction: float = 0.05) -> Scan
     keep = _mesh_components(P, F, min_component_fraction) if F is not None else \
         _cloud_components(P, min_component_fraction)
     P, N, C, F = _subset(P, N, C, F, keep)
-    if F is None:
-        P, N, C, F = _subset(P, N, C, F, _statistical_inliers(P))
-    if N is None or len(N) != len(P):
-        N = _estimate_normals(P, F)
+    if outliers_and_normals:
+        if F is None:
+            P, N, C, F = _subset(P, N, C, F, _statistical_inliers(P))
+        if N is None or len(N) != len(P):
+            N = _estimate_normals(P, F)
     return replace(scan, points=P, normals=N, colors=C, faces=F, boundary=None)
 
 
@@ -197,9 +210,7 @@ def _cloud_components(P, frac: float) -> np.ndarray:
     """(N,) bool: points of DBSCAN clusters (on a 4 mm voxel grid) with >= frac of the largest."""
     import open3d as o3d
 
-    vox = np.floor(P / 4.0).astype(np.int64)
-    _, inv = np.unique(vox, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    inv = _cell_ids(P, 4.0)
     centres = np.zeros((inv.max() + 1, 3))
     np.add.at(centres, inv, P)
     centres /= np.bincount(inv)[:, None]
@@ -257,14 +268,13 @@ def working_cloud(scan: ScanCloud, voxel_mm: float = 1.5) -> ScanCloud:
 
     Points, normals and colours are averaged per voxel; a voxel is border if any of its
     points lies on a mesh border edge, or if the averaged cloud's neighbourhood is lopsided.
+    A point cloud without normals gets its outliers removed and normals estimated here.
     """
     P, N = scan.points, scan.normals
-    if N is None:
-        raise ValueError("working_cloud needs normals: run clean_scan first")
+    if N is None and scan.faces is not None:
+        N = _estimate_normals(P, scan.faces)
     on_edge = _mesh_border(scan.faces, len(P)) if scan.faces is not None else None
-    key = np.floor((P - P.min(axis=0)) / voxel_mm).astype(np.int64)
-    _, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    inv = _cell_ids(P, voxel_mm)
     m = inv.max() + 1
     cnt = np.bincount(inv, minlength=m)[:, None]
 
@@ -273,12 +283,20 @@ def working_cloud(scan: ScanCloud, voxel_mm: float = 1.5) -> ScanCloud:
         np.add.at(out, inv, X)
         return out / cnt
 
-    Pw, Nw = avg(P), avg(N)
-    Nw /= np.maximum(np.linalg.norm(Nw, axis=1, keepdims=True), 1e-12)
+    Pw = avg(P)
     Cw = avg(scan.colors) if scan.colors is not None else None
+    edge = np.bincount(inv, weights=on_edge, minlength=m) > 0 if on_edge is not None else None
+    if N is None:
+        keep = _statistical_inliers(Pw)
+        Pw = Pw[keep]
+        Cw = None if Cw is None else Cw[keep]
+        Nw = _estimate_normals(Pw, None)
+    else:
+        Nw = avg(N)
+        Nw /= np.maximum(np.linalg.norm(Nw, axis=1, keepdims=True), 1e-12)
     border = boundary_points(Pw, Nw)
-    if on_edge is not None:
-        border |= np.bincount(inv, weights=on_edge, minlength=m) > 0
+    if edge is not None:
+        border |= edge
     return ScanCloud(Pw, Nw, Cw, None, border, scan.unit_mm)
 
 

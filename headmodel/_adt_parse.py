@@ -73,21 +73,22 @@ class _Parser:
 
     # -- statements --------------------------------------------------------------------
     def statement(self, no: int, s: str) -> None:
-        word = s.split()[0].lower()
-        if word == "miap":
-            return self.miap(no, s.split()[1:])
-        if word == "fapu":
-            return self.fapu_line(no, s.split()[1:])
-        if word == "temporal":
-            return self.temporal_start(no, s.split()[1:])
+        parts = s.split()
+        word = parts[0].lower()
         if word == "vertex":
-            return self.vertex(no, s.split())
+            return self.vertex(no, parts)
+        if word == "miap":
+            return self.miap(no, parts[1:])
+        if word == "fapu":
+            return self.fapu_line(no, parts[1:])
+        if word == "temporal":
+            return self.temporal_start(no, parts[1:])
         if ":" not in s:
-            raise self.error(no, f"unknown statement {s.split()[0]!r} (expected {_STATEMENTS})")
-        key, rest = s.split(":", 1)
-        key, tokens = " ".join(key.lower().split()), rest.split()
+            raise self.error(no, f"unknown statement {parts[0]!r} (expected {_STATEMENTS})")
+        raw_key, rest = s.split(":", 1)
+        key, tokens = " ".join(raw_key.lower().split()), rest.split()
         if isinstance(self.block, _Temporal) and key not in ("indexedfaceset", "transform"):
-            return self.temporal_field(no, key, s.split(":", 1)[0].strip(), tokens)
+            return self.temporal_field(no, raw_key.strip(), tokens)
         handler = {"indexedfaceset": self.mesh_start, "transform": self.transform_start,
                    "interval borders": self.borders, "displacements": self.displacements,
                    "neutral value": self.neutral, "direction": self.direction}.get(key)
@@ -141,7 +142,7 @@ class _Parser:
             raise self.error(no, "expected 'TEMPORAL kind [name]' (kind a word such as expression or blink)")
         self.block = _Temporal(tokens[0], tokens[1] if len(tokens) > 1 else "", no)
 
-    def temporal_field(self, no: int, key: str, raw_key: str, tokens: list[str]) -> None:
+    def temporal_field(self, no: int, raw_key: str, tokens: list[str]) -> None:
         b = self.block
         if not _KEY.match(raw_key):
             raise self.error(no, f"TEMPORAL {b.kind}: bad key {raw_key!r} (expected a word before ':')")
@@ -214,7 +215,10 @@ class _Parser:
                                  f"each), got {len(parts) - 1} values")
         if not _UINT.match(parts[1]) or int(parts[1]) >= _INT32:
             raise self.error(no, f"vertex index must be a non-negative integer, got {parts[1]!r}")
-        m.rows.append(self.floats(parts[2:], no, "displacement"))
+        try:
+            m.rows.append(list(map(float, parts[2:])))   # finiteness is checked per block
+        except ValueError:
+            self.floats(parts[2:], no, "displacement")
         m.vertices.append(int(parts[1]))
         m.lines.append(no)
 
@@ -237,11 +241,12 @@ class _Parser:
 
     def direction(self, no: int, tokens: list[str]) -> None:
         t = self.transform(no, "direction:")
-        if t.field == "rotation":
-            raise self.error(no, "a rotation takes no 'direction:' (its axis is in the neutral value)")
         if t.direction is not None:
             raise self.error(no, "second 'direction:' line in this block")
-        if len(tokens) != 3:
+        if t.field == "rotation":
+            if len(tokens) != 1:
+                raise self.error(no, f"a rotation's direction is one number (its angle rate), got {len(tokens)}")
+        elif len(tokens) != 3:
             raise self.error(no, f"direction needs 3 numbers (dx dy dz), got {len(tokens)}")
         t.direction = self.floats(tokens, no, "direction")
 
@@ -270,6 +275,9 @@ class _Parser:
             raise self.error(m.lines[dup], f"vertex {v[dup]} listed twice in the IndexedFaceSet {m.node!r} block")
         k = len(m.borders) - 1
         d = np.array(m.rows, dtype=np.float64).reshape(len(v), k, 3)
+        bad = ~np.isfinite(d).all(axis=(1, 2))
+        if bad.any():
+            raise self.error(m.lines[int(np.argmax(bad))], "displacement: numbers must be finite")
         self.table.meshes.append(MeshTable(m.node, m.borders, v, d))
 
     def finish(self, last_line: int) -> ADT:
@@ -308,7 +316,7 @@ def parse_text(text: str, path=None) -> ADT:
             if isinstance(p.block, _Temporal):
                 p.close()
             continue
-        s = _strip(raw)
+        s = _strip(raw) if ("#" in raw or "(" in raw or ")" in raw) else raw.strip()
         if s is None:
             raise p.error(no, "unbalanced parenthesis (remarks are written '(like this)')")
         if s:

@@ -111,16 +111,18 @@ class FDTReader:
             self.lx.next()
             return
         if self.lx.peek().text == "DEF":
-            self.lx.next(), self.lx.expect_id("a DEF name")
+            self.lx.next()
+            self.lx.expect_id("a DEF name")
         self.lx.expect_id("a node")
         self.lx.skip_block()
 
     def fdp(self) -> None:
         def graph():
-            start = self.lx.expect("[", "'[' after faceSceneGraph").pos
-            self.lx.pos, self.lx._peeked = start, None
+            tok = self.lx.peek()
+            if tok.kind != "[":
+                raise self.error(f"expected '[' after faceSceneGraph, found {self.lx.found(tok)}", tok.pos)
             self.lx.skip_block()
-            self.graph = (start + 1, self.lx.pos - 1)
+            self.graph = (tok.pos + 1, self.lx.pos - 1)
 
         def ortho():
             self.lx.expect("id", "TRUE or FALSE")
@@ -247,12 +249,13 @@ class FDTReader:
         if field != "rotation":
             return TransformTable(d["node"], field, getattr(node, field), d[field + "Def"])
         axis, per_unit = d["rotationDef"][:3], d["rotationDef"][3]
-        if per_unit != 1 or not np.any(axis):
-            raise self.error(f"{where}: rotationDef must be a nonzero axis with angle 1 (radians per F * FAPU)",
-                             d["pos"])
+        if not per_unit or not np.any(axis):
+            raise self.error(f"{where}: rotationDef must be a nonzero axis with a nonzero angle rate "
+                             "(radians per F * FAPU)", d["pos"])
         n = node.rotation
         if n[3] != 0 and np.linalg.norm(np.cross(axis, n[:3])) > 1e-12 * np.linalg.norm(axis) * np.linalg.norm(n[:3]):
             raise self.error(f"{where}: Transform {d['node']!r} rotation is not about the rotationDef axis",
                              d["pos"])
         angle = n[3] if float(np.dot(axis, n[:3])) >= 0 else -n[3]
-        return TransformTable(d["node"], field, np.concatenate([axis, [angle]]))
+        return TransformTable(d["node"], field, np.concatenate([axis, [angle]]),
+                              None if per_unit == 1 else np.array([per_unit]))

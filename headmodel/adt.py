@@ -14,7 +14,9 @@ keywords are case-insensitive; blank lines only matter inside TEMPORAL blocks::
     vertex i dx dy dz ...            index into NODE's points, K triples (one per interval)
     Transform: NODE FIELD          FIELD rotation | translation | scale, then:
     neutral value: ...               rotation: ax ay az angle (rad); translation/scale: x y z
-    direction: dx dy dz              translation and scale only
+    direction: dx dy dz              translation and scale; for a rotation optional
+                                     'direction: r' (angle rate, default 1): angle =
+                                     neutral + r * F * FAPU (MPEG-4 rotationDef's angle)
     TEMPORAL kind [name]           a temporal block (meanings: headmodel.temporal), then
     key: value ...                   lines; key [A-Za-z_][A-Za-z0-9_]*, values are tokens;
                                      the block ends at a blank line or the next MIAP /
@@ -85,7 +87,9 @@ class TransformTable:
 
     field     : 'rotation' | 'translation' | 'scale'
     neutral   : (4,) axis + angle (rotation) or (3,) float64 value at amplitude 0
-    direction : (3,) float64 change per F (times FAPU for translation), None for rotation
+    direction : (3,) float64 change per F (times FAPU for translation); for a rotation None
+                (rate 1) or (1,) the angle rate r: angle = neutral + r * F * FAPU.  The rate
+                lets a FAP in distance units (open_jaw, MNS) drive a rotation (the jaw).
     """
 
     node: str
@@ -99,7 +103,13 @@ class TransformTable:
         n = 4 if self.field == "rotation" else 3
         self.neutral = np.asarray(self.neutral, dtype=np.float64).reshape(n)
         if self.direction is not None:
-            self.direction = np.asarray(self.direction, dtype=np.float64).reshape(3)
+            self.direction = np.asarray(self.direction, dtype=np.float64).reshape(
+                1 if self.field == "rotation" else 3)
+
+    @property
+    def rate(self) -> float:
+        """Angle rate of a rotation table (1 unless a 'direction: r' line says otherwise)."""
+        return 1.0 if self.direction is None else float(self.direction[0])
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, TransformTable):

@@ -17,7 +17,8 @@ intensity units 0..63 (FAPU 1):
 - Selector 0 (none) and selectors without a table contribute nothing; the same viseme or
   expression selected twice gets both amplitudes summed.
 
-Transforms: rotation keeps the table's axis, angle = neutral angle + F * FAPU; translation =
+Transforms: rotation keeps the table's axis, angle = neutral angle + r * F * FAPU (r the
+table's angle rate, 1 by default); translation =
 neutral + F * FAPU * direction; scale = neutral + F * direction (no FAPU).  Tables on the same
 Transform field superpose: translations and scales add their offsets to the (shared) neutral
 value; rotations compose as ``N . R(a_1, F_1 FAPU_1) . R(a_2, F_2 FAPU_2) ...`` in table order,
@@ -44,6 +45,7 @@ __all__ = ["FAPValues", "fap_values", "as_fap_values", "CompiledADT", "compile_a
            "evaluate_reference", "interval_lengths", "table_amplitudes"]
 
 INTENSITY_MAX = 63.0
+_BATCH = 16
 
 
 def table_amplitudes(tables: list[ParameterTable], low: np.ndarray, viseme: np.ndarray,
@@ -170,7 +172,8 @@ class CompiledADT:
                 if g.neutral is None:
                     g.neutral = tr.neutral.copy()
                 g.tables.append(ti)
-                g.scale.append(1.0 if tr.field == "scale" else adt.fapu_scale(t.fap))
+                g.scale.append(1.0 if tr.field == "scale" else adt.fapu_scale(t.fap)
+                               * (tr.rate if tr.field == "rotation" else 1.0))
                 g.vectors.append(tr.neutral[:3] if tr.field == "rotation" else tr.direction)
         for g in groups.values():
             g.finish()
@@ -230,8 +233,15 @@ class CompiledADT:
         vis = np.zeros((n, 3)) if viseme is None else np.asarray(viseme, dtype=np.float64).reshape(n, -1)[:, :3]
         exp = np.zeros((n, 4)) if expression is None else np.asarray(expression, dtype=np.float64).reshape(n, -1)[:, :4]
         w = self._weights(table_amplitudes(self.tables, low, vis, exp)) if self.tables else np.zeros((n, 0))
-        return {name: self.neutral_points[name][None] + (b @ w.T).T.reshape(n, -1, 3)
-                for name, b in self.matrices.items()}
+        out = {}
+        for name, b in self.matrices.items():
+            pts = self.neutral_points[name]
+            res = np.empty((n, len(pts), 3))
+            for i in range(0, n, _BATCH):  # chunks keep the (3 V, chunk) product in cache
+                wc = w[i:i + _BATCH]
+                res[i:i + len(wc)] = pts + (b @ wc.T).T.reshape(len(wc), -1, 3)
+            out[name] = res
+        return out
 
     @property
     def nbytes(self) -> int:
@@ -292,8 +302,8 @@ def _reference_field(field: str, items: list) -> np.ndarray:
         return first.neutral + sum(F * tr.direction for tr, F, _ in items)
     if len(items) == 1:
         tr, F, fapu = items[0]
-        return np.concatenate([tr.neutral[:3], [tr.neutral[3] + F * fapu]])
+        return np.concatenate([tr.neutral[:3], [tr.neutral[3] + F * fapu * tr.rate]])
     m = axis_angle_matrix(first.neutral[:3], first.neutral[3])
     for tr, F, fapu in items:
-        m = m @ axis_angle_matrix(tr.neutral[:3], F * fapu)
+        m = m @ axis_angle_matrix(tr.neutral[:3], F * fapu * tr.rate)
     return matrix_axis_angle(m)

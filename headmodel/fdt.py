@@ -4,7 +4,8 @@ FaceDefTransform nodes (mpeg4-fba.md 3.1), declared by PROTOs so VRML 97 tools r
 Layout written by :func:`dumps_fdt`::
 
     #VRML V2.0 utf8
-    PROTO FDP [...] { Group { } }     # and the three FaceDef* PROTOs
+    PROTO FDP [...] { Group { } }     # and the three FaceDef* PROTOs (empty bodies: PyVRML97
+                                      # recurses forever on 'children IS faceSceneGraph')
     DEF HeadForgeADT WorldInfo { title "HeadForge animation definition tables"
       info [ "FAPU ES0 ... MW0 ..."  "TEMPORAL expression joy"  "onset: 0.4 ease_in_out" ... ] }
     FDP {
@@ -21,11 +22,15 @@ Conventions (the ADT text and this file say the same thing; tested both ways):
 
 - ``highLevelSelect`` is the viseme id (fapID 1) or expression id (fapID 2), 1 otherwise.
 - ``fieldId`` 1 rotation, 2 scale, 3 translation (mpeg4-fba.md 3.2, recalled, unverified).
-- The ``...Def`` value is the per-F change: ``rotationDef`` = the table's axis with angle 1
-  (radians per F * FAPU), ``translationDef`` / ``scaleDef`` = the table's direction.  The
-  table's neutral value is the referenced Transform's own field in ``faceSceneGraph`` (the
-  written scene graph holds the ADT's neutral values there), so a player that starts from the
-  scene graph and adds ``Def * F * FAPU`` gets the ADT rule.
+- The ``...Def`` value is the change per unit of F: ``rotationDef`` = the table's axis with
+  its angle rate r as the angle (angle = neutral + r * F * FAPU, r = 1 unless the ADT's
+  rotation block has a ``direction: r`` line), ``translationDef`` = its direction (neutral +
+  F * FAPU * direction), ``scaleDef`` = its direction (neutral + F * direction, no FAPU).
+  The table's neutral value is the referenced Transform's own field in ``faceSceneGraph``
+  (the written scene graph holds the ADT's neutral values there), so a player that starts
+  from the scene graph and adds the Def changes gets the ADT rule.  A neutral rotation is
+  read back about the rotationDef axis (exact: tables sharing a Transform field share the
+  neutral, so they share its axis or have angle 0).
 - The FAPU values and the temporal blocks are ADT text lines stored as the info strings of
   ``DEF HeadForgeADT WorldInfo``.
 - FaceDefMesh ``displacements`` are vertex-major (all intervals of coordIndex[0] first), with
@@ -34,16 +39,13 @@ Conventions (the ADT text and this file say the same thing; tested both ways):
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 
-from headmodel.adt import (ADT, HEADER as ADT_HEADER, MeshTable, ParameterTable, TransformTable,
-                           _nums, dumps as dumps_adt, parse as parse_adt, validate)
+from headmodel.adt import ADT, MeshTable, TransformTable, _nums, dumps as dumps_adt, validate
 from headmodel.errors import InputError
-from headmodel.faps import EXPRESSIONS, VISEMES
-from headmodel.scenegraph import Scene, Transform
+from headmodel.scenegraph import Scene
 
 __all__ = ["dumps_fdt", "write_fdt", "parse_fdt", "read_fdt", "FIELD_IDS", "INFO_NODE"]
 
@@ -107,7 +109,8 @@ def _mesh_text(m: MeshTable) -> list[str]:
 
 
 def _transform_text(tr: TransformTable) -> list[str]:
-    value = " ".join(_nums(tr.neutral[:3])) + " 1" if tr.field == "rotation" else " ".join(_nums(tr.direction))
+    value = (" ".join(_nums(tr.neutral[:3])) + " " + _nums(np.array([tr.rate]))[0] if tr.field == "rotation"
+             else " ".join(_nums(tr.direction)))
     return ["      FaceDefTransform {", f"        faceSceneGraphNode USE {tr.node}",
             f"        fieldId {FIELD_IDS[tr.field]}", f"        {_DEF_FIELD[tr.field]} {value}", "      }"]
 

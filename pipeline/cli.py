@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "pipeline.commands_model",     # show, demo
     "pipeline.commands_play",      # pose, animate, sheet
     "pipeline.commands_eval",      # evaluate
+    "pipeline.commands_synth",     # synth
 )
 
 for _mod in COMMAND_MODULES:

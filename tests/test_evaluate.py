@@ -8,7 +8,7 @@ import pytest
 
 from headmodel.errors import InputError
 from headmodel.feature_points import FeaturePoint
-from headmodel.geometry import apply_matrix, vertex_normals
+from headmodel.geometry import vertex_normals
 from headmodel.scenegraph import IndexedFaceSet, Scene, Shape, Transform, polygons_from_faces
 from pipeline.evaluate import evaluate, write_report
 from pipeline.synth.truth import head_arrays, read_truth, write_truth
@@ -178,16 +178,36 @@ def test_bad_truth_files_are_input_errors(tmp_path):
     with pytest.raises(InputError, match="model_to_scan"):
         evaluate(out, gt)
     (gt / "scan_pose.json").unlink()
-    (out / "metrics.json").write_text("{not json")
     (gt / "feature_points.json").write_text('{"positions": {"9.3": [1, 2]}}')
     with pytest.raises(InputError, match="9.3"):
+        evaluate(out, gt)
+    (gt / "feature_points.json").unlink()
+    (out / "metrics.json").write_text("{not json")
+    with pytest.raises(InputError, match="metrics.json"):
+        evaluate(out, _truth(tmp_path / "again", scan=None))
+    (gt / "neutral.wrl").unlink()
+    with pytest.raises(InputError, match="neutral.wrl"):
         evaluate(out, gt)
 
 
 def test_head_arrays_labels_and_world_coordinates():
     scene = _head()
-    V, F, labels = head_arrays(scene)
+    V, F, labels = head_arrays(scene, None)
     n_face = len(scene.node("Face").triangles())
     assert (labels[:n_face] == "skin").all() and (labels[n_face:] == "hair").all()
     assert np.allclose(V[: len(TRUTH_FACE)], TRUTH_FACE + [0, 5.0, 0])
     assert F.max() == len(V) - 1
+
+
+def test_head_arrays_labels_face_regions():
+    scene = _head()
+    face_tri = scene.node("Face").triangles()
+    ears = np.abs(TRUTH_FACE[:, 0]) > 70.0
+    interior = TRUTH_FACE[:, 2] > 85.0
+    _, _, labels = head_arrays(scene, {"ears": ears, "interior": interior})
+    lab = labels[: len(face_tri)]
+    assert (lab[ears[face_tri].all(axis=1)] == "ear").all() and (lab == "ear").any()
+    assert (lab[interior[face_tri].all(axis=1)] == "mouth").all() and (lab == "mouth").any()
+    assert (lab[~(ears | interior)[face_tri].any(axis=1)] == "skin").all()
+    _, _, plain = head_arrays(scene, None)
+    assert set(plain[: len(face_tri)]) == {"skin"}

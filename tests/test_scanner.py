@@ -151,10 +151,12 @@ def test_unit_scaling_and_random_units():
 @pytest.mark.parametrize("kind", scanner.KINDS)
 def test_deterministic_for_a_seed(kind):
     V, F = HEAD
-    a = scan(V, F, _settings(kind), seed=11)
-    b = scan(V, F, _settings(kind), seed=np.random.default_rng(11))
-    c = scan(V, F, _settings(kind), seed=12)
+    s = _settings(kind, normals="estimate")
+    a = scan(V, F, s, seed=11)
+    b = scan(V, F, s, seed=np.random.default_rng(11))
+    c = scan(V, F, s, seed=12)
     assert np.array_equal(a.points, b.points) and np.array_equal(a.pose, b.pose)
+    assert np.array_equal(a.normals, b.normals)
     assert np.array_equal(a.is_outlier, b.is_outlier) and a.unit == b.unit
     assert len(a.points) != len(c.points) or not np.allclose(a.points, c.points)
 

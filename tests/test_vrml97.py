@@ -101,8 +101,10 @@ def test_extra_text_is_appended_and_its_protos_stay_out_of_the_scene():
              " { Group {} }\nFaceDefMesh { faceSceneGraphNode USE Face intervalBorders [ -1000 0 1000 ] }\n")
     text = vrml97.dumps(tiny_scene(), extra)
     assert text.endswith(extra)
-    with pytest.warns(vrml97.VRMLWarning, match=r"^<string>:\d+:1: instance of PROTO FaceDefMesh skipped"):
+    with pytest.warns(vrml97.VRMLWarning) as rec:
         back = vrml97.parse(text)
+    assert [re.sub(r":\d+:", ":N:", str(w.message)) for w in rec] == [
+        "<string>:N:1: PROTO FaceDefMesh declaration skipped", "<string>:N:1: instance of PROTO FaceDefMesh skipped"]
     assert list(back.names()) == list(tiny_scene().names())
 
 
@@ -249,6 +251,13 @@ def test_deep_nesting_is_an_input_error_not_a_recursion_error():
     assert "nested deeper than" in str(err(deep))
     ok = H + "Group { children [ " * 50 + "] }" * 50
     assert parse(ok).roots
+
+
+def test_use_inside_use_cannot_blow_up_the_scene():
+    text = H + "DEF G0 Group { children [ Shape { geometry IndexedFaceSet {} } ] }\n" + "".join(
+        f"DEF G{k + 1} Group {{ children [ USE G{k} USE G{k} ] }}\n" for k in range(30))
+    e = err(text)
+    assert "expands to more than" in str(e) and e.line == 20  # roots G0..G18: sum of 3 * 2**k - 1 > 1e6
 
 
 def test_missing_file_and_bad_bytes(tmp_path):

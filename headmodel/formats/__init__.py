@@ -5,9 +5,9 @@ format     suffixes                     read                        write
 =========  ===========================  ==========================  =====================
 vrml97     .wrl .vrml .wrz .wrl.gz      Scene (names, polygons)     Scene, exact floats
 obj        .obj                         Scene (a Shape per group)   Scene, exact floats
-ply        .ply                         MeshData via open3d         own, binary or ASCII
-stl        .stl                         MeshData via open3d         own, binary float32
-off        .off                         MeshData via open3d         own, OFF / COFF text
+ply        .ply                         MeshData, own numpy reader  own, binary or ASCII
+stl        .stl                         MeshData via pymeshlab      own, binary float32
+off        .off                         MeshData, own reader        own, OFF / COFF text
 =========  ===========================  ==========================  =====================
 
 :func:`read_mesh` gives a :class:`MeshData` for every format (scene formats flattened to

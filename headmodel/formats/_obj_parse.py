@@ -16,9 +16,9 @@ import numpy as np
 
 from headmodel.errors import InputError
 
-__all__ = ["ObjArrays", "parse_obj"]
+__all__ = ["ObjArrays", "parse_obj", "numbers_per_line"]
 
-_I = r"[+-]?\d+"
+_I = r"[+-]?[0-9]+"
 _STYLES = {  # style -> (whole-text check, components per corner, slash replacement)
     "v": (re.compile(rf"(?:[ \t]+{_I})*+[ \t]*"), 1, None),
     "v/t": (re.compile(rf"(?:[ \t]+{_I}/{_I})*+[ \t]*"), 2, "/"),
@@ -80,7 +80,7 @@ def _classify(text: str) -> _Lines:
     return L
 
 
-def _numbers(payloads: list[str], line_no: list[int], what: str, path) -> tuple[np.ndarray, np.ndarray]:
+def numbers_per_line(payloads: list[str], line_no: list[int], what: str, path) -> tuple[np.ndarray, np.ndarray]:
     """All numbers of the lines -> (values (sum,), count per line (n,))."""
     counts = np.array([len(s.split()) for s in payloads], dtype=np.int64)
     joined = " ".join(payloads)
@@ -108,7 +108,7 @@ def _numbers(payloads: list[str], line_no: list[int], what: str, path) -> tuple[
 def _vertices(L: _Lines, path):
     if not L.v:
         return np.zeros((0, 3)), None
-    vals, counts = _numbers(L.v, L.v_no, "v", path)
+    vals, counts = numbers_per_line(L.v, L.v_no, "v", path)
     bad = ~np.isin(counts, (3, 4, 6, 7))
     if bad.any():
         k = int(np.argmax(bad))
@@ -130,7 +130,7 @@ def _vertices(L: _Lines, path):
 def _tex_points(L: _Lines, path):
     if not L.vt:
         return None
-    vals, counts = _numbers(L.vt, L.vt_no, "vt", path)
+    vals, counts = numbers_per_line(L.vt, L.vt_no, "vt", path)
     bad = (counts < 1) | (counts > 3)
     if bad.any():
         k = int(np.argmax(bad))

@@ -31,7 +31,7 @@ class Token(NamedTuple):
 
 # VRML 97 whitespace is exactly space, tab, CR, LF and comma (not Unicode spaces).
 _SKIP = re.compile(r"(?:[ \t\r\n,]+|#[^\n\r]*)*")
-_NUMBER = r"[+-]?(?:0[xX][0-9a-fA-F]+|(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)"
+_NUMBER = r"[+-]?(?:0[xX][0-9a-fA-F]+|(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)"
 _ID = r"[^\x00-\x20\"#',.\[\]\\{}\x7f0-9+\-][^\x00-\x20\"#',.\[\]\\{}\x7f]*"
 _TOKEN = re.compile(rf'(?P<num>{_NUMBER})|(?P<id>{_ID})|(?P<str>"(?:[^"\\]|\\.)*")|(?P<p>[{{}}\[\].])')
 # For skipping bodies: only strings, comments and brackets matter.

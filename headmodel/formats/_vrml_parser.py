@@ -21,6 +21,7 @@ from headmodel.scenegraph import Appearance, Group, Scene, Shape, Transform
 __all__ = ["parse_scene", "MAX_DEPTH"]
 
 MAX_DEPTH = 100  # node nesting; a head has about 6, the guard keeps RecursionError out
+MAX_NODES = 1_000_000  # nodes after expanding USE: nested USEs could otherwise make 2**depth
 
 _BBOX = {"bboxCenter": "SFVec3f", "bboxSize": "SFVec3f"}
 _GROUPING = {
@@ -76,16 +77,21 @@ class _Parser:
         self.protos: set[str] = set()
         self.depth = 0
         self.scene = Scene()
+        self.weight: dict[int, int] = {}  # id(grouping node) -> nodes below it, USEs expanded
 
     # -- statements ------------------------------------------------------------------
     def run(self) -> Scene:
-        lx = self.lx
+        lx, total = self.lx, 0
         while lx.peek().kind != "eof":
             tok = lx.peek()
             if tok.kind == "id" and self._declaration(tok):
                 continue
             node = self.node_statement("a node, PROTO or ROUTE at top level")
             self._adopt(self.scene.roots, node, tok, "top level")
+            total += self.weight.get(id(node), 1)
+            if total > MAX_NODES:
+                raise lx.error(f"the scene expands to more than {MAX_NODES} nodes (USE inside USE'd groups)",
+                               tok.pos)
         return self.scene
 
     def _declaration(self, tok: Token) -> bool:
@@ -267,9 +273,13 @@ class _Parser:
             children: list = []
             for tok, child in get.get(key, []):
                 self._adopt(children, child, tok, f"children of {ntype}")
+            self._count(children, pos)
             if ntype != "Transform":
-                return Group(None, children)
-            return Transform(None, children, **{k: get[f] for k, f in _TRANSFORM_FIELDS if f in get})
+                node = Group(None, children)
+            else:
+                node = Transform(None, children, **{k: get[f] for k, f in _TRANSFORM_FIELDS if f in get})
+            self.weight[id(node)] = 1 + sum(self.weight.get(id(c), 1) for c in children)
+            return node
         if ntype == "Shape":
             return self._shape(get, fields, pos)
         if ntype == "Appearance":
@@ -277,6 +287,11 @@ class _Parser:
         if ntype == "IndexedFaceSet":
             return build_ifs(get, fields, self._leaf, self.lx, pos)
         return Leaf(ntype, get, pos)
+
+    def _count(self, children: list, pos: int) -> None:
+        if 1 + sum(self.weight.get(id(c), 1) for c in children) > MAX_NODES:
+            raise self.lx.error(f"the scene expands to more than {MAX_NODES} nodes (USE inside USE'd groups)",
+                                pos)
 
     def _leaf(self, fields: dict, key: str, want: tuple[str, ...], owner: str):
         """The Leaf in field ``key`` (None if absent or NULL); error if it has the wrong type."""

@@ -1,101 +1,107 @@
 """PLY (Stanford polygon file): scans and meshes, ASCII or binary.
 
-Reading goes through open3d (polygons are fan-triangulated, a file without faces is a
-point cloud) after this module has checked the header itself, so a garbled or truncated
-file is an InputError instead of open3d's silent empty result.  Writing is our own:
-one numpy structured array per element, so binary output is exact and fast.
+Reading and writing are our own, one numpy structured array per element, so both are
+exact and fast, and a garbled or truncated file is an InputError naming the reason (open3d
+and pymeshlab crash the process on some corrupt PLY files: see ``_ply_read``).  Polygons
+are fan-triangulated on reading; a file without faces is a point cloud.
 """
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
 from headmodel.atomic import atomic_write_bytes
 from headmodel.errors import InputError
-from headmodel.formats._open3d import o3d_mesh, o3d_point_cloud, read_bytes
+from headmodel.formats._files import read_bytes
+from headmodel.formats._ply_read import PlyHeader, read_elements, read_header
 from headmodel.formats._text import float_format, rows, rows_with_ints
 from headmodel.formats.meshdata import MeshData, as_mesh, resolve_texture
+from headmodel.scenegraph import triangulate
 
 __all__ = ["read", "read_mesh", "write", "read_header", "PlyHeader"]
 
-_TYPES = {"char", "uchar", "short", "ushort", "int", "uint", "float", "double", "int8", "uint8", "int16",
-          "uint16", "int32", "uint32", "float32", "float64"}
-_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2, "uint16": 2,
-          "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8}
-_FORMATS = ("ascii", "binary_little_endian", "binary_big_endian")
-_END = re.compile(rb"end_header[ \t]*\r?\n")
+_COLORS = (("red", "green", "blue"), ("diffuse_red", "diffuse_green", "diffuse_blue"), ("r", "g", "b"))
+_UVS = (("texture_u", "texture_v"), ("s", "t"), ("u", "v"))
 
 
-class PlyHeader(NamedTuple):
-    format: str
-    elements: list  # (name, count, [property names]) in file order
-    vertex_bytes: int | None  # size of one vertex record in a binary file (None: has lists)
-    size: int  # bytes of the header
-    comments: list
+def _column(cols: dict, names, what: str, path):
+    missing = [n for n in names if n not in cols]
+    if missing:
+        raise InputError(f"PLY {what} has no property {missing[0]!r}", path=path)
+    lists = [n for n in names if isinstance(cols[n], tuple)]
+    if lists:
+        raise InputError(f"PLY {what} property {lists[0]!r} must be a number, not a list", path=path)
+    return np.stack([np.asarray(cols[n], dtype=np.float64) for n in names], axis=1)
 
 
-def read_header(data: bytes, path=None) -> PlyHeader:
-    """Parse and check a PLY header (the first bytes of the file)."""
-    if not (data.startswith(b"ply\n") or data.startswith(b"ply\r\n")):
-        found = data[:20].decode("latin-1").split("\n")[0]
-        raise InputError(f"not a PLY file: expected 'ply' on the first line, found {found!r}", path=path, line=1)
-    m = _END.search(data, 0, 1 << 20)
-    if m is None:
-        raise InputError("PLY header has no 'end_header' line", path=path)
-    fmt, elements, comments = None, [], []
-    lines = data[: m.start()].decode("latin-1").splitlines()
-    for no, line in enumerate(lines[1:], 2):
-        words = line.split()
-        if not words or words[0] in ("obj_info",):
-            continue
-        if words[0] == "comment":
-            comments.append(line.strip()[len("comment"):].strip())
-        elif words[0] == "format" and len(words) == 3 and words[1] in _FORMATS:
-            fmt = words[1]
-        elif words[0] == "element" and len(words) == 3 and words[2].isdigit():
-            elements.append((words[1], int(words[2]), [], []))
-        elif (words[0] == "property" and elements and
-              ((len(words) == 3 and words[1] in _TYPES) or
-               (len(words) == 5 and words[1] == "list" and words[2] in _TYPES and words[3] in _TYPES))):
-            elements[-1][2].append(words[-1])
-            elements[-1][3].append(words[1:-1])
-        else:
-            raise InputError(f"unexpected PLY header line {line.strip()!r}", path=path, line=no)
-    if fmt is None:
-        raise InputError("PLY header has no valid 'format' line (ascii, binary_little_endian or "
-                         "binary_big_endian)", path=path)
-    vertex_bytes = None
-    for name, _, _, types in elements:
-        if name == "vertex" and all(len(t) == 1 for t in types):
-            vertex_bytes = sum(_SIZES[t[0]] for t in types)
-    return PlyHeader(fmt, [(n, c, p) for n, c, p, _ in elements], vertex_bytes, m.end(), comments)
+def _first(cols: dict, choices):
+    return next((names for names in choices if all(n in cols for n in names)), None)
 
 
-def _count(h: PlyHeader, name: str) -> int:
-    return sum(c for n, c, _ in h.elements if n == name)
+def _vertex_colors(cols: dict, header: PlyHeader):
+    names = _first(cols, _COLORS)
+    if names is None or any(isinstance(cols[n], tuple) for n in names):
+        return None
+    rgb = np.stack([np.asarray(cols[n], dtype=np.float64) for n in names], axis=1)
+    vprops = {p.name: p.type for el in header.elements if el.name == "vertex" for p in el.props}
+    if vprops[names[0]][0] in "iu":  # uchar 0..255 by convention (also ushort 0..65535)
+        rgb /= 65535.0 if vprops[names[0]] in ("u2", "i2") else 255.0
+    return np.clip(rgb, 0.0, 1.0) if np.isfinite(rgb).all() else None
+
+
+def _faces(cols: dict, n_points: int, path):
+    """Polygon lists -> (F, 3) fan triangles, and per-corner uv (MeshLab's ``texcoord``) if present."""
+    key = "vertex_indices" if "vertex_indices" in cols else "vertex_index" if "vertex_index" in cols else None
+    if key is None or not isinstance(cols[key], tuple):
+        raise InputError("PLY face element has no 'vertex_indices' list", path=path)
+    sizes, index = cols[key]
+    if len(sizes) and sizes.min() < 3:
+        raise InputError(f"PLY face {int(np.argmin(sizes))} has {int(sizes.min())} corners; a face needs 3",
+                         path=path)
+    index = np.asarray(index, dtype=np.int64)
+    if index.size and (index.min() < 0 or index.max() >= n_points):
+        bad = int(index.max()) if index.max() >= n_points else int(index.min())
+        raise InputError(f"a PLY face refers to vertex {bad}, but the file has {n_points}", path=path)
+    faces = triangulate(sizes, index)
+    tex = cols.get("texcoord")
+    if isinstance(tex, tuple) and np.array_equal(tex[0], 2 * sizes):
+        uv = np.asarray(tex[1], dtype=np.float64).reshape(-1, 2)
+        return faces, uv, triangulate(sizes, np.arange(len(uv)))
+    return faces, None, None
 
 
 def read(path) -> MeshData:
-    """The mesh or point cloud in a PLY file.
+    """The mesh or point cloud in a PLY file (ASCII or binary, either byte order).
 
-    returns MeshData: points (N, 3); faces (F, 3) (polygons fan-triangulated) or None for a
-    file with no faces; colors (N, 3) in [0, 1] and normals (N, 3) when the file has them;
+    returns MeshData: points (N, 3); faces (F, 3) (polygons fan-triangulated) or None when
+    the file has no faces; colors (N, 3) in [0, 1], normals (N, 3) and texture coordinates
+    (per vertex ``texture_u``/``s``/``u``, or MeshLab's per-corner ``texcoord``) when present;
     ``texture`` from a ``comment TextureFile <name>`` line (MeshLab's convention).
     """
     path = Path(path)
     data = read_bytes(path, "PLY")
     h = read_header(data, path)
-    nv, nf = _count(h, "vertex"), _count(h, "face")
-    if nv == 0:
+    elements = read_elements(data, h, path)
+    counts = {el.name: el.count for el in h.elements}
+    vert = elements.get("vertex")
+    if not vert or counts["vertex"] == 0:
         raise InputError("PLY file has no vertices", path=path)
-    if h.format != "ascii" and h.vertex_bytes is not None and len(data) < h.size + nv * h.vertex_bytes:
-        raise InputError(f"PLY file is truncated: {nv} vertices of {h.vertex_bytes} bytes need "
-                         f"{h.size + nv * h.vertex_bytes} bytes, the file has {len(data)}", path=path)
-    mesh = o3d_mesh(path, "PLY", nv) if nf else o3d_point_cloud(path, "PLY", nv)
+    points = _column(vert, ("x", "y", "z"), "vertex", path)
+    if not np.isfinite(points).all():
+        raise InputError("PLY vertex coordinates hold infinite values", path=path)
+    normals = _column(vert, ("nx", "ny", "nz"), "vertex", path) if _first(vert, [("nx", "ny", "nz")]) else None
+    if normals is not None and not np.isfinite(normals).all():
+        normals = None
+    faces = tex_points = tex_faces = None
+    face = elements.get("face")
+    if face is not None and counts["face"] > 0:
+        faces, tex_points, tex_faces = _faces(face, len(points), path)
+        uv_names = _first(vert, _UVS)
+        if tex_points is None and uv_names:
+            tex_points, tex_faces = _column(vert, uv_names, "vertex", path), faces
+    mesh = MeshData(points, faces, _vertex_colors(vert, h), normals, tex_points, tex_faces)
     for c in h.comments:
         if c.startswith("TextureFile "):
             mesh.texture = c[len("TextureFile "):].strip()

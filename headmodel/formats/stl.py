@@ -1,7 +1,7 @@
 """STL (stereolithography): triangle soups from scanners and CAD, ASCII or binary.
 
-Reading goes through open3d, after checking that the file is one of the two STL layouts;
-corners at the same position are merged into shared vertices (a scan needs a connected
+Reading goes through pymeshlab, after checking that the file is one of the two STL layouts;
+MeshLab merges corners at the same position into shared vertices (a scan needs a connected
 mesh, STL stores every corner separately).  Facet normals are not per-vertex, so they are
 dropped.  Writing is our own binary STL: float32 coordinates, as the format demands.
 """
@@ -14,7 +14,8 @@ import numpy as np
 
 from headmodel.atomic import atomic_write_bytes
 from headmodel.errors import InputError
-from headmodel.formats._open3d import o3d_mesh, read_bytes
+from headmodel.formats._files import read_bytes
+from headmodel.formats._meshlab import load
 from headmodel.formats.meshdata import MeshData, as_mesh
 from headmodel.geometry import face_normals
 
@@ -39,7 +40,7 @@ def read(path) -> MeshData:
     """points (N, 3) float64 (merged corners), faces (F, 3) int64; no colours or normals."""
     path = Path(path)
     _check(read_bytes(path, "STL"), path)
-    return o3d_mesh(path, "STL", None, merge=True, normals=False)
+    return load(path, "STL")
 
 
 read_mesh = read

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["world_meshes", "apply_world_points", "nearest_displacement", "rigid_fit"]
+__all__ = ["world_meshes", "apply_world_points", "nearest_displacement", "rigid_fit", "center_world"]
 
 
 def world_meshes(scene) -> dict[str, np.ndarray]:
@@ -42,6 +42,13 @@ def apply_world_points(scene, new_world: dict[str, np.ndarray], pivots: dict[str
             raise ValueError(f"{name}: {P.shape} points for a mesh of {ifs.points.shape}")
         ifs.points = _inv_apply(out.world_matrix(name), P)
     return out
+
+
+def center_world(scene, name: str) -> np.ndarray:
+    """(3,) world position of the ``center`` field of Transform ``name``."""
+    node = scene.node(name)
+    parent = scene.world_matrix(name) @ np.linalg.inv(node.matrix())
+    return parent[:3, :3] @ node.center + parent[:3, 3]
 
 
 def _inv_apply(M: np.ndarray, P: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.synth.deform import apply_world_points, nearest_displacement, world_meshes
+from pipeline.synth.deform import apply_world_points, center_world, nearest_displacement, world_meshes
 from pipeline.synth.makehuman import IDENTITY_REGIONS, N_BASE, identity_sliders, joint_cubes, read_target
 
 __all__ = ["IdentitySettings", "make_identity", "identity_field", "IDENTITY_REGIONS", "JOINTS"]
@@ -60,8 +60,8 @@ def _draw_weights(rng: np.random.Generator, root: str, s: IdentitySettings) -> d
         dev = rng.normal(0.0, s.asymmetry, 2)
         if u >= s.slider_chance:
             continue
-        for k, sl in enumerate(by_feature[key]):
-            wk = w + (dev[k] if len(by_feature[key]) > 1 else 0.0)
+        for sl in by_feature[key]:
+            wk = w + {"l-": dev[0], "r-": dev[1]}.get(sl.name[:2], 0.0)
             weights[sl.name] = float(np.clip(wk if sl.neg else abs(wk) * 0.7, -1.0, 1.0))
     return weights
 
@@ -145,7 +145,7 @@ def make_identity(rng: np.random.Generator, generic, settings: IdentitySettings 
             c_new = move(c[None], d.mean(axis=0)[None])[0]
             new[name] = P - c + c_new          # rigid: the eyeball keeps its shape
             for t in generic.eye_pivots.get(name, ()):
-                pivots[t] = c_new
+                pivots[t] = center_world(generic.scene, t) + (c_new - c)
         else:
             new[name] = move(P, d)
     truth = apply_world_points(generic.scene, new, pivots)

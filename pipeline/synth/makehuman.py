@@ -9,7 +9,6 @@ decimetres (index 0-based into base.obj's ``v`` lines); joints are the centres o
 from __future__ import annotations
 
 import os
-import re
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -19,7 +18,7 @@ import numpy as np
 from headmodel.errors import InputError
 
 __all__ = ["assets_root", "read_target", "Slider", "identity_sliders", "expression_unit",
-           "joint_cubes", "base_vertices", "IDENTITY_REGIONS", "N_BASE"]
+           "joint_cubes", "base_groups", "base_vertices", "IDENTITY_REGIONS", "N_BASE"]
 
 IDENTITY_REGIONS = ("head", "forehead", "eyebrows", "eyes", "nose", "cheek", "mouth", "chin", "ears", "neck")
 N_BASE = 19158
@@ -101,18 +100,22 @@ def expression_unit(root: str | Path, name: str) -> tuple[np.ndarray, np.ndarray
 
 
 @lru_cache(maxsize=2)
-def joint_cubes(root: str) -> dict[str, np.ndarray]:
-    """Joint name ('jaw', 'l-eye', ...) -> (8,) int64 base.obj indices of its cube's vertices."""
+def base_groups(root: str) -> dict[str, np.ndarray]:
+    """base.obj group name ('helper-lower-teeth', 'joint-jaw', ...) -> sorted vertex indices."""
     out: dict[str, set] = {}
     current = None
     with open(Path(root) / "3dobjs" / "base.obj", encoding="utf-8") as fh:
         for line in fh:
             if line.startswith("g "):
-                m = re.match(r"g\s+joint-(\S+)", line)
-                current = m.group(1) if m else None
+                current = line.split()[1] if len(line.split()) > 1 else None
             elif current is not None and line.startswith("f "):
                 out.setdefault(current, set()).update(int(t.split("/")[0]) - 1 for t in line.split()[1:])
     return {k: np.array(sorted(v), dtype=np.int64) for k, v in out.items()}
+
+
+def joint_cubes(root: str) -> dict[str, np.ndarray]:
+    """Joint name ('jaw', 'mouth', 'l-eye', ...) -> (8,) int64 base.obj indices of its cube."""
+    return {k[6:]: v for k, v in base_groups(root).items() if k.startswith("joint-")}
 
 
 @lru_cache(maxsize=2)

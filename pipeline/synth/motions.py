@@ -24,6 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# a unit that moves some vertex this many times farther than its feature point is the wrong unit
+MAX_SPREAD = 4.0
+
 __all__ = ["FPRef", "UnitMotion", "RotationMotion", "CompositeMotion", "rotate_weighted"]
 
 
@@ -81,6 +84,10 @@ class UnitMotion:
             if abs(d[self.axis]) < 1e-9:
                 raise ValueError(f"motion pattern does not move its feature point along axis {self.axis}")
             self._scale[key] = want / d[self.axis]
+            peak = max(np.abs(v).max() for v in pat.values()) * abs(self._scale[key])
+            if peak > MAX_SPREAD * abs(want):
+                raise ValueError(f"the pattern moves other vertices {peak / abs(want):.1f} times as far as "
+                                 f"its feature point (at most {MAX_SPREAD}): it does not drive this point")
 
     def displacement(self, a: float, world0: dict) -> dict:
         key, amp = ("pos", self.a_max) if a >= 0 else ("neg", self.a_min)

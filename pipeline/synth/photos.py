@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.manifest import Board
-from pipeline.synth.board import board_pose, board_quad, board_texture
+from pipeline.synth.board import MARGIN_SQUARES, board_pose, board_quad, board_texture
 from pipeline.synth.shading import Light, PhotoPart, finish, rasterize_parts, shade_frame
 
 __all__ = ["PhotoSettings", "PhotoSet", "make_photos", "paint_mask", "photo_rig", "VIEWS",
@@ -71,6 +71,7 @@ def photo_rig(rng: np.random.Generator, head_points: np.ndarray, settings: Photo
     chin_y      : height of the chin (feature point 2.1) when known; the board stays below it
     """
     from headmodel.camera import Camera
+    from headmodel.geometry import axis_angle_matrix
 
     lo, hi = head_points.min(axis=0), head_points.max(axis=0)
     c, ext = (lo + hi) / 2, hi - lo
@@ -96,9 +97,7 @@ def photo_rig(rng: np.random.Generator, head_points: np.ndarray, settings: Photo
         for _ in range(20):
             R0 = Camera.look_at(c + d, c, size=(w, h), fov_y_deg=fov).R
             ang = np.radians(settings.jitter_deg) * rng.uniform(-1, 1, 3)
-            from headmodel.geometry import axis_angle_matrix
-
-            Rj = axis_angle_matrix(ang, np.linalg.norm(ang)) if np.linalg.norm(ang) > 0 else np.eye(3)
+            Rj = axis_angle_matrix(ang, float(np.linalg.norm(ang)))
             R = Rj @ R0
             pp = np.array([(w - 1) / 2, (h - 1) / 2]) + rng.uniform(-15, 15, 2)
             K = np.array([[f, 0, pp[0]], [0, f, pp[1]], [0, 0, 1.0]])
@@ -124,7 +123,7 @@ def _fit_distance(p: np.ndarray, R: np.ndarray, K: np.ndarray, w: int, h: int, m
 
 
 def paint_mask(ifs, grid: np.ndarray, size: int, thickness: int) -> np.ndarray:
-    """(size, size) float32 paint coverage in [0, 1] over the Face's texture space.
+    """(size, size) uint8 paint coverage (255 = full) over the Face's texture space.
 
     ifs  : the Face IndexedFaceSet (tex_points (T, 2) and tex_index, or per-point uv)
     grid : (G, 2) int64 sorted vertex pairs to paint (both sides of a texture seam get paint)
@@ -145,7 +144,7 @@ def paint_mask(ifs, grid: np.ndarray, size: int, thickness: int) -> np.ndarray:
     pix = np.round(np.stack([seg[..., 0] * size - 0.5, (1 - seg[..., 1]) * size - 0.5], -1) * (1 << shift))
     mask = np.zeros((size, size), np.uint8)
     cv2.polylines(mask, list(pix.astype(np.int32)), False, 255, thickness, cv2.LINE_AA, shift)
-    return mask.astype(np.float32) / 255.0
+    return mask
 
 
 def _mask_size(ifs, grid: np.ndarray, mm_per_px: float, line_px: float, thickness: int) -> int:
@@ -198,12 +197,13 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
         elif label == "hair" and parts[k].texture is None:
             parts[k].color = tuple(hair)
     Vb, Fb, uvb = board_quad(s.board, pose)
-    parts.append(PhotoPart(Vb, Fb, uvb[Fb], board_texture(s.board), (1, 1, 1)))
+    m = MARGIN_SQUARES * s.board.square_mm
+    extent = (-m, s.board.squares_x * s.board.square_mm + m, -m, s.board.squares_y * s.board.square_mm + m)
+    parts.append(PhotoPart(Vb, Fb, uvb[Fb], board_texture(s.board), (1, 1, 1), plane=(pose, extent)))
     wall = np.array([rng.uniform(0.35, 0.8)] * 3) * rng.uniform(0.9, 1.1, 3)
     images, paint, depth = {}, {}, {}
     for view, cam in cams.items():
-        bg = np.broadcast_to((wall ** 2.2) * np.linspace(1.1, 0.8, cam.height)[:, None, None],
-                             (cam.height, cam.width, 3))
+        bg = ((wall ** 2.2) * np.linspace(1.1, 0.8, cam.height)[:, None, None]).astype(np.float32)
         frame = rasterize_parts(parts, cam)
         img, cover = shade_frame(frame, parts, cam, light, bg, np.asarray(s.paint_color))
         images[view] = finish(img, rng, rng.uniform(*s.blur_sigma), rng.uniform(*s.noise_sigma))

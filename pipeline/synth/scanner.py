@@ -48,7 +48,7 @@ class ScannerSettings:
     """cylindrical: distance of the line sensor from the rotation axis."""
     angular_step_deg: float = 0.5
     """cylindrical: rotation between two columns (720 columns a turn)."""
-    vertical_step_mm: float = 0.8
+    vertical_step_mm: float = 0.7
     """cylindrical: height between two rows; rows cover the posed head's whole height."""
     triangulation_deg: float = 15.0
     """cylindrical: angle at the axis between the laser and each of its two cameras."""
@@ -56,8 +56,8 @@ class ScannerSettings:
     """structured_light: camera distance from the head centre, on +z."""
     image_size: tuple[int, int] = (1024, 1024)
     """structured_light: camera pixels (width, height)."""
-    fov_deg: float = 30.0
-    """structured_light: vertical (and, square pixels, horizontal per pixel) field of view."""
+    fov_deg: float = 33.0
+    """structured_light: the camera's vertical field of view in degrees (square pixels)."""
     baseline_mm: float = 150.0
     """structured_light: projector offset from the camera along +x."""
     noise_mm: float = 0.2

@@ -35,7 +35,8 @@ class PhotoPart:
 
     V (N, 3) float64, F (T, 3) int64, corner_uv (T, 3, 2) float64 or None,
     texture (h, w, 3) uint8 or None, color (3,) float used without a texture,
-    paint (h, w) float32 in [0, 1] or None: grid paint coverage in the texture's pixels
+    paint (h, w) uint8 (255 = full) or None: grid paint coverage in the texture's pixels
+    plane: (pose (4, 4), (x0, x1, y0, y1)) for a flat rectangle traced exactly (V, F unused)
     """
 
     V: np.ndarray
@@ -44,6 +45,7 @@ class PhotoPart:
     texture: np.ndarray | None = None
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
     paint: np.ndarray | None = None
+    plane: tuple | None = None
 
 
 @dataclass
@@ -67,10 +69,28 @@ class Frame:
 
 
 def rasterize_parts(parts: list[PhotoPart], camera) -> Frame:
-    """Visible surface per pixel of ``camera`` (headmodel.camera.Camera) over all parts."""
+    """Visible surface per pixel of ``camera`` (headmodel.camera.Camera) over all parts.
+
+    Parts with a ``plane`` are traced exactly per pixel (ray-plane), the others go through
+    the z-buffer rasterizer; the nearer surface wins each pixel.
+    """
+    meshes = [k for k, p in enumerate(parts) if p.plane is None]
+    fr = _rasterize_meshes([parts[k] for k in meshes], camera)
+    fr.part = np.asarray(meshes, dtype=np.int64)[fr.part] if len(meshes) else fr.part
+    for k, p in enumerate(parts):
+        if p.plane is not None:
+            fr = _merge(fr, _trace_plane(p.plane, k, camera))
+    return fr
+
+
+def _rasterize_meshes(parts: list[PhotoPart], camera) -> Frame:
     from headmodel._raster import rasterize
     from headmodel.geometry import vertex_normals
 
+    W, H = camera.width, camera.height
+    if not parts:
+        e = np.zeros(0, np.int64)
+        return Frame(W, H, e, e, e, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2)), np.full((H, W), np.inf))
     offsets = np.cumsum([0] + [len(p.V) for p in parts])
     toff = np.cumsum([0] + [len(p.F) for p in parts])
     V = np.concatenate([p.V for p in parts])
@@ -80,7 +100,7 @@ def rasterize_parts(parts: list[PhotoPart], camera) -> Frame:
                           for p in parts])
     xy, depth = camera.project(V)
     inv_z = np.divide(1.0, depth, out=np.zeros_like(depth), where=depth > camera.near)
-    tri, bary = rasterize(xy, inv_z, F, camera.width, camera.height)
+    tri, bary = rasterize(xy, inv_z, F, W, H)
     hit = np.flatnonzero(tri >= 0)
     t = tri[hit]
     corners = F[t]
@@ -90,10 +110,54 @@ def rasterize_parts(parts: list[PhotoPart], camera) -> Frame:
     N = np.einsum("mk,mkj->mj", bp, normals[corners])
     uv = np.einsum("mk,mkj->mj", bp, cuv[t])
     part = np.searchsorted(toff, t, side="right") - 1
-    dmap = np.full(camera.width * camera.height, np.inf)
+    dmap = np.full(W * H, np.inf)
     dmap[hit] = (P @ camera.R.T + camera.t)[:, 2]
-    return Frame(camera.width, camera.height, hit, part, t - toff[part], P, N, uv,
-                 dmap.reshape(camera.height, camera.width))
+    return Frame(W, H, hit, part, t - toff[part], P, N, uv, dmap.reshape(H, W))
+
+
+def _trace_plane(plane, k: int, camera) -> Frame:
+    """Pixels of a textured rectangle: plane = (pose (4, 4) frame -> world, (x0, x1, y0, y1) mm).
+
+    uv: x0 -> u 0, x1 -> u 1; y0 -> v 1, y1 -> v 0 (the frame's y runs down the picture).
+    """
+    pose, (x0, x1, y0, y1) = plane
+    W, H = camera.width, camera.height
+    corners = np.array([[x, y, 0.0, 1.0] for x in (x0, x1) for y in (y0, y1)]) @ pose.T
+    uv, d = camera.project(corners[:, :3])
+    e = np.zeros(0, np.int64)
+    empty = Frame(W, H, e, e, e, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2)), np.full((H, W), np.inf))
+    if (d <= camera.near).any():
+        return empty
+    c0, r0 = np.maximum(np.floor(uv.min(axis=0)).astype(int), 0)
+    c1, r1 = np.minimum(np.ceil(uv.max(axis=0)).astype(int), [W - 1, H - 1])
+    if c1 < c0 or r1 < r0:
+        return empty
+    rr, cc = np.mgrid[r0:r1 + 1, c0:c1 + 1]
+    pix = np.stack([cc.ravel(), rr.ravel(), np.ones(cc.size)], axis=1).astype(np.float64)
+    rays = pix @ np.linalg.inv(camera.K).T @ camera.R           # world directions (unnormalised)
+    n, o, eye = pose[:3, 2], pose[:3, 3], camera.center
+    t = ((o - eye) @ n) / (rays @ n)
+    X = eye + t[:, None] * rays
+    local = (X - o) @ pose[:3, :3]
+    inside = (t > 0) & (local[:, 0] >= x0) & (local[:, 0] <= x1) & (local[:, 1] >= y0) & (local[:, 1] <= y1)
+    X, local = X[inside], local[inside]
+    pixel = (rr.ravel() * W + cc.ravel())[inside]
+    uvp = np.stack([(local[:, 0] - x0) / (x1 - x0), 1.0 - (local[:, 1] - y0) / (y1 - y0)], axis=1)
+    depth = np.full(W * H, np.inf)
+    depth[pixel] = (X @ camera.R.T + camera.t)[:, 2]
+    m = len(pixel)
+    return Frame(W, H, pixel, np.full(m, k, np.int64), np.zeros(m, np.int64), X, np.tile(-n, (m, 1)), uvp,
+                 depth.reshape(H, W))
+
+
+def _merge(a: Frame, b: Frame) -> Frame:
+    """Per pixel the nearer of two frames."""
+    da, db = a.depth.reshape(-1), b.depth.reshape(-1)
+    keep_a = da[a.pixel] <= db[a.pixel]
+    keep_b = db[b.pixel] < da[b.pixel]
+    cat = lambda x, y: np.concatenate([x[keep_a], y[keep_b]])  # noqa: E731
+    return Frame(a.width, a.height, cat(a.pixel, b.pixel), cat(a.part, b.part), cat(a.tri, b.tri),
+                 cat(a.P, b.P), cat(a.N, b.N), cat(a.uv, b.uv), np.minimum(a.depth, b.depth))
 
 
 def sample_bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -120,8 +184,9 @@ def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, back
                 paint_color: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Linear-light picture and paint coverage.
 
-    background : (H, W, 3) float64 linear in [0, 1]; paint_color (3,) sRGB float
-    returns image (H, W, 3) float64 in [0, 1] and paint (H, W) float64 coverage
+    background : linear colour in [0, 1] broadcastable to (H, W, 3) (e.g. (H, 1, 3) rows)
+    paint_color (3,) sRGB float
+    returns image (H, W, 3) float32 linear in [0, 1] and paint (H, W) float32 coverage
     """
     M = len(frame.pixel)
     albedo = np.empty((M, 3))
@@ -136,7 +201,7 @@ def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, back
             albedo[sel] = np.asarray(p.color)
         albedo[sel] **= 2.2       # textures and colours are sRGB; light adds up linearly
         if p.paint is not None:
-            paint[sel] = sample_bilinear(p.paint, frame.uv[sel])
+            paint[sel] = sample_bilinear(p.paint, frame.uv[sel]) / 255.0
     albedo = albedo * (1 - paint[:, None]) + paint[:, None] * np.asarray(paint_color) ** 2.2
     n = _unit(frame.N)
     v = _unit(camera.center - frame.P)
@@ -150,26 +215,35 @@ def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, back
     col = np.asarray(light.color)
     rgb = albedo * (light.ambient + light.key * ndl[:, None] * col + light.fill * ndv[:, None])
     rgb += light.specular * spec[:, None] * col
-    img = background.reshape(-1, 3).copy()
-    img[frame.pixel] = rgb
-    cover = np.zeros(frame.width * frame.height)
+    img = np.empty((frame.height, frame.width, 3), np.float32)
+    img[:] = background
+    flat = img.reshape(-1, 3)
+    flat[frame.pixel] = np.clip(rgb, 0.0, 1.0)
+    cover = np.zeros(frame.width * frame.height, np.float32)
     cover[frame.pixel] = paint
-    return np.clip(img, 0.0, 1.0).reshape(frame.height, frame.width, 3), cover.reshape(frame.height, frame.width)
+    return img, cover.reshape(frame.height, frame.width)
 
 
 def finish(image: np.ndarray, rng: np.random.Generator, blur_sigma: float, noise_sigma: float) -> np.ndarray:
     """Lens blur (Gaussian, pixels), sRGB encoding and sensor noise (8-bit levels) -> uint8.
 
-    image (H, W, 3) float64 linear in [0, 1] -> (H, W, 3) uint8
+    image (H, W, 3) float32 linear in [0, 1] -> (H, W, 3) uint8
     """
     import cv2
 
-    img = image.astype(np.float32)
+    img = np.asarray(image, dtype=np.float32)
     if blur_sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur_sigma)
-    img = np.where(img <= 0.0031308, 12.92 * img, 1.055 * np.power(np.clip(img, 0, 1), 1 / 2.4) - 0.055)
-    img = img * 255.0 + rng.normal(0.0, noise_sigma, img.shape).astype(np.float32)
-    return np.clip(np.round(img), 0, 255).astype(np.uint8)
+    idx = np.clip(img * _LUT_N + 0.5, 0, _LUT_N).astype(np.uint16)
+    out = _SRGB_LUT[idx]
+    out += rng.standard_normal(out.shape, dtype=np.float32) * np.float32(noise_sigma)
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+# linear -> sRGB 8-bit levels, tabulated finely enough that quantisation stays below noise
+_LUT_N = 8191
+_lin = np.linspace(0.0, 1.0, _LUT_N + 1)
+_SRGB_LUT = (255.0 * np.where(_lin <= 0.0031308, 12.92 * _lin, 1.055 * _lin ** (1 / 2.4) - 0.055)).astype(np.float32)
 
 
 def _unit(a: np.ndarray) -> np.ndarray:

@@ -15,12 +15,14 @@ import numpy as np
 
 from headmodel.errors import InputError
 
-__all__ = ["Truth", "write_truth", "read_truth", "head_arrays", "FACE", "NODE_LABELS"]
+__all__ = ["Truth", "write_truth", "read_truth", "head_arrays", "FACE", "NODE_LABELS", "REGION_LABELS"]
 
 FACE = "Face"
 # DEF-name fragment (lower case) -> scanner triangle label; the first match wins
-NODE_LABELS = (("hair", "hair"), ("brow", "hair"), ("lash", "hair"), ("teeth", "teeth"), ("tooth", "teeth"),
+NODE_LABELS = (("lid", "skin"), ("hair", "hair"), ("brow", "hair"), ("lash", "hair"), ("teeth", "teeth"), ("tooth", "teeth"),
                ("tongue", "tongue"), ("eye", "eye"), ("mouth", "mouth"))
+# Face vertex region -> scanner triangle label
+REGION_LABELS = (("ears", "ear"), ("ear", "ear"), ("interior", "mouth"), ("mouth_interior", "mouth"))
 
 
 @dataclass
@@ -47,9 +49,15 @@ class Truth:
     scan_outlier: np.ndarray | None = None
 
 
-def head_arrays(scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def head_arrays(scene, face_regions="generic") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every Shape in world coordinates, for the scanner: V (M, 3), F (T, 3) int64 and per-
-    triangle labels (T,) str from the DEF names (:data:`NODE_LABELS`; others 'skin').
+    triangle labels (T,) str.
+
+    Labels come from the DEF names (:data:`NODE_LABELS`; others 'skin'), and on the Face from
+    its vertex regions, a triangle taking a region's label when 2 of its 3 corners are in it:
+    ``REGION_LABELS`` (the generic head's 'ears' -> 'ear', 'interior' -> 'mouth').
+    face_regions: {name: (V_face,) bool}; 'generic' (default) uses
+    ``headmodel.generic.generic_regions()`` when it exists and fits the Face; None: no regions.
     Triangle order: Shapes in file order, each fan-triangulated (the order of
     ``scan_truth.npz``'s hit_triangle)."""
     Vs, Fs, Ls, k = [], [], [], 0
@@ -58,13 +66,30 @@ def head_arrays(scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         name = (g.name or shape.name or "").lower()
         label = next((lab for frag, lab in NODE_LABELS if frag in name), "skin")
         tri = g.triangles()
+        labels = np.full(len(tri), label, dtype=object)
+        if g.name == FACE:
+            _label_face(labels, tri, len(g.points), face_regions)
         Vs.append(g.points @ m[:3, :3].T + m[:3, 3])
         Fs.append(tri + k)
-        Ls.append(np.full(len(tri), label, dtype=object))
+        Ls.append(labels)
         k += len(g.points)
     if not Vs:
         raise ValueError("the scene has no Shapes")
     return np.concatenate(Vs), np.concatenate(Fs).astype(np.int64), np.concatenate(Ls).astype(str)
+
+
+def _label_face(labels, tri, n: int, regions) -> None:
+    if isinstance(regions, str):
+        try:
+            from headmodel.generic import generic_regions
+
+            regions = generic_regions()
+        except (ImportError, OSError, ValueError):
+            return
+    for region, label in REGION_LABELS:
+        mask = None if regions is None else regions.get(region)
+        if mask is not None and np.asarray(mask).shape == (n,):
+            labels[np.asarray(mask, bool)[tri].sum(axis=1) >= 2] = label
 
 
 def write_truth(truth_dir, scene, *, feature_points=None, positions=None, face_mask=None,

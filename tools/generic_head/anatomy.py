@@ -19,20 +19,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from .topology import trace_edge_loop, vertex_neighbours
+from .topology import edge_faces, trace_edge_loop, vertex_neighbours
 
 __all__ = ["rings_through", "mouth_loops", "eye_margin", "ear_base", "mirror_map"]
 
 
 def rings_through(faces: np.ndarray, points: np.ndarray, seeds, axis: int = 0) -> list[list[int]]:
     """Distinct closed loops leaving each seed along its edge most aligned with ``axis``."""
-    nb = vertex_neighbours(faces)
+    nb, ef = vertex_neighbours(faces), edge_faces(faces)
     out, seen = [], set()
     for v in seeds:
         ns = sorted(nb[int(v)])
         d = points[ns] - points[int(v)]
         n = ns[int(np.argmax(np.abs(d[:, axis]) / np.linalg.norm(d, axis=1)))]
-        loop = trace_edge_loop(faces, int(v), n)
+        loop = trace_edge_loop(faces, int(v), n, ef=ef, nb=nb)
         if loop is not None and frozenset(loop) not in seen:
             seen.add(frozenset(loop))
             out.append(loop)
@@ -107,11 +107,11 @@ def ear_base(points: np.ndarray, faces: np.ndarray, side: float, box) -> list[in
     (y0, y1), (z0, z1), xmin = box
     vs = np.flatnonzero((side * points[:, 0] > xmin) & (points[:, 1] > y0) & (points[:, 1] < y1)
                         & (points[:, 2] > z0) & (points[:, 2] < z1))
-    nb = vertex_neighbours(faces)
+    nb, ef = vertex_neighbours(faces), edge_faces(faces)
     seen, rings = set(), []
     for v in vs:
         for n in sorted(nb[int(v)]):
-            loop = trace_edge_loop(faces, int(v), n, max_len=200)
+            loop = trace_edge_loop(faces, int(v), n, max_len=200, ef=ef, nb=nb)
             if loop is None or frozenset(loop) in seen:
                 continue
             seen.add(frozenset(loop))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .mhobj import BaseMesh
-from .topology import face_components, trace_edge_loop, vertex_neighbours
+from .topology import edge_faces, face_components, trace_edge_loop, vertex_neighbours
 
 __all__ = ["SubMesh", "submesh", "neck_loop", "cut_head", "loop_edges", "enclosed_vertices"]
 
@@ -58,12 +58,12 @@ def loop_edges(loop: list[int]) -> set[tuple[int, int]]:
     return {(min(a, b), max(a, b)) for a, b in zip(loop, loop[1:] + loop[:1])}
 
 
-def _ring_through(faces: np.ndarray, nb, V: np.ndarray, v: int) -> list[int] | None:
+def _ring_through(faces: np.ndarray, nb, V: np.ndarray, v: int, ef=None) -> list[int] | None:
     """The edge loop through ``v`` that leaves it along its most sideways (x) edge."""
     ns = sorted(nb[v])
     d = V[ns] - V[v]
     n = ns[int(np.argmax(np.abs(d[:, 0]) / np.linalg.norm(d, axis=1)))]
-    return trace_edge_loop(faces, v, n)
+    return trace_edge_loop(faces, v, n, ef=ef, nb=nb)
 
 
 def neck_loop(base: BaseMesh, y_range=(5.3, 6.2), flare: float = 1.12) -> list[int]:
@@ -74,13 +74,13 @@ def neck_loop(base: BaseMesh, y_range=(5.3, 6.2), flare: float = 1.12) -> list[i
     """
     V = base.vertices
     body = base.faces[base.group_faces("body")]
-    nb = vertex_neighbours(body)
+    nb, ef = vertex_neighbours(body), edge_faces(body)
     vs = np.unique(body)
     front = vs[(np.abs(V[vs, 0]) < 1e-6) & (V[vs, 1] > y_range[0]) & (V[vs, 1] < y_range[1])
                & (V[vs, 2] > 0) & (V[vs, 2] < 0.9)]
     rings = []
     for v in front[np.argsort(V[front, 1])]:
-        loop = _ring_through(body, nb, V, int(v))
+        loop = _ring_through(body, nb, V, int(v), ef)
         if loop is not None and len(loop) == 42:
             rings.append(loop)
     if not rings:

@@ -36,14 +36,15 @@ def vertex_neighbours(faces: np.ndarray) -> dict[int, set[int]]:
     return out
 
 
-def trace_edge_loop(faces: np.ndarray, a: int, b: int, max_len: int = 1000) -> list[int] | None:
+def trace_edge_loop(faces: np.ndarray, a: int, b: int, max_len: int = 1000,
+                    ef: dict | None = None, nb: dict | None = None) -> list[int] | None:
     """The quad edge loop through edge (a, b): vertices in order, or None if it does not close.
 
     At each valence-4 vertex the loop continues along the edge that shares no face with the
     edge it arrived by; it stops (None) at a vertex of another valence or at a border.
     """
-    ef = edge_faces(faces)
-    nb = vertex_neighbours(faces)
+    ef = edge_faces(faces) if ef is None else ef
+    nb = vertex_neighbours(faces) if nb is None else nb
     loop = [a, b]
     while len(loop) < max_len:
         prev, cur = loop[-2], loop[-1]

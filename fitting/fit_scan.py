@@ -1,0 +1,274 @@
+"""The neutral fit: the generic head, feature-aligned, scaled, then fitted to a range scan.
+
+``fit_neutral_to_scan`` composes the stages, each in its own module:
+clean (scan_cleaning) -> profile features (profile) -> similarity + piecewise vertical and
+horizontal scaling (initial_scaling) -> coverage check -> non-rigid ICP on the skin (nricp)
+-> eyes, teeth, tongue, hair and Transform centres carried along (carry_along) -> metrics.
+
+The model frame is the generic head's: after the fit, the rigid motion that best aligns the
+fitted Face with the generic Face (same vertex order, Procrustes without scale) is folded
+into ``scan_to_model``, so a person's model sits where the generic head sits.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from headmodel.errors import InputError
+
+__all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE"]
+
+MIN_FACE_COVERAGE = 0.4
+# profile features strong enough to hold the fit to the end (others only place the scaling)
+_CONSTRAINED = ("nose_tip", "mouth", "upper_lip", "lower_lip", "chin_boss", "nose_bridge")
+
+
+@dataclass
+class FitResult:
+    """scene: fitted Scene (generic node names and vertex order); scan_to_model (4, 4): scan
+    points in the declared unit -> model mm; metrics: JSON-ready, units in key names;
+    residual_mm (V_skin,) per skin vertex (NaN without data); vertex_colors (V_skin, 3) or
+    None: the scan's colour at each skin vertex, for the texture bake."""
+
+    scene: object
+    scan_to_model: np.ndarray
+    metrics: dict = field(default_factory=dict)
+    residual_mm: np.ndarray | None = None
+    vertex_colors: np.ndarray | None = None
+
+
+def _surface_samples(V, F, n=60000, seed=0):
+    """(n, 3) points uniformly on the mesh V (v, 3), F (f, 3), with their face normals (n, 3)."""
+    from headmodel.geometry import face_normals, triangle_areas
+
+    rng = np.random.default_rng(seed)
+    area = triangle_areas(V, F)
+    tri = rng.choice(len(F), n, p=area / area.sum())
+    u, v = rng.random((2, n))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    A, B, C = V[F[tri, 0]], V[F[tri, 1]], V[F[tri, 2]]
+    return A + u[:, None] * (B - A) + v[:, None] * (C - A), face_normals(V, F)[tri]
+
+
+def _generic_profile_positions(scene, fps) -> dict:
+    """Profile feature name -> generic position (3,) from the generic's feature points."""
+    from fitting.profile import MPEG4_LABELS
+    from headmodel.feature_points import feature_point_positions
+
+    pos = feature_point_positions(scene, fps) if fps else {}
+    out = {name: pos[lab] for name, lab in MPEG4_LABELS.items() if lab in pos}
+    if "9.6" in pos and "9.7" in pos:
+        out["nose_bridge"] = 0.5 * (pos["9.6"] + pos["9.7"])
+    out.pop("forehead", None)  # 11.1 is the hairline; the curve's facial-thirds point is steadier
+    return out
+
+
+def _with_lateral(feats: dict, prof) -> dict:
+    """Add two points beside the nose tip along the symmetry plane's normal, so the
+    similarity also turns the symmetry planes onto each other."""
+    out = dict(feats)
+    tip = feats["nose_tip"]
+    out["_left"] = tip + 60.0 * prof.plane_normal
+    out["_right"] = tip - 60.0 * prof.plane_normal
+    return out
+
+
+def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
+    """(generic positions, scan positions, weights, report) for the similarity."""
+    from fitting.profile import MPEG4_LABELS
+    from headmodel.feature_points import feature_point_positions
+
+    report = {}
+    if landmarks_mm and fps:
+        gpos = feature_point_positions(scene, {k: v for k, v in fps.items() if k in landmarks_mm})
+        if len(gpos) >= 4:
+            for k in gpos:
+                report[k] = {"source": "landmarks.json", "confidence": 1.0}
+            return gpos, {k: landmarks_mm[k] for k in gpos}, {k: 1.0 for k in gpos}, report
+    g = {k: p for k, (p, c) in gen_prof.features.items()}
+    s = {k: p for k, (p, c) in scan_prof.features.items() if c >= 0.3}
+    w = {k: c for k, (p, c) in scan_prof.features.items()}
+    if "nose_tip" not in s:
+        raise InputError("no nose tip found on the scan's profile: is it a face scan?")
+    for k in s:
+        report[MPEG4_LABELS.get(k, k)] = {"feature": k, "source": "profile",
+                                          "confidence": round(float(w[k]), 3)}
+    g, s = _with_lateral(g, gen_prof), _with_lateral(s, scan_prof)
+    w.update({"_left": 1.0, "_right": 1.0})
+    return g, s, w, report
+
+
+def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: dict | None = None, *,
+                        skin: str = "Face", face_mask: np.ndarray | None = None,
+                        voxel_mm: float = 1.5, max_nodes: int = 2500,
+                        nricp_options: dict | None = None, seed_scaling: bool = True) -> FitResult:
+    """Fit the generic head to a scan.
+
+    scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
+    scan : a ScanCloud from ``load_scan`` (mm); landmarks : MPEG-4 label -> (3,) in the scan's
+    declared unit (landmarks.json) or None; face_mask : (V_skin,) bool, the face region
+    (coverage check and face metrics), default every skin vertex in front of the ears;
+    nricp_options : extra keyword arguments for :func:`fitting.nricp.nricp` (schedule, ...);
+    seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison).
+    """
+    from scipy.spatial import cKDTree
+
+    from fitting import carry_along, initial_scaling as isc
+    from fitting.nricp import nricp
+    from fitting.profile import profile_features, reference_profile
+    from fitting.rigid import (decompose_similarity, icp, invert, similarity_matrix,
+                               transform_points, umeyama)
+    from fitting.scan_cleaning import clean_scan, face_coverage, working_cloud
+    from headmodel.surface_distance import distance_stats, point_to_surface
+
+    sec = {}
+    t = time.perf_counter()
+    full = clean_scan(scan, outliers_and_normals=False)
+    work = working_cloud(full, voxel_mm)
+    sec["clean_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    scene = scene_generic.copy()
+    ifs = scene.node(skin)
+    Mskin = scene.world_matrix(skin)
+    V0 = transform_points(Mskin, ifs.points)
+    F = ifs.triangles()
+    Pg, Ng = _surface_samples(V0, F)
+    ref = reference_profile(Pg, Ng, _generic_profile_positions(scene, feature_points))
+    gen_prof = profile_features(Pg, Ng, ref)
+    try:
+        scan_prof = profile_features(work.points, work.normals, ref)
+    except ValueError as e:
+        raise InputError(f"cannot find a face profile on the scan ({e}): is it a head scan?") from None
+    lm_mm = {k: np.asarray(v, float) * scan.unit_mm for k, v in (landmarks or {}).items()}
+    g, s, w, report = _landmark_pairs(gen_prof, scan_prof, scene_generic, feature_points, lm_mm)
+    sec["profile_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    sim = isc.landmark_similarity(g, s, w)
+    scale, R, tr = decompose_similarity(sim)
+    to_model = invert(similarity_matrix(1.0, R, tr))   # scan mm -> model (generic frame * scale)
+    Pm = transform_points(to_model, work.points)
+    Nm = work.normals @ R
+    Pfull = transform_points(to_model, full.points)
+    S0 = similarity_matrix(scale, np.eye(3), np.zeros(3))
+    gen_m = {k: transform_points(S0, p[None])[0] for k, p in g.items()}
+    scan_m = {k: transform_points(to_model, p[None])[0] for k, p in s.items()}
+    kf, kt = isc.vertical_knots({k: p[1] for k, p in gen_m.items() if not k.startswith("_")},
+                                {k: p[1] for k, p in scan_m.items() if not k.startswith("_")})
+    if face_mask is None:
+        tip = gen_prof.features["nose_tip"][0]
+        face_mask = V0[:, 2] > tip[2] - 75.0
+    face_mask = np.asarray(face_mask, bool)
+    y_lo, y_hi = (V0[face_mask, 1].min() * scale, V0[face_mask, 1].max() * scale)
+    z_cut = gen_m["nose_tip"][2] - 60.0 * scale
+
+    def init_map(P):
+        Q = isc.scale_vertically(P * scale, kf, kt)
+        return Q
+
+    cen, fac = isc.wrap_factors(init_map(Pg), Pm, z_cut=z_cut, y_range=(y_lo, y_hi))
+    if not seed_scaling:
+        kf, kt, fac = kf[:0], kt[:0], np.ones_like(fac)
+    Vi = isc.scale_horizontally(init_map(V0), cen, fac)
+    # landmarks fix the pose only as well as they are found: a robust rigid ICP of the scan
+    # onto the scaled generic face takes out the rest before the non-rigid fit
+    Pi = isc.scale_horizontally(init_map(Pg), cen, fac)
+    front = Pi[:, 2] > z_cut
+    Ni = Ng  # the scalings are within 25 %: normals barely turn
+    sub = np.random.default_rng(0).choice(len(Pm), min(len(Pm), 12000), replace=False)
+    T_icp, _ = icp(Pm[sub], Pi[front], Ni[front], max_dist=8.0, iterations=20)
+    T_icp, _ = icp(Pm[sub], Pi[front], Ni[front], init=T_icp, max_dist=4.0, iterations=20)
+    to_model = T_icp @ to_model
+    Pm = transform_points(T_icp, Pm)
+    Nm = Nm @ T_icp[:3, :3].T
+    Pfull = transform_points(T_icp, Pfull)
+    sec["initial_scaling_s"] = time.perf_counter() - t
+
+    cover = face_coverage(type(work)(Pm, Nm, None, None, work.boundary), Vi[face_mask], max_dist_mm=6.0)
+    if cover < MIN_FACE_COVERAGE:
+        raise InputError(f"the scan covers only {cover:.0%} of the face (need "
+                         f"{MIN_FACE_COVERAGE:.0%}): too partial, or not a face scan")
+
+    t = time.perf_counter()
+    lm_ids, lm_pos, lm_w = [], [], []
+    for k in _CONSTRAINED:
+        if k in gen_m and k in scan_m and w.get(k, 0) >= 0.5:
+            lm_ids.append(int(np.argmin(np.linalg.norm(V0 - g[k], axis=1))))
+            lm_pos.append(scan_m[k])
+    landmarks_arg = (np.array(lm_ids), np.array(lm_pos)) if lm_ids else None
+    res = nricp(V0 * scale, F, Pm, Nm, work.boundary, landmarks=landmarks_arg, landmark_weight=1.0,
+                init_points=Vi,
+                max_nodes=max_nodes, **(nricp_options or {}))
+    sec["nricp_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    # the model frame: the fitted Face rigidly closest to the generic Face
+    A = umeyama(res.points, V0, with_scale=False)
+    Vfit = transform_points(A, res.points)
+    Vinit_model = transform_points(A, Vi)
+    before = V0.copy()
+    Mi = invert(Mskin)
+    ifs.points = transform_points(Mi, Vfit)
+    # everything else first follows the initial scaling, then the fit's displacement
+    for name, mesh in scene.meshes().items():
+        if name == skin:
+            continue
+        Mw = scene.world_matrix(name)
+        W = transform_points(Mw, mesh.points)
+        W = transform_points(A, isc.scale_horizontally(init_map(W), cen, fac))
+        mesh.points = transform_points(invert(Mw), W)
+    how = carry_along.carry_scene(scene, skin, Vinit_model, Vfit)
+    del before
+    scan_to_model = A @ to_model @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))
+    sec["carry_along_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    P_model = transform_points(A, Pfull)
+    d, _, _, _ = point_to_surface(P_model, Vfit, F)
+    near = d < 5.0
+    colors = None
+    if work.colors is not None:
+        _, j = cKDTree(transform_points(A, Pm)).query(Vfit)
+        colors = work.colors[j]
+    metrics = {
+        "scan_to_fit_mm": _stats(distance_stats(d[near])),
+        "scan_to_fit_all_points_mm": _stats(distance_stats(d)),
+        "scan_points_within_5mm_share": float(near.mean()),
+        "fit_to_scan_mm": _stats(distance_stats(res.residual[res.valid])),
+        "fit_vertices_with_data_share": float(res.valid.mean()),
+        "face_coverage_share": float(cover),
+        "similarity_scale": float(scale),
+        "vertical_knots_mm": [[float(a), float(b)] for a, b in zip(kf, kt)],
+        "horizontal_wrap_factors": [float(x) for x in fac],
+        "feature_points_used": report,
+        "landmark_constraints": len(lm_ids),
+        "nricp_nodes": res.info["nodes"],
+        "nricp_solves": res.info["solves"],
+        "carried_meshes": how,
+        "scan_points": int(len(full)),
+        "working_points": int(len(work)),
+        "scan_to_model": scan_to_model.tolist(),
+    }
+    metrics.update(_fapu(scene, feature_points))
+    sec["metrics_s"] = time.perf_counter() - t
+    metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
+    metrics["total_seconds"] = round(sum(sec.values()), 3)
+    return FitResult(scene, scan_to_model, metrics, res.residual, colors)
+
+
+def _stats(s: dict) -> dict:
+    return {k: float(v) for k, v in s.items()}
+
+
+def _fapu(scene, fps) -> dict:
+    from headmodel.feature_points import fapu_from_points, feature_point_positions
+
+    try:
+        return {"fapu_mm": fapu_from_points(feature_point_positions(scene, fps))}
+    except (KeyError, TypeError, ValueError):
+        return {}

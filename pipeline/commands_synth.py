@@ -1,0 +1,136 @@
+"""``headforge synth -n N --seed S -o DIR``: synthetic subjects with ground truth.
+
+Subject k of a batch is named ``synth_<seed+k>`` (four digits) and made from seed ``S + k``,
+so any one of them can be remade alone with ``-n 1 --seed S+k``.  A subject that fails is
+reported and the batch goes on; the exit status is 1 when any failed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from headmodel.errors import InputError
+from pipeline.cli import app
+
+
+def _amplitudes(text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise InputError(f"--amplitudes must be comma-separated fractions, got {text!r}") from None
+    if not vals or not all(0 < v <= 1 for v in vals):
+        raise InputError(f"--amplitudes must be fractions in (0, 1], got {text!r}")
+    return vals
+
+
+def settings_from_options(scanner: str, photos: bool, amplitudes: str, keys: str | None, photo_format: str,
+                          neutral: str, capture_files: str, capture_scans: bool, landmarks: bool,
+                          scan_step_deg: float | None, photo_size: str | None, export_digits: int | None = None,
+                          export_formats: str = "obj,wrl"):
+    """SynthSettings from the command-line options (InputError on a bad one)."""
+    from dataclasses import replace
+
+    from pipeline.synth.expressions import CAPTURE_RANGES
+    from pipeline.synth.photos import PhotoSettings
+    from pipeline.synth.scanner import KINDS, ScannerSettings
+    from pipeline.synth.subject import SynthSettings
+
+    if scanner not in KINDS:
+        raise InputError(f"--scanner must be one of {', '.join(KINDS)}, got {scanner!r}")
+    for opt, val, allowed in (("--photo-format", photo_format, ("png", "jpg")), ("--neutral", neutral, ("scan", "photos")),
+                              ("--capture-files", capture_files, ("export", "scan"))):
+        if val not in allowed:
+            raise InputError(f"{opt} must be one of {', '.join(allowed)}, got {val!r}")
+    fmts = tuple(f.strip() for f in export_formats.split(",") if f.strip())
+    if not fmts or any(f not in ("obj", "wrl") for f in fmts):
+        raise InputError(f"--export-formats must be obj, wrl or both, got {export_formats!r}")
+    if export_digits is not None and not 4 <= export_digits <= 17:
+        raise InputError(f"--export-digits must be 4..17, got {export_digits}")
+    s = SynthSettings(amplitudes=_amplitudes(amplitudes), photo_format=photo_format, neutral=neutral,
+                      capture_files=capture_files, landmarks=landmarks, export_digits=export_digits,
+                      export_formats=fmts)
+    sc = ScannerSettings(kind=scanner)
+    if scan_step_deg is not None:
+        sc = replace(sc, angular_step_deg=scan_step_deg, vertical_step_mm=scan_step_deg * 1.6)
+    s = replace(s, scanner=sc)
+    if not capture_scans:
+        s = replace(s, capture_scanner=None)
+    if not photos:
+        if neutral == "photos":
+            raise InputError("--neutral photos needs photos (drop --no-photos)")
+        s = replace(s, photos=None)
+    elif photo_size:
+        try:
+            w, h = (int(x) for x in photo_size.lower().split("x"))
+        except ValueError:
+            raise InputError(f"--photo-size must be WIDTHxHEIGHT, got {photo_size!r}") from None
+        if not (64 <= w <= 8000 and 64 <= h <= 8000):
+            raise InputError(f"--photo-size must be 64..8000 pixels per side, got {photo_size!r}")
+        s = replace(s, photos=replace(PhotoSettings(), size=(w, h)))
+    if keys:
+        ks = tuple(k.strip() for k in keys.split(",") if k.strip())
+        known = set(CAPTURE_RANGES) | {"expression:joy", "viseme:aa"}
+        bad = [k for k in ks if k not in known]
+        if bad:
+            raise InputError(f"--keys: no synthetic motion {', '.join(bad)} (have: {', '.join(sorted(known))})")
+        s = replace(s, keys=ks)
+    return s
+
+
+@app.command()
+def synth(
+    n: int = typer.Option(1, "-n", help="number of subjects"),
+    seed: int = typer.Option(0, "--seed", help="seed of the first subject (subject k uses seed + k)"),
+    output: Path = typer.Option(..., "-o", "--output", help="folder the subject folders go into"),
+    scanner: str = typer.Option("cylindrical", "--scanner", help="cylindrical | structured_light"),
+    photos: bool = typer.Option(True, "--photos/--no-photos", help="render front and side photos"),
+    amplitudes: str = typer.Option("0.33,0.67,1.0", "--amplitudes", help="capture amplitudes, fractions of range"),
+    keys: str = typer.Option(None, "--keys", help="motions to capture, comma-separated (default: all)"),
+    photo_format: str = typer.Option("png", "--photo-format", help="png | jpg"),
+    photo_size: str = typer.Option(None, "--photo-size", help="WIDTHxHEIGHT (default 2000x1500)"),
+    neutral: str = typer.Option("scan", "--neutral", help="what subject.toml uses as neutral: scan | photos"),
+    capture_files: str = typer.Option("export", "--capture-files", help="captures listed in subject.toml: export | scan"),
+    capture_scans: bool = typer.Option(True, "--capture-scans/--no-capture-scans", help="scan every capture"),
+    landmarks: bool = typer.Option(False, "--landmarks", help="write scan/landmarks.json (true feature points)"),
+    scan_step_deg: float = typer.Option(None, "--scan-step-deg", help="cylindrical scanner resolution (default 0.5)"),
+    export_digits: int = typer.Option(None, "--export-digits", help="significant digits of capture exports (default exact)"),
+    export_formats: str = typer.Option("obj,wrl", "--export-formats", help="capture exports: obj, wrl or both"),
+    name: str = typer.Option(None, "--name", help="folder name (only with -n 1; default synth_<seed>)"),
+) -> None:
+    """Synthetic subjects with ground truth (subject.toml, scan, photos, captures, truth/)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from pipeline.synth.subject import make_subject
+
+    if n < 1:
+        raise InputError(f"-n must be at least 1, got {n}")
+    if name is not None and n != 1:
+        raise InputError("--name needs -n 1")
+    s = settings_from_options(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,
+                              capture_scans, landmarks, scan_step_deg, photo_size, export_digits, export_formats)
+    failed = []
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                  TimeElapsedColumn(), transient=False) as progress:
+        task = progress.add_task("subjects", total=n)
+        for k in range(n):
+            subject_seed = seed + k
+            sname = name or f"synth_{subject_seed:04d}"
+
+            def stage(label: str, sname=sname) -> None:
+                progress.update(task, description=f"{sname}: {label}")
+
+            try:
+                path, times = make_subject(output, sname, subject_seed, s, on_stage=stage)
+                progress.console.print(f"wrote {path} ({sum(times.values()):.1f} s: "
+                                       + ", ".join(f"{k} {v:.1f}" for k, v in times.items()) + ")")
+            except InputError:
+                raise
+            except Exception as e:  # one bad subject must not stop the batch
+                failed.append(sname)
+                progress.console.print(f"[red]failed[/red] {sname}: {type(e).__name__}: {e}")
+            progress.advance(task)
+    if failed:
+        typer.echo(f"{len(failed)} of {n} subjects failed: {', '.join(failed)}", err=True)
+        raise typer.Exit(1)

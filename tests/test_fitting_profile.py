@@ -1,0 +1,89 @@
+"""fitting.profile: symmetry plane, nose tip and profile features of a head-like surface."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from fitting.profile import (MPEG4_LABELS, profile_curve, profile_features, reference_profile,
+                             symmetry_plane, facing_direction)
+
+
+def _bump(x, y, cx, cy, sx, sy, h):
+    return h * np.exp(-((x - cx) ** 2 / (2 * sx ** 2) + (y - cy) ** 2 / (2 * sy ** 2)))
+
+
+def head_like(step=1.2, seed=0):
+    """Front of a head-like surface (mm): ellipsoid, nose, lips, chin, eye sockets.
+    returns points (N, 3), outward normals (N, 3), true nose tip (3,), true mouth (3,)."""
+    rng = np.random.default_rng(seed)
+    x, y = np.meshgrid(np.arange(-75, 75, step), np.arange(-110, 110, step))
+    x = x.ravel() + rng.uniform(-0.3, 0.3, x.size)
+    y = y.ravel() + rng.uniform(-0.3, 0.3, y.size)
+    q = 1 - (x / 78.0) ** 2 - (y / 115.0) ** 2
+    keep = q > 0.05
+    x, y, q = x[keep], y[keep], q[keep]
+
+    def height(x, y, q):
+        z = 95.0 * np.sqrt(q)
+        z += _bump(x, y, 0, 5, 8, 13, 20) + _bump(x, y, 0, -2, 5, 5, 4)        # nose, tip
+        z += _bump(x, y, 0, -30, 14, 3.5, 5) + _bump(x, y, 0, -41, 13, 3.5, 5)  # lips
+        z -= _bump(x, y, 0, -35.5, 12, 1.2, 2.5)                                 # mouth line
+        z += _bump(x, y, 0, -66, 16, 8, 6)                                       # chin
+        z -= _bump(x, y, 32, 30, 12, 8, 8) + _bump(x, y, -32, 30, 12, 8, 8)      # eye sockets
+        return z
+
+    z = height(x, y, q)
+    P = np.c_[x, y, z]
+    e = 0.05
+    dzx = (height(x + e, y, 1 - ((x + e) / 78.0) ** 2 - (y / 115.0) ** 2) - z) / e
+    dzy = (height(x, y + e, 1 - (x / 78.0) ** 2 - ((y + e) / 115.0) ** 2) - z) / e
+    N = np.c_[-dzx, -dzy, np.ones_like(z)]
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    front = N[:, 2] > 0.25          # a frontal range scan sees no grazing surface
+    P, N = P[front], N[front]
+    tip = P[np.argmax(np.where(np.abs(P[:, 0]) < 2, P[:, 2], -np.inf))]
+    xs = np.zeros(1)
+    mouth = np.array([0.0, -35.5, height(xs, np.array([-35.5]), 1 - (35.5 / 115.0) ** 2)[0]])
+    return P, N, tip, mouth
+
+
+def _posed(P, N, rotvec_deg, t=(3.0, -5.0, 40.0)):
+    R = Rotation.from_rotvec(np.radians(rotvec_deg)).as_matrix()
+    return P @ R.T + t, N @ R.T, R, np.asarray(t)
+
+
+def test_symmetry_plane_of_a_frontal_head():
+    P, N, tip, _ = head_like()
+    n, m, score = symmetry_plane(P, N, facing_direction(N))
+    assert abs(n[0]) > 0.999 and abs(m[0]) < 0.5 and score > 0.8
+
+
+@pytest.mark.parametrize("rot", [(0, 0, 0), (0, 25, 0), (10, -20, 0), (-12, 18, 8)])
+def test_nose_tip_within_2mm_in_poses_up_to_25_degrees(rot):
+    P, N, tip, mouth = head_like()
+    Q, M, R, t = _posed(P, N, rot)
+    prof = profile_features(Q, M)
+    found = prof.features["nose_tip"][0]
+    assert np.linalg.norm(found - (R @ tip + t)) < 2.0
+    assert prof.features["nose_tip"][1] > 0.5
+    assert np.linalg.norm(prof.features["mouth"][0] - (R @ mouth + t)) < 3.0
+    assert abs(prof.plane_normal @ (R @ [1.0, 0, 0])) > 0.995
+
+
+def test_a_reference_profile_carries_features_over():
+    P, N, tip, mouth = head_like()
+    ref = reference_profile(P, N, {"nose_tip": tip, "mouth": mouth})
+    assert abs(ref.heights["nose_tip"]) < 1e-9
+    Q, M, R, t = _posed(P * 1.05, N, (0, 20, 0))
+    prof = profile_features(Q, M, ref)
+    assert np.linalg.norm(prof.features["mouth"][0] - (R @ (1.05 * mouth) + t)) < 2.0
+    assert set(MPEG4_LABELS) >= {"nose_tip", "mouth", "chin_bottom"}
+
+
+def test_profile_curve_is_nan_where_there_is_no_data():
+    P, N, _, _ = head_like()
+    keep = ~((P[:, 1] > 50) & (P[:, 1] < 70))
+    a, b = profile_curve(P[keep], np.zeros(3), np.array([0, 1.0, 0]), np.array([0, 0, 1.0]),
+                         np.array([1.0, 0, 0]))
+    assert np.all(np.isnan(b[(a > 53) & (a < 67)]))
+    assert np.all(np.isfinite(b[(a > -20) & (a < 20)]))

@@ -1,0 +1,58 @@
+"""Closing the residual lip gap along the whole inner lip contour.
+
+MakeHuman's parting unit (used negatively) closes the lips on the midline, but the hm08
+mouth opens wider towards the corners (up to ~0.9 mm).  Here every vertex of the contact
+loop's upper half moves down, and of its lower half up, by half the local gap less the
+goal; the motion spreads to the lips with a smoothstep over ``rings`` edge rings, each
+vertex following its nearest contact vertex (so upper-lip vertices follow the upper half).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .topology import face_edges
+
+__all__ = ["contact_halves", "close_lips"]
+
+
+def contact_halves(points: np.ndarray, contact: list[int]) -> tuple[list[int], list[int], int, int]:
+    """(upper half, lower half, left corner, right corner) of the contact loop, corners excluded."""
+    L = list(contact)
+    P = points[L]
+    left, right = int(np.argmax(P[:, 0])), int(np.argmin(P[:, 0]))
+    n = len(L)
+    a = [L[(left + k) % n] for k in range(1, (right - left) % n)]
+    b = [L[(right + k) % n] for k in range(1, (left - right) % n)]
+    if points[a, 1].mean() < points[b, 1].mean():
+        a, b = b, a
+    return a, b, L[left], L[right]
+
+
+def _interp_y(points, half, x):
+    order = np.argsort(points[half, 0])
+    return np.interp(x, points[half, 0][order], points[half, 1][order])
+
+
+def close_lips(points: np.ndarray, faces: np.ndarray, contact: list[int], goal: float = 0.05,
+               rings: int = 3) -> np.ndarray:
+    """points (V, 3), faces (F, 4), contact loop -> (V, 3) with the contact gap ~ ``goal`` mm."""
+    up, lo, cl, cr = contact_halves(points, contact)
+    dy = np.zeros(len(points))
+    gap_up = points[up, 1] - _interp_y(points, lo, points[up, 0])
+    gap_lo = _interp_y(points, up, points[lo, 0]) - points[lo, 1]
+    dy[up] = -0.5 * np.maximum(gap_up - goal, 0.0)
+    dy[lo] = 0.5 * np.maximum(gap_lo - goal, 0.0)
+    seeds = np.array(up + lo + [cl, cr])
+    e = face_edges(faces)
+    n = len(points)
+    g = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+    dist, _, src = sp.csgraph.dijkstra(g, directed=False, unweighted=True, indices=seeds,
+                                       min_only=True, return_predecessors=True)
+    t = np.clip(1.0 - dist / (rings + 1), 0.0, 1.0)
+    t = t * t * (3 - 2 * t)
+    ok = src >= 0
+    out = np.array(points, dtype=np.float64, copy=True)
+    out[ok, 1] += dy[src[ok]] * t[ok]
+    return out
