@@ -44,7 +44,7 @@ bench: setup
 	$(PY) bench/run.py
 
 generic-head: setup
-	$(PY) tools/build_generic_head.py --makehuman $(MAKEHUMAN) -o data/generic_head
+	$(PY) tools/build_generic_head.py --makehuman $(MAKEHUMAN) -o data/generic_head --renders docs
 
 demo: setup
 	$(HF) demo -o out/demo

@@ -30,7 +30,7 @@ def range_scan(V, F, *, n_points=200_000, yaw_spread_deg=(-70, 0, 70), noise_mm=
     scene.add_triangles(o3d.core.Tensor(V.astype(np.float32)), o3d.core.Tensor(F.astype(np.uint32)))
     c = V.mean(axis=0)
     ext = np.ptp(V, axis=0).max()
-    per_view = int(n_points / len(yaw_spread_deg) * 1.6)
+    per_view = int(n_points / len(yaw_spread_deg) * 2.6)
     P, N = [], []
     for yaw in yaw_spread_deg:
         R = _rot((0, 1, 0), yaw)

@@ -210,20 +210,18 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     # the model frame: the fitted Face rigidly closest to the generic Face
     A = umeyama(res.points, V0, with_scale=False)
     Vfit = transform_points(A, res.points)
-    Vinit_model = transform_points(A, Vi)
-    before = V0.copy()
-    Mi = invert(Mskin)
-    ifs.points = transform_points(Mi, Vfit)
-    # everything else first follows the initial scaling, then the fit's displacement
+    ifs.points = transform_points(invert(Mskin), Vfit)
+    # everything else starts from the similarity-scaled generic and follows the skin's whole
+    # motion from there (seed scaling + NRICP), eyeballs rigidly
+    AS = A @ similarity_matrix(scale, np.eye(3), np.zeros(3))
     for name, mesh in scene.meshes().items():
-        if name == skin:
-            continue
-        Mw = scene.world_matrix(name)
-        W = transform_points(Mw, mesh.points)
-        W = transform_points(A, isc.scale_horizontally(init_map(W), cen, fac))
-        mesh.points = transform_points(invert(Mw), W)
-    how = carry_along.carry_scene(scene, skin, Vinit_model, Vfit)
-    del before
+        if name != skin:
+            Mw = scene.world_matrix(name)
+            mesh.points = transform_points(invert(Mw) @ AS @ Mw, mesh.points)
+    for node, _, _ in list(scene.walk()):
+        if hasattr(node, "center") and node.name:
+            _scale_pivot(scene, node, AS)
+    how = carry_along.carry_scene(scene, skin, transform_points(AS, V0), Vfit)
     scan_to_model = A @ to_model @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))
     sec["carry_along_s"] = time.perf_counter() - t
 
@@ -259,6 +257,14 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
     metrics["total_seconds"] = round(sum(sec.values()), 3)
     return FitResult(scene, scan_to_model, metrics, res.residual, colors)
+
+
+def _scale_pivot(scene, node, M) -> None:
+    """Move a Transform's centre by the world transform M (4, 4) (its children stay put)."""
+    world = scene.world_matrix(node.name) @ np.linalg.inv(node.matrix())
+    pivot = world[:3, :3] @ (node.translation + node.center) + world[:3, 3]
+    new = M[:3, :3] @ pivot + M[:3, 3]
+    node.center = np.linalg.solve(world[:3, :3], new - world[:3, 3]) - node.translation
 
 
 def _stats(s: dict) -> dict:

@@ -19,7 +19,7 @@ import numpy as np
 
 __all__ = ["FeaturePointSpec", "fdp_table", "FeaturePoint", "read_feature_points",
            "write_feature_points", "feature_point_positions", "fapu_from_points",
-           "FAPU_POINTS"]
+           "FAPU_POINTS", "read_fixed_positions"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +79,28 @@ def read_feature_points(path: str | Path) -> dict[str, FeaturePoint]:
                 out[label] = FeaturePoint(str(entry["node"]), triangle=int(entry["triangle"]), bary=b)
         except (KeyError, TypeError, ValueError) as e:
             raise ValueError(f"{path}: feature point {label}: expected node + vertex or triangle + bary ({e})") from None
+    return out
+
+
+def read_fixed_positions(path: str | Path) -> dict[str, np.ndarray]:
+    """The free 3D feature points of ``feature_points.json``: its optional ``positions``
+    section ``{label: [x, y, z]}`` (points with no surface, such as 7.1 inside the head);
+    {label: (3,) float64}.  ValueError naming the file and the bad entry."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{path}: not a feature-point file ({e})") from None
+    out = {}
+    known = fdp_table()
+    for label, xyz in (data.get("positions") or {}).items():
+        try:
+            p = np.asarray(xyz, dtype=np.float64)
+        except (TypeError, ValueError):
+            p = np.zeros(0)
+        if label not in known or p.shape != (3,) or not np.isfinite(p).all():
+            raise ValueError(f"{path}: position {label!r}: expected a known label and [x, y, z]")
+        out[label] = p
     return out
 
 

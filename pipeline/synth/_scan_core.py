@@ -25,22 +25,44 @@ def run(V, F, s, rng: np.random.Generator, drop: np.ndarray, color_source):
     pose_mm = random_pose(V, s, rng)
     Vs = apply_matrix(V, pose_mm)
     origins, dirs, grid_shape, cam2 = sensor_rays(Vs, s)
+    ray, tri, t, X = _returns(Vs, F, s, rng, drop, origins, dirs, cam2)
+    depth, is_outlier = _degrade(t, ray, len(origins), s, rng)
+    d = dirs[ray]
+    P = origins[ray] + depth[:, None] * d
+    colors = scan_output.sample_colors(color_source, F, tri, _hit_bary(X, Vs, F, tri)) if s.colors else None
+    faces = None
+    if s.output == "mesh":
+        faces = scan_output.range_mesh(ray, depth, _grid_spacing(s, t), grid_shape, s.kind == "cylindrical",
+                                       s.discontinuity_ratio, P, d)
+    normals = scan_output.estimate_normals(P, faces, d, s.normal_knn) if s.normals == "estimate" else None
+    scale = 1.0 / UNIT_MM[unit]
+    pose = np.diag([scale, scale, scale, 1.0]) @ pose_mm
+    return ScanResult(points=P * scale, colors=colors, normals=normals, faces=faces, pose=pose,
+                      unit=unit, hit_triangle=tri, is_outlier=is_outlier, grid_index=ray,
+                      grid_shape=grid_shape, sensor=d.copy())
+
+
+def _returns(Vs, F, s, rng, drop, origins, dirs, cam2):
+    """The rays that come back: grid index (N,), hit triangle (N,), exact depth (N,) mm and
+    noise-free hit point (N, 3), after grazing, label and shadow dropout."""
     scene = _raycasting_scene(Vs, F)
     tri, t = _cast(scene, origins, dirs, Vs, F)
-    n_rays = len(origins)
-    u_keep, noise = rng.random(n_rays), rng.standard_normal(n_rays) * s.noise_mm
-
+    u_keep = rng.random(len(origins))
     ray = np.flatnonzero(tri >= 0)
-    tri, t = tri[ray], t[ray]
-    o, d = origins[ray], dirs[ray]
-    X = o + t[:, None] * d
+    tri, t, d = tri[ray], t[ray], dirs[ray]
+    X = origins[ray] + t[:, None] * d
     n = _facing_normals(Vs, F, tri, d)
     keep = u_keep[ray] < _grazing_keep(np.einsum("ij,ij->i", n, -d), s) * (1.0 - drop[tri])
     if s.shadowing:
         sub = np.flatnonzero(keep)
         keep[sub] = _seen_from(scene, X[sub], n[sub], [c[ray[sub]] for c in cam2])
-    ray, tri, t, X = ray[keep], tri[keep], t[keep], X[keep]
-    depth = t + noise[ray]
+    return ray[keep], tri[keep], t[keep], X[keep]
+
+
+def _degrade(t, ray, n_rays: int, s, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Measured depth (N,) mm: exact depth t plus Gaussian noise along the ray, and a share of
+    outliers moved by outlier_offset_mm toward or away from the sensor; is_outlier (N,)."""
+    depth = t + (rng.standard_normal(n_rays) * s.noise_mm)[ray]
     is_outlier = np.zeros(len(ray), bool)
     k = int(round(s.outlier_fraction * len(ray)))
     if k:
@@ -48,22 +70,7 @@ def run(V, F, s, rng: np.random.Generator, drop: np.ndarray, color_source):
         lo, hi = s.outlier_offset_mm
         depth[pick] += rng.uniform(lo, hi, k) * rng.choice([-1.0, 1.0], k)
         is_outlier[pick] = True
-    P = origins[ray] + depth[:, None] * dirs[ray]
-
-    colors = scan_output.sample_colors(color_source, F, tri, _hit_bary(X, Vs, F, tri)) if s.colors else None
-    faces = None
-    if s.output == "mesh":
-        spacing = _grid_spacing(s, t)
-        faces = scan_output.range_mesh(ray, depth, spacing, grid_shape, s.kind == "cylindrical",
-                                       s.discontinuity_ratio, P, dirs[ray])
-    normals = None
-    if s.normals == "estimate":
-        normals = scan_output.estimate_normals(P, faces, dirs[ray], s.normal_knn)
-    scale = 1.0 / UNIT_MM[unit]
-    pose = np.diag([scale, scale, scale, 1.0]) @ pose_mm
-    return ScanResult(points=P * scale, colors=colors, normals=normals, faces=faces, pose=pose,
-                      unit=unit, hit_triangle=tri, is_outlier=is_outlier, grid_index=ray,
-                      grid_shape=grid_shape, sensor=dirs[ray].copy())
+    return depth, is_outlier
 
 
 def random_pose(V, s, rng: np.random.Generator) -> np.ndarray:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Generic", "load_generic", "generic_from"]
+__all__ = ["Generic", "load_generic", "generic_from", "generic_from_dir"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -22,7 +22,7 @@ class Generic:
     """scene: the generic Scene; makehuman_index {mesh: (V,) int64}; makehuman_to_model (4, 4);
     feature_points {label: FeaturePoint}; makehuman_root: the asset folder; face: the skin
     mesh; eye_meshes (left, right); eye_pivots {eye mesh: (Transform names centred on it)};
-    base_dir: folder the scene's texture urls are relative to; labels {mesh: scanner label}"""
+    base_dir: folder the scene's texture urls are relative to; regions {name: (V_face,) bool}"""
 
     scene: object
     makehuman_index: dict
@@ -33,8 +33,7 @@ class Generic:
     eye_meshes: tuple = ()
     eye_pivots: dict = field(default_factory=dict)
     base_dir: Path | None = None
-    labels: dict = field(default_factory=dict)
-    face_triangle_labels: np.ndarray | None = None
+    regions: dict = field(default_factory=dict)
 
 
 def _eyes(scene, face: str) -> tuple[tuple, dict]:
@@ -59,8 +58,7 @@ def _eyes(scene, face: str) -> tuple[tuple, dict]:
 
 
 def generic_from(scene, makehuman_index: dict, makehuman_to_model, feature_points: dict,
-                 makehuman_root=None, face: str = "Face", base_dir=None, labels: dict | None = None,
-                 face_triangle_labels=None) -> Generic:
+                 makehuman_root=None, face: str = "Face", base_dir=None, regions: dict | None = None) -> Generic:
     """A Generic from its parts (the tables are checked against the scene's meshes)."""
     from pipeline.synth.makehuman import assets_root
 
@@ -76,23 +74,52 @@ def generic_from(scene, makehuman_index: dict, makehuman_to_model, feature_point
     eyes, pivots = _eyes(scene, face)
     return Generic(scene, idx, np.asarray(makehuman_to_model, dtype=np.float64), dict(feature_points),
                    assets_root(makehuman_root), face, eyes, pivots, Path(base_dir) if base_dir else None,
-                   dict(labels or {}), face_triangle_labels)
+                   dict(regions or {}))
+
+
+def _index_tables(regions) -> dict:
+    """{mesh: makehuman_index} from generic_regions()/regions.npz ('makehuman_index' as a dict
+    or one 'makehuman_index_<mesh>' array per mesh)."""
+    mi = regions.get("makehuman_index") if hasattr(regions, "get") else None
+    if isinstance(mi, dict):
+        return dict(mi)
+    keys = regions.files if hasattr(regions, "files") else list(regions)
+    return {k[len("makehuman_index_"):]: np.asarray(regions[k]) for k in keys if k.startswith("makehuman_index_")}
+
+
+def generic_from_dir(folder, makehuman_root=None) -> Generic:
+    """A Generic read from a generic-head folder (generic_head.wrl, regions.npz, feature_points.json)."""
+    from headmodel.feature_points import read_feature_points
+    from headmodel.formats import vrml97
+
+    folder = Path(folder)
+    scene = vrml97.read(folder / "generic_head.wrl")
+    with np.load(folder / "regions.npz") as z:
+        regions = {k: z[k] for k in z.files}
+    fps = read_feature_points(folder / "feature_points.json")
+    bool_regions = {k: v for k, v in regions.items() if v.dtype == bool}
+    return generic_from(scene, _index_tables(regions), regions["makehuman_to_model"], fps, makehuman_root,
+                        base_dir=folder, regions=bool_regions)
 
 
 @lru_cache(maxsize=2)
 def _load(makehuman_root) -> Generic:
-    from headmodel import generic as gh
-
-    scene = gh.load_generic_head()
-    regions = gh.generic_regions()
-    fps = gh.generic_feature_points() if hasattr(gh, "generic_feature_points") else None
-    if fps is None:
+    try:
+        from headmodel import generic as gh
+    except ImportError:
+        gh = None
+    if gh is not None and hasattr(gh, "load_generic_head"):
+        scene = gh.load_generic_head()
+        regions = gh.generic_regions()
+        folder = Path(getattr(gh, "GENERIC_DIR", Path(__file__).resolve().parents[2] / "data" / "generic_head"))
         from headmodel.feature_points import read_feature_points
 
-        fps = read_feature_points(gh.GENERIC_DIR / "feature_points.json")
-    mi = regions["makehuman_index"]
-    return generic_from(scene, mi, regions["makehuman_to_model"], fps, makehuman_root,
-                        base_dir=getattr(gh, "GENERIC_DIR", None))
+        fps = read_feature_points(folder / "feature_points.json")
+        bool_regions = {k: np.asarray(v) for k, v in dict(regions).items()
+                        if isinstance(v, np.ndarray) and v.dtype == bool}
+        return generic_from(scene, _index_tables(regions), regions["makehuman_to_model"], fps, makehuman_root,
+                            base_dir=folder, regions=bool_regions)
+    return generic_from_dir(Path(__file__).resolve().parents[2] / "data" / "generic_head", makehuman_root)
 
 
 def load_generic(makehuman_root=None) -> Generic:

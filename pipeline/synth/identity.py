@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.synth.deform import apply_world_points, center_world, nearest_displacement, world_meshes
-from pipeline.synth.makehuman import IDENTITY_REGIONS, N_BASE, identity_sliders, joint_cubes, read_target
+from pipeline.synth.makehuman import (IDENTITY_REGIONS, N_BASE, base_vertices, identity_sliders, joint_cubes,
+                                      read_target)
 
 __all__ = ["IdentitySettings", "make_identity", "identity_field", "IDENTITY_REGIONS", "JOINTS"]
 
@@ -101,6 +102,12 @@ def _bump_disp(P: np.ndarray, bumps: list[dict]) -> np.ndarray:
     return out
 
 
+def _eye_centre(eye: str, P: np.ndarray, pivots: dict, generic) -> list:
+    """The eyeball's rotation centre: its eye Transform's centre, else the vertex mean."""
+    names = generic.eye_pivots.get(eye, ())
+    return (np.asarray(pivots[names[0]]) if names else P.mean(axis=0)).tolist()
+
+
 def make_identity(rng: np.random.Generator, generic, settings: IdentitySettings | None = None):
     """A new person from the generic head.
 
@@ -110,6 +117,7 @@ def make_identity(rng: np.random.Generator, generic, settings: IdentitySettings 
     {name: (3,) mm} moved like the head, eye_centers {mesh: (3,)}.
     """
     from headmodel.geometry import vertex_normals
+    from headmodel.scenegraph import Transform
 
     s = settings or IdentitySettings()
     root = str(generic.makehuman_root)
@@ -148,18 +156,24 @@ def make_identity(rng: np.random.Generator, generic, settings: IdentitySettings 
                 pivots[t] = center_world(generic.scene, t) + (c_new - c)
         else:
             new[name] = move(P, d)
-    truth = apply_world_points(generic.scene, new, pivots)
     cubes = joint_cubes(root)
-    from pipeline.synth.makehuman import base_vertices
-
     B = base_vertices(root)
-    joints = {}
+    M = generic.makehuman_to_model
+    joints, joints0 = {}, {}
     for j in JOINTS:
         if j in cubes:
-            p_dm = B[cubes[j]].mean(axis=0)
-            p = generic.makehuman_to_model[:3, :3] @ p_dm + generic.makehuman_to_model[:3, 3]
-            joints[j] = move(p[None], D[cubes[j]].mean(axis=0)[None])[0].tolist()
+            joints0[j] = M[:3, :3] @ B[cubes[j]].mean(axis=0) + M[:3, 3]
+            joints[j] = move(joints0[j][None], D[cubes[j]].mean(axis=0)[None])[0]
+    # other pivots (jaw hinge, neck): their joint when they sit on one, else the nearest skin's motion
+    for node, _, _ in generic.scene.walk():
+        if isinstance(node, Transform) and node.name and node.name not in pivots and np.any(node.center):
+            c = center_world(generic.scene, node.name)
+            near = [j for j, p in joints0.items() if np.linalg.norm(p - c) < 2.0]
+            pivots[node.name] = (c + joints[near[0]] - joints0[near[0]] if near else
+                                 move(c[None], nearest_displacement(c[None], fw, d_face))[0])
+    truth = apply_world_points(generic.scene, new, pivots)
+    joints = {k: v.tolist() for k, v in joints.items()}
     info = {"sliders": weights, "bumps": field["bumps"], "scale": field["scale"], "origin": origin.tolist(),
-            "joints": joints, "eye_centers": {e: new[e].mean(axis=0).tolist() for e in eyes},
+            "joints": joints, "eye_centers": {e: _eye_centre(e, new[e], pivots, generic) for e in eyes},
             "regions": list(IDENTITY_REGIONS)}
     return truth, info

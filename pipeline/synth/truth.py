@@ -19,8 +19,8 @@ __all__ = ["Truth", "write_truth", "read_truth", "head_arrays", "FACE", "NODE_LA
 
 FACE = "Face"
 # DEF-name fragment (lower case) -> scanner triangle label; the first match wins
-NODE_LABELS = (("lid", "skin"), ("hair", "hair"), ("brow", "hair"), ("lash", "hair"), ("teeth", "teeth"), ("tooth", "teeth"),
-               ("tongue", "tongue"), ("eye", "eye"), ("mouth", "mouth"))
+NODE_LABELS = (("lid", "skin"), ("hair", "hair"), ("brow", "hair"), ("lash", "hair"), ("teeth", "teeth"),
+               ("tooth", "teeth"), ("tongue", "tongue"), ("eye", "eye"), ("mouth", "mouth"))
 # Face vertex region -> scanner triangle label
 REGION_LABELS = (("ears", "ear"), ("ear", "ear"), ("interior", "mouth"), ("mouth_interior", "mouth"))
 

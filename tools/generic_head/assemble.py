@@ -69,17 +69,15 @@ def build_head(mh: Path) -> GenericHead:
     fp = mouth_points(ctx, p.loops["contact"], p.loops["vermilion"])
     fp.update(nose_points(ctx, fp, nose))
     margins = {"left": p.loops["eye-left"], "right": p.loops["eye-right"]}
-    lid_rings = {}
     lid_d = {}
     for side, m in margins.items():
         d = ring_distance(n, Fq, m)
         d[interior] = np.inf
         lid_d[side] = d
-        lid_rings[side] = np.flatnonzero(d == EYELID_RINGS)
-    fp.update(eye_points(ctx, margins, lid_rings))
+    fp.update(eye_points(ctx, margins))
     fp.update(brow_cheek_points(ctx, fp))
-    fp.update(chin_points(ctx, fp, ~interior & ~ears))
     fp.update(ear_points(P, ear_l, left_base, mirror))
+    fp.update(chin_points(ctx, fp))
     fp.update(teeth_points(p.helpers["UpperTeeth"].points, p.helpers["LowerTeeth"].points))
     tongue = p.helpers["Tongue"].points
     fp.update(tongue_points(tongue, mirror_map(tongue)))

@@ -56,6 +56,15 @@ class FaceContext:
         u, v = uv[0]
         return FeaturePoint("Face", triangle=int(tri[0]), bary=(1.0 - u - v, float(u), float(v)))
 
+    def skin_from_side(self, y: float, z: float, side: float = 1.0) -> FeaturePoint:
+        """The Face point seen from the side (+x for side=1) at height y, depth z."""
+        x0 = side * (np.abs(self.P[:, 0]).max() + 50.0)
+        names, t, tri, uv = self.rays.first_hit(np.array([[x0, y, z]]), np.array([[-side, 0.0, 0.0]]))
+        if names[0] != "Face":
+            raise ValueError(f"no skin seen from the side at y={y:.1f} z={z:.1f}")
+        u, v = uv[0]
+        return FeaturePoint("Face", triangle=int(tri[0]), bary=(1.0 - u - v, float(u), float(v)))
+
     def midline(self, mask=None) -> np.ndarray:
         m = np.abs(self.P[:, 0]) < 1e-6
         return np.flatnonzero(m if mask is None else m & mask)
@@ -97,8 +106,8 @@ def mouth_points(c: FaceContext, contact, vermilion) -> dict[str, FeaturePoint]:
     return out
 
 
-def chin_points(c: FaceContext, fp: dict, face_mask: np.ndarray) -> dict[str, FeaturePoint]:
-    """2.1 menton, 2.10 pogonion, 2.11/2.12 chin corners, 2.13/2.14 jaw angles."""
+def chin_points(c: FaceContext, fp: dict) -> dict[str, FeaturePoint]:
+    """2.1 menton, 2.10 pogonion, 2.11/2.12 chin corners, 2.13/2.14 jaw angles (needs 10.5)."""
     P = c.P
     y82 = c.position(fp["8.2"])[1]
     z82 = c.position(fp["8.2"])[2]
@@ -117,12 +126,11 @@ def chin_points(c: FaceContext, fp: dict, face_mask: np.ndarray) -> dict[str, Fe
     ym, yp = P[men, 1], P[pog, 1]
     mw = c.position(fp["8.3"])[0]
     out["2.11"] = c.skin_at(0.6 * mw, 0.5 * (ym + yp))
-    # jaw angle (gonion): the most lateral face vertex of the jaw line, between the ear lobe
-    # level and the chin, behind the mouth corner
-    band = np.flatnonzero(face_mask & (P[:, 0] > 0) & (P[:, 1] < ym + 0.45 * (c.position(fp["8.3"])[1] - ym) + 10)
-                          & (P[:, 1] > ym) & (P[:, 2] < c.position(fp["8.3"])[2] - 40))
-    score = P[band, 0] - 0.5 * P[band, 1]          # lateral and low: the jaw's corner
-    out["2.13"] = c.vertex(band[int(np.argmax(score))])
+    # jaw angle (gonion): seen from the side, below the ear lobe (10.5) a little in front of
+    # it, at the height of the mouth corners less 10 mm (the mandible's angle sits about
+    # there on an adult in the neutral pose)
+    lobe = c.position(fp["10.5"])
+    out["2.13"] = c.skin_from_side(c.position(fp["8.3"])[1] - 10.0, lobe[2] + 3.0)
     out["2.12"] = c.mirrored(out["2.11"])
     out["2.14"] = c.mirrored(out["2.13"])
     return out
@@ -145,21 +153,19 @@ def nose_points(c: FaceContext, fp: dict, nose_mask: np.ndarray) -> dict[str, Fe
     ye = c.eyes["left"].centre[1]
     bridge = mid[(P[mid, 1] > P[tip, 1]) & (P[mid, 1] < ye + 25) & (P[mid, 2] > P[tip, 2] - 40)]
     sellion = bridge[int(np.argmin(P[bridge, 2]))]
-    # 9.12 nose bump: midline point of the bridge farthest in front of the chord sellion-tip
-    ridge = bridge[(P[bridge, 1] < P[sellion, 1]) & (P[bridge, 1] > P[tip, 1])]
-    a, b = P[sellion, 1:], P[tip, 1:]
-    d = b - a
-    dist = ((P[ridge, 1:] - a) @ np.array([-d[1], d[0]])) / np.linalg.norm(d)
-    bump = ridge[int(np.argmin(dist))] if len(ridge) else sellion
+    # 9.12 nose bump (rhinion, the lower end of the nasal bones): hm08's bridge is straight,
+    # so take the midline profile 55 % of the way down from the sellion to the tip
+    yb = P[sellion, 1] + 0.55 * (P[tip, 1] - P[sellion, 1])
+    ridge = bridge[np.abs(P[bridge, 1] - yb) < 3.0]
+    bump = ridge[int(np.argmin(np.abs(P[ridge, 1] - yb) - 0.01 * P[ridge, 2]))]
     out = {"9.3": c.vertex(tip), "9.15": c.vertex(sn), "9.12": c.vertex(bump)}
     # nostril border 9.1: the most lateral nose vertex (ala) between 9.15 and the tip
     ala = np.flatnonzero(nose_mask & (P[:, 0] > 0) & (P[:, 1] > P[sn, 1] - 2) & (P[:, 1] < P[tip, 1] + 2))
     al = ala[int(np.argmax(P[ala, 0]))]
     out["9.1"] = c.vertex(al)
-    # bottom left edge 9.5: the lowest point of the ala's outer border (the alar base,
-    # where the wing meets the lip): lowest nose vertex lateral of 70 % of the ala width
-    base = ala[P[ala, 0] > 0.7 * P[al, 0]]
-    out["9.5"] = c.vertex(base[int(np.argmin(P[base, 1]))])
+    # bottom left edge 9.5: the alar base, where the wing meets the upper lip: the skin seen
+    # from the front at the subnasale's height, 75 % of the way out to the ala
+    out["9.5"] = c.skin_at(0.75 * P[al, 0], P[sn, 1] + 1.0)
     # nose bone edges: the bridge's side walls at the sellion (9.7) and bump (9.13) heights,
     # where the side wall of the nose is steepest (x where the surface turns to the cheek)
     for lab, yv in (("9.7", P[sellion, 1]), ("9.13", P[bump, 1])):
@@ -172,9 +178,9 @@ def nose_points(c: FaceContext, fp: dict, nose_mask: np.ndarray) -> dict[str, Fe
     return out
 
 
-def eye_points(c: FaceContext, margins: dict, lid_rings: dict) -> dict[str, FeaturePoint]:
+def eye_points(c: FaceContext, margins: dict) -> dict[str, FeaturePoint]:
     """Lids 3.1-3.4 (where the lid meets the eyeball above/below the pupil), outer lids
-    3.9/3.10/3.13/3.14 (the eyelid region's outer ring), corners 3.7/3.8/3.11/3.12."""
+    3.9/3.10/3.13/3.14, corners 3.7/3.8/3.11/3.12 (extreme x of the lid margin loop)."""
     P = c.P
     out = {}
     names = {"left": ("3.1", "3.3", "3.9", "3.13", "3.7", "3.11"),
@@ -195,10 +201,10 @@ def eye_points(c: FaceContext, margins: dict, lid_rings: dict) -> dict[str, Feat
         sx = np.sign(e.centre[0])
         out[outer] = c.vertex(L[int(np.argmax(sx * P[L, 0]))])
         out[inner] = c.vertex(L[int(np.argmin(sx * P[L, 0]))])
-        ring = np.asarray(lid_rings[side])
-        for lab, sgn in ((oup, 1.0), (olo, -1.0)):
-            cand = ring[sgn * (P[ring, 1] - e.centre[1]) > 0]
-            out[lab] = c.vertex(cand[int(np.argmin(np.abs(P[cand, 0] - px)))])
+        # outer lid contour: the upper lid's crease and the lower lid's lower border, 6 and
+        # 5 mm from the lid edge at the pupil (hm08's lid rings crowd at the margin)
+        out[oup] = c.skin_at(px, c.position(out[up])[1] + 6.0)
+        out[olo] = c.skin_at(px, c.position(out[lo])[1] - 5.0)
     return out
 
 
@@ -218,7 +224,7 @@ def brow_cheek_points(c: FaceContext, fp: dict) -> dict[str, FeaturePoint]:
            "4.3": c.skin_at(e.pupil[0] + e.iris_radius, top + 14.0),
            "4.5": c.skin_at(x_out + 5.0, pos("3.7")[1] + 11.0),
            "5.3": c.skin_at(x_out - 4.0, pos("3.9")[1] - 12.0),
-           "5.1": c.skin_at(0.5 * (e.pupil[0] + x_out), pos("9.15")[1] - 2.0)}
+           "5.1": c.skin_at(0.5 * (e.pupil[0] + x_out) + 4.0, 0.5 * (pos("9.15")[1] + pos("8.3")[1]))}
     for l, r in (("4.1", "4.2"), ("4.3", "4.4"), ("4.5", "4.6"), ("5.1", "5.2"), ("5.3", "5.4")):
         out[r] = c.mirrored(out[l])
     return out

@@ -12,6 +12,7 @@ import numpy as np
 from headmodel.atomic import atomic_path, atomic_write_bytes, atomic_write_text
 from headmodel.feature_points import fapu_from_points, feature_point_positions, write_feature_points
 
+from .eyes import IRIS_UV, IRIS_UV_RADIUS
 from .regions import ring_distance
 from .texture import paint_skin, vertex_to_tex
 
@@ -100,6 +101,11 @@ def write_all(head, scene, out: Path, mh: Path, provenance: dict) -> dict:
         "makehuman_to_model": p.M.tolist(),
         "nodes": {k: {"vertices": int(m.n_points), "faces": int(m.n_faces)} for k, m in meshes.items()},
         "fapu_mm": fapu,
+        "iris": {"uv_centre": {"LeftEye": list(IRIS_UV["left"]), "RightEye": list(IRIS_UV["right"])},
+                 "uv_radius": IRIS_UV_RADIUS,
+                 "radius_mm": {"LeftEye": p.eyes["left"].iris_radius, "RightEye": p.eyes["right"].iris_radius}},
+        "eye_centres_mm": {"LeftEye": p.eyes["left"].centre.tolist(), "RightEye": p.eyes["right"].centre.tolist()},
+        "jaw_pivot_mm": p.joints["mouth"].tolist(),
         "neutral": p.neutral,
         "neck_cut": "closed 42-vertex edge loop of the hm08 body, open boundary (not capped)",
         "regions": {k: int(v.sum()) for k, v in arrays.items() if k in REGION_NAMES},
