@@ -80,7 +80,7 @@ def carry_scene(scene, skin: str, skin_before_world: np.ndarray, skin_after_worl
             rad = float(np.linalg.norm(W - c, axis=1).max())
             s, ca, cb = socket_similarity(c, rad, skin_before_world, skin_after_world)
             W2 = cb + s * (W - ca)
-            pivots[name] = (s, ca, cb)
+            pivots[name] = (s, ca, cb, 1.5 * rad, c)
             how[name] = "rigid"
         else:
             W2 = W + displacement_field(skin_before_world, skin_after_world, W, tree=tree)
@@ -92,18 +92,24 @@ def carry_scene(scene, skin: str, skin_before_world: np.ndarray, skin_after_worl
 
 
 def _move_centres(scene, before, after, tree, pivots) -> None:
-    """Transform centres follow the field, or their eyeball's socket motion."""
+    """Transform centres follow the field; a centre inside an eyeball it holds (the eye's
+    rotation pivots, however deeply nested) follows that eyeball's socket motion."""
     from headmodel.scenegraph import Shape, Transform
 
+    owner = {}  # Transform -> eyeball mesh in its subtree
+    for node, _, anc in scene.walk():
+        if isinstance(node, Shape) and node.geometry.name in pivots:
+            for a in anc:
+                if isinstance(a, Transform):
+                    owner.setdefault(id(a), []).append(node.geometry.name)
     for node, m, _ in list(scene.walk()):
         if not isinstance(node, Transform):
             continue
         parent = m @ np.linalg.inv(node.matrix())
         pivot = parent[:3, :3] @ (node.translation + node.center) + parent[:3, 3]
-        eyes = [c.geometry.name for c in node.children
-                if isinstance(c, Shape) and c.geometry.name in pivots]
-        if eyes:
-            s, ca, cb = pivots[eyes[0]]
+        eyes = owner.get(id(node), [])
+        if len(eyes) == 1 and np.linalg.norm(pivot - pivots[eyes[0]][4]) < pivots[eyes[0]][3]:
+            s, ca, cb, _, _ = pivots[eyes[0]]
             new = cb + s * (pivot - ca)
         else:
             new = pivot + displacement_field(before, after, pivot[None], tree=tree)[0]

@@ -139,7 +139,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     F = ifs.triangles()
     Pg, Ng = _surface_samples(V0, F)
     ref = reference_profile(Pg, Ng, _generic_profile_positions(scene, feature_points))
-    gen_prof = profile_features(Pg, Ng, ref)
+    gen_prof = ref.profile
     try:
         scan_prof = profile_features(work.points, work.normals, ref)
     except ValueError as e:

@@ -109,20 +109,29 @@ def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.
     from scipy.spatial import cKDTree
     from scipy.spatial.transform import Rotation
 
-    Ps, Ns = _subsample(P, N, 6.0)
-    tree = cKDTree(Ps)
+    P6, N6 = _subsample(P, N, 6.0)
     best = None
     for yaw in yaw_starts_deg:
         R = Rotation.from_rotvec(np.radians(yaw) * _unit(up)).as_matrix()
         f = R @ facing
+        # only what faces this way: a face is bilaterally symmetric, a skull also front/back
+        front = N6 @ f > 0.2
+        if front.sum() < 100:
+            continue
+        Ps, Ns = P6[front], N6[front]
+        n0 = _unit(np.cross(up, f))
         m = Ps[np.argsort(Ps @ f)[-20:]].mean(axis=0)
-        n, m, score = _mirror_round(Ps, Ns, _unit(np.cross(up, f)), m, 20.0, tree)
+        n, m, score = _mirror_round(Ps, Ns, n0, m, 20.0, cKDTree(Ps))
+        if abs(n @ n0) < np.cos(np.radians(35.0)):
+            continue  # drifted to another plane: not this start's basin
         if best is None or score > best[2]:
-            best = (n, m, score)
-    n, m, score = best
-    d = facing_direction(Ns - np.outer(Ns @ n, n), facing)
+            best = (n, m, score, f)
+    if best is None:
+        raise ValueError("no symmetry plane found")
+    n, m, score, f = best
+    d = facing_direction(N6 - np.outer(N6 @ n, n), f)
     Ps, Ns = _subsample(P, N, 3.0)
-    front = Ns @ d > 0.3  # the face, not the skull, decides the plane the profile lies in
+    front = Ns @ d > 0.3
     if front.sum() > 50:
         Pf, Nf = Ps[front], Ns[front]
         tree = cKDTree(Pf)
@@ -165,15 +174,16 @@ def profile_curve(P: np.ndarray, origin, up, facing, normal, *, band: float = 10
     return grid, np.where(ok, smooth, np.nan)
 
 
-def nose_tip_index(a: np.ndarray, b: np.ndarray, reach_mm: float = 25.0) -> int:
-    """Bin of the nose tip on a profile curve a, b (B,): the point most prominent over the
-    chord between the curve ``reach_mm`` above and below (the forehead may be as forward
-    as the nose when the facing estimate tilts up; it is never as prominent)."""
+def nose_tip_index(a: np.ndarray, b: np.ndarray, reach_mm: float = 20.0) -> int:
+    """Bin of the nose tip on a profile curve a, b (B,): the point most prominent over both
+    the curve ``reach_mm`` above and below it (the forehead may be as forward as the nose
+    when the facing estimate tilts up, and the chin stands out over the neck, but only
+    the nose stands out over both its neighbours)."""
     step = float(np.median(np.diff(a)))
     k = max(1, int(round(reach_mm / step)))
     up = np.concatenate([b[k:], np.full(k, np.nan)])
     dn = np.concatenate([np.full(k, np.nan), b[:-k]])
-    prom = b - 0.5 * (up + dn)
+    prom = b - np.fmax(up, dn)
     prom[b < np.nanmax(b) - 25.0] = np.nan  # the nose is among the most forward points
     if not np.any(np.isfinite(prom)):
         return int(np.nanargmax(b))
@@ -275,18 +285,19 @@ def _features_on_curve(a: np.ndarray, b: np.ndarray) -> dict[str, tuple[float, f
 
 @dataclass
 class ReferenceProfile:
-    """The generic head's profile: curve_a, curve_b (B,) mm relative to its nose tip, and
-    heights: feature name -> a (mm above the nose tip) on that curve."""
+    """The generic head's profile: curve_a, curve_b (B,) mm relative to its nose tip,
+    heights: feature name -> a (mm above the nose tip) on that curve, and profile: the
+    generic's own Profile (3-D feature positions, confidence 1)."""
 
     curve_a: np.ndarray
     curve_b: np.ndarray
     heights: dict
+    profile: Profile | None = None
 
 
 def _frame(P, N, guess_facing, up):
-    d = facing_direction(N, guess_facing)
-    n, m, rmse = symmetry_plane(P, N, d, up)
-    d = facing_direction(N - np.outer(N @ n, n), d)  # the facing within the plane
+    n, m, rmse = symmetry_plane(P, N, _unit(guess_facing), up)
+    d = facing_direction(N - np.outer(N @ n, n), guess_facing)  # the facing within the plane
     d = _unit(d - (d @ n) * n)
     return n, m, d, _unit(np.cross(d, n)), rmse
 
@@ -309,7 +320,9 @@ def reference_profile(P: np.ndarray, N: np.ndarray, features: dict | None = None
         heights["nose_tip"] = float(a[nose_tip_index(a, b)])
     a0 = float(heights["nose_tip"])
     b0 = float(np.interp(a0, a[ok], b[ok]))
-    return ReferenceProfile(a[ok] - a0, b[ok] - b0, {k: h - a0 for k, h in heights.items()})
+    feats = {k: (m + h * u + float(np.interp(h, a[ok], b[ok])) * d, 1.0) for k, h in heights.items()}
+    prof = Profile(n, m, d, u, feats, a, b)
+    return ReferenceProfile(a[ok] - a0, b[ok] - b0, {k: h - a0 for k, h in heights.items()}, prof)
 
 
 def _procrustes_2d(X, Y, w):

@@ -59,12 +59,16 @@ def test_jaw_moves_on_an_arc(model):
     off_chord = np.linalg.norm(ph - (p0 + p1) / 2)
     assert off_chord > 0.3                               # mm: a rotation, not a straight line
     m = model.motions["open_jaw"]
-    k = m.rot_axis / np.linalg.norm(m.rot_axis)
-    for P in (p0, ph, p1):                               # every chin position on one circle
-        r = (P - m.pivot) - ((P - m.pivot) @ k) * k
-        assert np.linalg.norm(r) == pytest.approx(np.linalg.norm((p0 - m.pivot) - ((p0 - m.pivot) @ k) * k), rel=1e-9)
-    lower = [mesh for mesh in m.weights if mesh != load_generic().face]
+    g = load_generic()
+    lower = [mesh for mesh in m.weights if mesh != g.face]
     assert lower, "the lower teeth / tongue turn with the jaw"
+    pts = trajectory_points(model, "open_jaw", a)
+    for mesh in lower:                                   # rigidly
+        P0, P1 = model.world0[mesh], pts[mesh]
+        i = np.arange(0, len(P0), 7)
+        np.testing.assert_allclose(np.linalg.norm(P1[i, None] - P1[None, i], axis=2),
+                                   np.linalg.norm(P0[i, None] - P0[None, i], axis=2), atol=1e-9)
+    assert p1[2] < p0[2] and p1[1] < p0[1]               # the chin goes down and back
 
 
 def test_eyelid_slides_over_the_eyeball(model):

@@ -64,8 +64,12 @@ def test_eyes_stay_rigid_and_follow_their_socket(g, two):
     for eye in g.eye_meshes:
         P0, P1 = g.scene.world_points(eye), a.world_points(eye)
         np.testing.assert_allclose(P1 - P1.mean(axis=0), P0 - P0.mean(axis=0), atol=1e-9)
-        np.testing.assert_allclose(ia["eye_centers"][eye], P1.mean(axis=0), atol=1e-9)
     from pipeline.synth.deform import center_world
+
+    for eye in g.eye_meshes:                  # the rotation centre moved with the eyeball
+        c0 = center_world(g.scene, g.eye_pivots[eye][0])
+        shift = a.world_points(eye).mean(axis=0) - g.scene.world_points(eye).mean(axis=0)
+        np.testing.assert_allclose(ia["eye_centers"][eye], c0 + shift, atol=1e-9)
 
     for eye, pivots in g.eye_pivots.items():
         shift = a.world_points(eye).mean(axis=0) - g.scene.world_points(eye).mean(axis=0)

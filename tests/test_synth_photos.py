@@ -12,7 +12,7 @@ from pipeline.synth.grid import grid_edges
 from pipeline.synth.identity import make_identity
 from pipeline.synth.photos import PhotoSettings, make_photos
 
-SIZE = (1200, 900)        # smaller than the default 2000x1500 to keep the test fast
+SIZE = PhotoSettings().size      # the real size: the board's markers need it
 
 
 @pytest.fixture(scope="module")
@@ -55,11 +55,15 @@ def test_board_detected_and_reprojected_in_both_views(shot):
         assert np.abs(uv - img).max() < 0.75, view
 
 
-def _visible(cam, depth, P, n, tol=1.0):
+def _visible(cam, depth, face, P, n, tol=1.0):
+    """Projected points whose pixel (and its neighbours) show the Face at their depth."""
     uv, d = cam.project(P)
     ij = np.round(uv).astype(int)
     ok = (ij[:, 0] >= 4) & (ij[:, 1] >= 4) & (ij[:, 0] < cam.width - 4) & (ij[:, 1] < cam.height - 4)
     ok[ok] &= np.abs(depth[ij[ok, 1], ij[ok, 0]] - d[ok]) < tol
+    for dy in (-3, 0, 3):
+        for dx in (-3, 0, 3):
+            ok[ok] &= face[ij[ok, 1] + dy, ij[ok, 0] + dx]
     view = cam.center - P
     ok &= np.einsum("ij,ij->i", n, view / np.linalg.norm(view, axis=1, keepdims=True)) > 0.5
     return uv, ij, ok
@@ -78,13 +82,13 @@ def test_grid_crossings_project_onto_the_painted_lines(shot):
     for view in ("front", "side"):
         cam, paint = ph.cameras[view], ph.paint[view]
         for nodes in (np.flatnonzero(deg >= 3),):
-            uv, ij, ok = _visible(cam, ph.depth[view], P[nodes], n[nodes])
+            uv, ij, ok = _visible(cam, ph.depth[view], ph.face_pixels[view], P[nodes], n[nodes])
             assert ok.sum() > 40, view
             r = 1
             near = np.stack([paint[ij[ok, 1] + dy, ij[ok, 0] + dx] for dy in (-r, 0, r) for dx in (-r, 0, r)], 1)
             assert (near.max(axis=1) > 0.5).mean() > 0.98, view
         cross = np.flatnonzero(deg == 4)
-        uv, ij, ok = _visible(cam, ph.depth[view], P[cross], n[cross])
+        uv, ij, ok = _visible(cam, ph.depth[view], ph.face_pixels[view], P[cross], n[cross])
         # crossings whose grid neighbours are well apart in the picture (a clean "+")
         errs = []
         for (x, y), u in zip(ij[ok], uv[ok]):

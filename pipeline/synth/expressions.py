@@ -36,17 +36,17 @@ AU = 1e-5
 # name: (kind, feature point, axis, sign, spec); left/right variants are made by _sided
 MOTION_TABLE = {
     "open_jaw": ("jaw", "2.1", 1, -1.0, {}),
-    "lower_t_midlip": ("unit", "2.2", 1, -1.0, {"pos": {"mouth-depression": 0.6, "mouth-compression": -0.4},
-                                                "neg": {"mouth-elevation": 1.0}}),
-    "raise_b_midlip": ("unit", "2.3", 1, 1.0, {"pos": {"mouth-compression": 1.0}, "neg": {"mouth-depression": 1.0}}),
-    "stretch_l_cornerlip": ("unit", "2.4", 0, 1.0, {"pos": {"mouth-retraction": 1.0}, "neg": {"mouth-pursing": 1.0},
+    "lower_t_midlip": ("unit", "2.2", 1, -1.0, {"pos": {"mouth-elevation": -1.0}, "neg": {"mouth-elevation": 1.0}}),
+    "raise_b_midlip": ("unit", "2.3", 1, 1.0, {"pos": {"mouth-eversion": 1.0},
+                                               "neg": {"mouth-depression-retraction": 1.0}}),
+    "stretch_l_cornerlip": ("unit", "2.4", 0, 1.0, {"pos": {"patch": (1.0, 0.1, -0.4)}, "neg": {"mouth-pursing": 1.0},
                                                     "side": "l"}),
-    "stretch_r_cornerlip": ("unit", "2.5", 0, -1.0, {"pos": {"mouth-retraction": 1.0}, "neg": {"mouth-pursing": 1.0},
+    "stretch_r_cornerlip": ("unit", "2.5", 0, -1.0, {"pos": {"patch": (-1.0, 0.1, -0.4)}, "neg": {"mouth-pursing": 1.0},
                                                      "side": "r"}),
     "raise_l_cornerlip": ("unit", "2.4", 1, 1.0, {"pos": {"mouth-corner-puller": 1.0},
-                                                  "neg": {"mouth-depression-retraction": 1.0}, "side": "l", "power": 1.5}),
+                                                  "neg": {"mouth-depression": 1.0}, "side": "l", "power": 1.5}),
     "raise_r_cornerlip": ("unit", "2.5", 1, 1.0, {"pos": {"mouth-corner-puller": 1.0},
-                                                  "neg": {"mouth-depression-retraction": 1.0}, "side": "r", "power": 1.5}),
+                                                  "neg": {"mouth-depression": 1.0}, "side": "r", "power": 1.5}),
     "close_t_l_eyelid": ("lid", "3.1", 1, -1.0, {"unit": "eye-left-closure", "eye": "l"}),
     "close_t_r_eyelid": ("lid", "3.2", 1, -1.0, {"unit": "eye-right-closure", "eye": "r"}),
     "yaw_l_eyeball": ("eyeball", "3.5", 0, 1.0, {"eye": "l", "axis": (0.0, 1.0, 0.0)}),
@@ -55,21 +55,28 @@ MOTION_TABLE = {
     "pitch_r_eyeball": ("eyeball", "3.6", 1, -1.0, {"eye": "r", "axis": (1.0, 0.0, 0.0)}),
     "raise_l_i_eyebrow": ("unit", "4.1", 1, 1.0, {"pos": {"eyebrows-left-inner-up": 1.0}, "neg": {"eyebrows-left-down": 1.0}}),
     "raise_r_i_eyebrow": ("unit", "4.2", 1, 1.0, {"pos": {"eyebrows-right-inner-up": 1.0}, "neg": {"eyebrows-right-down": 1.0}}),
-    "raise_l_m_eyebrow": ("unit", "4.3", 1, 1.0, {"pos": {"eyebrows-left-up": 1.0}, "neg": {"eyebrows-left-down": 1.0}}),
-    "raise_r_m_eyebrow": ("unit", "4.4", 1, 1.0, {"pos": {"eyebrows-right-up": 1.0}, "neg": {"eyebrows-right-down": 1.0}}),
-    "lift_l_cheek": ("cheek", "5.3", 1, 1.0, {}),
-    "lift_r_cheek": ("cheek", "5.4", 1, 1.0, {}),
+    "raise_l_m_eyebrow": ("unit", "4.3", 1, 1.0, {"pos": {"eyebrows-left-up": 1.0}, "neg": {"eyebrows-left-up": -1.0}}),
+    "raise_r_m_eyebrow": ("unit", "4.4", 1, 1.0, {"pos": {"eyebrows-right-up": 1.0}, "neg": {"eyebrows-right-up": -1.0}}),
+    "raise_l_o_eyebrow": ("unit", "4.5", 1, 1.0, {"pos": {"eyebrows-left-extern-up": 1.0},
+                                                  "neg": {"eyebrows-left-extern-up": -1.0}}),
+    "raise_r_o_eyebrow": ("unit", "4.6", 1, 1.0, {"pos": {"eyebrows-right-extern-up": 1.0},
+                                                  "neg": {"eyebrows-right-extern-up": -1.0}}),
+    "lift_l_cheek": ("unit", "5.3", 1, 1.0, {"pos": {"patch": (0.0, 1.0, 0.25)}, "neg": {"patch": (0.0, -1.0, 0.1)},
+                                             "sigma": ("ES0", 0.45), "side": "l"}),
+    "lift_r_cheek": ("unit", "5.4", 1, 1.0, {"pos": {"patch": (0.0, 1.0, 0.25)}, "neg": {"patch": (0.0, -1.0, 0.1)},
+                                             "sigma": ("ES0", 0.45), "side": "r"}),
 }
 # capture ranges (FAP units): the table's usable ranges are animation limits (an eyebrow
 # raised by 900 ENS is 45 mm); these are the poses a real face reaches
-CAPTURE_RANGES = {"open_jaw": (0, 1080), "lower_t_midlip": (-300, 300), "raise_b_midlip": (-400, 400),
-                  "stretch_l_cornerlip": (-150, 250), "stretch_r_cornerlip": (-150, 250),
+CAPTURE_RANGES = {"open_jaw": (0, 1080), "lower_t_midlip": (-300, 150), "raise_b_midlip": (-400, 200),
+                  "stretch_l_cornerlip": (-150, 180), "stretch_r_cornerlip": (-150, 180),
                   "raise_l_cornerlip": (-200, 500), "raise_r_cornerlip": (-200, 500),
                   "close_t_l_eyelid": (-300, 1024), "close_t_r_eyelid": (-300, 1024),
                   "yaw_l_eyeball": (-50000, 50000), "yaw_r_eyeball": (-50000, 50000),
                   "pitch_l_eyeball": (-30000, 30000), "pitch_r_eyeball": (-30000, 30000),
-                  "raise_l_i_eyebrow": (-150, 250), "raise_r_i_eyebrow": (-150, 250),
-                  "raise_l_m_eyebrow": (-150, 250), "raise_r_m_eyebrow": (-150, 250),
+                  "raise_l_i_eyebrow": (-150, 200), "raise_r_i_eyebrow": (-150, 200),
+                  "raise_l_m_eyebrow": (-150, 200), "raise_r_m_eyebrow": (-150, 200),
+                  "raise_l_o_eyebrow": (-150, 200), "raise_r_o_eyebrow": (-150, 200),
                   "lift_l_cheek": (0, 150), "lift_r_cheek": (0, 150)}
 COMPOSITES = {
     "joy": [("raise_l_cornerlip", 0.8, 1.0), ("raise_r_cornerlip", 0.8, 1.0), ("stretch_l_cornerlip", 0.5, 1.0),
@@ -110,12 +117,18 @@ def _fp_ref(fp, scene) -> FPRef:
     return FPRef(fp.node, np.asarray(tri), np.asarray(fp.bary, dtype=np.float64))
 
 
-def _pattern(generic, root: str, units: dict, scale: np.ndarray, side_mask) -> dict:
-    """{mesh: (V, 3) mm} of a weighted sum of expression units (eyes never move)."""
+def _pattern(generic, root: str, units: dict, scale: np.ndarray, side_mask, patch_at=None) -> dict:
+    """{mesh: (V, 3) mm} of a weighted sum of expression units (eyes never move).
+
+    units: {unit name: weight}; the entry 'patch': direction (3,) adds a Gaussian patch of
+    skin moving along direction, ``patch_at`` = (centre (3,), sigma mm, Face world points).
+    """
     from pipeline.synth.makehuman import N_BASE
 
     D = np.zeros((N_BASE, 3))
     for name, w in units.items():
+        if name == "patch":
+            continue
         idx, off = expression_unit(root, name)
         np.add.at(D, idx, w * off)
     D = (D @ generic.makehuman_to_model[:3, :3].T) * scale
@@ -124,6 +137,10 @@ def _pattern(generic, root: str, units: dict, scale: np.ndarray, side_mask) -> d
         if mesh in generic.eye_meshes:
             continue
         d = np.where((idx >= 0)[:, None], D[np.maximum(idx, 0)], 0.0)
+        if "patch" in units and mesh == generic.face:
+            c, sigma, P = patch_at
+            w = np.exp(-((P - c) ** 2).sum(axis=1) / (2 * sigma ** 2))
+            d = d + np.where(w > 1e-4, w, 0.0)[:, None] * np.asarray(units["patch"], dtype=np.float64)
         if side_mask is not None:
             d = d * side_mask(mesh)[:, None]
         if np.abs(d).max() > 0:
@@ -184,68 +201,69 @@ def _motion(name, truth_scene, generic, fps, fapu, world0, root, scale, side, ey
     unit_mm = fapu.get(f.fapu, 1.0) / 1024.0 if f.fapu else AU
     a_min, a_max = capture_range(name)
     if kind == "unit":
-        pos = _pattern(generic, root, spec["pos"], scale, side(spec.get("side")))
-        neg = _pattern(generic, root, spec["neg"], scale, side(spec.get("side"))) if "neg" in spec else None
+        fu, k = spec.get("sigma", ("MW0", 0.3))
+        at = (fp.position(world0), k * fapu[fu], world0[generic.face])
+        pos = _pattern(generic, root, spec["pos"], scale, side(spec.get("side")), at)
+        neg = _pattern(generic, root, spec["neg"], scale, side(spec.get("side")), at) if "neg" in spec else None
         return UnitMotion(fp, axis, sign, unit_mm, a_max, a_min, pos, neg, spec.get("power", 1.0))
-    if kind == "cheek":
-        return _cheek(fp, axis, sign, unit_mm, a_max, a_min, world0, generic, fapu)
     if kind == "jaw":
         return _jaw(fp, axis, sign, unit_mm, world0, generic, root, info)
     if kind == "lid":
-        return _lid(fp, axis, sign, unit_mm, world0, generic, root, eye_c[spec["eye"]], spec["unit"])
+        return _lid(fp, axis, sign, unit_mm, world0, generic, root, eye_c[spec["eye"]], spec.get("unit"))
     eye = generic.eye_meshes[0 if spec["eye"] == "l" else 1]
     return RotationMotion(fp, axis, sign, unit_mm, eye_c[spec["eye"]], np.asarray(spec["axis"]),
                           {eye: np.ones(len(world0[eye]))}, angle_per_unit=AU)
 
 
-def _cheek(fp, axis, sign, unit_mm, a_max, a_min, world0, generic, fapu) -> UnitMotion:
-    c = fp.position(world0)
-    sigma = 0.45 * fapu["ES0"]
-    pats = []
-    for direction in (np.array([0.0, 1.0, 0.25]), np.array([0.0, -1.0, 0.1])):
-        pat = {}
-        for mesh, P in world0.items():
-            if mesh in generic.eye_meshes:
-                continue
-            w = np.exp(-((P - c) ** 2).sum(axis=1) / (2 * sigma ** 2))
-            w[w < 1e-4] = 0.0
-            if w.any():
-                pat[mesh] = w[:, None] * direction
-        pats.append(pat)
-    return UnitMotion(fp, axis, sign, unit_mm, a_max, a_min, pats[0], pats[1], power=1.0)
-
-
-def _jaw(fp, axis, sign, unit_mm, world0, generic, root, info) -> RotationMotion:
-    idx, off = expression_unit(root, "mouth-open")
-    mag = np.zeros(len(generic.makehuman_index[generic.face]))
-    face_idx = generic.makehuman_index[generic.face]
-    lookup = np.zeros(int(max(idx.max(), face_idx.max())) + 1)
-    lookup[idx] = np.linalg.norm(off, axis=1)
-    mag = np.where(face_idx >= 0, lookup[np.maximum(face_idx, 0)], 0.0)
-    ref = fp.weights @ mag[fp.vertices]
-    weights = {generic.face: np.clip(mag / max(ref, 1e-9), 0.0, 1.0)}
-    lower = set(base_groups(root).get("helper-lower-teeth", ())) | set(base_groups(root).get("helper-tongue", ()))
-    for mesh, mi in generic.makehuman_index.items():
-        if mesh != generic.face and mesh not in generic.eye_meshes:
-            w = np.isin(mi, list(lower)).astype(np.float64)
-            if w.any():
-                weights[mesh] = w
-    pivot = np.asarray(info["joints"]["mouth"])
-    return RotationMotion(fp, axis, sign, unit_mm, pivot, np.array([1.0, 0.0, 0.0]), weights, max_angle=0.6)
-
-
-def _lid(fp, axis, sign, unit_mm, world0, generic, root, centre, unit) -> RotationMotion:
+def _face_magnitude(generic, root: str, unit: str) -> np.ndarray:
+    """(V_face,) displacement length (dm) of an expression unit at each Face vertex."""
     idx, off = expression_unit(root, unit)
     face_idx = generic.makehuman_index[generic.face]
     lookup = np.zeros(int(max(idx.max(), face_idx.max())) + 1)
     lookup[idx] = np.linalg.norm(off, axis=1)
-    mag = np.where(face_idx >= 0, lookup[np.maximum(face_idx, 0)], 0.0)
+    return np.where(face_idx >= 0, lookup[np.maximum(face_idx, 0)], 0.0)
+
+
+# condyle glide while the jaw opens (mm per radian): forward and a little down, as the condyle
+# slides onto the articular eminence; without it a hinge drives the chin back more than down
+JAW_GLIDE = np.array([0.0, -10.0, 45.0])
+
+
+def _jaw(fp, axis, sign, unit_mm, world0, generic, root, info) -> RotationMotion:
+    mag = _face_magnitude(generic, root, "mouth-open")
     ref = fp.weights @ mag[fp.vertices]
+    weights = {generic.face: np.clip(mag / max(ref, 1e-12), 0.0, 1.0)}
+    groups = base_groups(root)
+    lower = np.concatenate([groups.get("helper-lower-teeth", np.zeros(0, np.int64)),
+                            groups.get("helper-tongue", np.zeros(0, np.int64))])
+    for mesh, mi in generic.makehuman_index.items():
+        if mesh != generic.face and mesh not in generic.eye_meshes:
+            w = np.isin(mi, lower).astype(np.float64)
+            if w.any():
+                weights[mesh] = w
+    pivot = np.asarray(info["joints"]["mouth"])
+    return RotationMotion(fp, axis, sign, unit_mm, pivot, np.array([1.0, 0.0, 0.0]), weights, max_angle=0.8,
+                          glide=JAW_GLIDE * float(np.mean(info["scale"])))
+
+
+def _lid(fp, axis, sign, unit_mm, world0, generic, root, centre, unit) -> RotationMotion:
+    """Upper-lid weights: 1 at the margin's middle, fading towards the eye corners (|sin phi|
+    about the eye centre), upwards over 12 mm to the brow, and outside the orbit."""
     P = world0[generic.face]
-    upper = 1.0 / (1.0 + np.exp(-(P[:, 1] - centre[1] - 1.0) / 1.0))   # the lower lid stays
-    w = np.clip(mag / max(ref, 1e-9), 0.0, 1.0) * upper
+    rel = P - centre
+    h = rel[:, 1] - (fp.position(world0) - centre)[1]
+    r = np.hypot(rel[:, 0], rel[:, 1])
+    corner = np.abs(rel[:, 1]) / np.maximum(r, 1e-9)
+    w = (_smooth(rel[:, 1] / 2.0) * (1.0 - _smooth(h / 12.0)) * corner
+         * (1.0 - _smooth((r - 18.0) / 6.0)) * (rel[:, 2] > 0))
     return RotationMotion(fp, axis, sign, unit_mm, centre, np.array([1.0, 0.0, 0.0]), {generic.face: w},
                           max_angle=1.4)
+
+
+def _smooth(t: np.ndarray) -> np.ndarray:
+    """Smoothstep from 0 (t <= 0) to 1 (t >= 1)."""
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
 
 
 def trajectory_points(model: ExpressionModel, key: str, amplitude: float) -> dict:

@@ -37,24 +37,23 @@ class Generic:
 
 
 def _eyes(scene, face: str) -> tuple[tuple, dict]:
+    """(left eye mesh, right eye mesh) and {eye mesh: its own Transforms (not the Face's)}."""
     from headmodel.scenegraph import Transform
 
     cands = [n for n in scene.meshes() if "eye" in n.lower() and "lash" not in n.lower()
-             and "brow" not in n.lower() and n != face]
+             and "brow" not in n.lower() and "lid" not in n.lower() and n != face]
     cents = {n: scene.world_points(n).mean(axis=0) for n in cands}
     left = sorted((n for n in cands if cents[n][0] > 0), key=lambda n: -len(scene.node(n).points))
     right = sorted((n for n in cands if cents[n][0] < 0), key=lambda n: -len(scene.node(n).points))
     eyes = tuple(x[0] for x in (left, right) if x)
-    pivots = {}
-    for node, m, anc in scene.walk():
-        if getattr(node, "geometry", None) is not None and node.geometry.name in eyes:
-            c = cents[node.geometry.name]
-            for a in anc:
-                if isinstance(a, Transform):
-                    world_c = scene.world_matrix(a.name) @ np.linalg.inv(a.matrix()) @ np.append(a.center, 1.0)
-                    if a.name and np.linalg.norm(world_c[:3] - c) < 5.0:
-                        pivots.setdefault(node.geometry.name, []).append(a.name)
-    return eyes, {k: tuple(v) for k, v in pivots.items()}
+    ancestors = {}
+    for node, _, anc in scene.walk():
+        g = getattr(node, "geometry", None)
+        if g is not None and g.name:
+            ancestors[g.name] = [a.name for a in anc if isinstance(a, Transform) and a.name]
+    shared = set(ancestors.get(face, ()))
+    pivots = {e: tuple(a for a in ancestors.get(e, ()) if a not in shared) for e in eyes}
+    return eyes, {e: p for e, p in pivots.items() if p}
 
 
 def generic_from(scene, makehuman_index: dict, makehuman_to_model, feature_points: dict,
@@ -123,5 +122,16 @@ def _load(makehuman_root) -> Generic:
 
 
 def load_generic(makehuman_root=None) -> Generic:
-    """The project's generic head (data/generic_head) as a Generic (cached; do not mutate)."""
+    """The project's generic head (data/generic_head, or the folder ``HEADFORGE_GENERIC_DIR``
+    names) as a Generic (cached; do not mutate)."""
+    import os
+
+    folder = os.environ.get("HEADFORGE_GENERIC_DIR")
+    if folder:
+        return _load_dir(folder, None if makehuman_root is None else str(makehuman_root))
     return _load(None if makehuman_root is None else str(makehuman_root))
+
+
+@lru_cache(maxsize=2)
+def _load_dir(folder: str, makehuman_root) -> Generic:
+    return generic_from_dir(folder, makehuman_root)

@@ -61,7 +61,7 @@ class UnitMotion:
     pos, neg : {mesh: (V, 3)} displacement patterns (mm) for a > 0 and a < 0 (neg may be
                None for a unidirectional FAP); each is scaled so that at |a| = a_max the
                feature point moves sign * a_max * FAPU along ``axis``
-    power    : exponent p of g(t) = t**p
+    power    : exponent p of g(t) = t**p on the positive side (the negative side is linear)
     """
 
     fp: FPRef
@@ -96,7 +96,7 @@ class UnitMotion:
                 raise ValueError(f"amplitude {a} on the side this FAP does not move")
             return {}
         t = a / amp                                  # in [0, 1] inside the range, both signs
-        s = self._scale[key] * t ** self.power
+        s = self._scale[key] * t ** (self.power if key == "pos" else 1.0)
         pat = self.pos if key == "pos" else self.neg
         return {m: s * d for m, d in pat.items()}
 
@@ -106,6 +106,7 @@ class RotationMotion:
     """Weighted rotation about ``axis`` through ``pivot``.
 
     weights : {mesh: (V,) float in [0, 1]} (meshes not named do not move)
+    glide   : (3,) mm per radian of translation, weighted like the rotation (condyle slide)
     angle_per_unit : None to solve the angle on the feature point (sign * a * FAPU along
                      ``axis``), or radians per FAP unit (eyeballs: 1e-5, angle = a * AU)
     """
@@ -119,7 +120,14 @@ class RotationMotion:
     weights: dict
     angle_per_unit: float | None = None
     max_angle: float = 1.2
-    _cache: dict = field(default_factory=dict, repr=False)
+    glide: np.ndarray | None = None
+    """(3,) mm per radian the weighted vertices also translate (a hinge that slides)."""
+
+    def _move(self, P: np.ndarray, w: np.ndarray, th: float) -> np.ndarray:
+        Q = rotate_weighted(P, w, self.pivot, self.rot_axis, th)
+        if self.glide is not None:
+            Q = Q + (w * th)[:, None] * np.asarray(self.glide)
+        return Q
 
     def angle(self, a: float, world0: dict) -> float:
         if self.angle_per_unit is not None:
@@ -135,8 +143,7 @@ class RotationMotion:
         want = self.sign * a * self.fapu
 
         def f(th: float) -> float:
-            return (self.fp.weights @ rotate_weighted(P, w, self.pivot, self.rot_axis, th))[self.axis] \
-                - start[self.axis] - want
+            return (self.fp.weights @ self._move(P, w, th))[self.axis] - start[self.axis] - want
 
         lo, hi = -self.max_angle, self.max_angle
         grid = np.linspace(lo, hi, 49)
@@ -150,10 +157,12 @@ class RotationMotion:
 
     def displacement(self, a: float, world0: dict) -> dict:
         th = self.angle(a, world0)
+        if th == 0.0:
+            return {}                        # exactly the neutral, not a rotation by zero
         out = {}
         for m, w in self.weights.items():
             P = world0[m]
-            out[m] = rotate_weighted(P, w, self.pivot, self.rot_axis, th) - P
+            out[m] = self._move(P, w, th) - P
         return out
 
 

@@ -52,8 +52,9 @@ class PhotoSettings:
 @dataclass
 class PhotoSet:
     """images {'front', 'side'}: (H, W, 3) uint8; cameras {view: Camera}; board_pose (4, 4)
-    board -> world; paint {view: (H, W) float64 coverage before blur}; depth {view: (H, W)};
-    info: the drawn appearance (skin tone, light, ...)"""
+    board -> world; paint {view: (H, W) float32 coverage before blur}; depth {view: (H, W)};
+    info: the drawn appearance (skin tone, light, ...); face_pixels {view: (H, W) bool} where
+    the Face is the visible surface"""
 
     images: dict
     cameras: dict
@@ -61,6 +62,7 @@ class PhotoSet:
     paint: dict
     depth: dict
     info: dict
+    face_pixels: dict = field(default_factory=dict)
 
 
 def photo_rig(rng: np.random.Generator, head_points: np.ndarray, settings: PhotoSettings,
@@ -199,19 +201,23 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
     Vb, Fb, uvb = board_quad(s.board, pose)
     m = MARGIN_SQUARES * s.board.square_mm
     extent = (-m, s.board.squares_x * s.board.square_mm + m, -m, s.board.squares_y * s.board.square_mm + m)
-    parts.append(PhotoPart(Vb, Fb, uvb[Fb], board_texture(s.board), (1, 1, 1), plane=(pose, extent)))
+    parts.append(PhotoPart(Vb, Fb, uvb[Fb], board_texture(s.board), (1, 1, 1), plane=(pose, extent),
+                           shine=0.0))
     wall = np.array([rng.uniform(0.35, 0.8)] * 3) * rng.uniform(0.9, 1.1, 3)
-    images, paint, depth = {}, {}, {}
+    images, paint, depth, face_px = {}, {}, {}, {}
     for view, cam in cams.items():
         bg = ((wall ** 2.2) * np.linspace(1.1, 0.8, cam.height)[:, None, None]).astype(np.float32)
         frame = rasterize_parts(parts, cam)
         img, cover = shade_frame(frame, parts, cam, light, bg, np.asarray(s.paint_color))
         images[view] = finish(img, rng, rng.uniform(*s.blur_sigma), rng.uniform(*s.noise_sigma))
         paint[view], depth[view] = cover, frame.depth
+        fmask = np.zeros(cam.width * cam.height, bool)
+        fmask[frame.pixel[frame.part == names.index(face)]] = True
+        face_px[view] = fmask.reshape(cam.height, cam.width)
     info = {"skin_tone": tone, "skin_rgb": skin.tolist(), "hair_rgb": hair.tolist(),
             "light": {k: (list(v) if isinstance(v, tuple) else v) for k, v in light.__dict__.items()},
             "paint_texture_size": size, "grid_edges": int(len(grid))}
-    return PhotoSet(images, cams, pose, paint, depth, info)
+    return PhotoSet(images, cams, pose, paint, depth, info, face_px)
 
 
 def _guess_label(name: str) -> str:

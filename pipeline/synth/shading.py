@@ -46,6 +46,8 @@ class PhotoPart:
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
     paint: np.ndarray | None = None
     plane: tuple | None = None
+    shine: float = 1.0
+    """Specular factor (0: matte paper)."""
 
 
 @dataclass
@@ -213,8 +215,9 @@ def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, back
     h = _unit(v + key)
     spec = np.clip(np.einsum("ij,ij->i", n, h), 0.0, None) ** 30 * (ndl > 0)
     col = np.asarray(light.color)
+    shine = np.array([p.shine for p in parts])[frame.part] if parts else np.zeros(0)
     rgb = albedo * (light.ambient + light.key * ndl[:, None] * col + light.fill * ndv[:, None])
-    rgb += light.specular * spec[:, None] * col
+    rgb += (light.specular * shine * spec)[:, None] * col
     img = np.empty((frame.height, frame.width, 3), np.float32)
     img[:] = background
     flat = img.reshape(-1, 3)

@@ -21,7 +21,7 @@ from .regions import height_over_hairline, interior_mask, nose_mask, ring_distan
 __all__ = ["GenericHead", "build_head", "NOSE_TARGETS"]
 
 NOSE_TARGETS = ("nose-scale-horiz-incr", "nose-scale-vert-incr", "nose-scale-depth-incr")
-EYELID_RINGS = 5
+EYELID_RINGS = 8
 
 
 @dataclass

@@ -71,6 +71,8 @@ def write_all(head, scene, out: Path, mh: Path, provenance: dict) -> dict:
     p = head.parts
     vrml97.write(scene, out / "generic_head.wrl", digits=6)
     write_feature_points(out / "feature_points.json", head.points, extra={"positions": head.fixed})
+    # measure on the scene as written (6 significant digits), as every reader will see it
+    scene = vrml97.read(out / "generic_head.wrl")
     pos = feature_point_positions(scene, head.points)
     pos.update({k: np.asarray(v) for k, v in head.fixed.items()})
     fapu = fapu_from_points(pos)
@@ -112,4 +114,7 @@ def write_all(head, scene, out: Path, mh: Path, provenance: dict) -> dict:
         "provenance": provenance,
     }
     atomic_write_text(out / "generic_head.json", json.dumps(meta, indent=1) + "\n")
+    for f in out.iterdir():        # atomic writes leave 0600; the data is for everyone to read
+        if f.is_file():
+            f.chmod(0o644)
     return meta

@@ -25,7 +25,7 @@ from .neutral import RayScene, TargetSet, lid_gaps, solve_weights
 
 __all__ = ["HeadParts", "build_parts", "check_axes", "quad_tris", "LIP_GOAL_MM"]
 
-LIP_GOAL_MM = 0.05        # lips in contact: inner lip contour closed to this midline gap
+LIP_GOAL_MM = 0.0         # lips in contact: the inner lip contour closed on the midline
 LIP_TARGET = "mouth-parling"
 
 
@@ -147,9 +147,32 @@ def build_parts(mh: Path, eye_proxy: str = "high-poly") -> HeadParts:
         sm = submesh(base, base.group_faces(group), with_uv=False)
         sm.points = Vmm[sm.base_index]
         helpers[name] = sm
+    neutral.update(_place_tongue(helpers))
     loops = {"neck": [int(np.searchsorted(face.base_index, v)) for v in loop], "contact": contact,
              "vermilion": rings["vermilion"], "eye-left": margins["left"], "eye-right": margins["right"]}
     return HeadParts(base, M, face, eyes, helpers, joints, loops, rings["rings"], lid_w, neutral)
+
+
+TONGUE_CLEARANCE_MM = 1.5
+
+
+def _place_tongue(helpers) -> dict:
+    """Neutral tongue: its tip just behind the boundary of the upper and lower incisors.
+
+    hm08's tongue lies 7.5 mm behind the teeth; it is moved (rigidly) so that its tip
+    (6.1) sits TONGUE_CLEARANCE_MM behind the midpoint of the incisal edges (9.10, 9.11).
+    """
+    from .fp_head import teeth_points, tongue_points
+
+    tp = teeth_points(helpers["UpperTeeth"].points, helpers["LowerTeeth"].points)
+    edge = 0.5 * (helpers["UpperTeeth"].points[tp["9.10"].vertex] + helpers["LowerTeeth"].points[tp["9.11"].vertex])
+    tongue = helpers["Tongue"]
+    tip = tongue.points[tongue_points(tongue.points, np.full(len(tongue.points), -1))["6.1"].vertex]
+    shift = edge - np.array([0.0, 0.0, TONGUE_CLEARANCE_MM]) - tip
+    shift[0] = 0.0
+    tongue.points = tongue.points + shift
+    return {"tongue_tip_to_teeth_before_mm": float(np.linalg.norm(edge - tip)),
+            "tongue_shift_mm": shift.tolist(), "tongue_tip_to_teeth_after_mm": TONGUE_CLEARANCE_MM}
 
 
 def check_axes(parts: HeadParts) -> None:

@@ -9,8 +9,8 @@ scalp    : above the hairline, a curve y = h(theta) around the head: theta is th
            glabella-subnasale distance above the glabella, receding at the temples, passing
            above the ear and down to the nape below the ear lobes.  Ears excluded.
 neck     : below the jaw plane through 2.1 (menton) and the jaw angles 2.13/2.14.
-lips     : from the contact loop out to the vermilion loop; eyelids: 5 edge rings around
-           each lid margin; nose: core of MakeHuman's nose-scale targets (> 25 % motion).
+lips     : from the contact loop out to the vermilion loop; eyelids: 8 edge rings around
+           each lid margin; nose: core of MakeHuman's nose-scale targets (> 50 % motion).
 face     : the metric region: not scalp, neck, ears or interior, in front of the ears.
 rigid    : forehead (face above the brows), nose bridge (nose above 9.12) and ears.
 """
@@ -63,7 +63,7 @@ def height_over_hairline(points: np.ndarray, centre_z: float, y_trichion: float,
 
 
 def nose_mask(n: int, base_index: np.ndarray, targets: list[tuple[np.ndarray, np.ndarray]],
-              frac: float = 0.25) -> np.ndarray:
+              frac: float = 0.5) -> np.ndarray:
     """(n,) bool Face vertices moved by more than ``frac`` of the maximum by any nose target."""
     m = np.zeros(n, dtype=bool)
     for idx, d in targets:

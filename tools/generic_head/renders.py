@@ -66,4 +66,6 @@ def render_all(data_dir: Path, docs_dir: Path, size: int = 900) -> list[Path]:
     path = docs_dir / "generic_head_feature_points.png"
     save_png(path, sheet)
     out.append(path)
+    for f in out:
+        f.chmod(0o644)
     return out

@@ -1,0 +1,127 @@
+"""A personalized model's ADT: its own tables from its captures, the generic head's elsewhere.
+
+Per capture: a same-topology export is compared directly, a scan registered rigidly on
+the still regions and then non-rigidly (:mod:`adt_synthesis.registration`).  The captures
+of each parameter go through the synthesizer.  Every parameter the person was not captured
+in takes the generic head's table unchanged: its displacements are per FAP unit, and a FAP
+unit is the model's own FAPU distance / 1024, so the same numbers move a bigger face
+proportionally further — the FAPU scaling the MPEG-4 tables are designed around.  Vertex
+indices carry over because the fit keeps the generic vertex order.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from adt_synthesis.registration import read_export, register_export, register_scan
+from adt_synthesis.synthesizer import Capture, SynthesisSettings, synthesize_adt
+from headmodel.adt import ADT, TemporalBlock
+from headmodel.errors import InputError
+
+__all__ = ["personalized_adt", "merge_generic", "EXPORT_SUFFIXES"]
+
+EXPORT_SUFFIXES = (".obj", ".wrl", ".wrz", ".gz", ".off")
+_UNIT_MM = {"mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "in": 25.4}
+
+
+def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSettings(), log=print):
+    """(ADT, metrics) for a subject (pipeline.manifest.Subject) and its fitted neutral
+    (pipeline.build_fit.NeutralFit)."""
+    from headmodel.generic import generic_dir, generic_regions
+
+    unit = _UNIT_MM[subject.units]
+    reference = _reference_export(subject, unit)
+    rigid = generic_regions().get("rigid")
+    captures, per_capture = [], {}
+    for k, c in enumerate(subject.captures):
+        t = time.perf_counter()
+        reg, how = _register(c, fit, unit, reference, rigid)
+        captures.append(Capture(c.fap, c.name, float(c.value), reg.points))
+        per_capture[Path(c.file).name] = {"kind": how, "fap": c.fap, "name": c.name, "value": c.value,
+                                          **reg.metrics, "seconds": time.perf_counter() - t}
+        log(f"  [{k + 1}/{len(subject.captures)}] {Path(c.file).name}: {how}")
+    t = time.perf_counter()
+    own = synthesize_adt(fit.scene, captures, fit.fapu, settings) if captures else ADT(dict(fit.fapu))
+    synth_s = time.perf_counter() - t
+    generic_path = generic_dir() / "generic_head.adt"
+    adt, sources = merge_generic(own, generic_path, fit.scene)
+    metrics = {"captures": per_capture, "synthesizer_s": synth_s,
+               "tables_from_captures": sorted(f"{t.fap}:{t.name}" for t in own.tables),
+               "tables_from_generic": sources, "threshold_mm": settings.threshold_mm}
+    return adt, metrics
+
+
+def _register(c, fit, unit, reference, rigid):
+    path = Path(c.file)
+    if path.suffix.lower() in EXPORT_SUFFIXES or path.name.endswith(".wrl.gz"):
+        scene = _scaled(read_export(path), unit)
+        return register_export(fit.scene, scene, path, reference), "export"
+    from headmodel.formats import read_mesh
+
+    data = read_mesh(path)
+    face_n = fit.scene.node("Face").n_points
+    if data.faces is not None and len(data.points) == face_n:
+        scene = _scaled(read_export(path), unit)
+        return register_export(fit.scene, scene, path, reference), "export"
+    from fitting.scan_cleaning import load_scan
+
+    if fit.scan_to_model is None:
+        guess = np.eye(4)
+    else:
+        guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
+    scan = load_scan(path, _unit_name(unit))
+    return register_scan(fit.scene, scan, rigid_mask=rigid, scan_to_model_guess=guess,
+                         feature_points=fit.feature_points), "scan"
+
+
+def _unit_name(unit: float) -> str:
+    return next(k for k, v in _UNIT_MM.items() if v == unit)
+
+
+def _scaled(scene, unit: float):
+    if unit != 1.0:
+        for ifs in scene.meshes().values():
+            ifs.points = ifs.points * unit
+        for node, _, _ in scene.walk():
+            if hasattr(node, "center") and hasattr(node, "translation"):
+                node.center = node.center * unit
+                node.translation = node.translation * unit
+    return scene
+
+
+def _reference_export(subject, unit):
+    """The same-topology neutral the exports were made from, if the subject gives one."""
+    path = getattr(subject, "neutral_export", None)
+    if path is None:
+        return None
+    if not Path(path).is_file():
+        raise InputError("neutral export not found", path=path)
+    return _scaled(read_export(path), unit)
+
+
+def merge_generic(own: ADT, generic_path: Path, scene) -> tuple[ADT, list[str]]:
+    """``own`` plus the generic tables for every parameter it lacks; the generic temporal
+    blocks where ``own`` has none.  Returns (ADT, ["fap:name" taken from the generic])."""
+    from headmodel import adt as adt_mod
+
+    if not Path(generic_path).is_file():
+        return own, []
+    generic = adt_mod.read(generic_path)
+    have = {(t.fap, t.name) for t in own.tables}
+    meshes = scene.meshes()
+    taken, tables = [], list(own.tables)
+    for t in generic.tables:
+        if (t.fap, t.name) in have:
+            continue
+        if any(m.node not in meshes or (len(m.vertices) and m.vertices.max() >= meshes[m.node].n_points)
+               for m in t.meshes):
+            continue
+        tables.append(t)
+        taken.append(f"{t.fap}:{t.name}")
+    order = {(t.fap, t.name): i for i, t in enumerate(generic.tables)}
+    tables.sort(key=lambda t: (t.fap, order.get((t.fap, t.name), 0)))
+    temporal = list(own.temporal) or [TemporalBlock(*b) for b in generic.temporal]
+    return ADT(dict(own.fapu), tables, temporal), taken

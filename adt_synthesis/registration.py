@@ -1,0 +1,161 @@
+"""Registering expression captures to the fitted neutral: every capture becomes local points
+per IndexedFaceSet of the neutral, in the neutral's vertex order.
+
+- A same-topology export (OBJ, PLY, VRML written from the model, or from the generic head)
+  is compared directly, after checking that its topology really is the model's: same node
+  names, vertex counts and polygons.  Exports made from another neutral of the same
+  topology (a synthetic subject's own truth, say) are measured against that neutral when
+  the subject supplies it (``reference``), so the fit error is not mistaken for motion.
+- A scan is aligned rigidly on the regions an expression does not move (forehead, nose
+  bridge, ears) with robust point-to-plane ICP, then registered non-rigidly from the neutral
+  with the same non-rigid ICP as the neutral fit, landmarks as constraints when given.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from headmodel.errors import InputError
+from headmodel.scenegraph import Scene
+
+__all__ = ["Registered", "read_export", "register_export", "register_scan", "SCAN_SCHEDULE"]
+
+# from the neutral, an expression is a small deformation: start softer than a neutral fit
+SCAN_SCHEDULE = ((20.0, 10.0, 3), (6.0, 6.0, 3), (2.0, 4.0, 3), (0.8, 3.0, 3))
+
+
+@dataclass
+class Registered:
+    """points: {node: (V, 3) local points}; metrics: residuals and timings (units in keys)."""
+
+    points: dict[str, np.ndarray]
+    metrics: dict = field(default_factory=dict)
+
+
+def read_export(path: str | Path) -> Scene:
+    """A same-topology export as a Scene (OBJ groups / VRML DEF names = node names)."""
+    from headmodel.formats import read_scene
+
+    return read_scene(Path(path))
+
+
+def register_export(neutral: Scene, capture: Scene, path=None, reference: Scene | None = None) -> Registered:
+    """Local points per node of ``neutral`` from a same-topology export.
+
+    capture   : the export; its nodes are matched to the neutral's by DEF name (a single
+                unnamed mesh is taken as the Face)
+    reference : the neutral the export was made from, same topology, or None when it was
+                made from ``neutral`` itself; motion = capture - reference, applied to neutral
+    InputError (naming ``path``) if a node's vertex count or polygons differ.
+    """
+    t0 = time.perf_counter()
+    mine = neutral.meshes()
+    theirs = _by_name(capture, mine)
+    ref = _by_name(reference, mine) if reference is not None else None
+    out = {}
+    for name, ifs in theirs.items():
+        base = mine[name]
+        _same_topology(base, ifs, name, path)
+        W = _world(capture, ifs, name)
+        if ref is not None:
+            _same_topology(base, ref[name], name, path)
+            W = _world(neutral, base, name) + (W - _world(reference, ref[name], name))
+        M = np.linalg.inv(neutral.world_matrix(name))
+        out[name] = W @ M[:3, :3].T + M[:3, 3]
+    if "Face" in mine and "Face" not in out:
+        raise InputError("export has no Face mesh (node names: " + ", ".join(theirs) + ")", path=path)
+    moved = {n: float(np.linalg.norm(p - mine[n].points, axis=1).max()) for n, p in out.items()}
+    return Registered(out, {"max_motion_mm": moved, "seconds": time.perf_counter() - t0})
+
+
+def _by_name(scene: Scene, mine: dict) -> dict:
+    meshes = scene.meshes()
+    if len(meshes) == 1 and not (set(meshes) & set(mine)):
+        return {"Face": next(iter(meshes.values()))}
+    return {n: m for n, m in meshes.items() if n in mine}
+
+
+def _world(scene: Scene, ifs, name: str) -> np.ndarray:
+    try:
+        M = scene.world_matrix(name)
+    except KeyError:
+        M = np.eye(4)
+    return ifs.points @ M[:3, :3].T + M[:3, 3]
+
+
+def _same_topology(a, b, name: str, path) -> None:
+    if a.n_points != b.n_points:
+        raise InputError(f"node {name}: {b.n_points} vertices, the model's {name} has {a.n_points} "
+                         "(not a same-topology export; give it as a scan instead)", path=path)
+    same = np.array_equal(a.face_sizes, b.face_sizes) and np.array_equal(a.face_index, b.face_index)
+    if not same and not np.array_equal(np.sort(a.triangles(), axis=1), np.sort(b.triangles(), axis=1)):
+        raise InputError(f"node {name}: same vertex count but different polygons than the model "
+                         "(vertex order changed?)", path=path)
+
+
+def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model_guess: np.ndarray,
+                  landmarks: dict | None = None, feature_points: dict | None = None,
+                  skin: str = "Face") -> Registered:
+    """Register an expression scan (a ScanCloud in mm) to the fitted neutral.
+
+    rigid_mask          : (V_skin,) bool, skin vertices no expression moves
+    scan_to_model_guess : (4, 4) starting pose (the neutral scan's, from the same session)
+    landmarks           : {MPEG-4 label: (3,) mm in scan coordinates} or None
+    feature_points      : label -> FeaturePoint of the neutral, to place the landmarks
+    """
+    from fitting import carry_along
+    from fitting.nricp import nricp
+    from fitting.rigid import icp, invert, transform_normals, transform_points
+    from fitting.scan_cleaning import clean_scan, working_cloud
+    from headmodel.surface_distance import distance_stats
+
+    sec = {}
+    t = time.perf_counter()
+    work = working_cloud(clean_scan(scan, outliers_and_normals=False), 1.5)
+    sec["clean_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    ifs = neutral.node(skin)
+    Mskin = neutral.world_matrix(skin)
+    V0 = transform_points(Mskin, ifs.points)
+    # model -> scan on the still regions, starting from the session's pose
+    guess = invert(scan_to_model_guess)
+    M, rmse = icp(V0[rigid_mask], work.points, work.normals, init=guess, max_dist=8.0)
+    M, rmse = icp(V0[rigid_mask], work.points, work.normals, init=M, max_dist=3.0)
+    to_model = invert(M)
+    P = transform_points(to_model, work.points)
+    N = transform_normals(to_model, work.normals)
+    sec["rigid_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    lm = _landmark_constraints(landmarks, feature_points, to_model, skin)
+    res = nricp(V0, ifs.triangles(), P, N, work.boundary, landmarks=lm, schedule=SCAN_SCHEDULE,
+                init_points=V0)
+    sec["nonrigid_s"] = time.perf_counter() - t
+    after = neutral.copy()
+    Mi = np.linalg.inv(Mskin)
+    after.node(skin).points = res.points @ Mi[:3, :3].T + Mi[:3, 3]
+    carry_along.carry_scene(after, skin, V0, res.points)
+    pts = {n: m.points for n, m in after.meshes().items()}
+    metrics = {"rigid_rmse_mm": rmse, "scan_to_fit_mm": distance_stats(res.residual[np.isfinite(res.residual)]),
+               "seconds": sec, "landmarks_used": sorted(landmarks) if landmarks else []}
+    return Registered(pts, metrics)
+
+
+def _landmark_constraints(landmarks, feature_points, to_model, skin):
+    if not landmarks or not feature_points:
+        return None
+    from fitting.rigid import transform_points
+
+    ids, pos = [], []
+    for label, p in landmarks.items():
+        fp = feature_points.get(label)
+        if fp is None or fp.node != skin or fp.vertex is None:
+            continue
+        ids.append(fp.vertex)
+        pos.append(transform_points(to_model, np.asarray(p, dtype=np.float64)[None])[0])
+    if not ids:
+        return None
+    return np.array(ids, dtype=np.int64), np.array(pos)

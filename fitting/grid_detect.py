@@ -1,0 +1,195 @@
+"""The painted grid in a photo: paint mask -> skeleton -> junctions (sub-pixel) -> graph.
+
+1. :func:`paint_mask`: the paint is a saturated dark blue on skin that is red-dominant, so a
+   pixel is paint when its blue exceeds both red and green by a margin *and* its blue share
+   of r + g + b is high; the share does not depend on how brightly the skin is lit, the
+   margin keeps the noise of black (board) and grey (wall) pixels out.
+2. :func:`skeleton`: ``cv2.ximgproc.thinning`` (Guo-Hall) to one-pixel centre lines.
+3. :func:`junctions`: skeleton pixels with >= 3 branches (crossing number), merged within a
+   couple of pixels (thinning splits an X into two T's); each is then placed at the least-
+   squares intersection of straight lines fitted to its branches a few pixels away, where
+   thinning no longer bends them (sub-pixel, independent of the skeleton's quantisation).
+4. :func:`junction_graph`: two junctions are linked when a skeleton branch joins them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["GridDetection", "paint_mask", "skeleton", "junctions", "junction_graph", "detect_grid"]
+
+_NB = np.array([(-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1)])  # ring order
+
+
+@dataclass
+class GridDetection:
+    """A photo's grid: points (J, 2) float64 sub-pixel junctions (x, y) px; edges (E, 2)
+    int64 junction pairs linked by a painted line; edge_px (E,) float64 line length;
+    mask (H, W) bool paint; skel (H, W) bool centre lines."""
+
+    points: np.ndarray
+    edges: np.ndarray
+    edge_px: np.ndarray
+    mask: np.ndarray
+    skel: np.ndarray
+
+
+def paint_mask(image: np.ndarray, margin: float = 12.0, share: float = 0.38,
+               region: np.ndarray | None = None) -> np.ndarray:
+    """(H, W) bool paint pixels of ``image`` (H, W, 3) uint8 RGB.
+
+    margin : blue minus max(red, green), 8-bit levels; share : blue / (r + g + b)
+    region : optional (H, W) bool where paint may be (e.g. not the board)"""
+    im = np.asarray(image, dtype=np.float32)
+    r, g, b = im[..., 0], im[..., 1], im[..., 2]
+    m = (b - np.maximum(r, g) > margin) & (b > share * (r + g + b + 1.0))
+    return m & region if region is not None else m
+
+
+def skeleton(mask: np.ndarray, min_area: int = 30) -> np.ndarray:
+    """(H, W) bool one-pixel centre lines of ``mask`` (H, W) bool, specks below min_area px dropped."""
+    import cv2
+
+    m = mask.astype(np.uint8) * 255
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    keep = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= min_area)
+    keep = keep[keep > 0]
+    m = np.isin(lab, keep).astype(np.uint8) * 255
+    return cv2.ximgproc.thinning(m, thinningType=cv2.ximgproc.THINNING_GUOHALL) > 0
+
+
+def _ring(skel: np.ndarray) -> np.ndarray:
+    """(8, H, W) bool the 8 neighbours of every pixel, in ring order."""
+    p = np.pad(skel, 1)
+    H, W = skel.shape
+    return np.stack([p[1 + dy:1 + dy + H, 1 + dx:1 + dx + W] for dy, dx in _NB])
+
+
+def _branch_count(skel: np.ndarray) -> np.ndarray:
+    """(H, W) int crossing number: 0 -> 1 transitions around each skeleton pixel."""
+    ring = _ring(skel).astype(np.int8)
+    trans = ((ring == 0) & (np.roll(ring, -1, axis=0) == 1)).sum(axis=0)
+    # a neighbour pair (edge + corner) touching each other counts once; crossing number
+    # alone undercounts dense 4-connected clusters, so also take the plain count
+    count = ring.sum(axis=0)
+    return np.where(skel, np.maximum(trans, np.where(count >= 4, 3, 0)), 0)
+
+
+def junctions(skel: np.ndarray, merge_px: float = 2.5, fit_px: tuple[float, float] = (2.5, 9.0)):
+    """Junctions of a skeleton.
+
+    skel : (H, W) bool; merge_px : junction pixels closer than this are one junction;
+    fit_px : (inner, outer) radius of the branch pixels used for the line fits
+    returns points (J, 2) float64 sub-pixel (x, y), label image (H, W) int32 of the junction
+    zones (0 none, k+1 junction k), and the skeleton branches without the zones (H, W) int32
+    """
+    import cv2
+
+    jp = _branch_count(skel) >= 3
+    k = int(np.ceil(merge_px))
+    zone = cv2.dilate(jp.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1)))
+    zone &= skel.astype(np.uint8)
+    n, zl = cv2.connectedComponents(zone, connectivity=8)
+    # a zone with few junction pixels stays; centroids as the starting point
+    ys, xs = np.nonzero(zl)
+    lab = zl[ys, xs] - 1
+    cnt = np.bincount(lab, minlength=n - 1).astype(np.float64)
+    cx = np.bincount(lab, xs, minlength=n - 1) / np.maximum(cnt, 1)
+    cy = np.bincount(lab, ys, minlength=n - 1) / np.maximum(cnt, 1)
+    rest = skel & (zl == 0)
+    _, branches = cv2.connectedComponents(rest.astype(np.uint8), connectivity=8)
+    pts = _refine(np.stack([cx, cy], axis=1), skel, fit_px)
+    return pts, zl.astype(np.int32), branches.astype(np.int32)
+
+
+def _refine(p0: np.ndarray, skel: np.ndarray, fit_px) -> np.ndarray:
+    """(J, 2) least-squares intersection of the branch lines around each start point (J, 2)."""
+    import cv2
+    from scipy.spatial import cKDTree
+
+    ys, xs = np.nonzero(skel)
+    P = np.stack([xs, ys], axis=1).astype(np.float64)
+    tree = cKDTree(P)
+    near = tree.query_ball_point(p0, fit_px[1])
+    out = p0.copy()
+    for j, idx in enumerate(near):
+        q = P[idx]
+        d = np.linalg.norm(q - p0[j], axis=1)
+        q = q[(d > fit_px[0])]
+        if len(q) < 4:
+            continue
+        # branches: connected groups of the ring of pixels around the junction
+        img = np.zeros((int(2 * fit_px[1]) + 3,) * 2, np.uint8)
+        o = np.floor(p0[j]) - fit_px[1] - 1
+        qi = (q - o).astype(int)
+        ok = (qi >= 0).all(axis=1) & (qi < img.shape[0]).all(axis=1)
+        qi, q = qi[ok], q[ok]
+        img[qi[:, 1], qi[:, 0]] = 1
+        nb, bl = cv2.connectedComponents(img, connectivity=8)
+        lab = bl[qi[:, 1], qi[:, 0]]
+        A = np.zeros((2, 2))
+        b = np.zeros(2)
+        used = 0
+        for k in range(1, nb):
+            s = q[lab == k]
+            if len(s) < 3:
+                continue
+            c = s.mean(axis=0)
+            _, _, vt = np.linalg.svd(s - c)
+            nrm = vt[1]                           # line normal
+            A += np.outer(nrm, nrm)
+            b += nrm * (nrm @ c)
+            used += 1
+        if used >= 2 and np.linalg.cond(A + 1e-3 * np.eye(2)) < 1e3:
+            lam = 0.05
+            x = np.linalg.solve(A + lam * np.eye(2), b + lam * p0[j])
+            if np.linalg.norm(x - p0[j]) < fit_px[0] + 1.5:
+                out[j] = x
+    return out
+
+
+def junction_graph(zones: np.ndarray, branches: np.ndarray, n: int):
+    """Junction pairs joined by a skeleton branch: edges (E, 2) int64 (i < j), length (E,) px.
+
+    zones (H, W) int32 junction zone labels (k+1), branches (H, W) int32 branch labels"""
+    import cv2
+
+    # which zones each branch touches: look at branch pixels next to zone pixels
+    zd = cv2.dilate(zones.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int64)
+    # dilate by max label is biased when two zones touch one branch end; take both labels
+    ze = -cv2.dilate(-zones.astype(np.float32) - (zones == 0) * 1e9, np.ones((3, 3), np.uint8)).astype(np.int64)
+    bl = branches.astype(np.int64)
+    m = bl > 0
+    pairs = np.concatenate([np.stack([bl[m], zd[m]], 1), np.stack([bl[m], ze[m]], 1)])
+    pairs = pairs[(pairs[:, 1] > 0) & (pairs[:, 1] <= n)]
+    pairs = np.unique(pairs, axis=0)
+    length = np.bincount(bl[m], minlength=int(bl.max()) + 1).astype(np.float64)
+    order = np.argsort(pairs[:, 0], kind="stable")
+    pairs = pairs[order]
+    starts = np.flatnonzero(np.r_[True, pairs[1:, 0] != pairs[:-1, 0]])
+    counts = np.diff(np.r_[starts, len(pairs)])
+    two = starts[counts == 2]
+    e = np.stack([pairs[two, 1], pairs[two + 1, 1]], axis=1) - 1
+    L = length[pairs[two, 0]]
+    e = np.sort(e, axis=1)
+    keep = e[:, 0] != e[:, 1]
+    e, L = e[keep], L[keep]
+    e, idx = np.unique(e, axis=0, return_index=True)
+    return e.astype(np.int64), L[idx]
+
+
+def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_options) -> GridDetection:
+    """The grid of a photo (H, W, 3) uint8 RGB: junctions, graph, mask and skeleton.
+
+    region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`"""
+    import cv2
+
+    m = paint_mask(image, region=region, **mask_options)
+    # close one-pixel gaps that noise leaves in thin lines before thinning
+    m = cv2.morphologyEx(m.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((2, 2), np.uint8)) > 0
+    sk = skeleton(m)
+    pts, zones, branches = junctions(sk)
+    e, L = junction_graph(zones, branches, len(pts))
+    return GridDetection(pts, e, L, m, sk)

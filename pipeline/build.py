@@ -1,0 +1,106 @@
+"""``headforge fit`` and ``headforge build``: a subject directory in, a model directory out.
+
+Data flow (DESIGN.md): manifest -> fit -> register -> synthesize -> write -> report.  The
+whole output is assembled in a temporary folder beside OUT and swapped in at the end, so an
+interrupted run leaves the last good model in place.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from headmodel.errors import InputError
+
+__all__ = ["fit_subject", "build_subject"]
+
+
+def _subject(subject_dir: Path):
+    from pipeline.manifest import read_manifest
+
+    subject_dir = Path(subject_dir)
+    manifest = subject_dir / "subject.toml" if subject_dir.is_dir() else subject_dir
+    if not manifest.is_file():
+        raise InputError("no subject.toml here (expected a subject directory)", path=subject_dir)
+    return read_manifest(manifest)
+
+
+def fit_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print) -> dict:
+    """Neutral only: OUT/<name>.wrl, its textures, previews and metrics.json."""
+    from headmodel.atomic import atomic_dir
+    from pipeline.build_fit import fit_neutral, write_neutral
+
+    subject = _subject(subject_dir)
+    t0 = time.perf_counter()
+    fit = fit_neutral(subject, log)
+    with atomic_dir(out) as tmp:
+        write_neutral(fit, subject.name, tmp, backend=backend)
+        metrics = _metrics(subject, fit, {}, time.perf_counter() - t0)
+        _write_json(tmp / "metrics.json", metrics)
+    log(f"wrote {out}/{subject.name}.wrl")
+    return metrics
+
+
+def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print) -> dict:
+    """The whole personalized model directory of DESIGN.md."""
+    from adt_synthesis.personalize import personalized_adt
+    from headmodel import adt as adt_mod
+    from headmodel.atomic import atomic_dir
+    from headmodel.fdt import write_fdt
+    from pipeline.build_fit import fit_neutral, write_neutral
+    from pipeline.report import write_report
+
+    subject = _subject(subject_dir)
+    t0 = time.perf_counter()
+    fit = fit_neutral(subject, log)
+    log(f"registering {len(subject.captures)} expression captures")
+    adt, synth_metrics = personalized_adt(subject, fit, log=log)
+    with atomic_dir(out) as tmp:
+        write_neutral(fit, subject.name, tmp, backend=backend)
+        adt_mod.write(adt, tmp / f"{subject.name}.adt")
+        write_fdt(adt, fit.scene, tmp / f"{subject.name}.fdt.wrl")
+        metrics = _metrics(subject, fit, synth_metrics, time.perf_counter() - t0)
+        _write_json(tmp / "metrics.json", metrics)
+        log("writing report.html")
+        write_report(tmp, subject.name, fit.scene, adt, metrics, backend=backend)
+    log(f"wrote {out}/ ({subject.name}.wrl, .adt, .fdt.wrl, metrics.json, report.html)")
+    return metrics
+
+
+def _metrics(subject, fit, synth: dict, seconds: float) -> dict:
+    out = {"subject": subject.name, "declared_unit": subject.units,
+           "neutral": "scan" if subject.neutral_scan is not None else "photos",
+           "fapu_mm": fit.fapu, **fit.metrics}
+    if fit.scan_to_model is not None:
+        out["scan_to_model"] = np.asarray(fit.scan_to_model).tolist()
+    if synth:
+        out["synthesis"] = synth
+    out["total_s"] = seconds
+    return out
+
+
+def _write_json(path: Path, data: dict) -> None:
+    from headmodel.atomic import atomic_write_text
+
+    atomic_write_text(path, json.dumps(_jsonable(data), indent=1) + "\n")
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return None if not np.isfinite(x) else float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, Path):
+        return str(x)
+    return x

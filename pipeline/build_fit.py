@@ -1,0 +1,168 @@
+"""The neutral stage of a build: subject manifest -> fitted, textured neutral head.
+
+Writes into a working folder (the caller swaps it in atomically): ``<name>.wrl``, its
+textures, ``fit_front.png``, ``fit_side.png``, ``fit_residual.png``, and returns the metrics
+that go into ``metrics.json`` (units in every key; ``scan_to_model`` for scans, the cameras
+for photos).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from headmodel.errors import InputError
+
+__all__ = ["NeutralFit", "fit_neutral", "write_neutral"]
+
+SKIN_TEXTURE_SIZE = 1024
+
+
+@dataclass
+class NeutralFit:
+    """scene: the fitted model; feature_points: label -> FeaturePoint (generic's, valid on
+    the fit); fapu: the fitted model's FAPU distances (mm); scan_to_model (4, 4) or None;
+    metrics: JSON-ready; residual_mm: (V_face,) or None; vertex_colors: (V_face, 3) or None."""
+
+    scene: object
+    feature_points: dict
+    fapu: dict
+    scan_to_model: np.ndarray | None
+    metrics: dict
+    residual_mm: np.ndarray | None = None
+    vertex_colors: np.ndarray | None = None
+
+
+def fit_neutral(subject, log=print) -> NeutralFit:
+    """Fit the generic head to the subject's neutral scan or photos."""
+    from headmodel.generic import generic_regions, load_generic_head
+
+    generic, fps = load_generic_head()
+    face_mask = generic_regions()["face"]
+    if subject.neutral_scan is not None:
+        return _fit_scan(subject, generic, fps, face_mask, log)
+    return _fit_photos(subject, generic, fps, log)
+
+
+def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
+    from fitting.fit_scan import fit_neutral_to_scan
+    from fitting.scan_cleaning import load_scan
+
+    t = time.perf_counter()
+    log(f"reading scan {subject.neutral_scan.name} ({subject.units})")
+    scan = load_scan(subject.neutral_scan, subject.units)
+    landmarks = _read_landmarks(subject.landmarks) if subject.landmarks else None
+    log(f"fitting the generic head to {len(scan):,} scan points"
+        + (f" with {len(landmarks)} given landmarks" if landmarks else " (automatic features)"))
+    res = fit_neutral_to_scan(generic, fps, scan, landmarks, face_mask=face_mask)
+    metrics = dict(res.metrics)
+    metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()
+    metrics["fit_total_s"] = time.perf_counter() - t
+    fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
+    return NeutralFit(res.scene, fps, fapu, res.scan_to_model, metrics, res.residual_mm, res.vertex_colors)
+
+
+def _fit_photos(subject, generic, fps, log) -> NeutralFit:
+    try:
+        from fitting.fit_photos import fit_neutral_to_photos
+    except ImportError:
+        raise InputError("photo subjects are not supported by this build (fitting.fit_photos missing)",
+                         path=subject.root / "subject.toml") from None
+    import imageio.v3 as iio
+
+    t = time.perf_counter()
+    log(f"fitting the generic head to photos {subject.neutral_photos.front.name} + {subject.neutral_photos.side.name}")
+    front = iio.imread(subject.neutral_photos.front)
+    side = iio.imread(subject.neutral_photos.side)
+    cams = json.loads(Path(subject.cameras).read_text()) if subject.cameras else None
+    res = fit_neutral_to_photos(generic, fps, front, side, subject.board, cams,
+                                paths=(subject.neutral_photos.front, subject.neutral_photos.side))
+    metrics = dict(res.metrics)
+    metrics["fit_total_s"] = time.perf_counter() - t
+    fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
+    return NeutralFit(res.scene, fps, fapu, None, metrics, getattr(res, "residual_mm", None),
+                      getattr(res, "vertex_colors", None))
+
+
+def _read_landmarks(path: Path) -> dict:
+    from headmodel.feature_points import fdp_table
+
+    try:
+        data = json.loads(Path(path).read_text())
+        out = {str(k): np.asarray(v, dtype=np.float64).reshape(3) for k, v in data.items()}
+    except (OSError, ValueError, TypeError) as e:
+        raise InputError(f"not a landmarks file ({{\"9.3\": [x, y, z], ...}}): {e}", path=path) from None
+    unknown = sorted(set(out) - set(fdp_table()))
+    if unknown:
+        raise InputError(f"unknown feature point labels {', '.join(unknown)}", path=path)
+    return out
+
+
+def _fapu(scene, fps) -> dict:
+    from headmodel.feature_points import fapu_from_points, feature_point_positions
+
+    return fapu_from_points(feature_point_positions(scene, fps))
+
+
+def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto") -> None:
+    """``<name>.wrl`` with its textures, and the fit previews, into folder ``out``."""
+    from headmodel.formats import vrml97
+    from headmodel.generic import generic_dir
+
+    scene = fit.scene
+    for shape, _ in scene.shapes():
+        app = shape.appearance
+        if app is None or not app.texture_url:
+            continue
+        src = generic_dir() / app.texture_url
+        if shape.geometry.name == "Face" and fit.vertex_colors is not None:
+            app.texture_url = f"{name}_skin.png"
+            _bake_skin(shape.geometry, fit.vertex_colors, src, out / app.texture_url)
+        elif src.is_file():
+            shutil.copyfile(src, out / app.texture_url)
+    vrml97.write(scene, out / f"{name}.wrl")
+    _previews(fit, name, out, backend)
+
+
+def _bake_skin(face, vertex_colors, generic_texture: Path, path: Path) -> None:
+    import imageio.v3 as iio
+
+    from fitting.texture_bake import bake_corner_colors, fill_empty_texels
+    from headmodel.render import save_png
+
+    tris, ttris = face.triangles(), face.tex_triangles()
+    colors = np.asarray(vertex_colors, dtype=np.float64)
+    known = np.all(np.isfinite(colors[tris]), axis=(1, 2))
+    base = iio.imread(generic_texture)[..., :3] if generic_texture.is_file() else None
+    if base is not None and base.shape[:2] != (SKIN_TEXTURE_SIZE, SKIN_TEXTURE_SIZE):
+        from PIL import Image
+
+        base = np.asarray(Image.fromarray(base).resize((SKIN_TEXTURE_SIZE, SKIN_TEXTURE_SIZE)))
+    img, covered = bake_corner_colors(face.tex_points, ttris[known], colors[tris[known]],
+                                      SKIN_TEXTURE_SIZE, fallback=base)
+    if base is None:
+        img = fill_empty_texels(img, covered)
+    save_png(path, img)
+
+
+def _previews(fit: NeutralFit, name: str, out: Path, backend: str) -> None:
+    from headmodel.render import add_colorbar, add_title, heat_colors, render_arrays, render_scene
+    from headmodel.render import save_png, scene_camera
+
+    for view in ("front", "side"):
+        img = render_scene(fit.scene, view, size=(512, 512), backend=backend, base_dir=out)
+        save_png(out / f"fit_{view}.png", add_title(img, f"{name}: fitted neutral, {view}"))
+    if fit.residual_mm is not None:
+        face = fit.scene.node("Face")
+        V = fit.scene.world_points("Face")
+        r = np.asarray(fit.residual_mm, dtype=np.float64)
+        colors = heat_colors(r, 0.0, 1.0, "magma")
+        img = render_arrays(V, face.triangles(), scene_camera(fit.scene, "front", (512, 512)),
+                            colors=colors, backend=backend)
+        img = add_colorbar(add_title(img, f"{name}: scan-to-fit residual"), 0.0, 1.0, "magma", label="mm")
+        save_png(out / "fit_residual.png", img)
