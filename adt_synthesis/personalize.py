@@ -19,12 +19,12 @@ import numpy as np
 from adt_synthesis.registration import read_export, register_export, register_scan
 from adt_synthesis.synthesizer import Capture, SynthesisSettings, synthesize_adt
 from headmodel.adt import ADT, TemporalBlock
+from fitting.scan_cleaning import UNITS_MM as _UNIT_MM
 from headmodel.errors import InputError
 
 __all__ = ["personalized_adt", "merge_generic", "EXPORT_SUFFIXES"]
 
 EXPORT_SUFFIXES = (".obj", ".wrl", ".wrz", ".gz", ".off")
-_UNIT_MM = {"mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "in": 25.4}
 
 
 def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSettings(), log=print):

@@ -32,21 +32,41 @@ def _best(fn, repeats: int = 3) -> tuple[float, object]:
     return best, out
 
 
+def _generic_head():
+    """(V, F, labels) of data/generic_head when it is built, else None."""
+    try:
+        from headmodel.generic import load_generic_head
+        from pipeline.synth.truth import head_arrays
+
+        return head_arrays(load_generic_head()[0])
+    except (ImportError, OSError, ValueError):
+        return None
+
+
+def _scan_row(name, V, F, labels, settings) -> None:
+    from pipeline.synth.scanner import scan
+
+    sec, res = _best(lambda: scan(V, F, settings, seed=0, labels=labels), 2)
+    nf = 0 if res.faces is None else len(res.faces)
+    print(f"  {name:<34}{len(res.points):>10}{nf:>10}{sec:>10.3f}")
+
+
 def main() -> None:
     import igl
 
     from headmodel.surface_distance import point_to_surface
-    from pipeline.synth.scanner import ScannerSettings, scan
+    from pipeline.synth.scanner import ScannerSettings
 
     V, F, labels = _head()
     print(f"  head: {len(V)} vertices, {len(F)} triangles (ellipsoid 160 x 230 x 190 mm, hair cap)")
-    print(f"  {'scanner':<30}{'points':>10}{'faces':>10}{'seconds':>10}")
+    print(f"  {'scanner':<34}{'points':>10}{'faces':>10}{'seconds':>10}")
     for kind in ("cylindrical", "structured_light"):
         for output in ("points", "mesh"):
-            s = ScannerSettings(kind=kind, output=output)
-            sec, res = _best(lambda: scan(V, F, s, seed=0, labels=labels), 2)
-            nf = 0 if res.faces is None else len(res.faces)
-            print(f"  {kind + ' ' + output:<30}{len(res.points):>10}{nf:>10}{sec:>10.3f}")
+            _scan_row(kind + " " + output, V, F, labels, ScannerSettings(kind=kind, output=output))
+    generic = _generic_head()
+    if generic is not None:
+        for kind in ("cylindrical", "structured_light"):
+            _scan_row(f"generic head ({len(generic[1])} tri) {kind}", *generic, ScannerSettings(kind=kind))
     rng = np.random.default_rng(0)
     tri = rng.integers(0, len(F), 200_000)
     w = rng.dirichlet(np.ones(3), 200_000)

@@ -208,20 +208,15 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
 
     t = time.perf_counter()
     # the model frame: the fitted Face rigidly closest to the generic Face
-    A = umeyama(res.points, V0, with_scale=False)
-    Vfit = transform_points(A, res.points)
-    ifs.points = transform_points(invert(Mskin), Vfit)
     # everything else starts from the similarity-scaled generic and follows the skin's whole
     # motion from there (seed scaling + NRICP), eyeballs rigidly
-    AS = A @ similarity_matrix(scale, np.eye(3), np.zeros(3))
-    for name, mesh in scene.meshes().items():
-        if name != skin:
-            Mw = scene.world_matrix(name)
-            mesh.points = transform_points(invert(Mw) @ AS @ Mw, mesh.points)
-    for node, _, _ in list(scene.walk()):
-        if hasattr(node, "center") and node.name:
-            _scale_pivot(scene, node, AS)
-    how = carry_along.carry_scene(scene, skin, transform_points(AS, V0), Vfit)
+    S = similarity_matrix(scale, np.eye(3), np.zeros(3))
+    ifs.points = transform_points(invert(Mskin), res.points)
+    _move_all_but(scene, skin, S)
+    how = carry_along.carry_scene(scene, skin, transform_points(S, V0), res.points)
+    A = _model_frame(scene, scene_generic, how, res.points, V0)
+    _move_all_but(scene, None, A)
+    Vfit = transform_points(A, res.points)
     scan_to_model = A @ to_model @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))
     sec["carry_along_s"] = time.perf_counter() - t
 
@@ -257,6 +252,35 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
     metrics["total_seconds"] = round(sum(sec.values()), 3)
     return FitResult(scene, scan_to_model, metrics, res.residual, colors)
+
+
+def _move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
+    """Apply the world transform M (4, 4) to every mesh but ``skip`` and every Transform centre."""
+    from fitting.rigid import invert, transform_points
+
+    for name, mesh in scene.meshes().items():
+        if name != skip:
+            Mw = scene.world_matrix(name)
+            mesh.points = transform_points(invert(Mw) @ M @ Mw, mesh.points)
+    for node, _, _ in list(scene.walk()):
+        if hasattr(node, "center") and node.name:
+            _scale_pivot(scene, node, M)
+
+
+def _model_frame(scene, generic, how: dict, V_fit: np.ndarray, V_generic: np.ndarray) -> np.ndarray:
+    """(4, 4) rigid motion to model coordinates: the rotation that best aligns the fitted
+    Face with the generic Face (same vertex order), the translation that puts the eyes'
+    midpoint where the generic's is (the neutral face's natural centre; without eyes, the
+    Face's centroid)."""
+    from fitting.rigid import umeyama
+
+    A = umeyama(V_fit, V_generic, with_scale=False)
+    eyes = [k for k, v in how.items() if v == "rigid"]
+    if eyes:
+        mid_fit = np.mean([scene.world_points(e).mean(axis=0) for e in eyes], axis=0)
+        mid_gen = np.mean([generic.world_points(e).mean(axis=0) for e in eyes], axis=0)
+        A[:3, 3] = mid_gen - A[:3, :3] @ mid_fit
+    return A
 
 
 def _scale_pivot(scene, node, M) -> None:

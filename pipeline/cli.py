@@ -24,7 +24,8 @@ def _root() -> None:
 
 
 COMMAND_MODULES = (
-    "pipeline.commands_model",     # show, demo
+    "pipeline.commands_build",     # fit, build, batch, demo
+    "pipeline.commands_model",     # show
     "pipeline.commands_play",      # pose, animate, sheet
     "pipeline.commands_eval",      # evaluate
     "pipeline.commands_synth",     # synth

@@ -96,7 +96,7 @@ def test_grid_crossings_project_onto_the_painted_lines(shot):
             yy, xx = np.mgrid[y - 3:y + 4, x - 3:x + 4]
             errs.append(np.hypot((w * xx).sum() / w.sum() - u[0], (w * yy).sum() / w.sum() - u[1]))
         errs = np.array(errs)
-        assert len(errs) > 30 and np.median(errs) < 0.5 and np.percentile(errs, 90) < 1.0, (view, np.percentile(errs, [50, 90]))
+        assert len(errs) > 30 and np.median(errs) < 0.5 and errs.max() < 1.0, (view, np.percentile(errs, [50, 100]))
 
 
 def test_paint_shows_in_the_photo(shot):

@@ -3,7 +3,7 @@
 MakeHuman's parting unit (used negatively) closes the lips on the midline, but the hm08
 mouth opens wider towards the corners (up to ~0.9 mm).  Here every vertex of the contact
 loop's upper half moves down, and of its lower half up, by half the local gap less the
-goal; the motion spreads to the lips with a smoothstep over ``rings`` edge rings, each
+goal (and both halves to their common depth); the motion spreads to the lips with a smoothstep over ``rings`` edge rings, each
 vertex following its nearest contact vertex (so upper-lip vertices follow the upper half).
 """
 
@@ -30,20 +30,24 @@ def contact_halves(points: np.ndarray, contact: list[int]) -> tuple[list[int], l
     return a, b, L[left], L[right]
 
 
-def _interp_y(points, half, x):
+def _interp(points, half, x, axis):
     order = np.argsort(points[half, 0])
-    return np.interp(x, points[half, 0][order], points[half, 1][order])
+    return np.interp(x, points[half, 0][order], points[half, axis][order])
 
 
 def close_lips(points: np.ndarray, faces: np.ndarray, contact: list[int], goal: float = 0.05,
                rings: int = 3) -> np.ndarray:
     """points (V, 3), faces (F, 4), contact loop -> (V, 3) with the contact gap ~ ``goal`` mm."""
     up, lo, cl, cr = contact_halves(points, contact)
-    dy = np.zeros(len(points))
-    gap_up = points[up, 1] - _interp_y(points, lo, points[up, 0])
-    gap_lo = _interp_y(points, up, points[lo, 0]) - points[lo, 1]
-    dy[up] = -0.5 * np.maximum(gap_up - goal, 0.0)
-    dy[lo] = 0.5 * np.maximum(gap_lo - goal, 0.0)
+    d = np.zeros((len(points), 2))            # (dy, dz)
+    gap_up = points[up, 1] - _interp(points, lo, points[up, 0], 1)
+    gap_lo = _interp(points, up, points[lo, 0], 1) - points[lo, 1]
+    d[up, 0] = -0.5 * np.maximum(gap_up - goal, 0.0)
+    d[lo, 0] = 0.5 * np.maximum(gap_lo - goal, 0.0)
+    # the halves also meet in depth: hm08's upper lip edge sits ~1.3 mm in front of the
+    # lower one, a slot one sees into from below even with no vertical gap
+    d[up, 1] = 0.5 * (_interp(points, lo, points[up, 0], 2) - points[up, 2])
+    d[lo, 1] = 0.5 * (_interp(points, up, points[lo, 0], 2) - points[lo, 2])
     seeds = np.array(up + lo + [cl, cr])
     e = face_edges(faces)
     n = len(points)
@@ -54,5 +58,5 @@ def close_lips(points: np.ndarray, faces: np.ndarray, contact: list[int], goal: 
     t = t * t * (3 - 2 * t)
     ok = src >= 0
     out = np.array(points, dtype=np.float64, copy=True)
-    out[ok, 1] += dy[src[ok]] * t[ok]
+    out[ok, 1:] += d[src[ok]] * t[ok, None]
     return out

@@ -1,0 +1,79 @@
+"""Commands that make models: ``fit``, ``build``, ``batch``, ``demo``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+from headmodel.errors import InputError
+from pipeline.cli import app
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "example"
+DEMO_SCRIPT = """# the demo: an expression, speech, a blink and a nod, in this model's own timing
+duration 6 s
+joy 0.8 from 0.5 s for 2.5 s
+visemes from 3.2 s: PP 0.15 aa 0.25 ou 0.2 E 0.2 sil 0.2
+blink at 1.8 s
+blinks
+nod at 4.6 s
+"""
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+@app.command()
+def fit(subject: Path = typer.Argument(..., help="subject directory (with subject.toml)"),
+        output: Path = typer.Option(..., "-o", "--output", help="model directory to write"),
+        backend: str = typer.Option("auto", help="renderer for previews: auto, numpy, open3d")) -> None:
+    """Neutral only: the generic head fitted to the subject's scan or photos."""
+    from pipeline.build import fit_subject
+
+    fit_subject(subject, output, backend=backend, log=_log)
+
+
+@app.command()
+def build(subject: Path = typer.Argument(..., help="subject directory (with subject.toml)"),
+          output: Path = typer.Option(..., "-o", "--output", help="model directory to write"),
+          backend: str = typer.Option("auto", help="renderer for previews: auto, numpy, open3d")) -> None:
+    """The whole personalized model: <name>.wrl, .adt, .fdt.wrl, metrics.json, report.html."""
+    from pipeline.build import build_subject
+
+    build_subject(subject, output, backend=backend, log=_log)
+
+
+@app.command()
+def batch(root: Path = typer.Argument(..., help="folder of subject directories"),
+          output: Path = typer.Option(..., "-o", "--output", help="folder for the models"),
+          fit_only: bool = typer.Option(False, "--fit-only", help="neutral fits only"),
+          workers: int = typer.Option(None, help="local Dask workers (default: one per core)"),
+          evaluate: bool = typer.Option(True, help="evaluate subjects that have truth/")) -> None:
+    """Many subjects on Dask (local cluster unless DASK_SCHEDULER_ADDRESS is set)."""
+    from pipeline.batch import run_batch
+
+    rows = run_batch(root, output, mode="fit" if fit_only else "build", workers=workers,
+                     evaluate=evaluate, log=_log)
+    failed = [r for r in rows if not r["ok"]]
+    _log(f"{len(rows) - len(failed)} of {len(rows)} subjects done; summary in {output}/summary.json")
+    if failed:
+        raise typer.Exit(1)
+
+
+@app.command()
+def demo(output: Path = typer.Option(Path("out/demo"), "-o", "--output", help="demo folder"),
+         subject: Path = typer.Option(EXAMPLE, help="subject to build"),
+         size: int = typer.Option(384, help="video frame size in pixels"),
+         backend: str = typer.Option("auto", help="renderer: auto, numpy, open3d")) -> None:
+    """The main job on the example subject: build its model, then animate it."""
+    from pipeline.build import build_subject
+    from pipeline.demo import animate_script
+
+    if not (subject / "subject.toml").is_file():
+        raise InputError("example subject missing (expected subject.toml)", path=subject)
+    model = output / "model"
+    build_subject(subject, model, backend=backend, log=_log)
+    video = animate_script(model, DEMO_SCRIPT, output / "demo.mp4", size=size, backend=backend, log=_log)
+    _log(f"demo done: {model}/report.html and {video}")
