@@ -48,7 +48,7 @@ def _scan_row(name, V, F, labels, settings) -> None:
 
     sec, res = _best(lambda: scan(V, F, settings, seed=0, labels=labels), 2)
     nf = 0 if res.faces is None else len(res.faces)
-    print(f"  {name:<34}{len(res.points):>10}{nf:>10}{sec:>10.3f}")
+    print(f"  {name:<46}{len(res.points):>10}{nf:>10}{sec:>10.3f}")
 
 
 def main() -> None:
@@ -59,14 +59,14 @@ def main() -> None:
 
     V, F, labels = _head()
     print(f"  head: {len(V)} vertices, {len(F)} triangles (ellipsoid 160 x 230 x 190 mm, hair cap)")
-    print(f"  {'scanner':<34}{'points':>10}{'faces':>10}{'seconds':>10}")
+    print(f"  {'scanner':<46}{'points':>10}{'faces':>10}{'seconds':>10}")
     for kind in ("cylindrical", "structured_light"):
         for output in ("points", "mesh"):
             _scan_row(kind + " " + output, V, F, labels, ScannerSettings(kind=kind, output=output))
     generic = _generic_head()
     if generic is not None:
         for kind in ("cylindrical", "structured_light"):
-            _scan_row(f"generic head ({len(generic[1])} tri) {kind}", *generic, ScannerSettings(kind=kind))
+            _scan_row(f"generic head ({len(generic[1])} triangles) {kind}", *generic, ScannerSettings(kind=kind))
     rng = np.random.default_rng(0)
     tri = rng.integers(0, len(F), 200_000)
     w = rng.dirichlet(np.ones(3), 200_000)

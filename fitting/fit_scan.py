@@ -214,7 +214,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     ifs.points = transform_points(invert(Mskin), res.points)
     _move_all_but(scene, skin, S)
     how = carry_along.carry_scene(scene, skin, transform_points(S, V0), res.points)
-    A = _model_frame(scene, scene_generic, how, res.points, V0)
+    A = _model_frame(scene, scene_generic, how, res.points, V0, res.valid)
     _move_all_but(scene, None, A)
     Vfit = transform_points(A, res.points)
     scan_to_model = A @ to_model @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))
@@ -236,6 +236,8 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
         "fit_vertices_with_data_share": float(res.valid.mean()),
         "face_coverage_share": float(cover),
         "similarity_scale": float(scale),
+        "rigid_icp_correction_deg": float(np.degrees(np.arccos(np.clip((np.trace(T_icp[:3, :3]) - 1) / 2, -1, 1)))),
+        "rigid_icp_correction_mm": float(np.linalg.norm(T_icp[:3, 3])),
         "vertical_knots_mm": [[float(a), float(b)] for a, b in zip(kf, kt)],
         "horizontal_wrap_factors": [float(x) for x in fac],
         "feature_points_used": report,
@@ -267,14 +269,17 @@ def _move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
             _scale_pivot(scene, node, M)
 
 
-def _model_frame(scene, generic, how: dict, V_fit: np.ndarray, V_generic: np.ndarray) -> np.ndarray:
+def _model_frame(scene, generic, how: dict, V_fit: np.ndarray, V_generic: np.ndarray,
+                 seen: np.ndarray) -> np.ndarray:
     """(4, 4) rigid motion to model coordinates: the rotation that best aligns the fitted
-    Face with the generic Face (same vertex order), the translation that puts the eyes'
-    midpoint where the generic's is (the neutral face's natural centre; without eyes, the
-    Face's centroid)."""
+    Face with the generic Face (Procrustes over the shared vertex order, on the vertices the
+    scan saw (n,) bool: the rest is extrapolation and would tilt it), the translation
+    that puts the eyes' midpoint on the generic's (a head scaled about its eyes stays
+    centred there; without eyes, the Procrustes translation)."""
     from fitting.rigid import umeyama
 
-    A = umeyama(V_fit, V_generic, with_scale=False)
+    w = seen.astype(float) if seen.sum() >= 10 else np.ones(len(V_fit))
+    A = umeyama(V_fit, V_generic, w + 1e-9, with_scale=False)
     eyes = [k for k, v in how.items() if v == "rigid"]
     if eyes:
         mid_fit = np.mean([scene.world_points(e).mean(axis=0) for e in eyes], axis=0)

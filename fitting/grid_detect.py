@@ -77,10 +77,11 @@ def _branch_count(skel: np.ndarray) -> np.ndarray:
     return np.where(skel, np.maximum(trans, np.where(count >= 4, 3, 0)), 0)
 
 
-def junctions(skel: np.ndarray, merge_px: float = 2.5, fit_px: tuple[float, float] = (2.5, 9.0)):
+def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = 2.5,
+              fit_px: tuple[float, float] = (3.0, 8.0)):
     """Junctions of a skeleton.
 
-    skel : (H, W) bool; merge_px : junction pixels closer than this are one junction;
+    skel : (H, W) bool; strength : (H, W) float paint strength (0 off the paint); merge_px : junction pixels closer than this are one junction;
     fit_px : (inner, outer) radius of the branch pixels used for the line fits
     returns points (J, 2) float64 sub-pixel (x, y), label image (H, W) int32 of the junction
     zones (0 none, k+1 junction k), and the skeleton branches without the zones (H, W) int32
@@ -100,53 +101,57 @@ def junctions(skel: np.ndarray, merge_px: float = 2.5, fit_px: tuple[float, floa
     cy = np.bincount(lab, ys, minlength=n - 1) / np.maximum(cnt, 1)
     rest = skel & (zl == 0)
     _, branches = cv2.connectedComponents(rest.astype(np.uint8), connectivity=8)
-    pts = _refine(np.stack([cx, cy], axis=1), skel, fit_px)
+    pts = np.stack([cx, cy], axis=1)
+    for _ in range(3):          # re-centre the annulus on the estimate
+        pts = _refine(pts, strength, fit_px)
     return pts, zl.astype(np.int32), branches.astype(np.int32)
 
 
-def _refine(p0: np.ndarray, skel: np.ndarray, fit_px) -> np.ndarray:
-    """(J, 2) least-squares intersection of the branch lines around each start point (J, 2)."""
-    import cv2
-    from scipy.spatial import cKDTree
+def _refine(p0: np.ndarray, strength: np.ndarray, fit_px) -> np.ndarray:
+    """(J, 2) least-squares intersection of the branch lines around each start point (J, 2).
 
-    ys, xs = np.nonzero(skel)
-    P = np.stack([xs, ys], axis=1).astype(np.float64)
-    tree = cKDTree(P)
-    near = tree.query_ball_point(p0, fit_px[1])
+    The lines are fitted to the paint itself (pixels weighted by ``strength`` (H, W), in an
+    annulus fit_px around the start), not to the skeleton, whose thinning shifts even-width
+    lines by half a pixel."""
+    import cv2
+
+    r0, r1 = fit_px
+    R = int(np.ceil(r1)) + 1
+    yy, xx = np.mgrid[-R:R + 1, -R:R + 1]
     out = p0.copy()
-    for j, idx in enumerate(near):
-        q = P[idx]
-        d = np.linalg.norm(q - p0[j], axis=1)
-        q = q[(d > fit_px[0])]
-        if len(q) < 4:
+    H, W = strength.shape
+    for j, (x, y) in enumerate(p0):
+        ix, iy = int(round(x)), int(round(y))
+        if ix - R < 0 or iy - R < 0 or ix + R >= W or iy + R >= H:
             continue
-        # branches: connected groups of the ring of pixels around the junction
-        img = np.zeros((int(2 * fit_px[1]) + 3,) * 2, np.uint8)
-        o = np.floor(p0[j]) - fit_px[1] - 1
-        qi = (q - o).astype(int)
-        ok = (qi >= 0).all(axis=1) & (qi < img.shape[0]).all(axis=1)
-        qi, q = qi[ok], q[ok]
-        img[qi[:, 1], qi[:, 0]] = 1
-        nb, bl = cv2.connectedComponents(img, connectivity=8)
-        lab = bl[qi[:, 1], qi[:, 0]]
+        w = strength[iy - R:iy + R + 1, ix - R:ix + R + 1]
+        gx, gy = xx + ix, yy + iy
+        d = np.hypot(gx - x, gy - y)
+        ring = (w > 0) & (d >= r0) & (d <= r1)
+        nb, bl = cv2.connectedComponents(ring.astype(np.uint8), connectivity=8)
         A = np.zeros((2, 2))
         b = np.zeros(2)
         used = 0
         for k in range(1, nb):
-            s = q[lab == k]
-            if len(s) < 3:
+            sel = bl == k
+            if sel.sum() < 4:
                 continue
-            c = s.mean(axis=0)
-            _, _, vt = np.linalg.svd(s - c)
-            nrm = vt[1]                           # line normal
+            q = np.stack([gx[sel], gy[sel]], axis=1).astype(np.float64)
+            wk = w[sel]
+            c = (q * wk[:, None]).sum(axis=0) / wk.sum()
+            C = ((q - c) * wk[:, None]).T @ (q - c) / wk.sum()
+            ev, evec = np.linalg.eigh(C)
+            if ev[1] < 4.0 * ev[0]:          # not a line piece (two lines merged, a blob)
+                continue
+            nrm = evec[:, 0]
             A += np.outer(nrm, nrm)
             b += nrm * (nrm @ c)
             used += 1
         if used >= 2 and np.linalg.cond(A + 1e-3 * np.eye(2)) < 1e3:
             lam = 0.05
-            x = np.linalg.solve(A + lam * np.eye(2), b + lam * p0[j])
-            if np.linalg.norm(x - p0[j]) < fit_px[0] + 1.5:
-                out[j] = x
+            xr = np.linalg.solve(A + lam * np.eye(2), b + lam * p0[j])
+            if np.linalg.norm(xr - p0[j]) < r0 + 1.5:
+                out[j] = xr
     return out
 
 
@@ -184,12 +189,10 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_opti
     """The grid of a photo (H, W, 3) uint8 RGB: junctions, graph, mask and skeleton.
 
     region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`"""
-    import cv2
-
     m = paint_mask(image, region=region, **mask_options)
-    # close one-pixel gaps that noise leaves in thin lines before thinning
-    m = cv2.morphologyEx(m.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((2, 2), np.uint8)) > 0
+    im = np.asarray(image, dtype=np.float32)
+    strength = np.where(m, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
     sk = skeleton(m)
-    pts, zones, branches = junctions(sk)
+    pts, zones, branches = junctions(sk, strength)
     e, L = junction_graph(zones, branches, len(pts))
     return GridDetection(pts, e, L, m, sk)

@@ -138,6 +138,25 @@ def _progress(stream, name: str):
             progress.update(task, advance=1, clock=f"t={(i + 1) / stream.fps:6.2f} s")
 
 
+def contact_sheet_image(scene, adt, *, base_dir=None, backend: str = "auto", view: str = "front",
+                        size=(160, 160)):
+    """(H, W, 3) uint8 sheet: per ADT table a row of 3 tiles (neutral, minimum, maximum, rule
+    in the module docstring), each ``size`` = (width, height) and framed on the Face."""
+    from headmodel.render import contact_sheet
+    from pipeline.player import Player
+    from pipeline.pose_values import merge_values
+    from pipeline.sheet_ranges import table_extremes
+
+    player = Player(scene, adt, view, size, backend=backend, base_dir=base_dir, frame_on="Face")
+    neutral = player.render(merge_values(None, {}))
+    images, labels = [], []
+    for label, lo, hi in table_extremes(adt):
+        images += [neutral, player.render(lo[1]), player.render(hi[1])]
+        labels += ["neutral", f"{label} = {lo[0]:g}", f"{label} = {hi[0]:g}"]
+    tile_w = neutral.shape[1]
+    return contact_sheet(images, labels, cols=3, fontsize=max(5.0, min(9.0, tile_w / 24)))
+
+
 @app.command()
 def sheet(
     model: Path = typer.Argument(..., help="model directory, <name>.wrl or <name>.adt"),
@@ -147,25 +166,17 @@ def sheet(
     backend: str = typer.Option("auto", "--backend", help="auto | numpy | open3d"),
 ) -> None:
     """Every parameter of the model's ADT at its minimum and maximum, beside the neutral."""
-    from headmodel.render import contact_sheet, save_png
+    from headmodel.render import save_png
     from pipeline.model_dir import load_model
-    from pipeline.player import Player, parse_size
-    from pipeline.pose_values import merge_values
-    from pipeline.sheet_ranges import table_extremes
+    from pipeline.player import parse_size
 
     _check_choice("--view", view, VIEWS)
     _check_backend(backend)
     if output.suffix.lower() != ".png":
         raise InputError("-o must name a .png file", path=output)
+    tile = parse_size(size)
     scene, adt, base_dir, _ = load_model(model)
     if not adt.tables:
         raise InputError("the model's ADT defines no parameters", path=model)
-    player = Player(scene, adt, view, parse_size(size), backend=backend, base_dir=base_dir,
-                    frame_on="Face")
-    neutral = player.render(merge_values(None, {}))
-    images, labels = [], []
-    for label, lo, hi in table_extremes(adt):
-        images += [neutral, player.render(lo[1]), player.render(hi[1])]
-        labels += ["neutral", f"{label} = {lo[0]:g}", f"{label} = {hi[0]:g}"]
-    tile_w = neutral.shape[1]
-    save_png(output, contact_sheet(images, labels, cols=3, fontsize=max(5.0, min(9.0, tile_w / 24))))
+    save_png(output, contact_sheet_image(scene, adt, base_dir=base_dir, backend=backend, view=view,
+                                         size=tile))

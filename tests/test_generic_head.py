@@ -189,7 +189,8 @@ def test_lips_closed_and_teeth_together(head):
     _, _, pos, _ = head
     gap = pos["2.2"][1] - pos["2.3"][1]
     assert -0.02 < gap < 0.5                                  # in contact, not crossed
-    assert abs(pos["9.10"][1] - pos["9.11"][1]) < 1.5       # incisal edges meet
+    assert abs(pos["9.10"][1] - pos["9.11"][1]) < 0.05       # incisal edges meet
+    assert abs(pos["9.10"][2] - pos["9.11"][2]) < 1.0
     assert pos["6.1"][2] < min(pos["9.10"][2], pos["9.11"][2])  # tongue behind the teeth
 
 

@@ -49,7 +49,8 @@ def test_committed_file_is_what_the_generator_writes():
     spec = importlib.util.spec_from_file_location("make_adt", DATA / "make_generic_small_adt.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    assert adt_mod.read(ADT_PATH) == mod.build()
+    assert adt_mod.read(ADT_PATH) == mod.build(), \
+        "tests/data/generic_small.adt is stale (the generic head changed?): rerun its generator"
 
 
 def test_tables_fit_the_generic_head():
@@ -59,7 +60,9 @@ def test_tables_fit_the_generic_head():
     assert [(t.fap, t.name) for t in adt.tables] == [
         (3, "open_jaw"), (6, "stretch_l_cornerlip"), (19, "close_t_l_eyelid"), (23, "yaw_l_eyeball")]
     jaw, corner, lid, yaw = adt.tables
-    assert [m.node for m in jaw.meshes] == ["Face", "LowerTeeth"]
+    assert [m.node for m in jaw.meshes] == ["Face"]
+    assert [(t.node, t.field) for t in jaw.transforms] == [("Jaw", "rotation")]
+    assert jaw.transforms[0].neutral.tolist() == [1, 0, 0, 0] and 0 < jaw.transforms[0].rate < 1
     assert all(m.n_intervals == 2 for t in (jaw, corner, lid) for m in t.meshes)
     tr = yaw.transforms[0]
     assert (tr.node, tr.field) == ("LeftEyeY", "rotation") and tr.neutral.tolist() == [0, 1, 0, 0]
@@ -76,12 +79,22 @@ def test_tables_do_what_their_faps_mean():
     chin = int(np.argmin(np.linalg.norm(face - fp["2.1"], axis=1)))
     lid = int(np.argmin(np.linalg.norm(face - fp["3.1"], axis=1)))
     mns, irisd = adt.fapu["MNS0"] / 1024, adt.fapu["IRISD0"] / 1024
-    # open_jaw F lowers the chin by about F MNS units (exact at the borders for 2.1 itself)
+    # open_jaw F lowers the chin by F MNS units at the middle border (2.1 is inside a triangle,
+    # `chin` is its nearest vertex), less further out, where a rotation's drop falls off
     d = c.deform(fap_values({"open_jaw": 540}))["Face"][chin] - face[chin]
-    assert d[1] == pytest.approx(-540 * mns, rel=0.1) and d[2] < 0        # down and back
+    assert d[1] == pytest.approx(-540 * mns, rel=0.06) and d[2] < 0       # down and back
     # the path bends: the second interval moves the chin further back per unit than the first
     d2 = c.deform(fap_values({"open_jaw": 1080}))["Face"][chin] - face[chin]
     assert (d2[2] - d[2]) < d[2]
+    assert d2[1] == pytest.approx(-1080 * mns * 0.85, rel=0.06)
+    # the teeth turn with the Jaw Transform by the same angle: chin and teeth stay together
+    scene2 = c.apply(scene, fap_values({"open_jaw": 1080}))
+    angle = scene2.node("Jaw").rotation[3]
+    hinge = scene.node("Jaw").center
+    v = fp["2.1"] - hinge
+    turned = hinge + np.array([v[0], v[1] * np.cos(angle) - v[2] * np.sin(angle),
+                               v[1] * np.sin(angle) + v[2] * np.cos(angle)])
+    assert np.linalg.norm(face[chin] + d2 - turned) < 1.5
     # close_t_l_eyelid 1024 brings 3.1 down to about the lower lid, nonlinearly
     half = c.deform(fap_values({19: 512}))["Face"][lid] - face[lid]
     full = c.deform(fap_values({19: 1024}))["Face"][lid] - face[lid]

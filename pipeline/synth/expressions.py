@@ -36,9 +36,10 @@ AU = 1e-5
 # name: (kind, feature point, axis, sign, spec); left/right variants are made by _sided
 MOTION_TABLE = {
     "open_jaw": ("jaw", "2.1", 1, -1.0, {}),
-    "lower_t_midlip": ("unit", "2.2", 1, -1.0, {"pos": {"mouth-elevation": -1.0}, "neg": {"mouth-elevation": 1.0}}),
-    "raise_b_midlip": ("unit", "2.3", 1, 1.0, {"pos": {"mouth-eversion": 1.0},
-                                               "neg": {"mouth-depression-retraction": 1.0}}),
+    "lower_t_midlip": ("unit", "2.2", 1, -1.0, {"pos": [{"mouth-elevation": -1.0}, {"mouth-depression-retraction": 1.0}],
+                                                "neg": [{"mouth-elevation": 1.0}, {"mouth-eversion": 1.0}]}),
+    "raise_b_midlip": ("unit", "2.3", 1, 1.0, {"pos": [{"mouth-eversion": 1.0}, {"mouth-elevation": 1.0}],
+                                               "neg": [{"mouth-depression-retraction": 1.0}, {"mouth-elevation": -1.0}]}),
     "stretch_l_cornerlip": ("unit", "2.4", 0, 1.0, {"pos": {"patch": (1.0, 0.1, -0.4)}, "neg": {"mouth-pursing": 1.0},
                                                     "side": "l"}),
     "stretch_r_cornerlip": ("unit", "2.5", 0, -1.0, {"pos": {"patch": (-1.0, 0.1, -0.4)}, "neg": {"mouth-pursing": 1.0},
@@ -148,6 +149,22 @@ def _pattern(generic, root: str, units: dict, scale: np.ndarray, side_mask, patc
     return out
 
 
+def _choose(fp: FPRef, axis: int, direction: float, patterns: list) -> dict:
+    """The first pattern that moves the feature point the right way along ``axis`` and no
+    vertex more than MAX_SPREAD times as far (alternatives guard against a feature point
+    sitting on the other side of a lip contact than its label says)."""
+    from pipeline.synth.motions import MAX_SPREAD
+
+    for pat in patterns:
+        if fp.mesh not in pat:
+            continue
+        d = (fp.weights @ pat[fp.mesh][fp.vertices])[axis] * direction
+        peak = max(np.abs(v).max() for v in pat.values())
+        if d > 0.05 and peak <= MAX_SPREAD * d:
+            return pat
+    return patterns[0] if patterns else {}
+
+
 def build_expressions(truth_scene, generic, info: dict, names=None) -> ExpressionModel:
     """The motions of one subject (truth neutral ``truth_scene``, identity ``info``).
 
@@ -203,9 +220,14 @@ def _motion(name, truth_scene, generic, fps, fapu, world0, root, scale, side, ey
     if kind == "unit":
         fu, k = spec.get("sigma", ("MW0", 0.3))
         at = (fp.position(world0), k * fapu[fu], world0[generic.face])
-        pos = _pattern(generic, root, spec["pos"], scale, side(spec.get("side")), at)
-        neg = _pattern(generic, root, spec["neg"], scale, side(spec.get("side")), at) if "neg" in spec else None
-        return UnitMotion(fp, axis, sign, unit_mm, a_max, a_min, pos, neg, spec.get("power", 1.0))
+        pats = []
+        for key, amp in (("pos", a_max), ("neg", a_min)):
+            cands = spec.get(key)
+            cands = [cands] if isinstance(cands, dict) else (cands or [])
+            pats.append(_choose(fp, axis, sign * np.sign(amp),
+                                [_pattern(generic, root, c, scale, side(spec.get("side")), at) for c in cands])
+                        if cands and amp != 0 else None)
+        return UnitMotion(fp, axis, sign, unit_mm, a_max, a_min, pats[0] or {}, pats[1], spec.get("power", 1.0))
     if kind == "jaw":
         return _jaw(fp, axis, sign, unit_mm, world0, generic, root, info)
     if kind == "lid":

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Generic", "load_generic", "generic_from", "generic_from_dir"]
+__all__ = ["Generic", "load_generic", "generic_from"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,62 +76,18 @@ def generic_from(scene, makehuman_index: dict, makehuman_to_model, feature_point
                    dict(regions or {}))
 
 
-def _index_tables(regions) -> dict:
-    """{mesh: makehuman_index} from generic_regions()/regions.npz ('makehuman_index' as a dict
-    or one 'makehuman_index_<mesh>' array per mesh)."""
-    mi = regions.get("makehuman_index") if hasattr(regions, "get") else None
-    if isinstance(mi, dict):
-        return dict(mi)
-    keys = regions.files if hasattr(regions, "files") else list(regions)
-    return {k[len("makehuman_index_"):]: np.asarray(regions[k]) for k in keys if k.startswith("makehuman_index_")}
-
-
-def generic_from_dir(folder, makehuman_root=None) -> Generic:
-    """A Generic read from a generic-head folder (generic_head.wrl, regions.npz, feature_points.json)."""
-    from headmodel.feature_points import read_feature_points
-    from headmodel.formats import vrml97
-
-    folder = Path(folder)
-    scene = vrml97.read(folder / "generic_head.wrl")
-    with np.load(folder / "regions.npz") as z:
-        regions = {k: z[k] for k in z.files}
-    fps = read_feature_points(folder / "feature_points.json")
-    bool_regions = {k: v for k, v in regions.items() if v.dtype == bool}
-    return generic_from(scene, _index_tables(regions), regions["makehuman_to_model"], fps, makehuman_root,
-                        base_dir=folder, regions=bool_regions)
-
-
 @lru_cache(maxsize=2)
 def _load(makehuman_root) -> Generic:
-    try:
-        from headmodel import generic as gh
-    except ImportError:
-        gh = None
-    if gh is not None and hasattr(gh, "load_generic_head"):
-        scene = gh.load_generic_head()
-        regions = gh.generic_regions()
-        folder = Path(getattr(gh, "GENERIC_DIR", Path(__file__).resolve().parents[2] / "data" / "generic_head"))
-        from headmodel.feature_points import read_feature_points
+    from headmodel import generic as gh
 
-        fps = read_feature_points(folder / "feature_points.json")
-        bool_regions = {k: np.asarray(v) for k, v in dict(regions).items()
-                        if isinstance(v, np.ndarray) and v.dtype == bool}
-        return generic_from(scene, _index_tables(regions), regions["makehuman_to_model"], fps, makehuman_root,
-                            base_dir=folder, regions=bool_regions)
-    return generic_from_dir(Path(__file__).resolve().parents[2] / "data" / "generic_head", makehuman_root)
+    scene, fps = gh.load_generic_head()
+    regions = gh.generic_regions()
+    masks = {k: np.asarray(v) for k, v in regions.items() if isinstance(v, np.ndarray) and v.dtype == bool}
+    return generic_from(scene, regions["makehuman_index"], regions["makehuman_to_model"], fps, makehuman_root,
+                        base_dir=gh.generic_dir(), regions=masks)
 
 
 def load_generic(makehuman_root=None) -> Generic:
-    """The project's generic head (data/generic_head, or the folder ``HEADFORGE_GENERIC_DIR``
-    names) as a Generic (cached; do not mutate)."""
-    import os
-
-    folder = os.environ.get("HEADFORGE_GENERIC_DIR")
-    if folder:
-        return _load_dir(folder, None if makehuman_root is None else str(makehuman_root))
+    """The project's generic head (headmodel.generic: data/generic_head, or the folder
+    ``HEADFORGE_GENERIC_DIR`` names) as a Generic (cached; do not mutate)."""
     return _load(None if makehuman_root is None else str(makehuman_root))
-
-
-@lru_cache(maxsize=2)
-def _load_dir(folder: str, makehuman_root) -> Generic:
-    return generic_from_dir(folder, makehuman_root)

@@ -5,14 +5,13 @@
 
 Vertices are picked by geometry (regions and feature points of ``headmodel.generic``):
 
-- MIAP 3 open_jaw, borders 0 540 1080: the jaw rotates about x through the Jaw Transform's
-  centre (the hinge), by the angle that lowers the chin 2.1 by F MNS units.  The chin / lower
-  lip / under-chin Face vertices follow that rotation with a weight (1 on the lower lip and
-  chin, fading towards the upper lip, the jaw angles and down the neck); the LowerTeeth follow
-  it fully.  Both are mesh tables of the rotation's chords, so the two intervals bend the
-  path.  The Jaw Transform itself is NOT in the table: the ADT rule gives a rotation the
-  angle ``F * FAPU`` (rad), i.e. MNS0/1024 rad per open_jaw unit (~30 rad at 1080); the
-  format has no rotation rate for distance-unit FAPs yet.
+- MIAP 3 open_jaw, borders 0 540 1080: Transform Jaw (LowerTeeth) rotates about +x through
+  its centre (the hinge) at the angle rate ``direction: r`` (angle = r F MNS0/1024) that
+  lowers the chin 2.1 by 540 MNS units at F = 540 (a rotation's drop per radian falls as the
+  chin swings back: at 1080 it is 15 % short of 1080 units); a positive angle swings the
+  chin down and back.  The chin / lower lip / under-chin Face vertices follow the same rotation with
+  a weight (1 on the lower lip and chin, fading towards the upper lip, the jaw angles and
+  down the neck), as a mesh table of the rotation's chords: the two intervals bend the path.
 - MIAP 19 close_t_l_eyelid, borders 0 512 1024: the left upper-lid vertices (the 'eyelids'
   rings plus the margin in the socket, above the eye centre) rotate about x
   through the eyeball centre so that 3.1 drops by F IRISD units (1024 = on the lower lid
@@ -81,7 +80,10 @@ def jaw_tables(scene, fp, fapu, regions):
     borders = np.array([0, 540, 1080])
     mns = fapu["MNS0"] / 1024
     hinge = scene.node("Jaw").center
-    angles = angle_for_drop(fp["2.1"], hinge, borders * mns)
+    # a constant-rate rotation lowers the chin less per radian as it swings back, so F MNS
+    # units of drop holds at one amplitude only: the middle border, where speech lives
+    rate = float(angle_for_drop(fp["2.1"], hinge, borders[1] * mns)) / (borders[1] * mns)
+    angles = rate * borders * mns
     face = scene.node("Face").points
     mouth_y = (fp["2.2"][1] + fp["2.3"][1]) / 2
     jaw_z = (fp["2.13"][2] + fp["2.14"][2]) / 2
@@ -92,10 +94,8 @@ def jaw_tables(scene, fp, fapu, regions):
     idx = np.flatnonzero(w > 1e-3)
     face_tab = MeshTable("Face", borders, idx,
                          arc_displacements(face[idx], hinge, X, w[idx], angles, borders, mns))
-    teeth = scene.node("LowerTeeth").points
-    teeth_tab = MeshTable("LowerTeeth", borders, np.arange(len(teeth)),
-                          arc_displacements(teeth, hinge, X, np.ones(len(teeth)), angles, borders, mns))
-    return ParameterTable(3, meshes=[face_tab, teeth_tab])
+    jaw = TransformTable("Jaw", "rotation", [1, 0, 0, 0], direction=[round(rate, 6)])
+    return ParameterTable(3, meshes=[face_tab], transforms=[jaw])
 
 
 def eyelid_table(scene, fp, fapu, regions):

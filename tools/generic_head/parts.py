@@ -147,10 +147,22 @@ def build_parts(mh: Path, eye_proxy: str = "high-poly") -> HeadParts:
         sm = submesh(base, base.group_faces(group), with_uv=False)
         sm.points = Vmm[sm.base_index]
         helpers[name] = sm
+    neutral.update(_close_teeth(helpers))
     neutral.update(_place_tongue(helpers))
     loops = {"neck": [int(np.searchsorted(face.base_index, v)) for v in loop], "contact": contact,
              "vermilion": rings["vermilion"], "eye-left": margins["left"], "eye-right": margins["right"]}
     return HeadParts(base, M, face, eyes, helpers, joints, loops, rings["rings"], lid_w, neutral)
+
+
+def _close_teeth(helpers) -> dict:
+    """Neutral bite: the lower teeth moved up so the incisal edges (9.11 onto 9.10) meet."""
+    from .fp_head import teeth_points
+
+    up, lo = helpers["UpperTeeth"].points, helpers["LowerTeeth"].points
+    tp = teeth_points(up, lo)
+    gap = float(up[tp["9.10"].vertex, 1] - lo[tp["9.11"].vertex, 1])
+    helpers["LowerTeeth"].points = lo + np.array([0.0, gap, 0.0])
+    return {"incisal_gap_before_mm": gap, "incisal_gap_after_mm": 0.0}
 
 
 TONGUE_CLEARANCE_MM = 1.5

@@ -1,0 +1,190 @@
+"""The generic head's painted grid as a graph, what a camera sees of it, and where the head is.
+
+The grid (the Face edges that carry paint, ``(G, 2)`` vertex pairs, defined on the generic
+head's topology; ``pipeline.synth.grid.grid_edges`` makes them) becomes a graph of **grid
+nodes** (vertices where >= 3 painted edges meet) joined by **chains** of painted edges
+through vertices of degree 2.  :func:`initial_pose` places the generic head in the board
+frame: its rotation from the two cameras (the front camera looks along -z of the head, the
+side camera along -x), its position and size from the moments of the painted centre lines
+in both photos, then a chamfer fit of the projected grid to those lines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["GridModel", "grid_model", "visible", "chain_samples", "initial_pose"]
+
+
+@dataclass
+class GridModel:
+    """nodes (N,) int64 Face vertices; adj (A, 2) int64 node-index pairs joined by a chain;
+    chains: list of (k,) int64 vertex paths, one per adj row (node to node, ends included);
+    edges (G, 2) int64 the painted Face edges."""
+
+    nodes: np.ndarray
+    adj: np.ndarray
+    chains: list
+    edges: np.ndarray
+
+
+def grid_model(edges: np.ndarray, n_points: int) -> GridModel:
+    """The grid graph of painted Face edges (G, 2) int64 over n_points vertices."""
+    e = np.unique(np.sort(np.asarray(edges, dtype=np.int64), axis=1), axis=0)
+    deg = np.bincount(e.ravel(), minlength=n_points)
+    nodes = np.flatnonzero(deg >= 3)
+    nbr: dict[int, list[int]] = {}
+    for a, b in e.tolist():
+        nbr.setdefault(a, []).append(b)
+        nbr.setdefault(b, []).append(a)
+    index = {int(v): i for i, v in enumerate(nodes)}
+    adj, chains, seen = [], [], set()
+    for v in nodes.tolist():
+        for w in nbr[v]:
+            path, prev, cur = [v, w], v, w
+            while cur not in index and deg[cur] == 2:
+                nxt = [x for x in nbr[cur] if x != prev][0]
+                prev, cur = cur, nxt
+                path.append(cur)
+            if cur not in index or cur == v:
+                continue
+            key = (min(v, cur), max(v, cur), min(path[1], path[-2]))
+            if key in seen:
+                continue
+            seen.add(key)
+            adj.append((index[v], index[cur]))
+            chains.append(np.array(path, dtype=np.int64))
+    return GridModel(nodes, np.array(adj, dtype=np.int64).reshape(-1, 2), chains, e)
+
+
+def chain_samples(V: np.ndarray, edges: np.ndarray, step_mm: float = 1.0):
+    """Points every ~step_mm along the painted edges: (S, 3) float64 and, for each, the
+    edge's two vertices (S, 2) int64 and its weight along the edge (S,) float64."""
+    a, b = V[edges[:, 0]], V[edges[:, 1]]
+    n = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / step_mm)).astype(np.int64)
+    e = np.repeat(np.arange(len(edges)), n)
+    k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    t = (k + 0.5) / n[e]
+    return a[e] + t[:, None] * (b[e] - a[e]), edges[e], t
+
+
+def visible(camera, V: np.ndarray, F: np.ndarray, query: np.ndarray, normals: np.ndarray,
+            min_cos: float = 0.15, tol_mm: float = 1.5) -> np.ndarray:
+    """(Q,) bool: query points (Q, 3) on the mesh V (n, 3), F (f, 3) that face the camera
+    (normals (Q, 3), cos > min_cos) and are the first surface hit from its centre."""
+    import open3d as o3d
+
+    d = camera.center - query
+    dist = np.linalg.norm(d, axis=1)
+    d = d / np.maximum(dist, 1e-9)[:, None]
+    facing = (normals * d).sum(axis=1) > min_cos
+    rs = o3d.t.geometry.RaycastingScene()
+    rs.add_triangles(V.astype(np.float32), F.astype(np.uint32))
+    rays = np.concatenate([np.repeat(camera.center[None], len(query), 0), -d], axis=1)
+    hit = rs.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+    uv, _ = camera.project(query)
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] <= camera.width - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= camera.height - 1)
+    return facing & (hit > dist - tol_mm) & inside
+
+
+def _head_rotation(cams: dict) -> np.ndarray:
+    """(3, 3) head axes -> board frame from the viewing directions of 'front' and 'side'."""
+    z = -cams["front"].R[2]                 # the front camera looks along the head's -z
+    x = -cams["side"].R[2]                  # the side camera (on +x) along -x
+    y = np.cross(z, x)
+    # image up is the head's up: keep y pointing against both cameras' image y
+    if y @ (cams["front"].R[1] + cams["side"].R[1]) > 0:
+        y = -y
+    y /= np.linalg.norm(y)
+    x = np.cross(y, z)
+    x /= np.linalg.norm(x)
+    z = np.cross(x, y)
+    return np.stack([x, y, z], axis=1)
+
+
+def _moments(p: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centroid (2,) and RMS radius of image points (n, 2)."""
+    c = p.mean(axis=0)
+    return c, float(np.sqrt(((p - c) ** 2).sum(axis=1).mean()))
+
+
+def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, F: np.ndarray, normals: np.ndarray,
+                 edges: np.ndarray, iterations: int = 4) -> np.ndarray:
+    """(4, 4) similarity: generic head (model mm) -> board frame.
+
+    cams {view: Camera}; skeletons {view: (H, W) bool painted centre lines}; V (n, 3), F,
+    normals (n, 3) the generic Face; edges (G, 2) the painted edges."""
+    import cv2
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
+
+    R0 = _head_rotation(cams)
+    S, E, t = chain_samples(V, edges, 1.5)
+    Ns = normals[E[:, 0]] * (1 - t[:, None]) + normals[E[:, 1]] * t[:, None]
+    c0 = S.mean(axis=0)
+    img = {v: np.stack(np.nonzero(sk)[::-1], axis=1).astype(np.float64) for v, sk in skeletons.items()}
+    mom = {v: _moments(p) for v, p in img.items()}
+    # start: head centre where the two cameras' rays through the paint centroids meet
+    rays = []
+    for v, cam in cams.items():
+        d = np.linalg.solve(cam.K, np.append(mom[v][0], 1.0))
+        rays.append((cam.center, cam.R.T @ d / np.linalg.norm(d)))
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    for o, d in rays:
+        P = np.eye(3) - np.outer(d, d)
+        A += P
+        b += P @ o
+    T = np.linalg.solve(A, b)
+    s = 1.0
+
+    def place(p, s, Rm, T):
+        return s * (p - c0) @ (Rm @ R0).T + T
+
+    Rm = np.eye(3)
+    for _ in range(iterations):
+        X = place(S, s, Rm, T)
+        Nx = Ns @ (Rm @ R0).T
+        for v, cam in cams.items():
+            vis = visible(cam, place(V, s, Rm, T), F, X, Nx)
+            uv, depth = cam.project(X[vis])
+            cm, rm = _moments(uv)
+            ci, ri = mom[v]
+            dpx = ci - cm
+            z = float(np.median(depth))
+            T = T + cam.R.T @ np.array([dpx[0] * z / cam.K[0, 0], dpx[1] * z / cam.K[1, 1], 0.0]) * 0.8
+            s *= (ri / rm) ** (0.5 * 0.8)
+    # chamfer refinement: projected grid samples onto the painted centre lines
+    dts = {v: cv2.distanceTransform((~sk).astype(np.uint8), cv2.DIST_L2, 5) for v, sk in skeletons.items()}
+    X = place(S, s, Rm, T)
+    Nx = Ns @ (Rm @ R0).T
+    vis = {v: visible(cam, place(V, s, Rm, T), F, X, Nx) for v, cam in cams.items()}
+
+    def residual(p, s, Rm, T):
+        Rr = Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm
+        Xp = place(S, s * np.exp(p[0]), Rr, T + p[4:7])
+        out = []
+        for v, cam in cams.items():
+            uv, _ = cam.project(Xp[vis[v]])
+            out.append(_sample(dts[v], uv))
+        return np.concatenate(out)
+
+    for f_scale in (6.0, 2.0):
+        res = least_squares(residual, np.zeros(7), loss="soft_l1", f_scale=f_scale,
+                            x_scale=np.array([0.02, 0.02, 0.02, 0.02, 5.0, 5.0, 5.0]), max_nfev=60,
+                            args=(s, Rm, T))
+        p = res.x
+        s, Rm, T = s * np.exp(p[0]), Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm, T + p[4:7]
+    M = np.eye(4)
+    M[:3, :3] = s * (Rm @ R0)
+    M[:3, 3] = T - M[:3, :3] @ c0
+    return M
+
+
+def _sample(img: np.ndarray, uv: np.ndarray, outside: float = 30.0) -> np.ndarray:
+    """Bilinear samples (n,) of a float image (H, W) at pixels uv (n, 2); ``outside`` off it."""
+    from scipy.ndimage import map_coordinates
+
+    v = map_coordinates(img, [uv[:, 1], uv[:, 0]], order=1, mode="constant", cval=outside)
+    return np.minimum(v, outside)
