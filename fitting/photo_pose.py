@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["GridModel", "grid_model", "visible", "chain_samples", "initial_pose"]
+__all__ = ["GridModel", "grid_model", "visible", "chain_samples", "initial_pose", "head_mesh"]
 
 
 @dataclass
@@ -110,18 +110,19 @@ def _moments(p: np.ndarray) -> tuple[np.ndarray, float]:
     return c, float(np.sqrt(((p - c) ** 2).sum(axis=1).mean()))
 
 
-def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, F: np.ndarray, normals: np.ndarray,
-                 edges: np.ndarray, iterations: int = 4) -> np.ndarray:
+def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray, edges: np.ndarray,
+                 occluder: tuple[np.ndarray, np.ndarray], iterations: int = 4) -> np.ndarray:
     """(4, 4) similarity: generic head (model mm) -> board frame.
 
-    cams {view: Camera}; skeletons {view: (H, W) bool painted centre lines}; V (n, 3), F,
-    normals (n, 3) the generic Face; edges (G, 2) the painted edges."""
+    cams {view: Camera}; skeletons {view: (H, W) bool painted centre lines}; V (n, 3),
+    normals (n, 3) the generic Face; edges (G, 2) the painted edges; occluder (Vo (m, 3),
+    Fo (f, 3)) the whole generic head (hair hides the scalp's grid)."""
     import cv2
     from scipy.optimize import least_squares
     from scipy.spatial.transform import Rotation
 
     R0 = _head_rotation(cams)
-    S, E, t = chain_samples(V, edges, 1.5)
+    S, E, t = chain_samples(V, edges, 3.0)
     Ns = normals[E[:, 0]] * (1 - t[:, None]) + normals[E[:, 1]] * t[:, None]
     c0 = S.mean(axis=0)
     img = {v: np.stack(np.nonzero(sk)[::-1], axis=1).astype(np.float64) for v, sk in skeletons.items()}
@@ -147,7 +148,7 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, F: np.ndarray, norm
         X = place(S, s, Rm, T)
         Nx = Ns @ (Rm @ R0).T
         for v, cam in cams.items():
-            vis = visible(cam, place(V, s, Rm, T), F, X, Nx)
+            vis = visible(cam, place(occluder[0], s, Rm, T), occluder[1], X, Nx)
             uv, depth = cam.project(X[vis])
             cm, rm = _moments(uv)
             ci, ri = mom[v]
@@ -155,11 +156,12 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, F: np.ndarray, norm
             z = float(np.median(depth))
             T = T + cam.R.T @ np.array([dpx[0] * z / cam.K[0, 0], dpx[1] * z / cam.K[1, 1], 0.0]) * 0.8
             s *= (ri / rm) ** (0.5 * 0.8)
+            print("moments", v, s, T, cm, ci, rm, ri)
     # chamfer refinement: projected grid samples onto the painted centre lines
     dts = {v: cv2.distanceTransform((~sk).astype(np.uint8), cv2.DIST_L2, 5) for v, sk in skeletons.items()}
     X = place(S, s, Rm, T)
     Nx = Ns @ (Rm @ R0).T
-    vis = {v: visible(cam, place(V, s, Rm, T), F, X, Nx) for v, cam in cams.items()}
+    vis = {v: visible(cam, place(occluder[0], s, Rm, T), occluder[1], X, Nx) for v, cam in cams.items()}
 
     def residual(p, s, Rm, T):
         Rr = Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm
@@ -172,7 +174,7 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, F: np.ndarray, norm
 
     for f_scale in (6.0, 2.0):
         res = least_squares(residual, np.zeros(7), loss="soft_l1", f_scale=f_scale,
-                            x_scale=np.array([0.02, 0.02, 0.02, 0.02, 5.0, 5.0, 5.0]), max_nfev=60,
+                            x_scale=np.array([0.02, 0.02, 0.02, 0.02, 5.0, 5.0, 5.0]), max_nfev=40,
                             args=(s, Rm, T))
         p = res.x
         s, Rm, T = s * np.exp(p[0]), Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm, T + p[4:7]
@@ -188,3 +190,14 @@ def _sample(img: np.ndarray, uv: np.ndarray, outside: float = 30.0) -> np.ndarra
 
     v = map_coordinates(img, [uv[:, 1], uv[:, 0]], order=1, mode="constant", cval=outside)
     return np.minimum(v, outside)
+
+
+def head_mesh(scene) -> tuple[np.ndarray, np.ndarray]:
+    """Every Shape of a Scene in world coordinates: V (m, 3) float64, F (f, 3) int64."""
+    Vs, Fs, k = [], [], 0
+    for shape, m in scene.shapes():
+        g = shape.geometry
+        Vs.append(g.points @ m[:3, :3].T + m[:3, 3])
+        Fs.append(g.triangles() + k)
+        k += len(g.points)
+    return np.concatenate(Vs), np.concatenate(Fs).astype(np.int64)

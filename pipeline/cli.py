@@ -44,6 +44,3 @@ def main() -> None:
         print(f"headforge: error: {e}", file=sys.stderr)
         sys.exit(2)
 
-
-if __name__ == "__main__":
-    main()

@@ -14,9 +14,11 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["Ctx", "load_context", "kernel", "smoothstep", "AXES"]
+__all__ = ["Ctx", "load_context", "kernel", "smoothstep", "AXES", "INNER_LIP"]
 
 # FAP positive motion -> (axis index, sign) in model axes (+x is the face's own left)
+# inner-lip feature points and the lip they belong to
+INNER_LIP = {"2.2": "upper", "2.6": "upper", "2.7": "upper", "2.3": "lower", "2.8": "lower", "2.9": "lower"}
 AXES = {"up": (1, 1.0), "down": (1, -1.0), "left": (0, 1.0), "right": (0, -1.0), "forward": (2, 1.0)}
 
 
@@ -48,7 +50,21 @@ class Ctx:
 
     # -- feature points -------------------------------------------------------------------
     def fp_ref(self, label: str) -> tuple[str, np.ndarray, np.ndarray]:
-        """(mesh, vertices (k,), weights (k,)) of a feature point on the surface."""
+        """(mesh, vertices (k,), weights (k,)) of a feature point on the surface.
+
+        Inner-lip points (2.2, 2.6, 2.7 upper; 2.3, 2.8, 2.9 lower) sit on the contact
+        contour, where the closed lips' vertices coincide; one on the wrong lip is moved to
+        the nearest contour vertex of its own lip (see :data:`INNER_LIP`)."""
+        if label in INNER_LIP:
+            up, lo, _, _ = self.contact
+            half = up if INNER_LIP[label] == "upper" else lo
+            mesh, v, w = self._raw_ref(label)
+            if not np.isin(v, half).all():
+                j = np.argmin(np.linalg.norm(self.world["Face"][half] - self.pos[label], axis=1))
+                return "Face", np.array([half[j]]), np.array([1.0])
+        return self._raw_ref(label)
+
+    def _raw_ref(self, label: str) -> tuple[str, np.ndarray, np.ndarray]:
         fp = self.fps[label]
         if fp.vertex is not None:
             return fp.node, np.array([fp.vertex]), np.array([1.0])
@@ -142,9 +158,12 @@ class Ctx:
         from generic_head.lips import contact_halves
 
         P = self.world["Face"]
-        _, v, _ = self.fp_ref("2.2")
+        _, v, _ = self._raw_ref("2.2")
         loop = rings_through(self.face_quads, P, [int(v[0])], axis=0)[0]
-        return contact_halves(P, loop)
+        a, b, cl, cr = contact_halves(P, loop)
+        # closed lips: the halves' heights tie, so the upper one is the one nearer 8.1
+        d = self.geodesic(self._raw_ref("8.1")[1])
+        return (a, b, cl, cr) if d[a].mean() < d[b].mean() else (b, a, cl, cr)
 
     @cached_property
     def upper(self) -> np.ndarray:

@@ -20,7 +20,7 @@ import numpy as np
 
 from .context import AXES, Ctx
 
-__all__ = ["Linear", "Rotation", "Sum", "Spec", "linear", "add", "scaled"]
+__all__ = ["Linear", "Rotation", "Sum", "Spec", "linear", "add", "scaled", "with_hair"]
 
 
 def add(a: dict, b: dict, s: float = 1.0) -> dict:
@@ -143,6 +143,20 @@ class Sum:
         return out
 
 
+def with_hair(ctx: Ctx, disp: dict) -> dict:
+    """The Hair follows the scalp: where the Face moves and the Hair was not given, each
+    hair vertex takes the inverse-distance blend of its 8 nearest Face vertices' motion."""
+    if "Face" not in disp or "Hair" in disp or "Hair" not in ctx.world:
+        return disp
+    from pipeline.synth.deform import nearest_displacement
+
+    moving = np.linalg.norm(disp["Face"], axis=1) > 0
+    if not moving.any():
+        return disp
+    h = nearest_displacement(ctx.world["Hair"], ctx.world["Face"], disp["Face"], k=8)
+    return {**disp, "Hair": h} if np.abs(h).max() > 1e-4 else disp
+
+
 @dataclass
 class Spec:
     """One parameter to capture: fap 1..68, name, motion, amplitudes (FAP units)."""
@@ -158,7 +172,7 @@ class Spec:
 
         out = []
         for a in self.amplitudes:
-            disp = self.motion.displacement(float(a))
+            disp = with_hair(ctx, self.motion.displacement(float(a)))
             pts = {m: ctx.local(m, ctx.world[m] + d) for m, d in disp.items() if np.abs(d).max() > 0}
             out.append(Capture(self.fap, self.name, float(a), pts))
         return out
