@@ -147,16 +147,20 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
     for _ in range(iterations):
         X = place(S, s, Rm, T)
         Nx = Ns @ (Rm @ R0).T
+        J, r, ratios = [], [], []
         for v, cam in cams.items():
             vis = visible(cam, place(occluder[0], s, Rm, T), occluder[1], X, Nx)
             uv, depth = cam.project(X[vis])
             cm, rm = _moments(uv)
             ci, ri = mom[v]
-            dpx = ci - cm
             z = float(np.median(depth))
-            T = T + cam.R.T @ np.array([dpx[0] * z / cam.K[0, 0], dpx[1] * z / cam.K[1, 1], 0.0]) * 0.8
-            s *= (ri / rm) ** (0.5 * 0.8)
-            print("moments", v, s, T, cm, ci, rm, ri)
+            J.append(cam.K[:2, :2] @ cam.R[:2] / z)     # pixels per mm of head motion
+            r.append(ci - cm)
+            ratios.append(ri / rm)
+        # one motion for both views: they share the vertical
+        dT = np.linalg.lstsq(np.vstack(J), np.concatenate(r), rcond=None)[0]
+        T = T + dT
+        s *= float(np.sqrt(np.prod(ratios)))
     # chamfer refinement: projected grid samples onto the painted centre lines
     dts = {v: cv2.distanceTransform((~sk).astype(np.uint8), cv2.DIST_L2, 5) for v, sk in skeletons.items()}
     X = place(S, s, Rm, T)
