@@ -14,7 +14,7 @@ APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 lib
 
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup sysdeps demo test bench generic-head model batch clean fuzz
+.PHONY: setup sysdeps demo test bench generic-head generic-adt example-subject model batch clean fuzz
 
 setup: sysdeps $(VENV)/.stamp
 
@@ -45,6 +45,18 @@ bench: setup
 
 generic-head: setup
 	$(PY) tools/build_generic_head.py --makehuman $(MAKEHUMAN) -o data/generic_head --renders docs
+
+# the generic head's own ADT (reads data/generic_head, so run it after generic-head; not a prerequisite of it)
+generic-adt: setup
+	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o data/generic_head/generic_head.adt
+
+# The small synthetic subject `make demo` builds (docs/synth.md, "Example subject"): coarse scan,
+# 1600x1200 JPEG photos, seven motions at full amplitude, 6-digit OBJ exports, no capture scans.
+EXAMPLE_KEYS := open_jaw,raise_l_cornerlip,raise_r_cornerlip,close_t_l_eyelid,close_t_r_eyelid,expression:joy,viseme:aa
+example-subject: setup
+	$(HF) synth -n 1 --seed 1 --name example -o data/examples --scan-step-deg 1.5 \
+	  --photo-format jpg --photo-size 1600x1200 --amplitudes 1.0 --keys $(EXAMPLE_KEYS) \
+	  --no-capture-scans --export-formats obj --export-digits 6 --dense 4
 
 demo: setup
 	$(HF) demo -o out/demo

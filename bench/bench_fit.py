@@ -1,14 +1,14 @@
 """Fitting bench: our optimal-step NRICP against trimesh's nricp_amberg on the same inputs.
 
-Template: the generic head's Face (data/generic_head, once it exists), otherwise the
-MakeHuman stand-in head (bench/_mh_head.py), midpoint-subdivided to ~16k vertices.
+Template: the generic head's Face (data/generic_head; the MakeHuman stand-in of
+bench/_mh_head.py when it is missing), midpoint-subdivided once to ~17k vertices.
 Target: the template smoothly deformed (anisotropic scale plus low-frequency bumps), seen by
 three simulated range cameras as a 200k-point cloud with 0.2 mm depth noise and a hole over
 one cheek.  Errors are fit-to-truth surface distances on the face (front of the head).
 Baseline: ``trimesh.registration.nricp_amberg`` with its default steps, on the same template
 and the same 200k points.  Then the whole neutral fit (fit_neutral_to_scan) on the 200k scan.
 
-Environment: BENCH_FIT_SUBDIVIDE=0 benches the 4k-vertex stand-in instead (faster baseline).
+Environment: BENCH_FIT_SUBDIVIDE=0 benches the 4k-vertex Face itself (faster baseline).
 """
 
 from __future__ import annotations
@@ -24,19 +24,25 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 
 def _template(subdivide: int):
-    """(scene or None, V (n, 3), F (m, 3), source name)."""
+    """(scene, feature points, V (n, 3), F (m, 3), source name): the Face midpoint-subdivided
+    ``subdivide`` times for the NRICP timing; scene and feature points for the whole fit."""
+    import open3d as o3d
+
     try:
         from headmodel.generic import load_generic_head
 
-        scene = load_generic_head()
-        ifs = scene.node("Face")
-        return scene, scene.world_points("Face"), ifs.triangles(), "generic head"
+        scene, fps = load_generic_head()
+        name = "generic head"
     except (ImportError, FileNotFoundError, OSError, KeyError):
-        from _mh_head import head_surface, makehuman_head
+        from _mh_head import makehuman_head
 
-        V, F = head_surface(subdivide)
-        scene = makehuman_head()[0] if subdivide == 0 else None
-        return scene, V, F, f"MakeHuman stand-in (subdivided x{subdivide})"
+        scene, fps, name = makehuman_head()[0], {}, "MakeHuman stand-in"
+    V, F = scene.world_points("Face"), scene.node("Face").triangles()
+    if subdivide:
+        m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(F))
+        m = m.subdivide_midpoint(subdivide)
+        V, F = np.asarray(m.vertices), np.asarray(m.triangles, dtype=np.int64)
+    return scene, fps, V, F, f"{name} Face, subdivided x{subdivide}"
 
 
 def _face_errors(Y, T, F, face):
@@ -54,7 +60,7 @@ def main() -> None:
     from fitting.scan_cleaning import ScanCloud, clean_scan, working_cloud
 
     sub = int(os.environ.get("BENCH_FIT_SUBDIVIDE", "1"))
-    scene, V, F, name = _template(sub)
+    scene, fps, V, F, name = _template(sub)
     T = smooth_deformation(V, seed=2, amplitude_mm=3.0)
     cheek = T[np.argmin(np.linalg.norm(T - (T.mean(axis=0) + [45, 0, 60]), axis=1))]
     P, N, _, _ = range_scan(T, F, n_points=200_000, noise_mm=0.2, holes=[(cheek, 15.0)])
@@ -94,7 +100,7 @@ def main() -> None:
                                   scene.node("Face").triangles(), n_points=200_000, noise_mm=0.2,
                                   pose_deg=(5.0, 12.0, 3.0), holes=[(cheek, 15.0)], with_colors=True)
         t0 = time.perf_counter()
-        res = fit_neutral_to_scan(scene, {}, ScanCloud(P2, None, C2))
+        res = fit_neutral_to_scan(scene, fps, ScanCloud(P2, None, C2))
         dt = time.perf_counter() - t0
         m = res.metrics
         print(f"  whole neutral fit on a 200k-point scan (pose 5/12/3 deg): {dt:.2f} s  "

@@ -115,15 +115,12 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     nricp_options : extra keyword arguments for :func:`fitting.nricp.nricp` (schedule, ...);
     seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison).
     """
-    from scipy.spatial import cKDTree
-
-    from fitting import carry_along, initial_scaling as isc
+    from fitting import carry_along
     from fitting.nricp import nricp
-    from fitting.profile import profile_features, reference_profile
-    from fitting.rigid import (decompose_similarity, icp, invert, similarity_matrix,
-                               transform_points, umeyama)
+    from fitting.profile import profile_features
+    from fitting.profile_reference import reference_profile
+    from fitting.rigid import invert, similarity_matrix, transform_points
     from fitting.scan_cleaning import clean_scan, face_coverage, working_cloud
-    from headmodel.surface_distance import distance_stats, point_to_surface
 
     sec = {}
     t = time.perf_counter()
@@ -149,44 +146,9 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     sec["profile_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    sim = isc.landmark_similarity(g, s, w)
-    scale, R, tr = decompose_similarity(sim)
-    to_model = invert(similarity_matrix(1.0, R, tr))   # scan mm -> model (generic frame * scale)
-    Pm = transform_points(to_model, work.points)
-    Nm = work.normals @ R
-    Pfull = transform_points(to_model, full.points)
-    S0 = similarity_matrix(scale, np.eye(3), np.zeros(3))
-    gen_m = {k: transform_points(S0, p[None])[0] for k, p in g.items()}
-    scan_m = {k: transform_points(to_model, p[None])[0] for k, p in s.items()}
-    kf, kt = isc.vertical_knots({k: p[1] for k, p in gen_m.items() if not k.startswith("_")},
-                                {k: p[1] for k, p in scan_m.items() if not k.startswith("_")})
-    if face_mask is None:
-        tip = gen_prof.features["nose_tip"][0]
-        face_mask = V0[:, 2] > tip[2] - 75.0
-    face_mask = np.asarray(face_mask, bool)
-    y_lo, y_hi = (V0[face_mask, 1].min() * scale, V0[face_mask, 1].max() * scale)
-    z_cut = gen_m["nose_tip"][2] - 60.0 * scale
-
-    def init_map(P):
-        Q = isc.scale_vertically(P * scale, kf, kt)
-        return Q
-
-    cen, fac = isc.wrap_factors(init_map(Pg), Pm, z_cut=z_cut, y_range=(y_lo, y_hi))
-    if not seed_scaling:
-        kf, kt, fac = kf[:0], kt[:0], np.ones_like(fac)
-    Vi = isc.scale_horizontally(init_map(V0), cen, fac)
-    # landmarks fix the pose only as well as they are found: a robust rigid ICP of the scan
-    # onto the scaled generic face takes out the rest before the non-rigid fit
-    Pi = isc.scale_horizontally(init_map(Pg), cen, fac)
-    front = Pi[:, 2] > z_cut
-    Ni = Ng  # the scalings are within 25 %: normals barely turn
-    sub = np.random.default_rng(0).choice(len(Pm), min(len(Pm), 12000), replace=False)
-    T_icp, _ = icp(Pm[sub], Pi[front], Ni[front], max_dist=8.0, iterations=20)
-    T_icp, _ = icp(Pm[sub], Pi[front], Ni[front], init=T_icp, max_dist=4.0, iterations=20)
-    to_model = T_icp @ to_model
-    Pm = transform_points(T_icp, Pm)
-    Nm = Nm @ T_icp[:3, :3].T
-    Pfull = transform_points(T_icp, Pfull)
+    ini = _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling)
+    to_model, Pm, Nm, Vi, scale = ini["to_model"], ini["Pm"], ini["Nm"], ini["Vi"], ini["scale"]
+    face_mask = ini["face_mask"]
     sec["initial_scaling_s"] = time.perf_counter() - t
 
     cover = face_coverage(type(work)(Pm, Nm, None, None, work.boundary), Vi[face_mask], max_dist_mm=6.0)
@@ -195,19 +157,13 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
                          f"{MIN_FACE_COVERAGE:.0%}): too partial, or not a face scan")
 
     t = time.perf_counter()
-    lm_ids, lm_pos, lm_w = [], [], []
-    for k in _CONSTRAINED:
-        if k in gen_m and k in scan_m and w.get(k, 0) >= 0.5:
-            lm_ids.append(int(np.argmin(np.linalg.norm(V0 - g[k], axis=1))))
-            lm_pos.append(scan_m[k])
-    landmarks_arg = (np.array(lm_ids), np.array(lm_pos)) if lm_ids else None
-    res = nricp(V0 * scale, F, Pm, Nm, work.boundary, landmarks=landmarks_arg, landmark_weight=1.0,
-                init_points=Vi,
-                max_nodes=max_nodes, **(nricp_options or {}))
+    landmarks_arg, lw = _constraints(report, feature_points, skin, F, V0, ini["pg"], ini["ps"], lm_mm,
+                                     to_model, {k: c for k, (p, c) in scan_prof.features.items()})
+    res = nricp(V0 * scale, F, Pm, Nm, work.boundary, landmarks=landmarks_arg, landmark_weight=lw,
+                init_points=Vi, max_nodes=max_nodes, **(nricp_options or {}))
     sec["nricp_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    # the model frame: the fitted Face rigidly closest to the generic Face
     # everything else starts from the similarity-scaled generic and follows the skin's whole
     # motion from there (seed scaling + NRICP), eyeballs rigidly
     S = similarity_matrix(scale, np.eye(3), np.zeros(3))
@@ -221,13 +177,73 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     sec["carry_along_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    P_model = transform_points(A, Pfull)
-    d, _, _, _ = point_to_surface(P_model, Vfit, F)
+    metrics, colors = _metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg, how,
+                               scan_to_model)
+    metrics.update(_fapu(scene, feature_points))
+    sec["metrics_s"] = time.perf_counter() - t
+    metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
+    metrics["total_seconds"] = round(sum(sec.values()), 3)
+    return FitResult(scene, scan_to_model, metrics, res.residual, colors)
+
+
+def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling):
+    """The seed's stage: similarity on the landmark pairs, piecewise vertical and per-band
+    horizontal scaling of the generic, then a robust rigid ICP of the scan onto it.
+    Returns a dict: to_model (4, 4) scan mm -> model, Pm, Nm (M, 3) the working scan in model
+    coordinates, Pfull (N, 3), Vi (V, 3) the initialised skin, scale, knots, wrap factors,
+    T_icp (4, 4), pg / ps profile features (generic / scan frame), face_mask (V,)."""
+    from fitting import initial_scaling as isc
+    from fitting.rigid import decompose_similarity, icp, invert, similarity_matrix, transform_points
+
+    scale, R, tr = decompose_similarity(isc.landmark_similarity(g, s, w))
+    to_model = invert(similarity_matrix(1.0, R, tr))   # scan mm -> model (generic frame * scale)
+    Pm = transform_points(to_model, work.points)
+    pg = {k: p for k, (p, c) in gen_prof.features.items()}
+    ps = {k: p for k, (p, c) in scan_prof.features.items() if c >= 0.3}
+    gen_m = {k: scale * p for k, p in pg.items()}
+    scan_m = {k: transform_points(to_model, p[None])[0] for k, p in ps.items()}
+    kf, kt = isc.vertical_knots({k: p[1] for k, p in gen_m.items()}, {k: p[1] for k, p in scan_m.items()})
+    if face_mask is None:
+        face_mask = V0[:, 2] > pg["nose_tip"][2] - 75.0
+    face_mask = np.asarray(face_mask, bool)
+    z_cut = gen_m["nose_tip"][2] - 60.0 * scale
+    y_range = (V0[face_mask, 1].min() * scale, V0[face_mask, 1].max() * scale)
+    cen, fac = isc.wrap_factors(isc.scale_vertically(Pg * scale, kf, kt), Pm, z_cut=z_cut,
+                                y_range=y_range)
+    if not seed_scaling:
+        kf, kt, fac = kf[:0], kt[:0], np.ones_like(fac)
+
+    def init_map(P):
+        return isc.scale_horizontally(isc.scale_vertically(P * scale, kf, kt), cen, fac)
+
+    # landmarks fix the pose only as well as they are found: a robust rigid ICP of the scan
+    # onto the scaled generic face takes out the rest before the non-rigid fit
+    Pi = init_map(Pg)
+    front = Pi[:, 2] > z_cut
+    sub = np.random.default_rng(0).choice(len(Pm), min(len(Pm), 12000), replace=False)
+    T, _ = icp(Pm[sub], Pi[front], Ng[front], max_dist=8.0, iterations=20)  # scalings < 25 %:
+    T, _ = icp(Pm[sub], Pi[front], Ng[front], init=T, max_dist=4.0, iterations=20)  # normals ok
+    to_model = T @ to_model
+    return {"to_model": to_model, "Pm": transform_points(T, Pm), "Nm": work.normals @ R @ T[:3, :3].T,
+            "Pfull": transform_points(to_model, full.points), "Vi": init_map(V0), "scale": scale,
+            "knots": (kf, kt), "wrap": fac, "T_icp": T, "pg": pg, "ps": ps, "face_mask": face_mask}
+
+
+def _metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg, how, scan_to_model):
+    """(metrics dict, per-vertex scan colours (V, 3) or None) of a finished fit."""
+    from scipy.spatial import cKDTree
+
+    from fitting.rigid import transform_points
+    from headmodel.surface_distance import distance_stats, point_to_surface
+
+    d, _, _, _ = point_to_surface(transform_points(A, ini["Pfull"]), Vfit, F)
     near = d < 5.0
     colors = None
     if work.colors is not None:
-        _, j = cKDTree(transform_points(A, Pm)).query(Vfit)
+        _, j = cKDTree(transform_points(A, ini["Pm"])).query(Vfit)
         colors = work.colors[j]
+    T = ini["T_icp"]
+    kf, kt = ini["knots"]
     metrics = {
         "scan_to_fit_mm": _stats(distance_stats(d[near])),
         "scan_to_fit_all_points_mm": _stats(distance_stats(d)),
@@ -235,13 +251,13 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
         "fit_to_scan_mm": _stats(distance_stats(res.residual[res.valid])),
         "fit_vertices_with_data_share": float(res.valid.mean()),
         "face_coverage_share": float(cover),
-        "similarity_scale": float(scale),
-        "rigid_icp_correction_deg": float(np.degrees(np.arccos(np.clip((np.trace(T_icp[:3, :3]) - 1) / 2, -1, 1)))),
-        "rigid_icp_correction_mm": float(np.linalg.norm(T_icp[:3, 3])),
+        "similarity_scale": float(ini["scale"]),
+        "rigid_icp_correction_deg": float(np.degrees(np.arccos(np.clip((np.trace(T[:3, :3]) - 1) / 2, -1, 1)))),
+        "rigid_icp_correction_mm": float(np.linalg.norm(T[:3, 3])),
         "vertical_knots_mm": [[float(a), float(b)] for a, b in zip(kf, kt)],
-        "horizontal_wrap_factors": [float(x) for x in fac],
+        "horizontal_wrap_factors": [float(x) for x in ini["wrap"]],
         "feature_points_used": report,
-        "landmark_constraints": len(lm_ids),
+        "landmark_constraints": 0 if landmarks_arg is None else len(landmarks_arg[0]),
         "nricp_nodes": res.info["nodes"],
         "nricp_solves": res.info["solves"],
         "carried_meshes": how,
@@ -249,11 +265,40 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
         "working_points": int(len(work)),
         "scan_to_model": scan_to_model.tolist(),
     }
-    metrics.update(_fapu(scene, feature_points))
-    sec["metrics_s"] = time.perf_counter() - t
-    metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
-    metrics["total_seconds"] = round(sum(sec.values()), 3)
-    return FitResult(scene, scan_to_model, metrics, res.residual, colors)
+    return metrics, colors
+
+
+def _constraints(report, fps, skin, F, V0, pg, ps, lm_mm, to_model, conf):
+    """NRICP landmark terms ((ids (L, 3), bary (L, 3), targets (L, 3)) or None, weight):
+    the subject's landmarks.json points on the skin when it gave them (strong), otherwise
+    the sharpest automatic profile features (weak: found to ~1-2 mm)."""
+    from fitting.rigid import transform_points
+
+    ids, bary, pos = [], [], []
+    user = [k for k, v in report.items() if v.get("source") == "landmarks.json"]
+    if user:
+        for k in user:
+            fp = fps[k]
+            if fp.node != skin:
+                continue
+            if fp.vertex is not None:
+                ids.append([fp.vertex] * 3)
+                bary.append([1.0, 0.0, 0.0])
+            else:
+                ids.append(F[fp.triangle])
+                bary.append(fp.bary)
+            pos.append(transform_points(to_model, lm_mm[k][None])[0])
+        weight = 10.0
+    else:
+        for k in _CONSTRAINED:
+            if k in pg and k in ps and conf.get(k, 0.0) >= 0.5:
+                ids.append([int(np.argmin(np.linalg.norm(V0 - pg[k], axis=1)))] * 3)
+                bary.append([1.0, 0.0, 0.0])
+                pos.append(transform_points(to_model, ps[k][None])[0])
+        weight = 3.0
+    if not ids:
+        return None, weight
+    return (np.array(ids, np.int64), np.array(bary, float), np.array(pos)), weight
 
 
 def _move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
@@ -271,20 +316,26 @@ def _move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
 
 def _model_frame(scene, generic, how: dict, V_fit: np.ndarray, V_generic: np.ndarray,
                  seen: np.ndarray) -> np.ndarray:
-    """(4, 4) rigid motion to model coordinates: the rotation that best aligns the fitted
-    Face with the generic Face (Procrustes over the shared vertex order, on the vertices the
-    scan saw (n,) bool: the rest is extrapolation and would tilt it), the translation
-    that puts the eyes' midpoint on the generic's (a head scaled about its eyes stays
-    centred there; without eyes, the Procrustes translation)."""
-    from fitting.rigid import umeyama
+    """(4, 4) rigid motion to model coordinates.
+
+    The fitted Face is read as a scaled copy of the generic Face: a similarity Procrustes
+    over their shared vertex order (the vertices the scan saw (n,) bool, the rest being
+    extrapolation) gives scale s, rotation R and translation t; the model is then placed
+    where the generic, scaled by s about its eyes' midpoint, would be.  So a person's model
+    sits where the generic head sits, and a bigger head grows about the eyes.
+    """
+    from fitting.rigid import decompose_similarity, umeyama
 
     w = seen.astype(float) if seen.sum() >= 10 else np.ones(len(V_fit))
-    A = umeyama(V_fit, V_generic, w + 1e-9, with_scale=False)
+    s, R, t = decompose_similarity(umeyama(V_generic, V_fit, w + 1e-9, with_scale=True))
     eyes = [k for k, v in how.items() if v == "rigid"]
     if eyes:
-        mid_fit = np.mean([scene.world_points(e).mean(axis=0) for e in eyes], axis=0)
-        mid_gen = np.mean([generic.world_points(e).mean(axis=0) for e in eyes], axis=0)
-        A[:3, 3] = mid_gen - A[:3, :3] @ mid_fit
+        origin = np.mean([generic.world_points(e).mean(axis=0) for e in eyes], axis=0)
+    else:
+        origin = np.average(V_generic, axis=0, weights=w + 1e-9)
+    A = np.eye(4)
+    A[:3, :3] = R.T
+    A[:3, 3] = -R.T @ t + (1.0 - s) * origin
     return A
 
 

@@ -190,9 +190,21 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_opti
 
     region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`"""
     m = paint_mask(image, region=region, **mask_options)
-    im = np.asarray(image, dtype=np.float32)
-    strength = np.where(m, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
-    sk = skeleton(m)
-    pts, zones, branches = junctions(sk, strength)
+    H, W = m.shape
+    ys, xs = np.nonzero(m)
+    if len(xs) == 0:
+        z = np.zeros((0, 2))
+        return GridDetection(z, np.zeros((0, 2), np.int64), np.zeros(0), m, np.zeros_like(m))
+    # work on the painted area's box only: thinning is the slow part
+    pad = 12
+    x0, x1 = max(0, xs.min() - pad), min(W, xs.max() + pad + 1)
+    y0, y1 = max(0, ys.min() - pad), min(H, ys.max() + pad + 1)
+    mc = m[y0:y1, x0:x1]
+    im = np.asarray(image[y0:y1, x0:x1], dtype=np.float32)
+    strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
+    skc = skeleton(mc)
+    pts, zones, branches = junctions(skc, strength)
     e, L = junction_graph(zones, branches, len(pts))
-    return GridDetection(pts, e, L, m, sk)
+    sk = np.zeros_like(m)
+    sk[y0:y1, x0:x1] = skc
+    return GridDetection(pts + np.array([x0, y0], dtype=np.float64), e, L, m, sk)

@@ -27,8 +27,8 @@ import scipy.sparse as sp
 __all__ = ["NricpResult", "ControlGraph", "control_graph", "nricp", "DEFAULT_SCHEDULE"]
 
 # (stiffness alpha, max correspondence distance mm, ICP iterations)
-DEFAULT_SCHEDULE = ((50.0, 20.0, 3), (20.0, 12.0, 3), (8.0, 8.0, 3), (3.0, 5.0, 3),
-                    (1.2, 4.0, 3))
+DEFAULT_SCHEDULE = ((50.0, 30.0, 3), (20.0, 20.0, 3), (8.0, 12.0, 3), (3.0, 8.0, 3),
+                    (1.2, 5.0, 3), (0.5, 3.0, 2))
 
 
 @dataclass
@@ -301,12 +301,15 @@ def _normal_refine(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, mi
         w = np.where(ok, cos ** 2, 0.0)
         rr = np.where(ok, r / np.maximum(cos, min_cos), 0.0)
         if landmarks is not None:
+            # a landmark holds its nearest vertex (the heaviest barycentric weight) in height
             ids = np.asarray(landmarks[0], np.int64)
-            if ids.ndim == 1:
-                lw = 100.0
-                rl = np.einsum("ij,ij->i", np.asarray(landmarks[-1], float) - Y[ids], Nv[ids])
-                w[ids] += lw
-                rr[ids] = (rr[ids] * (w[ids] - lw) + lw * rl) / w[ids]
+            if ids.ndim == 2:
+                ids = ids[np.arange(len(ids)), np.argmax(np.asarray(landmarks[1]), axis=1)]
+            lw = 100.0
+            rl = np.einsum("ij,ij->i", np.asarray(landmarks[-1], float)
+                           - _landmark_positions(Y, landmarks), Nv[ids])
+            w[ids] += lw
+            rr[ids] = (rr[ids] * (w[ids] - lw) + lw * rl) / w[ids]
         A = sp.diags(w + 1e-4) + smooth * L
         h = _solve(A, w * rr)
         Y = Y + h[:, None] * Nv

@@ -122,7 +122,7 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
     from scipy.spatial.transform import Rotation
 
     R0 = _head_rotation(cams)
-    S, E, t = chain_samples(V, edges, 3.0)
+    S, E, t = chain_samples(V, edges, 4.0)
     Ns = normals[E[:, 0]] * (1 - t[:, None]) + normals[E[:, 1]] * t[:, None]
     c0 = S.mean(axis=0)
     img = {v: np.stack(np.nonzero(sk)[::-1], axis=1).astype(np.float64) for v, sk in skeletons.items()}
@@ -178,7 +178,7 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
 
     for f_scale in (6.0, 2.0):
         res = least_squares(residual, np.zeros(7), loss="soft_l1", f_scale=f_scale,
-                            x_scale=np.array([0.02, 0.02, 0.02, 0.02, 5.0, 5.0, 5.0]), max_nfev=40,
+                            x_scale=np.array([0.02, 0.02, 0.02, 0.02, 5.0, 5.0, 5.0]), max_nfev=30,
                             args=(s, Rm, T))
         p = res.x
         s, Rm, T = s * np.exp(p[0]), Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm, T + p[4:7]

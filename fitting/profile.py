@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Profile", "ReferenceProfile", "PROFILE_FEATURES", "MPEG4_LABELS", "facing_direction",
-           "symmetry_plane", "profile_curve", "reference_profile", "profile_features"]
+__all__ = ["Profile", "PROFILE_FEATURES", "MPEG4_LABELS", "facing_direction", "symmetry_plane",
+           "profile_curve", "nose_tip_index", "profile_features"]
 
 PROFILE_FEATURES = ("forehead", "nose_bridge", "nose_tip", "nose_base", "upper_lip", "mouth",
                     "lower_lip", "chin_boss", "chin_bottom")
@@ -283,18 +283,6 @@ def _features_on_curve(a: np.ndarray, b: np.ndarray) -> dict[str, tuple[float, f
     return {k: (float(a[i]), c) for k, (i, c) in out.items()}
 
 
-@dataclass
-class ReferenceProfile:
-    """The generic head's profile: curve_a, curve_b (B,) mm relative to its nose tip,
-    heights: feature name -> a (mm above the nose tip) on that curve, and profile: the
-    generic's own Profile (3-D feature positions, confidence 1)."""
-
-    curve_a: np.ndarray
-    curve_b: np.ndarray
-    heights: dict
-    profile: Profile | None = None
-
-
 def _frame(P, N, guess_facing, up):
     n, m, rmse = symmetry_plane(P, N, _unit(guess_facing), up)
     d = facing_direction(N - np.outer(N @ n, n), guess_facing)  # the facing within the plane
@@ -302,110 +290,13 @@ def _frame(P, N, guess_facing, up):
     return n, m, d, _unit(np.cross(d, n)), rmse
 
 
-def reference_profile(P: np.ndarray, N: np.ndarray, features: dict | None = None, *,
-                      guess_facing=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0)) -> ReferenceProfile:
-    """Profile of the generic head from surface samples P (N, 3), normals N (N, 3).
-
-    features : name -> position (3,) of known profile features (from the generic head's
-    feature points); names missing are detected on the curve.
-    """
-    n, m, d, u, _ = _frame(np.asarray(P, float), np.asarray(N, float), guess_facing, up)
-    a, b = profile_curve(P, m, u, d, n)
-    found = _features_on_curve(a, b)
-    heights = {k: v[0] for k, v in found.items()}
-    for k, p in (features or {}).items():
-        heights[k] = float((np.asarray(p) - m) @ u)
-    ok = np.isfinite(b)
-    if not np.isfinite(np.interp(heights["nose_tip"], a, b)):
-        heights["nose_tip"] = float(a[nose_tip_index(a, b)])
-    a0 = float(heights["nose_tip"])
-    b0 = float(np.interp(a0, a[ok], b[ok]))
-    feats = {k: (m + h * u + float(np.interp(h, a[ok], b[ok])) * d, 1.0) for k, h in heights.items()}
-    prof = Profile(n, m, d, u, feats, a, b)
-    return ReferenceProfile(a[ok] - a0, b[ok] - b0, {k: h - a0 for k, h in heights.items()}, prof)
-
-
-def _procrustes_2d(X, Y, w):
-    """Weighted similarity (s, R (2, 2), t (2,)) taking X (K, 2) onto Y (K, 2)."""
-    w = w / w.sum()
-    mx, my = w @ X, w @ Y
-    xc, yc = X - mx, Y - my
-    C = (yc * w[:, None]).T @ xc
-    U, S, Vt = np.linalg.svd(C)
-    D = np.diag([1.0, np.sign(np.linalg.det(U @ Vt))])
-    R = U @ D @ Vt
-    s = float(np.trace(np.diag(S) @ D) / (w @ np.einsum("ij,ij->i", xc, xc)))
-    return s, R, my - s * R @ mx
-
-
-def _match_curves(ref: ReferenceProfile, A: np.ndarray, B: np.ndarray):
-    """Similarity (s, R, t) taking the reference curve (relative to its nose tip) onto the
-    scan curve (A, B) (relative to the scan's nose tip), and the mean residual (mm)."""
-    from scipy.spatial import cKDTree
-
-    ok = np.isfinite(B)
-    S = np.c_[A[ok], B[ok]]
-    tree = cKDTree(S)
-    lo = min(ref.heights.get("chin_bottom", -60.0), -40.0) - 10.0
-    hi = max(ref.heights.get("forehead", 60.0), 40.0) + 10.0
-    sel = (ref.curve_a > lo) & (ref.curve_a < hi)
-    X = np.c_[ref.curve_a[sel], ref.curve_b[sel]]
-    best = None
-    for sc in np.linspace(0.8, 1.25, 10):
-        for th in np.radians(np.linspace(-15, 15, 7)):
-            R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
-            d, _ = tree.query(sc * X @ R.T)
-            cost = float(np.minimum(d, 4.0).mean())
-            if best is None or cost < best[0]:
-                best = (cost, sc, R, np.zeros(2))
-    _, sc, R, t = best
-    for _ in range(15):
-        Y = sc * X @ R.T + t
-        d, j = tree.query(Y)
-        w = (d < 4.0).astype(float) + 1e-9
-        s2, R2, t2 = _procrustes_2d(Y, S[j], w)
-        sc, R, t = s2 * sc, R2 @ R, s2 * R2 @ t + t2
-    d, _ = tree.query(sc * X @ R.T + t)
-    return sc, R, t, float(np.median(d))
-
-
-# what each feature is on the curve: a forward bump, a notch, or only a place
-_KIND = {"nose_tip": "max", "upper_lip": "max", "lower_lip": "max", "chin_boss": "max",
-         "mouth": "min", "nose_bridge": "min"}
-
-
-def _features_from_reference(ref: ReferenceProfile, a, b):
-    """name -> (height a, confidence): reference heights mapped by curve matching, then
-    snapped to the nearest extremum of the scan curve for bumps and notches."""
-    i_n = nose_tip_index(a, b)
-    A, B = a - a[i_n], b - b[i_n]
-    sc, R, t, res = _match_curves(ref, A, B)
-    fit_conf = float(np.exp(-(res / 1.0) ** 2))
-    out = {}
-    for name, h in ref.heights.items():
-        j0 = int(np.argmin(np.abs(ref.curve_a - h)))
-        p = sc * R @ np.array([ref.curve_a[j0], ref.curve_b[j0]]) + t
-        ah = float(p[0])
-        idx = _window(A, B, ah - 4.0, ah + 4.0)
-        if len(idx) == 0:
-            continue
-        conf = fit_conf
-        kind = _KIND.get(name)
-        if kind is not None:
-            k = idx[np.argmax(B[idx])] if kind == "max" else idx[np.argmin(B[idx])]
-            interior = idx[0] < k < idx[-1]
-            ah = float(A[k]) if interior else ah
-            conf *= 1.0 if interior else 0.6
-        out[name] = (ah + a[i_n], conf)
-    return out
-
-
-def profile_features(P: np.ndarray, N: np.ndarray, reference: ReferenceProfile | None = None, *,
+def profile_features(P: np.ndarray, N: np.ndarray, reference=None, *,
                      guess_facing=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0)) -> Profile:
     """Symmetry plane, profile curve and profile features of a head scan.
 
     P : (N, 3) float64 mm, N : (N, 3) unit outward normals; the head within ~30 degrees of
-    frontal (y up, facing +z).  With a ``reference`` (the generic head's profile) the
+    frontal (y up, facing +z).  With a ``reference`` (the generic head's profile, a
+    :class:`fitting.profile_reference.ReferenceProfile`) the
     features are the reference's, carried over by matching the curves; without, they are
     searched in adult anthropometric windows.  ValueError when no profile can be found.
     """
@@ -415,7 +306,11 @@ def profile_features(P: np.ndarray, N: np.ndarray, reference: ReferenceProfile |
     a, b = profile_curve(P, m, u, d, n)
     if np.sum(np.isfinite(b)) < 30:
         raise ValueError("the scan's profile line is too short to be a face")
-    feats = _features_from_reference(reference, a, b) if reference else _features_on_curve(a, b)
+    if reference is not None:
+        from fitting.profile_reference import features_from_reference
+        feats = features_from_reference(reference, a, b)
+    else:
+        feats = _features_on_curve(a, b)
     out = {}
     for name, (ai, conf) in feats.items():
         j = int(np.argmin(np.abs(a - ai)))

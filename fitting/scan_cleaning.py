@@ -143,12 +143,17 @@ def _read_with_open3d(path: Path):
 
 
 def _cell_ids(P: np.ndarray, size: float) -> np.ndarray:
-    """(N,) int64 inverse index of each point's grid cell of edge ``size`` (cells numbered
-    densely); one scalar key per point, far faster than np.unique over rows."""
+    """(N,) int64 dense index of each point's grid cell of edge ``size`` (first cell 0).
+
+    Rows are sorted with lexsort (np.unique over rows is ~10x slower, and one scalar key
+    per cell overflows int64 on fine grids)."""
     k = np.floor((P - P.min(axis=0)) / size).astype(np.int64)
-    dims = k.max(axis=0) + 1
-    key = (k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2]
-    return np.unique(key, return_inverse=True)[1].reshape(-1)
+    order = np.lexsort((k[:, 2], k[:, 1], k[:, 0]))
+    ks = k[order]
+    new = np.r_[True, np.any(ks[1:] != ks[:-1], axis=1)]
+    inv = np.empty(len(P), np.int64)
+    inv[order] = np.cumsum(new) - 1
+    return inv
 
 
 def _subset(P, N, C, F, keep: np.ndarray):

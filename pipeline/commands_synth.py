@@ -28,7 +28,7 @@ def _amplitudes(text: str) -> tuple[float, ...]:
 def settings_from_options(scanner: str, photos: bool, amplitudes: str, keys: str | None, photo_format: str,
                           neutral: str, capture_files: str, capture_scans: bool, landmarks: bool,
                           scan_step_deg: float | None, photo_size: str | None, export_digits: int | None = None,
-                          export_formats: str = "obj,wrl"):
+                          export_formats: str = "obj,wrl", dense: int = 12):
     """SynthSettings from the command-line options (InputError on a bad one)."""
     from dataclasses import replace
 
@@ -50,7 +50,9 @@ def settings_from_options(scanner: str, photos: bool, amplitudes: str, keys: str
         raise InputError(f"--export-digits must be 4..17, got {export_digits}")
     s = SynthSettings(amplitudes=_amplitudes(amplitudes), photo_format=photo_format, neutral=neutral,
                       capture_files=capture_files, landmarks=landmarks, export_digits=export_digits,
-                      export_formats=fmts)
+                      export_formats=fmts, dense=dense)
+    if not 1 <= dense <= 200:
+        raise InputError(f"--dense must be 1..200, got {dense}")
     sc = ScannerSettings(kind=scanner)
     if scan_step_deg is not None:
         sc = replace(sc, angular_step_deg=scan_step_deg, vertical_step_mm=scan_step_deg * 1.6)
@@ -97,9 +99,15 @@ def synth(
     scan_step_deg: float = typer.Option(None, "--scan-step-deg", help="cylindrical scanner resolution (default 0.5)"),
     export_digits: int = typer.Option(None, "--export-digits", help="significant digits of capture exports (default exact)"),
     export_formats: str = typer.Option("obj,wrl", "--export-formats", help="capture exports: obj, wrl or both"),
+    dense: int = typer.Option(12, "--dense", help="dense truth amplitudes per side of each motion's range"),
     name: str = typer.Option(None, "--name", help="folder name (only with -n 1; default synth_<seed>)"),
 ) -> None:
     """Synthetic subjects with ground truth (subject.toml, scan, photos, captures, truth/)."""
+    import os
+
+    # the generator's matrices are (N, 3) x (3, 3): BLAS threads only fight over the cores
+    # (2-3x slower wall time on a busy 2-core machine); set OPENBLAS_NUM_THREADS to override
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from pipeline.synth.subject import make_subject
@@ -109,7 +117,8 @@ def synth(
     if name is not None and n != 1:
         raise InputError("--name needs -n 1")
     s = settings_from_options(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,
-                              capture_scans, landmarks, scan_step_deg, photo_size, export_digits, export_formats)
+                              capture_scans, landmarks, scan_step_deg, photo_size, export_digits, export_formats,
+                              dense)
     failed = []
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                   TimeElapsedColumn(), transient=False) as progress:

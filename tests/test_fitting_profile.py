@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from fitting.profile import (MPEG4_LABELS, profile_curve, profile_features, reference_profile,
-                             symmetry_plane, facing_direction)
+from fitting.profile import (MPEG4_LABELS, facing_direction, profile_curve, profile_features,
+                             symmetry_plane)
+from fitting.profile_reference import reference_profile
 
 
 def _bump(x, y, cx, cy, sx, sy, h):

@@ -124,3 +124,16 @@ def test_cli_refuses_bad_options(tmp_path):
     assert r.exit_code != 0
     r = CliRunner().invoke(app, ["synth", "-o", str(tmp_path), "--keys", "open_yaw"])
     assert r.exit_code != 0
+
+
+def test_photo_subject_manifest_and_coloured_scan(tmp_path):
+    from headmodel.formats import read_mesh
+
+    s = replace(SMALL, neutral="photos", keys=("open_jaw",), negative_keys=(), capture_scanner=None, landmarks=False)
+    path, times = make_subject(tmp_path, "p", 4, s)
+    m = read_manifest(path)
+    assert m.neutral_scan is None and m.neutral_photos.front.name == "front.png"
+    assert m.board is not None and m.cameras == path / "photos/cameras.json"
+    assert set(times) == {"identity", "scan", "photos", "captures", "truth"}
+    scan = read_mesh(path / "scan/neutral.ply")
+    assert scan.colors is not None and 0.3 < float(np.median(scan.colors[:, 0])) <= 1.0

@@ -23,8 +23,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 def _render(scene, view: str, size=(360, 420), camera=None):
     from headmodel.render import render_scene
+    from pipeline.synth.generic import load_generic
 
-    return render_scene(scene, camera or view, size=size, backend="numpy")
+    return render_scene(scene, camera or view, size=size, backend="numpy", base_dir=load_generic().base_dir)
 
 
 def _fixed_camera(scene, view: str, size):

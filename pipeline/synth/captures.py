@@ -4,7 +4,7 @@ Files (``SUBJECT/`` relative):
 
 - ``captures/<key>_<value>.obj`` and ``.wrl``: same-topology exports of the whole head at
   that amplitude (every node, generic vertex order), in the subject's declared unit,
-  in the neutral's model frame (no head motion); no materials.
+  in the neutral's model frame (no head motion); geometry only (no materials or UVs).
 - ``captures/<key>_<value>_scan.ply``: a simulated range scan of the same head, with its
   own random pose, in the subject's unit.
 - ``truth/expressions.npz``: for every motion key, ``<key>/amplitudes`` (n,) the dense
@@ -85,7 +85,8 @@ def expressions_npz(model, key: str, amplitudes: np.ndarray, tol: float = 1e-9) 
 
 
 def export_scene(scene, unit_mm: float):
-    """A copy of ``scene`` for same-topology export: no materials, points in the subject unit.
+    """A copy of ``scene`` for same-topology export: geometry only (no materials, no texture
+    coordinates), points in the subject unit.
 
     unit_mm : millimetres per declared unit; the whole head is wrapped in a scaling
               Transform (DEF ``Units``) unless the unit is mm, so VRML keeps node frames.
@@ -95,6 +96,7 @@ def export_scene(scene, unit_mm: float):
     out = scene.copy()
     for shape, _ in out.shapes():
         shape.appearance = None
+        shape.geometry.tex_points = shape.geometry.tex_index = None
     if unit_mm != 1.0:
         out.roots = [Transform("Units", list(out.roots), scale=np.full(3, 1.0 / unit_mm))]
     return out

@@ -230,17 +230,24 @@ def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, back
 def finish(image: np.ndarray, rng: np.random.Generator, blur_sigma: float, noise_sigma: float) -> np.ndarray:
     """Lens blur (Gaussian, pixels), sRGB encoding and sensor noise (8-bit levels) -> uint8.
 
-    image (H, W, 3) float32 linear in [0, 1] -> (H, W, 3) uint8
+    image (H, W, 3) float32 linear in [0, 1] -> (H, W, 3) uint8.  The noise comes from
+    OpenCV's generator seeded from ``rng``, so it is deterministic and cheap.
     """
     import cv2
 
-    img = np.asarray(image, dtype=np.float32)
+    img = np.ascontiguousarray(image, dtype=np.float32)
     if blur_sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur_sigma)
-    idx = np.clip(img * _LUT_N + 0.5, 0, _LUT_N).astype(np.uint16)
-    out = _SRGB_LUT[idx]
-    out += rng.standard_normal(out.shape, dtype=np.float32) * np.float32(noise_sigma)
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    np.multiply(img, _LUT_N, out=img)
+    np.clip(img, 0, _LUT_N, out=img)
+    out = _SRGB_LUT[(img + 0.5).astype(np.uint16)]
+    noise = np.empty_like(out)
+    cv2.setRNGSeed(int(rng.integers(0, 2 ** 31 - 1)))
+    cv2.randn(noise, 0.0, float(noise_sigma))
+    out += noise
+    out += 0.5
+    np.clip(out, 0, 255, out=out)
+    return out.astype(np.uint8)
 
 
 # linear -> sRGB 8-bit levels, tabulated finely enough that quantisation stays below noise

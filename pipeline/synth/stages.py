@@ -38,7 +38,7 @@ def neutral_scan(root: Path, rng, scene, g, s):
     from pipeline.synth.truth import head_arrays
 
     V, F, labels = head_arrays(scene)
-    res = scan(V, F, s.scanner, seed=rng, labels=labels)
+    res = scan(V, F, s.scanner, seed=rng, labels=labels, vertex_colors=_vertex_colors(scene, g.base_dir))
     write_scan(res, root / "scan" / "neutral.ply")
     if s.landmarks:
         from pipeline.synth.subject import _json
@@ -47,6 +47,25 @@ def neutral_scan(root: Path, rng, scene, g, s):
         _json(root / "scan" / "landmarks.json",
               {k: (res.pose[:3, :3] @ p + res.pose[:3, 3]).tolist() for k, p in pos.items()})
     return res
+
+
+def _vertex_colors(scene, base_dir) -> np.ndarray:
+    """(M, 3) float colours in [0, 1] of every vertex in head_arrays order: textured meshes
+    sampled at each vertex's texture coordinate, the others their material colour."""
+    from headmodel._scene_parts import _load_texture
+    from pipeline.synth.shading import sample_bilinear
+
+    out = []
+    for shape, _ in scene.shapes():
+        ifs, app = shape.geometry, shape.appearance
+        col = np.tile(np.asarray(app.diffuse_color if app else (0.8, 0.8, 0.8), dtype=np.float64), (ifs.n_points, 1))
+        tex = _load_texture(Path(base_dir or "."), app.texture_url) if app is not None and app.texture_url else None
+        if tex is not None and ifs.tex_points is not None:
+            first = np.zeros(ifs.n_points, np.int64)
+            first[ifs.face_index] = ifs.tex_index if ifs.tex_index is not None else ifs.face_index
+            col = sample_bilinear(tex[:, :, :3], ifs.tex_points[first]) / 255.0
+        out.append(np.clip(col, 0.0, 1.0))
+    return np.concatenate(out)
 
 
 def photos(root: Path, rng, scene, g, s):

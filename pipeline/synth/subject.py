@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +46,7 @@ NEGATIVE_KEYS = ("lower_t_midlip", "raise_b_midlip", "raise_l_i_eyebrow", "raise
 class SynthSettings:
     scanner: ScannerSettings = field(default_factory=ScannerSettings)
     capture_scanner: ScannerSettings | None = field(
-        default_factory=lambda: ScannerSettings(kind="structured_light", image_size=(320, 320), max_pose_deg=8.0,
+        default_factory=lambda: ScannerSettings(kind="structured_light", image_size=(256, 256), max_pose_deg=8.0,
                                                 normals="none"))
     """Scanner for capture scans; None writes no capture scans."""
     photos: PhotoSettings | None = field(default_factory=PhotoSettings)
@@ -72,16 +72,22 @@ class SynthSettings:
 
 
 def _write_image(path: Path, img: np.ndarray, fmt: str, quality: int) -> Path:
-    import imageio.v3 as iio
+    """RGB (H, W, 3) uint8 -> ``path`` with suffix .png or .jpg (atomically).
 
-    from headmodel.atomic import atomic_path
+    PNG uses zlib's Huffman-only strategy: noisy photos do not compress by matching anyway,
+    and it is ten times faster than the default at about the same size.
+    """
+    import cv2
+
+    from headmodel.atomic import atomic_write_bytes
 
     path = path.with_suffix(".jpg" if fmt == "jpg" else ".png")
-    with atomic_path(path) as tmp:
-        if fmt == "jpg":
-            iio.imwrite(tmp, img, extension=".jpg", quality=quality)
-        else:
-            iio.imwrite(tmp, img, extension=".png")
+    params = ([cv2.IMWRITE_JPEG_QUALITY, int(quality)] if fmt == "jpg" else
+              [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY])
+    ok, buf = cv2.imencode(path.suffix, np.ascontiguousarray(img[:, :, ::-1]), params)
+    if not ok:
+        raise RuntimeError(f"could not encode {path.name}")
+    atomic_write_bytes(path, buf.tobytes())
     return path
 
 

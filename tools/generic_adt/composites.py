@@ -63,9 +63,9 @@ VISEME_RECIPES = {
     # i: small opening, lips spread wide
     "ih": {"open_jaw": 220, **_SPREAD(170), **_CORNERS(60), "lower_t_midlip": -50},
     # o: rounded, open
-    "oh": {"open_jaw": 560, **_SPREAD(-170), **_PUSH(160), **_SPREAD_O(-60)},
+    "oh": {"open_jaw": 520, **_SPREAD(-130), **_PUSH(160), **_SPREAD_O(-40)},
     # u: rounded, protruded, small opening
-    "ou": {"open_jaw": 200, **_SPREAD(-250), **_SPREAD_O(-80), **_PUSH(380), "lower_t_midlip": -60,
+    "ou": {"open_jaw": 200, **_SPREAD(-170), **_SPREAD_O(-50), **_PUSH(380), "lower_t_midlip": -60,
            "raise_b_midlip": -60},
 }
 
@@ -77,18 +77,18 @@ EXPRESSION_RECIPES = {
     "sadness": {**_BROW_I(130), **_SQUEEZE(40), **_BROW_O(-40), **_LIDS_T(260), **_CORNERS(-170),
                 "depress_chin": 120, "raise_b_midlip": 60},
     # inner brows down and together; eyes wide; lips pressed, nostrils flared
-    "anger": {**_BROW_I(-130), **_BROW_M(-70), **_SQUEEZE(90), **_LIDS_T(-160), **_LIDS_B(120),
+    "anger": {**_BROW_I(-130), **_BROW_M(-70), **_SQUEEZE(90), **_LIDS_T(-100), **_LIDS_B(120),
               "raise_b_midlip": 110, "lower_t_midlip": 60, **_SPREAD(-40), **_PUSH(-60),
               "stretch_l_nose": 60, "stretch_r_nose": 60},
     # brows raised and together, inner brows up; eyes wide and tense; mouth open, lips stretched
-    "fear": {**_BROW_I(210), **_BROW_M(140), **_BROW_O(70), **_SQUEEZE(80), **_LIDS_T(-260),
+    "fear": {**_BROW_I(210), **_BROW_M(140), **_BROW_O(70), **_SQUEEZE(80), **_LIDS_T(-150),
              **_LIDS_B(60), "open_jaw": 170, **_SPREAD(140), "lower_t_midlip": -50},
     # upper lip raised and curled, asymmetric; nose wrinkled up; lower lids up
     "disgust": {"lower_t_midlip": -160, "lower_t_lip_lm": -230, "lower_t_lip_rm": -120, "raise_nose": 80,
                 "stretch_l_nose": 70, "stretch_r_nose": 40, "push_b_lip": 120, **_CORNERS(-70),
                 **_LIDS_B(150), **_BROW_I(-60)},
     # brows raised; upper lids wide open, lower relaxed; jaw open
-    "surprise": {**_BROW_I(200), **_BROW_M(210), **_BROW_O(180), **_LIDS_T(-300), "open_jaw": 460,
+    "surprise": {**_BROW_I(160), **_BROW_M(170), **_BROW_O(150), **_LIDS_T(-170), "open_jaw": 460,
                  "lower_t_midlip": -40},
 }
 

@@ -37,7 +37,8 @@ def kernel(d: np.ndarray, radius: float) -> np.ndarray:
 @dataclass
 class Ctx:
     """scene: the generic Scene; fps {label: FeaturePoint}; pos {label: (3,) mm} (with 7.1);
-    fapu {U0: mm}; regions (generic_regions()); world {mesh: (V, 3)}; root: MakeHuman assets."""
+    fapu {U0: mm}; regions (generic_regions()); world {mesh: (V, 3)}; root: MakeHuman assets
+    (None: pipeline.synth.makehuman's default; only read when a unit is asked for)."""
 
     scene: object
     fps: dict
@@ -45,7 +46,7 @@ class Ctx:
     fapu: dict
     regions: dict
     world: dict
-    root: str
+    root: str | None
     _geo_cache: dict = field(default_factory=dict, repr=False)
 
     # -- feature points -------------------------------------------------------------------
@@ -137,9 +138,9 @@ class Ctx:
     # -- MakeHuman expression units --------------------------------------------------------------
     def unit(self, name: str) -> dict:
         """{mesh: (V, 3) mm} of a MakeHuman expression unit at weight 1 (eyes never move)."""
-        from pipeline.synth.makehuman import N_BASE, expression_unit
+        from pipeline.synth.makehuman import N_BASE, assets_root, expression_unit
 
-        idx, off = expression_unit(self.root, name)
+        idx, off = expression_unit(str(assets_root(self.root)), name)
         D = np.zeros((N_BASE, 3))
         D[idx] = off
         D = D @ self.regions["makehuman_to_model"][:3, :3].T
@@ -179,8 +180,8 @@ class Ctx:
         mouth-open unit normalised on the chin (2.1), the upper lip held, smoothed."""
         mo = np.linalg.norm(self.unit("mouth-open")["Face"], axis=1)
         ref = self.fp_motion({"Face": mo[:, None]}, "2.1")[0]
-        w = np.clip(mo / ref, 0.0, 1.0) * (1.0 - self.upper)
-        return self.smooth(w, 3)
+        w = np.clip(1.25 * mo / ref, 0.0, 1.0) * (1.0 - self.upper)
+        return np.clip(self.smooth(w, 3) * 1.03, 0.0, 1.0)
 
     def smooth(self, w: np.ndarray, iterations: int) -> np.ndarray:
         """Umbrella-average a Face field ``iterations`` times (kills kinks of masks)."""
@@ -202,11 +203,9 @@ def load_context(makehuman_root: str | None = None) -> Ctx:
     """The generic head (headmodel.generic) as a :class:`Ctx`."""
     from headmodel.feature_points import fapu_from_points, feature_point_positions
     from headmodel.generic import generic_fixed_positions, generic_regions, load_generic_head
-    from pipeline.synth.makehuman import assets_root
-
     scene, fps = load_generic_head()
     pos = feature_point_positions(scene, fps)
     pos.update(generic_fixed_positions())
     fapu = fapu_from_points(pos)
     world = {name: scene.world_points(name) for name in scene.meshes()}
-    return Ctx(scene, fps, pos, fapu, generic_regions(), world, str(assets_root(makehuman_root)))
+    return Ctx(scene, fps, pos, fapu, generic_regions(), world, makehuman_root)

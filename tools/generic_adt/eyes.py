@@ -1,15 +1,17 @@
 """Eyelids, eyeballs and pupils: FAPs 19..30.
 
 - close_t / close_b eyelids: the lid turns about the horizontal axis through the eyeball
-  centre (it slides over the eyeball), each Face vertex by a weight from MakeHuman's
-  eye-*-closure (upper lid) or eye-*-slit (lower lid) unit, cut to the upper / lower half
-  of the eye; the angle is solved per amplitude so 3.1..3.4 move exactly F * IRISD
+  centre (it slides over the eyeball), each Face vertex by :func:`lid_weights` (MakeHuman's
+  eye-closure unit moves the whole lid fold as far as the margin, which folds the skin);
+  the angle is solved per amplitude so 3.1..3.4 move exactly F * IRISD
   vertically: nonlinear, captured at 1/3, 2/3, 1 (closing) and 1/2, 1 (opening).
 - yaw / pitch: the eyeball turns rigidly about its centre by F * AU (LeftEyeY / LeftEyeX
   rotation tables); thrust: it translates along +z by F * ES.
 - dilate pupil: the eyeball's vertices inside the iris (found in texture space) turn away
   from the gaze axis so the pupil's texture circle grows: the pupil diameter grows by
-  F * IRISD, the iris rim stays.  No usable range in the FAP table: captured at -170
+  F * IRISD, the iris rim stays.
+- The upper lid cannot rise 1080 IRISD (12.5 mm) over an eyeball of 12 mm radius: its
+  opening side is captured at -300 and -600 only.  No usable range in the FAP table: captured at -170
   (pupil 1.9 mm) and +350 (pupil 7.8 mm).
 """
 
@@ -21,13 +23,17 @@ import numpy as np
 
 from headmodel.faps import fap_by_number
 
-from .context import Ctx, smoothstep
+from .context import Ctx, kernel, smoothstep
 from .motions import Linear, Rotation, Spec, linear
 from .mouth import spread
 
 __all__ = ["eye_specs", "lid_rotation", "PUPIL_RANGE"]
 
 PUPIL_RANGE = (-170, 350)
+# a lid turning up over the eyeball sphere cannot rise more than ~8 mm (0.7 IRISD0): the
+# opening side is captured to -600 and extends linearly beyond
+LID_OPENING_MAX = 600
+LID_FALLOFF_MM = 9.0
 _EYES = {1.0: ("LeftEye", "LeftEyeX"), -1.0: ("RightEye", "RightEyeX")}
 
 
@@ -35,22 +41,37 @@ def _centre(ctx: Ctx, sign: float) -> np.ndarray:
     return ctx.scene.node(_EYES[sign][1]).center.copy()
 
 
+def lid_weights(ctx: Ctx, sign: float, upper: bool, radius: float = LID_FALLOFF_MM) -> np.ndarray:
+    """(V_face,) rotation weight of one eyelid: 1 on its half of the lid margin loop and
+    the socket inside it (so the margin strip keeps entering the eyeball), falling off
+    with the geodesic distance from the margin over ``radius`` mm, times sqrt|sin phi|
+    around the eye (phi in the x-y plane) so the eye corners stay."""
+    from generic_head.anatomy import eye_margin
+    from generic_head.head_cut import enclosed_vertices
+
+    P = ctx.world["Face"]
+    c = _centre(ctx, sign)
+    eye = ctx.world[_EYES[sign][0]]
+    margin = eye_margin(P, ctx.face_quads, c, float(np.linalg.norm(eye - c, axis=1).max()))
+    inside = enclosed_vertices(ctx.face_quads, margin, int(np.argmax(P[:, 1])))
+    rel = P[:, :2] - c[:2]
+    s = rel[:, 1] / np.maximum(np.linalg.norm(rel, axis=1), 1e-9) * (1.0 if upper else -1.0)
+    half = np.clip(s, 0.0, None) ** 0.3
+    m = np.asarray(margin)
+    m = m[(P[m, 1] > c[1]) == upper]
+    w = kernel(ctx.geodesic(m, limit=radius), radius)
+    w[inside] = 1.0
+    return w * half
+
+
 def lid_rotation(ctx: Ctx, fap_no: int, sign: float, upper: bool) -> Rotation:
     """The eyelid FAP's motion (module doc)."""
     fap = fap_by_number(fap_no)
     label = fap.fdp
-    side = "left" if sign > 0 else "right"
-    unit = ctx.unit(f"eye-{side}-closure" if upper else f"eye-{side}-slit")["Face"]
-    mag = np.linalg.norm(unit, axis=1)
-    ref = ctx.fp_motion({"Face": mag[:, None]}, label)[0]
-    c = _centre(ctx, sign)
-    P = ctx.world["Face"]
-    half = 1.0 / (1.0 + np.exp(-(P[:, 1] - c[1] - 1.0) / 1.0))     # upper half of the eye
-    half = half if upper else 1.0 - half
-    w = ctx.smooth(np.clip(mag / ref, 0.0, 1.0) * half, 2)
+    w = lid_weights(ctx, sign, upper)
     w /= ctx.fp_motion({"Face": w[:, None]}, label)[0]               # 1 on the lid's point
     mm = ctx.unit_mm(fap.unit) * (-1.0 if upper else 1.0)
-    return Rotation(ctx, {"Face": np.clip(w, 0.0, 1.0)}, c, np.array([1.0, 0.0, 0.0]),
+    return Rotation(ctx, {"Face": np.clip(w, 0.0, 1.0)}, _centre(ctx, sign), np.array([1.0, 0.0, 0.0]),
                     solve_on=(label, 1, mm), max_angle=1.4)
 
 
@@ -94,7 +115,8 @@ def eye_specs(ctx: Ctx) -> list[Spec]:
     out = []
     for no, sign, upper in ((19, 1.0, True), (20, -1.0, True), (21, 1.0, False), (22, -1.0, False)):
         fap = fap_by_number(no)
-        amps = spread(fap.range_max, 3) + [-a for a in spread(fap.range_max, 2)]
+        opening = min(fap.range_max, LID_OPENING_MAX)
+        amps = spread(fap.range_max, 3) + [-a for a in spread(opening, 2)]
         out.append(Spec(no, fap.name, lid_rotation(ctx, no, sign, upper), sorted(amps)))
     for no, sign, axis in ((23, 1.0, (0, 1, 0)), (24, -1.0, (0, 1, 0)), (25, 1.0, (1, 0, 0)), (26, -1.0, (1, 0, 0))):
         fap = fap_by_number(no)

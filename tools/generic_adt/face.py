@@ -3,7 +3,7 @@
 - eyebrows raised: MakeHuman's eyebrows-*-inner-up / -up / -extern-up units (inner, middle,
   outer brow), lowered: eyebrows-*-down for the inner brow, the raise reversed for the
   others; squeeze: a geodesic kernel about 4.1 / 4.2 above the upper lid, towards the
-  midline.
+  midline, fading to 0 on the midline (the skin between the brows bunches).
 - cheeks: puff along the surface normal, lift up and a little forward; geodesic kernels
   about 5.1..5.4 on one half of the face.
 - tongue: the front of the tongue bends (weight grows with depth towards the tip) for the
@@ -55,7 +55,8 @@ def _brows(ctx: Ctx) -> list[Spec]:
         fap = fap_by_number(37 if sign > 0 else 38)
         lab = "4.1" if sign > 0 else "4.2"
         y = ctx.world["Face"][:, 1]
-        w = kernel(ctx.geodesic(lab, limit=25.0), 25.0) * ctx.side(sign) * smoothstep((y - 38.0) / 8.0)
+        x = ctx.world["Face"][:, 0] * sign     # 0 on the midline: the skin between the brows bunches
+        w = kernel(ctx.geodesic(lab, limit=32.0), 32.0) * smoothstep(x / 12.0) * smoothstep((y - 34.0) / 16.0)
         out.append(Spec(fap.number, fap.name, linear(ctx, fap, lab, _face(w, (-sign, 0, 0))), [fap.range_max]))
     return out
 
@@ -66,12 +67,12 @@ def _cheeks(ctx: Ctx) -> list[Spec]:
     for sign in (1.0, -1.0):
         fap = fap_by_number(39 if sign > 0 else 40)
         lab = "5.1" if sign > 0 else "5.2"
-        w = kernel(ctx.geodesic(lab, limit=30.0), 30.0) * ctx.side(sign) * (1.0 - 0.7 * lips)
+        w = kernel(ctx.geodesic(lab, limit=38.0), 38.0) * ctx.side(sign) * (1.0 - 0.7 * lips)
         pat = {"Face": w[:, None] * ctx.normals}
         out.append(Spec(fap.number, fap.name, linear(ctx, fap, lab, pat), [fap.range_max]))
         fap = fap_by_number(41 if sign > 0 else 42)
         lab = "5.3" if sign > 0 else "5.4"
-        w = kernel(ctx.geodesic(lab, limit=25.0), 25.0) * ctx.side(sign)
+        w = kernel(ctx.geodesic(lab, limit=32.0), 32.0) * ctx.side(sign)
         out.append(Spec(fap.number, fap.name, linear(ctx, fap, lab, _face(w, (0, 1, 0.25))), [fap.range_max]))
     return out
 
@@ -112,13 +113,13 @@ def _nose(ctx: Ctx) -> list[Spec]:
     for sign in (1.0, -1.0):
         fap = fap_by_number(61 if sign > 0 else 62)
         lab = "9.1" if sign > 0 else "9.2"
-        w = kernel(ctx.geodesic(lab, limit=12.0), 12.0) * ctx.side(sign)
+        w = kernel(ctx.geodesic(lab, limit=18.0), 18.0) * ctx.side(sign)
         out.append(Spec(fap.number, fap.name, linear(ctx, fap, lab, _face(w, (sign, 0, 0))), [fap.range_max]))
     fap = fap_by_number(63)
-    w = kernel(ctx.geodesic("9.3", limit=20.0), 20.0)
+    w = kernel(ctx.geodesic("9.3", limit=24.0), 24.0)
     out.append(Spec(63, fap.name, linear(ctx, fap, "9.3", _face(w, (0, 1, 0))), [fap.range_max]))
     fap = fap_by_number(64)
-    w = kernel(ctx.geodesic("9.3", limit=28.0), 28.0)
+    w = kernel(ctx.geodesic("9.3", limit=36.0), 36.0)
     out.append(Spec(64, fap.name, linear(ctx, fap, "9.3", _face(w, (-1, 0, 0))), [fap.range_max]))
     return out
 

@@ -5,8 +5,8 @@
   amplitude (so the lower teeth are one Jaw rotation table) with its rate set so the chin
   (2.1) drops exactly 1080 MNS at the range end; the skin's arc is captured at 1/3, 2/3, 1.
 - thrust_jaw / shift_jaw: the same parts translated.
-- lip points: a compact smooth kernel of the geodesic distance from the feature point,
-  times the upper-lip field (upper-lip FAPs) or its complement (lower lip), times a
+- lip points: a compact smooth kernel of the distance along the mouth (x) times one of the
+  geodesic distance from the lip's contact contour (centred on the point's), times the upper-lip field (upper-lip FAPs) or its complement (lower lip), times a
   left/right half mask for sided points; linear through 0.
 - lip corners raised: MakeHuman's mouth-corner-puller (smile) up, mouth-depression down,
   each cut to one side by the half mask.
@@ -33,8 +33,17 @@ def _pattern(w: np.ndarray, direction) -> dict:
     return {"Face": w[:, None] * np.asarray(direction, dtype=np.float64)[None]}
 
 
-def _lip(ctx: Ctx, label: str, radius: float, part: str, sided: float | None) -> np.ndarray:
-    w = kernel(ctx.geodesic(label, limit=radius), radius)
+def _lip(ctx: Ctx, label: str, radius: tuple, part: str, sided: float | None) -> np.ndarray:
+    """Kernel of a lip point: along the mouth (x, flat-topped) times across it (the
+    geodesic distance from the lip's contact contour, centred on the point's own)."""
+    rx, rg = radius
+    dx = np.abs(ctx.world["Face"][:, 0] - ctx.pos[label][0])
+    plateau = 0.3 * rx                       # a flat top: the lip moves as a whole, not as a peak
+    up, lo, cl, cr = ctx.contact
+    seeds = {"upper": up, "lower": lo}.get(part, up + lo) + [cl, cr]
+    dc = ctx.geodesic(seeds)
+    across = np.abs(dc - ctx.fp_motion({"Face": dc[:, None]}, label)[0])
+    w = kernel(np.maximum(dx - plateau, 0.0), rx - plateau) * kernel(across, rg)
     if part == "upper":
         w = w * ctx.upper
     elif part == "lower":
@@ -65,18 +74,18 @@ def _jaw_translation(ctx: Ctx, fap_no: int, direction) -> Spec:
     return Spec(fap_no, fap.name, linear(ctx, fap, "2.1", pat), [fap.range_max])
 
 
-# (fap, feature point, kernel radius mm, lip part, side sign or None, direction of + motion)
+# (fap, feature point, kernel radii (along x, geodesic) mm, lip part, side or None, + direction)
 _LIPS = [
-    (4, "2.2", 14.0, "upper", None, (0, -1, 0)), (5, "2.3", 14.0, "lower", None, (0, 1, 0)),
-    (6, "2.4", 16.0, "both", 1.0, (1, 0, -0.5)), (7, "2.5", 16.0, "both", -1.0, (-1, 0, -0.5)),
-    (8, "2.6", 12.0, "upper", 1.0, (0, -1, 0)), (9, "2.7", 12.0, "upper", -1.0, (0, -1, 0)),
-    (10, "2.8", 12.0, "lower", 1.0, (0, 1, 0)), (11, "2.9", 12.0, "lower", -1.0, (0, 1, 0)),
-    (16, "2.3", 18.0, "lower", None, (0, 0, 1)), (17, "2.2", 18.0, "upper", None, (0, 0, 1)),
-    (18, "2.10", 20.0, "lower", None, (0, 1, 0.3)),
-    (51, "8.1", 16.0, "upper", None, (0, -1, 0)), (52, "8.2", 16.0, "lower", None, (0, 1, 0)),
-    (53, "8.3", 18.0, "both", 1.0, (1, 0, -0.5)), (54, "8.4", 18.0, "both", -1.0, (-1, 0, -0.5)),
-    (55, "8.5", 14.0, "upper", 1.0, (0, -1, 0)), (56, "8.6", 14.0, "upper", -1.0, (0, -1, 0)),
-    (57, "8.7", 14.0, "lower", 1.0, (0, 1, 0)), (58, "8.8", 14.0, "lower", -1.0, (0, 1, 0)),
+    (4, "2.2", (22, 16), "upper", None, (0, -1, 0)), (5, "2.3", (22, 16), "lower", None, (0, 1, 0)),
+    (6, "2.4", (16, 20), "both", 1.0, (1, 0, -0.5)), (7, "2.5", (16, 20), "both", -1.0, (-1, 0, -0.5)),
+    (8, "2.6", (14, 18), "upper", 1.0, (0, -1, 0)), (9, "2.7", (14, 18), "upper", -1.0, (0, -1, 0)),
+    (10, "2.8", (14, 20), "lower", 1.0, (0, 1, 0)), (11, "2.9", (14, 20), "lower", -1.0, (0, 1, 0)),
+    (16, "2.3", (24, 20), "lower", None, (0, 0, 1)), (17, "2.2", (24, 20), "upper", None, (0, 0, 1)),
+    (18, "2.10", (22, 22), "lower", None, (0, 1, 0.3)),
+    (51, "8.1", (22, 16), "upper", None, (0, -1, 0)), (52, "8.2", (22, 16), "lower", None, (0, 1, 0)),
+    (53, "8.3", (16, 22), "both", 1.0, (1, 0, -0.5)), (54, "8.4", (16, 22), "both", -1.0, (-1, 0, -0.5)),
+    (55, "8.5", (14, 18), "upper", 1.0, (0, -1, 0)), (56, "8.6", (14, 18), "upper", -1.0, (0, -1, 0)),
+    (57, "8.7", (14, 20), "lower", 1.0, (0, 1, 0)), (58, "8.8", (14, 20), "lower", -1.0, (0, 1, 0)),
 ]
 # lip corners raised (+) / lowered (-): (fap, feature point, side)
 _CORNERS = [(12, "2.4", 1.0), (13, "2.5", -1.0), (59, "8.3", 1.0), (60, "8.4", -1.0)]

@@ -1,0 +1,263 @@
+"""The neutral fit from a front and a side photo of a head with the generic head's grid painted on.
+
+``fit_neutral_to_photos`` composes the stages, each in its own module:
+cameras from the ChArUco board in both photos (photo_cameras) -> painted grid junctions and
+graph (grid_detect) -> the generic head placed in the board frame (photo_pose) -> iterate:
+label the junctions from the current model's projection (grid_label), triangulate nodes
+seen twice and hold nodes seen once to their ray (photo_triangulate), deform the generic
+Face smoothly onto them -> eyes, teeth, tongue, hair and Transform centres carried along
+(carry_along) -> texture from both photos (photo_texture) -> metrics.
+
+The model frame is the generic head's, as for a scan: the rigid motion that best aligns the
+fitted Face with the generic Face takes the board frame to model coordinates
+(``board_to_model``), and the cameras are reported in both frames.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fitting.fit_scan import FitResult
+
+__all__ = ["PhotoFitResult", "fit_neutral_to_photos"]
+
+
+@dataclass
+class PhotoFitResult(FitResult):
+    """FitResult (scene, scan_to_model = board_to_model (4, 4), metrics, residual_mm,
+    vertex_colors) plus: texture (H, W, 3) uint8 in the Face's texture layout or None;
+    cameras {view: Camera in model coordinates}; labels {view: (J,) int64 grid-node index
+    per junction or -1}; junctions {view: (J, 2) px}; grid_nodes (N,) int64 Face vertices;
+    board_to_model (4, 4); paint {view: (H, W) bool detected paint}."""
+
+    texture: np.ndarray | None = None
+    cameras: dict = field(default_factory=dict)
+    labels: dict = field(default_factory=dict)
+    junctions: dict = field(default_factory=dict)
+    grid_nodes: np.ndarray | None = None
+    board_to_model: np.ndarray | None = None
+    paint: dict = field(default_factory=dict)
+
+
+def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.ndarray, side_img: np.ndarray,
+                          board_settings, cameras_json=None, *, paths=None, grid_edges: np.ndarray | None = None,
+                          skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 6.0), single_view_weight: float = 0.5,
+                          stiffness: float = 1.0, texture: bool = True, texture_size: int = 1024,
+                          unlabelled: np.ndarray | None = None) -> PhotoFitResult:
+    """Fit the generic head to two gridded photos.
+
+    scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
+    front_img, side_img : (H, W, 3) uint8 RGB (alpha dropped); board_settings : the
+    manifest's board (object or dict: squares_x, squares_y, square_mm, marker_mm, dictionary)
+    cameras_json : dict or path with intrinsics per view ({"cameras": {"front": {"K": ...}}})
+    paths : (front, side) file paths for messages; grid_edges : (G, 2) painted Face edges
+    (default :func:`headmodel.grid.generic_grid`); spacing_px : one label/deform round per
+    entry, labelling only nodes predicted at least that far (px) from the next: coarse to
+    fine, so dense grid areas are labelled only once the model projects close to them;
+    unlabelled : (V,) bool Face vertices never labelled (default the generic head's 'ears'
+    region: ear folds hide and crowd their grid, wrong labels there cost more than they give).
+    InputError naming the photo when its board is unusable."""
+    from fitting import carry_along
+    from fitting.grid_detect import detect_grid
+    from fitting.photo_cameras import calibrate_pair
+    from fitting.photo_pose import grid_model, head_mesh, initial_pose
+    from fitting.rigid import invert, transform_points, umeyama
+    from headmodel.geometry import vertex_normals
+    from headmodel.grid import generic_grid
+
+    sec: dict[str, float] = {}
+    images = {"front": _rgb(front_img), "side": _rgb(side_img)}
+    names = {v: Path(p).name for v, p in zip(images, paths)} if paths else None
+
+    t = time.perf_counter()
+    boards = calibrate_pair(images, board_settings, cameras_json, names)
+    cams = {v: b.camera for v, b in boards.items()}
+    sec["calibration_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    dets = {v: detect_grid(img) for v, img in images.items()}
+    sec["grid_detect_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    scene = scene_generic.copy()
+    ifs = scene.node(skin)
+    Mskin = scene.world_matrix(skin)
+    V0 = transform_points(Mskin, ifs.points)
+    F = ifs.triangles()
+    edges = generic_grid(ifs, feature_points) if grid_edges is None else np.asarray(grid_edges, np.int64)
+    gm = grid_model(edges, len(V0))
+    allowed = ~_grow(_unlabelled(unlabelled, len(V0)), F, 2 if unlabelled is None else 0)[gm.nodes]
+    Vo, Fo = head_mesh(scene)
+    M0 = initial_pose(cams, {v: d.skel for v, d in dets.items()}, V0, vertex_normals(V0, F), edges, (Vo, Fo))
+    sec["initial_pose_s"] = time.perf_counter() - t
+
+    rest = transform_points(M0, V0)
+    occ_V, occ_F, face_rows = _occluder(scene, skin, M0)
+    Vcur, sec["label_s"], sec["deform_s"] = rest.copy(), 0.0, 0.0
+    labels = {v: np.full(len(d.points), -1, np.int64) for v, d in dets.items()}
+    report: dict = {}
+    for min_px in spacing_px:
+        t = time.perf_counter()
+        occ_V[face_rows] = Vcur
+        labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px)
+        sec["label_s"] += time.perf_counter() - t
+        t = time.perf_counter()
+        Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, single_view_weight, stiffness)
+        sec["deform_s"] += time.perf_counter() - t
+
+    t = time.perf_counter()
+    A = umeyama(Vcur, V0, with_scale=False)               # board frame -> model frame
+    Vfit = transform_points(A, Vcur)
+    ifs.points = transform_points(invert(Mskin), Vfit)
+    AS = A @ M0
+    for name, mesh in scene.meshes().items():
+        if name != skin:
+            Mw = scene.world_matrix(name)
+            mesh.points = transform_points(invert(Mw) @ AS @ Mw, mesh.points)
+    for node, _, _ in list(scene.walk()):
+        if hasattr(node, "center") and node.name:
+            _move_pivot(scene, node, AS)
+    how = carry_along.carry_scene(scene, skin, transform_points(AS, V0), Vfit)
+    sec["carry_along_s"] = time.perf_counter() - t
+
+    tex = colors = None
+    if texture:
+        from fitting.photo_texture import photo_texture, texel_colors_at_vertices
+
+        t = time.perf_counter()
+        tex = photo_texture(ifs, Vcur, cams, images, {v: d.mask for v, d in dets.items()}, size=texture_size)
+        colors = texel_colors_at_vertices(ifs, tex)
+        sec["texture_s"] = time.perf_counter() - t
+
+    cams_model = {v: _camera_in(c, A) for v, c in cams.items()}
+    metrics = _metrics(boards, cams_model, dets, labels, report, gm, A, how)
+    metrics.update(_fapu(scene, feature_points))
+    metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
+    metrics["total_seconds"] = round(sum(sec.values()), 3)
+    return PhotoFitResult(scene, A, metrics, None, colors, tex, cams_model, labels,
+                          {v: d.points for v, d in dets.items()}, gm.nodes, A,
+                          {v: d.mask for v, d in dets.items()})
+
+
+def _rgb(img: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8 from gray, RGB or RGBA."""
+    a = np.asarray(img)
+    if a.ndim == 2:
+        a = np.repeat(a[:, :, None], 3, axis=2)
+    return np.ascontiguousarray(a[..., :3]).astype(np.uint8)
+
+
+def _occluder(scene, skin: str, M: np.ndarray):
+    """The whole head placed by M (4, 4): V (m, 3), F (f, 3), and the rows that are the skin."""
+    Vs, Fs, k, rows = [], [], 0, None
+    for shape, m in scene.shapes():
+        g = shape.geometry
+        W = g.points @ m[:3, :3].T + m[:3, 3]
+        Vs.append(W @ M[:3, :3].T + M[:3, 3])
+        Fs.append(g.triangles() + k)
+        if g.name == skin:
+            rows = np.arange(k, k + len(W))
+        k += len(W)
+    return np.concatenate(Vs), np.concatenate(Fs).astype(np.int64), rows
+
+
+def _unlabelled(mask, n: int) -> np.ndarray:
+    """(n,) bool: the given mask, else the generic 'ears' region when it fits, else none."""
+    if mask is not None:
+        return np.asarray(mask, bool).reshape(n)
+    try:
+        from headmodel.generic import generic_regions
+
+        ears = generic_regions().get("ears")
+    except (OSError, KeyError, ValueError):
+        ears = None
+    return np.asarray(ears, bool) if ears is not None and len(ears) == n else np.zeros(n, bool)
+
+
+def _grow(mask: np.ndarray, F: np.ndarray, rings: int) -> np.ndarray:
+    """(n,) bool mask grown by ``rings`` rings of mesh neighbours over triangles F (f, 3)."""
+    m = mask.copy()
+    for _ in range(rings):
+        m[F[m[F].any(axis=1)].ravel()] = True
+    return m
+
+
+def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px) -> dict:
+    from fitting.grid_label import label_view
+    from fitting.photo_pose import visible
+    from headmodel.geometry import vertex_normals
+
+    N = vertex_normals(Vcur, F)[gm.nodes]
+    P = Vcur[gm.nodes]
+    out = {}
+    for v, cam in cams.items():
+        ok = visible(cam, occ_V, occ_F, P, N) & allowed
+        pred, _ = cam.project(P)
+        out[v], _ = label_view(dets[v].points, dets[v].edges, pred, ok, gm.adj, min_spacing_px=min_px)
+    return out
+
+
+def _solve(cams, dets, labels, rest, Vcur, F, gm, w_single, stiffness):
+    from fitting.photo_triangulate import deform, node_constraints
+
+    idx, tgt, ray, report = node_constraints(cams, labels, {v: d.points for v, d in dets.items()},
+                                             Vcur[gm.nodes])
+    w = np.where(np.abs(ray).sum(axis=1) > 0, w_single, 1.0)
+    if len(idx) < 10:
+        return Vcur, report
+    return deform(rest, F, gm.nodes[idx], tgt, ray, w, stiffness), report
+
+
+def _camera_in(cam, A: np.ndarray):
+    """The Camera (board frame) re-expressed for model coordinates X_m = A X_b."""
+    from headmodel.camera import Camera
+
+    R = cam.R @ A[:3, :3].T
+    return Camera(cam.K, R, cam.t - R @ A[:3, 3], cam.width, cam.height, cam.near, cam.far)
+
+
+def _move_pivot(scene, node, M) -> None:
+    """Move a Transform's centre by the world transform M (4, 4) (its children stay put)."""
+    world = scene.world_matrix(node.name) @ np.linalg.inv(node.matrix())
+    pivot = world[:3, :3] @ (node.translation + node.center) + world[:3, 3]
+    new = M[:3, :3] @ pivot + M[:3, 3]
+    node.center = np.linalg.solve(world[:3, :3], new - world[:3, 3]) - node.translation
+
+
+def _metrics(boards, cams_model, dets, labels, report, gm, A, how) -> dict:
+    cams = {}
+    for v, b in boards.items():
+        s = b.summary()
+        c = cams_model[v]
+        s.update({"R_model": c.R.tolist(), "t_model_mm": c.t.tolist(), "center_model_mm": c.center.tolist()})
+        cams[v] = s
+    rms = [c["reprojection_rms_px"] for c in cams.values()]
+    labelled = {v: int((lab >= 0).sum()) for v, lab in labels.items()}
+    union = set()
+    for lab in labels.values():
+        union |= set(lab[lab >= 0].tolist())
+    return {
+        "cameras": cams,
+        "board_reprojection_rms_px": float(max(rms)),
+        "grid_junctions": {v: int(len(d.points)) for v, d in dets.items()},
+        "grid_junctions_labelled": labelled,
+        "grid_junctions_labelled_share": {v: labelled[v] / max(1, len(dets[v].points)) for v in dets},
+        "grid_nodes": int(len(gm.nodes)),
+        "grid_nodes_labelled_share": len(union) / max(1, len(gm.nodes)),
+        **report,
+        "board_to_model": A.tolist(),
+        "carried_meshes": how,
+    }
+
+
+def _fapu(scene, fps) -> dict:
+    from headmodel.feature_points import fapu_from_points, feature_point_positions
+
+    try:
+        return {"fapu_mm": fapu_from_points(feature_point_positions(scene, fps))}
+    except (KeyError, TypeError, ValueError):
+        return {}

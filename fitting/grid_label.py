@@ -1,0 +1,160 @@
+"""Which generic-head grid node each detected junction is.
+
+The synthetic photos carry no anchor marks (``pipeline/synth/photos.py``: the painted lines
+are the Face's edge loops, nothing else), so the labels start from the **projection of the
+current model estimate** (:mod:`fitting.photo_pose` places the generic head; the fit then
+re-projects its own better estimate) and the **graph** checks and propagates them:
+
+1. coarse-to-fine alignment: mutual nearest neighbours between predicted nodes and
+   junctions, within a shrinking radius, drive a smooth 2-D warp (thin-plate RBF) of the
+   prediction onto the photo, so a head that is taller or wider than the estimate still
+   lines up locally;
+2. seeds: mutual nearest neighbours closer than a share of the local node spacing;
+3. graph check: a seed is kept when its labelled photo neighbours are, at least as often
+   as not, grid neighbours of its node;
+4. propagation: an unlabelled junction next to a labelled one takes the free grid neighbour
+   of that node predicted nearest to it, when that one is clearly nearer than the next.
+
+Labels are model node indices (into ``GridModel.nodes``), so the two views are labelled in
+one vocabulary and matched by it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["label_view", "warp_prediction", "local_spacing"]
+
+
+def spacing_of(uv: np.ndarray) -> np.ndarray:
+    return local_spacing(uv)
+
+
+def local_spacing(uv: np.ndarray) -> np.ndarray:
+    """(N,) distance from each point (N, 2) to its nearest other point."""
+    from scipy.spatial import cKDTree
+
+    if len(uv) < 2:
+        return np.full(len(uv), np.inf)
+    d, _ = cKDTree(uv).query(uv, k=2)
+    return d[:, 1]
+
+
+def _mutual(a: np.ndarray, b: np.ndarray, r: np.ndarray | float):
+    """Mutual nearest pairs (ia, ib) between points a (n, 2) and b (m, 2) within r (n,) or scalar."""
+    from scipy.spatial import cKDTree
+
+    if len(a) == 0 or len(b) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    dab, jab = cKDTree(b).query(a)
+    _, jba = cKDTree(a).query(b)
+    ia = np.flatnonzero((jba[jab] == np.arange(len(a))) & (dab < r))
+    return ia, jab[ia]
+
+
+def warp_prediction(pred: np.ndarray, junctions: np.ndarray,
+                    schedule=((0.6, 3000.0), (0.5, 300.0), (0.45, 30.0), (0.4, 3.0))) -> np.ndarray:
+    """(N, 2) predicted node pixels pred (N, 2) warped onto junctions (J, 2).
+
+    schedule : (radius as a share of each node's predicted spacing, RBF smoothing) pairs,
+    coarse to fine; a radius below half the spacing cannot pair a node with its
+    neighbour's junction."""
+    from scipy.interpolate import RBFInterpolator
+
+    cur = pred.copy()
+    spacing = local_spacing(pred)
+    for share, smooth in schedule:
+        ia, ib = _mutual(cur, junctions, share * spacing)
+        if len(ia) < 12:
+            continue
+        d = junctions[ib] - cur[ia]
+        rbf = RBFInterpolator(cur[ia], d, kernel="thin_plate_spline", smoothing=smooth)
+        cur = cur + rbf(cur)
+    return cur
+
+
+def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred_ok: np.ndarray,
+               adj: np.ndarray, seed_share: float = 0.4, prop_share: float = 0.5,
+               min_spacing_px: float = 6.0, warp: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Grid-node labels of a photo's junctions.
+
+    junctions (J, 2) px; jedges (E, 2) int64 junction graph; pred (N, 2) projected grid
+    nodes of the current estimate; pred_ok (N,) bool the nodes this camera sees; adj (A, 2)
+    int64 grid-node adjacency.  seed_share / prop_share: largest distance of a seed /
+    propagated label, as a share of the local node spacing; nodes predicted closer than
+    min_spacing_px to another (ear folds, eye and mouth corners, nostrils: the lines merge
+    there) are left unlabelled rather than guessed.
+    returns labels (J,) int64 node index or -1, and the warped prediction (N, 2)."""
+    n_j, n = len(junctions), len(pred)
+    labels = np.full(n_j, -1, np.int64)
+    vis = np.flatnonzero(pred_ok)
+    if n_j == 0 or len(vis) == 0:
+        return labels, pred.copy()
+    uv = pred.copy()
+    if warp:
+        sel = vis[spacing_of(pred[vis]) >= min_spacing_px]
+        uv[sel] = warp_prediction(pred[sel], junctions)
+    spacing = np.full(n, np.inf)
+    spacing[vis] = local_spacing(uv[vis])
+    ia, ib = _mutual(uv[vis], junctions, seed_share * spacing[vis])
+    keep = spacing[vis[ia]] >= min_spacing_px
+    labels[ib[keep]] = vis[ia[keep]]
+    pred_ok = pred_ok & (spacing >= min_spacing_px)
+    jn = _neighbours(jedges, n_j)
+    mn = _neighbours(adj, n)
+    for _ in range(2):
+        labels = _graph_check(labels, jn, mn)
+    return _propagate(labels, junctions, uv, pred_ok, spacing, jn, mn, prop_share), uv
+
+
+def _neighbours(edges: np.ndarray, n: int) -> list[set]:
+    out = [set() for _ in range(n)]
+    for a, b in np.asarray(edges, dtype=np.int64).tolist():
+        out[a].add(b)
+        out[b].add(a)
+    return out
+
+
+def _graph_check(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:
+    """Drop labels whose labelled photo neighbours disagree with the grid more than agree."""
+    out = labels.copy()
+    for j in np.flatnonzero(labels >= 0).tolist():
+        a = labels[j]
+        nb = [labels[k] for k in jn[j] if labels[k] >= 0]
+        agree = sum(1 for b in nb if b in mn[a])
+        if nb and (agree == 0 or agree < len(nb) - agree):
+            out[j] = -1
+    return out
+
+
+def _propagate(labels, junctions, uv, ok, spacing, jn, mn, share) -> np.ndarray:
+    """Breadth-first: label unlabelled photo neighbours from labelled junctions."""
+    from collections import deque
+
+    labels = labels.copy()
+    used = np.zeros(len(uv), bool)
+    used[labels[labels >= 0]] = True
+    queue = deque(np.flatnonzero(labels >= 0).tolist())
+    while queue:
+        j = queue.popleft()
+        a = labels[j]
+        cand = [b for b in mn[a] if ok[b] and not used[b]]
+        if not cand:
+            continue
+        for k in jn[j]:
+            if labels[k] >= 0 or not cand:
+                continue
+            d = np.linalg.norm(uv[cand] - junctions[k], axis=1)
+            o = np.argsort(d)
+            b = cand[o[0]]
+            # the nearest of all predicted nodes must also be near: not a stray junction
+            if d[o[0]] > share * spacing[b] or (len(o) > 1 and d[o[1]] < 1.5 * d[o[0]]):
+                continue
+            others = [labels[m] for m in jn[k] if labels[m] >= 0]
+            if any(x not in mn[b] for x in others):
+                continue
+            labels[k] = b
+            used[b] = True
+            cand.remove(b)
+            queue.append(k)
+    return labels
