@@ -97,10 +97,18 @@ def synthesize_table(neutral: Scene, captures: list[Capture], fapu: dict[str, fl
         P = np.stack([c.points.get(node, ifs.points) for c in captures]) - ifs.points
         if np.abs(P).max() > settings.threshold_mm:
             moving[node] = P
-    for node, motion in moving.items():
+    def carried_part(tr):
+        """Neutral points and motion of everything Transform ``tr`` carries: a Transform
+        table must explain all of it (a rigid tongue is no reason to move the head)."""
+        names = sorted(_meshes_under(neutral, tr.name))
+        P = np.concatenate([meshes[n].points for n in names])
+        M = np.concatenate([moving.get(n, np.zeros((len(amps), meshes[n].n_points, 3))) for n in names], axis=1)
+        return P, M
+
+    for node in moving:
         if node in carried or node not in settings.rigid_nodes:
             continue
-        tt = _rigid_table(meshes[node].points, motion, amps, scale, parents.get(node, []), settings)
+        tt = _rigid_table(carried_part, amps, scale, parents.get(node, []), settings)
         if tt is not None:
             table.transforms.append(tt)
             carried |= _meshes_under(neutral, tt.node)
@@ -122,12 +130,13 @@ def _mesh_table(node, motion, amps, borders, scale, settings) -> MeshTable | Non
     return MeshTable(node, borders, verts, D)
 
 
-def _rigid_table(points, motion, amps, scale, ancestors, settings) -> TransformTable | None:
-    """A Transform table if the motion is a rotation about one ancestor Transform's centre
-    (with its axis letter, for X/Y/Z Transforms) or a pure translation."""
-    caps = points[None] + motion
+def _rigid_table(carried_part, amps, scale, ancestors, settings) -> TransformTable | None:
+    """A Transform table if everything an ancestor Transform carries moves as one rotation
+    about its centre (about its own axis, for X/Y/Z Transforms) or one translation."""
     for tr in ancestors:                     # innermost first
-        fit = fit_rigid_motion(points, caps, amps, center=tr.center, tol=settings.rigid_tol_mm)
+        points, motion = carried_part(tr)
+        fit = fit_rigid_motion(points, points[None] + motion, amps, center=tr.center,
+                               tol=settings.rigid_tol_mm)
         if fit is None:
             continue
         if fit.kind == "rotation":

@@ -53,18 +53,17 @@ def _mutual(a: np.ndarray, b: np.ndarray, r: np.ndarray | float):
 
 
 def warp_prediction(pred: np.ndarray, junctions: np.ndarray,
-                    schedule=((0.6, 3000.0), (0.5, 300.0), (0.45, 30.0), (0.4, 3.0))) -> np.ndarray:
+                    schedule=((16.0, 3000.0), (10.0, 300.0), (6.0, 30.0), (4.0, 3.0))) -> np.ndarray:
     """(N, 2) predicted node pixels pred (N, 2) warped onto junctions (J, 2).
 
-    schedule : (radius as a share of each node's predicted spacing, RBF smoothing) pairs,
-    coarse to fine; a radius below half the spacing cannot pair a node with its
-    neighbour's junction."""
+    schedule : (radius px, RBF smoothing) pairs, coarse to fine; a pair also needs to be
+    closer than 0.7 of the node's predicted spacing (it cannot be its neighbour's junction)."""
     from scipy.interpolate import RBFInterpolator
 
     cur = pred.copy()
     spacing = local_spacing(pred)
-    for share, smooth in schedule:
-        ia, ib = _mutual(cur, junctions, share * spacing)
+    for radius, smooth in schedule:
+        ia, ib = _mutual(cur, junctions, np.minimum(radius, 0.7 * spacing))
         if len(ia) < 12:
             continue
         d = junctions[ib] - cur[ia]
@@ -75,7 +74,8 @@ def warp_prediction(pred: np.ndarray, junctions: np.ndarray,
 
 def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred_ok: np.ndarray,
                adj: np.ndarray, seed_share: float = 0.4, prop_share: float = 0.5,
-               min_spacing_px: float = 6.0, warp: bool = True) -> tuple[np.ndarray, np.ndarray]:
+               min_spacing_px: float = 6.0, seed_spacing_px: float = 12.0,
+               warp: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Grid-node labels of a photo's junctions.
 
     junctions (J, 2) px; jedges (E, 2) int64 junction graph; pred (N, 2) projected grid
@@ -83,7 +83,10 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     int64 grid-node adjacency.  seed_share / prop_share: largest distance of a seed /
     propagated label, as a share of the local node spacing; nodes predicted closer than
     min_spacing_px to another (ear folds, eye and mouth corners, nostrils: the lines merge
-    there) are left unlabelled rather than guessed.
+    there) are left unlabelled rather than guessed.  Seeds (and the warp) use only nodes at
+    least seed_spacing_px apart, where a prediction a few pixels off cannot pick a
+    neighbour's junction; denser nodes are reached by propagation along the photo's graph,
+    so a labelled region grows by adjacency and cannot slip by one row.
     returns labels (J,) int64 node index or -1, and the warped prediction (N, 2)."""
     n_j, n = len(junctions), len(pred)
     labels = np.full(n_j, -1, np.int64)
@@ -92,12 +95,14 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
         return labels, pred.copy()
     uv = pred.copy()
     if warp:
-        sel = vis[spacing_of(pred[vis]) >= min_spacing_px]
+        sel = vis[spacing_of(pred[vis]) >= max(min_spacing_px, seed_spacing_px)]
+        if len(sel) < 12:
+            sel = vis
         uv[sel] = warp_prediction(pred[sel], junctions)
     spacing = np.full(n, np.inf)
     spacing[vis] = local_spacing(uv[vis])
     ia, ib = _mutual(uv[vis], junctions, seed_share * spacing[vis])
-    keep = spacing[vis[ia]] >= min_spacing_px
+    keep = spacing[vis[ia]] >= max(min_spacing_px, seed_spacing_px)
     labels[ib[keep]] = vis[ia[keep]]
     pred_ok = pred_ok & (spacing >= min_spacing_px)
     jn = _neighbours(jedges, n_j)

@@ -127,3 +127,17 @@ def test_expression_captures_become_fap2_tables():
     posed = compile_adt(adt, scene).apply(scene, fap_values(expression=(1, 42, 0, 0)))
     assert np.allclose(posed.world_points("Face"), face + [0, 0.84, 0])
     assert isinstance(adt, ADT)
+
+
+def test_a_rigid_part_moves_its_own_transform_not_the_head():
+    """The teeth translating rigidly inside a still head are vertex motion of the teeth:
+    only a Transform whose whole content moves that way may take the table."""
+    scene = _scene()
+    teeth = scene.node("LowerTeeth").points
+    caps = [Capture(14, "thrust_jaw", a, {"LowerTeeth": teeth + [0, 0, 0.01 * a]}) for a in (100.0, 200.0)]
+    t = synthesize_adt(scene, caps, FAPU).table("thrust_jaw")
+    assert [x.node for x in t.transforms] == ["Jaw"]          # Jaw carries only the teeth
+    face = scene.node("Face").points
+    caps = [Capture(17, "push_t_lip", a, {"Face": face + [0, 0, 0.01 * a]}) for a in (100.0, 200.0)]
+    t = synthesize_adt(scene, caps, FAPU).table("push_t_lip")
+    assert not t.transforms and [m.node for m in t.meshes] == ["Face"]   # HeadX carries eyes too

@@ -85,13 +85,18 @@ def export_accuracy(fit, truth_scene, z, caps) -> dict:
         D = D @ R.T
         moving = np.abs(D).max(axis=(0, 2)) > 1e-6
         errs = []
-        for c in cs:
+        for c in cs if moving.any() else []:
             got = compiled.deform(_values(fap, name, c["value"]))["Face"] - meshes["Face"].points
             errs.append(float(np.linalg.norm(got - D[c["amplitude_index"]], axis=1)[moving].mean()))
         table = adt.table(fap, name if fap in (1, 2) else None)
+        mt = next((m for m in table.meshes if m.node == "Face"), None) if table else None
+        if mt is None or not moving.any():
+            # a rigid part (eyeball) written as a Transform table: no Face vertices to score
+            out[key] = {"transforms": [f"{t.node} {t.field}" for t in (table.transforms if table else [])],
+                        "capture_mean_error_mm": errs if moving.any() else []}
+            continue
         dense = np.array([a for a in amps if a != 0])
         dense_D = np.stack([D[list(amps).index(a)] for a in dense])[:, moving]
-        mt = next(m for m in table.meshes if m.node == "Face")
         scale = fapu_scale(fit.fapu, fap)
         adt_err = np.array([np.linalg.norm(
             compiled.deform(_values(fap, name, a))["Face"][moving] - meshes["Face"].points[moving]
@@ -170,6 +175,9 @@ def main(argv=None) -> int:
     if a.scans:
         rep["scans"] = scan_accuracy(subject, fit, truth_scene, z, caps, a.scans)
     for key, r in rep["exports"].items():
+        if "ratio" not in r:
+            print(f"{key:24s} rigid: {', '.join(r['transforms'])}")
+            continue
         print(f"{key:24s} at captures {max(r['capture_mean_error_mm']):.2e} mm   between {r['between_mean_error_mm']:.4f}"
               f" vs best PL {r['best_piecewise_mean_error_mm']:.4f} mm  ratio {r['ratio']:.2f}")
     for f, r in rep.get("scans", {}).items():

@@ -26,7 +26,7 @@ def apply_world_points(scene, new_world: dict[str, np.ndarray], pivots: dict[str
              center field is set to it (converted to the parent frame) before the child points
              are expressed in the new frame.  Meshes not named keep their points.
     """
-    from headmodel.scenegraph import Transform
+    from headmodel.scenegraph import Shape, Transform
 
     out = scene.copy()
     for tname, p in (pivots or {}).items():
@@ -35,12 +35,16 @@ def apply_world_points(scene, new_world: dict[str, np.ndarray], pivots: dict[str
             raise TypeError(f"{tname!r} is not a Transform")
         parent = out.world_matrix(tname) @ np.linalg.inv(node.matrix())
         node.center = _inv_apply(parent, np.asarray(p, dtype=np.float64)[None])[0]
+    frames = {node.geometry.name: (node.geometry, m) for node, m, _ in out.walk()
+              if isinstance(node, Shape) and node.geometry.name}      # one walk, not one per mesh
     for name, P in new_world.items():
-        ifs = out.node(name)
+        if name not in frames:
+            raise KeyError(f"no mesh DEF {name!r} in the scene")
+        ifs, m = frames[name]
         P = np.asarray(P, dtype=np.float64)
         if P.shape != ifs.points.shape:
             raise ValueError(f"{name}: {P.shape} points for a mesh of {ifs.points.shape}")
-        ifs.points = _inv_apply(out.world_matrix(name), P)
+        ifs.points = _inv_apply(m, P)
     return out
 
 

@@ -123,6 +123,9 @@ class RotationMotion:
     glide: np.ndarray | None = None
     """(3,) mm per radian the weighted vertices also translate (a hinge that slides)."""
 
+    def __post_init__(self) -> None:
+        self._angles: dict[float, float] = {}     # amplitude -> solved angle (world0 is fixed)
+
     def _move(self, P: np.ndarray, w: np.ndarray, th: float) -> np.ndarray:
         Q = rotate_weighted(P, w, self.pivot, self.rot_axis, th)
         if self.glide is not None:
@@ -134,6 +137,11 @@ class RotationMotion:
             return a * self.angle_per_unit
         if a == 0:
             return 0.0
+        if a not in self._angles:
+            self._angles[a] = self._solve(a, world0)
+        return self._angles[a]
+
+    def _solve(self, a: float, world0: dict) -> float:
         from scipy.optimize import brentq
 
         m = self.fp.mesh

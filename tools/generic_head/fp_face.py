@@ -81,7 +81,10 @@ def mouth_points(c: FaceContext, contact, vermilion) -> dict[str, FeaturePoint]:
     """Inner lip contour 2.2-2.9 on the contact loop, outer contour 8.1-8.10 on the vermilion loop."""
     P = c.P
     out = {}
-    up, lo, cl, _ = contact_halves(P, contact)
+    # the vermilion border is open even with closed lips, so its halves settle which
+    # contact half is the upper lip's
+    vu, vl, vcl, _ = contact_halves(P, vermilion)
+    up, lo, cl, _ = contact_halves(P, contact, c.F, vu)
     upl = [v for v in up if P[v, 0] >= -1e-6]
     lol = [v for v in lo if P[v, 0] >= -1e-6]
     out["2.2"] = c.vertex(min(up, key=lambda v: abs(P[v, 0])))
@@ -89,7 +92,6 @@ def mouth_points(c: FaceContext, contact, vermilion) -> dict[str, FeaturePoint]:
     out["2.4"] = c.vertex(cl)
     out["2.6"] = c.vertex(_along(P, upl, 0.5))
     out["2.8"] = c.vertex(_along(P, lol, 0.5))
-    vu, vl, vcl, _ = contact_halves(P, vermilion)
     vul = [v for v in vu if P[v, 0] >= -1e-6]
     vll = [v for v in vl if P[v, 0] >= -1e-6]
     out["8.1"] = c.vertex(min(vu, key=lambda v: abs(P[v, 0])))

@@ -17,15 +17,28 @@ from .topology import face_edges
 __all__ = ["contact_halves", "close_lips"]
 
 
-def contact_halves(points: np.ndarray, contact: list[int]) -> tuple[list[int], list[int], int, int]:
-    """(upper half, lower half, left corner, right corner) of the contact loop, corners excluded."""
+def contact_halves(points: np.ndarray, contact: list[int], faces: np.ndarray | None = None,
+                   above: list[int] | None = None) -> tuple[list[int], list[int], int, int]:
+    """(upper half, lower half, left corner, right corner) of the contact loop, corners excluded.
+
+    While the lips are open the upper half is simply the higher one.  Once they are closed
+    the two halves lie at the same height, so pass ``faces`` (F, k) and ``above``, vertices
+    known to be on the upper lip (the upper vermilion): the upper half is the one fewer edges
+    away from them.
+    """
     L = list(contact)
     P = points[L]
     left, right = int(np.argmax(P[:, 0])), int(np.argmin(P[:, 0]))
     n = len(L)
     a = [L[(left + k) % n] for k in range(1, (right - left) % n)]
     b = [L[(right + k) % n] for k in range(1, (left - right) % n)]
-    if points[a, 1].mean() < points[b, 1].mean():
+    if faces is not None and above:
+        e = face_edges(faces)
+        g = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(len(points),) * 2).tocsr()
+        dist = sp.csgraph.dijkstra(g, directed=False, unweighted=True, indices=list(above), min_only=True)
+        if dist[a].mean() > dist[b].mean():
+            a, b = b, a
+    elif points[a, 1].mean() < points[b, 1].mean():
         a, b = b, a
     return a, b, L[left], L[right]
 
