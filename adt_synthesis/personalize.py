@@ -36,9 +36,14 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
     reference = _reference_export(subject, unit)
     rigid = generic_regions().get("rigid")
     captures, per_capture = [], {}
+    baseline = []        # the neutral scan registered like a capture, computed when needed
     for k, c in enumerate(subject.captures):
         t = time.perf_counter()
+        if reference is not None and Path(c.file).resolve() == Path(subject.neutral_export).resolve():
+            continue
         reg, how = _register(c, fit, unit, reference, rigid)
+        if how == "scan" and subject.neutral_scan is not None:
+            reg = _against_baseline(reg, fit, subject, rigid, baseline)
         captures.append(Capture(c.fap, c.name, float(c.value), reg.points))
         per_capture[Path(c.file).name] = {"kind": how, "fap": c.fap, "name": c.name, "value": c.value,
                                           **reg.metrics, "seconds": time.perf_counter() - t}
@@ -75,6 +80,24 @@ def _register(c, fit, unit, reference, rigid):
     scan = load_scan(path, _unit_name(unit))
     return register_scan(fit.scene, scan, rigid_mask=rigid, scan_to_model_guess=guess,
                          feature_points=fit.feature_points), "scan"
+
+
+def _against_baseline(reg, fit, subject, rigid, baseline: list):
+    """Scan motion measured against the neutral scan registered the same way, so what the
+    registration does to a still face (pulling the fit onto the scan, sliding) cancels
+    instead of being taken for expression."""
+    from fitting.scan_cleaning import load_scan
+
+    if not baseline:
+        unit = _UNIT_MM[subject.units]
+        guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
+        base = register_scan(fit.scene, load_scan(subject.neutral_scan, subject.units), rigid_mask=rigid,
+                             scan_to_model_guess=guess, feature_points=fit.feature_points)
+        baseline.append(base)
+    base = baseline[0]
+    meshes = fit.scene.meshes()
+    pts = {n: meshes[n].points + (p - base.points[n]) for n, p in reg.points.items()}
+    return type(reg)(pts, {**reg.metrics, "against_neutral_scan": True})
 
 
 def _unit_name(unit: float) -> str:

@@ -109,7 +109,7 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     """
     from fitting import carry_along
     from fitting.nricp import nricp
-    from fitting.rigid import icp, invert, transform_normals, transform_points
+    from fitting.rigid import invert, transform_normals, transform_points
     from fitting.scan_cleaning import clean_scan, working_cloud
     from headmodel.surface_distance import distance_stats
 
@@ -121,10 +121,10 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     ifs = neutral.node(skin)
     Mskin = neutral.world_matrix(skin)
     V0 = transform_points(Mskin, ifs.points)
-    # model -> scan on the still regions, starting from the session's pose
-    guess = invert(scan_to_model_guess)
-    M, rmse = icp(V0[rigid_mask], work.points, work.normals, init=guess, max_dist=8.0)
-    M, rmse = icp(V0[rigid_mask], work.points, work.normals, init=M, max_dist=3.0)
+    # model -> scan on the still regions; start from the session's pose and from the
+    # profile features (a capture may be taken in another head pose), keep the better
+    M, rmse = _rigid_pose(V0, ifs.triangles(), rigid_mask, work, invert(scan_to_model_guess),
+                          neutral, feature_points, skin)
     to_model = invert(M)
     P = transform_points(to_model, work.points)
     N = transform_normals(to_model, work.normals)
@@ -142,6 +142,32 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     metrics = {"rigid_rmse_mm": rmse, "scan_to_fit_mm": distance_stats(res.residual[np.isfinite(res.residual)]),
                "seconds": sec, "landmarks_used": sorted(landmarks) if landmarks else []}
     return Registered(pts, metrics)
+
+
+def _rigid_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, skin):
+    """(4, 4) model -> scan and its inlier RMSE (mm): robust ICP on the still regions from
+    each starting pose; the one that leaves the most still vertices on the scan wins."""
+    from scipy.spatial import cKDTree
+
+    from fitting.fit_scan import _generic_profile_positions
+    from fitting.profile_align import profile_pose
+    from fitting.rigid import icp, transform_points
+
+    starts = [guess]
+    if feature_points:
+        p = profile_pose(V0, F, _generic_profile_positions(neutral, feature_points), work.points, work.normals)
+        if p is not None:
+            starts.append(p)
+    tree = cKDTree(work.points)
+    best = None
+    for init in starts:
+        M, _ = icp(V0[rigid_mask], work.points, work.normals, init=init, max_dist=10.0)
+        M, rmse = icp(V0[rigid_mask], work.points, work.normals, init=M, max_dist=3.0)
+        d, _ = tree.query(transform_points(M, V0[rigid_mask]))
+        score = float(np.mean(d < 1.5))
+        if best is None or score > best[0]:
+            best = (score, M, rmse)
+    return best[1], best[2]
 
 
 def _landmark_constraints(landmarks, feature_points, to_model, skin):

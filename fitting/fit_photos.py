@@ -186,7 +186,7 @@ def _grow(mask: np.ndarray, F: np.ndarray, rings: int) -> np.ndarray:
     return m
 
 
-def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px) -> dict:
+def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, min_cos=0.15) -> dict:
     from fitting.grid_label import label_view
     from fitting.photo_pose import visible
     from headmodel.geometry import vertex_normals
@@ -195,7 +195,7 @@ def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px) -> dict
     P = Vcur[gm.nodes]
     out = {}
     for v, cam in cams.items():
-        ok = visible(cam, occ_V, occ_F, P, N) & allowed
+        ok = visible(cam, occ_V, occ_F, P, N, min_cos=min_cos) & allowed
         pred, _ = cam.project(P)
         out[v], _ = label_view(dets[v].points, dets[v].edges, pred, ok, gm.adj, min_spacing_px=min_px)
     return out

@@ -5,9 +5,12 @@ clean (scan_cleaning) -> profile features (profile) -> similarity + piecewise ve
 horizontal scaling (initial_scaling) -> coverage check -> non-rigid ICP on the skin (nricp)
 -> eyes, teeth, tongue, hair and Transform centres carried along (carry_along) -> metrics.
 
-The model frame is the generic head's: after the fit, the rigid motion that best aligns the
-fitted Face with the generic Face (same vertex order, Procrustes without scale) is folded
-into ``scan_to_model``, so a person's model sits where the generic head sits.
+The model frame is the generic head's: after the fit, the fitted Face is read as a scaled
+copy of the generic Face (similarity Procrustes over the shared vertex order, on the
+vertices the scan saw) and placed where the generic, scaled about its eyes' midpoint, would
+be; that rigid motion is folded into ``scan_to_model``.  (Any such rule is a convention: a
+synthetic truth whose face was moved relative to the generic's skull by identity targets
+differs from it by that motion, which no scan can reveal.)
 """
 
 from __future__ import annotations

@@ -27,8 +27,9 @@ import scipy.sparse as sp
 __all__ = ["NricpResult", "ControlGraph", "control_graph", "nricp", "DEFAULT_SCHEDULE"]
 
 # (stiffness alpha, max correspondence distance mm, ICP iterations)
-DEFAULT_SCHEDULE = ((50.0, 30.0, 3), (20.0, 20.0, 3), (8.0, 12.0, 3), (3.0, 8.0, 3),
-                    (1.2, 5.0, 3), (0.5, 3.0, 2))
+# (30 mm at the start pulls the unseen sides of a frontal scan toward the face: 20 it is)
+DEFAULT_SCHEDULE = ((50.0, 20.0, 3), (20.0, 15.0, 3), (8.0, 10.0, 3), (3.0, 6.0, 3),
+                    (1.2, 4.0, 3), (0.5, 3.0, 2))
 
 
 @dataclass

@@ -102,10 +102,15 @@ def _read_raw(path: Path):
 
 def _read_with_headmodel(path: Path):
     try:
-        from headmodel.formats import read_mesh  # written by another helper; optional until then
+        from headmodel.formats import read_mesh  # PLY, OBJ, STL, OFF, VRML
     except ImportError:
         return None
-    m = read_mesh(path)
+    try:
+        m = read_mesh(path)
+    except InputError:
+        raise
+    except (ValueError, OSError) as e:  # a reader's complaint, said as the one user error
+        raise InputError(f"cannot read the scan: {e}", path=path) from None
     P = np.asarray(getattr(m, "points", getattr(m, "vertices", None)), dtype=np.float64)
     tri = m.triangles() if callable(getattr(m, "triangles", None)) else getattr(m, "faces", None)
     F = None if tri is None or len(tri) == 0 else np.asarray(tri, dtype=np.int64)

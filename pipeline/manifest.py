@@ -25,6 +25,7 @@ UNIT_MM = {"mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "in": 25.4}
 UNITS = tuple(UNIT_MM)
 SCAN_SUFFIXES = (".ply", ".obj", ".stl", ".off", ".wrl", ".vrml")
 PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg")
+EXPORT_SUFFIXES = (".obj", ".ply", ".off", ".wrl", ".vrml")
 DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_4X4_250", "DICT_5X5_50", "DICT_5X5_100",
                 "DICT_5X5_250", "DICT_6X6_50", "DICT_6X6_100", "DICT_6X6_250", "DICT_7X7_50",
                 "DICT_7X7_100", "DICT_7X7_250")
@@ -35,7 +36,7 @@ RANGE_SLACK = 2.0
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 _TOP_KEYS = {"name", "units", "neutral", "capture"}
-_NEUTRAL_KEYS = {"scan", "photos", "landmarks", "board", "cameras"}
+_NEUTRAL_KEYS = {"scan", "photos", "landmarks", "board", "cameras", "export"}
 _BOARD_KEYS = {"squares_x", "squares_y", "square_mm", "marker_mm", "dictionary"}
 _CAPTURE_KEYS = {"file", "fap", "expression", "viseme", "value"}
 
@@ -87,6 +88,9 @@ class Subject:
     cameras: Path | None = None
     landmarks: Path | None = None
     captures: tuple[Capture, ...] = field(default_factory=tuple)
+    # a same-topology export of the neutral the capture exports were made from (when they
+    # were not made from the fitted model itself): their motion is measured against it
+    neutral_export: Path | None = None
 
     @property
     def unit_mm(self) -> float:
@@ -167,13 +171,14 @@ def _subject(data: dict, ctx: _Ctx, root: Path) -> Subject:
     neutral = data.get("neutral")
     if not isinstance(neutral, dict):
         raise ctx.fail("missing [neutral] table (with scan = ... or photos = {front, side})")
-    scan, photos, board, cameras, landmarks = _neutral(neutral, ctx, root)
+    scan, photos, board, cameras, landmarks, export = _neutral(neutral, ctx, root)
     caps = data.get("capture", [])
     if not isinstance(caps, list) or not all(isinstance(c, dict) for c in caps):
         raise ctx.fail("capture must be an array of tables ([[capture]])", "capture")
     captures = tuple(_capture(c, k, ctx, root) for k, c in enumerate(caps))
     return Subject(root=root, name=name, units=units, neutral_scan=scan, neutral_photos=photos,
-                   board=board, cameras=cameras, landmarks=landmarks, captures=captures)
+                   board=board, cameras=cameras, landmarks=landmarks, captures=captures,
+                   neutral_export=export)
 
 
 def _no_unknown(table: dict, known: set[str], ctx: _Ctx, section: str | None, index: int = 0) -> None:
@@ -218,7 +223,8 @@ def _neutral(t: dict, ctx: _Ctx, root: Path):
     board = _board(t["board"], ctx) if "board" in t else None
     cameras = _file(t["cameras"], "cameras", (".json",), ctx, root, "neutral") if "cameras" in t else None
     landmarks = _file(t["landmarks"], "landmarks", (".json",), ctx, root, "neutral") if "landmarks" in t else None
-    return scan, photos, board, cameras, landmarks
+    export = _file(t["export"], "export", EXPORT_SUFFIXES, ctx, root, "neutral") if "export" in t else None
+    return scan, photos, board, cameras, landmarks, export
 
 
 def _board(b, ctx: _Ctx) -> Board:
@@ -331,6 +337,8 @@ def manifest_text(subject: Subject, base: Path | None = None) -> str:
                    f"dictionary = {_q(b.dictionary)} }}")
     if subject.cameras is not None:
         out.append(f"cameras = {_q(_rel(subject.cameras, base))}")
+    if subject.neutral_export is not None:
+        out.append(f"export = {_q(_rel(subject.neutral_export, base))}")
     for c in subject.captures:
         out += ["", "[[capture]]", f"file = {_q(_rel(c.file, base))}",
                 f"{c.kind} = {_q(c.name)}", f"value = {_num(c.value)}"]

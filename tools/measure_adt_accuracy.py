@@ -141,12 +141,15 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int) -> dict:
     face = regions["face"]
     out = {}
     picked = [c for c in caps if c.get("scan")][::max(1, len(caps) // max(n_scans, 1))][:n_scans]
+
+    def reg(path):
+        return register_scan(fit.scene, load_scan(path, subject.units), rigid_mask=regions["rigid"],
+                             scan_to_model_guess=guess, feature_points=fit.feature_points).points["Face"]
+
+    base = reg(subject.neutral_scan)        # as the pipeline does (adt_synthesis.personalize)
     for c in picked:
         t = time.perf_counter()
-        scan = load_scan(subject.root / c["scan"], subject.units)
-        reg = register_scan(fit.scene, scan, rigid_mask=regions["rigid"], scan_to_model_guess=guess,
-                            feature_points=fit.feature_points)
-        got = reg.points["Face"] - fit.scene.node("Face").points
+        got = reg(subject.root / c["scan"]) - base
         _, D = _motion(z, c["key"], "Face", len(Vt))
         d = D[c["amplitude_index"]]
         true = np.einsum("nk,nkc->nc", bary, d[Ft[tri]]) @ R.T

@@ -112,6 +112,9 @@ def captures(root: Path, rng, model, g, s, unit: str) -> list[dict]:
     entries, npz = [], {}
     cap_dir = root / "captures"
     cap_dir.mkdir(parents=True, exist_ok=True)
+    # the neutral the exports are made from, so a build measures their motion against it
+    if "obj" in s.export_formats:
+        obj.write(cap_dir / "neutral.obj", export_scene(model.scene, UNIT_MM[unit]), digits=s.export_digits)
     scanner = replace(s.capture_scanner, unit=unit) if s.capture_scanner is not None else None
     for key in s.keys:
         values = _capture_values(key, s)
@@ -189,7 +192,8 @@ def manifest(root: Path, name: str, s, unit: str, photo_out, entries) -> None:
                    neutral_photos=photos if use_photos else None,
                    board=board if use_photos else None, cameras=cams if use_photos else None,
                    landmarks=root / "scan" / "landmarks.json" if s.landmarks and not use_photos else None,
-                   captures=caps)
+                   captures=caps,
+                   neutral_export=root / "captures" / "neutral.obj" if "obj" in s.export_formats else None)
     write_manifest(subj, root / "subject.toml")
 
 
