@@ -65,14 +65,21 @@ def remove_paint(image: np.ndarray, paint: np.ndarray, grow_px: int = 2) -> np.n
     H, W = paint.shape
     x0, x1 = max(0, xs.min() - pad), min(W, xs.max() + pad + 1)
     y0, y1 = max(0, ys.min() - pad), min(H, ys.max() + pad + 1)
+    from fitting.grid_detect import paint_mask
+
+    # the detection's mask is strict (clean centre lines); for removal take also the faint,
+    # shaded and anti-aliased paint next to it
     k = 2 * grow_px + 1
-    m = cv2.dilate(paint[y0:y1, x0:x1].astype(np.uint8) * 255, np.ones((k, k), np.uint8))
+    core = paint[y0:y1, x0:x1].astype(np.uint8)
+    near = cv2.dilate(core, np.ones((9, 9), np.uint8)) > 0
+    faint = paint_mask(out[y0:y1, x0:x1], margin=3.0, share=0.35) & near
+    m = cv2.dilate((faint | (core > 0)).astype(np.uint8) * 255, np.ones((k, k), np.uint8))
     out[y0:y1, x0:x1] = cv2.inpaint(np.ascontiguousarray(out[y0:y1, x0:x1]), m, 3, cv2.INPAINT_TELEA)
     return out
 
 
 def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | None = None,
-                  size: int = 1024, min_cos: float = 0.1) -> np.ndarray:
+                  size: int = 1024, min_cos: float = 0.25) -> np.ndarray:
     """(size, size, 3) uint8 texture of the Face IndexedFaceSet ``ifs`` (its tex_points /
     tex_index layout) from photos.
 
@@ -102,9 +109,7 @@ def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | No
         d = cam.center - X[seen]
         cos = (Nx[seen] * d).sum(axis=1) / np.linalg.norm(d, axis=1)
         uv, _ = cam.project(X[seen])
-        col = cv2.remap(np.ascontiguousarray(img), uv[:, 0].astype(np.float32)[:, None],
-                        uv[:, 1].astype(np.float32)[:, None], cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE).reshape(-1, 3).astype(np.float64)
+        col = _bilinear(img, uv[:, 0], uv[:, 1])
         w = cos ** 2
         acc[seen] += w[:, None] * col
         wsum[seen] += w
@@ -143,7 +148,21 @@ def texel_colors_at_vertices(ifs, tex: np.ndarray) -> np.ndarray:
     first[ifs.face_index[::-1]] = idx[::-1]
     uv = ifs.tex_points[first]
     s = tex.shape[0]
-    x = (uv[:, 0] * s - 0.5).astype(np.float32)[:, None]
-    y = ((1.0 - uv[:, 1]) * s - 0.5).astype(np.float32)[:, None]
-    col = cv2.remap(np.ascontiguousarray(tex), x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return col.reshape(-1, 3).astype(np.float64) / 255.0
+    x = uv[:, 0] * s - 0.5
+    y = (1.0 - uv[:, 1]) * s - 0.5
+    return _bilinear(tex, x, y) / 255.0
+
+
+def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(n, 3) float64 bilinear samples of img (H, W, 3) at pixel centres x, y (n,)."""
+    import cv2
+
+    n = len(x)
+    w = 1024
+    rows = max(1, -(-n // w))
+    mx = np.zeros(rows * w, np.float32)
+    my = np.zeros(rows * w, np.float32)
+    mx[:n], my[:n] = np.ravel(x), np.ravel(y)
+    out = cv2.remap(np.ascontiguousarray(img), mx.reshape(rows, w), my.reshape(rows, w), cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE)
+    return out.reshape(-1, 3)[:n].astype(np.float64)
