@@ -24,6 +24,7 @@ def evaluate(
     scan: Path = typer.Option(None, "--scan", help="scan file for scan-to-fit (default: the truth's scan)"),
     heatmap: bool = typer.Option(True, "--heatmap/--no-heatmap", help="write <report>_heatmap.png"),
     backend: str = typer.Option("auto", "--backend", help="heat-map renderer: auto | numpy | open3d"),
+    alignment: str = typer.Option("rigid", "--alignment", help="rigid (face-region Procrustes first) | none"),
 ) -> None:
     """Fitted versus ground truth: per-vertex, surface, normal, feature-point and scan errors."""
     from pipeline import evaluate as ev
@@ -35,7 +36,7 @@ def evaluate(
     if output.suffix.lower() != ".json":
         raise InputError("the report must be a .json file", path=output)
     picture = output.with_name(output.stem + "_heatmap.png") if heatmap else None
-    report = ev.evaluate(model, truth, scan=scan, heatmap=picture, backend=backend)
+    report = ev.evaluate(model, truth, scan=scan, heatmap=picture, backend=backend, alignment=alignment)
     ev.write_report(report, output)
     for key, label in SUMMARY:
         s = report.get(key)

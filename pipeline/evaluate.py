@@ -30,12 +30,20 @@ from pipeline.synth.truth import FACE, Truth, as_mask, as_matrix, head_arrays, r
 __all__ = ["evaluate", "write_report", "face_region"]
 
 
-def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto") -> dict:
+def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto",
+             alignment: str = "rigid") -> dict:
     """Compare a fitted model (a model directory or its .wrl) with a truth folder.
 
-    scan    : scan file for the scan metrics (default: the one scan_pose.json names, if any)
-    heatmap : PNG path for the per-vertex error picture on the fitted Face, or None
-    backend : renderer for the heat map ('auto' | 'numpy' | 'open3d')
+    scan      : scan file for the scan metrics (default: the one scan_pose.json names, if any)
+    heatmap   : PNG path for the per-vertex error picture on the fitted Face, or None
+    backend   : renderer for the heat map ('auto' | 'numpy' | 'open3d')
+    alignment : 'rigid' (default) first moves the fitted head by the rigid motion that best
+                takes its face-region vertices onto the truth's (shared topology only): where
+                a face sits on its skull is something no scan shows, so every fit picks a
+                model frame by convention, and the surface errors should not count the
+                difference of conventions (the NoW protocol aligns the same way).  'none'
+                compares in the coordinates as written.  ``scan_to_model_error_mm`` always
+                uses the fit's own frame.
     returns the report dict (NaN becomes null in :func:`write_report`)
     """
     from headmodel import surface_distance as sd
@@ -53,6 +61,14 @@ def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto"
     mask_t = mask_f if shared else face_region(len(Vt), truth.face_mask)[0]
     report: dict = {"model": str(wrl), "truth": str(truth.root), "topology_shared": shared,
                     "face_region": region, "face_region_vertices": int(mask_f.sum())}
+    raw_fitted = fitted
+    if alignment == "rigid" and shared:
+        fitted, report["alignment"] = _align(fitted, Vf, Vt, mask_f)
+        Vf, Ff = _face(fitted, wrl)
+    elif alignment not in ("rigid", "none"):
+        raise InputError(f"alignment must be 'rigid' or 'none', got {alignment!r}")
+    else:
+        report["alignment"] = {"kind": "none"}
     err = None
     if shared:
         err = np.linalg.norm(Vf - Vt, axis=1)
@@ -66,11 +82,26 @@ def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto"
                                   tri=tri[mask_f], bary=bary[mask_f])
     report["face_normal_deviation_deg"] = _stats(dev)
     report.update(_feature_point_errors(fitted, wrl, truth, shared))
-    report.update(_scan_metrics(fitted, wrl, truth, scan, Vt[mask_t]))
+    report.update(_scan_metrics(raw_fitted, wrl, truth, scan, Vt[mask_t]))
     if heatmap is not None:
         _heatmap(Vf, Ff, err if shared else d_all, mask_f, heatmap, backend)
         report["heatmap"] = str(heatmap)
     return report
+
+
+def _align(fitted, Vf, Vt, mask):
+    """The fitted scene moved rigidly onto the truth (face-region vertex Procrustes)."""
+    from fitting.rigid import umeyama
+    from headmodel.geometry import matrix_axis_angle
+    from headmodel.scenegraph import Transform
+
+    M = umeyama(Vf[mask], Vt[mask], with_scale=False)
+    out = fitted.copy()
+    rot = matrix_axis_angle(M[:3, :3])
+    out.roots = [Transform("EvaluationAlignment", list(out.roots), translation=M[:3, 3], rotation=rot)]
+    info = {"kind": "rigid", "rotation_deg": float(np.degrees(rot[3])),
+            "translation_mm": float(np.linalg.norm(M[:3, 3])), "matrix": M.tolist()}
+    return out, info
 
 
 def write_report(report: dict, path) -> None:

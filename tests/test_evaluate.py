@@ -75,7 +75,7 @@ def test_known_normal_offset(tmp_path, offset):
     truth = _head()
     V, F = TRUTH_FACE, truth.node("Face").triangles()
     moved = V + offset * vertex_normals(V, F)
-    r = evaluate(_model_dir(tmp_path, _head(moved)), gt)
+    r = evaluate(_model_dir(tmp_path, _head(moved)), gt, alignment="none")
     assert r["face_vertex_error_mm"]["median"] == pytest.approx(offset, abs=1e-9)
     assert r["face_vertex_error_mm"]["max"] == pytest.approx(offset, abs=1e-9)
     assert r["face_fit_to_truth_mm"]["median"] == pytest.approx(offset, rel=0.03)
@@ -89,10 +89,10 @@ def test_known_normal_offset(tmp_path, offset):
 def test_known_translation_and_region(tmp_path):
     gt = _truth(tmp_path)
     shifted = TRUTH_FACE + np.where(MASK[:, None], 0.0, [0.0, 0.0, 3.0])  # only outside the region
-    r = evaluate(_model_dir(tmp_path, _head(shifted)), gt)
+    r = evaluate(_model_dir(tmp_path, _head(shifted)), gt, alignment="none")
     assert r["face_vertex_error_mm"]["max"] == 0.0
     assert r["all_face_vertex_error_mm"]["max"] == pytest.approx(3.0)
-    everywhere = evaluate(_model_dir(tmp_path, _head(TRUTH_FACE + [2.0, 0.0, 0.0]), "b"), gt)
+    everywhere = evaluate(_model_dir(tmp_path, _head(TRUTH_FACE + [2.0, 0.0, 0.0]), "b"), gt, alignment="none")
     assert everywhere["face_vertex_error_mm"]["mean"] == pytest.approx(2.0)
     assert everywhere["feature_point_error_mm"]["2.1"] == pytest.approx(2.0)
 
@@ -140,7 +140,7 @@ def test_report_json_and_heatmap(tmp_path):
     V, F = TRUTH_FACE, _head().node("Face").triangles()
     out = _model_dir(tmp_path, _head(V + 0.5 * vertex_normals(V, F)))
     png = tmp_path / "heat.png"
-    r = evaluate(out, gt, heatmap=png, backend="numpy")
+    r = evaluate(out, gt, heatmap=png, backend="numpy", alignment="none")
     write_report(r, tmp_path / "r.json")
     back = json.loads((tmp_path / "r.json").read_text())
     assert back["face_vertex_error_mm"]["median"] == pytest.approx(0.5)
@@ -160,7 +160,7 @@ def test_cli_evaluate(tmp_path):
     res = CliRunner().invoke(app, ["evaluate", str(out), "--truth", str(gt), "--backend", "numpy"])
     assert res.exit_code == 0, res.output
     report = json.loads((out / "evaluation.json").read_text())
-    assert report["face_vertex_error_mm"]["max"] == 0.0
+    assert report["face_vertex_error_mm"]["max"] == pytest.approx(0.0, abs=1e-9)
     assert (out / "evaluation_heatmap.png").is_file() and "Face per-vertex error" in res.output
     res = CliRunner().invoke(app, ["evaluate", str(out), "--truth", str(tmp_path / "nowhere"), "--no-heatmap"])
     assert isinstance(res.exception, InputError) and "not a truth folder" in str(res.exception)
@@ -211,3 +211,20 @@ def test_head_arrays_labels_face_regions():
     assert (lab[~(ears | interior)[face_tri].any(axis=1)] == "skin").all()
     _, _, plain = head_arrays(scene, None)
     assert set(plain[: len(face_tri)]) == {"skin"}
+
+
+def test_rigid_alignment_removes_a_difference_of_model_frames(tmp_path):
+    """A fit that is right up to where its frame puts the face (3 deg, 5 mm) scores ~0 after
+    the default rigid alignment and millimetres without it."""
+    from scipy.spatial.transform import Rotation
+
+    gt = _truth(tmp_path)
+    R = Rotation.from_euler("xyz", [3.0, -2.0, 1.0], degrees=True).as_matrix()
+    moved = TRUTH_FACE @ R.T + [5.0, -2.0, 1.0]
+    out = _model_dir(tmp_path, _head(moved), "moved")
+    aligned = evaluate(out, gt)
+    raw = evaluate(out, gt, alignment="none")
+    assert aligned["alignment"]["kind"] == "rigid" and aligned["alignment"]["translation_mm"] > 4
+    assert aligned["face_vertex_error_mm"]["max"] < 1e-6
+    assert aligned["face_fit_to_truth_mm"]["max"] < 1e-6
+    assert raw["face_vertex_error_mm"]["median"] > 3.0

@@ -1,0 +1,127 @@
+"""Grid junctions (sub-pixel), the junction graph and labelling, on rendered grids."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from fitting.grid_detect import detect_grid, paint_mask
+from fitting.grid_label import label_view, local_spacing
+from fitting.photo_pose import grid_model
+
+SKIN, PAINT = np.array([215.0, 165.0, 135.0]), np.array([15.0, 20.0, 72.0])
+
+
+def _paint(polylines, size, ss=4, width=2.5, blur=0.7, noise=2.0, seed=0):
+    """(H, W, 3) uint8 skin with dark-blue lines along polylines [(k, 2) px], rendered at ss x
+    and area-averaged, so line centres are exact to the pixel-centre convention."""
+    import cv2
+
+    W, H = size
+    cov = np.zeros((H * ss, W * ss), np.uint8)
+    for p in polylines:
+        q = np.round((np.asarray(p) * ss + (ss - 1) / 2) * 16).astype(np.int32)
+        cv2.polylines(cov, [q], False, 255, int(round(width * ss)), cv2.LINE_AA, 4)
+    c = cv2.resize(cov.astype(np.float32) / 255, (W, H), interpolation=cv2.INTER_AREA)
+    c = cv2.GaussianBlur(c, (0, 0), blur)
+    rng = np.random.default_rng(seed)
+    img = SKIN * (1 - c[..., None]) + PAINT * c[..., None] + rng.normal(0, noise, (H, W, 3))
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _warp(u, v):
+    """A smooth non-affine map of grid coordinates to pixels."""
+    return np.stack([40 + 28 * u + 7 * np.sin(v / 3.0) + 0.25 * u * v, 40 + 28 * v + 5 * np.sin(u / 2.5)], -1)
+
+
+@pytest.fixture(scope="module")
+def warped():
+    t = np.linspace(0, 12, 500)
+    lines = [_warp(np.full_like(t, k), t) for k in range(13)] + [_warp(t, np.full_like(t, k)) for k in range(13)]
+    img = _paint(lines, (480, 480))
+    uu, vv = np.meshgrid(np.arange(13.0), np.arange(13.0))
+    return img, _warp(uu.ravel(), vv.ravel()).reshape(13, 13, 2)
+
+
+def test_paint_mask_ignores_skin_grey_and_black():
+    img = np.zeros((4, 4, 3), np.uint8)
+    img[0] = SKIN
+    img[1] = (128, 128, 128)
+    img[2] = (8, 8, 14)                 # board black with noise
+    img[3] = PAINT
+    m = paint_mask(img)
+    assert not m[:3].any() and m[3].all()
+
+
+def test_junctions_are_found_at_sub_pixel_accuracy(warped):
+    img, truth = warped
+    det = detect_grid(img)
+    crossings = truth[1:-1, 1:-1].reshape(-1, 2)          # X crossings; borders are T's and L's
+    d, _ = cKDTree(det.points).query(crossings)
+    assert (d < 1.5).mean() >= 0.98
+    assert np.median(d) <= 0.35
+    assert np.percentile(d[d < 1.5], 95) <= 0.9
+    # no junction far from every grid crossing
+    dj, _ = cKDTree(truth.reshape(-1, 2)).query(det.points)
+    assert (dj > 2.0).sum() <= 2
+
+
+def test_junction_graph_links_grid_neighbours(warped):
+    img, truth = warped
+    det = detect_grid(img)
+    flat = truth.reshape(-1, 2)
+    d, idx = cKDTree(flat).query(det.points)
+    ij = np.stack(np.unravel_index(idx, (13, 13)), 1)
+    e = det.edges[(d[det.edges] < 1.5).all(axis=1)]
+    step = np.abs(ij[e[:, 0]] - ij[e[:, 1]]).sum(axis=1)
+    assert (step == 1).mean() >= 0.97                      # edges join grid neighbours
+    inner = ((ij > 0) & (ij < 12)).all(axis=1)
+    deg = np.bincount(det.edges.ravel(), minlength=len(det.points))
+    assert np.median(deg[inner & (d < 1.5)]) == 4
+
+
+def _sphere_grid(n_lat=25, n_lon=48, r=80.0):
+    """Quad lat-long sphere patch: vertices (n_lat * n_lon, 3), the grid edges, the node grid."""
+    lat = np.radians(np.linspace(-60, 60, n_lat))
+    lon = np.radians(np.linspace(-180, 180, n_lon, endpoint=False))
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    V = r * np.stack([np.cos(la) * np.sin(lo), np.sin(la), np.cos(la) * np.cos(lo)], -1).reshape(-1, 3)
+    idx = np.arange(n_lat * n_lon).reshape(n_lat, n_lon)
+    e = np.concatenate([np.stack([idx[:, :], np.roll(idx, -1, axis=1)], -1).reshape(-1, 2),
+                        np.stack([idx[:-1], idx[1:]], -1).reshape(-1, 2)])
+    return V, np.sort(e, axis=1), idx
+
+
+def test_labels_on_a_sphere_from_a_wrong_size_estimate():
+    from headmodel.camera import Camera
+
+    V, edges, idx = _sphere_grid()
+    cam = Camera.look_at([0, 0, 600.0], [0, 0, 0], size=(700, 700), fov_y_deg=22.0)
+    gm = grid_model(edges, len(V))
+    assert len(gm.nodes) == len(V)                      # every lat-long vertex is a crossing
+    facing = V[gm.nodes, 2] / 80.0 > 0.35
+    uv, _ = cam.project(V)
+    # painted lines: the edges' visible polylines, densely sampled on the sphere
+    t = np.linspace(0, 1, 12)[:, None]
+    lines = []
+    for a, b in edges:
+        if V[a, 2] > 10 and V[b, 2] > 10:
+            P = V[a] + t * (V[b] - V[a])
+            P = 80.0 * P / np.linalg.norm(P, axis=1, keepdims=True)
+            lines.append(cam.project(P)[0])
+    img = _paint(lines, (700, 700), width=2.2)
+    det = detect_grid(img)
+    # the estimate: 5 % too big, shifted and turned a little
+    from headmodel.geometry import axis_angle_matrix
+
+    Ve = 1.05 * V @ axis_angle_matrix([0.2, 1.0, 0.1], np.radians(2.0)).T + [2.0, -3.0, 0.0]
+    pred, _ = cam.project(Ve[gm.nodes])
+    labels, _ = label_view(det.points, det.edges, pred, facing, gm.adj)
+    truth = uv[gm.nodes]
+    vis = np.flatnonzero(facing)
+    sp = local_spacing(truth[vis])
+    L = np.flatnonzero(labels >= 0)
+    _, k = cKDTree(truth[vis]).query(det.points[L])
+    correct = vis[k] == labels[L]
+    assert correct.mean() >= 0.98
+    resolvable = vis[sp >= 8.0]
+    assert np.isin(resolvable, labels[L][correct]).mean() >= 0.8
