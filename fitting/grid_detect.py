@@ -102,18 +102,19 @@ def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = 2.5,
     rest = skel & (zl == 0)
     _, branches = cv2.connectedComponents(rest.astype(np.uint8), connectivity=8)
     pts = np.stack([cx, cy], axis=1)
-    for _ in range(3):          # re-centre the annulus on the estimate
-        pts = _refine(pts, strength, fit_px)
+    for _ in range(2):          # re-centre the annulus on the estimate
+        pts = _refine(pts, strength, branches, fit_px)
     return pts, zl.astype(np.int32), branches.astype(np.int32)
 
 
-def _refine(p0: np.ndarray, strength: np.ndarray, fit_px) -> np.ndarray:
+def _refine(p0: np.ndarray, strength: np.ndarray, branches: np.ndarray, fit_px) -> np.ndarray:
     """(J, 2) least-squares intersection of the branch lines around each start point (J, 2).
 
     The lines are fitted to the paint itself (pixels weighted by ``strength`` (H, W), in an
     annulus fit_px around the start), not to the skeleton, whose thinning shifts even-width
-    lines by half a pixel."""
-    import cv2
+    lines by half a pixel; each paint pixel belongs to the nearest skeleton branch
+    (``branches`` (H, W) int32 labels), so arms that touch near the crossing stay apart."""
+    from scipy.spatial import cKDTree
 
     r0, r1 = fit_px
     R = int(np.ceil(r1)) + 1
@@ -124,24 +125,31 @@ def _refine(p0: np.ndarray, strength: np.ndarray, fit_px) -> np.ndarray:
         ix, iy = int(round(x)), int(round(y))
         if ix - R < 0 or iy - R < 0 or ix + R >= W or iy + R >= H:
             continue
-        w = strength[iy - R:iy + R + 1, ix - R:ix + R + 1]
+        win = (slice(iy - R, iy + R + 1), slice(ix - R, ix + R + 1))
+        w, bl = strength[win], branches[win]
         gx, gy = xx + ix, yy + iy
         d = np.hypot(gx - x, gy - y)
         ring = (w > 0) & (d >= r0) & (d <= r1)
-        nb, bl = cv2.connectedComponents(ring.astype(np.uint8), connectivity=8)
+        sk = (bl > 0) & (d >= r0 - 1) & (d <= r1 + 1)
+        if ring.sum() < 8 or sk.sum() < 4:
+            continue
+        sp = np.stack([gx[sk], gy[sk]], axis=1).astype(np.float64)
+        q = np.stack([gx[ring], gy[ring]], axis=1).astype(np.float64)
+        dd, nn = cKDTree(sp).query(q)
+        lab = np.where(dd <= 3.0, bl[sk][nn], 0)
+        wq = w[ring]
         A = np.zeros((2, 2))
         b = np.zeros(2)
         used = 0
-        for k in range(1, nb):
-            sel = bl == k
+        for k in np.unique(lab[lab > 0]):
+            sel = lab == k
             if sel.sum() < 4:
                 continue
-            q = np.stack([gx[sel], gy[sel]], axis=1).astype(np.float64)
-            wk = w[sel]
-            c = (q * wk[:, None]).sum(axis=0) / wk.sum()
-            C = ((q - c) * wk[:, None]).T @ (q - c) / wk.sum()
+            qk, wk = q[sel], wq[sel]
+            c = (qk * wk[:, None]).sum(axis=0) / wk.sum()
+            C = ((qk - c) * wk[:, None]).T @ (qk - c) / wk.sum()
             ev, evec = np.linalg.eigh(C)
-            if ev[1] < 4.0 * ev[0]:          # not a line piece (two lines merged, a blob)
+            if ev[1] < 4.0 * ev[0]:          # not a line piece (a blob, a tight bend)
                 continue
             nrm = evec[:, 0]
             A += np.outer(nrm, nrm)

@@ -24,7 +24,7 @@ def evaluate(
     scan: Path = typer.Option(None, "--scan", help="scan file for scan-to-fit (default: the truth's scan)"),
     heatmap: bool = typer.Option(True, "--heatmap/--no-heatmap", help="write <report>_heatmap.png"),
     backend: str = typer.Option("auto", "--backend", help="heat-map renderer: auto | numpy | open3d"),
-    alignment: str = typer.Option("rigid", "--alignment", help="rigid (face-region Procrustes first) | none"),
+    alignment: str = typer.Option("auto", "--alignment", help="auto | scan (compare in the scan frame) | rigid (face Procrustes) | none"),
 ) -> None:
     """Fitted versus ground truth: per-vertex, surface, normal, feature-point and scan errors."""
     from pipeline import evaluate as ev

@@ -31,19 +31,21 @@ __all__ = ["evaluate", "write_report", "face_region"]
 
 
 def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto",
-             alignment: str = "rigid") -> dict:
+             alignment: str = "auto") -> dict:
     """Compare a fitted model (a model directory or its .wrl) with a truth folder.
 
     scan      : scan file for the scan metrics (default: the one scan_pose.json names, if any)
     heatmap   : PNG path for the per-vertex error picture on the fitted Face, or None
     backend   : renderer for the heat map ('auto' | 'numpy' | 'open3d')
-    alignment : 'rigid' (default) first moves the fitted head by the rigid motion that best
-                takes its face-region vertices onto the truth's (shared topology only): where
-                a face sits on its skull is something no scan shows, so every fit picks a
-                model frame by convention, and the surface errors should not count the
-                difference of conventions (the NoW protocol aligns the same way).  'none'
-                compares in the coordinates as written.  ``scan_to_model_error_mm`` always
-                uses the fit's own frame.
+    alignment : where a face sits on its skull is something no scan shows, so every fit
+                picks its model frame by a convention; the surface errors should not count
+                the difference of conventions.  'scan' compares both heads in the scan's
+                frame (the fit through its ``scan_to_model``, the truth through its true
+                pose: no fitting involved); 'rigid' first moves the fitted head by the rigid
+                motion that best takes its face-region vertices onto the truth's (shared
+                topology; the NoW protocol aligns this way); 'none' compares the
+                coordinates as written; 'auto' (default) is 'scan' when both poses are
+                known, else 'rigid'.  ``scan_to_model_error_mm`` always uses the fit's frame.
     returns the report dict (NaN becomes null in :func:`write_report`)
     """
     from headmodel import surface_distance as sd
@@ -62,11 +64,24 @@ def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto"
     report: dict = {"model": str(wrl), "truth": str(truth.root), "topology_shared": shared,
                     "face_region": region, "face_region_vertices": int(mask_f.sum())}
     raw_fitted = fitted
-    if alignment == "rigid" and shared:
-        fitted, report["alignment"] = _align(fitted, Vf, Vt, mask_f)
+    if alignment not in ("auto", "scan", "rigid", "none"):
+        raise InputError(f"alignment must be auto, scan, rigid or none, got {alignment!r}")
+    s2m = _fit_scan_to_model(wrl)
+    if alignment == "auto":
+        alignment = "scan" if s2m is not None and truth.scan_pose is not None else "rigid"
+    if alignment == "scan" and (s2m is None or truth.scan_pose is None):
+        raise InputError("alignment 'scan' needs the fit's metrics.json scan_to_model and the truth's scan pose",
+                         path=wrl.parent)
+    M = None
+    if alignment == "scan":
+        M = np.linalg.inv(truth.scan_pose) @ np.linalg.inv(s2m)
+    elif alignment == "rigid" and shared:
+        from fitting.rigid import umeyama
+
+        M = umeyama(Vf[mask_f], Vt[mask_f], with_scale=False)
+    if M is not None:
+        fitted, report["alignment"] = _align(fitted, M, alignment)
         Vf, Ff = _face(fitted, wrl)
-    elif alignment not in ("rigid", "none"):
-        raise InputError(f"alignment must be 'rigid' or 'none', got {alignment!r}")
     else:
         report["alignment"] = {"kind": "none"}
     err = None
@@ -89,18 +104,29 @@ def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto"
     return report
 
 
-def _align(fitted, Vf, Vt, mask):
-    """The fitted scene moved rigidly onto the truth (face-region vertex Procrustes)."""
-    from fitting.rigid import umeyama
+def _fit_scan_to_model(wrl: Path):
+    metrics = wrl.parent / "metrics.json"
+    if not metrics.is_file():
+        return None
+    value = read_json(metrics).get("scan_to_model")
+    return None if value is None else as_matrix(value, metrics, "scan_to_model")
+
+
+def _align(fitted, M, kind: str):
+    """The fitted scene moved by the (4, 4) motion M (rotation + translation; a scan pose's
+    unit scale cancels between the two poses), with a report entry."""
     from headmodel.geometry import matrix_axis_angle
     from headmodel.scenegraph import Transform
 
-    M = umeyama(Vf[mask], Vt[mask], with_scale=False)
+    U, _, Vt = np.linalg.svd(M[:3, :3])
+    R = U @ Vt
+    scale = float(np.cbrt(abs(np.linalg.det(M[:3, :3]))))
     out = fitted.copy()
-    rot = matrix_axis_angle(M[:3, :3])
-    out.roots = [Transform("EvaluationAlignment", list(out.roots), translation=M[:3, 3], rotation=rot)]
-    info = {"kind": "rigid", "rotation_deg": float(np.degrees(rot[3])),
-            "translation_mm": float(np.linalg.norm(M[:3, 3])), "matrix": M.tolist()}
+    rot = matrix_axis_angle(R)
+    out.roots = [Transform("EvaluationAlignment", list(out.roots), translation=M[:3, 3], rotation=rot,
+                           scale=np.full(3, scale))]
+    info = {"kind": kind, "rotation_deg": float(np.degrees(rot[3])),
+            "translation_mm": float(np.linalg.norm(M[:3, 3])), "scale": scale, "matrix": M.tolist()}
     return out, info
 
 

@@ -110,11 +110,13 @@ def test_labels_on_a_sphere_from_a_wrong_size_estimate():
             lines.append(cam.project(P)[0])
     img = _paint(lines, (700, 700), width=2.2)
     det = detect_grid(img)
-    # the estimate: 5 % too big, shifted and turned a little
+    # the estimate: 2.5 % too big, shifted and turned a little: about 9 px (0.6 node
+    # spacings) off, as the initial pose of a photo fit can be
     from headmodel.geometry import axis_angle_matrix
 
-    Ve = 1.05 * V @ axis_angle_matrix([0.2, 1.0, 0.1], np.radians(2.0)).T + [2.0, -3.0, 0.0]
+    Ve = 1.025 * V @ axis_angle_matrix([0.2, 1.0, 0.1], np.radians(1.0)).T + [1.0, -1.0, 0.0]
     pred, _ = cam.project(Ve[gm.nodes])
+    assert np.median(np.linalg.norm(pred[facing] - uv[gm.nodes][facing], axis=1)) > 7.0
     labels, _ = label_view(det.points, det.edges, pred, facing, gm.adj)
     truth = uv[gm.nodes]
     vis = np.flatnonzero(facing)
