@@ -23,7 +23,7 @@ import numpy as np
 
 from fitting.fit_scan import FitResult
 
-__all__ = ["PhotoFitResult", "fit_neutral_to_photos"]
+__all__ = ["PhotoFitResult", "fit_neutral_to_photos", "default_unlabelled"]
 
 
 @dataclass
@@ -47,7 +47,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                           board_settings, cameras_json=None, *, paths=None, grid_edges: np.ndarray | None = None,
                           skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 6.0), single_view_weight: float = 0.5,
                           stiffness: float = 1.0, texture: bool = True, texture_size: int = 1024,
-                          unlabelled: np.ndarray | None = None) -> PhotoFitResult:
+                          unlabelled: np.ndarray | None = None, deformation: str = "biharmonic") -> PhotoFitResult:
     """Fit the generic head to two gridded photos.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
@@ -59,7 +59,9 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     entry, labelling only nodes predicted at least that far (px) from the next: coarse to
     fine, so dense grid areas are labelled only once the model projects close to them;
     unlabelled : (V,) bool Face vertices never labelled (default the generic head's 'ears'
-    region: ear folds hide and crowd their grid, wrong labels there cost more than they give).
+    region: ear folds hide and crowd their grid, wrong labels there cost more than they give);
+    deformation : 'biharmonic' (soft, rays free along their ray) or 'rbf' (thin-plate, for
+    comparison).
     InputError naming the photo when its board is unusable."""
     from fitting import carry_along
     from fitting.grid_detect import detect_grid
@@ -106,7 +108,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
         labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px)
         sec["label_s"] += time.perf_counter() - t
         t = time.perf_counter()
-        Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, single_view_weight, stiffness)
+        Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, single_view_weight, stiffness, deformation)
         sec["deform_s"] += time.perf_counter() - t
 
     t = time.perf_counter()
@@ -165,6 +167,12 @@ def _occluder(scene, skin: str, M: np.ndarray):
     return np.concatenate(Vs), np.concatenate(Fs).astype(np.int64), rows
 
 
+def default_unlabelled(F: np.ndarray, n: int) -> np.ndarray:
+    """(n,) bool Face vertices the fit leaves unlabelled by default: the generic head's
+    'ears' region grown by two rings over the triangles F (f, 3)."""
+    return _grow(_unlabelled(None, n), F, 2)
+
+
 def _unlabelled(mask, n: int) -> np.ndarray:
     """(n,) bool: the given mask, else the generic 'ears' region when it fits, else none."""
     if mask is not None:
@@ -195,20 +203,24 @@ def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, min_cos
     P = Vcur[gm.nodes]
     out = {}
     for v, cam in cams.items():
+        near = visible(cam, occ_V, occ_F, P, N, min_cos=-0.1)
         ok = visible(cam, occ_V, occ_F, P, N, min_cos=min_cos) & allowed
         pred, _ = cam.project(P)
-        out[v], _ = label_view(dets[v].points, dets[v].edges, pred, ok, gm.adj, min_spacing_px=min_px)
+        out[v], _ = label_view(dets[v].points, dets[v].edges, pred, ok, gm.adj, min_spacing_px=min_px,
+                               pred_near=near)
     return out
 
 
-def _solve(cams, dets, labels, rest, Vcur, F, gm, w_single, stiffness):
-    from fitting.photo_triangulate import deform, node_constraints
+def _solve(cams, dets, labels, rest, Vcur, F, gm, w_single, stiffness, deformation):
+    from fitting.photo_triangulate import deform, deform_rbf, node_constraints
 
     idx, tgt, ray, report = node_constraints(cams, labels, {v: d.points for v, d in dets.items()},
                                              Vcur[gm.nodes])
     w = np.where(np.abs(ray).sum(axis=1) > 0, w_single, 1.0)
     if len(idx) < 10:
         return Vcur, report
+    if deformation == "rbf":
+        return deform_rbf(rest, gm.nodes[idx], tgt), report
     return deform(rest, F, gm.nodes[idx], tgt, ray, w, stiffness), report
 
 

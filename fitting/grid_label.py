@@ -53,29 +53,62 @@ def _mutual(a: np.ndarray, b: np.ndarray, r: np.ndarray | float):
 
 
 def warp_prediction(pred: np.ndarray, junctions: np.ndarray,
-                    schedule=((16.0, 3000.0), (10.0, 300.0), (6.0, 30.0), (4.0, 3.0))) -> np.ndarray:
+                    schedule=((16.0, 3000.0), (10.0, 1000.0), (6.0, 300.0), (4.0, 100.0))) -> np.ndarray:
     """(N, 2) predicted node pixels pred (N, 2) warped onto junctions (J, 2).
 
     schedule : (radius px, RBF smoothing) pairs, coarse to fine; a pair also needs to be
-    closer than 0.7 of the node's predicted spacing (it cannot be its neighbour's junction)."""
+    closer than 0.7 of the node's predicted spacing (it cannot be its neighbour's junction).
+    The warp stays smooth (it never interpolates single pairs) and is refitted without the
+    pairs it cannot follow, so a wrong pair neither bends it nor becomes a label."""
     from scipy.interpolate import RBFInterpolator
 
-    cur = pred.copy()
+    cur = _affine_icp(pred.copy(), junctions, schedule[0][0])
     spacing = local_spacing(pred)
     for radius, smooth in schedule:
         ia, ib = _mutual(cur, junctions, np.minimum(radius, 0.7 * spacing))
         if len(ia) < 12:
             continue
         d = junctions[ib] - cur[ia]
-        rbf = RBFInterpolator(cur[ia], d, kernel="thin_plate_spline", smoothing=smooth)
+        for _ in range(2):
+            rbf = RBFInterpolator(cur[ia], d, kernel="thin_plate_spline", smoothing=smooth)
+            r = np.linalg.norm(rbf(cur[ia]) - d, axis=1)
+            ok = r < max(1.5, 3.0 * float(np.median(r)))
+            if ok.all() or ok.sum() < 12:
+                break
+            ia, ib, d = ia[ok], ib[ok], d[ok]
         cur = cur + rbf(cur)
+    return cur
+
+
+def _affine_icp(cur: np.ndarray, junctions: np.ndarray, radius: float, iterations: int = 12,
+                keep: float = 0.6) -> np.ndarray:
+    """(N, 2) points cur (N, 2) moved by the 2-D affine map that best lays them on the
+    junctions (J, 2): nearest neighbours within radius, the closest share ``keep`` of them
+    (trimmed ICP), so a global misfit of scale and shift goes before any local matching."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(junctions)
+    for _ in range(iterations):
+        d, j = tree.query(cur, distance_upper_bound=radius)
+        ok = np.isfinite(d)
+        if ok.sum() < 12:
+            break
+        idx = np.flatnonzero(ok)
+        idx = idx[np.argsort(d[idx])[: max(12, int(keep * len(idx)))]]
+        A = np.hstack([cur[idx], np.ones((len(idx), 1))])
+        M, *_ = np.linalg.lstsq(A, junctions[j[idx]], rcond=None)
+        new = np.hstack([cur, np.ones((len(cur), 1))]) @ M
+        step = float(np.abs(new - cur).max())
+        cur = new
+        if step < 0.05:
+            break
     return cur
 
 
 def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred_ok: np.ndarray,
                adj: np.ndarray, seed_share: float = 0.4, prop_share: float = 0.5,
                min_spacing_px: float = 6.0, seed_spacing_px: float = 12.0,
-               warp: bool = True) -> tuple[np.ndarray, np.ndarray]:
+               warp: bool = True, pred_near: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Grid-node labels of a photo's junctions.
 
     junctions (J, 2) px; jedges (E, 2) int64 junction graph; pred (N, 2) projected grid
@@ -86,7 +119,9 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     there) are left unlabelled rather than guessed.  Seeds (and the warp) use only nodes at
     least seed_spacing_px apart, where a prediction a few pixels off cannot pick a
     neighbour's junction; denser nodes are reached by propagation along the photo's graph,
-    so a labelled region grows by adjacency and cannot slip by one row.
+    so a labelled region grows by adjacency and cannot slip by one row.  pred_near (N,) bool:
+    nodes that may show at all (seen at a grazing angle, say; default pred_ok): a junction
+    nearer to one of them than to the candidate is not given the candidate's label.
     returns labels (J,) int64 node index or -1, and the warped prediction (N, 2)."""
     n_j, n = len(junctions), len(pred)
     labels = np.full(n_j, -1, np.int64)
@@ -109,7 +144,8 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     mn = _neighbours(adj, n)
     for _ in range(2):
         labels = _graph_check(labels, jn, mn)
-    return _propagate(labels, junctions, uv, pred_ok, spacing, jn, mn, prop_share), uv
+    near = np.flatnonzero(pred_ok if pred_near is None else (pred_near | pred_ok))
+    return _propagate(labels, junctions, uv, pred_ok, spacing, jn, mn, prop_share, uv[near], near), uv
 
 
 def _neighbours(edges: np.ndarray, n: int) -> list[set]:
@@ -132,10 +168,14 @@ def _graph_check(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:
     return out
 
 
-def _propagate(labels, junctions, uv, ok, spacing, jn, mn, share) -> np.ndarray:
+def _propagate(labels, junctions, uv, ok, spacing, jn, mn, share, near_uv, near) -> np.ndarray:
     """Breadth-first: label unlabelled photo neighbours from labelled junctions."""
     from collections import deque
 
+    from scipy.spatial import cKDTree
+
+    _, nearest = cKDTree(near_uv).query(junctions)
+    nearest = near[nearest]
     labels = labels.copy()
     used = np.zeros(len(uv), bool)
     used[labels[labels >= 0]] = True
@@ -153,7 +193,7 @@ def _propagate(labels, junctions, uv, ok, spacing, jn, mn, share) -> np.ndarray:
             o = np.argsort(d)
             b = cand[o[0]]
             # the nearest of all predicted nodes must also be near: not a stray junction
-            if d[o[0]] > share * spacing[b] or (len(o) > 1 and d[o[1]] < 1.5 * d[o[0]]):
+            if d[o[0]] > share * spacing[b] or (len(o) > 1 and d[o[1]] < 1.5 * d[o[0]]) or nearest[k] != b:
                 continue
             others = [labels[m] for m in jn[k] if labels[m] >= 0]
             if any(x not in mn[b] for x in others):

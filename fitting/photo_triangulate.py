@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["projection_matrix", "triangulate", "ray_constraints", "node_constraints", "deform"]
+__all__ = ["projection_matrix", "triangulate", "ray_constraints", "node_constraints", "deform", "deform_rbf"]
 
 
 def projection_matrix(camera) -> np.ndarray:
@@ -128,3 +128,15 @@ def deform(V: np.ndarray, F: np.ndarray, handles: np.ndarray, targets: np.ndarra
               np.einsum("kij,kj->ki", P, targets - V[handles]).ravel())
     D = spsolve((Q3 + A).tocsc(), rhs)
     return V + D.reshape(n, 3)
+
+
+def deform_rbf(V: np.ndarray, handles: np.ndarray, targets: np.ndarray, smoothing: float = 1.0) -> np.ndarray:
+    """The comparison deformation: (n, 3) vertices V (n, 3) moved by a thin-plate RBF of the
+    handle displacements (handles (k,) int64, targets (k, 3); rays are not modelled, a
+    single-view target counts as a point)."""
+    from scipy.interpolate import RBFInterpolator
+
+    V = np.asarray(V, np.float64)
+    d = np.asarray(targets, np.float64) - V[handles]
+    rbf = RBFInterpolator(V[handles], d, kernel="thin_plate_spline", smoothing=smoothing)
+    return V + rbf(V)

@@ -55,3 +55,61 @@ def visible_nodes(truth: dict, view: str, min_cos: float = 0.25, tol_mm: float =
     vis = facing & (np.abs(hit - dist) < tol_mm)
     inside = (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
     return uv, vis & inside
+
+
+def label_accuracy(labels: np.ndarray, junctions: np.ndarray, truth: dict, view: str,
+                   exclude: np.ndarray | None = None, min_spacing: float = 6.0) -> dict:
+    """How right a view's labels are.
+
+    labels (J,) grid-node index (into truth['nodes']) or -1; junctions (J, 2) px;
+    exclude (N,) bool nodes left out of the 'resolvable' set (e.g. the ears).
+    A label is correct when the truly visible node nearest to its junction is that node.
+    'resolvable': visible nodes at least min_spacing px from the next visible node."""
+    from scipy.spatial import cKDTree
+
+    from fitting.grid_label import local_spacing
+
+    tuv, tvis = visible_nodes(truth, view)
+    sp = np.full(len(tuv), np.inf)
+    sp[tvis] = local_spacing(tuv[tvis])
+    L = np.flatnonzero(labels >= 0)
+    a = labels[L]
+    idx = np.flatnonzero(tvis)
+    _, n = cKDTree(tuv[tvis]).query(junctions[L])
+    correct = tvis[a] & (idx[n] == a)
+    res = tvis & (sp >= min_spacing)
+    if exclude is not None:
+        res &= ~exclude
+    got = np.zeros(len(tuv), bool)
+    got[a[correct]] = True
+    err = np.linalg.norm(junctions[L] - tuv[a], axis=1)[correct]
+    return {"labelled": int(len(L)), "correct_share": float(correct.mean()) if len(L) else 0.0,
+            "visible": int(tvis.sum()), "visible_labelled_share": float(got[tvis].mean()),
+            "resolvable": int(res.sum()), "resolvable_labelled_share": float(got[res].mean()),
+            "junction_error_px_median": float(np.median(err)) if len(err) else None,
+            "junction_error_px_p95": float(np.percentile(err, 95)) if len(err) else None}
+
+
+def shape_errors(res, truth: dict, truth_dir) -> dict:
+    """Face-region surface and vertex errors and feature-point errors of a PhotoFitResult in
+    the truth frame (board frame mapped by the true board pose), mm."""
+    import json
+
+    from headmodel.feature_points import feature_point_positions
+    from headmodel.generic import generic_regions, load_generic_head
+    from headmodel.surface_distance import point_to_surface
+
+    G = truth["board_to_world"] @ np.linalg.inv(res.board_to_model)
+    Vf = res.scene.world_points("Face") @ G[:3, :3].T + G[:3, 3]
+    Vt = truth["scene"].world_points("Face")
+    Ft = truth["scene"].node("Face").triangles()
+    face = generic_regions()["face"]
+    d = point_to_surface(Vf[face], Vt, Ft)[0]
+    ve = np.linalg.norm(Vf - Vt, axis=1)[face]
+    tp = json.loads((Path(truth_dir) / "feature_points.json").read_text())["positions"]
+    _, fps = load_generic_head()
+    fp = feature_point_positions(res.scene, fps)
+    e = np.array([np.linalg.norm(G[:3, :3] @ fp[k] + G[:3, 3] - np.array(tp[k])) for k in fp if k in tp])
+    return {"face_fit_to_truth_mm_median": float(np.median(d)), "face_fit_to_truth_mm_p95": float(np.percentile(d, 95)),
+            "face_vertex_error_mm_median": float(np.median(ve)), "face_vertex_error_mm_p95": float(np.percentile(ve, 95)),
+            "feature_point_error_mm_median": float(np.median(e)), "feature_points": int(len(e))}

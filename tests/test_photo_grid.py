@@ -117,7 +117,7 @@ def test_labels_on_a_sphere_from_a_wrong_size_estimate():
     Ve = 1.025 * V @ axis_angle_matrix([0.2, 1.0, 0.1], np.radians(1.0)).T + [1.0, -1.0, 0.0]
     pred, _ = cam.project(Ve[gm.nodes])
     assert np.median(np.linalg.norm(pred[facing] - uv[gm.nodes][facing], axis=1)) > 7.0
-    labels, _ = label_view(det.points, det.edges, pred, facing, gm.adj)
+    labels, _ = label_view(det.points, det.edges, pred, facing, gm.adj, pred_near=V[gm.nodes, 2] > 4.0)
     truth = uv[gm.nodes]
     vis = np.flatnonzero(facing)
     sp = local_spacing(truth[vis])

@@ -1,0 +1,102 @@
+"""The whole photo fit on a synthetic subject (pipeline.synth): cameras, labels, shape, texture.
+
+One subject (seed 1, front + side photos 2000 x 1500) is made once for the module; the
+numbers are the issue's targets."""
+
+import json
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from headmodel.errors import InputError
+from photo_truth import label_accuracy, load_truth, shape_errors
+
+
+@pytest.fixture(scope="module")
+def subject(tmp_path_factory):
+    from pipeline.synth.subject import SynthSettings, make_subject
+
+    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
+                      export_formats=("obj",))
+    path, _ = make_subject(tmp_path_factory.mktemp("synth"), "synth_0001", 1, s)
+    return path
+
+
+@pytest.fixture(scope="module")
+def fitted(subject):
+    from fitting.fit_photos import fit_neutral_to_photos
+    from headmodel.generic import load_generic_head
+
+    scene, fps = load_generic_head()
+    board = json.loads((subject / "truth" / "cameras.json").read_text())["board"]
+    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], board, subject / "photos" / "cameras.json",
+                                paths=(subject / "photos" / "front.png", subject / "photos" / "side.png"))
+    return res, load_truth(subject), imgs
+
+
+def test_cameras_and_board_reprojection(fitted):
+    res, truth, _ = fitted
+    m = res.metrics
+    assert m["board_reprojection_rms_px"] <= 1.0
+    for view in res.cameras:
+        assert m["cameras"][view]["reprojection_max_px"] <= 1.0
+    # the model frame is the fit's own choice, so compare the two cameras' relative pose
+    rel = res.cameras["side"].R @ res.cameras["front"].R.T
+    rel_t = truth["cams"]["side"].R @ truth["cams"]["front"].R.T
+    ang = np.degrees(np.arccos(np.clip((np.trace(rel.T @ rel_t) - 1) / 2, -1, 1)))
+    assert ang < 0.1
+    base = np.linalg.norm(res.cameras["side"].center - res.cameras["front"].center)
+    base_t = np.linalg.norm(truth["cams"]["side"].center - truth["cams"]["front"].center)
+    assert abs(base - base_t) < 2.0
+
+
+def test_labels_are_right_where_given(fitted):
+    from fitting.fit_photos import default_unlabelled
+
+    res, truth, _ = fitted
+    F = truth["scene"].node("Face").triangles()
+    ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
+    acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears) for v in ("front", "side")}
+    assert acc["front"]["correct_share"] >= 0.98, acc
+    assert acc["side"]["correct_share"] >= 0.98, acc
+    assert acc["front"]["resolvable_labelled_share"] >= 0.6, acc
+    assert acc["side"]["resolvable_labelled_share"] >= 0.35, acc
+    assert acc["front"]["junction_error_px_median"] <= 1.0
+
+
+def test_shape_meets_the_targets(fitted, subject):
+    res, truth, _ = fitted
+    e = shape_errors(res, truth, subject / "truth")
+    assert e["face_fit_to_truth_mm_median"] <= 1.0, e
+    assert e["face_fit_to_truth_mm_p95"] <= 3.0, e
+    assert e["feature_point_error_mm_median"] <= 2.0, e
+    # same node names and Face vertex order as the generic head
+    assert len(res.scene.node("Face").points) == len(truth["scene"].node("Face").points)
+    assert {"LeftEye", "RightEye", "Tongue"} <= set(res.scene.names())
+
+
+def test_texture_shows_skin_not_paint(fitted):
+    from fitting.grid_detect import paint_mask
+    from fitting.photo_texture import texel_surface
+
+    res, _, imgs = fitted
+    face = res.scene.node("Face")
+    tri, _ = texel_surface(face.tex_points, face.tex_triangles(), res.texture.shape[0])
+    covered = tri >= 0
+    painted = paint_mask(res.texture, margin=8.0, share=0.36) & covered
+    assert painted.sum() / covered.sum() < 0.003
+    # the photos do have paint: the detection mask covers a few per cent of the head
+    assert res.paint["front"].mean() > 0.005
+
+
+def test_photo_without_a_board_is_refused(subject):
+    from fitting.fit_photos import fit_neutral_to_photos
+    from headmodel.generic import load_generic_head
+
+    scene, fps = load_generic_head()
+    front = iio.imread(subject / "photos" / "front.png")
+    grey = np.full_like(front, 120)
+    with pytest.raises(InputError, match=r"side\.png: no usable ChArUco board: found 0 markers"):
+        fit_neutral_to_photos(scene, fps, front, grey, {}, None, paths=("front.png", "side.png"))
