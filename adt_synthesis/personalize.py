@@ -52,6 +52,10 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
     own = synthesize_adt(fit.scene, captures, fit.fapu, settings) if captures else ADT(dict(fit.fapu))
     synth_s = time.perf_counter() - t
     generic_path = generic_dir() / "generic_head.adt"
+    if getattr(subject, "temporal", None) is not None:
+        from headmodel.temporal import read_temporal_file
+
+        own.temporal = [TemporalBlock(*b) for b in read_temporal_file(subject.temporal).to_blocks()]
     adt, sources = merge_generic(own, generic_path, fit.scene)
     metrics = {"captures": per_capture, "synthesizer_s": synth_s,
                "tables_from_captures": sorted(f"{t.fap}:{t.name}" for t in own.tables),

@@ -47,7 +47,8 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                           board_settings, cameras_json=None, *, paths=None, grid_edges: np.ndarray | None = None,
                           skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 6.0), single_view_weight: float = 0.5,
                           stiffness: float = 1.0, texture: bool = True, texture_size: int = 1024,
-                          unlabelled: np.ndarray | None = None, deformation: str = "biharmonic") -> PhotoFitResult:
+                          unlabelled: np.ndarray | None = None, deformation: str = "rbf+biharmonic",
+                          seed_spacing_px: float = 12.0) -> PhotoFitResult:
     """Fit the generic head to two gridded photos.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
@@ -60,8 +61,10 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     fine, so dense grid areas are labelled only once the model projects close to them;
     unlabelled : (V,) bool Face vertices never labelled (default the generic head's 'ears'
     region: ear folds hide and crowd their grid, wrong labels there cost more than they give);
-    deformation : 'biharmonic' (soft, rays free along their ray) or 'rbf' (thin-plate, for
-    comparison).
+    deformation : 'rbf+biharmonic' (default: a thin-plate RBF of the node motion, then the
+    soft biharmonic that meets points and rays), 'biharmonic' alone or 'rbf' alone;
+    seed_spacing_px : nodes closer than this to the next start no labels of their own, they
+    are reached by propagation along the photo's junction graph.
     InputError naming the photo when its board is unusable."""
     from fitting import carry_along
     from fitting.grid_detect import detect_grid
@@ -105,7 +108,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     for min_px in spacing_px:
         t = time.perf_counter()
         occ_V[face_rows] = Vcur
-        labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px)
+        labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_spacing_px)
         sec["label_s"] += time.perf_counter() - t
         t = time.perf_counter()
         Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, single_view_weight, stiffness, deformation)
@@ -194,7 +197,7 @@ def _grow(mask: np.ndarray, F: np.ndarray, rings: int) -> np.ndarray:
     return m
 
 
-def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, min_cos=0.15) -> dict:
+def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px, min_cos=0.15) -> dict:
     from fitting.grid_label import label_view
     from fitting.photo_pose import visible
     from headmodel.geometry import vertex_normals
@@ -207,7 +210,7 @@ def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, min_cos
         ok = visible(cam, occ_V, occ_F, P, N, min_cos=min_cos) & allowed
         pred, _ = cam.project(P)
         out[v], _ = label_view(dets[v].points, dets[v].edges, pred, ok, gm.adj, min_spacing_px=min_px,
-                               pred_near=near)
+                               pred_near=near, seed_spacing_px=seed_px)
     return out
 
 
@@ -221,6 +224,10 @@ def _solve(cams, dets, labels, rest, Vcur, F, gm, w_single, stiffness, deformati
         return Vcur, report
     if deformation == "rbf":
         return deform_rbf(rest, gm.nodes[idx], tgt), report
+    if deformation == "rbf+biharmonic":
+        # the RBF carries the motion through space (inner lips, eyelids: far along the mesh,
+        # near in space); the soft biharmonic then meets the rays and points exactly
+        return deform(deform_rbf(rest, gm.nodes[idx], tgt), F, gm.nodes[idx], tgt, ray, w, stiffness), report
     return deform(rest, F, gm.nodes[idx], tgt, ray, w, stiffness), report
 
 

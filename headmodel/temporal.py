@@ -31,7 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["ExpressionTiming", "BlinkTiming", "HeadTiming", "MouthClosure", "TemporalParameters",
-           "curve", "expression_envelope", "SHAPES"]
+           "curve", "expression_envelope", "SHAPES", "read_temporal_file",
+           "temporal_text", "random_temporal"]
 
 SHAPES = ("linear", "ease_in", "ease_out", "ease_in_out", "sine")
 
@@ -188,3 +189,53 @@ def expression_envelope(timing: ExpressionTiming, t: np.ndarray, start_s: float,
         decay = np.zeros_like(t)
     level = np.where(after, reached * decay, level)
     return np.where(rel < 0, 0.0, np.clip(level, 0.0, 1.0))
+
+
+def read_temporal_file(path) -> "TemporalParameters":
+    """TEMPORAL blocks from a file of their own (the ADT grammar without tables); InputError
+    naming the file and line on bad text."""
+    from pathlib import Path
+
+    from headmodel import adt as adt_mod
+    from headmodel.errors import InputError
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read temporal parameters ({e})", path=path) from None
+    # the ADT parser owns the grammar: give it the two header lines it requires
+    header = adt_mod.HEADER + "\nFAPU ES0 1 IRISD0 1 ENS0 1 MNS0 1 MW0 1\n"
+    try:
+        blocks = adt_mod.parse(header + text, path).temporal
+        return TemporalParameters.from_blocks(blocks)
+    except InputError as e:
+        if e.line is not None and e.line > 2:
+            raise InputError(str(e).split(": ", 1)[-1].split(": ", 1)[-1], path=path, line=e.line - 2) from None
+        raise
+    except ValueError as e:
+        raise InputError(str(e), path=path) from None
+
+
+def temporal_text(tp: "TemporalParameters") -> str:
+    """The TEMPORAL blocks of ``tp`` as text (what :func:`read_temporal_file` reads)."""
+    lines = []
+    for kind, name, fields in tp.to_blocks():
+        lines.append(f"TEMPORAL {kind} {name}".rstrip())
+        lines += [f"{key}: {' '.join(values)}" for key, values in fields]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def random_temporal(rng, expressions=("joy", "sadness", "anger", "fear", "disgust", "surprise")
+                    ) -> "TemporalParameters":
+    """A plausible random temporal personality (for synthetic subjects): onsets 0.15-1.2 s,
+    offsets 0.3-1.5 s, blinks every 2.5-6 s lasting 0.1-0.3 s, nods and turns 0.2-0.8 s."""
+    exprs = {e: ExpressionTiming(round(float(rng.uniform(0.15, 1.2)), 3), str(rng.choice(SHAPES[1:])),
+                                 round(float(rng.uniform(0.7, 1.0)), 3), 0.0,
+                                 round(float(rng.uniform(0.3, 1.5)), 3), str(rng.choice(SHAPES[1:])))
+             for e in expressions}
+    blink = BlinkTiming(round(float(rng.uniform(2.5, 6.0)), 3), round(float(rng.uniform(0.3, 0.6)), 3),
+                        round(float(rng.uniform(0.1, 0.3)), 3), 1.0)
+    head = HeadTiming(round(float(rng.uniform(0.2, 0.6)), 3), round(float(rng.uniform(0.3, 0.8)), 3))
+    return TemporalParameters(exprs, blink, head)

@@ -35,7 +35,7 @@ MAX_INTENSITY = 63
 RANGE_SLACK = 2.0
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
-_TOP_KEYS = {"name", "units", "neutral", "capture"}
+_TOP_KEYS = {"name", "units", "neutral", "capture", "temporal"}
 _NEUTRAL_KEYS = {"scan", "photos", "landmarks", "board", "cameras", "export"}
 _BOARD_KEYS = {"squares_x", "squares_y", "square_mm", "marker_mm", "dictionary"}
 _CAPTURE_KEYS = {"file", "fap", "expression", "viseme", "value"}
@@ -91,6 +91,8 @@ class Subject:
     # a same-topology export of the neutral the capture exports were made from (when they
     # were not made from the fitted model itself): their motion is measured against it
     neutral_export: Path | None = None
+    # TEMPORAL blocks (ADT grammar, headmodel/temporal.py): this person's own timing
+    temporal: Path | None = None
 
     @property
     def unit_mm(self) -> float:
@@ -176,9 +178,10 @@ def _subject(data: dict, ctx: _Ctx, root: Path) -> Subject:
     if not isinstance(caps, list) or not all(isinstance(c, dict) for c in caps):
         raise ctx.fail("capture must be an array of tables ([[capture]])", "capture")
     captures = tuple(_capture(c, k, ctx, root) for k, c in enumerate(caps))
+    temporal = _file(data["temporal"], "temporal", (".adt", ".txt"), ctx, root, None) if "temporal" in data else None
     return Subject(root=root, name=name, units=units, neutral_scan=scan, neutral_photos=photos,
                    board=board, cameras=cameras, landmarks=landmarks, captures=captures,
-                   neutral_export=export)
+                   neutral_export=export, temporal=temporal)
 
 
 def _no_unknown(table: dict, known: set[str], ctx: _Ctx, section: str | None, index: int = 0) -> None:
@@ -322,7 +325,10 @@ def _rel(p: Path, base: Path) -> str:
 def manifest_text(subject: Subject, base: Path | None = None) -> str:
     """The TOML text of ``subject``, paths relative to ``base`` (default: subject.root)."""
     base = Path(base) if base is not None else subject.root
-    out = [f"name = {_q(subject.name)}", f"units = {_q(subject.units)}", "", "[neutral]"]
+    out = [f"name = {_q(subject.name)}", f"units = {_q(subject.units)}"]
+    if subject.temporal is not None:
+        out.append(f"temporal = {_q(_rel(subject.temporal, base))}")
+    out += ["", "[neutral]"]
     if subject.neutral_scan is not None:
         out.append(f"scan = {_q(_rel(subject.neutral_scan, base))}")
     if subject.neutral_photos is not None:

@@ -187,7 +187,13 @@ def manifest(root: Path, name: str, s, unit: str, photo_out, entries) -> None:
     use_photos = s.neutral == "photos" and photos is not None
     caps = tuple(Capture(root / (e["scan"] if s.capture_files == "scan" and "scan" in e else e["export"]),
                          e["kind"], _fap_no(e), e["name"], e["value"]) for e in entries)
-    subj = Subject(root=root, name=name, units=unit,
+    from headmodel.atomic import atomic_write_text
+    from headmodel.temporal import random_temporal, temporal_text
+
+    # each synthetic person gets a timing of their own, so one script plays differently
+    trng = np.random.default_rng([ord(c) for c in name])
+    atomic_write_text(root / "temporal.adt", temporal_text(random_temporal(trng)))
+    subj = Subject(root=root, name=name, units=unit, temporal=root / "temporal.adt",
                    neutral_scan=None if use_photos else root / "scan" / "neutral.ply",
                    neutral_photos=photos if use_photos else None,
                    board=board if use_photos else None, cameras=cams if use_photos else None,

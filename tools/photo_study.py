@@ -1,0 +1,165 @@
+"""Robustness study of the photo fit: error against noise, blur, lighting, line width,
+resolution (camera distance) and a side camera off 90 degrees.  Writes docs/photo_study.md
+(a table) and docs/photo_labels_{front,side}.png, docs/photo_texture.png (pictures).
+
+    .venv/bin/python tools/photo_study.py [--quick]
+
+Every variant is the same synthetic person (seed 1) photographed under one change from the
+defaults of ``pipeline.synth.photos.PhotoSettings``; the rows at the end are other people
+(seeds 2..4) at the defaults.  Takes ~10 s per variant.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+
+
+@contextlib.contextmanager
+def _patched(light_dir=None, side_yaw_deg=0.0):
+    """Force the key light's direction, or turn the side camera about the vertical."""
+    from pipeline.synth import photos
+
+    old_light, old_views = photos.Light, dict(photos.VIEWS)
+    if light_dir is not None:
+        d = np.asarray(light_dir, float) / np.linalg.norm(light_dir)
+        photos.Light = lambda **kw: old_light(**{**kw, "direction": tuple(d)})
+    if side_yaw_deg:
+        a = np.radians(side_yaw_deg)
+        photos.VIEWS["side"] = np.array([np.cos(a), 0.0, np.sin(a)])      # + towards the front
+    try:
+        yield
+    finally:
+        photos.Light, photos.VIEWS = old_light, old_views
+        photos.VIEWS.clear()
+        photos.VIEWS.update(old_views)
+
+
+VARIANTS = [
+    ("defaults", {}, {}),
+    ("noise sigma 6", {"noise_sigma": (6.0, 6.0)}, {}),
+    ("noise sigma 12", {"noise_sigma": (12.0, 12.0)}, {}),
+    ("blur sigma 1.5 px", {"blur_sigma": (1.5, 1.5)}, {}),
+    ("blur sigma 2.5 px", {"blur_sigma": (2.5, 2.5)}, {}),
+    ("lines 1.5 px", {"line_px": 1.5}, {}),
+    ("lines 4 px", {"line_px": 4.0}, {}),
+    ("light from the side (az 85, el 15)", {}, {"light_dir": (0.996, 0.26, 0.087)}),
+    ("light from above (el 70)", {}, {"light_dir": (0.0, 0.94, 0.34)}),
+    ("1000 x 750 px (camera 2x farther)", {"size": (1000, 750)}, {}),
+    ("3000 x 2250 px (camera 1.5x nearer)", {"size": (3000, 2250)}, {}),
+    ("side camera at 80 deg", {}, {"side_yaw_deg": 10.0}),
+    ("side camera at 100 deg", {}, {"side_yaw_deg": -10.0}),
+]
+
+
+def _run(tmp: Path, name: str, seed: int, photo_kw: dict, patch_kw: dict):
+    import imageio.v3 as iio
+
+    from fitting.fit_photos import default_unlabelled, fit_neutral_to_photos
+    from headmodel.errors import InputError
+    from headmodel.generic import load_generic_head
+    from photo_truth import label_accuracy, load_truth, shape_errors
+    from pipeline.synth.photos import PhotoSettings
+    from pipeline.synth.subject import SynthSettings, make_subject
+
+    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
+                      export_formats=("obj",), photos=replace(PhotoSettings(), **photo_kw))
+    with _patched(**patch_kw):
+        subject, _ = make_subject(tmp, f"s{abs(hash(name)) % 10**8}_{seed}", seed, s)
+    scene, fps = load_generic_head()
+    truth = load_truth(subject)
+    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    t = time.perf_counter()
+    try:
+        res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                    subject / "photos" / "cameras.json")
+    except InputError as e:
+        return {"variant": name, "seed": seed, "error": str(e)}, None, None
+    sec = time.perf_counter() - t
+    face = truth["scene"].node("Face")
+    ears = default_unlabelled(face.triangles(), len(face.points))[truth["nodes"]]
+    row = {"variant": name, "seed": seed, "seconds": sec,
+           "board_rms_px": res.metrics["board_reprojection_rms_px"], **shape_errors(res, truth, subject / "truth")}
+    for v in ("front", "side"):
+        a = label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)
+        row[f"{v}_correct"] = a["correct_share"]
+        row[f"{v}_coverage"] = a["resolvable_labelled_share"]
+    return row, res, (imgs, truth)
+
+
+def _pictures(res, imgs, truth, out: Path) -> None:
+    """Labelled junctions on both photos (green: right, red: wrong, grey: unlabelled) and
+    the photo texture."""
+    import cv2
+    import imageio.v3 as iio
+    from scipy.spatial import cKDTree
+
+    from photo_truth import visible_nodes
+
+    for v, img in imgs.items():
+        tuv, tvis = visible_nodes(truth, v)
+        idx = np.flatnonzero(tvis)
+        P, lab = res.junctions[v], res.labels[v]
+        _, n = cKDTree(tuv[tvis]).query(P)
+        pic = img.copy()
+        for j, p in enumerate(P):
+            c = (150, 150, 150) if lab[j] < 0 else ((0, 220, 0) if tvis[lab[j]] and idx[n[j]] == lab[j] else (255, 0, 0))
+            cv2.circle(pic, (int(round(p[0])), int(round(p[1]))), 3, c, -1, cv2.LINE_AA)
+        ys, xs = np.nonzero(res.paint[v])
+        pad = 40
+        crop = pic[max(0, ys.min() - pad):ys.max() + pad, max(0, xs.min() - pad):xs.max() + pad]
+        iio.imwrite(out / f"photo_labels_{v}.png", crop)
+    iio.imwrite(out / "photo_texture.png", res.texture)
+
+
+def _table(rows) -> str:
+    head = ("| variant | seed | board rms px | labels right front / side | coverage front / side | "
+            "face fit->truth median / p95 mm | feature points median mm | s |\n|---|---|---|---|---|---|---|---|\n")
+    lines = []
+    for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['variant']} | {r['seed']} | refused: {r['error']} | | | | | |")
+            continue
+        lines.append(f"| {r['variant']} | {r['seed']} | {r['board_rms_px']:.2f} | {r['front_correct']:.3f} / "
+                     f"{r['side_correct']:.3f} | {r['front_coverage']:.2f} / {r['side_coverage']:.2f} | "
+                     f"{r['face_fit_to_truth_mm_median']:.2f} / {r['face_fit_to_truth_mm_p95']:.2f} | "
+                     f"{r['feature_point_error_mm_median']:.2f} | {r['seconds']:.1f} |")
+    return head + "\n".join(lines) + "\n"
+
+
+def main(argv) -> int:
+    quick = "--quick" in argv
+    rows = []
+    docs = ROOT / "docs"
+    with tempfile.TemporaryDirectory() as tmp:
+        variants = VARIANTS[:3] if quick else VARIANTS
+        for name, pk, xk in variants:
+            row, res, extra = _run(Path(tmp), name, 1, pk, xk)
+            rows.append(row)
+            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
+            if name == "defaults" and res is not None:
+                _pictures(res, *extra, docs)
+        for seed in ([] if quick else (2, 3, 4)):
+            row, _, _ = _run(Path(tmp), "defaults", seed, {}, {})
+            rows.append(row)
+            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
+    (docs / "photo_study.md").write_text(
+        "# Photo fit: robustness study\n\nMade by `tools/photo_study.py` (see its docstring). "
+        "Labels right: share of labelled junctions whose nearest truly visible grid node is their label; "
+        "coverage: share of the visible, resolvable (>= 6 px apart), non-ear grid nodes labelled correctly; "
+        "distances in the truth frame (fitted board frame mapped by the true board pose).\n\n" + _table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
