@@ -36,12 +36,12 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
     reference = _reference_export(subject, unit)
     rigid = generic_regions().get("rigid")
     captures, per_capture = [], {}
-    baseline = []        # the neutral scan registered like a capture, computed when needed
+    baseline = {}        # the neutral scan registered like a capture, per registration mode
     for k, c in enumerate(subject.captures):
         t = time.perf_counter()
         if reference is not None and Path(c.file).resolve() == Path(subject.neutral_export).resolve():
             continue
-        reg, how = _register(c, fit, unit, reference, rigid)
+        reg, how = _register(c, fit, unit, reference, rigid, _prior(c, fit))
         if how == "scan" and subject.neutral_scan is not None:
             reg = _against_baseline(reg, fit, subject, rigid, baseline)
         captures.append(Capture(c.fap, c.name, float(c.value), reg.points))
@@ -63,7 +63,26 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
     return adt, metrics
 
 
-def _register(c, fit, unit, reference, rigid):
+def _prior(c, fit):
+    """The generic table of capture ``c``'s parameter played on the fitted neutral: (V, 3)
+    local Face points, or None when the generic head has no such table."""
+    from headmodel import adt as adt_mod
+    from headmodel.adt_eval import compile_adt, fap_values
+    from headmodel.generic import generic_dir
+
+    path = generic_dir() / "generic_head.adt"
+    if not path.is_file():
+        return None
+    generic = adt_mod.read(path)
+    table = generic.table(c.fap, c.name if c.fap in (1, 2) else None)
+    if table is None:
+        return None
+    one = adt_mod.ADT(dict(fit.fapu), [table])
+    values = fap_values({c.name if c.fap in (1, 2) else c.fap: float(c.value)})
+    return compile_adt(one, fit.scene).apply(fit.scene, values).node("Face").points
+
+
+def _register(c, fit, unit, reference, rigid, prior=None):
     path = Path(c.file)
     if path.suffix.lower() in EXPORT_SUFFIXES or path.name.endswith(".wrl.gz"):
         scene = _scaled(read_export(path), unit)
@@ -83,22 +102,23 @@ def _register(c, fit, unit, reference, rigid):
         guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
     scan = load_scan(path, _unit_name(unit))
     return register_scan(fit.scene, scan, rigid_mask=rigid, scan_to_model_guess=guess,
-                         feature_points=fit.feature_points), "scan"
+                         feature_points=fit.feature_points, prior=prior), "scan"
 
 
-def _against_baseline(reg, fit, subject, rigid, baseline: list):
+def _against_baseline(reg, fit, subject, rigid, baseline: dict):
     """Scan motion measured against the neutral scan registered the same way, so what the
     registration does to a still face (pulling the fit onto the scan, sliding) cancels
     instead of being taken for expression."""
     from fitting.scan_cleaning import load_scan
 
-    if not baseline:
+    mode = reg.metrics.get("registration", "nricp")
+    if mode not in baseline:
         unit = _UNIT_MM[subject.units]
         guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
-        base = register_scan(fit.scene, load_scan(subject.neutral_scan, subject.units), rigid_mask=rigid,
-                             scan_to_model_guess=guess, feature_points=fit.feature_points)
-        baseline.append(base)
-    base = baseline[0]
+        baseline[mode] = register_scan(fit.scene, load_scan(subject.neutral_scan, subject.units),
+                                       rigid_mask=rigid, scan_to_model_guess=guess,
+                                       feature_points=fit.feature_points, mode=mode)
+    base = baseline[mode]
     meshes = fit.scene.meshes()
     pts = {n: meshes[n].points + (p - base.points[n]) for n, p in reg.points.items()}
     return type(reg)(pts, {**reg.metrics, "against_neutral_scan": True})

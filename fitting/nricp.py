@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["NricpResult", "ControlGraph", "control_graph", "nricp", "DEFAULT_SCHEDULE"]
+__all__ = ["NricpResult", "ControlGraph", "control_graph", "nricp", "normal_refine", "DEFAULT_SCHEDULE"]
 
 # (stiffness alpha, max correspondence distance mm, ICP iterations)
 # (30 mm at the start pulls the unseen sides of a frontal scan toward the face: 20 it is)
@@ -315,3 +315,21 @@ def _normal_refine(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, mi
         h = _solve(A, w * rr)
         Y = Y + h[:, None] * Nv
     return Y
+
+
+def normal_refine(Y: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normals: np.ndarray,
+                  target_border: np.ndarray | None = None, *, steps: int = 3, smooth: float = 1.0,
+                  max_dist: float = 3.0, min_cos: float = 0.5, mask: np.ndarray | None = None) -> np.ndarray:
+    """Move the vertices of Y (n, 3), F (m, 3) along their normals onto the target cloud
+    (M, 3) with unit normals (M, 3), smoothly (``smooth`` weights the height differences
+    over edges); vertices without a valid correspondence follow their neighbours.
+    returns (n, 3).  Only the normal part of a motion is measured: where the tangential
+    part is known already (a prior), this corrects the rest without sliding.
+    """
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(target_points, float)
+    target = (P, np.asarray(target_normals, float), target_border, cKDTree(P))
+    mask = np.ones(len(Y), bool) if mask is None else np.asarray(mask, bool)
+    return _normal_refine(np.asarray(Y, float), F, target, mask, None, steps, smooth,
+                          max_dist=max_dist, min_cos=min_cos)

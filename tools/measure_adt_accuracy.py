@@ -142,14 +142,23 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int) -> dict:
     out = {}
     picked = [c for c in caps if c.get("scan")][::max(1, len(caps) // max(n_scans, 1))][:n_scans]
 
-    def reg(path):
-        return register_scan(fit.scene, load_scan(path, subject.units), rigid_mask=regions["rigid"],
-                             scan_to_model_guess=guess, feature_points=fit.feature_points).points["Face"]
+    from adt_synthesis.personalize import _prior
+    from pipeline.manifest import Capture as ManifestCapture
 
-    base = reg(subject.neutral_scan)        # as the pipeline does (adt_synthesis.personalize)
+    def reg(path, prior=None, mode="auto"):
+        return register_scan(fit.scene, load_scan(path, subject.units), rigid_mask=regions["rigid"],
+                             scan_to_model_guess=guess, feature_points=fit.feature_points,
+                             prior=prior, mode=mode)
+
+    base = {}                               # as the pipeline does (adt_synthesis.personalize)
     for c in picked:
         t = time.perf_counter()
-        got = reg(subject.root / c["scan"]) - base
+        mc = ManifestCapture(subject.root / c["scan"], c["kind"], _fap(c), c["name"], c["value"])
+        r = reg(subject.root / c["scan"], _prior(mc, fit))
+        mode = r.metrics["registration"]
+        if mode not in base:
+            base[mode] = reg(subject.neutral_scan, mode=mode).points["Face"]
+        got = r.points["Face"] - base[mode]
         _, D = _motion(z, c["key"], "Face", len(Vt))
         d = D[c["amplitude_index"]]
         true = np.einsum("nk,nkc->nc", bary, d[Ft[tri]]) @ R.T

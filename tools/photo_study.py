@@ -40,8 +40,7 @@ def _patched(light_dir=None, side_yaw_deg=0.0):
     try:
         yield
     finally:
-        photos.Light, photos.VIEWS = old_light, old_views
-        photos.VIEWS.clear()
+        photos.Light = old_light
         photos.VIEWS.update(old_views)
 
 
