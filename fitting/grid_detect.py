@@ -1,9 +1,8 @@
 """The painted grid in a photo: paint mask -> skeleton -> junctions (sub-pixel) -> graph.
 
 1. :func:`paint_mask`: the paint is a saturated dark blue on skin that is red-dominant, so a
-   pixel is paint when its blue exceeds both red and green by a margin *and* its blue share
-   of r + g + b is high; the share does not depend on how brightly the skin is lit, the
-   margin keeps the noise of black (board) and grey (wall) pixels out.
+   pixel is paint when its blueness (b - max(r, g)) stands out from the local skin's and its
+   blue share of r + g + b is high; both are relative, so shading and blur matter little.
 2. :func:`skeleton`: ``cv2.ximgproc.thinning`` (Guo-Hall) to one-pixel centre lines.
 3. :func:`junctions`: skeleton pixels with >= 3 branches (crossing number), merged within a
    couple of pixels (thinning splits an X into two T's); each is then placed at the least-
@@ -36,15 +35,26 @@ class GridDetection:
     skel: np.ndarray
 
 
-def paint_mask(image: np.ndarray, margin: float = 12.0, share: float = 0.38,
-               region: np.ndarray | None = None) -> np.ndarray:
+def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 0.2, floor: float = -25.0,
+               share: float = 0.345, window: int = 31, region: np.ndarray | None = None) -> np.ndarray:
     """(H, W) bool paint pixels of ``image`` (H, W, 3) uint8 RGB.
 
-    margin : blue minus max(red, green), 8-bit levels; share : blue / (r + g + b)
+    The blueness D = b - max(r, g) must exceed its local mean over ``window`` px (mostly
+    skin, strongly negative) by ``contrast`` levels and by ``rel_contrast`` of the local
+    brightness, so thin or blurred lines that only tint the skin still count while the shade
+    does not; D must stay above ``floor`` and the blue share b / (r + g + b) above ``share``,
+    which keeps grey wall and the whites of the eyes out, and blue above a quarter of the
+    local brightness (paint is dark, but not black: board squares and noise are).
     region : optional (H, W) bool where paint may be (e.g. not the board)"""
+    import cv2
+
     im = np.asarray(image, dtype=np.float32)
     r, g, b = im[..., 0], im[..., 1], im[..., 2]
-    m = (b - np.maximum(r, g) > margin) & (b > share * (r + g + b + 1.0))
+    D = b - np.maximum(r, g)
+    bg = cv2.blur(D, (window, window))
+    light = cv2.blur((r + g + b) / 3.0, (window, window))
+    m = ((D - bg > np.maximum(contrast, rel_contrast * light)) & (D > floor) & (b > share * (r + g + b + 1.0))
+         & (b > 0.25 * light))
     return m & region if region is not None else m
 
 

@@ -198,6 +198,9 @@ def _propagate(labels, junctions, uv, ok, spacing, jn, mn, share, near_uv, near)
             others = [labels[m] for m in jn[k] if labels[m] >= 0]
             if any(x not in mn[b] for x in others):
                 continue
+            # a junction hanging off one labelled neighbour must sit close to its prediction
+            if len(others) < 2 and d[o[0]] > 0.5 * share * spacing[b]:
+                continue
             labels[k] = b
             used[b] = True
             cand.remove(b)

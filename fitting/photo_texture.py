@@ -72,7 +72,7 @@ def remove_paint(image: np.ndarray, paint: np.ndarray, grow_px: int = 2) -> np.n
     k = 2 * grow_px + 1
     core = paint[y0:y1, x0:x1].astype(np.uint8)
     near = cv2.dilate(core, np.ones((9, 9), np.uint8)) > 0
-    faint = paint_mask(out[y0:y1, x0:x1], margin=3.0, share=0.35) & near
+    faint = paint_mask(out[y0:y1, x0:x1], contrast=8.0, rel_contrast=0.06, floor=-45.0, share=0.3) & near
     m = cv2.dilate((faint | (core > 0)).astype(np.uint8) * 255, np.ones((k, k), np.uint8))
     out[y0:y1, x0:x1] = cv2.inpaint(np.ascontiguousarray(out[y0:y1, x0:x1]), m, 3, cv2.INPAINT_TELEA)
     return out

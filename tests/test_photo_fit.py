@@ -85,7 +85,7 @@ def test_texture_shows_skin_not_paint(fitted):
     face = res.scene.node("Face")
     tri, _ = texel_surface(face.tex_points, face.tex_triangles(), res.texture.shape[0])
     covered = tri >= 0
-    painted = paint_mask(res.texture, margin=8.0, share=0.36) & covered
+    painted = paint_mask(res.texture) & covered
     assert painted.sum() / covered.sum() < 0.003
     # the photos do have paint: the detection mask covers a few per cent of the head
     assert res.paint["front"].mean() > 0.005

@@ -42,14 +42,17 @@ def warped():
     return img, _warp(uu.ravel(), vv.ravel()).reshape(13, 13, 2)
 
 
-def test_paint_mask_ignores_skin_grey_and_black():
-    img = np.zeros((4, 4, 3), np.uint8)
-    img[0] = SKIN
-    img[1] = (128, 128, 128)
-    img[2] = (8, 8, 14)                 # board black with noise
-    img[3] = PAINT
+def test_paint_mask_takes_lines_not_grey_black_or_white():
+    img = np.zeros((60, 90, 3), np.uint8)
+    img[:] = SKIN
+    img[:, 20:23] = PAINT                               # a painted line
+    img[:, 23] = 0.35 * SKIN + 0.65 * PAINT              # its anti-aliased border
+    img[10:30, 40:60] = (128, 128, 128)                 # grey wall
+    img[35:55, 40:60] = (8, 8, 14)                      # a black board square, bluish noise
+    img[10:30, 65:85] = (235, 235, 240)                 # the white of an eye
     m = paint_mask(img)
-    assert not m[:3].any() and m[3].all()
+    assert m[:, 20:23].all() and m[:, 23].mean() > 0.9
+    assert not m[:, 30:].any() and not m[:, :18].any()
 
 
 def test_junctions_are_found_at_sub_pixel_accuracy(warped):
@@ -126,4 +129,4 @@ def test_labels_on_a_sphere_from_a_wrong_size_estimate():
     correct = vis[k] == labels[L]
     assert correct.mean() >= 0.98
     resolvable = vis[sp >= 8.0]
-    assert np.isin(resolvable, labels[L][correct]).mean() >= 0.8
+    assert np.isin(resolvable, labels[L][correct]).mean() >= 0.75
