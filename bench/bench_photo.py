@@ -3,10 +3,10 @@
 Subject: a synthetic subject of ``pipeline.synth`` (seed 1, front + side 2000 x 1500 photos,
 the same photos ``headforge synth -n 1 --seed 1 --neutral photos`` writes); made once into
 a temporary folder, or BENCH_PHOTO_SUBJECT=DIR reuses one.
-Rows: ``fit_neutral_to_photos`` stage by stage with the soft biharmonic deformation (the
-default), then the whole fit with the thin-plate RBF deformation instead.  Baselines, in
-the same run: the calibration stage alone (what a board-only pipeline would cost) and the
-RBF variant (time and accuracy ratios).  Accuracy: label share correct (truth), face-region
+Rows: ``fit_neutral_to_photos`` stage by stage with the default deformation (the soft
+biharmonic that meets points and rays), then the whole fit with the thin-plate RBF and with
+RBF-then-biharmonic.  Baselines, in the same run: the calibration stage alone (what a
+board-only pipeline would cost) and the other deformations (time and accuracy).  Accuracy: label share correct (truth), face-region
 fit-to-truth surface distance and feature-point error (mm), against the issue's targets.
 """
 
@@ -73,8 +73,9 @@ def main() -> None:
         print(f"  subject {subject.name}: made in {time.perf_counter() - t:.1f} s")
         _fit(subject, texture=False)                      # warm the imports and caches
         res, total = _fit(subject)
-        rbf, total_rbf = _fit(subject, deformation="rbf")
-        acc, acc_rbf = _accuracy(res, subject), _accuracy(rbf, subject)
+        alt = {name: _fit(subject, deformation=name) for name in ("rbf", "rbf+biharmonic")}
+        acc = {"biharmonic": _accuracy(res, subject)}
+        acc.update({name: _accuracy(r, subject) for name, (r, _) in alt.items()})
     st = res.metrics["stage_seconds"]
     print(f"  {'stage':24s} {'seconds':>8s} {'share':>7s}")
     for k, v in st.items():
@@ -83,16 +84,18 @@ def main() -> None:
           f"{'met' if total <= TARGET_S else 'MISSED'}")
     cal = st["calibration_s"]
     print(f"  baseline calibration alone: {cal:.2f} s -> whole fit is x{total / max(cal, 1e-9):.0f}")
-    print(f"  baseline RBF deformation: whole fit {total_rbf:.2f} s (deform {rbf.metrics['stage_seconds']['deform_s']:.2f} s"
-          f" vs {st['deform_s']:.2f} s, x{st['deform_s'] / max(rbf.metrics['stage_seconds']['deform_s'], 1e-9):.1f})")
+    for name, (r, t) in alt.items():
+        d = r.metrics["stage_seconds"]["deform_s"]
+        print(f"  baseline {name} deformation: whole fit {t:.2f} s, deform {d:.2f} s "
+              f"(default deform {st['deform_s']:.2f} s, x{st['deform_s'] / max(d, 1e-9):.1f})")
     print(f"  board reprojection rms {res.metrics['board_reprojection_rms_px']:.3f} px (target <= 1)")
-    print(f"  {'accuracy':34s} {'biharmonic':>11s} {'rbf':>8s}  target")
     targets = {"front_labels_correct_share": ">= 0.98", "side_labels_correct_share": ">= 0.98",
                "face_fit_to_truth_mm_median": "<= 1.0", "face_fit_to_truth_mm_p95": "<= 3.0",
                "feature_point_error_mm_median": "<= 2.0"}
-    for k in acc:
-        a, b = acc[k], acc_rbf[k]
-        print(f"  {k:34s} {a:11.3f} {b:8.3f}  {targets.get(k, '')}")
+    names = list(acc)
+    print(f"  {'accuracy':34s} " + " ".join(f"{n:>15s}" for n in names) + "  target")
+    for k in acc[names[0]]:
+        print(f"  {k:34s} " + " ".join(f"{acc[n][k]:15.3f}" for n in names) + f"  {targets.get(k, '')}")
 
 
 if __name__ == "__main__":

@@ -47,7 +47,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                           board_settings, cameras_json=None, *, paths=None, grid_edges: np.ndarray | None = None,
                           skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 6.0), single_view_weight: float = 0.5,
                           stiffness: float = 1.0, texture: bool = True, texture_size: int = 1024,
-                          unlabelled: np.ndarray | None = None, deformation: str = "rbf+biharmonic",
+                          unlabelled: np.ndarray | None = None, deformation: str = "biharmonic",
                           seed_spacing_px: float = 12.0) -> PhotoFitResult:
     """Fit the generic head to two gridded photos.
 
@@ -61,8 +61,9 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     fine, so dense grid areas are labelled only once the model projects close to them;
     unlabelled : (V,) bool Face vertices never labelled (default the generic head's 'ears'
     region: ear folds hide and crowd their grid, wrong labels there cost more than they give);
-    deformation : 'rbf+biharmonic' (default: a thin-plate RBF of the node motion, then the
-    soft biharmonic that meets points and rays), 'biharmonic' alone or 'rbf' alone;
+    deformation : 'biharmonic' (default: soft biharmonic from the placed generic head,
+    meeting points and rays), 'rbf' (thin-plate RBF of the node motion) or 'rbf+biharmonic'
+    (the RBF first, then the biharmonic); the bench compares them;
     seed_spacing_px : nodes closer than this to the next start no labels of their own, they
     are reached by propagation along the photo's junction graph.
     InputError naming the photo when its board is unusable."""
@@ -114,6 +115,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
         Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, single_view_weight, stiffness, deformation)
         sec["deform_s"] += time.perf_counter() - t
 
+    _check_grid(labels, dets, names)
     t = time.perf_counter()
     A = umeyama(Vcur, V0, with_scale=False)               # board frame -> model frame
     Vfit = transform_points(A, Vcur)
@@ -146,6 +148,21 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     return PhotoFitResult(scene, A, metrics, None, colors, tex, cams_model, labels,
                           {v: d.points for v, d in dets.items()}, gm.nodes, A,
                           {v: d.mask for v, d in dets.items()})
+
+
+MIN_LABELLED = 30
+"""Fewest labelled junctions a photo must give: fewer means no grid (or not this one)."""
+
+
+def _check_grid(labels: dict, dets: dict, names: dict | None) -> None:
+    from headmodel.errors import InputError
+
+    for v, lab in labels.items():
+        n = int((lab >= 0).sum())
+        if n < MIN_LABELLED:
+            raise InputError(f"the painted grid was not found: {len(dets[v].points)} line junctions, {n} matched "
+                             f"to the generic head's grid (need {MIN_LABELLED}); is the grid painted, sharp "
+                             "and in view?", path=(names or {}).get(v, f"{v} photo"))
 
 
 def _rgb(img: np.ndarray) -> np.ndarray:

@@ -26,13 +26,15 @@ _NB = np.array([(-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0,
 class GridDetection:
     """A photo's grid: points (J, 2) float64 sub-pixel junctions (x, y) px; edges (E, 2)
     int64 junction pairs linked by a painted line; edge_px (E,) float64 line length;
-    mask (H, W) bool paint; skel (H, W) bool centre lines."""
+    mask (H, W) bool paint; skel (H, W) bool centre lines; refined (J,) bool junctions
+    placed by their branch lines (see :func:`junctions`)."""
 
     points: np.ndarray
     edges: np.ndarray
     edge_px: np.ndarray
     mask: np.ndarray
     skel: np.ndarray
+    refined: np.ndarray | None = None
 
 
 def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 0.2, floor: float = -25.0,
@@ -94,7 +96,9 @@ def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = 2.5,
     skel : (H, W) bool; strength : (H, W) float paint strength (0 off the paint); merge_px : junction pixels closer than this are one junction;
     fit_px : (inner, outer) radius of the branch pixels used for the line fits
     returns points (J, 2) float64 sub-pixel (x, y), label image (H, W) int32 of the junction
-    zones (0 none, k+1 junction k), and the skeleton branches without the zones (H, W) int32
+    zones (0 none, k+1 junction k), the skeleton branches without the zones (H, W) int32, and
+    refined (J,) bool: two or more straight branches placed the junction (else it is a blob
+    or a tight bend, kept for the graph but not trusted as a position)
     """
     import cv2
 
@@ -113,8 +117,8 @@ def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = 2.5,
     _, branches = cv2.connectedComponents(rest.astype(np.uint8), connectivity=8)
     pts = np.stack([cx, cy], axis=1)
     for _ in range(2):          # re-centre the annulus on the estimate
-        pts = _refine(pts, strength, branches, fit_px)
-    return pts, zl.astype(np.int32), branches.astype(np.int32)
+        pts, ok = _refine(pts, strength, branches, fit_px)
+    return pts, zl.astype(np.int32), branches.astype(np.int32), ok
 
 
 def _refine(p0: np.ndarray, strength: np.ndarray, branches: np.ndarray, fit_px) -> np.ndarray:
@@ -130,6 +134,7 @@ def _refine(p0: np.ndarray, strength: np.ndarray, branches: np.ndarray, fit_px) 
     R = int(np.ceil(r1)) + 1
     yy, xx = np.mgrid[-R:R + 1, -R:R + 1]
     out = p0.copy()
+    ok = np.zeros(len(p0), bool)
     H, W = strength.shape
     for j, (x, y) in enumerate(p0):
         ix, iy = int(round(x)), int(round(y))
@@ -170,7 +175,8 @@ def _refine(p0: np.ndarray, strength: np.ndarray, branches: np.ndarray, fit_px) 
             xr = np.linalg.solve(A + lam * np.eye(2), b + lam * p0[j])
             if np.linalg.norm(xr - p0[j]) < r0 + 1.5:
                 out[j] = xr
-    return out
+                ok[j] = True
+    return out, ok
 
 
 def junction_graph(zones: np.ndarray, branches: np.ndarray, n: int):
@@ -212,7 +218,7 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_opti
     ys, xs = np.nonzero(m)
     if len(xs) == 0:
         z = np.zeros((0, 2))
-        return GridDetection(z, np.zeros((0, 2), np.int64), np.zeros(0), m, np.zeros_like(m))
+        return GridDetection(z, np.zeros((0, 2), np.int64), np.zeros(0), m, np.zeros_like(m), np.zeros(0, bool))
     # work on the painted area's box only: thinning is the slow part
     pad = 12
     x0, x1 = max(0, xs.min() - pad), min(W, xs.max() + pad + 1)
@@ -221,8 +227,8 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_opti
     im = np.asarray(image[y0:y1, x0:x1], dtype=np.float32)
     strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
     skc = skeleton(mc)
-    pts, zones, branches = junctions(skc, strength)
+    pts, zones, branches, refined = junctions(skc, strength)
     e, L = junction_graph(zones, branches, len(pts))
     sk = np.zeros_like(m)
     sk[y0:y1, x0:x1] = skc
-    return GridDetection(pts + np.array([x0, y0], dtype=np.float64), e, L, m, sk)
+    return GridDetection(pts + np.array([x0, y0], dtype=np.float64), e, L, m, sk, refined)

@@ -26,10 +26,6 @@ import numpy as np
 __all__ = ["label_view", "warp_prediction", "local_spacing"]
 
 
-def spacing_of(uv: np.ndarray) -> np.ndarray:
-    return local_spacing(uv)
-
-
 def local_spacing(uv: np.ndarray) -> np.ndarray:
     """(N,) distance from each point (N, 2) to its nearest other point."""
     from scipy.spatial import cKDTree
@@ -130,7 +126,7 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
         return labels, pred.copy()
     uv = pred.copy()
     if warp:
-        sel = vis[spacing_of(pred[vis]) >= max(min_spacing_px, seed_spacing_px)]
+        sel = vis[local_spacing(pred[vis]) >= max(min_spacing_px, seed_spacing_px)]
         if len(sel) < 12:
             sel = vis
         uv[sel] = warp_prediction(pred[sel], junctions)

@@ -96,10 +96,23 @@ def detect_board(image: np.ndarray, board) -> BoardView:
     """ChArUco corners in ``image`` (H, W, 3) uint8 RGB or (H, W) gray; n = 0 when none.
 
     Corners are refined to sub-pixel accuracy on the image (cornerSubPix), not only
-    placed by the markers' homography (opencv#23873)."""
+    placed by the markers' homography (opencv#23873).  When too few show, the detection is
+    tried again on the image enlarged twice (small markers in a low-resolution photo)."""
     import cv2
 
     gray = image if image.ndim == 2 else cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2GRAY)
+    view = _detect(gray, board)
+    if len(view.ids) < MIN_CORNERS and max(gray.shape) <= 4096:
+        big = _detect(cv2.resize(gray, None, fx=2.0, fy=2.0, interpolation=cv2.INTER_CUBIC), board)
+        if len(big.ids) > len(view.ids):
+            big.img = (big.img + 0.5) / 2.0 - 0.5          # pixel centres of the enlarged image
+            view = big
+    return view
+
+
+def _detect(gray: np.ndarray, board) -> BoardView:
+    import cv2
+
     b = charuco_board(board)
     cc, ci, mc, mi = cv2.aruco.CharucoDetector(b).detectBoard(gray)
     markers = 0 if mi is None else len(mi)

@@ -85,8 +85,6 @@ def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | No
 
     V (n, 3) the fitted Face's vertices in the cameras' frame; cams {view: Camera};
     images {view: (H, W, 3) uint8 RGB}; paint {view: (H, W) bool} painted pixels to remove."""
-    import cv2
-
     from fitting.photo_pose import visible
     from headmodel.geometry import vertex_normals
 
@@ -141,8 +139,6 @@ def _fill(tex: np.ndarray, known: np.ndarray) -> np.ndarray:
 def texel_colors_at_vertices(ifs, tex: np.ndarray) -> np.ndarray:
     """(V, 3) float64 in [0, 1]: the texture (S, S, 3) uint8 at each vertex's first texture
     coordinate (for code that bakes vertex colours)."""
-    import cv2
-
     idx = ifs.tex_index if ifs.tex_index is not None else ifs.face_index
     first = np.zeros(ifs.n_points, np.int64)
     first[ifs.face_index[::-1]] = idx[::-1]

@@ -30,7 +30,8 @@ def load_truth(subject) -> dict:
 
 def visible_nodes(truth: dict, view: str, min_cos: float = 0.25, tol_mm: float = 1.0):
     """True pixels (N, 2) of the grid nodes in ``view`` and visibility (N,) bool: facing the
-    camera (cos > min_cos) and the first surface hit along the ray."""
+    camera (cos > min_cos) and the first surface hit along the ray (within tol_mm: where the
+    lips or lids touch, the other side's skin is that close)."""
     import open3d as o3d
 
     from headmodel.geometry import vertex_normals
@@ -63,20 +64,25 @@ def label_accuracy(labels: np.ndarray, junctions: np.ndarray, truth: dict, view:
 
     labels (J,) grid-node index (into truth['nodes']) or -1; junctions (J, 2) px;
     exclude (N,) bool nodes left out of the 'resolvable' set (e.g. the ears).
-    A label is correct when the truly visible node nearest to its junction is that node.
+    A label is correct when, of the nodes whose paint can show (facing the camera, at most
+    3 mm behind the first surface), the one projecting nearest to its junction is that node.
     'resolvable': visible nodes at least min_spacing px from the next visible node."""
     from scipy.spatial import cKDTree
 
     from fitting.grid_label import local_spacing
 
     tuv, tvis = visible_nodes(truth, view)
+    # candidates for "which node is this junction": also nodes just behind a touching lip or
+    # lid, or at a grazing angle, whose paint still shows
+    _, cand = visible_nodes(truth, view, min_cos=0.0, tol_mm=3.0)
+    cand |= tvis
     sp = np.full(len(tuv), np.inf)
     sp[tvis] = local_spacing(tuv[tvis])
     L = np.flatnonzero(labels >= 0)
     a = labels[L]
-    idx = np.flatnonzero(tvis)
-    _, n = cKDTree(tuv[tvis]).query(junctions[L])
-    correct = tvis[a] & (idx[n] == a)
+    idx = np.flatnonzero(cand)
+    _, n = cKDTree(tuv[cand]).query(junctions[L])
+    correct = cand[a] & (idx[n] == a)
     res = tvis & (sp >= min_spacing)
     if exclude is not None:
         res &= ~exclude

@@ -130,3 +130,19 @@ def test_labels_on_a_sphere_from_a_wrong_size_estimate():
     assert correct.mean() >= 0.98
     resolvable = vis[sp >= 8.0]
     assert np.isin(resolvable, labels[L][correct]).mean() >= 0.75
+
+
+def test_the_fit_knows_the_grid_the_photos_are_painted_with():
+    """headmodel.grid (what fitting may import) and pipeline.synth.grid (what paints the
+    synthetic photos) must give the same grid on the generic head."""
+    from headmodel.generic import load_generic_head
+    from headmodel.grid import generic_grid
+    from pipeline.synth.grid import grid_edges
+
+    scene, fps = load_generic_head()
+    face = scene.node("Face")
+    ours = generic_grid(face, fps)
+    theirs = grid_edges(face.face_sizes, face.face_index, seed_vertex=fps["9.3"].vertex)
+    assert ours.shape == theirs.shape and (ours == theirs).all()
+    gm = grid_model(ours, len(face.points))
+    assert len(gm.nodes) > 500 and len(gm.adj) > len(gm.nodes)

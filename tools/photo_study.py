@@ -119,6 +119,20 @@ def _pictures(res, imgs, truth, out: Path) -> None:
         crop = pic[max(0, ys.min() - pad):ys.max() + pad, max(0, xs.min() - pad):xs.max() + pad]
         iio.imwrite(out / f"photo_labels_{v}.png", crop)
     iio.imwrite(out / "photo_texture.png", res.texture)
+    iio.imwrite(out / "photo_texture_face.png", face_crop(res.scene.node("Face"), res.texture))
+
+
+def face_crop(face, tex: np.ndarray) -> np.ndarray:
+    """The face island of a texture (the generic 'face' region's texture coordinates)."""
+    from headmodel.generic import generic_regions
+
+    sel = generic_regions()["face"][face.face_index]
+    idx = face.tex_index if face.tex_index is not None else face.face_index
+    uv = face.tex_points[idx[sel]]
+    s = tex.shape[0]
+    x0, x1 = int(uv[:, 0].min() * s) - 8, int(uv[:, 0].max() * s) + 8
+    y0, y1 = int((1 - uv[:, 1].max()) * s) - 8, int((1 - uv[:, 1].min()) * s) + 8
+    return tex[max(0, y0):y1, max(0, x0):x1]
 
 
 def _table(rows) -> str:

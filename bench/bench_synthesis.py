@@ -1,0 +1,113 @@
+"""ADT synthesis speed: the synthesizer on 66 FAPs x 3 same-topology exports, and registering
+one scan capture.
+
+Baselines, in the same run:
+- synthesizer: the straightforward ADI that fits every vertex on its own with
+  ``np.linalg.lstsq`` (timed on a sample of vertices, scaled to the same work);
+- scan registration: the whole neutral fit of the same scan from the generic head (what a
+  capture would cost if it were fitted from scratch).
+Targets: synthesizer <= 5 s, one scan registration <= 5 s.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _exports(scene, adt, fapu):
+    """3 captures per low-level FAP: the generic tables played at 1/3, 2/3, 3/3 of their range."""
+    from adt_synthesis.synthesizer import Capture
+    from headmodel.adt_eval import compile_adt, fap_values
+
+    compiled = compile_adt(adt, scene)
+    caps = []
+    for t in adt.tables:
+        if t.fap < 3:
+            continue
+        top = max((int(m.borders[-1]) for m in t.meshes), default=1000)
+        for k in (1, 2, 3):
+            a = float(top * k // 3) or 1.0
+            pts = compiled.deform(fap_values({t.fap: a}))
+            caps.append(Capture(t.fap, t.name, a, {n: p for n, p in pts.items()}))
+    return caps
+
+
+def _baseline_per_vertex(caps, scene, fapu, sample=300) -> float:
+    """Seconds for the per-vertex lstsq ADI over all captured vertices, from a sample."""
+    from adt_synthesis.intervals import choose_borders, interval_weights
+    from headmodel.adt import fapu_scale
+
+    face = scene.node("Face").points
+    groups = {}
+    for c in caps:
+        groups.setdefault(c.fap, []).append(c)
+    rng = np.random.default_rng(0)
+    n_total, t0, n_done = 0, time.perf_counter(), 0
+    for fap, cs in groups.items():
+        amps = np.array([c.amplitude for c in cs])
+        W = interval_weights(amps, choose_borders(amps, bidirectional=True)) * fapu_scale(fapu, fap)
+        motion = np.stack([c.points["Face"] - face for c in cs])
+        n_total += len(face)
+        for v in rng.choice(len(face), sample, replace=False):
+            np.linalg.lstsq(W, motion[:, v, :], rcond=None)
+            n_done += 1
+    return (time.perf_counter() - t0) * n_total / n_done
+
+
+def main() -> None:
+    from adt_synthesis.synthesizer import synthesize_adt
+    from headmodel import adt as adt_mod
+    from headmodel.generic import generic_dir, load_generic_head
+
+    scene, _ = load_generic_head()
+    generic = adt_mod.read(generic_dir() / "generic_head.adt")
+    caps = _exports(scene, generic, generic.fapu)
+    t = time.perf_counter()
+    out = synthesize_adt(scene, caps, generic.fapu)
+    ours = time.perf_counter() - t
+    base = _baseline_per_vertex(caps, scene, generic.fapu)
+    print(f"  synthesizer: {len(caps)} exports of {len({c.fap for c in caps})} FAPs -> {len(out.tables)} tables")
+    print(f"  {'':32s} {'seconds':>8s}")
+    print(f"  {'ours (vectorized lstsq)':32s} {ours:8.2f}   target <= 5 s: {'met' if ours <= 5 else 'NOT met'}")
+    print(f"  {'per-vertex lstsq (baseline)':32s} {base:8.2f}   ratio {base / ours:.1f}x")
+    _registration()
+
+
+def _registration() -> None:
+    from adt_synthesis.registration import register_scan
+    from fitting.fit_scan import fit_neutral_to_scan
+    from fitting.scan_cleaning import load_scan
+    from headmodel.generic import generic_regions, load_generic_head
+    from pipeline.manifest import read_manifest
+
+    subject = read_manifest(ROOT / "data" / "examples" / "example" / "subject.toml")
+    generic, fps = load_generic_head()
+    scan = load_scan(subject.neutral_scan, subject.units)
+    t = time.perf_counter()
+    fit = fit_neutral_to_scan(generic, fps, scan, face_mask=generic_regions()["face"])
+    t_fit = time.perf_counter() - t
+    guess = fit.scan_to_model @ np.diag([1 / scan.unit_mm] * 3 + [1.0])
+    rows = []
+    for mode in ("auto", "nricp"):
+        t = time.perf_counter()
+        register_scan(fit.scene, scan, rigid_mask=generic_regions()["rigid"], scan_to_model_guess=guess,
+                      feature_points=fps, mode=mode)
+        rows.append((mode, time.perf_counter() - t))
+    print(f"  scan capture registration ({len(scan):,} points, example subject's scan as the capture)")
+    for mode, s in rows:
+        print(f"  {'register_scan mode=' + mode:32s} {s:8.2f}   target <= 5 s: {'met' if s <= 5 else 'NOT met'}")
+    print(f"  {'full neutral fit (baseline)':32s} {t_fit:8.2f}   ratio {t_fit / rows[0][1]:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
