@@ -79,12 +79,13 @@ def remove_paint(image: np.ndarray, paint: np.ndarray, grow_px: int = 2) -> np.n
 
 
 def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | None = None,
-                  size: int = 1024, min_cos: float = 0.25) -> np.ndarray:
+                  size: int = 1024, min_cos: float = 0.25, grazing_cos: float = 0.45) -> np.ndarray:
     """(size, size, 3) uint8 texture of the Face IndexedFaceSet ``ifs`` (its tex_points /
     tex_index layout) from photos.
 
     V (n, 3) the fitted Face's vertices in the cameras' frame; cams {view: Camera};
-    images {view: (H, W, 3) uint8 RGB}; paint {view: (H, W) bool} painted pixels to remove."""
+    images {view: (H, W, 3) uint8 RGB}; paint {view: (H, W) bool} painted pixels to remove;
+    a texel keeps photo colour when some camera sees it with cos > grazing_cos."""
     from fitting.photo_pose import visible
     from headmodel.geometry import vertex_normals
 
@@ -101,6 +102,7 @@ def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | No
     Nx /= np.maximum(np.linalg.norm(Nx, axis=1, keepdims=True), 1e-12)
     acc = np.zeros((len(X), 3))
     wsum = np.zeros(len(X))
+    wmax = np.zeros(len(X))
     for v, cam in cams.items():
         img = images[v] if paint is None or v not in paint else remove_paint(images[v], paint[v])
         seen = visible(cam, V, F, X, Nx, min_cos=min_cos, tol_mm=1.0)
@@ -111,8 +113,11 @@ def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | No
         w = cos ** 2
         acc[seen] += w[:, None] * col
         wsum[seen] += w
+        wmax[seen] = np.maximum(wmax[seen], w)
     tex = np.zeros((size, size, 3), np.uint8)
-    got = wsum > 1e-6
+    # texels seen only at a grazing angle sit on the silhouette, where the wall's colour
+    # bleeds in: they are filled like unseen ones
+    got = wmax > grazing_cos ** 2
     vals = np.zeros((len(X), 3))
     vals[got] = acc[got] / wsum[got, None]
     tex[cov] = np.clip(vals + 0.5, 0, 255).astype(np.uint8)

@@ -168,7 +168,7 @@ def main(argv) -> int:
             print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
     (docs / "photo_study.md").write_text(
         "# Photo fit: robustness study\n\nMade by `tools/photo_study.py` (see its docstring). "
-        "Labels right: share of labelled junctions whose nearest truly visible grid node is their label; "
+        "Labels right: share of labelled junctions whose label is the grid node projecting nearest to them (of the nodes whose paint can show: facing the camera, at most 3 mm behind the first surface); "
         "coverage: share of the visible, resolvable (>= 6 px apart), non-ear grid nodes labelled correctly; "
         "distances in the truth frame (fitted board frame mapped by the true board pose).\n\n" + _table(rows))
     return 0

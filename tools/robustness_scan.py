@@ -289,7 +289,11 @@ def plot(records, out: Path) -> None:
     plt.close(fig)
 
 
-def failures_sheet(records, meshes, out: Path, n: int = 3) -> list[dict]:
+def failures_sheet(records, meshes, reg, out: Path, n: int = 3) -> list[dict]:
+    """Front and side renders of the n worst fits (by face p95), heat = fit->truth distance on
+    the face region (grey outside it), each labelled with the setting and the diagnosis."""
+    import textwrap
+
     from headmodel import render
 
     ok = [i for i, r in enumerate(records) if "metrics" in r]
@@ -297,18 +301,17 @@ def failures_sheet(records, meshes, out: Path, n: int = 3) -> list[dict]:
     tiles, labels = [], []
     for i in worst:
         Vf, Ff, d = meshes[i]
-        r = records[i]
-        col = render.heat_colors(d, 0.0, HEAT_MAX_MM)
+        r, m = records[i], records[i]["metrics"]
+        col = render.heat_colors(np.where(reg["face"], d, np.nan), 0.0, HEAT_MAX_MM)
         for view in ("front", "side"):
-            cam = render.camera_preset(view, Vf.min(0), Vf.max(0), (420, 420))
+            cam = render.camera_preset(view, Vf.min(0), Vf.max(0), (440, 440))
             tiles.append(render.render_arrays(Vf, Ff, cam, colors=col, backend="numpy"))
-        m = r["metrics"]
-        labels += [f"seed {r['seed']} {r['sweep']}={r['level']:g}: median {m['face_fit_to_truth_median']:.2f}, "
-                   f"p95 {m['face_fit_to_truth_p95']:.2f}, FP {m['feature_point_median']:.2f} mm", "side"]
-    sheet = render.contact_sheet(tiles, labels, cols=2, fontsize=9)
-    why = "\n".join(f"{k + 1}. seed {records[i]['seed']} {records[i]['sweep']}={records[i]['level']:g}: "
-                    f"{records[i]['diagnosis']}" for k, i in enumerate(worst))
-    sheet = render.add_title(sheet, why, fontsize=8)
+        head = (f"seed {r['seed']}, {r['sweep']} = {r['level']:g}: face median {m['face_fit_to_truth_median']:.2f}, "
+                f"p95 {m['face_fit_to_truth_p95']:.2f}, FP median {m['feature_point_median']:.2f} mm")
+        labels += [head, "\n".join(textwrap.wrap("why: " + r["diagnosis"], 62))]
+    sheet = render.contact_sheet(tiles, labels, cols=2, fontsize=8.5)
+    sheet = render.add_title(sheet, "Worst range-scan fits (fit in the truth frame; heat: fit->truth, face region; "
+                             "grey: outside it)", fontsize=10)
     render.save_png(out, render.add_colorbar(sheet, 0.0, HEAT_MAX_MM, label="fit->truth (mm)"))
     return [records[i] for i in worst]
 
@@ -388,7 +391,7 @@ def main(argv=None) -> int:
          "sweeps": {k: {"field": v[0], "levels": v[1], "fixed": v[3]} for k, v in SWEEPS.items()},
          "records": records}, indent=1) + "\n")
     plot(records, args.out / "robustness_scan.png")
-    worst = failures_sheet(records, meshes, args.out / "robustness_failures.png") if any(meshes) else []
+    worst = failures_sheet(records, meshes, reg, args.out / "robustness_failures.png") if any(meshes) else []
     write_md(records, worst, args.out / "robustness_scan.md", cmd, seconds)
     print(f"done in {seconds:.0f} s -> {args.out}")
     return 0
