@@ -36,6 +36,7 @@ class NeutralFit:
     metrics: dict
     residual_mm: np.ndarray | None = None
     vertex_colors: np.ndarray | None = None
+    texture: np.ndarray | None = None       # (H, W, 3) uint8 in the Face's UV layout (photos)
 
 
 def fit_neutral(subject, log=print) -> NeutralFit:
@@ -86,7 +87,7 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     metrics["fit_total_s"] = time.perf_counter() - t
     fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
     return NeutralFit(res.scene, fps, fapu, None, metrics, getattr(res, "residual_mm", None),
-                      getattr(res, "vertex_colors", None))
+                      getattr(res, "vertex_colors", None), getattr(res, "texture", None))
 
 
 def _read_landmarks(path: Path) -> dict:
@@ -120,7 +121,12 @@ def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto
         if app is None or not app.texture_url:
             continue
         src = generic_dir() / app.texture_url
-        if shape.geometry.name == "Face" and fit.vertex_colors is not None:
+        if shape.geometry.name == "Face" and fit.texture is not None:
+            from headmodel.render import save_png
+
+            app.texture_url = f"{name}_skin.png"        # the photos, projected and blended
+            save_png(out / app.texture_url, np.asarray(fit.texture, dtype=np.uint8)[..., :3])
+        elif shape.geometry.name == "Face" and fit.vertex_colors is not None:
             app.texture_url = f"{name}_skin.png"
             _bake_skin(shape.geometry, fit.vertex_colors, src, out / app.texture_url)
         elif src.is_file():
