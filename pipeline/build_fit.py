@@ -61,11 +61,28 @@ def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
     log(f"fitting the generic head to {len(scan):,} scan points"
         + (f" with {len(landmarks)} given landmarks" if landmarks else " (automatic features)"))
     res = fit_neutral_to_scan(generic, fps, scan, landmarks, face_mask=face_mask)
+    _check_converged(res.metrics, subject.neutral_scan)
     metrics = dict(res.metrics)
     metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()
     metrics["fit_total_s"] = time.perf_counter() - t
     fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
     return NeutralFit(res.scene, fps, fapu, res.scan_to_model, metrics, res.residual_mm, res.vertex_colors)
+
+
+# every good fit of the robustness study (docs/robustness_scan.md) stayed within these;
+# the wrong-but-smooth fits (profile features locked onto outliers, poses past 35 degrees)
+# were far outside, so they are refused instead of written as a model
+MAX_SCAN_TO_FIT_MEDIAN_MM = 1.5
+MIN_FIT_FACE_COVERAGE = 0.6
+
+
+def _check_converged(metrics: dict, path) -> None:
+    med = (metrics.get("scan_to_fit_mm") or {}).get("median")
+    cover = metrics.get("face_coverage_share")
+    if (med is not None and med > MAX_SCAN_TO_FIT_MEDIAN_MM) or (cover is not None and cover < MIN_FIT_FACE_COVERAGE):
+        raise InputError(f"the fit did not settle onto the scan (scan-to-fit median {med:.2f} mm, "
+                         f"face coverage {cover:.0%}): the head pose or the profile features were "
+                         "not found; give scan/landmarks.json with a few feature points", path=path)
 
 
 def _fit_photos(subject, generic, fps, log) -> NeutralFit:

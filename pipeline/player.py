@@ -17,6 +17,7 @@ from typing import Iterable
 
 import numpy as np
 
+from headmodel.atomic import swap_in_dir
 from headmodel.errors import InputError
 
 __all__ = ["Player", "parse_size", "output_kind", "write_mp4", "write_png_dir", "FRAME_PATTERN"]
@@ -134,23 +135,8 @@ def write_png_dir(frames: Iterable[np.ndarray], path: Path) -> int:
         for img in frames:
             iio.imwrite(tmp / FRAME_PATTERN.format(n), img, extension=".png")
             n += 1
-        _swap_in(tmp, path)
+        swap_in_dir(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return n
-
-
-def _swap_in(new: Path, path: Path) -> None:
-    if not path.exists():
-        os.replace(new, path)
-        return
-    old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=path.parent))
-    os.rmdir(old)
-    os.replace(path, old)
-    try:
-        os.replace(new, path)
-    except BaseException:
-        os.replace(old, path)
-        raise
-    shutil.rmtree(old, ignore_errors=True)

@@ -267,7 +267,7 @@ def plot(records, out: Path) -> None:
         xv = [100 * x if sweep in ("holes", "outliers") else x for x in xs]
         for key, label, col in series:
             ys = [np.mean([r["metrics"][key] for r in rows if r["level"] == x and "metrics" in r] or [np.nan]) for x in xs]
-            ax.plot(xv, ys, "o-", color=col, label=label + " (mean of heads)")
+            ax.plot(xv, ys, "o-", color=col, label=label + " (mean of the fits made)")
             for r in rows:
                 if "metrics" in r:
                     ax.plot(100 * r["level"] if sweep in ("holes", "outliers") else r["level"], r["metrics"][key],
@@ -278,6 +278,7 @@ def plot(records, out: Path) -> None:
                 ax.annotate("fit refused", (100 * r["level"] if sweep in ("holes", "outliers") else r["level"], 0.2),
                             color="red", fontsize=8)
         ax.set_xlabel(xlabel.replace("(share)", "(%)").replace("fraction", "fraction (%)"))
+        ax.set_xlim(xv[0] - 0.05 * (xv[-1] - xv[0]), xv[-1] * 1.05)
         ax.set_ylabel("mm")
         ax.set_title(f"sweep: {sweep}")
         ax.set_yscale("log")
@@ -357,13 +358,10 @@ def main(argv=None) -> int:
     ap.add_argument("--hole-radius", type=float, default=12.0, help="hole sphere radius, mm")
     ap.add_argument("--out", type=Path, default=DOCS, help="folder for the json, png and md")
     args = ap.parse_args(argv)
-    from headmodel.generic import load_generic_head
+    from headmodel.generic import generic_regions, load_generic_head
     from pipeline.synth.generic import load_generic
 
-    g = load_generic()
-    generic = load_generic_head()
-    from headmodel.generic import generic_regions
-
+    g, generic = load_generic(), load_generic_head()
     reg = {"face": np.asarray(generic_regions()["face"], bool), **regions(generic[0].world_points("Face"))}
     seeds = args.seeds[:1] if args.quick else args.seeds
     t0 = time.perf_counter()
