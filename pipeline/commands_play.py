@@ -91,14 +91,16 @@ def _row(stream, frame: int | None, path: Path) -> int:
 @app.command()
 def animate(
     model: Path = typer.Argument(..., help="model directory, <name>.wrl or <name>.adt"),
-    fap_file: Path = typer.Option(..., "--fap", help="the .fap stream to play"),
+    fap_file: Path = typer.Option(None, "--fap", help="the .fap stream to play"),
+    script: Path = typer.Option(None, "--script", help="or a high-level script (pipeline/script.py), "
+                                "played in this model's own timing; its stream is saved as OUT.fap"),
     output: str = typer.Option(..., "-o", "--output", help="OUT.mp4, or DIR/ for PNG frames"),
     view: str = typer.Option("front", "--view", help="front | three_quarter | side"),
     size: str = typer.Option("256", "--size", help="N or WxH pixels (mp4: rounded up to even)"),
     backend: str = typer.Option("auto", "--backend", help="auto | numpy | open3d"),
     missing: str = typer.Option("hold", "--missing", help="untransmitted FAPs: hold | default | zero"),
 ) -> None:
-    """Play a FAP stream on a model at the stream's frame rate: an mp4 or PNG frames."""
+    """Play a FAP stream (or a script) on a model at the stream's frame rate: an mp4 or PNG frames."""
     from pipeline.model_dir import load_model
     from pipeline.player import Player, output_kind, parse_size, write_mp4, write_png_dir
     from pipeline.pose_values import frame_values
@@ -110,16 +112,37 @@ def animate(
     w, h = parse_size(size)
     if kind == "mp4":
         w, h = w + w % 2, h + h % 2         # yuv420p needs even sides
-    stream = _read_stream(fap_file, missing)
-    if stream.n_frames == 0:
-        raise InputError("the FAP stream has no frames", path=fap_file)
+    if (fap_file is None) == (script is None):
+        raise InputError("give exactly one of --fap F.fap or --script S.txt")
     scene, adt, base_dir, name = load_model(model)
+    if script is not None:
+        stream = _script_stream(script, adt, name, out, kind)
+    else:
+        stream = _read_stream(fap_file, missing)
+    if stream.n_frames == 0:
+        raise InputError("the FAP stream has no frames", path=fap_file or script)
     player = Player(scene, adt, view, (w, h), backend=backend, base_dir=base_dir)
     frames = (player.render(frame_values(stream, i)) for i in _progress(stream, name))
     if kind == "mp4":
         write_mp4(frames, out, stream.fps)
     else:
         write_png_dir(frames, out)
+
+
+def _script_stream(script: Path, adt, name: str, out: Path, kind: str):
+    """The script's FAP stream for this model, also written next to the output as .fap."""
+    from headmodel.formats import fap
+    from pipeline.script import read_script
+    from pipeline.script_stream import script_to_stream
+    from headmodel.temporal import TemporalParameters
+
+    try:
+        temporal = TemporalParameters.from_blocks(adt.temporal)
+    except ValueError as e:
+        raise InputError(f"the model's TEMPORAL blocks: {e}") from None
+    stream = script_to_stream(read_script(script), temporal, name=name)
+    fap.write(stream, out.with_suffix(".fap") if kind == "mp4" else out.parent / f"{out.name}.fap")
+    return stream
 
 
 def _progress(stream, name: str):

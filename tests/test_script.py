@@ -87,3 +87,25 @@ def test_stream_round_trips_through_a_fap_file(tmp_path):
     assert np.array_equal(back.expression, s.expression) and np.array_equal(back.viseme, s.viseme)
     sent = ~np.isnan(s.values)
     assert np.allclose(back.values[sent], np.rint(s.values[sent]))
+
+
+def test_animate_plays_a_script_in_the_models_own_timing(tmp_path):
+    """`headforge animate MODEL --script S` on the generic head: frames plus the .fap stream."""
+    import shutil
+
+    from typer.testing import CliRunner
+
+    from headmodel.generic import generic_dir
+    from pipeline.cli import app
+
+    model = tmp_path / "generic_head"
+    shutil.copytree(generic_dir(), model)
+    (tmp_path / "s.txt").write_text("duration 0.4 s\nfps 10\njoy 1.0 from 0 s for 1 s\n")
+    res = CliRunner().invoke(app, ["animate", str(model), "--script", str(tmp_path / "s.txt"),
+                                   "-o", str(tmp_path / "frames") + "/", "--size", "48", "--backend", "numpy"])
+    assert res.exit_code == 0, res.output
+    assert len(list((tmp_path / "frames").glob("frame_*.png"))) == 5
+    stream = fap.read(tmp_path / "frames.fap")
+    assert stream.n_frames == 5 and stream.expression[-1, 0] == EXPRESSIONS.index("joy")
+    res = CliRunner().invoke(app, ["animate", str(model), "-o", str(tmp_path / "x.mp4")])
+    assert isinstance(res.exception, InputError) and "exactly one of" in str(res.exception)
