@@ -60,7 +60,8 @@ def _fmt(v) -> str:
     if isinstance(v, float):
         return f"{v:.3g}"
     if isinstance(v, dict):
-        return ", ".join(f"{k} {_fmt(x)}" for k, x in v.items() if not isinstance(x, (dict, list)))
+        return ", ".join(f"{k} ({', '.join(_fmt(y) for y in x.values())})" if isinstance(x, dict)
+                         else f"{k} {_fmt(x)}" for k, x in v.items() if not isinstance(x, list))
     return str(v)
 
 
@@ -74,11 +75,13 @@ def _fit_rows(metrics: dict):
 
 
 def _capture_rows(synth: dict):
-    rows = [("capture", "kind", "parameter", "value", "scan-to-fit median (mm)", "seconds")]
+    rows = [("capture", "kind", "parameter", "value", "largest Face motion (mm)",
+             "scan-to-fit median (mm)", "registration", "seconds")]
     for f, c in synth.get("captures", {}).items():
         med = c.get("scan_to_fit_mm", {}).get("median", "") if isinstance(c.get("scan_to_fit_mm"), dict) else ""
-        rows.append((f, c.get("kind", ""), c.get("name", ""), c.get("value", ""), _fmt(med),
-                     _fmt(float(c.get("seconds", 0.0)))))
+        motion = (c.get("max_motion_mm") or {}).get("Face", "")
+        rows.append((f, c.get("kind", ""), c.get("name", ""), c.get("value", ""), _fmt(motion), _fmt(med),
+                     c.get("registration", "same topology"), _fmt(float(c.get("seconds", 0.0)))))
     return rows
 
 
