@@ -48,7 +48,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                           skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 6.0), single_view_weight: float = 0.5,
                           stiffness: float = 1.0, texture: bool = True, texture_size: int = 1024,
                           unlabelled: np.ndarray | None = None, deformation: str = "biharmonic",
-                          seed_spacing_px: float = 12.0) -> PhotoFitResult:
+                          seed_spacing_px: float = 12.0, island_views=("front",)) -> PhotoFitResult:
     """Fit the generic head to two gridded photos.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
@@ -60,12 +60,16 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     entry, labelling only nodes predicted at least that far (px) from the next: coarse to
     fine, so dense grid areas are labelled only once the model projects close to them;
     unlabelled : (V,) bool Face vertices never labelled (default the generic head's 'ears'
-    region: ear folds hide and crowd their grid, wrong labels there cost more than they give);
+    region: ear folds hide and crowd their grid, wrong labels there cost more than they give;
+    and the Face's boundary, the cut at the neck: see :func:`_rim`);
     deformation : 'biharmonic' (default: soft biharmonic from the placed generic head,
     meeting points and rays), 'rbf' (thin-plate RBF of the node motion) or 'rbf+biharmonic'
     (the RBF first, then the biharmonic); the bench compares them;
     seed_spacing_px : nodes closer than this to the next start no labels of their own, they
-    are reached by propagation along the photo's junction graph.
+    are reached by propagation along the photo's junction graph;
+    island_views : views whose last labelling drops islands of fewer than MIN_ISLAND
+    junctions that contradict the rest (``grid_label._drop_islands``): a pair labelled one
+    row off; the side photo sees much of its grid in short pieces, correct ones, so not there.
     InputError naming the photo when its board is unusable."""
     from fitting import carry_along
     from fitting.grid_detect import detect_grid
@@ -96,7 +100,9 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     F = ifs.triangles()
     edges = generic_grid(ifs, feature_points) if grid_edges is None else np.asarray(grid_edges, np.int64)
     gm = grid_model(edges, len(V0))
-    allowed = ~_grow(_unlabelled(unlabelled, len(V0)), F, 2 if unlabelled is None else 0)[gm.nodes]
+    never = _grow(_unlabelled(unlabelled, len(V0)), F, 2) | _rim(F, len(V0)) if unlabelled is None \
+        else _unlabelled(unlabelled, len(V0))
+    allowed = ~never[gm.nodes]
     Vo, Fo = head_mesh(scene)
     M0 = initial_pose(cams, {v: d.skel for v, d in dets.items()}, V0, vertex_normals(V0, F), edges, (Vo, Fo))
     sec["initial_pose_s"] = time.perf_counter() - t
@@ -109,7 +115,9 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     for min_px in spacing_px:
         t = time.perf_counter()
         occ_V[face_rows] = Vcur
-        labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_spacing_px)
+        labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_spacing_px,
+                              {v: MIN_ISLAND if v in island_views and min_px == spacing_px[-1] else 1
+                               for v in dets})
         sec["label_s"] += time.perf_counter() - t
         t = time.perf_counter()
         Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, single_view_weight, stiffness, deformation)
@@ -149,6 +157,10 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                           {v: d.points for v, d in dets.items()}, gm.nodes, A,
                           {v: d.mask for v, d in dets.items()})
 
+
+MIN_ISLAND = 3
+"""The last labelling of ``island_views`` drops contradicting islands of fewer labelled
+junctions than this (grid_label._drop_islands)."""
 
 MIN_LABELLED = 30
 """Fewest labelled junctions a photo must give: fewer means no grid (or not this one)."""
@@ -206,6 +218,17 @@ def _unlabelled(mask, n: int) -> np.ndarray:
     return np.asarray(ears, bool) if ears is not None and len(ears) == n else np.zeros(n, bool)
 
 
+def _rim(F: np.ndarray, n: int) -> np.ndarray:
+    """(n,) bool vertices on the boundary of the triangles F (f, 3) (the cut at the neck):
+    their lines end at the silhouette, the junction there is a line end against the
+    background, and one evenly spaced column looks like the next."""
+    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    u, c = np.unique(e, axis=0, return_counts=True)
+    m = np.zeros(n, bool)
+    m[u[c == 1].ravel()] = True
+    return m
+
+
 def _grow(mask: np.ndarray, F: np.ndarray, rings: int) -> np.ndarray:
     """(n,) bool mask grown by ``rings`` rings of mesh neighbours over triangles F (f, 3)."""
     m = mask.copy()
@@ -214,7 +237,10 @@ def _grow(mask: np.ndarray, F: np.ndarray, rings: int) -> np.ndarray:
     return m
 
 
-def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px, min_cos=0.15) -> dict:
+def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px, min_island: dict,
+                 min_cos=0.15) -> dict:
+    """{view: (J,) int64 labels} from the current Face Vcur (n, 3), F (f, 3); allowed (N,) bool
+    grid nodes that may be labelled; min_island {view: int} (see grid_label.label_view)."""
     from fitting.grid_label import label_view
     from fitting.photo_pose import visible
     from headmodel.geometry import vertex_normals
@@ -227,7 +253,7 @@ def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px
         ok = visible(cam, occ_V, occ_F, P, N, min_cos=min_cos) & allowed
         pred, _ = cam.project(P)
         out[v], _ = label_view(dets[v].points, dets[v].edges, pred, ok, gm.adj, min_spacing_px=min_px,
-                               pred_near=near, seed_spacing_px=seed_px)
+                               pred_near=near, seed_spacing_px=seed_px, min_island=min_island[v])
     return out
 
 

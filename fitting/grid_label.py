@@ -14,6 +14,8 @@ re-projects its own better estimate) and the **graph** checks and propagates the
    as not, grid neighbours of its node;
 4. propagation: an unlabelled junction next to a labelled one takes the free grid neighbour
    of that node predicted nearest to it, when that one is clearly nearer than the next.
+5. islands (optional, the fit's last round): a small group of labels that agree with each
+   other but contradict the labels around it (a pair one row off) is dropped.
 
 Labels are model node indices (into ``GridModel.nodes``), so the two views are labelled in
 one vocabulary and matched by it.
@@ -104,7 +106,8 @@ def _affine_icp(cur: np.ndarray, junctions: np.ndarray, radius: float, iteration
 def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred_ok: np.ndarray,
                adj: np.ndarray, seed_share: float = 0.4, prop_share: float = 0.5,
                min_spacing_px: float = 6.0, seed_spacing_px: float = 12.0,
-               warp: bool = True, pred_near: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+               warp: bool = True, pred_near: np.ndarray | None = None,
+               min_island: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Grid-node labels of a photo's junctions.
 
     junctions (J, 2) px; jedges (E, 2) int64 junction graph; pred (N, 2) projected grid
@@ -118,6 +121,8 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     so a labelled region grows by adjacency and cannot slip by one row.  pred_near (N,) bool:
     nodes that may show at all (seen at a grazing angle, say; default pred_ok): a junction
     nearer to one of them than to the candidate is not given the candidate's label.
+    min_island: islands of fewer labelled junctions that contradict the main grid are
+    dropped (:func:`_drop_islands`; 1: none).
     returns labels (J,) int64 node index or -1, and the warped prediction (N, 2)."""
     n_j, n = len(junctions), len(pred)
     labels = np.full(n_j, -1, np.int64)
@@ -141,7 +146,8 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     for _ in range(2):
         labels = _graph_check(labels, jn, mn)
     near = np.flatnonzero(pred_ok if pred_near is None else (pred_near | pred_ok))
-    return _propagate(labels, junctions, uv, pred_ok, spacing, jn, mn, prop_share, uv[near], near), uv
+    labels = _propagate(labels, junctions, uv, pred_ok, spacing, jn, mn, prop_share, uv[near], near)
+    return _drop_islands(labels, jedges, mn, min_island), uv
 
 
 def _neighbours(edges: np.ndarray, n: int) -> list[set]:
@@ -150,6 +156,64 @@ def _neighbours(edges: np.ndarray, n: int) -> list[set]:
         out[a].add(b)
         out[b].add(a)
     return out
+
+
+def _drop_islands(labels: np.ndarray, jedges: np.ndarray, mn: list, min_size: int, reach: int = 2) -> np.ndarray:
+    """(J,) labels without the small islands that contradict the main grid.
+
+    Islands (see :func:`_islands`): a patch labelled one row off agrees with itself, so only
+    its relation to the rest shows it.  From the largest island down, one of fewer than
+    min_size junctions is dropped when a kept junction within ``reach`` photo edges of it
+    has a label farther than as many grid edges (a photo path between junctions follows
+    the grid, so it can be no shorter); larger islands are kept."""
+    lab = np.flatnonzero(labels >= 0)
+    if min_size <= 1 or len(lab) == 0:
+        return labels
+    comp = _islands(labels, jedges, mn)
+    jn = _neighbours(jedges, len(labels))
+    size = np.bincount(comp[lab])
+    kept = np.zeros(len(labels), bool)
+    for c in np.argsort(-size):
+        if size[c] == 0:
+            break
+        members = lab[comp[lab] == c]
+        if kept.any() and size[c] < min_size and _contradicts(members, labels, kept, jn, mn, reach):
+            continue
+        kept[members] = True
+    out = labels.copy()
+    out[~kept] = -1
+    return out
+
+
+def _islands(labels: np.ndarray, jedges: np.ndarray, mn: list) -> np.ndarray:
+    """(J,) int component of each junction in the graph of photo edges jedges (E, 2) whose two
+    labels (J,) are grid neighbours (mn: per node the set of its grid neighbours)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    e = np.asarray(jedges, np.int64).reshape(-1, 2)
+    la, lb = labels[e[:, 0]], labels[e[:, 1]]
+    ok = (la >= 0) & (lb >= 0)
+    ok[ok] = [b in mn[a] for a, b in zip(la[ok].tolist(), lb[ok].tolist())]
+    n = len(labels)
+    g = coo_matrix((np.ones(int(ok.sum())), (e[ok, 0], e[ok, 1])), shape=(n, n))
+    return connected_components(g, directed=False)[1]
+
+
+def _contradicts(members: np.ndarray, labels: np.ndarray, kept: np.ndarray, jn: list, mn: list, reach: int) -> bool:
+    """Whether a kept junction within ``reach`` photo edges of one of members (k,) has a
+    label farther than that many grid edges from the member's label."""
+    for j in members.tolist():
+        ring, seen = {j}, {j}
+        ball, bseen = {labels[j]}, {labels[j]}
+        for _ in range(reach):
+            ring = {k for r in ring for k in jn[r]} - seen
+            seen |= ring
+            ball = {b for a in ball for b in mn[a]} - bseen
+            bseen |= ball
+            if any(kept[k] and labels[k] not in bseen for k in ring):
+                return True
+    return False
 
 
 def _graph_check(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:

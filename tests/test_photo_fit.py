@@ -59,10 +59,9 @@ def test_labels_are_right_where_given(fitted):
     F = truth["scene"].node("Face").triangles()
     ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
     acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears) for v in ("front", "side")}
-    # the target is 0.98; this subject measures 0.982 / 0.982, other seeds 0.966-1.0
-    # (docs/photo_study.md), so the test holds the line a little below the target
-    assert acc["front"]["correct_share"] >= 0.97, acc
-    assert acc["side"]["correct_share"] >= 0.97, acc
+    # the target; this subject measures 0.986 / 0.991, seeds 2-4 0.990-1.0
+    assert acc["front"]["correct_share"] >= 0.98, acc
+    assert acc["side"]["correct_share"] >= 0.98, acc
     assert acc["front"]["resolvable_labelled_share"] >= 0.65, acc
     assert acc["side"]["resolvable_labelled_share"] >= 0.6, acc
     assert acc["front"]["junction_error_px_median"] <= 1.0
