@@ -2,7 +2,8 @@
 
 ``fit_neutral_to_scan`` composes the stages, each in its own module:
 clean (scan_cleaning) -> profile features (profile) -> similarity + piecewise vertical and
-horizontal scaling (initial_scaling) -> coverage check -> non-rigid ICP on the skin (nricp)
+horizontal scaling (initial_scaling) -> coverage check -> non-rigid ICP on the skin (nricp;
+its last stages also match the skin texture's colours to a coloured scan's, color_match)
 -> eyes, teeth, tongue, hair and Transform centres carried along (carry_along) -> metrics.
 
 The model frame is the generic head's: after the fit, the fitted Face is read as a scaled
@@ -25,6 +26,8 @@ from headmodel.errors import InputError
 __all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE"]
 
 MIN_FACE_COVERAGE = 0.4
+# colour matching (fitting.color_match): mm per colour unit, last stages of the schedule
+COLOR_WEIGHT_MM, COLOR_STAGES = 80.0, 4
 # profile features strong enough to hold the fit to the end (others only place the scaling)
 _CONSTRAINED = ("nose_tip", "mouth", "upper_lip", "lower_lip", "chin_boss", "nose_bridge")
 
@@ -162,8 +165,9 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     t = time.perf_counter()
     landmarks_arg, lw = _constraints(report, feature_points, skin, F, V0, ini["pg"], ini["ps"], lm_mm,
                                      to_model, {k: c for k, (p, c) in scan_prof.features.items()})
+    opts = {**_color_options(scene, skin, work, face_mask), **(nricp_options or {})}
     res = nricp(V0 * scale, F, Pm, Nm, work.boundary, landmarks=landmarks_arg, landmark_weight=lw,
-                init_points=Vi, max_nodes=max_nodes, **(nricp_options or {}))
+                init_points=Vi, max_nodes=max_nodes, **opts)
     sec["nricp_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -232,6 +236,17 @@ def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask,
             "knots": (kf, kt), "wrap": fac, "T_icp": T, "pg": pg, "ps": ps, "face_mask": face_mask}
 
 
+def _color_options(scene, skin, work, face_mask) -> dict:
+    """NRICP colour-matching options when both the scan and the skin's texture have colour."""
+    from fitting.color_match import normalise_colors, template_vertex_colors
+
+    Ct = template_vertex_colors(scene, skin) if work.colors is not None else None
+    if Ct is None or len(Ct) != len(face_mask):
+        return {}
+    return {"colors": (normalise_colors(Ct, face_mask), normalise_colors(work.colors)),
+            "color_weight": COLOR_WEIGHT_MM, "color_stages": COLOR_STAGES}
+
+
 def _metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg, how, scan_to_model):
     """(metrics dict, per-vertex scan colours (V, 3) or None) of a finished fit."""
     from scipy.spatial import cKDTree
@@ -263,6 +278,7 @@ def _metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg, how
         "landmark_constraints": 0 if landmarks_arg is None else len(landmarks_arg[0]),
         "nricp_nodes": res.info["nodes"],
         "nricp_solves": res.info["solves"],
+        "nricp_color_agreement": res.info.get("color_agreement"),
         "carried_meshes": how,
         "scan_points": int(len(full)),
         "working_points": int(len(work)),

@@ -175,12 +175,21 @@ def _pcg(A: sp.csr_matrix, rhs: np.ndarray, x0: np.ndarray, lu, tol: float = 1e-
     return x
 
 
-def _correspond(Y, Ny, target, max_dist, min_cos):
+def _correspond(Y, Ny, target, max_dist, min_cos, colour=None):
     """Closest scan points of Y (n, 3) with normals Ny: (targets (n, 3) on the scan's tangent
-    planes, valid (n,) bool, signed point-to-plane residual (n,), cosine between normals (n,))."""
+    planes, valid (n,) bool, signed point-to-plane residual (n,), cosine between normals (n,)).
+    colour: (tree over [P, scaled scan colours], scaled template colours (n, c)): the match
+    is closest in position and colour together, and its target the matched point itself
+    (colour fixes where along the surface a vertex belongs)."""
     P, N, border, tree = target
-    d, j = tree.query(Y, distance_upper_bound=max_dist)
-    ok = np.isfinite(d)
+    if colour is None:
+        d, j = tree.query(Y, distance_upper_bound=max_dist)
+        ok = np.isfinite(d)
+    else:
+        _, j = colour[0].query(np.c_[Y, colour[1]], distance_upper_bound=3.0 * max_dist)
+        ok = j < len(P)
+        j = np.where(ok, j, 0)
+        ok &= np.linalg.norm(P[j] - Y, axis=1) < max_dist
     j = np.where(ok, j, 0)
     n = N[j]
     r = np.einsum("ij,ij->i", P[j] - Y, n)
@@ -188,8 +197,22 @@ def _correspond(Y, Ny, target, max_dist, min_cos):
     ok &= cos > min_cos
     if border is not None:
         ok &= ~border[j]
-    U = Y + r[:, None] * n
+    U = P[j] if colour is not None else Y + r[:, None] * n
     return U, ok, r, cos
+
+
+def _color_agreement(Y, target, colors, max_dist) -> float:
+    """Correlation in [-1, 1] of the template colours (n, c) with the scan colours at the
+    closest points of Y (n, 3), both clipped to +-0.1 (so hair over the skin's edge does not
+    swamp it): ~0.4 when the scan shows the texture's pattern, ~0 for unrelated colours."""
+    d, j = target[3].query(Y, distance_upper_bound=max_dist)
+    ok = np.isfinite(d)
+    if ok.sum() < 10:
+        return 0.0
+    a = np.clip(np.asarray(colors[0], float)[ok], -0.1, 0.1)
+    b = np.clip(np.asarray(colors[1], float)[j[ok]], -0.1, 0.1)
+    a, b = a - a.mean(axis=0), b - b.mean(axis=0)
+    return float((a * b).sum() / max(np.sqrt((a * a).sum() * (b * b).sum()), 1e-12))
 
 
 def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normals: np.ndarray,
@@ -197,14 +220,19 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
           fit_mask: np.ndarray | None = None, schedule=DEFAULT_SCHEDULE, gamma: float = 1.0,
           max_nodes: int = 2500, min_cos: float = 0.5, refine_steps: int = 2,
           refine_smooth: float = 1.0, graph: ControlGraph | None = None,
-          init_points: np.ndarray | None = None) -> NricpResult:
+          init_points: np.ndarray | None = None, colors=None, color_weight: float = 0.0,
+          color_stages: int = 0, min_color_agreement: float = 0.2) -> NricpResult:
     """Fit template V (n, 3) mm, F (m, 3) to a scan (target_points (M, 3) mm, unit normals
     (M, 3), border flags (M,) bool).  landmarks: (vertex ids (L,), positions (L, 3)) or
     (vertex ids (L, 3), bary (L, 3), positions (L, 3)); fit_mask (n,) bool: vertices allowed
     a data term.  init_points (n, 3): a first guess of the fit (the seed's scaling); the
     affines start there, while the stiffness keeps measuring against the template V, so
-    the kinks of a piecewise initialisation are not frozen in.  Returns NricpResult with
-    points (n, 3).
+    the kinks of a piecewise initialisation are not frozen in.  colors: (template (n, c),
+    scan (M, c)) comparable colours; in the last ``color_stages`` stages of the schedule the
+    correspondences are closest in [position, color_weight * colour] (mm per colour unit)
+    and point-to-point, provided the colours agree (correlation of template colours with
+    the scan's at the closest points, ``info["color_agreement"]``) at least
+    ``min_color_agreement`` when those stages begin.  Returns NricpResult with points (n, 3).
     """
     import time
 
@@ -218,6 +246,10 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     target = (np.asarray(target_points, float), np.asarray(target_normals, float),
               None if target_border is None else np.asarray(target_border, bool),
               cKDTree(target_points))
+    col = None
+    if colors is not None and color_weight > 0 and color_stages > 0:
+        Ct = color_weight * np.asarray(colors[1], float)
+        col = (cKDTree(np.c_[target[0], Ct]), color_weight * np.asarray(colors[0], float))
     g = graph or control_graph(V, F, max_nodes)
     c = V.mean(axis=0)
     S = float(np.linalg.norm(np.ptp(V, axis=0)))
@@ -239,11 +271,18 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
         X = _solve(A, D.T @ ((np.asarray(init_points, float) - c) / S))
     t_setup = time.perf_counter() - t0
     solves = 0
-    for alpha, max_dist, iters in schedule:
+    info = {}
+    for stage, (alpha, max_dist, iters) in enumerate(schedule):
         lu = None
+        use_col = None
+        if col is not None and stage >= len(schedule) - color_stages:
+            if "color_agreement" not in info:
+                Y = D @ X * S + c
+                info["color_agreement"] = _color_agreement(Y, target, colors, max_dist)
+            use_col = col if info["color_agreement"] >= min_color_agreement else None
         for _ in range(iters):
             Y = D @ X * S + c
-            U, ok, _, _ = _correspond(Y, vertex_normals(Y, F), target, max_dist, min_cos)
+            U, ok, _, _ = _correspond(Y, vertex_normals(Y, F), target, max_dist, min_cos, use_col)
             w = (ok & mask).astype(float)
             A = alpha ** 2 * scale * KtK + D.T @ sp.diags(w) @ D
             rhs = D.T @ (w[:, None] * (U - c) / S)
@@ -269,8 +308,8 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     _, ok, r, _ = _correspond(Y, vertex_normals(Y, F), target, schedule[-1][1], min_cos)
     ok &= mask
     res = np.where(ok, np.abs(r), np.nan)
-    info = {"nodes": K, "solves": solves, "setup_s": t_setup, "nricp_s": t_nricp,
-            "total_s": time.perf_counter() - t0}
+    info.update({"nodes": K, "solves": solves, "setup_s": t_setup, "nricp_s": t_nricp,
+                 "total_s": time.perf_counter() - t0})
     return NricpResult(Y, res, ok, info)
 
 
