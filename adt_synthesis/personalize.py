@@ -102,7 +102,8 @@ def _register(c, fit, unit, reference, rigid, prior=None):
         guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
     scan = load_scan(path, _unit_name(unit))
     return register_scan(fit.scene, scan, rigid_mask=rigid, scan_to_model_guess=guess,
-                         feature_points=fit.feature_points, prior=prior), "scan"
+                         feature_points=fit.feature_points, prior=prior,
+                         vertex_colors=fit.vertex_colors), "scan"
 
 
 def _against_baseline(reg, fit, subject, rigid, baseline: dict):
@@ -117,7 +118,8 @@ def _against_baseline(reg, fit, subject, rigid, baseline: dict):
         guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
         baseline[mode] = register_scan(fit.scene, load_scan(subject.neutral_scan, subject.units),
                                        rigid_mask=rigid, scan_to_model_guess=guess,
-                                       feature_points=fit.feature_points, mode=mode)
+                                       feature_points=fit.feature_points, mode=mode,
+                                       vertex_colors=fit.vertex_colors)
     base = baseline[mode]
     meshes = fit.scene.meshes()
     pts = {n: meshes[n].points + (p - base.points[n]) for n, p in reg.points.items()}

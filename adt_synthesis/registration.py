@@ -100,7 +100,8 @@ def _same_topology(a, b, name: str, path) -> None:
 def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model_guess: np.ndarray,
                   landmarks: dict | None = None, feature_points: dict | None = None,
                   skin: str = "Face", prior: np.ndarray | None = None,
-                  mode: str = "auto", auto_p95_mm: float = 1.2) -> Registered:
+                  mode: str = "auto", auto_p95_mm: float = 1.2,
+                  vertex_colors: np.ndarray | None = None) -> Registered:
     """Register an expression scan (a ScanCloud in mm) to the fitted neutral.
 
     rigid_mask          : (V_skin,) bool, skin vertices no expression moves
@@ -119,6 +120,9 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           (the prior was close; measured on the synthetic subjects the normal
                           correction is then 2-3x more accurate than a free NRICP), else
                           'nricp' from the prior
+    vertex_colors       : (V_skin, 3) the neutral's colour per skin vertex (from its scan) or
+                          None; with a coloured capture scan the non-rigid ICP's last stages
+                          match colours too, which pins motion along the surface
     """
     from fitting import carry_along
     from fitting.nricp import nricp
@@ -156,7 +160,7 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
             res, used = NricpResult(Y, d, np.ones(len(Y), bool)), "normal"
     if res is None:
         res = nricp(V0, ifs.triangles(), P, N, work.boundary, landmarks=lm, schedule=SCAN_SCHEDULE,
-                    init_points=init)
+                    init_points=init, **_color_options(vertex_colors, work))
     sec["nonrigid_s"] = time.perf_counter() - t
     after = neutral.copy()
     Mi = np.linalg.inv(Mskin)
@@ -167,6 +171,22 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                "seconds": sec, "landmarks_used": sorted(landmarks) if landmarks else [],
                "registration": used, "prior": prior is not None}
     return Registered(pts, metrics)
+
+
+def _color_options(vertex_colors, work) -> dict:
+    """NRICP colour matching between the neutral's vertex colours and the capture scan's."""
+    if vertex_colors is None or work.colors is None:
+        return {}
+    from fitting.color_match import normalise_colors
+    from fitting.fit_scan import COLOR_WEIGHT_MM
+
+    C = np.asarray(vertex_colors, dtype=np.float64)
+    known = np.all(np.isfinite(C), axis=1)
+    if known.mean() < 0.5:
+        return {}
+    C = np.where(known[:, None], C, np.nanmedian(C[known], axis=0))
+    return {"colors": (normalise_colors(C), normalise_colors(work.colors)),
+            "color_weight": COLOR_WEIGHT_MM, "color_stages": 2}
 
 
 def _rigid_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, skin):

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import json
 import sys
 import time
@@ -148,13 +149,13 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int) -> dict:
     def reg(path, prior=None, mode="auto"):
         return register_scan(fit.scene, load_scan(path, subject.units), rigid_mask=regions["rigid"],
                              scan_to_model_guess=guess, feature_points=fit.feature_points,
-                             prior=prior, mode=mode)
+                             prior=prior, mode=mode, vertex_colors=fit.vertex_colors)
 
     base = {}                               # as the pipeline does (adt_synthesis.personalize)
     for c in picked:
         t = time.perf_counter()
         mc = ManifestCapture(subject.root / c["scan"], c["kind"], _fap(c), c["name"], c["value"])
-        r = reg(subject.root / c["scan"], _prior(mc, fit))
+        r = reg(subject.root / c["scan"], _prior(mc, fit), os.environ.get("HEADFORGE_REGISTRATION", "auto"))
         mode = r.metrics["registration"]
         if mode not in base:
             base[mode] = reg(subject.neutral_scan, mode=mode).points["Face"]
