@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fitting.fit_scan import FitResult
+from fitting.fit_scan import FitResult, working_skin
 
 __all__ = ["PhotoFitResult", "fit_neutral_to_photos", "default_unlabelled"]
 
@@ -93,11 +93,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     sec["grid_detect_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    scene = scene_generic.copy()
-    ifs = scene.node(skin)
-    Mskin = scene.world_matrix(skin)
-    V0 = transform_points(Mskin, ifs.points)
-    F = ifs.triangles()
+    scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
     edges = generic_grid(ifs, feature_points) if grid_edges is None else np.asarray(grid_edges, np.int64)
     gm = grid_model(edges, len(V0))
     never = _grow(_unlabelled(unlabelled, len(V0)), F, 2) | _rim(F, len(V0)) if unlabelled is None \

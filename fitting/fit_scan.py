@@ -46,6 +46,17 @@ class FitResult:
     vertex_colors: np.ndarray | None = None
 
 
+def working_skin(scene_generic, skin: str = "Face"):
+    """A deformable copy of the generic head and its skin: (scene, skin IndexedFaceSet,
+    skin world matrix (4, 4), skin world points V0 (V, 3), skin triangles F (T, 3))."""
+    from fitting.rigid import transform_points
+
+    scene = scene_generic.copy()
+    ifs = scene.node(skin)
+    Mskin = scene.world_matrix(skin)
+    return scene, ifs, Mskin, transform_points(Mskin, ifs.points), ifs.triangles()
+
+
 def _surface_samples(V, F, n=60000, seed=0):
     """(n, 3) points uniformly on the mesh V (v, 3), F (f, 3), with their face normals (n, 3)."""
     from headmodel.geometry import face_normals, triangle_areas
@@ -135,11 +146,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     sec["clean_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    scene = scene_generic.copy()
-    ifs = scene.node(skin)
-    Mskin = scene.world_matrix(skin)
-    V0 = transform_points(Mskin, ifs.points)
-    F = ifs.triangles()
+    scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
     Pg, Ng = _surface_samples(V0, F)
     ref = reference_profile(Pg, Ng, _generic_profile_positions(scene, feature_points))
     gen_prof = ref.profile

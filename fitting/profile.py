@@ -157,7 +157,7 @@ def profile_curve(P: np.ndarray, origin, up, facing, normal, *, band: float = 10
     a, b = X[sel] @ up, X[sel] @ facing
     if len(a) < 20:
         raise ValueError("profile band has almost no points")
-    lo, hi = np.floor(a.min()), np.ceil(a.max())
+    lo = np.floor(a.min())
     k = ((a - lo) / bin_mm).astype(np.int64)
     nb = int(k.max()) + 1
     curve = np.full(nb, -np.inf)

@@ -24,7 +24,6 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 
 from headmodel.errors import InputError
 from headmodel.faps import EXPRESSIONS, VISEMES, viseme_number
