@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fitting.fit_scan import FitResult, working_skin
+from fitting.fit_scan import FitResult, move_all_but, working_skin
 
 __all__ = ["PhotoFitResult", "fit_neutral_to_photos", "default_unlabelled"]
 
@@ -125,13 +125,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     Vfit = transform_points(A, Vcur)
     ifs.points = transform_points(invert(Mskin), Vfit)
     AS = A @ M0
-    for name, mesh in scene.meshes().items():
-        if name != skin:
-            Mw = scene.world_matrix(name)
-            mesh.points = transform_points(invert(Mw) @ AS @ Mw, mesh.points)
-    for node, _, _ in list(scene.walk()):
-        if hasattr(node, "center") and node.name:
-            _move_pivot(scene, node, AS)
+    move_all_but(scene, skin, AS)
     how = carry_along.carry_scene(scene, skin, transform_points(AS, V0), Vfit)
     sec["carry_along_s"] = time.perf_counter() - t
 
@@ -276,14 +270,6 @@ def _camera_in(cam, A: np.ndarray):
 
     R = cam.R @ A[:3, :3].T
     return Camera(cam.K, R, cam.t - R @ A[:3, 3], cam.width, cam.height, cam.near, cam.far)
-
-
-def _move_pivot(scene, node, M) -> None:
-    """Move a Transform's centre by the world transform M (4, 4) (its children stay put)."""
-    world = scene.world_matrix(node.name) @ np.linalg.inv(node.matrix())
-    pivot = world[:3, :3] @ (node.translation + node.center) + world[:3, 3]
-    new = M[:3, :3] @ pivot + M[:3, 3]
-    node.center = np.linalg.solve(world[:3, :3], new - world[:3, 3]) - node.translation
 
 
 def _metrics(boards, cams_model, dets, labels, report, gm, A, how) -> dict:

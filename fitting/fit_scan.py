@@ -182,10 +182,10 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     # motion from there (seed scaling + NRICP), eyeballs rigidly
     S = similarity_matrix(scale, np.eye(3), np.zeros(3))
     ifs.points = transform_points(invert(Mskin), res.points)
-    _move_all_but(scene, skin, S)
+    move_all_but(scene, skin, S)
     how = carry_along.carry_scene(scene, skin, transform_points(S, V0), res.points)
     A = _model_frame(scene, scene_generic, how, res.points, V0, res.valid)
-    _move_all_but(scene, None, A)
+    move_all_but(scene, None, A)
     Vfit = transform_points(A, res.points)
     scan_to_model = A @ to_model @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))
     sec["carry_along_s"] = time.perf_counter() - t
@@ -327,7 +327,7 @@ def _constraints(report, fps, skin, F, V0, pg, ps, lm_mm, to_model, conf):
     return (np.array(ids, np.int64), np.array(bary, float), np.array(pos)), weight
 
 
-def _move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
+def move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
     """Apply the world transform M (4, 4) to every mesh but ``skip`` and every Transform centre."""
     from fitting.rigid import invert, transform_points
 
