@@ -2,9 +2,12 @@
 
 A dense ADT on a head-sized mesh: every one of the 66 low-level FAPs moves ~2,000 vertices
 of the Face over 3 intervals (a spatially coherent patch, as a real table is).  Frames draw
-every FAP uniformly over its usable range.  Single thread: scipy's sparse products are
-single-threaded; BLAS/OpenMP pools are pinned to 1 before numpy loads when this module is
-first to import it.  Targets: compiled.deform >= 2,000 frames/s and >= 20x the reference.
+every FAP uniformly over its usable range.  Single thread: BLAS/OpenMP pools are pinned to 1
+before numpy loads (this module sets them; ``bench/run.py`` imports it first of the numeric
+ones).  Baseline and compiled paths are timed in alternating rounds and the medians reported,
+so a burst of other work on this shared machine hits both.  Targets: compiled.deform >= 2,000
+frames/s and >= 20x the reference.  A second table compares the row-block layout with plain
+CSR on the shipped generic head ADT, a real, sparse one.
 """
 
 from __future__ import annotations
@@ -63,7 +66,7 @@ def _dense_adt(scene, rng):
     return ADT(fapu, tables), np.array(ranges, dtype=np.float64)
 
 
-def _rate(fn, frames, min_s: float = 1.0) -> float:
+def _rate(fn, frames, min_s: float = 0.3) -> float:
     """Frames per second of fn(frame) over ``frames`` (repeated until ``min_s`` elapsed)."""
     done, t0 = 0, time.perf_counter()
     while True:
@@ -75,40 +78,91 @@ def _rate(fn, frames, min_s: float = 1.0) -> float:
             return done / dt
 
 
-def main() -> None:
+def _rounds(candidates: dict, n_rounds: int = 5) -> tuple[dict[str, float], dict[str, float]]:
+    """(rates, ratios): name -> median frames/s over interleaved rounds, and name -> median of
+    each round's ratio to the first candidate (the baseline, timed next to it).
+    candidates: name -> (fn, frames)."""
+    rates: dict[str, list[float]] = {name: [] for name in candidates}
+    for _ in range(n_rounds):
+        for name, (fn, frames) in candidates.items():
+            rates[name].append(_rate(fn, frames))
+    base = np.array(next(iter(rates.values())))
+    return ({name: float(np.median(r)) for name, r in rates.items()},
+            {name: float(np.median(np.array(r) / base)) for name, r in rates.items()})
+
+
+def _batch_rate(compiled, low) -> float:
+    t0 = time.perf_counter()
+    for _ in range(3):
+        compiled.evaluate_batch(low)
+    return 3 * len(low) / (time.perf_counter() - t0)
+
+
+def _dense_table(scene, source, rng) -> None:
     from headmodel.adt_eval import FAPValues, compile_adt, evaluate_reference
 
-    rng = np.random.default_rng(7)
-    scene, source = _scene()
     adt, ranges = _dense_adt(scene, rng)
     t0 = time.perf_counter()
     compiled = compile_adt(adt, scene)
+    exact = compile_adt(adt, scene, dtype=np.float64)
     t_compile = time.perf_counter() - t0
     low = np.zeros((N_FRAMES, 68))
     low[:, 2:] = rng.uniform(ranges[:, 0], ranges[:, 1], size=(N_FRAMES, 66))
     frames = [FAPValues(row) for row in low]
-
-    ref = _rate(lambda f: evaluate_reference(adt, scene, f), frames[:20], 2.0)
-    rows = [("evaluate_reference (baseline)", ref),
-            ("compiled.apply (Scene copy)", _rate(lambda f: compiled.apply(scene, f), frames[:50])),
-            ("compiled.deform", _rate(compiled.deform, frames, 2.0))]
-    batch_t = time.perf_counter()
-    for _ in range(3):
-        compiled.evaluate_batch(low)
-    rows.append((f"compiled.evaluate_batch ({N_FRAMES}/call)", 3 * N_FRAMES / (time.perf_counter() - batch_t)))
-
+    rates, ratios = _rounds({"evaluate_reference (baseline)": (lambda f: evaluate_reference(adt, scene, f), frames[:5]),
+                     "compiled.deform": (compiled.deform, frames),
+                     "compiled.deform, float64 blocks": (exact.deform, frames),
+                     "compiled.apply (Scene copy)": (lambda f: compiled.apply(scene, f), frames[:50])})
+    ref = rates["evaluate_reference (baseline)"]
+    batch = f"compiled.evaluate_batch ({N_FRAMES}/call)"
+    rates[batch] = _batch_rate(compiled, low)
+    ratios[batch] = rates[batch] / ref
     raw = sum(m.displacements.nbytes + m.vertices.nbytes + m.borders.nbytes for t in adt.tables for m in t.meshes)
-    nnz = sum(b.nnz for b in compiled.matrices.values())
+    face = compiled.matrices["Face"]
     print(f"  mesh: {source}; {len(adt.tables)} FAP tables x ~{N_MOVED} vertices x 3 intervals; "
-          f"{compiled.n_columns} columns, {nnz:,} nonzeros; compile {t_compile:.2f} s")
-    print(f"  {'evaluation':38s} {'frames/s':>10s} {'x baseline':>11s}")
-    for name, rate in rows:
-        print(f"  {name:38s} {rate:10.0f} {rate / ref:10.1f}x")
-    deform = rows[2][1]
+          f"{compiled.n_columns} columns, {face.nnz:,} nonzeros in {len(face._blocks)} dense blocks "
+          f"(+{face.residual.nnz} in CSR); compile {t_compile:.2f} s for both")
+    print(f"  {'evaluation (medians of 5 interleaved rounds)':44s} {'frames/s':>9s} {'x baseline':>11s}")
+    for name, rate in rates.items():
+        print(f"  {name:44s} {rate:9.0f} {ratios[name]:10.1f}x")
+    deform, ratio = rates["compiled.deform"], ratios["compiled.deform"]
     print(f"  targets: deform >= 2000 frames/s: {'met' if deform >= 2000 else 'NOT met'}; "
-          f">= 20x baseline: {'met' if deform >= 20 * ref else 'NOT met'}")
-    print(f"  memory: compiled matrices {compiled.nbytes / 1e6:.1f} MB vs raw tables {raw / 1e6:.1f} MB "
-          f"({compiled.nbytes / raw:.2f}x)")
+          f">= 20x baseline: {'met' if ratio >= 20 else 'NOT met'}")
+    print(f"  memory: compiled {compiled.nbytes / 1e6:.1f} MB (float32 blocks; float64 {exact.nbytes / 1e6:.1f} MB)"
+          f" vs raw tables {raw / 1e6:.1f} MB ({compiled.nbytes / raw:.2f}x)")
+
+
+def _generic_table(scene, rng) -> None:
+    """The shipped generic ADT: row blocks (auto) against all-CSR, both float32, one frame."""
+    from headmodel import adt as adt_format
+    from headmodel._row_blocks import RowBlocks
+    from headmodel.adt_eval import FAPValues, compile_adt
+
+    path = GENERIC.with_suffix(".adt")
+    if not path.exists():
+        return
+    compiled = compile_adt(adt_format.read(path), scene)
+    csr = {n: RowBlocks(b.tocsr(), compiled.neutral_points[n], layout="sparse") for n, b in compiled.matrices.items()}
+    low = np.zeros((N_FRAMES, 68))
+    low[:, 2:] = rng.uniform(-400, 400, size=(N_FRAMES, 66))
+    weights = [compiled.weights(FAPValues(row)) for row in low]
+
+    def run(mats):
+        return lambda w: {n: m.matvec(w) for n, m in mats.items()}
+    rates, ratios = _rounds({"plain CSR (baseline)": (run(csr), weights),
+                             "row blocks, auto": (run(compiled.matrices), weights)})
+    nbytes = {"plain CSR (baseline)": sum(m.nbytes for m in csr.values()), "row blocks, auto": compiled.nbytes}
+    print(f"  generic head ADT ({path.name}, {len(compiled.tables)} tables, "
+          f"{sum(m.nnz for m in csr.values()):,} nonzeros over {len(csr)} meshes), products only:")
+    for name, rate in rates.items():
+        print(f"  {name:44s} {rate:9.0f} {ratios[name]:10.2f}x   {nbytes[name] / 1e6:.2f} MB")
+
+
+def main() -> None:
+    rng = np.random.default_rng(7)
+    scene, source = _scene()
+    _dense_table(scene, source, rng)
+    _generic_table(scene, rng)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,10 @@ N the shared neutral rotation, which for tables about one axis is the sum of the
 that axis (then written with that axis exactly); otherwise the product's axis-angle.
 
 Everything linear in the interval weights is compiled once (:func:`compile_adt`) into one
-scipy.sparse CSR matrix per IndexedFaceSet, so a frame is one sparse product.
+sparse matrix per IndexedFaceSet, stored as dense row blocks over spatially compact vertex
+groups (:mod:`headmodel._row_blocks`), so a frame is a few small BLAS products per mesh.  The
+blocks are float32 by default, as players use: relative error below 1e-6 of a displacement
+(1e-5 mm on a 10 mm move); ``dtype=np.float64`` keeps the tables' exact values.
 :func:`evaluate_reference` is the plain per-table, per-interval loop, kept as the test oracle
 and benchmark baseline.
 """
@@ -36,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from headmodel._row_blocks import RowBlocks
 from headmodel.adt import ADT, ParameterTable, validate
 from headmodel.fap_values import FAPValues, as_fap_values, fap_values
 from headmodel.geometry import axis_angle_matrix, matrix_axis_angle
@@ -126,13 +130,15 @@ class CompiledADT:
     """An ADT bound to a scene's meshes, ready to evaluate many frames (see compile_adt).
 
     mesh_names     : tuple of animated IndexedFaceSet DEF names
-    matrices       : name -> scipy.sparse.csr_matrix (3 V, n_columns); column c is the
-                     displacement field (times FAPU) of one (table, interval) pair
+    matrices       : name -> RowBlocks (3 V, n_columns); column c is the displacement
+                     field (times FAPU) of one (table, interval) pair; ``.tocsr()`` shows it
+    dtype          : storage dtype of the matrices (float32 or float64)
     neutral_points : name -> (V, 3) float64 neutral local points
     n_columns      : number of (table, interval) columns over all meshes
     """
 
-    def __init__(self, adt: ADT, scene: Scene):
+    def __init__(self, adt: ADT, scene: Scene, dtype=np.float32):
+        self.dtype = np.dtype(dtype)
         self.tables = list(adt.tables)
         meshes = scene.meshes()
         cols: list[tuple] = []                      # (table index, lo, hi, base, sign) per column
@@ -157,7 +163,7 @@ class CompiledADT:
             r, cc, d = (np.concatenate(x) for x in zip(*parts))
             b = sp.csr_matrix((d, (r, cc)), shape=(3 * len(self.neutral_points[name]), self.n_columns))
             b.eliminate_zeros()
-            self.matrices[name] = b
+            self.matrices[name] = RowBlocks(b, self.neutral_points[name], dtype=self.dtype)
         self.mesh_names = tuple(self.matrices)
         self._groups = self._transform_groups(adt)
         self._fap = np.array([t.fap for t in self.tables], dtype=np.int64)
@@ -199,7 +205,7 @@ class CompiledADT:
     def deform(self, values) -> dict[str, np.ndarray]:
         """Animated local points: IndexedFaceSet name -> (V, 3) float64."""
         w = self._weights(self.amplitudes(values))
-        return {name: self.neutral_points[name] + (b @ w).reshape(-1, 3) for name, b in self.matrices.items()}
+        return {name: self.neutral_points[name] + b.matvec(w).reshape(-1, 3) for name, b in self.matrices.items()}
 
     def transform_fields(self, values) -> dict[str, dict[str, np.ndarray]]:
         """Transform name -> {field: value}: rotation (4,) axis + angle, translation (3,),
@@ -223,7 +229,7 @@ class CompiledADT:
 
     def evaluate_batch(self, values: np.ndarray, viseme: np.ndarray | None = None,
                        expression: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Many frames in one sparse product each mesh: name -> (N, V, 3) float64 points.
+        """Many frames, one dense matrix product per block: name -> (N, V, 3) float64 points.
 
         values : (N, 68) low-level amplitudes (FAPStream.values layout, NaN = 0);
         viseme : (N, >=3) select1, select2, blend; expression : (N, >=4) s1, i1, s2, i2.
@@ -237,22 +243,25 @@ class CompiledADT:
         for name, b in self.matrices.items():
             pts = self.neutral_points[name]
             res = np.empty((n, len(pts), 3))
-            for i in range(0, n, _BATCH):  # chunks keep the (3 V, chunk) product in cache
+            for i in range(0, n, _BATCH):  # chunks keep the (chunk, 3 V) product in cache
                 wc = w[i:i + _BATCH]
-                res[i:i + len(wc)] = pts + (b @ wc.T).T.reshape(len(wc), -1, 3)
+                res[i:i + len(wc)] = pts + b.matmat(wc).reshape(len(wc), -1, 3)
             out[name] = res
         return out
 
     @property
     def nbytes(self) -> int:
-        """Bytes held by the compiled sparse matrices (data + indices + indptr)."""
-        return sum(b.data.nbytes + b.indices.nbytes + b.indptr.nbytes for b in self.matrices.values())
+        """Bytes held by the compiled matrices (dense blocks + their index arrays)."""
+        return sum(b.nbytes for b in self.matrices.values())
 
 
-def compile_adt(adt: ADT, scene: Scene) -> CompiledADT:
-    """Bind ``adt`` to ``scene``'s meshes (checked with :func:`headmodel.adt.validate`)."""
+def compile_adt(adt: ADT, scene: Scene, dtype=np.float32) -> CompiledADT:
+    """Bind ``adt`` to ``scene``'s meshes (checked with :func:`headmodel.adt.validate`).
+
+    dtype : float32 (default, playback precision) or float64 (the tables' exact values).
+    """
     validate(adt, scene)
-    return CompiledADT(adt, scene)
+    return CompiledADT(adt, scene, dtype)
 
 
 # -- the reference -----------------------------------------------------------------------

@@ -16,7 +16,7 @@ from headmodel.geometry import axis_angle_matrix
 
 SCENE = small_scene()
 ADT_ = hand_adt()
-COMPILED = compile_adt(ADT_, SCENE)
+COMPILED = compile_adt(ADT_, SCENE, dtype=np.float64)   # exact values for hand-made cases
 P = SCENE.meshes()["Face"].points
 
 
@@ -156,7 +156,7 @@ def test_evaluate_batch_matches_deform():
 
 
 def test_compiled_matrix_layout_and_memory():
-    b = COMPILED.matrices["Face"]
+    b = COMPILED.matrices["Face"].tocsr()
     assert b.format == "csr" and b.shape == (3 * len(P), COMPILED.n_columns)
     assert COMPILED.mesh_names == ("Face",) and COMPILED.nbytes > 0
     # column of open_jaw's second interval: vertex 0 (0,-2,0) and vertex 1 (0,-1,0), times MNS = 1
@@ -175,10 +175,17 @@ def test_compiled_equals_reference(adt, low, vis, exp):
     scene = small_scene()
     values = FAPValues(np.r_[0.0, 0.0, low], vis, exp)
     ref = evaluate_reference(adt, scene, values)
-    compiled = compile_adt(adt, scene)
+    compiled = compile_adt(adt, scene, dtype=np.float64)
     got = compiled.apply(scene, values)
+    fast = compile_adt(adt, scene).deform(values)           # float32 blocks
+    w = np.abs(compiled.weights(values))
     for name, mesh in ref.meshes().items():
         np.testing.assert_allclose(got.meshes()[name].points, mesh.points, rtol=1e-9, atol=1e-6)
+        if name in fast:
+            # float32: entries and weights round to 6e-8 relative and a float32 sum of n terms
+            # errs by at most n * 6e-8 of the sum of |terms|; n <= 200 columns here
+            bound = (abs(compiled.matrices[name].tocsr()) @ w).reshape(-1, 3)
+            assert np.all(np.abs(fast[name] - mesh.points) <= 2e-5 * bound + 1e-9)
     for node, fields in compiled.transform_fields(values).items():
         r = ref.node(node)
         for field, value in fields.items():
