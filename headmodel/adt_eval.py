@@ -169,6 +169,7 @@ class CompiledADT:
         self._fap = np.array([t.fap for t in self.tables], dtype=np.int64)
         self._sel = np.array([t.select for t in self.tables], dtype=np.float64)
         self._low_idx = np.maximum(self._fap, 3) - 1
+        self._low_only = bool(np.all(self._fap >= 3))
 
     def _transform_groups(self, adt: ADT) -> list[_TransformGroup]:
         groups: dict[tuple[str, str], _TransformGroup] = {}
@@ -189,6 +190,8 @@ class CompiledADT:
     def amplitudes(self, values) -> np.ndarray:
         """(n_tables,) amplitude of each table (ADT order) for one frame."""
         fv = as_fap_values(values)
+        if self._low_only:                        # the common case: no viseme / expression tables
+            return fv.low[self._low_idx]
         sel, vis, exp = self._sel, fv.viseme, fv.expression
         v = vis[2] * (sel == vis[0]) + (INTENSITY_MAX - vis[2]) * (sel == vis[1])
         e = exp[1] * (sel == exp[0]) + exp[3] * (sel == exp[2])
@@ -196,7 +199,8 @@ class CompiledADT:
 
     def _weights(self, amp: np.ndarray) -> np.ndarray:
         f = amp[..., self._col_table]
-        return self._sign * (np.clip(f, self._lo, self._hi) - self._base)
+        # minimum/maximum: np.clip's wrapper costs more than the arithmetic at this size
+        return self._sign * (np.minimum(np.maximum(f, self._lo), self._hi) - self._base)
 
     def weights(self, values) -> np.ndarray:
         """(n_columns,) float64 interval lengths, one per (table, interval) column."""
