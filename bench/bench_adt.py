@@ -108,11 +108,11 @@ def _dense_table(scene, source, rng) -> None:
     t_compile = time.perf_counter() - t0
     low = np.zeros((N_FRAMES, 68))
     low[:, 2:] = rng.uniform(ranges[:, 0], ranges[:, 1], size=(N_FRAMES, 66))
-    frames = [FAPValues(row) for row in low]
-    rates, ratios = _rounds({"evaluate_reference (baseline)": (lambda f: evaluate_reference(adt, scene, f), frames[:5]),
-                     "compiled.deform": (compiled.deform, frames),
-                     "compiled.deform, float64 blocks": (exact.deform, frames),
-                     "compiled.apply (Scene copy)": (lambda f: compiled.apply(scene, f), frames[:50])})
+    frames = [FAPValues(row) for row in low[:40]]        # the same frames for every candidate
+    rates, ratios = _rounds({"evaluate_reference (baseline)": (lambda f: evaluate_reference(adt, scene, f), frames),
+                             "compiled.deform": (compiled.deform, frames),
+                             "compiled.deform, float64 blocks": (exact.deform, frames),
+                             "compiled.apply (Scene copy)": (lambda f: compiled.apply(scene, f), frames)})
     ref = rates["evaluate_reference (baseline)"]
     batch = f"compiled.evaluate_batch ({N_FRAMES}/call)"
     rates[batch] = _batch_rate(compiled, low)
