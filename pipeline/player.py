@@ -1,7 +1,7 @@
 """Playing FAP values on a model: compiled ADT + fixed camera -> frames -> mp4 or PNG folder.
 
-The ADT is compiled once (:func:`headmodel.adt_eval.compile_adt`), so a frame costs one sparse
-product per animated IndexedFaceSet plus setting the few animated Transform fields on one
+The ADT is compiled once (:func:`headmodel.adt_eval.compile_adt`), so a frame costs a few
+small dense products per animated IndexedFaceSet plus setting the few animated Transform fields on one
 working copy of the scene; the renderer draws the deformed points as overrides.  The camera
 is framed once on the neutral model, so the head does not jitter from frame to frame.
 """
