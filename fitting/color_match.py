@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["template_vertex_colors", "normalise_colors"]
+__all__ = ["template_vertex_colors", "normalise_colors", "skin_like"]
 
 
 def _bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -64,3 +64,11 @@ def normalise_colors(C: np.ndarray, region: np.ndarray | None = None) -> np.ndar
     C = np.asarray(C, float)
     R = C if region is None or not np.any(region) else C[region]
     return C - np.median(R, axis=0)
+
+
+def skin_like(C: np.ndarray, tol: float = 0.1) -> np.ndarray:
+    """(N,) bool: colours C (N, 3) in [0, 1] within ``tol`` of their per-channel median, the
+    skin of a head scan (eyes, hair, brows and lips lie further; on the synthetic scans every
+    eyeball point does, 2-3 % of the skin's)."""
+    C = np.asarray(C, float)
+    return np.linalg.norm(C - np.median(C, axis=0), axis=1) < tol

@@ -28,6 +28,11 @@ __all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE"]
 MIN_FACE_COVERAGE = 0.4
 # colour matching (fitting.color_match): mm per colour unit, last stages of the schedule
 COLOR_WEIGHT_MM, COLOR_STAGES = 80.0, 4
+# scan-to-template claims (fitting.nricp_reverse): weight on the face (last stages only: in
+# the stiff ones they drag the ears' feature points ~0.7 mm), on the eyelids (whose folds
+# they pull along the surface, every stage); heights smoothed less than nricp's default,
+# so a sharp chin is reached between the coarse skin's vertices
+REVERSE_WEIGHT, EYELID_REVERSE_WEIGHT, REVERSE_STAGES, REFINE_SMOOTH = 1.0, 10.0, 2, 0.3
 # profile features strong enough to hold the fit to the end (others only place the scaling)
 _CONSTRAINED = ("nose_tip", "mouth", "upper_lip", "lower_lip", "chin_boss", "nose_bridge")
 
@@ -122,7 +127,8 @@ def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
 def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: dict | None = None, *,
                         skin: str = "Face", face_mask: np.ndarray | None = None,
                         voxel_mm: float = 1.5, max_nodes: int = 2500,
-                        nricp_options: dict | None = None, seed_scaling: bool = True) -> FitResult:
+                        nricp_options: dict | None = None, seed_scaling: bool = True,
+                        eyelid_mask: np.ndarray | None = None) -> FitResult:
     """Fit the generic head to a scan.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
@@ -130,9 +136,11 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     declared unit (landmarks.json) or None; face_mask : (V_skin,) bool, the face region
     (coverage check and face metrics), default every skin vertex in front of the ears;
     nricp_options : extra keyword arguments for :func:`fitting.nricp.nricp` (schedule, ...);
-    seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison).
+    seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison);
+    eyelid_mask : (V_skin,) bool, default the generic head's 'eyelids' region when it fits.
     """
     from fitting import carry_along
+    from fitting.fit_scan_metrics import fit_metrics
     from fitting.nricp import nricp
     from fitting.profile import profile_features
     from fitting.profile_reference import reference_profile
@@ -172,7 +180,8 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     t = time.perf_counter()
     landmarks_arg, lw = _constraints(report, feature_points, skin, F, V0, ini["pg"], ini["ps"], lm_mm,
                                      to_model, {k: c for k, (p, c) in scan_prof.features.items()})
-    opts = {**_color_options(scene, skin, work, face_mask), **(nricp_options or {})}
+    opts = {**_color_options(scene, skin, work, face_mask),
+            **_reverse_options(work, face_mask, eyelid_mask, voxel_mm), **(nricp_options or {})}
     res = nricp(V0 * scale, F, Pm, Nm, work.boundary, landmarks=landmarks_arg, landmark_weight=lw,
                 init_points=Vi, max_nodes=max_nodes, **opts)
     sec["nricp_s"] = time.perf_counter() - t
@@ -191,8 +200,8 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     sec["carry_along_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    metrics, colors = _metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg, how,
-                               scan_to_model)
+    metrics, colors = fit_metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg,
+                                  how, scan_to_model)
     metrics.update(_fapu(scene, feature_points))
     sec["metrics_s"] = time.perf_counter() - t
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
@@ -254,44 +263,29 @@ def _color_options(scene, skin, work, face_mask) -> dict:
             "color_weight": COLOR_WEIGHT_MM, "color_stages": COLOR_STAGES}
 
 
-def _metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg, how, scan_to_model):
-    """(metrics dict, per-vertex scan colours (V, 3) or None) of a finished fit."""
-    from scipy.spatial import cKDTree
+def _reverse_options(work, face_mask, eyelids, voxel_mm) -> dict:
+    """NRICP options for border matches within a voxel of the rim, scan-to-template claims
+    on the face and, when the scan's colours tell skin from the eyeball seen through the
+    eye opening, point-to-point claims on the eyelids (fitting.nricp_reverse)."""
+    from fitting.color_match import skin_like
 
-    from fitting.rigid import transform_points
-    from headmodel.surface_distance import distance_stats, point_to_surface
+    opts = {"border_slack": voxel_mm, "refine_smooth": REFINE_SMOOTH, "reverse_mask": face_mask,
+            "reverse_weight": REVERSE_WEIGHT, "reverse_stages": REVERSE_STAGES}
+    if eyelids is None:
+        try:
+            from headmodel.generic import generic_regions
 
-    d, _, _, _ = point_to_surface(transform_points(A, ini["Pfull"]), Vfit, F)
-    near = d < 5.0
-    colors = None
-    if work.colors is not None:
-        _, j = cKDTree(transform_points(A, ini["Pm"])).query(Vfit)
-        colors = work.colors[j]
-    T = ini["T_icp"]
-    kf, kt = ini["knots"]
-    metrics = {
-        "scan_to_fit_mm": _stats(distance_stats(d[near])),
-        "scan_to_fit_all_points_mm": _stats(distance_stats(d)),
-        "scan_points_within_5mm_share": float(near.mean()),
-        "fit_to_scan_mm": _stats(distance_stats(res.residual[res.valid])),
-        "fit_vertices_with_data_share": float(res.valid.mean()),
-        "face_coverage_share": float(cover),
-        "similarity_scale": float(ini["scale"]),
-        "rigid_icp_correction_deg": float(np.degrees(np.arccos(np.clip((np.trace(T[:3, :3]) - 1) / 2, -1, 1)))),
-        "rigid_icp_correction_mm": float(np.linalg.norm(T[:3, 3])),
-        "vertical_knots_mm": [[float(a), float(b)] for a, b in zip(kf, kt)],
-        "horizontal_wrap_factors": [float(x) for x in ini["wrap"]],
-        "feature_points_used": report,
-        "landmark_constraints": 0 if landmarks_arg is None else len(landmarks_arg[0]),
-        "nricp_nodes": res.info["nodes"],
-        "nricp_solves": res.info["solves"],
-        "nricp_color_agreement": res.info.get("color_agreement"),
-        "carried_meshes": how,
-        "scan_points": int(len(full)),
-        "working_points": int(len(work)),
-        "scan_to_model": scan_to_model.tolist(),
-    }
-    return metrics, colors
+            eyelids = generic_regions()["eyelids"]
+        except (ImportError, KeyError, OSError, ValueError):
+            eyelids = None
+    if work.colors is None or eyelids is None or len(eyelids) != len(face_mask):
+        return opts
+    eyelids = np.asarray(eyelids, bool)
+    opts.update(reverse_mask=face_mask | eyelids, reverse_slide=eyelids,
+                reverse_points=skin_like(work.colors),
+                reverse_weight=np.where(eyelids, EYELID_REVERSE_WEIGHT, REVERSE_WEIGHT),
+                slide_stages=99)
+    return opts
 
 
 def _constraints(report, fps, skin, F, V0, pg, ps, lm_mm, to_model, conf):
@@ -371,10 +365,6 @@ def _scale_pivot(scene, node, M) -> None:
     pivot = world[:3, :3] @ (node.translation + node.center) + world[:3, 3]
     new = M[:3, :3] @ pivot + M[:3, 3]
     node.center = np.linalg.solve(world[:3, :3], new - world[:3, 3]) - node.translation
-
-
-def _stats(s: dict) -> dict:
-    return {k: float(v) for k, v in s.items()}
 
 
 def _fapu(scene, fps) -> dict:

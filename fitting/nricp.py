@@ -14,7 +14,12 @@ zero where the closest scan point lies on the scan's border (holes: no pull towa
 is too far, or faces the other way.  The landmark term stays to the end (trimesh's default
 schedule drops it).  Vertices without data follow their neighbours through the stiffness.
 A last small solve moves every vertex along its normal onto the scan (Laplacian-smoothed
-heights), which recovers detail finer than the node spacing.
+heights, fitting.nricp_refine), which recovers detail finer than the node spacing.
+
+Two options for surface the closest points alone do not reach: ``border_slack`` keeps a
+border match whose vertex lies over the scanned side of the rim (a sharp chin seen down to
+its lower edge, with the fit still inside it, has only border points nearest), and
+``reverse_*`` adds the scan's own claims on its closest vertices (fitting.nricp_reverse).
 """
 
 from __future__ import annotations
@@ -175,12 +180,15 @@ def _pcg(A: sp.csr_matrix, rhs: np.ndarray, x0: np.ndarray, lu, tol: float = 1e-
     return x
 
 
-def _correspond(Y, Ny, target, max_dist, min_cos, colour=None):
+def _correspond(Y, Ny, target, max_dist, min_cos, colour=None, border_slack=None):
     """Closest scan points of Y (n, 3) with normals Ny: (targets (n, 3) on the scan's tangent
     planes, valid (n,) bool, signed point-to-plane residual (n,), cosine between normals (n,)).
     colour: (tree over [P, scaled scan colours], scaled template colours (n, c)): the match
     is closest in position and colour together, and its target the matched point itself
-    (colour fixes where along the surface a vertex belongs)."""
+    (colour fixes where along the surface a vertex belongs).
+    border_slack: None rejects every match on a border point; a distance (mm) keeps those
+    whose offset along the scan's tangent plane is below it (the vertex lies over the
+    scanned side of the rim, not beyond it)."""
     P, N, border, tree = target
     if colour is None:
         d, j = tree.query(Y, distance_upper_bound=max_dist)
@@ -196,7 +204,14 @@ def _correspond(Y, Ny, target, max_dist, min_cos, colour=None):
     cos = np.einsum("ij,ij->i", Ny, n)
     ok &= cos > min_cos
     if border is not None:
-        ok &= ~border[j]
+        off = border[j]
+        if border_slack is not None:
+            # a vertex beyond the rim has its closest point on the rim with a large tangential
+            # offset; one over the scanned side (a sharp chin seen to its lower edge, the fit
+            # still inside it) sits nearly on the rim point's normal line and needs its data
+            tang = np.linalg.norm(P[j] - Y - r[:, None] * n, axis=1)
+            off &= tang > border_slack
+        ok &= ~off
     U = P[j] if colour is not None else Y + r[:, None] * n
     return U, ok, r, cos
 
@@ -221,7 +236,11 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
           max_nodes: int = 2500, min_cos: float = 0.5, refine_steps: int = 2,
           refine_smooth: float = 1.0, graph: ControlGraph | None = None,
           init_points: np.ndarray | None = None, colors=None, color_weight: float = 0.0,
-          color_stages: int = 0, min_color_agreement: float = 0.2) -> NricpResult:
+          color_stages: int = 0, min_color_agreement: float = 0.2,
+          border_slack: float | None = None, reverse_weight: float = 0.0,
+          reverse_stages: int = 0, reverse_mask: np.ndarray | None = None,
+          reverse_points: np.ndarray | None = None,
+          reverse_slide: np.ndarray | None = None, slide_stages: int | None = None) -> NricpResult:
     """Fit template V (n, 3) mm, F (m, 3) to a scan (target_points (M, 3) mm, unit normals
     (M, 3), border flags (M,) bool).  landmarks: (vertex ids (L,), positions (L, 3)) or
     (vertex ids (L, 3), bary (L, 3), positions (L, 3)); fit_mask (n,) bool: vertices allowed
@@ -232,12 +251,20 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     correspondences are closest in [position, color_weight * colour] (mm per colour unit)
     and point-to-point, provided the colours agree (correlation of template colours with
     the scan's at the closest points, ``info["color_agreement"]``) at least
-    ``min_color_agreement`` when those stages begin.  Returns NricpResult with points (n, 3).
+    ``min_color_agreement`` when those stages begin.  border_slack (mm): matches on border
+    points count when their tangential offset is below it (None: no border match counts).
+    reverse_weight > 0: in the last ``reverse_stages`` stages and the refinement, scan
+    points (``reverse_points`` (M,) bool, default all) also claim their closest vertex
+    (``reverse_mask`` (n,) bool, default all; point-to-point on ``reverse_slide`` (n,) bool,
+    those in the last ``slide_stages``, default reverse_stages), see fitting.nricp_reverse.
+    Returns NricpResult with points (n, 3).
     """
     import time
 
     from scipy.spatial import cKDTree
 
+    from fitting.nricp_refine import _normal_refine
+    from fitting.nricp_reverse import with_claims
     from headmodel.geometry import vertex_normals
 
     t0 = time.perf_counter()
@@ -264,6 +291,13 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     Dl, Lpos = _landmark_rows(D, landmarks)
     X = np.tile(np.vstack([np.eye(3), np.zeros((1, 3))]), (K, 1))
     mask = np.ones(len(V), bool) if fit_mask is None else np.asarray(fit_mask, bool)
+    rev = None
+    slide_stages = reverse_stages if slide_stages is None or reverse_slide is None else slide_stages
+    if np.any(np.asarray(reverse_weight) > 0) and max(reverse_stages, slide_stages) > 0:
+        rev = {"mask": mask if reverse_mask is None else mask & np.asarray(reverse_mask, bool),
+               "sample": None if reverse_points is None else np.flatnonzero(reverse_points),
+               "slide": reverse_slide, "weight": np.asarray(reverse_weight, float),
+               "stages": (reverse_stages, slide_stages)}
     # stiffness per node, independent of how many vertices each node carries
     scale = len(V) / K
     if init_points is not None:  # the smooth affine field closest to the first guess
@@ -282,8 +316,13 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
             use_col = col if info["color_agreement"] >= min_color_agreement else None
         for _ in range(iters):
             Y = D @ X * S + c
-            U, ok, _, _ = _correspond(Y, vertex_normals(Y, F), target, max_dist, min_cos, use_col)
+            Ny = vertex_normals(Y, F)
+            U, ok, _, _ = _correspond(Y, Ny, target, max_dist, min_cos, use_col, border_slack)
             w = (ok & mask).astype(float)
+            if rev is not None:
+                rv = _stage_claims(rev, len(schedule) - stage)
+                if rv is not None:
+                    w, U = with_claims(Y, Ny, target, max_dist, min_cos, rv, w, U)
             A = alpha ** 2 * scale * KtK + D.T @ sp.diags(w) @ D
             rhs = D.T @ (w[:, None] * (U - c) / S)
             if Dl is not None:
@@ -304,8 +343,10 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     Y = D @ X * S + c
     t_nricp = time.perf_counter() - t0
     Y = _normal_refine(Y, F, target, mask, landmarks, refine_steps, refine_smooth,
-                       max_dist=schedule[-1][1], min_cos=min_cos)
-    _, ok, r, _ = _correspond(Y, vertex_normals(Y, F), target, schedule[-1][1], min_cos)
+                       max_dist=schedule[-1][1], min_cos=min_cos, border_slack=border_slack,
+                       reverse=rev)
+    _, ok, r, _ = _correspond(Y, vertex_normals(Y, F), target, schedule[-1][1], min_cos,
+                              border_slack=border_slack)
     ok &= mask
     res = np.where(ok, np.abs(r), np.nan)
     info.update({"nodes": K, "solves": solves, "setup_s": t_setup, "nricp_s": t_nricp,
@@ -313,62 +354,16 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     return NricpResult(Y, res, ok, info)
 
 
-def _landmark_positions(Y, landmarks):
-    ids = np.asarray(landmarks[0], dtype=np.int64)
-    if ids.ndim == 1:
-        return Y[ids]
-    return np.einsum("lk,lkj->lj", np.asarray(landmarks[1], float), Y[ids])
+def _stage_claims(rev: dict, left: int) -> dict | None:
+    """The claims active with ``left`` stages to go (this one included): all of them, only
+    the slide vertices' (their folds need the early stages' reach), or none."""
+    plane, slide = rev["stages"]
+    if left <= plane:
+        return rev
+    if left <= slide:
+        return {**rev, "mask": rev["mask"] & np.asarray(rev["slide"], bool)}
+    return None
 
 
-def _normal_refine(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, min_cos):
-    """Move vertices along their normals by heights h (n,) minimising
-    sum w_i (h_i - r_i)^2 + smooth * sum_edges (h_a - h_b)^2 (+ landmarks, normal part)."""
-    from headmodel.geometry import vertex_normals
-
-    if steps <= 0:
-        return Y
-    n = len(Y)
-    E = _mesh_edges(F)
-    ne = len(E)
-    M = sp.coo_matrix((np.r_[-np.ones(ne), np.ones(ne)], (np.r_[np.arange(ne), np.arange(ne)],
-                       np.r_[E[:, 0], E[:, 1]])), shape=(ne, n)).tocsr()
-    L = (M.T @ M).tocsr()
-    for _ in range(steps):
-        Nv = vertex_normals(Y, F)
-        _, ok, r, cos = _correspond(Y, Nv, target, min(max_dist, 3.0), min_cos)
-        ok &= mask
-        # moving by h along the vertex normal changes the point-to-plane residual by h * cos
-        w = np.where(ok, cos ** 2, 0.0)
-        rr = np.where(ok, r / np.maximum(cos, min_cos), 0.0)
-        if landmarks is not None:
-            # a landmark holds its nearest vertex (the heaviest barycentric weight) in height
-            ids = np.asarray(landmarks[0], np.int64)
-            if ids.ndim == 2:
-                ids = ids[np.arange(len(ids)), np.argmax(np.asarray(landmarks[1]), axis=1)]
-            lw = 100.0
-            rl = np.einsum("ij,ij->i", np.asarray(landmarks[-1], float)
-                           - _landmark_positions(Y, landmarks), Nv[ids])
-            w[ids] += lw
-            rr[ids] = (rr[ids] * (w[ids] - lw) + lw * rl) / w[ids]
-        A = sp.diags(w + 1e-4) + smooth * L
-        h = _solve(A, w * rr)
-        Y = Y + h[:, None] * Nv
-    return Y
-
-
-def normal_refine(Y: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normals: np.ndarray,
-                  target_border: np.ndarray | None = None, *, steps: int = 3, smooth: float = 1.0,
-                  max_dist: float = 3.0, min_cos: float = 0.5, mask: np.ndarray | None = None) -> np.ndarray:
-    """Move the vertices of Y (n, 3), F (m, 3) along their normals onto the target cloud
-    (M, 3) with unit normals (M, 3), smoothly (``smooth`` weights the height differences
-    over edges); vertices without a valid correspondence follow their neighbours.
-    returns (n, 3).  Only the normal part of a motion is measured: where the tangential
-    part is known already (a prior), this corrects the rest without sliding.
-    """
-    from scipy.spatial import cKDTree
-
-    P = np.asarray(target_points, float)
-    target = (P, np.asarray(target_normals, float), target_border, cKDTree(P))
-    mask = np.ones(len(Y), bool) if mask is None else np.asarray(mask, bool)
-    return _normal_refine(np.asarray(Y, float), F, target, mask, None, steps, smooth,
-                          max_dist=max_dist, min_cos=min_cos)
+# the last, per-vertex stage lives beside (fitting.nricp_refine); re-exported for callers
+from fitting.nricp_refine import normal_refine  # noqa: E402
