@@ -1,7 +1,8 @@
 """A personalized model's ADT: its own tables from its captures, the generic head's elsewhere.
 
 Per capture: a same-topology export is compared directly, a scan registered rigidly on
-the still regions and then non-rigidly (:mod:`adt_synthesis.registration`).  The captures
+the still regions and then non-rigidly from the generic motion of its parameter fitted to
+the scan (:mod:`adt_synthesis.registration`, :mod:`adt_synthesis.prior_fit`).  The captures
 of each parameter go through the synthesizer.  Every parameter the person was not captured
 in takes the generic head's table unchanged: its displacements are per FAP unit, and a FAP
 unit is the model's own FAPU distance / 1024, so the same numbers move a bigger face
@@ -63,23 +64,32 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
     return adt, metrics
 
 
-def _prior(c, fit):
-    """The generic table of capture ``c``'s parameter played on the fitted neutral: (V, 3)
-    local Face points, or None when the generic head has no such table."""
-    from headmodel import adt as adt_mod
-    from headmodel.adt_eval import compile_adt, fap_values
+def _prior(c, fit, related: bool = True):
+    """The generic motion around capture ``c`` on the fitted neutral: a MotionPrior (the
+    parameter's generic Face table at a free amplitude, and with ``related`` the generic
+    tables moving the same vertices), or None when the generic head has no such table."""
+    from adt_synthesis.prior_fit import motion_prior
     from headmodel.generic import generic_dir
 
     path = generic_dir() / "generic_head.adt"
     if not path.is_file():
         return None
-    generic = adt_mod.read(path)
-    table = generic.table(c.fap, c.name if c.fap in (1, 2) else None)
-    if table is None:
-        return None
-    one = adt_mod.ADT(dict(fit.fapu), [table])
-    values = fap_values({c.name if c.fap in (1, 2) else c.fap: float(c.value)})
-    return compile_adt(one, fit.scene).apply(fit.scene, values).node("Face").points
+    return motion_prior(_generic_adt(path), c.fap, c.name, float(c.value), fit.scene.node("Face").points,
+                        fit.fapu, related=related)
+
+
+_GENERIC_CACHE: dict = {}
+
+
+def _generic_adt(path):
+    """The generic ADT, read once per process (every capture asks for it)."""
+    from headmodel import adt as adt_mod
+
+    key = (str(path), Path(path).stat().st_mtime_ns)
+    if key not in _GENERIC_CACHE:
+        _GENERIC_CACHE.clear()
+        _GENERIC_CACHE[key] = adt_mod.read(path)
+    return _GENERIC_CACHE[key]
 
 
 def _register(c, fit, unit, reference, rigid, prior=None):

@@ -7,8 +7,11 @@ per IndexedFaceSet of the neutral, in the neutral's vertex order.
   topology (a synthetic subject's own truth, say) are measured against that neutral when
   the subject supplies it (``reference``), so the fit error is not mistaken for motion.
 - A scan is aligned rigidly on the regions an expression does not move (forehead, nose
-  bridge, ears) with robust point-to-plane ICP, then registered non-rigidly from the neutral
-  with the same non-rigid ICP as the neutral fit, landmarks as constraints when given.
+  bridge, ears) with robust point-to-plane ICP, then registered non-rigidly: from the
+  generic motion of the captured parameter fitted to the scan (a small family of generic
+  tables at free amplitudes, :mod:`adt_synthesis.prior_fit`), corrected along the normals,
+  or with the same non-rigid ICP as the neutral fit (landmarks as constraints when given)
+  when that leaves the scan far off.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from adt_synthesis.prior_fit import MotionPrior, fit_prior
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 
@@ -26,6 +30,13 @@ __all__ = ["Registered", "read_export", "register_export", "register_scan", "SCA
 
 # from the neutral, an expression is a small deformation: start softer than a neutral fit
 SCAN_SCHEDULE = ((20.0, 10.0, 3), (6.0, 6.0, 3), (2.0, 4.0, 3), (0.8, 3.0, 3))
+# smoothing of the normal correction (edge weight against a data weight ~1 per vertex): the
+# capture and the neutral scan carry independent depth noise (0.2 mm on the synthetic
+# scanner), and what the correction copies of it is error on still skin.  Measured on
+# synth_0005: pitch_l_eyeball_30000 (no skin motion) 0.17 mm mean error at 1, 0.13 at 4,
+# 0.11 at 12; over its 56 scan captures 12 beat 4 in 46 (by 0.005-0.03 mm) and lost in 5
+# (by at most 0.012 mm: the wide-open jaw, joy)
+REFINE_SMOOTH = 12.0
 
 
 @dataclass
@@ -109,17 +120,19 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     landmarks           : {MPEG-4 label: (3,) mm in scan coordinates} or None
     feature_points      : label -> FeaturePoint of the neutral, to place the landmarks
     prior               : (V_skin, 3) local skin points where the motion is expected (the
-                          generic table of the captured parameter played on the neutral), or
+                          generic table of the captured parameter played on the neutral), a
+                          MotionPrior (that table and its related ones at free amplitudes,
+                          fitted to the scan first: :mod:`adt_synthesis.prior_fit`), or
                           None.  Geometry alone cannot see motion along the surface (a brow
                           sliding up the forehead); the prior supplies it and the non-rigid
                           ICP corrects the rest.
     mode                : 'nricp' (non-rigid ICP from the prior or the neutral), 'normal'
                           (only a smooth motion along the normals from the prior: keeps the
-                          prior's tangential motion exactly), or 'auto': 'normal' when there
-                          is a prior and it leaves the scan-to-fit p95 under ``auto_p95_mm``
-                          (the prior was close; measured on the synthetic subjects the normal
-                          correction is then 2-3x more accurate than a free NRICP), else
-                          'nricp' from the prior
+                          prior's tangential motion exactly), or 'auto': 'normal' from a
+                          fitted MotionPrior, and otherwise when it leaves the scan-to-fit p95
+                          under ``auto_p95_mm`` (the prior was close; measured on the synthetic
+                          subjects the normal correction is then 2-3x more accurate than a
+                          free NRICP), else 'nricp' from the prior
     vertex_colors       : (V_skin, 3) the neutral's colour per skin vertex (from its scan) or
                           None; with a coloured capture scan the non-rigid ICP's last stages
                           match colours too, which pins motion along the surface
@@ -148,15 +161,26 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     sec["rigid_s"] = time.perf_counter() - t
     t = time.perf_counter()
     lm = _landmark_constraints(landmarks, feature_points, to_model, skin)
+    prior_info = None
+    if isinstance(prior, MotionPrior):
+        # the generic motion family fitted to this scan first: its amplitudes absorb what
+        # the person does differently along the surface (a jaw glide), which neither the
+        # normal correction nor a free NRICP can see
+        x, prior_info = fit_prior(prior, Mskin, ifs.triangles(), P, N, work.boundary)
+        prior = prior.points(x)
     init = V0 if prior is None else transform_points(Mskin, np.asarray(prior, dtype=np.float64))
     res, used = None, "nricp"
     if mode in ("normal", "auto"):       # no prior: the still face is its own prior
         from fitting.nricp import NricpResult, normal_refine
         from headmodel.surface_distance import point_to_surface
 
-        Y = normal_refine(init, ifs.triangles(), P, N, work.boundary)
+        Y = normal_refine(init, ifs.triangles(), P, N, work.boundary, smooth=REFINE_SMOOTH)
         d = point_to_surface(P, Y, ifs.triangles())[0]
-        if mode == "normal" or np.percentile(d, 95) <= auto_p95_mm:
+        # a fitted family is kept even when the scan stays far off somewhere: on synth_0005
+        # the NRICP fallback from it was worse in 3 of the 4 captures that triggered it
+        # (mean error normal / NRICP: cheek lifts 1.19 / 1.63 and 1.71 / 2.16 mm, joy 1.54 /
+        # 1.64) and 0.04 mm better in the fourth (joy 2.61 / 2.57)
+        if mode == "normal" or prior_info is not None or np.percentile(d, 95) <= auto_p95_mm:
             res, used = NricpResult(Y, d, np.ones(len(Y), bool)), "normal"
     if res is None:
         res = nricp(V0, ifs.triangles(), P, N, work.boundary, landmarks=lm, schedule=SCAN_SCHEDULE,
@@ -170,6 +194,8 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     metrics = {"rigid_rmse_mm": rmse, "scan_to_fit_mm": distance_stats(res.residual[np.isfinite(res.residual)]),
                "seconds": sec, "landmarks_used": sorted(landmarks) if landmarks else [],
                "registration": used, "prior": prior is not None}
+    if prior_info is not None:
+        metrics["prior_fit"] = prior_info
     return Registered(pts, metrics)
 
 

@@ -1,6 +1,7 @@
 """Accuracy of the ADT synthesizer on a synthetic subject (issue 6's measurements).
 
-    .venv/bin/python tools/measure_adt_accuracy.py SUBJECT [--scans N] [-o report.json]
+    .venv/bin/python tools/measure_adt_accuracy.py SUBJECT [--scans N] [--captures NAMES]
+        [--no-exports] [--fit-cache FIT.pkl] [-o report.json]
 
 1. Fit the subject's neutral scan (the pipeline's own fit).
 2. Same-topology exports *of the fitted neutral*: the truth motion of every capture applied
@@ -110,6 +111,47 @@ def export_accuracy(fit, truth_scene, z, caps) -> dict:
     return out
 
 
+def interpolation_limits(z, caps) -> dict:
+    """Per curved motion (truth frame, Face): why exact captures and ratio <= 1.2 conflict.
+
+    - ``best_pl_capture_miss_mm``: how far the best piecewise-linear answer with the
+      synthesizer's borders misses the captures themselves (worst capture, mean over
+      vertices); with one capture per interval the table reproducing them is unique;
+    - with every other dense truth amplitude captured instead (more captures than
+      intervals, fitted by least squares as the issue allows): the ratio to the best PL
+      with those borders, and the worst capture's error.
+    """
+    from adt_synthesis.intervals import choose_borders, evaluate_piecewise, fit_displacements
+
+    by_key: dict[str, list] = {}
+    for c in caps:
+        by_key.setdefault(c["key"], []).append(c)
+    out = {}
+    for key, cs in by_key.items():
+        k = key.replace(":", "_")
+        if f"{k}/Face/displacement" not in z:
+            continue
+        amps, D = z[f"{k}/amplitudes"], z[f"{k}/Face/displacement"]   # (n,), (n, V_moving, 3)
+        A, DD = amps[amps != 0], D[amps != 0]
+        capF = np.array([c["value"] for c in cs])
+        capD = D[[c["amplitude_index"] for c in cs]]
+        b = choose_borders(capF, bidirectional=True)
+        err = lambda F, B, Dk, M: np.linalg.norm(evaluate_piecewise(F, B, Dk, 1.0) - M, axis=2).mean(axis=1)  # noqa: E731
+        best = fit_displacements(A, DD, b, 1.0)
+        if err(A, b, best, DD).mean() < 1e-6:
+            continue                        # linear: any answer through the captures is exact
+        pos = A[A > 0]
+        sel = np.r_[pos[1::2], capF[capF < 0]]
+        idx = [list(amps).index(a) for a in sel]
+        b2 = choose_borders(sel, bidirectional=True)
+        D2 = fit_displacements(sel, D[idx], b2, 1.0)
+        out[key] = {"best_pl_capture_miss_mm": float(err(capF, b, best, capD).max()),
+                    "denser_captures": len(sel), "denser_borders": b2.tolist(),
+                    "denser_ratio": float(err(A, b2, D2, DD).mean() / err(A, b2, fit_displacements(A, DD, b2, 1.0), DD).mean()),
+                    "denser_capture_error_mm": float(err(sel, b2, D2, D[idx]).max())}
+    return out
+
+
 def _fap(c) -> int:
     from headmodel.faps import fap_number
 
@@ -123,7 +165,7 @@ def _values(fap, name, amplitude):
     return fap_values({name if fap in (1, 2) else fap: amplitude})
 
 
-def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int) -> dict:
+def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -> dict:
     """Mean |registered - true| displacement at the same surface point, per scan capture."""
     from adt_synthesis.registration import register_scan
     from fitting.rigid import invert, transform_points
@@ -142,8 +184,9 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int) -> dict:
     face = regions["face"]
     out = {}
     picked = [c for c in caps if c.get("scan")][::max(1, len(caps) // max(n_scans, 1))][:n_scans]
+    if only:                                # by capture key ("open_jaw") or scan file stem
+        picked = [c for c in caps if c.get("scan") and (c["key"] in only or Path(c["scan"]).stem in only)]
 
-    from adt_synthesis.personalize import _prior
     from pipeline.manifest import Capture as ManifestCapture
 
     def reg(path, prior=None, mode="auto"):
@@ -155,7 +198,7 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int) -> dict:
     for c in picked:
         t = time.perf_counter()
         mc = ManifestCapture(subject.root / c["scan"], c["kind"], _fap(c), c["name"], c["value"])
-        r = reg(subject.root / c["scan"], _prior(mc, fit), os.environ.get("HEADFORGE_REGISTRATION", "auto"))
+        r = reg(subject.root / c["scan"], _chosen_prior(mc, fit), os.environ.get("HEADFORGE_REGISTRATION", "auto"))
         mode = r.metrics["registration"]
         if mode not in base:
             base[mode] = reg(subject.neutral_scan, mode=mode).points["Face"]
@@ -168,31 +211,71 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int) -> dict:
         out[Path(c["scan"]).name] = {"mean_error_mm": float(err[face].mean()),
                                      "moving_mean_error_mm": float(err[moving].mean()) if moving.any() else None,
                                      "true_motion_max_mm": float(np.linalg.norm(true, axis=1).max()),
-                                     "seconds": time.perf_counter() - t}
+                                     "seconds": time.perf_counter() - t,
+                                     "registration": mode, "prior_fit": r.metrics.get("prior_fit"),
+                                     "scan_to_fit_mm": r.metrics.get("scan_to_fit_mm")}
     return out
+
+
+def _chosen_prior(capture, fit):
+    """The prior the pipeline uses, or (env HEADFORGE_PRIOR) 'fixed': the generic table at
+    the captured amplitude as it is (the earlier registration); 'own': only the captured
+    parameter's amplitude fitted; 'family' (default): with the related generic tables."""
+    from adt_synthesis.personalize import _prior
+
+    how = os.environ.get("HEADFORGE_PRIOR", "family")
+    prior = _prior(capture, fit, related=how == "family")
+    return prior.points() if how == "fixed" and prior is not None else prior
+
+
+def _fit(subject, cache: Path | None):
+    """The pipeline's neutral fit, or its pickle (the fit is the slow, unchanging part while
+    registration is being worked on)."""
+    import pickle
+
+    from pipeline.build_fit import fit_neutral
+
+    if cache is not None and cache.is_file():
+        return pickle.loads(cache.read_bytes())
+    fit = fit_neutral(subject, log=lambda *_: None)
+    if cache is not None:
+        cache.write_bytes(pickle.dumps(fit))
+    return fit
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("subject", type=Path)
     ap.add_argument("--scans", type=int, default=4, help="scan captures to register")
+    ap.add_argument("--captures", help="comma-separated capture keys or scan file stems to register "
+                    "instead of the --scans sample (open_jaw,lift_r_cheek_150_scan)")
+    ap.add_argument("--no-exports", action="store_true", help="skip the same-topology export part")
+    ap.add_argument("--fit-cache", type=Path, help="pickle of the neutral fit: read if present, else written")
     ap.add_argument("-o", "--output", type=Path)
     a = ap.parse_args(argv)
-    from pipeline.build_fit import fit_neutral
     from pipeline.manifest import read_manifest
 
     subject = read_manifest(a.subject / "subject.toml")
-    fit = fit_neutral(subject, log=lambda *_: None)
+    fit = _fit(subject, a.fit_cache)
     truth_scene, z, caps = _truth(a.subject)
-    rep = {"exports": export_accuracy(fit, truth_scene, z, caps)}
-    if a.scans:
-        rep["scans"] = scan_accuracy(subject, fit, truth_scene, z, caps, a.scans)
+    rep = {"exports": {} if a.no_exports else export_accuracy(fit, truth_scene, z, caps)}
+    if not a.no_exports:
+        rep["interpolation_limits"] = interpolation_limits(z, caps)
+    only = set(a.captures.split(",")) if a.captures else None
+    if a.scans or only:
+        rep["scans"] = scan_accuracy(subject, fit, truth_scene, z, caps, a.scans, only)
     for key, r in rep["exports"].items():
         if "ratio" not in r:
             print(f"{key:24s} rigid: {', '.join(r['transforms'])}")
             continue
+        linear = r["best_piecewise_mean_error_mm"] < 1e-6     # both ~0: a ratio says nothing
         print(f"{key:24s} at captures {max(r['capture_mean_error_mm']):.2e} mm   between {r['between_mean_error_mm']:.4f}"
-              f" vs best PL {r['best_piecewise_mean_error_mm']:.4f} mm  ratio {r['ratio']:.2f}")
+              f" vs best PL {r['best_piecewise_mean_error_mm']:.4f} mm  "
+              + ("linear" if linear else f"ratio {r['ratio']:.2f}"))
+    for key, r in rep.get("interpolation_limits", {}).items():
+        print(f"{key:24s} best PL misses captures by {r['best_pl_capture_miss_mm']:.4f} mm; with "
+              f"{r['denser_captures']} captures (LSQ) ratio {r['denser_ratio']:.2f}, captures off by "
+              f"{r['denser_capture_error_mm']:.4f} mm")
     for f, r in rep.get("scans", {}).items():
         print(f"{f:32s} mean {r['mean_error_mm']:.3f} mm (moving {r['moving_mean_error_mm']}) "
               f"true max {r['true_motion_max_mm']:.2f} mm, {r['seconds']:.1f} s")

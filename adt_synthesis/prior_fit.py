@@ -1,0 +1,255 @@
+"""The generic motion as a prior for a scan capture, fitted to the scan before refining.
+
+A capture scan shows the motion only along the surface normals: a jaw that also glides
+forward, or a lip that rolls, slides along the surface where geometry cannot see it.  The
+generic head's table of the captured parameter supplies that tangential part, but the
+person's motion is not the generic one (a larger or smaller opening, a glide the generic
+hinge lacks).  So the prior is a small family instead of one pose: the captured parameter's
+generic table at a free amplitude plus the generic tables that move the same vertices
+(thrust_jaw and shift_jaw with open_jaw, push_b_lip with raise_b_midlip), each at a free
+amplitude, fitted to the scan by Gauss-Newton on point-to-plane distances.  A handful of
+unknowns over hundreds of vertices whose normals point every way is well determined even
+where each single vertex only sees its normal component.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from adt_synthesis.intervals import evaluate_piecewise
+
+__all__ = ["MotionPrior", "motion_prior", "fit_prior", "RELATED_OVERLAP"]
+
+# a generic table joins the family when its motion pattern is this similar to the captured
+# one's on the captured one's vertices (cosine of the magnitude patterns; measured on the
+# generic head: thrust/shift_jaw 0.99 with open_jaw, push_b_lip 0.99 with raise_b_midlip,
+# the lip-corner tables 0.92-0.97 with each other, nothing else above 0.6) and its motion
+# vectors are not (the cosine of the vector fields stays below it)
+RELATED_OVERLAP = 0.9
+# the captured parameter's own amplitude may move within this fraction of the captured one
+OWN_RANGE = (0.4, 1.25)
+# related tables may reach this multiple of their table's borders
+RELATED_REACH = 2.0
+# a fitted family replaces the generic pose only when it lowers the robust scan loss by this
+# fraction: on synth_0005 the fits that helped (jaw, viseme aa) gained 17-20 %, those that
+# hurt (an eyelid closing onto the eyeball, lower_t_midlip) 3-4 %: geometry that differs for
+# other reasons (teeth, eyeball, fit error) is what such a small gain follows
+MIN_GAIN = 0.10
+# every member split into this many bands by its share of its largest motion (:func:`_bands`);
+# on synth_0005, 3 bands against 1: open_jaw 0.52 / 0.97 / 1.78 mm against 0.58 / 1.15 / 1.85,
+# viseme aa 0.84 against 0.90 at full intensity, every other capture within 0.01 mm
+BANDS = 3
+
+
+@dataclass
+class MotionPrior:
+    """A family of Face poses: points(x) = base + sum_k table_k(x_k).
+
+    base   : (V, 3) local Face points of the neutral
+    tables : per member (borders (B,), vertices (M,), displacements (M, B-1, 3), FAPU mm)
+    x0     : (K,) starting amplitudes (FAP units): the captured one's, 0 for the others
+    names  : (K,) FAP names, the captured parameter first
+    own    : how many leading members are the captured parameter (its bands, see
+             :func:`motion_prior`)
+    """
+
+    base: np.ndarray
+    tables: list
+    x0: np.ndarray
+    names: list
+    own: int = 1
+
+    def displacement(self, x) -> np.ndarray:
+        """(V, 3) local motion at amplitudes x (K,)."""
+        out = np.zeros_like(self.base)
+        for (b, v, D, s), a in zip(self.tables, np.asarray(x, float)):
+            if a != 0:
+                out[v] += evaluate_piecewise([a], b, D, s)[0]
+        return out
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(K,), (K,) amplitude limits of the fit: the captured parameter stays inside its
+        table's borders (past them a curved generic table only extrapolates) and on
+        its captured side within [OWN_RANGE] x its captured amplitude (a fit that wanders
+        further is matching something else: teeth, the eyeball)."""
+        # the related tables are (nearly) linear: twice their range is still their motion
+        lo = np.array([RELATED_REACH * float(b[0]) for b, *_ in self.tables])
+        hi = np.array([RELATED_REACH * float(b[-1]) for b, *_ in self.tables])
+        k = self.own
+        a = float(self.x0[0])
+        own = sorted((OWN_RANGE[0] * a, OWN_RANGE[1] * a))
+        lo[:k] = max(float(self.tables[0][0][0]), own[0])
+        hi[:k] = min(float(self.tables[0][0][-1]), own[1])
+        if lo[0] > hi[0]:                 # captured outside the generic table's range
+            lo[:k] = hi[:k] = a
+        return lo, hi
+
+    def points(self, x=None) -> np.ndarray:
+        return self.base + self.displacement(self.x0 if x is None else x)
+
+    def slopes(self, x) -> np.ndarray:
+        """(K, V, 3) d points / d x_k (mm per FAP unit), central differences (the tables
+        are piecewise linear, so this is the slope of the interval x_k lies in)."""
+        J = np.zeros((len(self.tables),) + self.base.shape)
+        for k, ((b, v, D, s), a) in enumerate(zip(self.tables, np.asarray(x, float))):
+            h = 0.5
+            J[k, v] = (evaluate_piecewise([a + h], b, D, s)[0] - evaluate_piecewise([a - h], b, D, s)[0]) / (2 * h)
+        return J
+
+
+def motion_prior(generic, fap: int, name: str | None, amplitude: float, base: np.ndarray,
+                 fapu: dict, related: bool = True, bands: int | None = None) -> MotionPrior | None:
+    """The family around the generic table of (fap, name) at ``amplitude``.
+
+    generic : the generic head's ADT; base (V, 3) the fitted neutral's local Face points
+    fapu    : the fitted model's FAPU distances (tables are per FAP unit, so they scale)
+    None when the generic ADT has no Face table for the parameter.
+    """
+    from headmodel.adt import fapu_scale
+
+    bands = BANDS if bands is None else bands
+    table = generic.table(fap, name if fap in (1, 2) else None)
+    own = _face(table)
+    if own is None:
+        return None
+    members = [(table, own)]
+    if related:
+        mine = _pattern(own, len(base))
+        patterns = [mine]
+        for t in generic.tables:
+            m = _face(t)
+            if t.fap < 3 or t is table or m is None or not _fits(m, len(base)):
+                continue
+            other = _pattern(m, len(base))
+            # same vertices, another direction: a duplicate (the outer-lip twin of a lip
+            # FAP) adds no freedom, only an ill-conditioned pair
+            if (_overlap(np.linalg.norm(mine, axis=1), np.linalg.norm(other, axis=1)) >= RELATED_OVERLAP
+                    and all(abs(_overlap(p, other)) < RELATED_OVERLAP for p in patterns)):
+                members.append((t, m))
+                patterns.append(other)
+    if not _fits(own, len(base)):
+        return None
+    tables, names = [], []
+    for t, m in members:
+        for h in _bands(m, bands):
+            tables.append((m.borders, m.vertices, m.displacements * h[:, None, None], fapu_scale(fapu, t.fap)))
+            names.append(t.name)
+    x0 = np.zeros(len(tables))
+    x0[:bands] = amplitude
+    return MotionPrior(np.asarray(base, float), tables, x0, names, own=bands)
+
+
+def _bands(m, n: int) -> list[np.ndarray]:
+    """n partition-of-unity weights (M,) over a table's vertices by their share of its
+    largest motion (hats centred at 0, 1/(n-1), .. 1): with one amplitude per band the fit
+    can make the skin follow more or less of the motion than the generic head's (how far
+    the cheeks go with the jaw), not only scale all of it."""
+    if n <= 1:
+        return [np.ones(len(m.vertices))]
+    t = np.linalg.norm(_pattern(m, int(m.vertices.max()) + 1)[m.vertices], axis=1)
+    t = t / max(t.max(), 1e-12)
+    return [np.clip(1.0 - np.abs(t - k / (n - 1)) * (n - 1), 0.0, None) for k in range(n)]
+
+
+def _face(table):
+    if table is None:
+        return None
+    return next((m for m in table.meshes if m.node == "Face"), None)
+
+
+def _fits(m, n: int) -> bool:
+    return len(m.vertices) == 0 or int(m.vertices.max()) < n
+
+
+def _pattern(m, n: int) -> np.ndarray:
+    """(n, 3) motion at the table's outermost positive (else negative) border."""
+    top = m.borders[-1] if m.borders[-1] > 0 else m.borders[0]
+    w = np.zeros((n, 3))
+    w[m.vertices] = evaluate_piecewise([top], m.borders, m.displacements, 1.0)[0]
+    return w
+
+
+def _overlap(a: np.ndarray, b: np.ndarray) -> float:
+    """Cosine of two patterns ((n,) magnitudes or (n, 3) motions) on the first one's support."""
+    s = np.abs(a.reshape(len(a), -1)).sum(axis=1) > 0
+    na, nb = np.linalg.norm(a[s]), np.linalg.norm(b[s])
+    return float((a[s] * b[s]).sum() / (na * nb)) if na > 0 and nb > 0 else 0.0
+
+
+def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray,
+              border: np.ndarray | None = None, *, starts=(1.0, 0.75, 0.5),
+              schedule=(12.0, 8.0, 6.0, 4.0, 3.0, 3.0, 2.0, 2.0, 2.0), min_cos: float = 0.5,
+              robust_mm: float = 1.0, damping: float = 1e-3) -> tuple[np.ndarray, dict]:
+    """Amplitudes (K,) of the family that bring the Face closest to the scan.
+
+    to_world : (4, 4) Face local -> the frame of P; F (m, 3) Face triangles
+    P, N     : (S, 3) scan points and unit normals in that frame (already rigidly aligned)
+    border   : (S,) bool scan border points (no pull toward hole rims) or None
+    starts   : the captured parameter's starting amplitudes, as fractions of the captured
+               one (a generic hinge that opens too far lands the chin where no scan point
+               is near: several starts, the best :func:`_score` wins)
+    schedule : correspondence distance (mm) per Gauss-Newton step
+    Each start minimises sum_i w_i (n_i . (p_i - y_i(x)))^2 with Cauchy weights w_i of
+    scale ``robust_mm`` (a lip vertex matched to a tooth must not drag the jaw), Levenberg
+    damping relative to the normal matrix's diagonal, inside :meth:`MotionPrior.bounds`.
+    Returns (x, info: family names, start and fitted amplitudes, score before and after).
+    """
+    from scipy.spatial import cKDTree
+
+    from headmodel.geometry import vertex_normals
+
+    R, t = to_world[:3, :3], to_world[:3, 3]
+    tree = cKDTree(P)
+    moving = np.abs(prior.slopes(prior.x0)).sum(axis=(0, 2)) > 0
+    lo, hi = prior.bounds()
+    target = (tree, P, N, border, R, t, F, moving, min_cos, robust_mm)
+    best = None
+    for f in starts:
+        x = prior.x0.astype(float).copy()
+        x[:prior.own] *= f
+        x = np.clip(x, lo, hi)
+        for md in schedule:
+            Y = prior.points(x) @ R.T + t
+            d, j = tree.query(Y, distance_upper_bound=md)
+            ok = np.isfinite(d)
+            j = np.where(ok, j, 0)
+            n = N[j]
+            ok &= (np.einsum("ij,ij->i", vertex_normals(Y, F), n) > min_cos) & moving
+            if border is not None:
+                ok &= ~border[j]
+            if ok.sum() < 3 * len(x):
+                break
+            r = np.einsum("ij,ij->i", P[j] - Y, n)[ok]
+            A = np.einsum("kij,ij->ik", prior.slopes(x)[:, ok] @ R.T, n[ok])    # (n_ok, K)
+            w = 1.0 / (1.0 + (r / robust_mm) ** 2)
+            H = A.T @ (w[:, None] * A)
+            H += damping * np.diag(np.diag(H) + 1e-12)
+            x = np.clip(x + np.linalg.solve(H, A.T @ (w * r)), lo, hi)
+        score = _score(prior.points(x) @ R.T + t, target)
+        if best is None or score < best[0]:
+            best = (score, x)
+    start = _score(prior.points() @ R.T + t, target)
+    accepted = best[0] <= (1.0 - MIN_GAIN) * start
+    x = best[1] if accepted else prior.x0.astype(float)
+    info = {"names": list(prior.names), "x0": prior.x0.tolist(), "x_fitted": best[1].tolist(),
+            "x": x.tolist(), "score_start": start, "score": best[0], "accepted": bool(accepted)}
+    return x, info
+
+
+def _score(Y, target) -> float:
+    """Mean robust point-to-plane loss over the family's moving vertices; a vertex with no
+    scan point within 3 mm counts as 3 mm off (so a fit cannot win by leaving the scan)."""
+    from headmodel.geometry import vertex_normals
+
+    tree, P, N, border, _, _, F, moving, min_cos, robust_mm = target
+    d, j = tree.query(Y[moving], distance_upper_bound=3.0)
+    ok = np.isfinite(d)
+    j = np.where(ok, j, 0)
+    ok &= np.einsum("ij,ij->i", vertex_normals(Y, F)[moving], N[j]) > min_cos
+    if border is not None:
+        ok &= ~border[j]
+    r = np.where(ok, np.einsum("ij,ij->i", P[j] - Y[moving], N[j]), 3.0)
+    return float(np.mean(np.log1p((r / robust_mm) ** 2)))
+
