@@ -2,11 +2,13 @@
 
 ``fit_neutral_to_photos`` composes the stages, each in its own module:
 cameras from the ChArUco board in both photos (photo_cameras) -> painted grid junctions and
-graph (grid_detect) -> the generic head placed in the board frame (photo_pose) -> iterate:
-label the junctions from the current model's projection (grid_label), triangulate nodes
-seen twice and hold nodes seen once to their ray (photo_triangulate), deform the generic
-Face smoothly onto them -> eyes, teeth, tongue, hair and Transform centres carried along
-(carry_along) -> texture from both photos (photo_texture) -> metrics.
+graph (grid_detect) -> the head's outline in each photo (photo_outline) -> the generic head
+placed in the board frame (photo_pose; redone from the outline when the grid's pose is off
+it, with several starts) -> iterate: label the junctions from the current model's
+projection (grid_label), triangulate nodes seen twice and hold nodes seen once to their ray
+(photo_triangulate), hold the occluding contour to the outline's rays (photo_outline),
+deform the generic Face smoothly onto them -> eyes, teeth, tongue, hair and Transform
+centres carried along (carry_along) -> texture from both photos (photo_texture) -> metrics.
 
 The model frame is the generic head's, as for a scan: the rigid motion that best aligns the
 fitted Face with the generic Face takes the board frame to model coordinates
@@ -48,7 +50,8 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                           skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 6.0), single_view_weight: float = 0.5,
                           stiffness: float = 1.0, texture: bool = True, texture_size: int = 1024,
                           unlabelled: np.ndarray | None = None, deformation: str = "biharmonic",
-                          seed_spacing_px: float = 12.0, island_views=("front",)) -> PhotoFitResult:
+                          seed_spacing_px: float = 12.0, island_views=("front",), outline_weight: float = 0.1,
+                          outline_rounds: int = 2) -> PhotoFitResult:
     """Fit the generic head to two gridded photos.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
@@ -69,11 +72,16 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     are reached by propagation along the photo's junction graph;
     island_views : views whose last labelling drops islands of fewer than MIN_ISLAND
     junctions that contradict the rest (``grid_label._drop_islands``): a pair labelled one
-    row off; the side photo sees much of its grid in short pieces, correct ones, so not there.
+    row off; the side photo sees much of its grid in short pieces, correct ones, so not there;
+    outline_weight : weight of each occluding-contour vertex held to the ray through the
+    photo's head outline (fitting.photo_outline; 0 leaves the outline out), in every round
+    and in outline_rounds more deformations after the last labelling (the contour moves as
+    the shape does).
     InputError naming the photo when its board is unusable."""
     from fitting import carry_along
     from fitting.grid_detect import detect_grid
     from fitting.photo_cameras import calibrate_pair
+    from fitting.photo_outline import away_from_parts, photo_outlines
     from fitting.photo_pose import grid_model, head_mesh, initial_pose
     from fitting.rigid import invert, transform_points, umeyama
     from headmodel.geometry import vertex_normals
@@ -90,7 +98,11 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
 
     t = time.perf_counter()
     dets = {v: detect_grid(img) for v, img in images.items()}
+    _check_junctions(dets, names)
     sec["grid_detect_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    outlines = photo_outlines(images, boards, board_settings, dets)
+    sec["outline_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
     scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
@@ -99,25 +111,26 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     never = _grow(_unlabelled(unlabelled, len(V0)), F, 2) | _rim(F, len(V0)) if unlabelled is None \
         else _unlabelled(unlabelled, len(V0))
     allowed = ~never[gm.nodes]
-    Vo, Fo = head_mesh(scene)
-    M0 = initial_pose(cams, {v: d.skel for v, d in dets.items()}, V0, vertex_normals(V0, F), edges, (Vo, Fo))
+    # the outline may use the neck's sides, not the cut at its bottom
+    on_outline = ~(_grow(_unlabelled(unlabelled, len(V0)), F, 2) | _grow(_rim(F, len(V0)), F, 1))
+    on_outline &= away_from_parts(V0, *_occluder(scene, skin, np.eye(4)))
+    Vo, Fo, pose_info = *head_mesh(scene), {}
+    M0 = initial_pose(cams, {v: d.skel for v, d in dets.items()}, V0, vertex_normals(V0, F), edges, (Vo, Fo),
+                      outline=(outlines, on_outline) if outline_weight > 0 else None, info=pose_info)
     sec["initial_pose_s"] = time.perf_counter() - t
 
-    rest = transform_points(M0, V0)
-    occ_V, occ_F, face_rows = _occluder(scene, skin, M0)
-    Vcur, sec["label_s"], sec["deform_s"] = rest.copy(), 0.0, 0.0
-    labels = {v: np.full(len(d.points), -1, np.int64) for v, d in dets.items()}
-    report: dict = {}
-    for min_px in spacing_px:
-        t = time.perf_counter()
-        occ_V[face_rows] = Vcur
-        labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_spacing_px,
-                              {v: MIN_ISLAND if v in island_views and min_px == spacing_px[-1] else 1
-                               for v in dets})
-        sec["label_s"] += time.perf_counter() - t
-        t = time.perf_counter()
-        Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, single_view_weight, stiffness, deformation)
-        sec["deform_s"] += time.perf_counter() - t
+    ctx = dict(scene=scene, skin=skin, V0=V0, F=F, cams=cams, dets=dets, outlines=outlines, gm=gm, allowed=allowed,
+               on_outline=on_outline, spacing_px=spacing_px, seed_px=seed_spacing_px, island_views=island_views,
+               w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
+               outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec)
+    sec["label_s"] = sec["deform_s"] = 0.0
+    # more than one start only when the grid's pose was off the outline: each is labelled,
+    # and the one whose labels take up most junctions is kept (a start one column off
+    # leaves a cheek unlabelled or wrongly labelled)
+    ctx["pre_outline"] = pose_info.get("outline_refit", False)
+    runs = [(M, *_rounds(M, ctx)) for M in [M0] + pose_info.pop("alternatives", [])]
+    M0, rest, Vcur, labels, report = max(runs, key=lambda r: sum(int((lab >= 0).sum()) for lab in r[3].values()))
+    report["initial_pose"] = {**pose_info, "starts_tried": len(runs)}
 
     _check_grid(labels, dets, names)
     t = time.perf_counter()
@@ -148,6 +161,16 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                           {v: d.mask for v, d in dets.items()})
 
 
+OUTLINE_REACH_PX = 15.0
+"""How far (px, along the silhouette's normal) a contour vertex looks for the photo's outline."""
+
+PRE_ROUNDS = 2
+"""Deformations onto the outline alone before the first labels, for a start the outline
+refit made (see photo_pose.initial_pose)."""
+
+PRE_ANCHOR = 1e-5
+"""Weight holding each vertex to the start in those deformations (against the outline's 1)."""
+
 MIN_ISLAND = 3
 """The last labelling of ``island_views`` drops contradicting islands of fewer labelled
 junctions than this (grid_label._drop_islands)."""
@@ -165,6 +188,18 @@ def _check_grid(labels: dict, dets: dict, names: dict | None) -> None:
             raise InputError(f"the painted grid was not found: {len(dets[v].points)} line junctions, {n} matched "
                              f"to the generic head's grid (need {MIN_LABELLED}); is the grid painted, sharp "
                              "and in view?", path=(names or {}).get(v, f"{v} photo"))
+
+
+def _check_junctions(dets: dict, names: dict | None) -> None:
+    """Refuse a photo with fewer line junctions than MIN_LABELLED before anything uses it:
+    later, the other photo's pose and labels suffer from it too and would be named instead."""
+    from headmodel.errors import InputError
+
+    for v, d in dets.items():
+        if len(d.points) < MIN_LABELLED:
+            raise InputError(f"the painted grid was not found: {len(d.points)} line junctions (need "
+                             f"{MIN_LABELLED}); is the grid painted, sharp and in view?",
+                             path=(names or {}).get(v, f"{v} photo"))
 
 
 def _rgb(img: np.ndarray) -> np.ndarray:
@@ -227,6 +262,52 @@ def _grow(mask: np.ndarray, F: np.ndarray, rings: int) -> np.ndarray:
     return m
 
 
+def _rounds(M0: np.ndarray, c: dict):
+    """Label and deform from the start pose M0 (4, 4): the coarse-to-fine rounds, then the
+    outline-only rounds.  c: the fit's shared state (see fit_neutral_to_photos).  returns
+    rest (n, 3) the placed generic Face, Vcur (n, 3) the fit, labels {view: (J,)}, report."""
+    from fitting.photo_outline import outline_distance, outline_only_deform, outline_terms
+    from fitting.rigid import transform_points
+    from headmodel.geometry import vertex_normals
+
+    cams, dets, outlines, gm, F, sec = c["cams"], c["dets"], c["outlines"], c["gm"], c["F"], c["sec"]
+    rest = transform_points(M0, c["V0"])
+    occ_V, occ_F, face_rows = _occluder(c["scene"], c["skin"], M0)
+    Vcur = rest.copy()
+    px0 = outline_distance(cams, outlines, rest, vertex_normals(rest, F), (occ_V, occ_F), c["on_outline"])
+    labels = {v: np.full(len(d.points), -1, np.int64) for v, d in dets.items()}
+    report: dict = {}
+    for _ in range(PRE_ROUNDS if c["pre_outline"] else 0):
+        # a start redone from the outline: the shape too (a wide face's cheeks) before the
+        # first labels, from the outline alone
+        occ_V[face_rows] = Vcur
+        Vcur = outline_only_deform(cams, outlines, rest, Vcur, F, (occ_V, occ_F), c["on_outline"],
+                                   2 * OUTLINE_REACH_PX, c["stiffness"], PRE_ANCHOR)
+    n_label = len(c["spacing_px"])
+    n_outline = c["outline_rounds"] if c["outline_weight"] > 0 else 0
+    for k in range(n_label + n_outline):
+        t = time.perf_counter()
+        occ_V[face_rows] = Vcur
+        if k < n_label:
+            min_px = c["spacing_px"][k]
+            labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, c["allowed"], min_px, c["seed_px"],
+                                  {v: MIN_ISLAND if v in c["island_views"] and k == n_label - 1 else 1
+                                   for v in dets})
+        sec["label_s"] += time.perf_counter() - t
+        t = time.perf_counter()
+        # after the last labelling: outline rounds, the contour moves as the shape does
+        out = outline_terms(cams, outlines, Vcur, F, (occ_V, occ_F), c["on_outline"], c["outline_weight"],
+                            OUTLINE_REACH_PX)
+        Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, c["w_single"], c["stiffness"],
+                              c["deformation"], out)
+        sec["deform_s"] += time.perf_counter() - t
+    occ_V[face_rows] = Vcur
+    report["outline_px_initial_pose"] = px0
+    report["outline_px"] = outline_distance(cams, outlines, Vcur, vertex_normals(Vcur, F), (occ_V, occ_F),
+                                           c["on_outline"])
+    return rest, Vcur, labels, report
+
+
 def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px, min_island: dict,
                  min_cos=0.15) -> dict:
     """{view: (J,) int64 labels} from the current Face Vcur (n, 3), F (f, 3); allowed (N,) bool
@@ -247,7 +328,9 @@ def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px
     return out
 
 
-def _solve(cams, dets, labels, rest, Vcur, F, gm, w_single, stiffness, deformation):
+def _solve(cams, dets, labels, rest, Vcur, F, gm, w_single, stiffness, deformation, outline=None):
+    """Deformed Face (n, 3) and the triangulation report.  outline: (vertex idx (k,), target
+    (k, 3), ray (k, 3), weight (k,)) extra ray constraints (the occluding contour)."""
     from fitting.photo_triangulate import deform, deform_rbf, node_constraints
 
     idx, tgt, ray, report = node_constraints(cams, labels, {v: d.points for v, d in dets.items()},
@@ -257,11 +340,16 @@ def _solve(cams, dets, labels, rest, Vcur, F, gm, w_single, stiffness, deformati
         return Vcur, report
     if deformation == "rbf":
         return deform_rbf(rest, gm.nodes[idx], tgt), report
+    h = gm.nodes[idx]
+    if outline is not None and len(outline[0]):
+        h, tgt = np.concatenate([h, outline[0]]), np.concatenate([tgt, outline[1]])
+        ray, w = np.concatenate([ray, outline[2]]), np.concatenate([w, outline[3]])
+        report["outline_constraints"] = int(len(outline[0]))
     if deformation == "rbf+biharmonic":
         # the RBF carries the motion through space (inner lips, eyelids: far along the mesh,
         # near in space); the soft biharmonic then meets the rays and points exactly
-        return deform(deform_rbf(rest, gm.nodes[idx], tgt), F, gm.nodes[idx], tgt, ray, w, stiffness), report
-    return deform(rest, F, gm.nodes[idx], tgt, ray, w, stiffness), report
+        return deform(deform_rbf(rest, gm.nodes[idx], tgt[:len(idx)]), F, h, tgt, ray, w, stiffness), report
+    return deform(rest, F, h, tgt, ray, w, stiffness), report
 
 
 def _camera_in(cam, A: np.ndarray):

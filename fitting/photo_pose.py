@@ -111,12 +111,20 @@ def _moments(p: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray, edges: np.ndarray,
-                 occluder: tuple[np.ndarray, np.ndarray], iterations: int = 4) -> np.ndarray:
+                 occluder: tuple[np.ndarray, np.ndarray], iterations: int = 4, outline=None,
+                 info: dict | None = None) -> np.ndarray:
     """(4, 4) similarity: generic head (model mm) -> board frame.
 
     cams {view: Camera}; skeletons {view: (H, W) bool painted centre lines}; V (n, 3),
     normals (n, 3) the generic Face; edges (G, 2) the painted edges; occluder (Vo (m, 3),
-    Fo (f, 3)) the whole generic head (hair hides the scalp's grid)."""
+    Fo (f, 3)) the whole generic head (hair hides the scalp's grid); outline: optional
+    ({view: photo_outline.Outline}, (n,) bool Face vertices that may meet it): when the grid's
+    pose leaves the Face's contour off the outline (OUTLINE_REFIT_PX), the outline is fitted
+    first and kept in the chamfer fit.  The grid alone is periodic: a head whose size differs
+    from the moments' guess (seed 6: placed 8 % too small) locks onto lines one row or column
+    off; the outline has no such second minimum.  info: filled with the grid pose's outline
+    offset (px), whether the outline refit ran, and then 'alternatives': the other start poses
+    (one per OUTLINE_WEIGHTS), for the caller to label and choose from."""
     import cv2
     from scipy.optimize import least_squares
     from scipy.spatial.transform import Rotation
@@ -161,31 +169,111 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
         dT = np.linalg.lstsq(np.vstack(J), np.concatenate(r), rcond=None)[0]
         T = T + dT
         s *= float(np.sqrt(np.prod(ratios)))
-    # chamfer refinement: projected grid samples onto the painted centre lines
     dts = {v: cv2.distanceTransform((~sk).astype(np.uint8), cv2.DIST_L2, 5) for v, sk in skeletons.items()}
-    X = place(S, s, Rm, T)
-    Nx = Ns @ (Rm @ R0).T
-    vis = {v: visible(cam, place(occluder[0], s, Rm, T), occluder[1], X, Nx) for v, cam in cams.items()}
 
-    def residual(p, s, Rm, T):
-        Rr = Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm
-        Xp = place(S, s * np.exp(p[0]), Rr, T + p[4:7])
-        out = []
-        for v, cam in cams.items():
-            uv, _ = cam.project(Xp[vis[v]])
-            out.append(_sample(dts[v], uv))
-        return np.concatenate(out)
+    def pairs(s, Rm, T, max_px):
+        return _silhouette_pairs(cams, outline, V, normals, occluder, lambda q: place(q, s, Rm, T), Rm @ R0, max_px)
 
-    for f_scale in (6.0, 2.0):
-        res = least_squares(residual, np.zeros(7), loss="soft_l1", f_scale=f_scale,
-                            x_scale=np.array([0.02, 0.02, 0.02, 0.02, 5.0, 5.0, 5.0]), max_nfev=30,
-                            args=(s, Rm, T))
-        p = res.x
-        s, Rm, T = s * np.exp(p[0]), Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm, T + p[4:7]
-    M = np.eye(4)
-    M[:3, :3] = s * (Rm @ R0)
-    M[:3, 3] = T - M[:3, :3] @ c0
-    return M
+    def chamfer(s, Rm, T, w_outline):
+        """Projected grid samples onto the painted centre lines (and the contour onto the
+        outline): (s, Rm, T) refined."""
+        X = place(S, s, Rm, T)
+        Nx = Ns @ (Rm @ R0).T
+        vis = {v: visible(cam, place(occluder[0], s, Rm, T), occluder[1], X, Nx) for v, cam in cams.items()}
+
+        def residual(p, s, Rm, T, sil):
+            Rr = Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm
+            Xp = place(S, s * np.exp(p[0]), Rr, T + p[4:7])
+            out = []
+            for v, cam in cams.items():
+                uv, _ = cam.project(Xp[vis[v]])
+                out.append(_sample(dts[v], uv))
+            if sil is not None:
+                # a few hundred outline points against thousands of grid samples: weighted up
+                out.append(w_outline * _outline_residual(
+                    cams, sil, lambda q: place(q, s * np.exp(p[0]), Rr, T + p[4:7])))
+            return np.concatenate(out)
+
+        for f_scale in (6.0, 2.0):
+            sil = pairs(s, Rm, T, 15.0) if w_outline else None
+            res = least_squares(residual, np.zeros(7), loss="soft_l1", f_scale=f_scale,
+                                x_scale=np.array([0.02, 0.02, 0.02, 0.02, 5.0, 5.0, 5.0]), max_nfev=30,
+                                args=(s, Rm, T, sil))
+            p = res.x
+            s, Rm, T = s * np.exp(p[0]), Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm, T + p[4:7]
+        return s, Rm, T
+
+    def pose(s, Rm, T):
+        M = np.eye(4)
+        M[:3, :3] = s * (Rm @ R0)
+        M[:3, 3] = T - M[:3, :3] @ c0
+        return M
+
+    start = (s, Rm, T)
+    s, Rm, T = chamfer(*start, 0.0)
+    sil = pairs(s, Rm, T, 60.0) if outline is not None else None
+    off = float(np.median(np.abs(_outline_residual(cams, sil, lambda q: place(q, s, Rm, T))))) if sil else None
+    if info is not None:
+        info.update({"grid_pose_outline_px_median": off, "outline_refit": bool(off and off > OUTLINE_REFIT_PX)})
+    if off is not None and off > OUTLINE_REFIT_PX:
+        # the grid fit is off the head's outline: start again from the outline, size and
+        # position only (the cameras give the rotation; a profile and a jaw are too little
+        # to turn the head by), then the grid and the outline together
+        s, Rm, T = start
+        for _ in range(3):
+            sil = pairs(s, Rm, T, 60.0)
+            if sil is None:
+                break
+            p = least_squares(lambda p: _outline_residual(cams, sil, lambda q: place(q, s * np.exp(p[0]), Rm,
+                                                                                      T + p[1:4])),
+                              np.zeros(4), loss="soft_l1", f_scale=5.0, x_scale=np.array([0.02, 5.0, 5.0, 5.0]),
+                              max_nfev=30).x
+            s, T = s * np.exp(p[0]), T + p[1:4]
+        outs = [pose(*chamfer(s, Rm, T, w)) for w in OUTLINE_WEIGHTS]
+        if info is not None:
+            info["alternatives"] = outs[1:]
+        return outs[0]
+    return pose(s, Rm, T)
+
+
+OUTLINE_WEIGHTS = (3.0, 6.0, 10.0)
+"""Weights of an outline point against a grid sample in the initial pose's chamfer fit, one
+start pose each when the outline refit runs.  Which weight lands on the right grid columns
+is not smooth in the weight (seed 6 without fit_photos' outline-only pre-deformation: 6 and
+10 right, 3, 8 and 15 a cheek one column off; with it: 3, 6, 10 give front labels 0.959,
+0.953, 0.957), so fit_photos labels from each and keeps the start whose labels take up most
+junctions."""
+
+OUTLINE_REFIT_PX = 8.0
+"""The grid's chamfer pose is redone from the outline when the Face's contour lies farther
+than this (median over both views, px) from the photos' outlines: seeds 1-5 lie 2-5 px off
+(jaws differ), seed 6, placed 8 % too small, 17 px."""
+
+
+def _silhouette_pairs(cams, outline, V, normals, occluder, place, R, max_px):
+    """{view: (vertex idx (k,), normal n2 (k, 2), target px (k, 2), the vertices (k, 3) in
+    V)}: the Face's contour vertices (V placed by place, normals turned by R (3, 3)) and
+    where along n2 the photo's outline is; None when no view has 5."""
+    from fitting.photo_outline import outline_matches
+
+    outlines, allowed = outline
+    X, N, occ = place(V), normals @ R.T, (place(occluder[0]), occluder[1])
+    out = {}
+    for v, cam in cams.items():
+        i, uv, n2, off = outline_matches(cam, outlines[v], X, N, occ, allowed, max_px)
+        ok = np.isfinite(off)
+        if ok.sum() >= 5:
+            out[v] = (i[ok], n2[ok], uv[ok] + off[ok, None] * n2[ok], V[i[ok]])
+    return out or None
+
+
+def _outline_residual(cams, sil, place):
+    """(k,) px: the contour vertices' offsets along their normal from the outline points."""
+    out = []
+    for v, (i, n2, q, X) in sil.items():
+        uv, _ = cams[v].project(place(X))
+        out.append(((uv - q) * n2).sum(axis=1))
+    return np.concatenate(out)
 
 
 def _sample(img: np.ndarray, uv: np.ndarray, outside: float = 30.0) -> np.ndarray:

@@ -110,9 +110,54 @@ def test_photo_without_a_grid_is_refused(subject):
     scene, fps = load_generic_head()
     board = json.loads((subject / "truth" / "cameras.json").read_text())["board"]
     front = iio.imread(subject / "photos" / "front.png")
-    side = iio.imread(subject / "photos" / "side.png").copy()
-    # wash the paint out of the side photo: blue no stronger than red
-    side[..., 2] = np.minimum(side[..., 2], side[..., 0])
+    side = np.ascontiguousarray(iio.imread(subject / "photos" / "side.png")[..., :3])
+    # paint the grid out of the side photo (washing out its blue leaves grey lines that still
+    # match, once the outline places the head well)
+    import cv2
+
+    from fitting.grid_detect import paint_mask
+
+    m = cv2.dilate(paint_mask(side).astype(np.uint8), np.ones((5, 5), np.uint8))
+    side = cv2.inpaint(side, m, 3, cv2.INPAINT_TELEA)
     with pytest.raises(InputError, match=r"side\.png: the painted grid was not found"):
         fit_neutral_to_photos(scene, fps, front, side, board, subject / "photos" / "cameras.json",
                               paths=("front.png", "side.png"), texture=False)
+
+
+def test_the_fitted_silhouette_meets_the_photos_outlines(fitted):
+    m = fitted[0].metrics
+    # px from the Face's occluding contour to the head's outline in each photo; the grid
+    # alone (outline_weight=0) leaves them 2.9 px (front) and 1.8 px (side) off
+    for v in ("front", "side"):
+        assert m["outline_px"][v]["n"] >= 15, m["outline_px"]
+        assert m["outline_px"][v]["median"] < 0.5, m["outline_px"]
+        assert m["outline_px"][v]["median"] < 0.3 * m["outline_px_initial_pose"][v]["median"]
+    assert m["initial_pose"]["outline_refit"] is False
+
+
+def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path):
+    """Seed 6: the grid's chamfer pose is 8 % too small and locks one column off (front
+    labels 0.57 right, face p95 7.3 mm without the outline); its outline sends the pose back.
+    Measured: front 0.959 (an island by the left eye's outer corner is a row off), side 1.0,
+    face 0.33 / 1.54 mm, feature points 0.81 mm."""
+    from fitting.fit_photos import default_unlabelled, fit_neutral_to_photos
+    from headmodel.generic import load_generic_head
+    from pipeline.synth.subject import SynthSettings, make_subject
+
+    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
+                      export_formats=("obj",))
+    subject, _ = make_subject(tmp_path, "synth_0006", 6, s)
+    scene, fps = load_generic_head()
+    truth = load_truth(subject)
+    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                subject / "photos" / "cameras.json", texture=False)
+    assert res.metrics["initial_pose"]["outline_refit"] is True
+    F = truth["scene"].node("Face").triangles()
+    ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
+    acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)["correct_share"]
+           for v in ("front", "side")}
+    assert acc["front"] >= 0.94 and acc["side"] >= 0.98, acc
+    e = shape_errors(res, truth, subject / "truth")
+    assert e["face_fit_to_truth_mm_median"] <= 1.0, e
+    assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.0, e

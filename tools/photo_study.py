@@ -5,8 +5,9 @@ resolution (camera distance) and a side camera off 90 degrees.  Writes docs/phot
     .venv/bin/python tools/photo_study.py [--quick]
 
 Every variant is the same synthetic person (seed 1) photographed under one change from the
-defaults of ``pipeline.synth.photos.PhotoSettings``; the rows at the end are other people
-(seeds 2..4) at the defaults.  Takes ~10 s per variant.
+defaults of ``pipeline.synth.photos.PhotoSettings``; then other people (seeds 2..6) at the
+defaults, and seeds 1..6 once more without the outline (``outline_weight=0``: no outline
+term, no outline pose refit) for comparison.  Takes ~10-15 s per row.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ VARIANTS = [
 ]
 
 
-def _run(tmp: Path, name: str, seed: int, photo_kw: dict, patch_kw: dict):
+def _run(tmp: Path, name: str, seed: int, photo_kw: dict, patch_kw: dict, fit_kw: dict | None = None):
     import imageio.v3 as iio
 
     from fitting.fit_photos import default_unlabelled, fit_neutral_to_photos
@@ -81,7 +82,7 @@ def _run(tmp: Path, name: str, seed: int, photo_kw: dict, patch_kw: dict):
     t = time.perf_counter()
     try:
         res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
-                                    subject / "photos" / "cameras.json")
+                                    subject / "photos" / "cameras.json", **(fit_kw or {}))
     except InputError as e:
         return {"variant": name, "seed": seed, "error": str(e)}, None, None
     sec = time.perf_counter() - t
@@ -93,6 +94,8 @@ def _run(tmp: Path, name: str, seed: int, photo_kw: dict, patch_kw: dict):
         a = label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)
         row[f"{v}_correct"] = a["correct_share"]
         row[f"{v}_coverage"] = a["resolvable_labelled_share"]
+        row[f"{v}_outline_px"] = res.metrics["outline_px"][v]["median"]
+    row["outline_refit"] = res.metrics["initial_pose"].get("outline_refit", False)
     return row, res, (imgs, truth)
 
 
@@ -135,18 +138,24 @@ def face_crop(face, tex: np.ndarray) -> np.ndarray:
     return tex[max(0, y0):y1, max(0, x0):x1]
 
 
+def _px(v) -> str:
+    return "-" if v is None else f"{v:.2f}"
+
+
 def _table(rows) -> str:
     head = ("| variant | seed | board rms px | labels right front / side | coverage front / side | "
-            "face fit->truth median / p95 mm | feature points median mm | s |\n|---|---|---|---|---|---|---|---|\n")
+            "face fit->truth median / p95 mm | feature points median mm | outline px front / side | s |\n"
+            "|---|---|---|---|---|---|---|---|---|\n")
     lines = []
     for r in rows:
         if "error" in r:
-            lines.append(f"| {r['variant']} | {r['seed']} | refused: {r['error']} | | | | | |")
+            lines.append(f"| {r['variant']} | {r['seed']} | refused: {r['error']} | | | | | | |")
             continue
         lines.append(f"| {r['variant']} | {r['seed']} | {r['board_rms_px']:.2f} | {r['front_correct']:.3f} / "
                      f"{r['side_correct']:.3f} | {r['front_coverage']:.2f} / {r['side_coverage']:.2f} | "
                      f"{r['face_fit_to_truth_mm_median']:.2f} / {r['face_fit_to_truth_mm_p95']:.2f} | "
-                     f"{r['feature_point_error_mm_median']:.2f} | {r['seconds']:.1f} |")
+                     f"{r['feature_point_error_mm_median']:.2f} | {_px(r['front_outline_px'])} / "
+                     f"{_px(r['side_outline_px'])}{' (refit)' if r['outline_refit'] else ''} | {r['seconds']:.1f} |")
     return head + "\n".join(lines) + "\n"
 
 
@@ -162,15 +171,20 @@ def main(argv) -> int:
             print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
             if name == "defaults" and res is not None:
                 _pictures(res, *extra, docs)
-        for seed in ([] if quick else (2, 3, 4)):
-            row, _, _ = _run(Path(tmp), "defaults", seed, {}, {})
+        runs = [("defaults", seed, None) for seed in (2, 3, 4, 5, 6)]
+        runs += [("defaults, no outline", seed, {"outline_weight": 0.0}) for seed in (1, 2, 3, 4, 5, 6)]
+        for name, seed, fit_kw in ([] if quick else runs):
+            row, _, _ = _run(Path(tmp), name, seed, {}, {}, fit_kw)
             rows.append(row)
             print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
     (docs / "photo_study.md").write_text(
         "# Photo fit: robustness study\n\nMade by `tools/photo_study.py` (see its docstring). "
         "Labels right: share of labelled junctions whose label is the grid node projecting nearest to them (of the nodes whose paint can show: facing the camera, at most 3 mm behind the first surface); "
         "coverage: share of the visible, resolvable (>= 6 px apart), non-ear grid nodes labelled correctly; "
-        "distances in the truth frame (fitted board frame mapped by the true board pose).\n\n" + _table(rows))
+        "distances in the truth frame (fitted board frame mapped by the true board pose); "
+        "outline px: median distance from the fitted Face's occluding contour to the head's outline in the photo "
+        "(contour vertices away from ears, hair and the neck's cut; '(refit)': the initial pose was redone from the "
+        "outline).\n\n" + _table(rows))
     return 0
 
 
