@@ -9,9 +9,11 @@ per IndexedFaceSet of the neutral, in the neutral's vertex order.
 - A scan is aligned rigidly on the regions an expression does not move (forehead, nose
   bridge, ears) with robust point-to-plane ICP, then registered non-rigidly: from the
   generic motion of the captured parameter fitted to the scan (a small family of generic
-  tables at free amplitudes, :mod:`adt_synthesis.prior_fit`), corrected along the normals,
-  or with the same non-rigid ICP as the neutral fit (landmarks as constraints when given)
-  when that leaves the scan far off.
+  tables at free amplitudes, :mod:`adt_synthesis.prior_fit`), corrected along the normals
+  and, on a coloured scan, slid along the surface where the colours say the skin went
+  (:mod:`adt_synthesis.color_slide`, kept only when it lowers the scan-side loss), or with
+  the same non-rigid ICP as the neutral fit (landmarks as constraints when given) when the
+  normal correction leaves the scan far off.
 """
 
 from __future__ import annotations
@@ -128,14 +130,19 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           ICP corrects the rest.
     mode                : 'nricp' (non-rigid ICP from the prior or the neutral), 'normal'
                           (only a smooth motion along the normals from the prior: keeps the
-                          prior's tangential motion exactly), or 'auto': 'normal' from a
-                          fitted MotionPrior, and otherwise when it leaves the scan-to-fit p95
-                          under ``auto_p95_mm`` (the prior was close; measured on the synthetic
-                          subjects the normal correction is then 2-3x more accurate than a
-                          free NRICP), else 'nricp' from the prior
+                          prior's tangential motion exactly), 'normal+color' ('normal', then
+                          the colour-matched slide of :mod:`adt_synthesis.color_slide` when it
+                          lowers the scan-side loss), or 'auto': 'normal+color' from a fitted
+                          MotionPrior, and otherwise when the normal correction leaves the
+                          scan-to-fit p95 under ``auto_p95_mm`` (the prior was close; measured
+                          on the synthetic subjects the normal correction is then 2-3x more
+                          accurate than a free NRICP), else 'nricp' from the prior.
+                          ``metrics["registration"]`` says which was used: 'normal+color'
+                          only when the colour step was kept
     vertex_colors       : (V_skin, 3) the neutral's colour per skin vertex (from its scan) or
-                          None; with a coloured capture scan the non-rigid ICP's last stages
-                          match colours too, which pins motion along the surface
+                          None; with a coloured capture scan it drives the colour step (and
+                          the NRICP's last stages match colours too), which finds motion
+                          along the surface where the skin's colour changes
     """
     from fitting import carry_along
     from fitting.nricp import nricp
@@ -169,8 +176,8 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         x, prior_info = fit_prior(prior, Mskin, ifs.triangles(), P, N, work.boundary)
         prior = prior.points(x)
     init = V0 if prior is None else transform_points(Mskin, np.asarray(prior, dtype=np.float64))
-    res, used = None, "nricp"
-    if mode in ("normal", "auto"):       # no prior: the still face is its own prior
+    res, used, color_info = None, "nricp", None
+    if mode in ("normal", "auto", "normal+color"):       # no prior: the still face is its own prior
         from fitting.nricp import NricpResult, normal_refine
         from headmodel.surface_distance import point_to_surface
 
@@ -180,8 +187,20 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         # the NRICP fallback from it was worse in 3 of the 4 captures that triggered it
         # (mean error normal / NRICP: cheek lifts 1.19 / 1.63 and 1.71 / 2.16 mm, joy 1.54 /
         # 1.64) and 0.04 mm better in the fourth (joy 2.61 / 2.57)
-        if mode == "normal" or prior_info is not None or np.percentile(d, 95) <= auto_p95_mm:
+        if mode != "auto" or prior_info is not None or np.percentile(d, 95) <= auto_p95_mm:
             res, used = NricpResult(Y, d, np.ones(len(Y), bool)), "normal"
+    if mode in ("auto", "normal+color") and res is not None:
+        # the neutral scan's baseline for a capture registered this way goes through the
+        # same test: the step is kept there only if the neutral scan shows a mismatch too
+        Y, color_info = _color_step(res.points, ifs.triangles(), P, N, work, vertex_colors, rigid_mask)
+        if color_info is not None:
+            sec["color_s"] = color_info.pop("seconds")
+            if color_info["accepted"]:
+                from fitting.nricp import NricpResult
+                from headmodel.surface_distance import point_to_surface
+
+                res = NricpResult(Y, point_to_surface(P, Y, ifs.triangles())[0], np.ones(len(Y), bool))
+                used = "normal+color"
     if res is None:
         res = nricp(V0, ifs.triangles(), P, N, work.boundary, landmarks=lm, schedule=SCAN_SCHEDULE,
                     init_points=init, **_color_options(vertex_colors, work))
@@ -196,7 +215,40 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                "registration": used, "prior": prior is not None}
     if prior_info is not None:
         metrics["prior_fit"] = prior_info
+    if color_info is not None:
+        metrics["color_slide"] = color_info
     return Registered(pts, metrics)
+
+
+def _color_step(Y, F, P, N, work, vertex_colors, still):
+    """adt_synthesis.color_slide on a coloured capture from Y (n, 3), still (n,) bool the
+    vertices held: (points (n, 3), info), info None without colours on both sides."""
+    if vertex_colors is None or work.colors is None:
+        return Y, None
+    from adt_synthesis.color_slide import color_slides
+
+    C = np.asarray(vertex_colors, dtype=np.float64)
+    known = np.all(np.isfinite(C), axis=1)
+    if known.mean() < 0.5:
+        return Y, None
+    t = time.perf_counter()
+    C = np.where(known[:, None], C, np.nanmedian(C[known], axis=0))
+    region = _face_region(len(Y)) & known
+    Y2, info = color_slides(Y, F, P, N, work.boundary, C, work.colors, region, still=still,
+                            refine_smooth=REFINE_SMOOTH)
+    info["seconds"] = time.perf_counter() - t
+    return Y2, info
+
+
+def _face_region(n: int) -> np.ndarray:
+    """(n,) bool: the generic head's face region when it fits the skin, else every vertex."""
+    try:
+        from headmodel.generic import generic_regions
+
+        face = np.asarray(generic_regions()["face"], bool)
+    except (ImportError, KeyError, OSError, ValueError):
+        return np.ones(n, bool)
+    return face if len(face) == n else np.ones(n, bool)
 
 
 def _color_options(vertex_colors, work) -> dict:

@@ -137,3 +137,45 @@ def test_photo_subject_manifest_and_coloured_scan(tmp_path):
     assert set(times) == {"identity", "scan", "photos", "captures", "truth"}
     scan = read_mesh(path / "scan/neutral.ply")
     assert scan.colors is not None and 0.3 < float(np.median(scan.colors[:, 0])) <= 1.0
+
+
+def test_capture_scans_carry_colours_that_move_with_the_skin(made):
+    """Every capture scan is coloured, and the colour at a point is the truth's colour at the
+    *posed* skin there: on the opened jaw's chin and lower lip (moved >= 5 mm) a scan point
+    matches the colour of its nearest posed Face vertex far better than that of its nearest
+    neutral vertex (whose skin has left)."""
+    from scipy.spatial import cKDTree
+
+    from headmodel.formats import read_mesh
+    from pipeline.synth.generic import load_generic
+    from pipeline.synth.stages import _vertex_colors
+    from pipeline.synth.truth import read_truth
+
+    a, _ = made
+    truth = read_truth(a / "truth")
+    caps = json.loads((a / "truth/captures.json").read_text())["captures"]
+    z = np.load(a / "truth/expressions.npz")
+    for c in caps:
+        assert read_mesh(a / c["scan"]).colors is not None, c["scan"]
+    c = next(c for c in caps if c["key"] == "open_jaw" and c["value"] == 1080.0)
+    scan = read_mesh(a / c["scan"])
+    pose = np.asarray(c["scan_model_to_scan"])
+    X = (scan.points - pose[:3, 3]) @ np.linalg.inv(pose[:3, :3]).T          # model mm
+    first = 0
+    for shape, _ in truth.scene.shapes():
+        if shape.geometry is truth.scene.node("Face"):
+            break
+        first += shape.geometry.n_points
+    V0 = truth.scene.world_points("Face")
+    C = _vertex_colors(truth.scene, load_generic().base_dir)[first:first + len(V0)]
+    D = np.zeros_like(V0)
+    D[z["open_jaw/Face/vertices"]] = z["open_jaw/Face/displacement"][c["amplitude_index"]]
+    V1 = V0 + D
+    d1, j1 = cKDTree(V1).query(X)
+    _, j0 = cKDTree(V0).query(X)
+    moved = (d1 < 1.5) & (np.linalg.norm(D[j1], axis=1) > 5.0)
+    assert moved.sum() > 50
+    posed = np.linalg.norm(scan.colors[moved] - C[j1[moved]], axis=1)
+    neutral = np.linalg.norm(scan.colors[moved] - C[j0[moved]], axis=1)
+    assert np.median(posed) < 0.5 * np.median(neutral) + 1e-3
+    assert np.mean(posed) < 0.5 * np.mean(neutral)

@@ -213,6 +213,7 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
                                      "true_motion_max_mm": float(np.linalg.norm(true, axis=1).max()),
                                      "seconds": time.perf_counter() - t,
                                      "registration": mode, "prior_fit": r.metrics.get("prior_fit"),
+                                     "color_slide": r.metrics.get("color_slide"),
                                      "scan_to_fit_mm": r.metrics.get("scan_to_fit_mm")}
     return out
 

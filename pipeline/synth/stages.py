@@ -116,6 +116,10 @@ def captures(root: Path, rng, model, g, s, unit: str) -> list[dict]:
     if "obj" in s.export_formats:
         obj.write(cap_dir / "neutral.obj", export_scene(model.scene, UNIT_MM[unit]), digits=s.export_digits)
     scanner = replace(s.capture_scanner, unit=unit) if s.capture_scanner is not None else None
+    # a real expression scanner images the skin with every frame; the truth's texture is
+    # sampled per vertex once and rides on the posed vertices, so the colour moves with the
+    # skin (same topology in every pose)
+    colors = _vertex_colors(model.scene, g.base_dir) if scanner is not None and scanner.colors else None
     for key in s.keys:
         values = _capture_values(key, s)
         lo, hi = (0.0, 63.0) if ":" in key else capture_range(key)
@@ -137,7 +141,8 @@ def captures(root: Path, rng, model, g, s, unit: str) -> list[dict]:
             e.setdefault("export", e.get("export_wrl"))
             if scanner is not None:
                 V, F, labels = head_arrays(scene)
-                res = scan(V, F, scanner, seed=rng, labels=labels)
+                res = scan(V, F, scanner, seed=rng, labels=labels,
+                           vertex_colors=colors if colors is not None and len(colors) == len(V) else None)
                 write_scan(res, cap_dir / f"{stem}_scan.ply")
                 e.update({"scan": f"captures/{stem}_scan.ply", "scan_model_to_scan": res.pose.tolist(),
                           "scan_unit": res.unit, "scan_n_points": int(len(res.points))})
