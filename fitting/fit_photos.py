@@ -47,7 +47,7 @@ class PhotoFitResult(FitResult):
 
 def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.ndarray, side_img: np.ndarray,
                           board_settings, cameras_json=None, *, paths=None, grid_edges: np.ndarray | None = None,
-                          skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 6.0), single_view_weight: float = 0.5,
+                          skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 7.0), single_view_weight: float = 0.5,
                           stiffness: float = 1.0, texture: bool = True, texture_size: int = 1024,
                           unlabelled: np.ndarray | None = None, deformation: str = "biharmonic",
                           seed_spacing_px: float = 12.0, island_views=("front",), outline_weight: float = 0.1,
@@ -61,7 +61,8 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     paths : (front, side) file paths for messages; grid_edges : (G, 2) painted Face edges
     (default :func:`headmodel.grid.generic_grid`); spacing_px : one label/deform round per
     entry, labelling only nodes predicted at least that far (px) from the next: coarse to
-    fine, so dense grid areas are labelled only once the model projects close to them;
+    fine, so dense grid areas are labelled only once the model projects close to them; not
+    below 7: nodes 6 px apart (under the nose) are one merged junction of the paint;
     unlabelled : (V,) bool Face vertices never labelled (default the generic head's 'ears'
     region: ear folds hide and crowd their grid, wrong labels there cost more than they give;
     and the Face's boundary, the cut at the neck: see :func:`_rim`);
@@ -83,6 +84,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     from fitting.photo_cameras import calibrate_pair
     from fitting.photo_outline import away_from_parts, photo_outlines
     from fitting.photo_pose import grid_model, head_mesh, initial_pose
+    from fitting.photo_starts import best_start
     from fitting.rigid import invert, transform_points, umeyama
     from headmodel.geometry import vertex_normals
     from headmodel.grid import generic_grid
@@ -124,13 +126,14 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
                outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec)
     sec["label_s"] = sec["deform_s"] = 0.0
-    # more than one start only when the grid's pose was off the outline: each is labelled,
-    # and the one whose labels take up most junctions is kept (a start one column off
-    # leaves a cheek unlabelled or wrongly labelled)
+    # more than one start only when the grid's pose was off the outline, and the others run
+    # only when the first's labels cover poorly (a start one column off leaves a cheek
+    # unlabelled or wrongly labelled): photo_starts.best_start
     ctx["pre_outline"] = pose_info.get("outline_refit", False)
-    runs = [(M, *_rounds(M, ctx)) for M in [M0] + pose_info.pop("alternatives", [])]
-    M0, rest, Vcur, labels, report = max(runs, key=lambda r: sum(int((lab >= 0).sum()) for lab in r[3].values()))
-    report["initial_pose"] = {**pose_info, "starts_tried": len(runs)}
+    (M0, rest, Vcur, labels, report), tried = best_start([M0] + pose_info.pop("alternatives", []),
+                                                         lambda M: _rounds(M, ctx),
+                                                         {v: len(d.points) for v, d in dets.items()}, sec=sec)
+    report["initial_pose"] = {**pose_info, "starts_tried": tried}
 
     _check_grid(labels, dets, names)
     t = time.perf_counter()

@@ -9,12 +9,18 @@ re-projects its own better estimate) and the **graph** checks and propagates the
    junctions, within a shrinking radius, drive a smooth 2-D warp (thin-plate RBF) of the
    prediction onto the photo, so a head that is taller or wider than the estimate still
    lines up locally;
-2. seeds: mutual nearest neighbours closer than a share of the local node spacing;
+2. seeds: mutual nearest neighbours closer than a share of the local node spacing, and
+   clearly nearer (SEED_RATIO) than to any node that may show at a grazing angle;
 3. graph check: a seed is kept when its labelled photo neighbours are, at least as often
    as not, grid neighbours of its node;
 4. propagation: an unlabelled junction next to a labelled one takes the free grid neighbour
    of that node predicted nearest to it, when that one is clearly nearer than the next.
-5. islands (optional, the fit's last round): a small group of labels that agree with each
+5. second pass: the labels of 1-4 that the graph confirms (:mod:`fitting.grid_islands`:
+   the main island and those that do not contradict it) drive a thin-plate warp of the
+   projection, and 2-4 run again on it: the first warp pairs nodes with their nearest
+   junctions, which where the estimate is a node spacing off along a line is the next
+   node's, and that patch then agrees with itself;
+6. islands (optional, the fit's last round): a small group of labels that agree with each
    other but contradict the labels around it (a pair one row off) is dropped.
 
 Labels are model node indices (into ``GridModel.nodes``), so the two views are labelled in
@@ -25,7 +31,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from fitting.grid_islands import drop_islands, trusted_junctions, warp_from_labels
+
 __all__ = ["label_view", "warp_prediction", "local_spacing"]
+
+
+SEED_RATIO = 2.0
+"""A seed's junction must be this many times nearer to its node's prediction than to any
+other node that may show."""
 
 
 def local_spacing(uv: np.ndarray) -> np.ndarray:
@@ -107,7 +120,7 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
                adj: np.ndarray, seed_share: float = 0.4, prop_share: float = 0.5,
                min_spacing_px: float = 6.0, seed_spacing_px: float = 12.0,
                warp: bool = True, pred_near: np.ndarray | None = None,
-               min_island: int = 1) -> tuple[np.ndarray, np.ndarray]:
+               min_island: int = 1, relabel: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Grid-node labels of a photo's junctions.
 
     junctions (J, 2) px; jedges (E, 2) int64 junction graph; pred (N, 2) projected grid
@@ -122,7 +135,9 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     nodes that may show at all (seen at a grazing angle, say; default pred_ok): a junction
     nearer to one of them than to the candidate is not given the candidate's label.
     min_island: islands of fewer labelled junctions that contradict the main grid are
-    dropped (:func:`_drop_islands`; 1: none).
+    dropped (:func:`fitting.grid_islands.drop_islands`; 1: none).  relabel: label a second
+    time from the projection warped through the graph-confirmed labels of the first
+    (:func:`fitting.grid_islands.warp_from_labels`).
     returns labels (J,) int64 node index or -1, and the warped prediction (N, 2)."""
     n_j, n = len(junctions), len(pred)
     labels = np.full(n_j, -1, np.int64)
@@ -135,19 +150,46 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
         if len(sel) < 12:
             sel = vis
         uv[sel] = warp_prediction(pred[sel], junctions)
+    jn = _neighbours(jedges, n_j)
+    mn = _neighbours(adj, n)
+    args = (junctions, pred_ok, jn, mn, seed_share, prop_share, min_spacing_px, seed_spacing_px, pred_near)
+    labels = _label_pass(uv, *args)
+    if relabel:
+        # the warp pairs nodes with their nearest junctions, and where the estimate is off by
+        # about a node spacing along a line (a wide face's outer eye corner) it pairs them
+        # one node along; the labels the graph confirms then show where the grid really is,
+        # and a warp through them alone puts the prediction right there too
+        trust = trusted_junctions(labels, jn, mn)
+        if trust.sum() >= 12:
+            uv2 = warp_from_labels(pred, pred_ok, labels, junctions, trust)
+            labels, uv = _label_pass(uv2, *args), uv2
+    return drop_islands(labels, jn, mn, min_island), uv
+
+
+def _label_pass(uv, junctions, pred_ok, jn, mn, seed_share, prop_share, min_spacing_px, seed_spacing_px,
+                pred_near) -> np.ndarray:
+    """(J,) labels from the prediction uv (N, 2): seeds, graph check, propagation."""
+    from scipy.spatial import cKDTree
+
+    n_j, n = len(junctions), len(uv)
+    labels = np.full(n_j, -1, np.int64)
+    vis = np.flatnonzero(pred_ok)
     spacing = np.full(n, np.inf)
     spacing[vis] = local_spacing(uv[vis])
     ia, ib = _mutual(uv[vis], junctions, seed_share * spacing[vis])
     keep = spacing[vis[ia]] >= max(min_spacing_px, seed_spacing_px)
+    if pred_near is not None and len(ia) and (pred_near | pred_ok).sum() >= 2:
+        # nodes seen at a grazing angle are no seeds but may show (a cheek's far side in a
+        # side photo): a seed's junction must be clearly nearer its node than any of them
+        cand = np.flatnonzero(pred_near | pred_ok)
+        dn, nn = cKDTree(uv[cand]).query(junctions[ib], k=2)
+        keep &= (cand[nn[:, 0]] == vis[ia]) & (dn[:, 1] >= SEED_RATIO * dn[:, 0])
     labels[ib[keep]] = vis[ia[keep]]
-    pred_ok = pred_ok & (spacing >= min_spacing_px)
-    jn = _neighbours(jedges, n_j)
-    mn = _neighbours(adj, n)
+    ok = pred_ok & (spacing >= min_spacing_px)
     for _ in range(2):
         labels = _graph_check(labels, jn, mn)
-    near = np.flatnonzero(pred_ok if pred_near is None else (pred_near | pred_ok))
-    labels = _propagate(labels, junctions, uv, pred_ok, spacing, jn, mn, prop_share, uv[near], near)
-    return _drop_islands(labels, jedges, mn, min_island), uv
+    near = np.flatnonzero(ok if pred_near is None else (pred_near | ok))
+    return _propagate(labels, junctions, uv, ok, spacing, jn, mn, prop_share, uv[near], near)
 
 
 def _neighbours(edges: np.ndarray, n: int) -> list[set]:
@@ -156,64 +198,6 @@ def _neighbours(edges: np.ndarray, n: int) -> list[set]:
         out[a].add(b)
         out[b].add(a)
     return out
-
-
-def _drop_islands(labels: np.ndarray, jedges: np.ndarray, mn: list, min_size: int, reach: int = 2) -> np.ndarray:
-    """(J,) labels without the small islands that contradict the main grid.
-
-    Islands (see :func:`_islands`): a patch labelled one row off agrees with itself, so only
-    its relation to the rest shows it.  From the largest island down, one of fewer than
-    min_size junctions is dropped when a kept junction within ``reach`` photo edges of it
-    has a label farther than as many grid edges (a photo path between junctions follows
-    the grid, so it can be no shorter); larger islands are kept."""
-    lab = np.flatnonzero(labels >= 0)
-    if min_size <= 1 or len(lab) == 0:
-        return labels
-    comp = _islands(labels, jedges, mn)
-    jn = _neighbours(jedges, len(labels))
-    size = np.bincount(comp[lab])
-    kept = np.zeros(len(labels), bool)
-    for c in np.argsort(-size):
-        if size[c] == 0:
-            break
-        members = lab[comp[lab] == c]
-        if kept.any() and size[c] < min_size and _contradicts(members, labels, kept, jn, mn, reach):
-            continue
-        kept[members] = True
-    out = labels.copy()
-    out[~kept] = -1
-    return out
-
-
-def _islands(labels: np.ndarray, jedges: np.ndarray, mn: list) -> np.ndarray:
-    """(J,) int component of each junction in the graph of photo edges jedges (E, 2) whose two
-    labels (J,) are grid neighbours (mn: per node the set of its grid neighbours)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    e = np.asarray(jedges, np.int64).reshape(-1, 2)
-    la, lb = labels[e[:, 0]], labels[e[:, 1]]
-    ok = (la >= 0) & (lb >= 0)
-    ok[ok] = [b in mn[a] for a, b in zip(la[ok].tolist(), lb[ok].tolist())]
-    n = len(labels)
-    g = coo_matrix((np.ones(int(ok.sum())), (e[ok, 0], e[ok, 1])), shape=(n, n))
-    return connected_components(g, directed=False)[1]
-
-
-def _contradicts(members: np.ndarray, labels: np.ndarray, kept: np.ndarray, jn: list, mn: list, reach: int) -> bool:
-    """Whether a kept junction within ``reach`` photo edges of one of members (k,) has a
-    label farther than that many grid edges from the member's label."""
-    for j in members.tolist():
-        ring, seen = {j}, {j}
-        ball, bseen = {labels[j]}, {labels[j]}
-        for _ in range(reach):
-            ring = {k for r in ring for k in jn[r]} - seen
-            seen |= ring
-            ball = {b for a in ball for b in mn[a]} - bseen
-            bseen |= ball
-            if any(kept[k] and labels[k] not in bseen for k in ring):
-                return True
-    return False
 
 
 def _graph_check(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:

@@ -124,7 +124,8 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
     from the moments' guess (seed 6: placed 8 % too small) locks onto lines one row or column
     off; the outline has no such second minimum.  info: filled with the grid pose's outline
     offset (px), whether the outline refit ran, and then 'alternatives': the other start poses
-    (one per OUTLINE_WEIGHTS), for the caller to label and choose from."""
+    (one per OUTLINE_WEIGHTS after the first) as functions of no arguments giving the (4, 4),
+    for the caller to label and choose from (:func:`fitting.photo_starts.best_start`)."""
     import cv2
     from scipy.optimize import least_squares
     from scipy.spatial.transform import Rotation
@@ -229,10 +230,10 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
                               np.zeros(4), loss="soft_l1", f_scale=5.0, x_scale=np.array([0.02, 5.0, 5.0, 5.0]),
                               max_nfev=30).x
             s, T = s * np.exp(p[0]), T + p[1:4]
-        outs = [pose(*chamfer(s, Rm, T, w)) for w in OUTLINE_WEIGHTS]
         if info is not None:
-            info["alternatives"] = outs[1:]
-        return outs[0]
+            # the other starts cost a chamfer fit each: computed only when asked for
+            info["alternatives"] = [lambda w=w, st=(s, Rm, T): pose(*chamfer(*st, w)) for w in OUTLINE_WEIGHTS[1:]]
+        return pose(*chamfer(s, Rm, T, OUTLINE_WEIGHTS[0]))
     return pose(s, Rm, T)
 
 
@@ -241,8 +242,9 @@ OUTLINE_WEIGHTS = (3.0, 6.0, 10.0)
 start pose each when the outline refit runs.  Which weight lands on the right grid columns
 is not smooth in the weight (seed 6 without fit_photos' outline-only pre-deformation: 6 and
 10 right, 3, 8 and 15 a cheek one column off; with it: 3, 6, 10 give front labels 0.959,
-0.953, 0.957), so fit_photos labels from each and keeps the start whose labels take up most
-junctions."""
+0.953, 0.957), so fit_photos labels from the first and, only when its labels cover poorly,
+from the others, keeping the start whose labels take up most junctions
+(:func:`fitting.photo_starts.best_start`)."""
 
 OUTLINE_REFIT_PX = 8.0
 """The grid's chamfer pose is redone from the outline when the Face's contour lies farther

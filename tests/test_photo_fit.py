@@ -138,8 +138,9 @@ def test_the_fitted_silhouette_meets_the_photos_outlines(fitted):
 def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path):
     """Seed 6: the grid's chamfer pose is 8 % too small and locks one column off (front
     labels 0.57 right, face p95 7.3 mm without the outline); its outline sends the pose back.
-    Measured: front 0.959 (an island by the left eye's outer corner is a row off), side 1.0,
-    face 0.33 / 1.54 mm, feature points 0.81 mm."""
+    Its first start covers well, so the other starts are not tried.  Measured: front 0.995
+    (before the second labelling pass, 0.959: an island by the left eye's outer corner was
+    a node off), side 0.988, face 0.29 / 1.18 mm, feature points 0.75 mm."""
     from fitting.fit_photos import default_unlabelled, fit_neutral_to_photos
     from headmodel.generic import load_generic_head
     from pipeline.synth.subject import SynthSettings, make_subject
@@ -157,7 +158,8 @@ def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path)
     ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
     acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)["correct_share"]
            for v in ("front", "side")}
-    assert acc["front"] >= 0.94 and acc["side"] >= 0.98, acc
+    assert res.metrics["initial_pose"]["starts_tried"] == 1
+    assert acc["front"] >= 0.98 and acc["side"] >= 0.98, acc
     e = shape_errors(res, truth, subject / "truth")
     assert e["face_fit_to_truth_mm_median"] <= 1.0, e
     assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.0, e

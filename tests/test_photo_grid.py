@@ -146,3 +146,68 @@ def test_the_fit_knows_the_grid_the_photos_are_painted_with():
     assert ours.shape == theirs.shape and (ours == theirs).all()
     gm = grid_model(ours, len(face.points))
     assert len(gm.nodes) > 500 and len(gm.adj) > len(gm.nodes)
+
+
+def test_a_patch_the_prediction_puts_a_column_off_is_relabelled(warped):
+    """The estimate is right on the left and drifts to 0.9 node spacings (-24 px) off on
+    the right: nodes there pair with the junction one column to the left, a patch that
+    agrees with itself.  The second pass warps the prediction through the labels the graph
+    confirms (the left part) and labels again."""
+    img, truth = warped
+    det = detect_grid(img)
+    idx = np.arange(169).reshape(13, 13)
+    adj = np.concatenate([np.stack([idx[:, :-1], idx[:, 1:]], -1).reshape(-1, 2),
+                          np.stack([idx[:-1], idx[1:]], -1).reshape(-1, 2)])
+    flat = truth.reshape(-1, 2)
+    u = np.tile(np.arange(13.0), 13)
+    pred = flat + np.stack([-24.0 * np.clip((u - 6) / 6, 0, 1), 0 * u], -1)
+    ok = np.ones(169, bool)
+    _, right = cKDTree(flat).query(det.points)
+    wrong = {}
+    for relabel in (False, True):
+        labels, _ = label_view(det.points, det.edges, pred, ok, adj, warp=False, relabel=relabel)
+        L = labels >= 0
+        wrong[relabel] = int((labels[L] != right[L]).sum())
+        if relabel:
+            assert L.sum() >= 160 and wrong[relabel] == 0, wrong
+    assert wrong[False] >= 10, wrong                     # the case is one the first pass gets wrong
+
+
+def test_islands_contradicting_the_main_grid_are_not_trusted():
+    from fitting.grid_islands import drop_islands, trusted_junctions
+    from fitting.grid_label import _neighbours
+
+    # a path of 10 junctions along one grid line of nodes 0..11; junctions 6-8 labelled
+    # one node along (7-9): a patch that agrees with itself
+    jedges = np.stack([np.arange(9), np.arange(1, 10)], 1)
+    adj = np.stack([np.arange(11), np.arange(1, 12)], 1)
+    labels = np.array([0, 1, 2, 3, 4, -1, 7, 8, 9, -1])
+    jn, mn = _neighbours(jedges, 10), _neighbours(adj, 12)
+    # junction 4 (label 4) is two photo edges from junction 6 (label 7): three grid edges
+    assert trusted_junctions(labels, jn, mn, min_size=2).tolist() == [True] * 5 + [False] * 5
+    assert (drop_islands(labels, jn, mn, min_size=4) == [0, 1, 2, 3, 4, -1, -1, -1, -1, -1]).all()
+    assert (drop_islands(labels, jn, mn, min_size=3) == labels).all()      # as big as that: kept
+    ok = labels.copy()
+    ok[6:9] = [6, 7, 8]
+    assert trusted_junctions(ok, jn, mn, min_size=2)[ok >= 0].all()
+
+
+def test_a_seed_must_be_clearly_nearer_its_node_than_a_node_seen_at_a_grazing_angle():
+    """Perfectly detected 13 x 13 grid, prediction exact but for node 84 (3 px off); a node
+    seen at a grazing angle (169: no seed, no growth, but its paint may show) is predicted
+    5 px from node 84's junction.  That junction, cut off from its photo neighbours so only
+    a seed could label it, is about as near to either: left unlabelled."""
+    uu, vv = np.meshgrid(np.arange(13.0), np.arange(13.0))
+    flat = 40 + 28 * np.stack([uu.ravel(), vv.ravel()], -1)
+    idx = np.arange(169).reshape(13, 13)
+    adj = np.concatenate([np.stack([idx[:, :-1], idx[:, 1:]], -1).reshape(-1, 2),
+                          np.stack([idx[:-1], idx[1:]], -1).reshape(-1, 2)])
+    jedges = adj[(adj != 84).all(axis=1)]
+    pred = np.vstack([flat, flat[84] + [0.0, 5.0]])
+    pred[84] += [0.0, -3.0]
+    ok = np.r_[np.ones(169, bool), False]
+    for near_shows, labelled in ((False, True), (True, False)):
+        near = np.r_[np.ones(169, bool), near_shows]
+        labels, _ = label_view(flat, jedges, pred, ok, adj, pred_near=near, warp=False, relabel=False)
+        assert bool(labels[84] == 84) is labelled
+        assert (labels[np.arange(169) != 84] == np.delete(np.arange(169), 84)).all()
