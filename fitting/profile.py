@@ -8,11 +8,14 @@ lips, nose base, nose bridge, forehead - are found from the nose tip.  Steps:
 2. symmetry plane: mirror the scan across a first plane (through the most forward point,
    across the facing direction) and ICP the mirror image onto the scan; the composition
    of mirror and ICP is the reflection across the symmetry plane (Tukey kernel, so a hole
-   over one cheek does not tilt it);
-3. profile line: the band of scan points near the plane, as a curve b(a) (a up, b forward,
-   the outermost point per 1 mm bin, smoothed);
-4. features: the nose tip is the most forward point; the others are extrema of b or
-   deepest points under chords, searched in anthropometric windows below and above it.
+   over one cheek does not tilt it), started from several yaws and rolls;
+3. profile line: the band of forward-facing scan points near the plane, as a curve b(a)
+   (a up, b forward, the outermost point per 1 mm bin, lone spikes and dips dropped,
+   smoothed);
+4. features: the nose tip is the bump most prominent over the curve 20 mm above and
+   below it (with a reference, the best-matching of the three most prominent); the others
+   are extrema of b or deepest points under chords, searched in anthropometric windows
+   below and above it.
 
 ``profile_features`` returns each feature's position and a confidence in [0, 1] (how
 pronounced the extremum is); ``MPEG4_LABELS`` maps them to MPEG-4 feature points.
@@ -25,7 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["Profile", "PROFILE_FEATURES", "MPEG4_LABELS", "facing_direction", "symmetry_plane",
-           "profile_curve", "nose_tip_index", "profile_features"]
+           "profile_curve", "nose_tip_candidates", "nose_tip_index",
+           "profile_features"]
 
 PROFILE_FEATURES = ("forehead", "nose_bridge", "nose_tip", "nose_base", "upper_lip", "mouth",
                     "lower_lip", "chin_boss", "chin_bottom")
@@ -79,14 +83,14 @@ def _subsample(P, N, voxel: float):
     return P[first], N[first]
 
 
-def _mirror_round(Ps, Ns, n, m, dist, tree):
+def _mirror_round(Ps, Ns, n, m, dist, tree, iterations: int = 20):
     """One mirror-ICP round: the refined plane (n, m) and the fraction of mirrored points
     landing within 2 mm of the scan (how symmetric the scan is about that plane)."""
     from fitting.rigid import icp, reflection_matrix
 
     Rf = reflection_matrix(n, m)
     Q = Ps @ Rf[:3, :3].T + Rf[:3, 3]
-    T, _ = icp(Q, Ps, Ns, max_dist=dist, iterations=20)
+    T, _ = icp(Q, Ps, Ns, max_dist=dist, iterations=iterations)
     S = T @ Rf
     _, vec = np.linalg.eigh(0.5 * (S[:3, :3] + S[:3, :3].T))
     n_new = _unit(vec[:, 0] * np.sign(vec[:, 0] @ n))
@@ -97,12 +101,15 @@ def _mirror_round(Ps, Ns, n, m, dist, tree):
 
 
 def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.0, 0.0), *,
-                   yaw_starts_deg=(-30.0, -15.0, 0.0, 15.0, 30.0)) -> tuple[np.ndarray, np.ndarray, float]:
+                   yaw_starts_deg=(-30.0, -15.0, 0.0, 15.0, 30.0),
+                   roll_starts_deg=(-25.0, 0.0, 25.0)) -> tuple[np.ndarray, np.ndarray, float]:
     """Mirror-ICP symmetry plane of a head cloud P (N, 3) with normals N (N, 3).
 
     Mirror ICP converges only from within ~20 degrees, so it starts from planes turned
-    about ``up`` by each of ``yaw_starts_deg`` and keeps the most symmetric; two rounds on
-    the front-facing points then refine it.
+    about ``up`` by each of ``yaw_starts_deg`` and then about the turned facing by each of
+    ``roll_starts_deg`` (a head tilted 30 degrees sideways is out of reach of the untilted
+    starts), and keeps the most symmetric; two rounds on the front-facing points then
+    refine it.
     returns (normal (3,) pointing to the face's left, point (3,) on the plane, the
     fraction of mirrored points that land on the scan)
     """
@@ -119,13 +126,17 @@ def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.
         if front.sum() < 100:
             continue
         Ps, Ns = P6[front], N6[front]
-        n0 = _unit(np.cross(up, f))
         m = Ps[np.argsort(Ps @ f)[-20:]].mean(axis=0)
-        n, m, score = _mirror_round(Ps, Ns, n0, m, 20.0, cKDTree(Ps))
-        if abs(n @ n0) < np.cos(np.radians(35.0)):
-            continue  # drifted to another plane: not this start's basin
-        if best is None or score > best[2]:
-            best = (n, m, score, f)
+        tree = cKDTree(Ps)
+        for roll in roll_starts_deg:
+            n0 = Rotation.from_rotvec(np.radians(roll) * f).as_matrix() @ _unit(np.cross(up, f))
+            # 10 iterations tell the basins apart (15 starts at 20 made the profile step 3x
+            # slower); the refinement rounds below converge the winner
+            n, m1, score = _mirror_round(Ps, Ns, n0, m, 20.0, tree, iterations=10)
+            if abs(n @ n0) < np.cos(np.radians(35.0)):
+                continue  # drifted to another plane: not this start's basin
+            if best is None or score > best[2]:
+                best = (n, m1, score, f)
     if best is None:
         raise ValueError("no symmetry plane found")
     n, m, score, f = best
@@ -140,12 +151,18 @@ def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.
     return n, m, score
 
 
-def profile_curve(P: np.ndarray, origin, up, facing, normal, *, band: float = 10.0,
-                  bin_mm: float = 1.0, sigma_mm: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
+def profile_curve(P: np.ndarray, origin, up, facing, normal, *, normals: np.ndarray | None = None,
+                  band: float = 10.0, bin_mm: float = 1.0, sigma_mm: float = 1.5,
+                  spike_mm: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
     """Outermost forward depth per height bin of the points within ``band`` of the plane.
 
     The band is wide on purpose: a face's horizontal sections are convex at the midline, so
     the most forward point per height is on the profile even when the plane is a few mm off.
+    With ``normals`` (N, 3), points facing backwards are left out: on a whole-head scan the
+    band also holds the back of the head, and a bin the front rows miss (scan rows aliasing
+    with the bins on a level head, a hole) would otherwise take its depth from there.  A bin
+    more than ``spike_mm`` behind or in front of the curve 1-3 bins above and below it both
+    is dropped too (no profile feature is that sharp; a stray point or a missed row is).
 
     returns a (B,) heights (mm along up from origin), b (B,) depth along facing, NaN
     where there is no data (gaps up to 4 bins are bridged)
@@ -154,6 +171,8 @@ def profile_curve(P: np.ndarray, origin, up, facing, normal, *, band: float = 10
 
     X = P - origin
     sel = np.abs(X @ normal) < band
+    if normals is not None:
+        sel &= np.asarray(normals) @ facing > -0.5
     a, b = X[sel] @ up, X[sel] @ facing
     if len(a) < 20:
         raise ValueError("profile band has almost no points")
@@ -162,8 +181,11 @@ def profile_curve(P: np.ndarray, origin, up, facing, normal, *, band: float = 10
     nb = int(k.max()) + 1
     curve = np.full(nb, -np.inf)
     np.maximum.at(curve, k, b)
+    curve[_spikes(curve, spike_mm)] = -np.inf
     grid = lo + (np.arange(nb) + 0.5) * bin_mm
     have = np.isfinite(curve)
+    if have.sum() < 2:
+        raise ValueError("profile band has almost no points")
     idx = np.arange(nb)
     filled = np.interp(idx, idx[have], curve[have])
     # bridge only short gaps: the nearest bins with data on either side
@@ -174,23 +196,70 @@ def profile_curve(P: np.ndarray, origin, up, facing, normal, *, band: float = 10
     return grid, np.where(ok, smooth, np.nan)
 
 
-def nose_tip_index(a: np.ndarray, b: np.ndarray, reach_mm: float = 20.0) -> int:
-    """Bin of the nose tip on a profile curve a, b (B,): the point most prominent over both
-    the curve ``reach_mm`` above and below it (the forehead may be as forward as the nose
-    when the facing estimate tilts up, and the chin stands out over the neck, but only
-    the nose stands out over both its neighbours)."""
+def _spikes(curve: np.ndarray, spike_mm: float, reach: int = 3) -> np.ndarray:
+    """(B,) bool: bins of curve (B,) (-inf: empty) more than spike_mm above or below the
+    outermost of the 1..reach bins on each side, on both sides (an empty side: no test)."""
+    nb = len(curve)
+    pad = np.r_[np.full(reach, -np.inf), curve, np.full(reach, -np.inf)]
+    above = np.max([pad[reach + j: reach + j + nb] for j in range(1, reach + 1)], axis=0)
+    below = np.max([pad[reach - j: reach - j + nb] for j in range(1, reach + 1)], axis=0)
+    both = np.isfinite(curve) & np.isfinite(above) & np.isfinite(below)
+    with np.errstate(invalid="ignore"):
+        hi = (curve > above + spike_mm) & (curve > below + spike_mm)
+        lo = (curve < above - spike_mm) & (curve < below - spike_mm)
+    return both & (hi | lo)
+
+
+def _side(b: np.ndarray, k: int, sign: int) -> np.ndarray:
+    """(B,) the curve b (B,) at bin i + sign * k, or where that bin has no data at the
+    nearest bin with data between i + sign * k / 2 and i + sign * 2 k; NaN if none."""
+    nb = len(b)
+    out = np.full(nb, np.nan)
+    idx = np.arange(nb)
+    offsets = sorted(range(max(1, k // 2), 2 * k + 1), key=lambda o: (abs(o - k), -o))
+    for o in offsets:
+        j = idx + sign * o
+        ok = np.isnan(out) & (j >= 0) & (j < nb)
+        out[ok] = b[j[ok]]
+    return out
+
+
+def nose_tip_candidates(a: np.ndarray, b: np.ndarray, reach_mm: float = 20.0,
+                        count: int = 3) -> list[int]:
+    """Up to ``count`` bins of nose-tip candidates on a profile curve a, b (B,), most
+    prominent first: the points most prominent over the curve ``reach_mm`` above and below
+    them (the forehead may be as forward as the nose when the facing estimate tilts up, and
+    the chin stands out over the neck, but only the nose stands out over both its
+    neighbours), at least ``reach_mm`` apart.  Where a hole leaves no curve at ``reach_mm``
+    the nearest curve beyond or before it counts: a curve ending at a hole's rim is no bump.
+    """
     step = float(np.median(np.diff(a)))
     k = max(1, int(round(reach_mm / step)))
-    up = np.concatenate([b[k:], np.full(k, np.nan)])
-    dn = np.concatenate([np.full(k, np.nan), b[:-k]])
-    prom = b - np.fmax(up, dn)
-    prom[b < np.nanmax(b) - 25.0] = np.nan  # the nose is among the most forward points
-    if not np.any(np.isfinite(prom)):
-        return int(np.nanargmax(b))
-    i = int(np.nanargmax(prom))
+    with np.errstate(invalid="ignore"):
+        prom = b - np.fmax(_side(b, k, 1), _side(b, k, -1))
+        prom[b < np.nanmax(b) - 25.0] = np.nan  # the nose is among the most forward points
+    out: list[int] = []
+    order = np.argsort(np.where(np.isfinite(prom), -prom, np.inf))
+    for i in order[:int(np.isfinite(prom).sum())]:
+        if all(abs(a[i] - a[j]) >= reach_mm for j in out):
+            out.append(int(i))
+        if len(out) == count:
+            break
+    if not out:
+        return [int(np.nanargmax(b))]
     # the chord's slope biases the prominence peak; the tip is the most forward point there
-    near = np.flatnonzero((np.abs(a - a[i]) <= 8.0) & np.isfinite(b))
+    return [_most_forward_near(a, b, i) for i in out]
+
+
+def _most_forward_near(a, b, i, half_mm: float = 8.0) -> int:
+    near = np.flatnonzero((np.abs(a - a[i]) <= half_mm) & np.isfinite(b))
     return int(near[np.argmax(b[near])])
+
+
+def nose_tip_index(a: np.ndarray, b: np.ndarray, reach_mm: float = 20.0) -> int:
+    """Bin of the nose tip on a profile curve a, b (B,): the most prominent of
+    :func:`nose_tip_candidates`."""
+    return nose_tip_candidates(a, b, reach_mm, 1)[0]
 
 
 def _window(a, b, lo, hi):
@@ -303,7 +372,7 @@ def profile_features(P: np.ndarray, N: np.ndarray, reference=None, *,
     P = np.asarray(P, dtype=np.float64)
     N = np.asarray(N, dtype=np.float64)
     n, m, d, u, rmse = _frame(P, N, guess_facing, up)
-    a, b = profile_curve(P, m, u, d, n)
+    a, b = profile_curve(P, m, u, d, n, normals=N)
     if np.sum(np.isfinite(b)) < 30:
         raise ValueError("the scan's profile line is too short to be a face")
     if reference is not None:
@@ -312,7 +381,10 @@ def profile_features(P: np.ndarray, N: np.ndarray, reference=None, *,
     else:
         feats = _features_on_curve(a, b)
     out = {}
+    have = np.flatnonzero(np.isfinite(b))
     for name, (ai, conf) in feats.items():
-        j = int(np.argmin(np.abs(a - ai)))
-        out[name] = (m + ai * u + b[j] * d, conf)
+        # the depth of the nearest bin with data (a feature's height may sit at a gap's edge)
+        j = have[np.argmin(np.abs(a[have] - ai))]
+        if abs(a[j] - ai) <= 3.0:
+            out[name] = (m + ai * u + b[j] * d, conf)
     return Profile(n, m, d, u, out, a, b, rmse)

@@ -2,7 +2,8 @@
 
 The generic head's feature points say where its chin, lips, nose and forehead are on its
 profile curve.  A scan's profile curve is matched to it (a 2-D similarity, nose tip on nose
-tip, searched over scale and tilt, then refined by ICP on the curves); each feature is
+tip, searched over scale and tilt, then refined by ICP on the curves; of the scan's few
+most prominent bumps the one it matches best is the nose tip); each feature is
 carried over at the matched height and, for bumps and notches, snapped to the scan curve's
 own extremum nearby.  This adapts the search to the generic's proportions instead of fixed
 anthropometric windows.
@@ -14,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fitting.profile import (Profile, _features_on_curve, _frame, _window, nose_tip_index,
-                             profile_curve)
+from fitting.profile import (Profile, _features_on_curve, _frame, _window, nose_tip_candidates,
+                             nose_tip_index, profile_curve)
 
 __all__ = ["ReferenceProfile", "reference_profile", "features_from_reference"]
 
@@ -40,7 +41,7 @@ def reference_profile(P: np.ndarray, N: np.ndarray, features: dict | None = None
     feature points); names missing are detected on the curve.
     """
     n, m, d, u, _ = _frame(np.asarray(P, float), np.asarray(N, float), guess_facing, up)
-    a, b = profile_curve(P, m, u, d, n)
+    a, b = profile_curve(P, m, u, d, n, normals=N)
     found = _features_on_curve(a, b)
     heights = {k: v[0] for k, v in found.items()}
     for k, p in (features or {}).items():
@@ -136,9 +137,15 @@ def features_from_reference(ref: ReferenceProfile, a, b):
     then moved by a local match of the reference curve around it (a person's proportions
     differ from the generic's: a short upper lip, a long chin) and, for bumps and
     notches, snapped to the nearest extremum of the scan curve."""
-    i_n = nose_tip_index(a, b)
+    # the most prominent bump is not always the nose (a hole's rim, a stray clump, a missed
+    # nose tip): of the few most prominent, the one the generic's profile fits best
+    best = None
+    for i in nose_tip_candidates(a, b):
+        match = _match_curves(ref, a - a[i], b - b[i])
+        if best is None or match[3] < best[1][3]:
+            best = (i, match)
+    i_n, (sc, R, t, res) = best
     A, B = a - a[i_n], b - b[i_n]
-    sc, R, t, res = _match_curves(ref, A, B)
     # a person's profile differs from the generic's by a millimetre or two even where the
     # features correspond; only several millimetres mean the curves did not match
     fit_conf = float(np.exp(-(res / 2.5) ** 2))
@@ -161,8 +168,11 @@ def features_from_reference(ref: ReferenceProfile, a, b):
             ah = float(A[k]) if interior else ah
             conf *= 1.0 if interior else 0.7
         out[name] = (ah + a[i_n], conf)
-    if "nose_tip" in out:  # the one feature found on the scan alone: trust its prominence
-        out["nose_tip"] = (out["nose_tip"][0], _prominence_conf(A, B))
+    if "nose_tip" in out:
+        # the one feature found on the scan alone: as sure as it is prominent, unless the
+        # generic's profile does not fit around it (a good match is within ~1.2 mm; at 2 mm
+        # the "nose" was a lip or a hole's rim)
+        out["nose_tip"] = (out["nose_tip"][0], min(_prominence_conf(A, B), float(np.exp(-(res / 1.8) ** 2))))
     return out
 
 

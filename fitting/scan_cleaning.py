@@ -235,6 +235,25 @@ def _cloud_components(P, frac: float) -> np.ndarray:
     return good[inv]
 
 
+# radius outlier removal on the working cloud: within 2.7 voxels (4 mm at 1.5) a surface
+# point has ~25 neighbours, a rim point ~12, a stray return 0-3; a share of 0.25 of the
+# median also dropped sparse real points (hair, the under-chin's edge: head 2's truth->fit
+# p95 0.92 -> 1.05 mm), 0.1 keeps them and still drops 99 % of the strays in front of the face
+_RADIUS_VOXELS, _RADIUS_SHARE = 2.7, 0.1
+
+
+def _radius_inliers(P: np.ndarray, radius: float, share: float = _RADIUS_SHARE) -> np.ndarray:
+    """(M,) bool: points of P (M, 3) with at least ``share`` of the median neighbour count
+    within ``radius`` (and at least 1): a surface is dense, stray returns are alone or in
+    small clumps off it (of a 5 % outlier rate ~1 in 10 stay, 1 in 100 in front of the face)."""
+    from scipy.spatial import cKDTree
+
+    if len(P) < 10:
+        return np.ones(len(P), bool)
+    cnt = cKDTree(P).query_ball_point(P, radius, return_length=True) - 1
+    return cnt >= max(1.0, share * float(np.median(cnt)))
+
+
 def _statistical_inliers(P) -> np.ndarray:
     import open3d as o3d
 
@@ -278,7 +297,8 @@ def working_cloud(scan: ScanCloud, voxel_mm: float = 1.5) -> ScanCloud:
 
     Points, normals and colours are averaged per voxel; a voxel is border if any of its
     points lies on a mesh border edge, or if the averaged cloud's neighbourhood is lopsided.
-    A point cloud without normals gets its outliers removed and normals estimated here.
+    Stray returns (few neighbours within 2.7 voxels) are dropped; a point cloud without
+    normals also gets a statistical outlier removal and its normals estimated here.
     """
     P, N = scan.points, scan.normals
     if N is None and scan.faces is not None:
@@ -296,14 +316,18 @@ def working_cloud(scan: ScanCloud, voxel_mm: float = 1.5) -> ScanCloud:
     Pw = avg(P)
     Cw = avg(scan.colors) if scan.colors is not None else None
     edge = np.bincount(inv, weights=on_edge, minlength=m) > 0 if on_edge is not None else None
-    if N is None:
-        keep = _statistical_inliers(Pw)
-        Pw = Pw[keep]
-        Cw = None if Cw is None else Cw[keep]
-        Nw = _estimate_normals(Pw, None)
-    else:
+    Nw = None
+    if N is not None:
         Nw = avg(N)
         Nw /= np.maximum(np.linalg.norm(Nw, axis=1, keepdims=True), 1e-12)
+    # stray returns are dropped whether or not the file had normals: one in front of the
+    # face becomes the profile's "nose tip" and turns the whole fit
+    keep = _radius_inliers(Pw, _RADIUS_VOXELS * voxel_mm)
+    if N is None:
+        keep[keep] = _statistical_inliers(Pw[keep])
+    Pw, Cw, Nw, edge = (None if X is None else X[keep] for X in (Pw, Cw, Nw, edge))
+    if Nw is None:
+        Nw = _estimate_normals(Pw, None)
     border = boundary_points(Pw, Nw)
     if edge is not None:
         border |= edge

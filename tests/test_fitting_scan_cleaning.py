@@ -125,3 +125,19 @@ def test_face_coverage_counts_face_points_near_inner_scan_points():
     s = ScanCloud(P, boundary=np.zeros(100, bool))
     face = np.c_[np.linspace(0, 199, 50), np.zeros(50), np.ones(50)]
     assert abs(face_coverage(s, face) - 0.5) < 0.05
+
+
+def test_working_cloud_drops_stray_returns_even_when_the_scan_has_normals():
+    # a scanner's own normals used to skip outlier removal: 5 % stray returns 5-80 mm in
+    # front of the surface stayed in the working cloud
+    V, _ = _dome(n=200)
+    N = np.tile([0.0, 0.0, 1.0], (len(V), 1))
+    rng = np.random.default_rng(1)
+    k = rng.choice(len(V), len(V) // 20, replace=False)
+    S = V[k] + [0.0, 0.0, 1.0] * rng.uniform(5.0, 80.0, len(k))[:, None]
+    w = working_cloud(ScanCloud(np.vstack([V, S]), np.vstack([N, N[k]])), 1.5)
+    from scipy.spatial import cKDTree
+    d, _ = cKDTree(V).query(w.points)
+    assert np.sum(d > 3.0) < 0.05 * len(S)
+    plain = working_cloud(ScanCloud(V, N), 1.5)
+    assert len(w) - np.sum(d > 3.0) > 0.99 * len(plain)   # the surface itself stays
