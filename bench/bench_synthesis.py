@@ -107,6 +107,35 @@ def _registration() -> None:
     for mode, s in rows:
         print(f"  {'register_scan mode=' + mode:32s} {s:8.2f}   target <= 5 s: {'met' if s <= 5 else 'NOT met'}")
     print(f"  {'full neutral fit (baseline)':32s} {t_fit:8.2f}   ratio {t_fit / rows[0][1]:.1f}x")
+    _synthetic_captures()
+
+
+def _synthetic_captures(keys=("open_jaw", "lift_l_cheek", "raise_l_cornerlip")) -> None:
+    """Registering coloured capture scans of a synthetic subject the way `headforge build`
+    does: generic family prior fitted to the scan, normal correction, colour step."""
+    import tempfile
+
+    from adt_synthesis.personalize import _prior, _register
+    from headmodel.generic import generic_regions
+    from pipeline.build_fit import fit_neutral
+    from pipeline.manifest import read_manifest
+    from pipeline.synth.subject import SynthSettings, make_subject
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path, _ = make_subject(Path(tmp), "bench", 5, SynthSettings(keys=keys, negative_keys=(), photos=None,
+                                                                    capture_files="scan"))
+        subject = read_manifest(path / "subject.toml")
+        fit = fit_neutral(subject, log=lambda *a: None)
+        rigid = generic_regions()["rigid"]
+        print(f"  synthetic subject (seed 5): coloured capture scans, {len(subject.captures)} captures")
+        for c in subject.captures:
+            if not str(c.file).endswith(".ply"):
+                continue
+            t = time.perf_counter()
+            reg, _ = _register(c, fit, subject.unit_mm, None, rigid, _prior(c, fit))
+            s = time.perf_counter() - t
+            name = f"{Path(c.file).stem} ({reg.metrics.get('registration')})"
+            print(f"  {name:44s} {s:8.2f}   target <= 5 s: {'met' if s <= 5 else 'NOT met'}")
 
 
 if __name__ == "__main__":
