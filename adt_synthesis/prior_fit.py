@@ -20,7 +20,7 @@ import numpy as np
 
 from adt_synthesis.intervals import evaluate_piecewise
 
-__all__ = ["MotionPrior", "motion_prior", "fit_prior", "RELATED_OVERLAP"]
+__all__ = ["MotionPrior", "motion_prior", "fit_prior", "fit_prior_pose", "RELATED_OVERLAP"]
 
 # a generic table joins the family when its motion pattern is this similar to the captured
 # one's on the captured one's vertices (cosine of the magnitude patterns; measured on the
@@ -253,3 +253,99 @@ def _score(Y, target) -> float:
     r = np.where(ok, np.einsum("ij,ij->i", P[j] - Y[moving], N[j]), 3.0)
     return float(np.mean(np.log1p((r / robust_mm) ** 2)))
 
+
+# the pose refinement of :func:`fit_prior_pose` may move the rigid alignment at most this far
+# (mm at the face's centroid, degrees): the still-region ICP is rarely off by more, and a
+# larger step is the family trading pose for motion it cannot otherwise explain
+POSE_MAX_MM = 5.0
+POSE_MAX_DEG = 3.0
+# ... and is kept only when it lowers the robust loss over the face by this fraction.  On
+# synth_0005 the cheek lifts gained 1.5-11 % and the brows, lids and lip corners 1-5 %, and
+# 19 of the 20 kept got better (by 0.02-0.23 mm; lift_r_cheek 150 moved by -0.02 / +0.08 mm
+# in two runs, the colour step after it varies); the jaw, viseme aa and joy gained 0.1-0.7 %
+# and got 0.01-0.11 mm worse when the pose was kept anyway (their motion is the least
+# explained by the family, and what is left of it pulls the pose)
+POSE_MIN_GAIN = 0.01
+# Cauchy scale of the pose fit: at 1 mm (fit_prior's) the skin the family leaves unexplained
+# still pulled the pose (lift_r_cheek 150 1.12 -> 1.24 mm, open_jaw 1080 1.56 -> 1.60); at
+# 0.3 mm, a few times the scanner's noise, it counts as outlier (1.10, 1.61 and refused)
+POSE_ROBUST_MM = 0.3
+
+
+def fit_prior_pose(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray,
+                   border: np.ndarray | None, x: np.ndarray, region: np.ndarray, *, amplitudes: bool = True,
+                   schedule=(6.0, 4.0, 3.0, 3.0, 2.0, 2.0, 2.0), min_cos: float = 0.5,
+                   robust_mm: float = POSE_ROBUST_MM, damping: float = 1e-3) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The rigid pose refined jointly with the family's amplitudes, over the whole face.
+
+    The still-region ICP takes for rigid whatever moves the forehead, nose bridge or ears
+    (a cheek lift drags the nose bridge); with the family's motion in the model the same
+    robust point-to-plane loss, over the face and not only the still regions, tells the
+    pose from the motion.  The pose is a small rigid motion T of the model's points (about
+    their centroid), linearised around the current one at every Gauss-Newton step.
+
+    x      : (K,) amplitudes to start from (:func:`fit_prior`'s)
+    region : (V,) bool vertices the loss covers (with the family's moving ones)
+    amplitudes : fit the amplitudes too (False: only the pose; for a family fit that
+               :func:`fit_prior` refused, whose generic pose must stay as it is)
+    Returns (x (K,), T (4, 4) model-side rigid motion in the frame of P, info); T is the
+    identity and x unchanged unless the joint fit lowers the loss (:func:`_score` over the
+    region) by POSE_MIN_GAIN and stays within POSE_MAX_MM / POSE_MAX_DEG.  Moving the model
+    by T is moving the scan by T^-1: the caller does the latter and keeps the model's frame.
+    """
+    from scipy.spatial import cKDTree
+    from scipy.spatial.transform import Rotation
+
+    from headmodel.geometry import vertex_normals
+
+    R, t = to_world[:3, :3], to_world[:3, 3]
+    tree = cKDTree(P)
+    K = len(x) if amplitudes else 0
+    lo, hi = prior.bounds()
+    use = np.asarray(region, bool) | (np.abs(prior.slopes(prior.x0)).sum(axis=(0, 2)) > 0)
+    target = (tree, P, N, border, R, t, F, use, min_cos, robust_mm)
+    x0 = np.asarray(x, float).copy()
+    c = (prior.points(x0) @ R.T + t)[use].mean(axis=0)
+    Rd, td, xj = np.eye(3), np.zeros(3), x0.copy()
+
+    def posed(x, Rd, td):
+        return (prior.points(x) @ R.T + t - c) @ Rd.T + c + td
+
+    for md in schedule:
+        Y = posed(xj, Rd, td)
+        d, j = tree.query(Y, distance_upper_bound=md)
+        ok = np.isfinite(d)
+        j = np.where(ok, j, 0)
+        n = N[j]
+        ok &= (np.einsum("ij,ij->i", vertex_normals(Y, F), n) > min_cos) & use
+        if border is not None:
+            ok &= ~border[j]
+        if ok.sum() < 3 * (K + 6):
+            break
+        r = np.einsum("ij,ij->i", P[j] - Y, n)[ok]
+        n_ok = n[ok]
+        # d/d omega of n . (omega x q) is q x n; the amplitudes' slopes turn with the pose
+        A = np.empty((len(r), 6 + K))
+        A[:, :3] = np.cross(Y[ok] - c, n_ok)
+        A[:, 3:6] = n_ok
+        if K:
+            A[:, 6:] = np.einsum("kij,ij->ik", prior.slopes(xj)[:, ok] @ (Rd @ R).T, n_ok)
+        w = 1.0 / (1.0 + (r / robust_mm) ** 2)
+        H = A.T @ (w[:, None] * A)
+        H += damping * np.diag(np.diag(H) + 1e-12)
+        step = np.linalg.solve(H, A.T @ (w * r))
+        dR = Rotation.from_rotvec(step[:3]).as_matrix()
+        Rd, td = dR @ Rd, dR @ td + step[3:6]
+        if K:
+            xj = np.clip(xj + step[6:], lo, hi)
+    start = _score(posed(x0, np.eye(3), np.zeros(3)), target)
+    score = _score(posed(xj, Rd, td), target)
+    deg = float(np.degrees(Rotation.from_matrix(Rd).magnitude()))
+    mm = float(np.linalg.norm(td))
+    accepted = score <= (1.0 - POSE_MIN_GAIN) * start and mm <= POSE_MAX_MM and deg <= POSE_MAX_DEG
+    T = np.eye(4)
+    if accepted:
+        T[:3, :3], T[:3, 3] = Rd, c + td - Rd @ c
+    info = {"score_start": start, "score": score, "shift_mm": mm, "turn_deg": deg,
+            "x_fitted": xj.tolist(), "accepted": bool(accepted)}
+    return (xj if accepted else x0), T, info

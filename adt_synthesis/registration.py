@@ -9,7 +9,9 @@ per IndexedFaceSet of the neutral, in the neutral's vertex order.
 - A scan is aligned rigidly on the regions an expression does not move (forehead, nose
   bridge, ears) with robust point-to-plane ICP, then registered non-rigidly: from the
   generic motion of the captured parameter fitted to the scan (a small family of generic
-  tables at free amplitudes, :mod:`adt_synthesis.prior_fit`), corrected along the normals
+  tables at free amplitudes, :mod:`adt_synthesis.prior_fit`; the rigid pose is then refined
+  with it over the whole face, since an expression may move the "still" regions too),
+  corrected along the normals
   and, on a coloured scan, slid along the surface where the colours say the skin went
   (:mod:`adt_synthesis.color_slide`, kept only when it lowers the scan-side loss), or with
   the same non-rigid ICP as the neutral fit (landmarks as constraints when given) when the
@@ -24,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adt_synthesis.prior_fit import MotionPrior, fit_prior
+from adt_synthesis.prior_fit import MotionPrior, fit_prior, fit_prior_pose
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 
@@ -174,6 +176,18 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         # the person does differently along the surface (a jaw glide), which neither the
         # normal correction nor a free NRICP can see
         x, prior_info = fit_prior(prior, Mskin, ifs.triangles(), P, N, work.boundary)
+        # then the pose with it, over the whole face: motion that reaches the still regions
+        # (a cheek lift moves the nose bridge) is the family's, not a rigid shift
+        x, T, prior_info["pose"] = fit_prior_pose(prior, Mskin, ifs.triangles(), P, N, work.boundary, x,
+                                                  _face_region(len(V0)) | rigid_mask,
+                                                  amplitudes=prior_info["accepted"])
+        if prior_info["pose"]["accepted"]:
+            # the model moved by T is the scan moved by T^-1, which keeps the model's frame
+            to_model = invert(T) @ to_model
+            P = transform_points(invert(T), P)
+            N = transform_normals(invert(T), N)
+            lm = _landmark_constraints(landmarks, feature_points, to_model, skin)
+        prior_info["x"] = np.asarray(x, float).tolist()
         prior = prior.points(x)
     init = V0 if prior is None else transform_points(Mskin, np.asarray(prior, dtype=np.float64))
     res, used, color_info = None, "nricp", None

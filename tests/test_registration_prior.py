@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from adt_synthesis.intervals import fit_displacements
-from adt_synthesis.prior_fit import MIN_GAIN, MotionPrior, fit_prior, motion_prior
+from adt_synthesis.prior_fit import MIN_GAIN, MotionPrior, fit_prior, fit_prior_pose, motion_prior
 from headmodel.adt import ADT, MeshTable, ParameterTable
 from headmodel.faps import fap_number
 from headmodel.geometry import vertex_normals
@@ -127,3 +127,48 @@ def test_motion_prior_family_takes_other_directions_on_the_same_vertices_only():
     assert np.allclose(banded.points([300.0] * 3 + [120.0] * 3), prior.points([300.0, 120.0]))
     lo, hi = banded.bounds()
     assert np.all(lo[:3] == 0.4 * 300.0) and np.all(hi[:3] == 1.25 * 300.0)
+
+
+def _turned(Y, deg, shift):
+    """Y (V, 3) turned by ``deg`` about the y axis through the origin and shifted (3,)."""
+    a = np.radians(deg)
+    R = np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
+    return Y @ R.T + np.asarray(shift, float)
+
+
+def _bumpy_cap():
+    """A cap with bumps (a sphere turned about its centre looks the same: no pose to see)."""
+    V, F = _cap()
+    V[:, 2] += 3.0 * np.sin(V[:, 0] / 9.0) * np.cos(V[:, 1] / 11.0)
+    return V, F
+
+
+def test_fit_prior_pose_recovers_a_rigid_pose_the_still_regions_got_wrong():
+    # the hinge's motion reaches the whole lower half, so an ICP on "still" skin that it
+    # touches lands off; here the scan sits ~2 mm / 1 degree from the model's frame
+    V, F = _bumpy_cap()
+    prior = _family(V)
+    truth = np.array([300.0, 250.0])
+    Y = prior.points(truth)
+    P, N = _scan(_turned(Y, 1.0, [1.0, -0.8, 0.8]), F, noise_mm=0.1)
+    x, info = fit_prior(prior, np.eye(4), F, P, N)
+    x, T, pose = fit_prior_pose(prior, np.eye(4), F, P, N, None, x, np.ones(len(V), bool))
+    assert pose["accepted"]
+    off = np.linalg.norm(_turned(Y, 1.0, [1.0, -0.8, 0.8]) - Y, axis=1).mean()
+    got = np.linalg.norm(prior.points(x) @ T[:3, :3].T + T[:3, 3] - _turned(Y, 1.0, [1.0, -0.8, 0.8]), axis=1)
+    assert off > 1.4 and got.mean() < 0.1 * off
+    assert x == pytest.approx(truth, rel=0.05)
+
+
+def test_fit_prior_pose_keeps_the_pose_when_it_is_right_and_the_amplitudes_when_told():
+    V, F = _bumpy_cap()
+    prior = _family(V)
+    P, N = _scan(prior.points(np.array([300.0, 250.0])), F, noise_mm=0.1)
+    x, T, pose = fit_prior_pose(prior, np.eye(4), F, P, N, None, np.array([300.0, 250.0]), np.ones(len(V), bool))
+    # nothing to correct: the pose stays within the noise's reach
+    assert pose["shift_mm"] < 0.15 and pose["turn_deg"] < 0.15
+    P2, N2 = _scan(_turned(prior.points(np.array([390.0, 5.0])), 1.0, [1.0, 0.0, 0.0]), F, noise_mm=0.1)
+    x, T, pose = fit_prior_pose(prior, np.eye(4), F, P2, N2, None, prior.x0,
+                                np.ones(len(V), bool), amplitudes=False)
+    assert pose["accepted"] and np.array_equal(x, prior.x0)
+    assert T[:3, 3] == pytest.approx([1.0, 0.0, 0.0], abs=0.2)
