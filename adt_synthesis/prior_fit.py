@@ -198,8 +198,6 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
     """
     from scipy.spatial import cKDTree
 
-    from headmodel.geometry import vertex_normals
-
     R, t = to_world[:3, :3], to_world[:3, 3]
     tree = cKDTree(P)
     moving = np.abs(prior.slopes(prior.x0)).sum(axis=(0, 2)) > 0
@@ -212,13 +210,7 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
         x = np.clip(x, lo, hi)
         for md in schedule:
             Y = prior.points(x) @ R.T + t
-            d, j = tree.query(Y, distance_upper_bound=md)
-            ok = np.isfinite(d)
-            j = np.where(ok, j, 0)
-            n = N[j]
-            ok &= (np.einsum("ij,ij->i", vertex_normals(Y, F), n) > min_cos) & moving
-            if border is not None:
-                ok &= ~border[j]
+            ok, j, n = _matches(Y, F, tree, N, border, moving, md, min_cos)
             if ok.sum() < 3 * len(x):
                 break
             r = np.einsum("ij,ij->i", P[j] - Y, n)[ok]
@@ -296,8 +288,6 @@ def fit_prior_pose(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: n
     from scipy.spatial import cKDTree
     from scipy.spatial.transform import Rotation
 
-    from headmodel.geometry import vertex_normals
-
     R, t = to_world[:3, :3], to_world[:3, 3]
     tree = cKDTree(P)
     K = len(x) if amplitudes else 0
@@ -313,13 +303,7 @@ def fit_prior_pose(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: n
 
     for md in schedule:
         Y = posed(xj, Rd, td)
-        d, j = tree.query(Y, distance_upper_bound=md)
-        ok = np.isfinite(d)
-        j = np.where(ok, j, 0)
-        n = N[j]
-        ok &= (np.einsum("ij,ij->i", vertex_normals(Y, F), n) > min_cos) & use
-        if border is not None:
-            ok &= ~border[j]
+        ok, j, n = _matches(Y, F, tree, N, border, use, md, min_cos)
         if ok.sum() < 3 * (K + 6):
             break
         r = np.einsum("ij,ij->i", P[j] - Y, n)[ok]
@@ -349,3 +333,19 @@ def fit_prior_pose(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: n
     info = {"score_start": start, "score": score, "shift_mm": mm, "turn_deg": deg,
             "x_fitted": xj.tolist(), "accepted": bool(accepted)}
     return (xj if accepted else x0), T, info
+
+
+def _matches(Y, F, tree, N, border, mask, max_mm, min_cos):
+    """Closest scan points of the posed vertices Y (V, 3): (ok (V,) bool, index (V,), scan
+    normal (V, 3)); ok needs a point within max_mm, compatible normals, not on the scan's
+    border, and ``mask``."""
+    from headmodel.geometry import vertex_normals
+
+    d, j = tree.query(Y, distance_upper_bound=max_mm)
+    ok = np.isfinite(d)
+    j = np.where(ok, j, 0)
+    n = N[j]
+    ok &= (np.einsum("ij,ij->i", vertex_normals(Y, F), n) > min_cos) & mask
+    if border is not None:
+        ok &= ~border[j]
+    return ok, j, n
