@@ -16,7 +16,9 @@ export OMP_NUM_THREADS ?= 2
 
 .PHONY: setup sysdeps demo test bench generic-head generic-adt example-subject model batch clean fuzz
 
-setup: sysdeps $(VENV)/.stamp
+GENERIC_ADT := data/generic_head/generic_head.adt
+
+setup: sysdeps $(VENV)/.stamp $(GENERIC_ADT)
 
 # apt packages: installed only when missing, and only as root (otherwise we say what is missing).
 sysdeps:
@@ -46,9 +48,14 @@ bench: setup
 generic-head: setup
 	$(PY) tools/build_generic_head.py --makehuman $(MAKEHUMAN) -o data/generic_head --renders docs
 
-# the generic head's own ADT (reads data/generic_head, so run it after generic-head; not a prerequisite of it)
-generic-adt: setup
-	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o data/generic_head/generic_head.adt
+# the generic head's own ADT (reads data/generic_head, so run it after generic-head; not a prerequisite of it).
+# It is generated, not tracked (2.2 MB; deterministic, byte-identical on a rebuild, ~5 s): setup makes it
+# when it is missing, `make generic-adt` remakes it after a change to tools/generic_adt or the synthesizer.
+$(GENERIC_ADT): | $(VENV)/.stamp
+	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $@
+
+generic-adt: sysdeps $(VENV)/.stamp
+	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $(GENERIC_ADT)
 
 # The small synthetic subject `make demo` builds (docs/synth.md, "Example subject"): coarse scan,
 # 1600x1200 JPEG photos, seven motions at full amplitude, 6-digit OBJ exports, no capture scans.

@@ -167,7 +167,9 @@ def merge_generic(own: ADT, generic_path: Path, scene) -> tuple[ADT, list[str]]:
     from headmodel import adt as adt_mod
 
     if not Path(generic_path).is_file():
-        return own, []
+        # a model without the generic tables would animate only what was captured, silently
+        raise InputError("the generic head's ADT is missing; `make generic-adt` (or `make setup`) "
+                         "generates it", path=generic_path)
     generic = adt_mod.read(generic_path)
     have = {(t.fap, t.name) for t in own.tables}
     meshes = scene.meshes()

@@ -32,7 +32,8 @@ MIN_CORNERS = 8
 
 @dataclass(frozen=True)
 class BoardSpec:
-    """A ChArUco board (the manifest's ``board`` table)."""
+    """A ChArUco board: squares_x x squares_y squares of square_mm, markers of marker_mm
+    (the manifest's ``board`` table, ``pipeline.manifest.Board``)."""
 
     squares_x: int = 7
     squares_y: int = 5

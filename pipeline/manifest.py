@@ -16,6 +16,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fitting.photo_cameras import BoardSpec as Board   # the manifest's `board` table
 from headmodel.errors import InputError
 
 __all__ = ["Subject", "Capture", "Photos", "Board", "UNITS", "UNIT_MM", "read_manifest",
@@ -45,17 +46,6 @@ _CAPTURE_KEYS = {"file", "fap", "expression", "viseme", "value"}
 class Photos:
     front: Path
     side: Path
-
-
-@dataclass(frozen=True)
-class Board:
-    """A ChArUco board: squares_x × squares_y squares of square_mm, markers of marker_mm."""
-
-    squares_x: int = 7
-    squares_y: int = 5
-    square_mm: float = 30.0
-    marker_mm: float = 22.0
-    dictionary: str = "DICT_5X5_100"
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from pipeline.manifest import Board
-from pipeline.synth.board import board_pose, board_quad, detect_board
+from fitting.photo_cameras import detect_board
+from pipeline.synth.board import board_pose, board_quad
 from pipeline.synth.generic import load_generic
 from pipeline.synth.grid import grid_edges
 from pipeline.synth.identity import make_identity
@@ -48,7 +49,8 @@ def test_photos_have_the_stated_size_and_differ(shot):
 def test_board_detected_and_reprojected_in_both_views(shot):
     _, _, _, ph = shot
     for view in ("front", "side"):
-        ids, obj, img = detect_board(ph.images[view], Board())
+        found = detect_board(ph.images[view], Board())
+        ids, obj, img = found.ids, found.obj, found.img
         assert len(ids) >= 12, view
         world = obj @ ph.board_pose[:3, :3].T + ph.board_pose[:3, 3]
         uv, _ = ph.cameras[view].project(world)

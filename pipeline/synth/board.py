@@ -11,22 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from fitting.photo_cameras import charuco_board
 from pipeline.manifest import Board
 
-__all__ = ["MARGIN_SQUARES", "charuco_board", "board_texture", "board_quad", "board_pose",
-           "detect_board"]
+__all__ = ["MARGIN_SQUARES", "board_texture", "board_quad", "board_pose"]
 
 MARGIN_SQUARES = 0.5
 _PX_PER_SQUARE = 120
-
-
-def charuco_board(board: Board):
-    """The cv2.aruco.CharucoBoard for the manifest's board settings."""
-    import cv2
-
-    dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, board.dictionary))
-    return cv2.aruco.CharucoBoard((board.squares_x, board.squares_y), board.square_mm,
-                                  board.marker_mm, dictionary)
 
 
 def board_texture(board: Board, px_per_square: int = _PX_PER_SQUARE) -> np.ndarray:
@@ -75,20 +66,3 @@ def board_quad(board: Board, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     uv = np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
     F = np.array([[0, 2, 1], [0, 3, 2]], dtype=np.int64)
     return V, F, uv
-
-
-def detect_board(image: np.ndarray, board: Board) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ChArUco corners found in ``image`` (H, W, 3) uint8 RGB or (H, W) gray.
-
-    returns ids (n,) int64, object points (n, 3) mm in the board frame, image points (n, 2)
-    pixels; n = 0 when the board is not found.
-    """
-    import cv2
-
-    gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
-    b = charuco_board(board)
-    cc, ci, _, _ = cv2.aruco.CharucoDetector(b).detectBoard(gray)
-    if cc is None or ci is None or len(ci) == 0:
-        return np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 2))
-    obj, img = b.matchImagePoints(cc, ci)
-    return ci.reshape(-1).astype(np.int64), obj.reshape(-1, 3).astype(np.float64), img.reshape(-1, 2).astype(np.float64)

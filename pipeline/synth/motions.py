@@ -142,8 +142,6 @@ class RotationMotion:
         return self._angles[a]
 
     def _solve(self, a: float, world0: dict) -> float:
-        from scipy.optimize import brentq
-
         m = self.fp.mesh
         P = world0[m][self.fp.vertices]
         w = self.weights[m][self.fp.vertices]
@@ -153,15 +151,10 @@ class RotationMotion:
         def f(th: float) -> float:
             return (self.fp.weights @ self._move(P, w, th))[self.axis] - start[self.axis] - want
 
-        lo, hi = -self.max_angle, self.max_angle
-        grid = np.linspace(lo, hi, 49)
-        vals = np.array([f(t) for t in grid])
-        # the root nearest zero angle: the motion starts from the neutral
-        cross = np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))
-        if not len(cross):
+        angle = root_nearest_zero(f, self.max_angle, 49)
+        if angle is None:
             raise ValueError(f"amplitude {a} is out of this motion's reach")
-        k = cross[np.argmin(np.abs(grid[cross]))]
-        return float(brentq(f, grid[k], grid[k + 1], xtol=1e-12))
+        return angle
 
     def displacement(self, a: float, world0: dict) -> dict:
         th = self.angle(a, world0)
@@ -189,3 +182,19 @@ class CompositeMotion:
             for m, d in motion.displacement(a, world0).items():
                 out[m] = out[m] + d if m in out else d.copy()
         return out
+
+
+def root_nearest_zero(f, max_angle: float, n: int) -> float | None:
+    """The root of the scalar f(angle) in [-max_angle, max_angle] nearest 0, or None.
+
+    The sign changes over n grid angles bracket the roots; the one nearest zero is the
+    motion that starts from the neutral, refined by brentq."""
+    from scipy.optimize import brentq
+
+    grid = np.linspace(-max_angle, max_angle, n)
+    vals = np.array([f(t) for t in grid])
+    cross = np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))
+    if not len(cross):
+        return None
+    k = cross[np.argmin(np.abs(grid[cross]))]
+    return float(brentq(f, grid[k], grid[k + 1], xtol=1e-12))

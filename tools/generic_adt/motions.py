@@ -99,7 +99,7 @@ class Rotation:
         return self._cache[a]
 
     def _solve(self, a: float) -> float:
-        from scipy.optimize import brentq
+        from pipeline.synth.motions import root_nearest_zero
 
         label, ax, mm = self.solve_on
         want = a * mm
@@ -107,13 +107,10 @@ class Rotation:
         def f(th):
             return self.ctx.fp_motion(self._disp(th), label)[ax] - want
 
-        grid = np.linspace(-self.max_angle, self.max_angle, 61)
-        vals = np.array([f(t) for t in grid])
-        cross = np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))
-        if not len(cross):
+        angle = root_nearest_zero(f, self.max_angle, 61)
+        if angle is None:
             raise ValueError(f"amplitude {a} out of reach of this rotation")
-        k = cross[np.argmin(np.abs(grid[cross]))]
-        return float(brentq(f, grid[k], grid[k + 1], xtol=1e-12))
+        return angle
 
     def _disp(self, th: float) -> dict:
         from pipeline.synth.motions import rotate_weighted

@@ -85,20 +85,15 @@ def mouth_points(c: FaceContext, contact, vermilion) -> dict[str, FeaturePoint]:
     # contact half is the upper lip's
     vu, vl, vcl, _ = contact_halves(P, vermilion)
     up, lo, cl, _ = contact_halves(P, contact, c.F, vu)
-    upl = [v for v in up if P[v, 0] >= -1e-6]
-    lol = [v for v in lo if P[v, 0] >= -1e-6]
-    out["2.2"] = c.vertex(min(up, key=lambda v: abs(P[v, 0])))
-    out["2.3"] = c.vertex(min(lo, key=lambda v: abs(P[v, 0])))
-    out["2.4"] = c.vertex(cl)
-    out["2.6"] = c.vertex(_along(P, upl, 0.5))
-    out["2.8"] = c.vertex(_along(P, lol, 0.5))
+    for (upper, lower, corner), (mid_u, mid_l, c_l, half_u, half_l) in (
+            ((up, lo, cl), ("2.2", "2.3", "2.4", "2.6", "2.8")),
+            ((vu, vl, vcl), ("8.1", "8.2", "8.3", "8.5", "8.7"))):
+        out[mid_u] = c.vertex(min(upper, key=lambda v: abs(P[v, 0])))
+        out[mid_l] = c.vertex(min(lower, key=lambda v: abs(P[v, 0])))
+        out[c_l] = c.vertex(corner)
+        out[half_u] = c.vertex(_along(P, [v for v in upper if P[v, 0] >= -1e-6], 0.5))
+        out[half_l] = c.vertex(_along(P, [v for v in lower if P[v, 0] >= -1e-6], 0.5))
     vul = [v for v in vu if P[v, 0] >= -1e-6]
-    vll = [v for v in vl if P[v, 0] >= -1e-6]
-    out["8.1"] = c.vertex(min(vu, key=lambda v: abs(P[v, 0])))
-    out["8.2"] = c.vertex(min(vl, key=lambda v: abs(P[v, 0])))
-    out["8.3"] = c.vertex(vcl)
-    out["8.5"] = c.vertex(_along(P, vul, 0.5))
-    out["8.7"] = c.vertex(_along(P, vll, 0.5))
     # Cupid's bow peak: the highest vertex of the upper vermilion loop off the midline
     side = [v for v in vul if P[v, 0] > 1.0 and P[v, 0] < 0.6 * P[vcl, 0]]
     out["8.10"] = c.vertex(max(side, key=lambda v: P[v, 1]))
