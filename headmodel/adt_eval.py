@@ -27,7 +27,7 @@ that axis (then written with that axis exactly); otherwise the product's axis-an
 
 Everything linear in the interval weights is compiled once (:func:`compile_adt`) into one
 sparse matrix per IndexedFaceSet, stored as dense row blocks over spatially compact vertex
-groups (:mod:`headmodel._row_blocks`), so a frame is a few small BLAS products per mesh.  The
+groups (:mod:`headmodel._row_blocks`), so a frame reads only the columns it uses (one compiled loop per mesh).  The
 blocks are float32 by default, as players use: relative error below 1e-6 of a displacement
 (1e-5 mm on a 10 mm move); ``dtype=np.float64`` keeps the tables' exact values.
 :func:`evaluate_reference` is the plain per-table, per-interval loop, kept as the test oracle
@@ -209,7 +209,8 @@ class CompiledADT:
     def deform(self, values) -> dict[str, np.ndarray]:
         """Animated local points: IndexedFaceSet name -> (V, 3) float64."""
         w = self._weights(self.amplitudes(values))
-        return {name: self.neutral_points[name] + b.matvec(w).reshape(-1, 3) for name, b in self.matrices.items()}
+        return {name: b.matvec(w, base=self.neutral_points[name].ravel()).reshape(-1, 3)
+                for name, b in self.matrices.items()}
 
     def transform_fields(self, values) -> dict[str, dict[str, np.ndarray]]:
         """Transform name -> {field: value}: rotation (4,) axis + angle, translation (3,),

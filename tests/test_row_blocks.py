@@ -85,3 +85,18 @@ def test_random_sparsity_patterns(n_vertices, n_cols, max_vertices, seed):
                        max_vertices=max_vertices)
     w = rng.normal(size=n_cols) * (rng.uniform(size=n_cols) < 0.6)
     np.testing.assert_allclose(blocks.matvec(w), dense @ w, atol=1e-12)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_matvec_adds_to_base_and_skips_only_zero_weights(dtype):
+    rng = np.random.default_rng(3)
+    m, pts = _patchy(rng)
+    blocks = RowBlocks(m, pts, dtype=dtype, max_vertices=32, layout="dense")
+    base = rng.normal(size=m.shape[0])
+    np.testing.assert_array_equal(blocks.matvec(np.zeros(m.shape[1]), base=base), base)
+    for c in range(m.shape[1]):                 # each column alone: nothing else may leak in
+        w = np.zeros(m.shape[1])
+        w[c] = 2.0
+        np.testing.assert_allclose(blocks.matvec(w, base=base) - base, 2.0 * m[:, c].toarray().ravel(),
+                                   atol=1e-5 if dtype == np.float32 else 1e-12)
+    assert base.flags.writeable and not np.shares_memory(blocks.matvec(w, base=base), base)
