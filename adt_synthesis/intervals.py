@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from adt_synthesis.border_placement import curved_side_borders
+
 __all__ = ["interval_weights", "evaluate_piecewise", "fit_displacements", "choose_borders",
            "best_piecewise_error"]
 
@@ -103,16 +105,27 @@ def _extend_unused(D: np.ndarray, used: np.ndarray, b: np.ndarray) -> np.ndarray
     return D
 
 
-def choose_borders(amplitudes, *, bidirectional: bool, max_intervals: int = 3) -> np.ndarray:
+def choose_borders(amplitudes, *, bidirectional: bool, max_intervals: int = 3,
+                   placement: str = "curved", motion: np.ndarray | None = None) -> np.ndarray:
     """Interval borders from captured amplitudes.
 
     amplitudes : (n,) captured FAP amplitudes (integers in FAP units)
-    returns    : (K+1,) int64 borders: 0 plus up to ``max_intervals`` captured amplitudes per
-                 side, spread over the captured range (outermost always kept).  A
-                 bidirectional FAP captured on one side only gets the mirrored outer
-                 border, so its table moves both ways (linearly on the uncaptured side).
+    placement  : "curved": a side with no more captures than intervals gets its inner borders
+                 between the captures where a table through them best follows the curved
+                 motion they imply (:mod:`adt_synthesis.border_placement`); "captures": the
+                 borders are the captured amplitudes themselves
+    motion     : (n, V, 3) the captured displacements, same order as ``amplitudes``, for the
+                 curved placement's model; None assumes quadratic motion
+    returns    : (K+1,) int64 borders: 0 plus up to ``max_intervals`` borders per side, the
+                 outermost at the outermost capture.  With more captures than intervals the
+                 borders are captured amplitudes spread by rank.  A bidirectional FAP captured
+                 on one side only gets the mirrored outer border, so its table moves both ways
+                 (linearly on the uncaptured side).
     """
-    a = np.unique(np.rint(np.asarray(amplitudes, dtype=np.float64)).astype(np.int64))
+    if placement not in ("curved", "captures"):
+        raise ValueError(f"placement must be 'curved' or 'captures', not {placement!r}")
+    rounded = np.rint(np.asarray(amplitudes, dtype=np.float64)).astype(np.int64).reshape(-1)
+    a = np.unique(rounded)
     a = a[a != 0]
     if len(a) == 0:
         raise ValueError("no non-zero capture amplitude to define interval borders")
@@ -123,6 +136,9 @@ def choose_borders(amplitudes, *, bidirectional: bool, max_intervals: int = 3) -
             # keep the outermost and spread the rest by rank: equal numbers of captures per interval
             pick = np.unique(np.rint(np.linspace(0, len(s) - 1, max_intervals + 1)[1:]).astype(int))
             s = s[pick]
+        elif placement == "curved" and len(s):
+            m = None if motion is None else np.stack([np.asarray(motion)[rounded == sign * v].mean(axis=0) for v in s])
+            s = np.abs(curved_side_borders(s * sign, m))
         sides.append(s * sign)
     neg, pos = sides
     if bidirectional and len(neg) == 0:

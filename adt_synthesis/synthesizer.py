@@ -5,8 +5,9 @@ phases of it per parameter are compared vertex by vertex.  Per parameter:
 
 - interval borders come from the captured amplitudes (:func:`choose_borders`): one capture
   gives one interval (a linear motion; mirrored for bidirectional FAPs), up to
-  ``max_intervals`` per side approximate a nonlinear one, more captures than intervals are
-  fitted by least squares;
+  ``max_intervals`` per side approximate a nonlinear one, with the inner borders placed
+  between the captures so the table through them follows the curve (border_placement), and
+  more captures than intervals are fitted by least squares;
 - every moving vertex gets one displacement per interval (:func:`fit_displacements`);
   vertices whose motion stays below ``threshold_mm`` in every capture are left out;
 - a node that moves rigidly about the centre of one of its Transforms (eyeballs, the jaw,
@@ -51,11 +52,13 @@ class Capture:
 @dataclass(frozen=True)
 class SynthesisSettings:
     """threshold_mm: a vertex moving less than this in every capture is left out;
-    max_intervals: intervals per side of 0; rigid_tol_mm: RMS misfit still called rigid;
+    max_intervals: intervals per side of 0; border_placement: "curved" or "captures"
+    (:func:`choose_borders`); rigid_tol_mm: RMS misfit still called rigid;
     rigid_nodes: nodes that may be written as Transform tables (others always as vertices)."""
 
     threshold_mm: float = 0.01
     max_intervals: int = 3
+    border_placement: str = "curved"
     rigid_tol_mm: float = 0.02
     rigid_nodes: tuple[str, ...] = ("LeftEye", "RightEye", "LowerTeeth", "UpperTeeth", "Tongue",
                                     "Face", "Hair")
@@ -85,7 +88,6 @@ def synthesize_table(neutral: Scene, captures: list[Capture], fapu: dict[str, fl
         raise ValueError(f"capture of {name} at amplitude 0 says nothing about its motion")
     scale = fapu_scale(fapu, fap)
     bidirectional = fap >= 3 and fap_by_number(fap).bidirectional
-    borders = choose_borders(amps, bidirectional=bidirectional, max_intervals=settings.max_intervals)
     meshes = neutral.meshes()
     parents = _transform_ancestors(neutral)
     table = ParameterTable(fap, name)
@@ -97,6 +99,10 @@ def synthesize_table(neutral: Scene, captures: list[Capture], fapu: dict[str, fl
         P = np.stack([c.points.get(node, ifs.points) for c in captures]) - ifs.points
         if np.abs(P).max() > settings.threshold_mm:
             moving[node] = P
+    borders = choose_borders(amps, bidirectional=bidirectional, max_intervals=settings.max_intervals,
+                             placement=settings.border_placement,
+                             motion=np.concatenate(list(moving.values()), axis=1) if moving else None)
+
     def carried_part(tr):
         """Neutral points and motion of everything Transform ``tr`` carries: a Transform
         table must explain all of it (a rigid tongue is no reason to move the head)."""
