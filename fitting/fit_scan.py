@@ -225,7 +225,9 @@ def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask,
     ps = {k: p for k, (p, c) in scan_prof.features.items() if c >= 0.3}
     gen_m = {k: scale * p for k, p in pg.items()}
     scan_m = {k: transform_points(to_model, p[None])[0] for k, p in ps.items()}
-    kf, kt = isc.vertical_knots({k: p[1] for k, p in gen_m.items()}, {k: p[1] for k, p in scan_m.items()})
+    conf = {k: c for k, (p, c) in scan_prof.features.items()}
+    kf, kt = isc.vertical_knots({k: p[1] for k, p in gen_m.items()}, {k: p[1] for k, p in scan_m.items()},
+                                weights=conf)
     if face_mask is None:
         face_mask = V0[:, 2] > pg["nose_tip"][2] - 75.0
     face_mask = np.asarray(face_mask, bool)

@@ -36,27 +36,42 @@ def landmark_similarity(generic: dict, scan: dict, weights: dict | None = None) 
                    np.maximum(w, 1e-6))
 
 
-def vertical_knots(generic_y: dict, scan_y: dict, *, min_gap_mm: float = 8.0,
-                   max_ratio: float = 1.35) -> tuple[np.ndarray, np.ndarray]:
+def vertical_knots(generic_y: dict, scan_y: dict, *, weights: dict | None = None,
+                   min_gap_mm: float = 8.0, max_ratio: float = 1.35) -> tuple[np.ndarray, np.ndarray]:
     """Knots (from (K,), to (K,)) of the piecewise-linear height map, from feature heights.
 
-    Features closer than ``min_gap_mm`` on the generic are merged away (a 1 mm detection
-    error over a 4 mm gap would be a 25 % scale error) and a knot that would fold the
-    map or scale a segment by more than ``max_ratio`` is dropped.
+    generic_y, scan_y : feature name -> height (mm); weights : name -> detection confidence
+    (default 1 each).  Features closer than ``min_gap_mm`` on the generic are merged into the
+    more confident one (a 1 mm detection error over a 4 mm gap would be a 25 % scale error).
+    The knots kept are the chain of most total confidence in which no segment folds the map
+    or is scaled by more than ``max_ratio``: a dynamic programme over the features sorted by
+    height, so one wrong detection is dropped wherever it lies, instead of the lowest
+    feature (a weak chin) being taken as the anchor every later one must agree with.
     """
     names = sorted((k for k in generic_y if k in scan_y), key=lambda k: generic_y[k])
-    src, dst = [], []
+    w = {k: float((weights or {}).get(k, 1.0)) for k in names}
+    kept: list[str] = []
     for k in names:
-        g, s = float(generic_y[k]), float(scan_y[k])
-        if src and g - src[-1] < min_gap_mm:
+        if kept and generic_y[k] - generic_y[kept[-1]] < min_gap_mm:
+            if w[k] > w[kept[-1]]:
+                kept[-1] = k
             continue
-        if src:
-            r = (s - dst[-1]) / (g - src[-1])
-            if not (1.0 / max_ratio <= r <= max_ratio):
-                continue
-        src.append(g)
-        dst.append(s)
-    return np.array(src), np.array(dst)
+        kept.append(k)
+    g = np.array([float(generic_y[k]) for k in kept])
+    s = np.array([float(scan_y[k]) for k in kept])
+    best, prev = np.array([w[k] for k in kept]), np.full(len(kept), -1)
+    for i in range(len(kept)):           # a handful of features: O(K^2) is nothing
+        for j in range(i):
+            r = (s[i] - s[j]) / (g[i] - g[j])
+            if 1.0 / max_ratio <= r <= max_ratio and best[j] + w[kept[i]] > best[i]:
+                best[i], prev[i] = best[j] + w[kept[i]], j
+    chain = []
+    i = int(np.argmax(best)) if len(kept) else -1
+    while i >= 0:
+        chain.append(i)
+        i = int(prev[i])
+    chain = chain[::-1]
+    return g[chain], s[chain]
 
 
 def scale_vertically(Y: np.ndarray, knots_from: np.ndarray, knots_to: np.ndarray) -> np.ndarray:

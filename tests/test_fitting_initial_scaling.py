@@ -55,3 +55,16 @@ def test_horizontal_wrap_recovers_the_width_per_band_even_with_a_cheek_missing()
     assert np.all(np.abs(f[c > 20] - 1.1) < 0.02)
     out = scale_horizontally(np.array([[10.0, 60.0, 0.0], [10.0, -60.0, 0.0]]), c, f)
     assert np.isclose(out[0, 0], 11.0, atol=0.2) and np.isclose(out[1, 0], 10.0, atol=0.2)
+
+
+def test_vertical_knots_drop_a_wrong_lowest_feature_not_the_ones_above_it():
+    # a weak chin found 12 mm too high must not become the anchor the mouth and lips fail against
+    g = {"chin_boss": -56.0, "lower_lip": -40.0, "upper_lip": -28.0, "nose_base": -6.0, "forehead": 60.0}
+    s = {"chin_boss": -44.0, "lower_lip": -41.0, "upper_lip": -29.0, "nose_base": -6.0, "forehead": 61.0}
+    conf = {"chin_boss": 0.43, "lower_lip": 0.56, "upper_lip": 0.47, "nose_base": 0.81, "forehead": 0.91}
+    kf, kt = vertical_knots(g, s, weights=conf)
+    assert list(kf) == [-40.0, -28.0, -6.0, 60.0]
+    # the more confident of two features closer than min_gap_mm stands for both
+    kf, _ = vertical_knots({"a": 0.0, "b": 3.0, "c": 40.0}, {"a": 0.0, "b": 3.0, "c": 40.0},
+                           weights={"a": 0.2, "b": 0.9, "c": 1.0})
+    assert list(kf) == [3.0, 40.0]
