@@ -9,18 +9,20 @@ generic table at a free amplitude plus the generic tables that move the same ver
 (thrust_jaw and shift_jaw with open_jaw, push_b_lip with raise_b_midlip), each at a free
 amplitude, fitted to the scan by Gauss-Newton on point-to-plane distances.  A handful of
 unknowns over hundreds of vertices whose normals point every way is well determined even
-where each single vertex only sees its normal component.
+where each single vertex only sees its normal component.  An expression or viseme also gets
+its low-level parts (:mod:`adt_synthesis.prior_components`), a lone one-way table a wider
+copy of itself tried besides (:mod:`adt_synthesis.prior_widen`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from adt_synthesis.intervals import evaluate_piecewise
 
-__all__ = ["MotionPrior", "motion_prior", "fit_prior", "fit_prior_pose", "RELATED_OVERLAP"]
+__all__ = ["MotionPrior", "motion_prior", "related_members", "fit_prior", "fit_prior_pose", "RELATED_OVERLAP"]
 
 # a generic table joins the family when its motion pattern is this similar to the captured
 # one's on the captured one's vertices (cosine of the magnitude patterns; measured on the
@@ -37,6 +39,13 @@ RELATED_REACH = 2.0
 # hurt (an eyelid closing onto the eyeball, lower_t_midlip) 3-4 %: geometry that differs for
 # other reasons (teeth, eyeball, fit error) is what such a small gain follows
 MIN_GAIN = 0.10
+# ... but an expression or viseme fitted as its own mix of low-level parts
+# (:mod:`adt_synthesis.prior_components`) whenever the mix lowers the loss at all: the
+# parts move within none to twice their generic share, so the fit cannot wander onto teeth
+# or eyeball, and most of what it changes (corners drawn back, cheeks up) is along the
+# surface, where the loss sees little.  On synth_0005 the joy fits gained 0.2-3 % and,
+# kept, took joy 21/42/63 from 0.64/1.31/2.04 to 0.56/0.97/1.43 mm
+COMPOSITE_MIN_GAIN = 0.0
 # every member split into this many bands by its share of its largest motion (:func:`_bands`);
 # on synth_0005, 3 bands against 1: open_jaw 0.52 / 0.97 / 1.78 mm against 0.58 / 1.15 / 1.85,
 # viseme aa 0.84 against 0.90 at full intensity, every other capture within 0.01 mm
@@ -53,6 +62,11 @@ class MotionPrior:
     names  : (K,) FAP names, the captured parameter first
     own    : how many leading members are the captured parameter (its bands, see
              :func:`motion_prior`)
+    parts  : (K,) amplitudes of a composite's low-level parts (:mod:`adt_synthesis.prior_components`)
+             with the captured parameter's own at 0: a second starting point, or None
+    limits : {member index: (lo, hi)} bounds of those parts (none to twice their share)
+    wide   : the same family with a wider copy of the captured table
+             (:mod:`adt_synthesis.prior_widen`), tried besides it, or None
     """
 
     base: np.ndarray
@@ -60,6 +74,9 @@ class MotionPrior:
     x0: np.ndarray
     names: list
     own: int = 1
+    parts: np.ndarray | None = None
+    limits: dict = field(default_factory=dict)
+    wide: "MotionPrior | None" = None
 
     def displacement(self, x) -> np.ndarray:
         """(V, 3) local motion at amplitudes x (K,)."""
@@ -84,6 +101,10 @@ class MotionPrior:
         hi[:k] = min(float(self.tables[0][0][-1]), own[1])
         if lo[0] > hi[0]:                 # captured outside the generic table's range
             lo[:k] = hi[:k] = a
+        elif self.parts is not None:      # a composite may be all parts and none of itself
+            lo[:k] = min(lo[0], 0.0)
+        for i, (a_lo, a_hi) in self.limits.items():
+            lo[i], hi[i] = a_lo, a_hi
         return lo, hi
 
     def points(self, x=None) -> np.ndarray:
@@ -114,21 +135,7 @@ def motion_prior(generic, fap: int, name: str | None, amplitude: float, base: np
     own = _face(table)
     if own is None:
         return None
-    members = [(table, own)]
-    if related:
-        mine = _pattern(own, len(base))
-        patterns = [mine]
-        for t in generic.tables:
-            m = _face(t)
-            if t.fap < 3 or t is table or m is None or not _fits(m, len(base)):
-                continue
-            other = _pattern(m, len(base))
-            # same vertices, another direction: a duplicate (the outer-lip twin of a lip
-            # FAP) adds no freedom, only an ill-conditioned pair
-            if (_overlap(np.linalg.norm(mine, axis=1), np.linalg.norm(other, axis=1)) >= RELATED_OVERLAP
-                    and all(abs(_overlap(p, other)) < RELATED_OVERLAP for p in patterns)):
-                members.append((t, m))
-                patterns.append(other)
+    members = related_members(generic, table, own, len(base)) if related else [(table, own)]
     if not _fits(own, len(base)):
         return None
     tables, names = [], []
@@ -138,7 +145,36 @@ def motion_prior(generic, fap: int, name: str | None, amplitude: float, base: np
             names.append(t.name)
     x0 = np.zeros(len(tables))
     x0[:bands] = amplitude
-    return MotionPrior(np.asarray(base, float), tables, x0, names, own=bands)
+    prior = MotionPrior(np.asarray(base, float), tables, x0, names, own=bands)
+    if related:                       # an expression or viseme: its low-level parts too
+        from adt_synthesis.prior_components import add_parts
+        from adt_synthesis.prior_widen import add_wide
+
+        add_parts(prior, generic, table, own, amplitude, fapu, [t for t, _ in members])
+        if len(members) == 1:         # a table alone may move a wider patch on this person
+            add_wide(prior, own, fapu_scale(fapu, fap) if fap >= 3 else None)
+    return prior
+
+
+def related_members(generic, table, own, n: int) -> list[tuple]:
+    """[(table, Face mesh)]: ``table`` (its Face mesh ``own``) and the generic low-level
+    tables moving the same vertices (magnitude patterns RELATED_OVERLAP alike over n
+    vertices) in another direction."""
+    members = [(table, own)]
+    mine = _pattern(own, n)
+    patterns = [mine]
+    for t in generic.tables:
+        m = _face(t)
+        if t.fap < 3 or t is table or m is None or not _fits(m, n):
+            continue
+        other = _pattern(m, n)
+        # same vertices, another direction: a duplicate (the outer-lip twin of a lip
+        # FAP) adds no freedom, only an ill-conditioned pair
+        if (_overlap(np.linalg.norm(mine, axis=1), np.linalg.norm(other, axis=1)) >= RELATED_OVERLAP
+                and all(abs(_overlap(p, other)) < RELATED_OVERLAP for p in patterns)):
+            members.append((t, m))
+            patterns.append(other)
+    return members
 
 
 def _bands(m, n: int) -> list[np.ndarray]:
@@ -181,7 +217,8 @@ def _overlap(a: np.ndarray, b: np.ndarray) -> float:
 def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray,
               border: np.ndarray | None = None, *, starts=(1.0, 0.75, 0.5),
               schedule=(12.0, 8.0, 6.0, 4.0, 3.0, 3.0, 2.0, 2.0, 2.0), min_cos: float = 0.5,
-              robust_mm: float = 1.0, damping: float = 1e-3) -> tuple[np.ndarray, dict]:
+              robust_mm: float = 1.0, damping: float = 1e-3,
+              min_gain: float | None = None) -> tuple[np.ndarray, dict]:
     """Amplitudes (K,) of the family that bring the Face closest to the scan.
 
     to_world : (4, 4) Face local -> the frame of P; F (m, 3) Face triangles
@@ -194,6 +231,8 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
     Each start minimises sum_i w_i (n_i . (p_i - y_i(x)))^2 with Cauchy weights w_i of
     scale ``robust_mm`` (a lip vertex matched to a tooth must not drag the jaw), Levenberg
     damping relative to the normal matrix's diagonal, inside :meth:`MotionPrior.bounds`.
+    min_gain : the loss drop the fit must bring to replace the generic pose (None: MIN_GAIN,
+               COMPOSITE_MIN_GAIN for an expression's parts).
     Returns (x, info: family names, start and fitted amplitudes, score before and after).
     """
     from scipy.spatial import cKDTree
@@ -204,9 +243,14 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
     lo, hi = prior.bounds()
     target = (tree, P, N, border, R, t, F, moving, min_cos, robust_mm)
     best = None
+    firsts = []
     for f in starts:
         x = prior.x0.astype(float).copy()
         x[:prior.own] *= f
+        firsts.append(x)
+    if prior.parts is not None:       # a composite also from its low-level decomposition
+        firsts.append(np.asarray(prior.parts, float))
+    for x in firsts:
         x = np.clip(x, lo, hi)
         for md in schedule:
             Y = prior.points(x) @ R.T + t
@@ -223,7 +267,9 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
         if best is None or score < best[0]:
             best = (score, x)
     start = _score(prior.points() @ R.T + t, target)
-    accepted = best[0] <= (1.0 - MIN_GAIN) * start
+    if min_gain is None:
+        min_gain = MIN_GAIN if prior.parts is None else COMPOSITE_MIN_GAIN
+    accepted = best[0] <= (1.0 - min_gain) * start
     x = best[1] if accepted else prior.x0.astype(float)
     info = {"names": list(prior.names), "x0": prior.x0.tolist(), "x_fitted": best[1].tolist(),
             "x": x.tolist(), "score_start": start, "score": best[0], "accepted": bool(accepted)}

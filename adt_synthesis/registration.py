@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from adt_synthesis.prior_fit import MotionPrior, fit_prior, fit_prior_pose
+from adt_synthesis.prior_widen import fit_wide
+from fitting.rigid import open3d_single_threaded
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 
@@ -112,6 +114,10 @@ def _same_topology(a, b, name: str, path) -> None:
                          "(vertex order changed?)", path=path)
 
 
+# open3d on one thread: the rigid alignment's ICP otherwise differs at 1e-13 mm from run to
+# run, and the colour step's closest-point matching amplified that to 1.1 mm at a vertex
+# (lift_r_cheek_150 on synth_0005: 1.19 / 1.10 mm mean error in two runs)
+@open3d_single_threaded
 def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model_guess: np.ndarray,
                   landmarks: dict | None = None, feature_points: dict | None = None,
                   skin: str = "Face", prior: np.ndarray | None = None,
@@ -176,6 +182,13 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         # the person does differently along the surface (a jaw glide), which neither the
         # normal correction nor a free NRICP can see
         x, prior_info = fit_prior(prior, Mskin, ifs.triangles(), P, N, work.boundary)
+        wide = fit_wide(prior, Mskin, ifs.triangles(), P, N, work.boundary)
+        if wide is not None and wide[1]["accepted"]:
+            # the person's motion spreads wider than the generic table's patch (a cheek
+            # lift carrying the whole cheek): the family with the wider copy instead
+            prior, (x, prior_info) = prior.wide, wide
+        elif wide is not None:
+            prior_info["wide"] = {k: wide[1][k] for k in ("score", "wide_share", "accepted")}
         # then the pose with it, over the whole face: motion that reaches the still regions
         # (a cheek lift moves the nose bridge) is the family's, not a rigid shift
         x, T, prior_info["pose"] = fit_prior_pose(prior, Mskin, ifs.triangles(), P, N, work.boundary, x,

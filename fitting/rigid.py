@@ -5,6 +5,9 @@ All transforms are (4, 4) float64 matrices acting on column vectors, p' = M[:3, 
 
 from __future__ import annotations
 
+import functools
+from contextlib import contextmanager
+
 import numpy as np
 
 __all__ = ["similarity_matrix", "decompose_similarity", "invert", "umeyama", "icp",
@@ -80,6 +83,34 @@ def umeyama(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = None,
     var_s = float(w @ np.einsum("ij,ij->i", xs, xs))
     s = float((S * D).sum() / var_s) if with_scale else 1.0
     return similarity_matrix(s, R, mu_d - s * R @ mu_s)
+
+
+@contextmanager
+def open3d_single_thread():
+    """Run a block with open3d on one thread.  Its ICP sums the normal equations over threads
+    in whatever order they finish, which moves a rigid pose by ~1e-13 mm from run to run; the
+    closest-point decisions of a non-rigid fit after it amplify that to tenths of a millimetre
+    (a scan fit's vertices: median 0.04 mm, max 1.3 mm apart between two runs; a capture's
+    colour step up to 1.1 mm).  On one thread the results repeat bit for bit, and the rigid
+    ICP here (a few thousand points) costs milliseconds more.  ``OMP_NUM_THREADS`` does not
+    reach open3d's pool; ``open3d.utility.set_max_threads`` does."""
+    import open3d as o3d
+
+    threads = o3d.utility.get_max_threads()
+    o3d.utility.set_max_threads(1)
+    try:
+        yield
+    finally:
+        o3d.utility.set_max_threads(threads)
+
+
+def open3d_single_threaded(f):
+    """Decorator: ``f`` runs inside :func:`open3d_single_thread` (whole fits, so that they repeat)."""
+    @functools.wraps(f)
+    def run(*args, **kwargs):
+        with open3d_single_thread():
+            return f(*args, **kwargs)
+    return run
 
 
 def icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, *,
