@@ -4,11 +4,13 @@
 cameras from the ChArUco board in both photos (photo_cameras) -> painted grid junctions and
 graph (grid_detect) -> the head's outline in each photo (photo_outline) -> the generic head
 placed in the board frame (photo_pose; redone from the outline when the grid's pose is off
-it, with several starts) -> iterate: label the junctions from the current model's
-projection (grid_label), triangulate nodes seen twice and hold nodes seen once to their ray
-(photo_triangulate), hold the occluding contour to the outline's rays (photo_outline),
-deform the generic Face smoothly onto them -> eyes, teeth, tongue, hair and Transform
-centres carried along (carry_along) -> texture from both photos (photo_texture) -> metrics.
+it; the outline's starts are the fallbacks when a start labels poorly, photo_starts) ->
+iterate: label the junctions from the current model's projection (grid_label), triangulate
+nodes seen twice and hold nodes seen once to their ray (photo_triangulate), hold the
+occluding contour to the outline's rays (photo_outline), deform the generic Face smoothly
+onto them -> the labelling checked (photo_checks: too few junctions labelled is refused)
+-> eyes, teeth, tongue, hair and Transform centres carried along (carry_along) -> texture
+from both photos (photo_texture) -> metrics.
 
 The model frame is the generic head's, as for a scan: the rigid motion that best aligns the
 fitted Face with the generic Face takes the board frame to model coordinates
@@ -78,13 +80,14 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     photo's head outline (fitting.photo_outline; 0 leaves the outline out), in every round
     and in outline_rounds more deformations after the last labelling (the contour moves as
     the shape does).
-    InputError naming the photo when its board is unusable."""
-    from fitting import carry_along
+    InputError naming the photo when its board is unusable, its grid is not found, or the
+    best start's labels take up too few junctions (fitting.photo_checks)."""
+    from fitting import carry_along, photo_starts
     from fitting.grid_detect import detect_grid
     from fitting.photo_cameras import calibrate_pair
+    from fitting.photo_checks import check_grid, check_junctions, check_labelling, check_outline
     from fitting.photo_outline import away_from_parts, photo_outlines
     from fitting.photo_pose import grid_model, head_mesh, initial_pose
-    from fitting.photo_starts import best_start
     from fitting.rigid import invert, transform_points, umeyama
     from headmodel.geometry import vertex_normals
     from headmodel.grid import generic_grid
@@ -100,7 +103,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
 
     t = time.perf_counter()
     dets = {v: detect_grid(img) for v, img in images.items()}
-    _check_junctions(dets, names)
+    check_junctions(dets, names)
     sec["grid_detect_s"] = time.perf_counter() - t
     t = time.perf_counter()
     outlines = photo_outlines(images, boards, board_settings, dets)
@@ -126,16 +129,22 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
                outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec)
     sec["label_s"] = sec["deform_s"] = 0.0
-    # more than one start only when the grid's pose was off the outline, and the others run
-    # only when the first's labels cover poorly (a start one column off leaves a cheek
-    # unlabelled or wrongly labelled): photo_starts.best_start
-    ctx["pre_outline"] = pose_info.get("outline_refit", False)
-    (M0, rest, Vcur, labels, report), tried = best_start([M0] + pose_info.pop("alternatives", []),
-                                                         lambda M: _rounds(M, ctx),
-                                                         {v: len(d.points) for v, d in dets.items()}, sec=sec)
-    report["initial_pose"] = {**pose_info, "starts_tried": tried}
+    # the grid's own pose first, or the outline's when the grid's is off the outline; the
+    # others (outline starts) run only when the first's labels cover poorly (a start one
+    # column off leaves a cheek unlabelled or wrongly labelled): photo_starts.best_start.
+    # Every start but the grid's own is first deformed onto the outline alone.
+    n_j, runs, covers = {v: len(d.points) for v, d in dets.items()}, [], []
 
-    _check_grid(labels, dets, names)
+    def run(M):
+        runs.append(M)
+        return _rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False) or len(runs) > 1})
+
+    (M0, rest, Vcur, labels, report), tried = photo_starts.best_start(
+        [M0] + pose_info.pop("alternatives", []), run, n_j, photo_starts.GOOD_COVER, sec=sec, covers=covers)
+    report["initial_pose"] = {**pose_info, "starts_tried": tried, "start_covers": covers}
+    check_grid(labels, dets, names)
+    report["labelling"] = check_labelling(labels, n_j, names, tried)
+    check_outline(report["outline_px"], names)
     t = time.perf_counter()
     A = umeyama(Vcur, V0, with_scale=False)               # board frame -> model frame
     Vfit = transform_points(A, Vcur)
@@ -177,33 +186,6 @@ PRE_ANCHOR = 1e-5
 MIN_ISLAND = 3
 """The last labelling of ``island_views`` drops contradicting islands of fewer labelled
 junctions than this (grid_label._drop_islands)."""
-
-MIN_LABELLED = 30
-"""Fewest labelled junctions a photo must give: fewer means no grid (or not this one)."""
-
-
-def _check_grid(labels: dict, dets: dict, names: dict | None) -> None:
-    from headmodel.errors import InputError
-
-    for v, lab in labels.items():
-        n = int((lab >= 0).sum())
-        if n < MIN_LABELLED:
-            raise InputError(f"the painted grid was not found: {len(dets[v].points)} line junctions, {n} matched "
-                             f"to the generic head's grid (need {MIN_LABELLED}); is the grid painted, sharp "
-                             "and in view?", path=(names or {}).get(v, f"{v} photo"))
-
-
-def _check_junctions(dets: dict, names: dict | None) -> None:
-    """Refuse a photo with fewer line junctions than MIN_LABELLED before anything uses it:
-    later, the other photo's pose and labels suffer from it too and would be named instead."""
-    from headmodel.errors import InputError
-
-    for v, d in dets.items():
-        if len(d.points) < MIN_LABELLED:
-            raise InputError(f"the painted grid was not found: {len(d.points)} line junctions (need "
-                             f"{MIN_LABELLED}); is the grid painted, sharp and in view?",
-                             path=(names or {}).get(v, f"{v} photo"))
-
 
 def _rgb(img: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 from gray, RGB or RGBA."""
@@ -295,7 +277,7 @@ def _rounds(M0: np.ndarray, c: dict):
             min_px = c["spacing_px"][k]
             labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, c["allowed"], min_px, c["seed_px"],
                                   {v: MIN_ISLAND if v in c["island_views"] and k == n_label - 1 else 1
-                                   for v in dets})
+                                   for v in dets}, last=k == n_label - 1)
         sec["label_s"] += time.perf_counter() - t
         t = time.perf_counter()
         # after the last labelling: outline rounds, the contour moves as the shape does
@@ -312,9 +294,10 @@ def _rounds(M0: np.ndarray, c: dict):
 
 
 def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px, min_island: dict,
-                 min_cos=0.15) -> dict:
+                 min_cos=0.15, last=False) -> dict:
     """{view: (J,) int64 labels} from the current Face Vcur (n, 3), F (f, 3); allowed (N,) bool
-    grid nodes that may be labelled; min_island {view: int} (see grid_label.label_view)."""
+    grid nodes that may be labelled; min_island {view: int} (see grid_label.label_view); last:
+    the last labelling, which also drops lone labels (grid_islands.drop_lone)."""
     from fitting.grid_label import label_view
     from fitting.photo_pose import visible
     from headmodel.geometry import vertex_normals
@@ -327,7 +310,7 @@ def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px
         ok = visible(cam, occ_V, occ_F, P, N, min_cos=min_cos) & allowed
         pred, _ = cam.project(P)
         out[v], _ = label_view(dets[v].points, dets[v].edges, pred, ok, gm.adj, min_spacing_px=min_px,
-                               pred_near=near, seed_spacing_px=seed_px, min_island=min_island[v])
+                               pred_near=near, seed_spacing_px=seed_px, min_island=min_island[v], lone=last)
     return out
 
 

@@ -1,5 +1,6 @@
 """Islands of grid labels: which labels the junction graph confirms, a second prediction
-warped through them, and dropping small islands that contradict the rest.
+warped through them, moving an island a node off back to where its photo edges say,
+dropping small islands that contradict the rest, and dropping lone labels.
 
 An island is a connected group of labelled junctions whose photo edges join grid neighbours.
 A patch labelled one row off agrees with itself, so only its relation to the rest shows it:
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["islands", "trusted_junctions", "warp_from_labels", "drop_islands"]
+__all__ = ["islands", "trusted_junctions", "warp_from_labels", "drop_islands", "drop_lone", "shift_islands"]
 
 
 def islands(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:
@@ -115,3 +116,78 @@ def warp_from_labels(pred: np.ndarray, pred_ok: np.ndarray, labels: np.ndarray, 
     vis = np.flatnonzero(pred_ok)
     out[vis] = pred[vis] + rbf(pred[vis])
     return out
+
+
+def drop_lone(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:
+    """(J,) labels (J,) int64 without the lone ones: a label none of whose photo neighbours
+    carries a grid neighbour of its node (an island of one).  Nothing confirms such a label
+    and, where the prediction is a node spacing off (seeds 8 and 12's side photos), about
+    half of them were wrong; where it is right (seeds 1-7) there were 0-2 per photo."""
+    out = labels.copy()
+    for j in np.flatnonzero(labels >= 0).tolist():
+        if not any(labels[k] >= 0 and labels[k] in mn[labels[j]] for k in jn[j]):
+            out[j] = -1
+    return out
+
+
+def shift_islands(labels: np.ndarray, jn: list, mn: list, allowed: np.ndarray) -> np.ndarray:
+    """(J,) labels with each island that contradicts the islands kept before it (largest
+    first) moved one node along the grid, when the move makes it agree with them.
+
+    Where the projection is a row off (seed 11's long chin: its under-chin rows crowd to
+    16-30 px in the front photo, the model put them ~30 px high), seeds take the next row's
+    labels and the patch agrees with itself; the photo edge from the main grid into it says
+    which node its first junction is: the common grid neighbour c of the two labels (a, b).
+    Mapping a -> c, and each further label a2 of the patch to the neighbour of a2 that
+    completes the grid quad (a1, a2, sigma(a2), sigma(a1)) -- or to a1 itself, for a photo
+    edge along the move -- gives the patch's moved labels; they are taken only when the moved
+    patch contradicts nothing kept, its nodes are free and allowed (N,) bool (seen), and the
+    move is the same for every contradicting edge.  A correct patch behind a spurious edge
+    (closed lips) fails that test: its other edges into the main grid contradict the move."""
+    out = labels.copy()
+    kept = np.zeros(len(labels), bool)
+    for members, size in list(_by_size(labels, jn, mn)):
+        if kept.any() and contradicts(members, out, kept, jn, mn, reach=1):
+            moved = _moved(members, out, kept, jn, mn, allowed)
+            if moved is not None:
+                out[members] = moved
+        kept[members] = True
+    return out
+
+
+def _moved(members: np.ndarray, labels: np.ndarray, kept: np.ndarray, jn: list, mn: list, allowed):
+    """(k,) the island's labels moved one node (see shift_islands), or None."""
+    mem = set(members.tolist())
+    cands: dict[int, set] = {}
+    for j in members.tolist():
+        for k in jn[j]:
+            if kept[k] and k not in mem and labels[k] not in mn[labels[j]] and labels[k] != labels[j]:
+                # j's node is a grid neighbour of both: of its label (one off) and of k's
+                c = mn[labels[j]] & mn[labels[k]]
+                cands[j] = cands[j] & c if j in cands else set(c)
+    if not cands or not all(cands.values()):
+        return None
+    sigma = {j: next(iter(c)) for j, c in cands.items() if len(c) == 1}
+    queue = list(sigma)
+    while queue:
+        j1 = queue.pop()
+        a1, s1 = labels[j1], sigma[j1]
+        for j2 in jn[j1]:
+            a2 = labels[j2]
+            if j2 not in mem or j2 in sigma or a2 not in mn[a1] or a2 == s1:
+                continue
+            # the quad (a1, a2, sigma(a2), sigma(a1)); along the move, sigma(a2) is a1
+            common = (mn[a2] & mn[s1]) - {s1}
+            c = {a1} if common == {a1} else common - {a1}
+            if len(c) == 1:
+                sigma[j2] = next(iter(c))
+                queue.append(j2)
+    if len(sigma) != len(mem) or any(sigma[j] not in c for j, c in cands.items()):
+        return None
+    new = np.array([sigma[j] for j in members.tolist()], np.int64)
+    others = set(labels[labels >= 0].tolist()) - set(labels[members].tolist())
+    if len(set(new.tolist())) != len(new) or others & set(new.tolist()) or not allowed[new].all():
+        return None
+    trial = labels.copy()
+    trial[members] = new
+    return None if contradicts(members, trial, kept, jn, mn) else new

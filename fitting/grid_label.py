@@ -20,8 +20,11 @@ re-projects its own better estimate) and the **graph** checks and propagates the
    projection, and 2-4 run again on it: the first warp pairs nodes with their nearest
    junctions, which where the estimate is a node spacing off along a line is the next
    node's, and that patch then agrees with itself;
-6. islands (optional, the fit's last round): a small group of labels that agree with each
-   other but contradict the labels around it (a pair one row off) is dropped.
+6. islands: a group of labels that agree with each other but contradict the main grid
+   across photo edges is moved one node along the grid when those edges say where to (a
+   row off under a long chin); then (optional, the fit's last round) a small such group
+   that is left (a pair one row off) is dropped, and so (also optional) are lone labels
+   that no photo neighbour confirms.
 
 Labels are model node indices (into ``GridModel.nodes``), so the two views are labelled in
 one vocabulary and matched by it.
@@ -31,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fitting.grid_islands import drop_islands, trusted_junctions, warp_from_labels
+from fitting.grid_islands import drop_islands, drop_lone, shift_islands, trusted_junctions, warp_from_labels
 
 __all__ = ["label_view", "warp_prediction", "local_spacing"]
 
@@ -120,7 +123,8 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
                adj: np.ndarray, seed_share: float = 0.4, prop_share: float = 0.5,
                min_spacing_px: float = 6.0, seed_spacing_px: float = 12.0,
                warp: bool = True, pred_near: np.ndarray | None = None,
-               min_island: int = 1, relabel: bool = True) -> tuple[np.ndarray, np.ndarray]:
+               min_island: int = 1, relabel: bool = True, lone: bool = False,
+               shift: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Grid-node labels of a photo's junctions.
 
     junctions (J, 2) px; jedges (E, 2) int64 junction graph; pred (N, 2) projected grid
@@ -137,7 +141,10 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     min_island: islands of fewer labelled junctions that contradict the main grid are
     dropped (:func:`fitting.grid_islands.drop_islands`; 1: none).  relabel: label a second
     time from the projection warped through the graph-confirmed labels of the first
-    (:func:`fitting.grid_islands.warp_from_labels`).
+    (:func:`fitting.grid_islands.warp_from_labels`).  lone: drop labels that no photo
+    neighbour confirms (:func:`fitting.grid_islands.drop_lone`; the fit's last labelling).
+    shift: move an island that contradicts the main grid one node along it when its photo
+    edges into the main grid say so (:func:`fitting.grid_islands.shift_islands`).
     returns labels (J,) int64 node index or -1, and the warped prediction (N, 2)."""
     n_j, n = len(junctions), len(pred)
     labels = np.full(n_j, -1, np.int64)
@@ -163,7 +170,13 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
         if trust.sum() >= 12:
             uv2 = warp_from_labels(pred, pred_ok, labels, junctions, trust)
             labels, uv = _label_pass(uv2, *args), uv2
-    return drop_islands(labels, jn, mn, min_island), uv
+    if shift:
+        # a patch a node off that touches the main grid: moved where its photo edges say
+        spacing = np.full(n, np.inf)
+        spacing[vis] = local_spacing(uv[vis])
+        labels = shift_islands(labels, jn, mn, pred_ok & (spacing >= min_spacing_px))
+    labels = drop_islands(labels, jn, mn, min_island)
+    return (drop_lone(labels, jn, mn) if lone else labels), uv
 
 
 def _label_pass(uv, junctions, pred_ok, jn, mn, seed_share, prop_share, min_spacing_px, seed_spacing_px,

@@ -6,7 +6,8 @@ nodes** (vertices where >= 3 painted edges meet) joined by **chains** of painted
 through vertices of degree 2.  :func:`initial_pose` places the generic head in the board
 frame: its rotation from the two cameras (the front camera looks along -z of the head, the
 side camera along -x), its position and size from the moments of the painted centre lines
-in both photos, then a chamfer fit of the projected grid to those lines.
+in both photos, then a chamfer fit of the projected grid to those lines; from the head's
+outline instead (size, position, pitch) when that leaves the face off the outline.
 """
 
 from __future__ import annotations
@@ -120,12 +121,15 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
     Fo (f, 3)) the whole generic head (hair hides the scalp's grid); outline: optional
     ({view: photo_outline.Outline}, (n,) bool Face vertices that may meet it): when the grid's
     pose leaves the Face's contour off the outline (OUTLINE_REFIT_PX), the outline is fitted
-    first and kept in the chamfer fit.  The grid alone is periodic: a head whose size differs
-    from the moments' guess (seed 6: placed 8 % too small) locks onto lines one row or column
-    off; the outline has no such second minimum.  info: filled with the grid pose's outline
-    offset (px), whether the outline refit ran, and then 'alternatives': the other start poses
-    (one per OUTLINE_WEIGHTS after the first) as functions of no arguments giving the (4, 4),
-    for the caller to label and choose from (:func:`fitting.photo_starts.best_start`)."""
+    first (size, position and pitch: :func:`_outline_fit`) and kept in the chamfer fit.  The
+    grid alone is periodic: a head whose size differs from the moments' guess (seed 6: placed
+    8 % too small) locks onto lines one row or column off, and a face tilted against the
+    generic one (seed 8: 7 degrees) is placed a row low; the outline has no such second
+    minimum.  info: filled with the grid pose's outline offset (px), whether the outline
+    refit ran, and 'alternatives': the other start poses (the outline's, one per
+    OUTLINE_WEIGHTS not yet used) as functions of no arguments giving the (4, 4), for the
+    caller to label and choose from when the first labels poorly
+    (:func:`fitting.photo_starts.best_start`)."""
     import cv2
     from scipy.optimize import least_squares
     from scipy.spatial.transform import Rotation
@@ -214,32 +218,60 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
     s, Rm, T = chamfer(*start, 0.0)
     sil = pairs(s, Rm, T, 60.0) if outline is not None else None
     off = float(np.median(np.abs(_outline_residual(cams, sil, lambda q: place(q, s, Rm, T))))) if sil else None
+    refit = bool(off and off > OUTLINE_REFIT_PX)
     if info is not None:
-        info.update({"grid_pose_outline_px_median": off, "outline_refit": bool(off and off > OUTLINE_REFIT_PX)})
-    if off is not None and off > OUTLINE_REFIT_PX:
-        # the grid fit is off the head's outline: start again from the outline, size and
-        # position only (the cameras give the rotation; a profile and a jaw are too little
-        # to turn the head by), then the grid and the outline together
-        s, Rm, T = start
-        for _ in range(3):
-            sil = pairs(s, Rm, T, 60.0)
-            if sil is None:
-                break
-            p = least_squares(lambda p: _outline_residual(cams, sil, lambda q: place(q, s * np.exp(p[0]), Rm,
-                                                                                      T + p[1:4])),
-                              np.zeros(4), loss="soft_l1", f_scale=5.0, x_scale=np.array([0.02, 5.0, 5.0, 5.0]),
-                              max_nfev=30).x
-            s, T = s * np.exp(p[0]), T + p[1:4]
-        if info is not None:
-            # the other starts cost a chamfer fit each: computed only when asked for
-            info["alternatives"] = [lambda w=w, st=(s, Rm, T): pose(*chamfer(*st, w)) for w in OUTLINE_WEIGHTS[1:]]
-        return pose(*chamfer(s, Rm, T, OUTLINE_WEIGHTS[0]))
-    return pose(s, Rm, T)
+        info.update({"grid_pose_outline_px_median": off, "outline_refit": refit})
+    if off is None:
+        return pose(s, Rm, T)
+    # the pose from the outline: size, position and the head's pitch (see _outline_fit);
+    # computed once, when first asked for
+    memo: list = []
+
+    def from_outline():
+        if not memo:
+            memo.append(_outline_fit(cams, pairs, place, *start, R0[:, 0]))
+        return memo[0]
+
+    starts = [lambda w=w: pose(*chamfer(*from_outline(), w)) for w in OUTLINE_WEIGHTS]
+    if info is not None:
+        # the other starts cost a chamfer fit each: computed only when asked for (a start
+        # whose labels cover poorly: fitting.photo_starts.best_start)
+        info["alternatives"] = starts[1:] if refit else starts
+    # the grid fit is off the head's outline: start again from the outline, then the grid
+    # and the outline together
+    return starts[0]() if refit else pose(s, Rm, T)
+
+
+def _outline_fit(cams, pairs, place, s, Rm, T, axis, rounds: int = 3):
+    """(s, Rm (3, 3), T (3,)) refined from (s, Rm, T) so the Face's contour meets the
+    photos' outlines: size, position and a turn about axis (3,) (the head's left-right
+    axis: the pitch).  pairs(s, Rm, T, max_px) -> silhouette pairs (see _silhouette_pairs);
+    place(points, s, Rm, T) -> board frame.  Yaw and roll stay the cameras' (a profile and
+    a jaw are too little to turn the head by about the other axes); the pitch is the
+    profile's own slope, which the grid's chamfer fit alone got wrong (seed 8: its face
+    tilted 7 degrees against the generic head's, the pose ended 13 mm off)."""
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
+
+    for _ in range(rounds):
+        sil = pairs(s, Rm, T, 60.0)
+        if sil is None:
+            break
+
+        def turned(a):
+            return Rotation.from_rotvec(a * axis).as_matrix() @ Rm
+
+        p = least_squares(lambda p: _outline_residual(
+            cams, sil, lambda q: place(q, s * np.exp(p[0]), turned(p[4]), T + p[1:4])), np.zeros(5),
+            loss="soft_l1", f_scale=5.0, x_scale=np.array([0.02, 5.0, 5.0, 5.0, 0.02]), max_nfev=30).x
+        s, T, Rm = s * np.exp(p[0]), T + p[1:4], turned(p[4])
+    return s, Rm, T
 
 
 OUTLINE_WEIGHTS = (3.0, 6.0, 10.0)
 """Weights of an outline point against a grid sample in the initial pose's chamfer fit, one
-start pose each when the outline refit runs.  Which weight lands on the right grid columns
+start pose each from the outline's pose (the first of them the start when the outline refit
+runs; all of them the fallbacks of a grid start that labels poorly).  Which weight lands on the right grid columns
 is not smooth in the weight (seed 6 without fit_photos' outline-only pre-deformation: 6 and
 10 right, 3, 8 and 15 a cheek one column off; with it: 3, 6, 10 give front labels 0.959,
 0.953, 0.957), so fit_photos labels from the first and, only when its labels cover poorly,

@@ -163,3 +163,55 @@ def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path)
     e = shape_errors(res, truth, subject / "truth")
     assert e["face_fit_to_truth_mm_median"] <= 1.0, e
     assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.0, e
+    # without the outline the grid locks a column off (front labels 0.65 right) and the face
+    # ends 16.6 px off the front outline: refused, not returned
+    with pytest.raises(InputError, match=r"front\.png: the fitted face lies .* px \(median\) off the head's outline"):
+        fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                              subject / "photos" / "cameras.json", texture=False, outline_weight=0.0,
+                              paths=("front.png", "side.png"))
+
+
+def test_a_fit_whose_labels_cover_too_little_is_refused_not_returned(subject, monkeypatch):
+    """The fit's own check (fitting.photo_checks.check_labelling) runs on the start kept:
+    with the bar raised above what seed 1 covers (0.69 of its junctions), the fit refuses
+    and names the photo that labels worst, instead of returning a face."""
+    import fitting.photo_checks as checks
+    from fitting.fit_photos import fit_neutral_to_photos
+    from headmodel.generic import load_generic_head
+
+    monkeypatch.setattr(checks, "MIN_COVER", 0.95)
+    scene, fps = load_generic_head()
+    board = json.loads((subject / "truth" / "cameras.json").read_text())["board"]
+    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    with pytest.raises(InputError, match=r"(front|side)\.png: the grid could not be matched reliably"):
+        fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], board, subject / "photos" / "cameras.json",
+                              paths=("front.png", "side.png"), texture=False)
+
+
+def test_a_face_tilted_against_the_generic_head_is_placed_by_its_profile(tmp_path):
+    """Seed 8: its face is pitched ~7 degrees against the generic head's (and 8 % shorter);
+    the grid's chamfer pose lay 23 px off the outlines, and the outline fit, with size and
+    position only, still 13 mm off: front labels 0.64, side 0.20, feature points 7.2 mm,
+    passed silently.  The outline fit now turns the head about its left-right axis too.
+    Measured: front 0.991, side 0.972, face 0.39 / 1.54 mm, feature points 1.43 mm."""
+    from fitting.fit_photos import default_unlabelled, fit_neutral_to_photos
+    from headmodel.generic import load_generic_head
+    from pipeline.synth.subject import SynthSettings, make_subject
+
+    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
+                      export_formats=("obj",))
+    subject, _ = make_subject(tmp_path, "synth_0008", 8, s)
+    scene, fps = load_generic_head()
+    truth = load_truth(subject)
+    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                subject / "photos" / "cameras.json", texture=False)
+    assert res.metrics["initial_pose"]["outline_refit"] is True
+    F = truth["scene"].node("Face").triangles()
+    ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
+    acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)["correct_share"]
+           for v in ("front", "side")}
+    assert acc["front"] >= 0.98 and acc["side"] >= 0.95, acc
+    e = shape_errors(res, truth, subject / "truth")
+    assert e["face_fit_to_truth_mm_median"] <= 1.0, e
+    assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.0, e

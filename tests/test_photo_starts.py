@@ -37,12 +37,17 @@ def test_the_first_start_is_kept_when_it_covers_well_and_the_others_are_not_comp
 
 def test_a_start_that_covers_poorly_makes_the_others_run_and_the_best_is_kept():
     sec = {"initial_pose_s": 1.0}
+    covers = []
     (M, _, _, labels, _), tried = best_start([_pose(0), lambda: _pose(1), lambda: _pose(2)],
                                              _run_with({0: 0.3, 1: 0.5, 2: 0.4}), {"front": 100, "side": 100},
-                                             sec=sec)
+                                             0.55, sec=sec, covers=covers)
     assert tried == 3 and M[0, 3] == 1 and (labels["front"] >= 0).sum() == 50
+    assert covers == [0.3, 0.5, 0.4]
     assert sec["initial_pose_s"] >= 1.0
     # stops at the first that covers well
     _, tried = best_start([_pose(0), lambda: _pose(1), lambda: _pose(2)], _run_with({0: 0.3, 1: 0.6, 2: 0.9}),
-                          {"front": 100, "side": 100})
+                          {"front": 100, "side": 100}, 0.55)
     assert tried == 2
+    # the default: a start is kept unless it covers clearly poorly (right fits: >= 0.51)
+    _, tried = best_start([_pose(0), lambda: _pose(1)], _run_with({0: 0.5, 1: 0.9}), {"front": 100, "side": 100})
+    assert tried == 1

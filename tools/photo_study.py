@@ -5,9 +5,10 @@ resolution (camera distance) and a side camera off 90 degrees.  Writes docs/phot
     .venv/bin/python tools/photo_study.py [--quick]
 
 Every variant is the same synthetic person (seed 1) photographed under one change from the
-defaults of ``pipeline.synth.photos.PhotoSettings``; then other people (seeds 2..6) at the
-defaults, and seeds 1..6 once more without the outline (``outline_weight=0``: no outline
-term, no outline pose refit) for comparison.  Takes ~10-15 s per row.
+defaults of ``pipeline.synth.photos.PhotoSettings``; then other people (seeds 2..6, on which
+the labelling rules were tuned, and seeds 7..12, out of sample) at the defaults, and seeds
+1..6 once more without the outline (``outline_weight=0``: no outline term, no outline pose
+refit) for comparison.  Takes ~6-15 s per row.
 """
 
 from __future__ import annotations
@@ -172,6 +173,7 @@ def main(argv) -> int:
             if name == "defaults" and res is not None:
                 _pictures(res, *extra, docs)
         runs = [("defaults", seed, None) for seed in (2, 3, 4, 5, 6)]
+        runs += [("defaults (out of sample)", seed, None) for seed in (7, 8, 9, 10, 11, 12)]
         runs += [("defaults, no outline", seed, {"outline_weight": 0.0}) for seed in (1, 2, 3, 4, 5, 6)]
         for name, seed, fit_kw in ([] if quick else runs):
             row, _, _ = _run(Path(tmp), name, seed, {}, {}, fit_kw)
