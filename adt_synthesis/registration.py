@@ -28,7 +28,6 @@ import numpy as np
 
 from adt_synthesis.prior_fit import MotionPrior, fit_prior, fit_prior_pose
 from adt_synthesis.prior_widen import fit_wide
-from fitting.rigid import open3d_single_threaded
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 
@@ -114,10 +113,6 @@ def _same_topology(a, b, name: str, path) -> None:
                          "(vertex order changed?)", path=path)
 
 
-# open3d on one thread: the rigid alignment's ICP otherwise differs at 1e-13 mm from run to
-# run, and the colour step's closest-point matching amplified that to 1.1 mm at a vertex
-# (lift_r_cheek_150 on synth_0005: 1.19 / 1.10 mm mean error in two runs)
-@open3d_single_threaded
 def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model_guess: np.ndarray,
                   landmarks: dict | None = None, feature_points: dict | None = None,
                   skin: str = "Face", prior: np.ndarray | None = None,

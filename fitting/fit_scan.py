@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fitting.rigid import open3d_single_threaded
 from headmodel.errors import InputError
 
 __all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE"]
@@ -125,7 +124,6 @@ def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
     return g, s, w, report
 
 
-@open3d_single_threaded
 def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: dict | None = None, *,
                         skin: str = "Face", face_mask: np.ndarray | None = None,
                         voxel_mm: float = 1.5, max_nodes: int = 2500,

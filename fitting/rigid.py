@@ -105,7 +105,7 @@ def open3d_single_thread():
 
 
 def open3d_single_threaded(f):
-    """Decorator: ``f`` runs inside :func:`open3d_single_thread` (whole fits, so that they repeat)."""
+    """Decorator: ``f`` runs inside :func:`open3d_single_thread`."""
     @functools.wraps(f)
     def run(*args, **kwargs):
         with open3d_single_thread():
@@ -130,6 +130,7 @@ def icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, *,
     return _icp_similarity(source, target, target_normals, init, max_dist, iterations, k)
 
 
+@open3d_single_threaded
 def _icp_open3d(source, target, normals, init, max_dist, iterations, k):
     import open3d as o3d
 
