@@ -135,29 +135,38 @@ def test_the_fitted_silhouette_meets_the_photos_outlines(fitted):
     assert m["initial_pose"]["outline_refit"] is False
 
 
-def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path):
-    """Seed 6: the grid's chamfer pose is 8 % too small and locks one column off (front
-    labels 0.57 right, face p95 7.3 mm without the outline); its outline sends the pose back.
-    Its first start covers well, so the other starts are not tried.  Measured: front 0.995
-    (before the second labelling pass, 0.959: an island by the left eye's outer corner was
-    a node off), side 0.988, face 0.29 / 1.18 mm, feature points 0.75 mm."""
+def _fit_synthetic_photos(tmp_path, seed: int):
+    """(subject, scene, fps, truth, imgs, res, acc): synthetic person ``seed`` photographed,
+    fitted from its photos, and the share of right labels per view (ears left out)."""
     from fitting.fit_photos import default_unlabelled, fit_neutral_to_photos
     from headmodel.generic import load_generic_head
     from pipeline.synth.subject import SynthSettings, make_subject
 
     s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
                       export_formats=("obj",))
-    subject, _ = make_subject(tmp_path, "synth_0006", 6, s)
+    subject, _ = make_subject(tmp_path, f"synth_{seed:04d}", seed, s)
     scene, fps = load_generic_head()
     truth = load_truth(subject)
     imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
     res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
                                 subject / "photos" / "cameras.json", texture=False)
-    assert res.metrics["initial_pose"]["outline_refit"] is True
     F = truth["scene"].node("Face").triangles()
     ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
     acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)["correct_share"]
            for v in ("front", "side")}
+    return subject, scene, fps, truth, imgs, res, acc
+
+
+def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path):
+    """Seed 6: the grid's chamfer pose is 8 % too small and locks one column off (front
+    labels 0.57 right, face p95 7.3 mm without the outline); its outline sends the pose back.
+    Its first start covers well, so the other starts are not tried.  Measured: front 0.995
+    (before the second labelling pass, 0.959: an island by the left eye's outer corner was
+    a node off), side 0.988, face 0.29 / 1.18 mm, feature points 0.75 mm."""
+    from fitting.fit_photos import fit_neutral_to_photos
+
+    subject, scene, fps, truth, imgs, res, acc = _fit_synthetic_photos(tmp_path, 6)
+    assert res.metrics["initial_pose"]["outline_refit"] is True
     assert res.metrics["initial_pose"]["starts_tried"] == 1
     assert acc["front"] >= 0.98 and acc["side"] >= 0.98, acc
     e = shape_errors(res, truth, subject / "truth")
@@ -194,23 +203,8 @@ def test_a_face_tilted_against_the_generic_head_is_placed_by_its_profile(tmp_pat
     position only, still 13 mm off: front labels 0.64, side 0.20, feature points 7.2 mm,
     passed silently.  The outline fit now turns the head about its left-right axis too.
     Measured: front 0.991, side 0.972, face 0.39 / 1.54 mm, feature points 1.43 mm."""
-    from fitting.fit_photos import default_unlabelled, fit_neutral_to_photos
-    from headmodel.generic import load_generic_head
-    from pipeline.synth.subject import SynthSettings, make_subject
-
-    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
-                      export_formats=("obj",))
-    subject, _ = make_subject(tmp_path, "synth_0008", 8, s)
-    scene, fps = load_generic_head()
-    truth = load_truth(subject)
-    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
-    res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
-                                subject / "photos" / "cameras.json", texture=False)
+    subject, scene, fps, truth, imgs, res, acc = _fit_synthetic_photos(tmp_path, 8)
     assert res.metrics["initial_pose"]["outline_refit"] is True
-    F = truth["scene"].node("Face").triangles()
-    ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
-    acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)["correct_share"]
-           for v in ("front", "side")}
     assert acc["front"] >= 0.98 and acc["side"] >= 0.95, acc
     e = shape_errors(res, truth, subject / "truth")
     assert e["face_fit_to_truth_mm_median"] <= 1.0, e
