@@ -154,11 +154,8 @@ def add_parts(prior, generic, table, own, amplitude: float, fapu: dict, members:
     for t, m, a, (lo, hi), _ in parts:
         at.append(len(prior.tables))
         for h in _bands(m, PART_BANDS):
-            prior.limits[len(prior.tables)] = (lo, hi)
-            prior.tables.append((m.borders, m.vertices, m.displacements * h[:, None, None], fapu_scale(fapu, t.fap)))
-            prior.names.append(t.name)
-            x0.append(0.0)
-            start.append(a)
+            _append(prior, x0, start, (m.borders, m.vertices, m.displacements * h[:, None, None],
+                                       fapu_scale(fapu, t.fap)), t.name, (lo, hi), a)
     if complete:
         from adt_synthesis.prior_fit import related_members
         from adt_synthesis.prior_widen import widened
@@ -172,11 +169,7 @@ def add_parts(prior, generic, table, own, amplitude: float, fapu: dict, members:
             if m.borders[0] < 0 or len(related_members(generic, t, m, n)) > 1:
                 continue
             vw, Dw = widened(m.borders, m.vertices, m.displacements, prior.base)
-            prior.limits[len(prior.tables)] = (lo, hi)
-            prior.tables.append((m.borders, vw, Dw, fapu_scale(fapu, t.fap)))
-            prior.names.append(t.name + "_wide")
-            x0.append(0.0)
-            start.append(0.0)
+            _append(prior, x0, start, (m.borders, vw, Dw, fapu_scale(fapu, t.fap)), t.name + "_wide", (lo, hi), 0.0)
     prior.x0 = np.asarray(x0, float)
     prior.parts = np.asarray(start, float)
     if not complete:
@@ -188,3 +181,13 @@ def add_parts(prior, generic, table, own, amplitude: float, fapu: dict, members:
             lo, hi = sorted((-float(a), float(a)))
             for j in range(i, i + PART_BANDS):
                 prior.limits[j] = (max(lo, float(m.borders[0])), min(hi, float(m.borders[-1])))
+
+
+def _append(prior, x0: list, start: list, member: tuple, name: str, bounds: tuple, start_value: float) -> None:
+    """One more member (borders, vertices, displacements, mm per unit) of ``prior`` at
+    amplitude 0 (x0), bounded to ``bounds``, starting at ``start_value`` in the parts' start."""
+    prior.limits[len(prior.tables)] = bounds
+    prior.tables.append(member)
+    prior.names.append(name)
+    x0.append(0.0)
+    start.append(start_value)

@@ -65,9 +65,10 @@ def check_grid(labels: dict, dets: dict, names: dict | None) -> None:
 def labelling_shares(labels: dict, n_junctions: dict) -> tuple[float, dict]:
     """(share of all junctions labelled, {view: share of its junctions}) for labels
     {view: (J,) int64} and n_junctions {view: int}."""
-    n = {v: int((lab >= 0).sum()) for v, lab in labels.items()}
-    per = {v: n[v] / max(1, n_junctions[v]) for v in labels}
-    return sum(n.values()) / max(1, sum(n_junctions[v] for v in labels)), per
+    from fitting.photo_starts import covered
+
+    per = {v: covered({v: lab}, {v: n_junctions[v]}) for v, lab in labels.items()}
+    return covered(labels, {v: n_junctions[v] for v in labels}), per
 
 
 def check_labelling(labels: dict, n_junctions: dict, names: dict | None, starts_tried: int,

@@ -37,7 +37,7 @@ def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_CO
     report) with labels {view: (J,)}; n_junctions {view: int}.
     covers: filled with each tried start's cover (share of junctions labelled).
     returns ((M, rest, Vcur, labels, report) of the start kept, number of starts tried)."""
-    runs = []
+    runs, shares = [], []
     for start in starts:
         if callable(start):
             t = time.perf_counter()
@@ -45,8 +45,10 @@ def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_CO
             if sec is not None:
                 sec["initial_pose_s"] = sec.get("initial_pose_s", 0.0) + time.perf_counter() - t
         runs.append((start, *run(start)))
+        share = covered(runs[-1][3], n_junctions)
+        shares.append(share)
         if covers is not None:
-            covers.append(round(covered(runs[-1][3], n_junctions), 3))
-        if covered(runs[-1][3], n_junctions) >= good_cover:
+            covers.append(round(share, 3))
+        if share >= good_cover:
             return runs[-1], len(runs)
-    return max(runs, key=lambda r: covered(r[3], n_junctions)), len(runs)
+    return runs[int(np.argmax(shares))], len(runs)
