@@ -11,7 +11,9 @@
    piecewise-linear answer with the same interval borders (target ratio <= 1.2).
 3. Scan captures: registered to the fitted neutral; each fitted vertex's displacement is
    compared with the truth displacement at the same point of the face surface (closest
-   point on the truth neutral, displacement interpolated there; target mean <= 0.3 mm).
+   point on the truth neutral near the vertex's own counterpart, displacement interpolated
+   there; target mean <= 0.3 mm), next to the floor of the registration's motion prior
+   (tools/registration_floor.py: the prior fitted to the true motion itself).
 """
 
 from __future__ import annotations
@@ -171,17 +173,20 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
     from fitting.rigid import invert, transform_points
     from fitting.scan_cleaning import UNITS_MM, load_scan
     from headmodel.generic import generic_regions
-    from headmodel.surface_distance import point_to_surface
+    from headmodel.geometry import vertex_normals
+    from registration_floor import prior_floor
 
     regions = generic_regions()
     M, R = _alignment(truth_scene, fit.scene)
     Vt = truth_scene.world_points("Face")
     Ft = truth_scene.node("Face").triangles()
     Vf = fit.scene.world_points("Face")
-    _, _, tri, bary = point_to_surface(transform_points(invert(M), Vf), Vt, Ft)
+    tri, bary = _same_points(transform_points(invert(M), Vf), Vt, Ft)
     unit = UNITS_MM[subject.units]
     guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit] * 3 + [1.0])
     face = regions["face"]
+    normals = vertex_normals(Vf, fit.scene.node("Face").triangles())
+    Mrot = fit.scene.world_matrix("Face")[:3, :3]
     out = {}
     picked = [c for c in caps if c.get("scan")][::max(1, len(caps) // max(n_scans, 1))][:n_scans]
     if only:                                # by capture key ("open_jaw") or scan file stem
@@ -198,7 +203,8 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
     for c in picked:
         t = time.perf_counter()
         mc = ManifestCapture(subject.root / c["scan"], c["kind"], _fap(c), c["name"], c["value"])
-        r = reg(subject.root / c["scan"], _chosen_prior(mc, fit), os.environ.get("HEADFORGE_REGISTRATION", "auto"))
+        prior = _chosen_prior(mc, fit)
+        r = reg(subject.root / c["scan"], prior, os.environ.get("HEADFORGE_REGISTRATION", "auto"))
         mode = r.metrics["registration"]
         if mode not in base:
             base[mode] = reg(subject.neutral_scan, mode=mode).points["Face"]
@@ -214,8 +220,24 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
                                      "seconds": time.perf_counter() - t,
                                      "registration": mode, "prior_fit": r.metrics.get("prior_fit"),
                                      "color_slide": r.metrics.get("color_slide"),
-                                     "scan_to_fit_mm": r.metrics.get("scan_to_fit_mm")}
+                                     "scan_to_fit_mm": r.metrics.get("scan_to_fit_mm"),
+                                     "prior_floor": prior_floor(prior, true, face, normals, Mrot)}
     return out
+
+
+def _same_points(Q, Vt, Ft):
+    """(tri (V,), bary (V, 3)): each fitted vertex's point on the truth surface (Q (V, 3) in
+    the truth's frame, same vertex order as Vt).  The closest point, on the skin near the
+    vertex's own counterpart along the mesh (within 10 mm, or twice the vertex's offset from
+    it), so a vertex of the closed upper lip is not given the lower lip's motion;
+    HEADFORGE_CORRESPONDENCE=closest takes the plain closest point (the earlier measure)."""
+    from headmodel.surface_correspondence import point_to_surface_near
+    from headmodel.surface_distance import point_to_surface
+
+    if os.environ.get("HEADFORGE_CORRESPONDENCE") == "closest":
+        return point_to_surface(Q, Vt, Ft)[2:]
+    offset = np.linalg.norm(Q - Vt, axis=1)
+    return point_to_surface_near(Q, Vt, Ft, np.arange(len(Q)), np.maximum(10.0, 2.0 * offset))[2:]
 
 
 def _chosen_prior(capture, fit):
@@ -278,8 +300,11 @@ def main(argv=None) -> int:
               f"{r['denser_captures']} captures (LSQ) ratio {r['denser_ratio']:.2f}, captures off by "
               f"{r['denser_capture_error_mm']:.4f} mm")
     for f, r in rep.get("scans", {}).items():
+        floor = r["prior_floor"]
         print(f"{f:32s} mean {r['mean_error_mm']:.3f} mm (moving {r['moving_mean_error_mm']}) "
-              f"true max {r['true_motion_max_mm']:.2f} mm, {r['seconds']:.1f} s")
+              f"true max {r['true_motion_max_mm']:.2f} mm, {r['seconds']:.1f} s"
+              + (f"; prior's floor {floor['floor_mm']:.3f}, along the surface {floor['floor_along_surface_mm']:.3f}"
+                 if floor else ""))
     if a.output:
         a.output.write_text(json.dumps(rep, indent=1) + "\n")
     return 0

@@ -1,0 +1,35 @@
+"""tools/registration_floor.py: the motion prior fitted to the true 3-D motion."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from headmodel.geometry import vertex_normals
+from test_registration_prior import _cap, _family
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+from registration_floor import prior_floor  # noqa: E402
+
+
+def test_floor_is_zero_for_a_motion_the_family_makes_and_finds_its_amplitudes():
+    V, F = _cap()
+    prior = _family(V)
+    true = prior.points(np.array([310.0, 120.0])) - V
+    got = prior_floor(prior, true, np.ones(len(V), bool), vertex_normals(V, F), np.eye(3))
+    assert got["floor_mm"] < 1e-3 and got["floor_along_surface_mm"] <= got["floor_mm"] + 1e-12
+    np.testing.assert_allclose(got["amplitudes"], [310.0, 120.0], atol=0.5)
+
+
+def test_a_slide_the_family_cannot_make_is_left_along_the_surface():
+    V, F = _cap()
+    prior = _family(V)
+    N = vertex_normals(V, F)
+    slide = np.cross(N, [0.0, 1.0, 0.0]) * 0.5          # 0.5 mm sideways, along the surface
+    slide *= (V[:, 1] < 0)[:, None]                       # on the jaw only
+    true = prior.points(np.array([300.0, 0.0])) - V + slide
+    region = np.ones(len(V), bool)
+    got = prior_floor(prior, true, region, N, np.eye(3))
+    expected = np.linalg.norm(slide, axis=1).mean()
+    assert 0.8 * expected < got["floor_along_surface_mm"] <= got["floor_mm"] <= 1.05 * expected
+    assert prior_floor(None, true, region, N, np.eye(3)) is None

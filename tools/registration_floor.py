@@ -1,0 +1,64 @@
+"""How close the registration's motion prior can come to a capture's true motion at best.
+
+A scan capture shows motion only along the surface normals; the registration takes the part
+along the surface from its prior (:mod:`adt_synthesis.prior_fit`: generic tables at free
+amplitudes) and corrects the rest along the normals.  The *floor* of that scheme is the
+prior fitted to the *true* 3-D motion (which no scan shows), its amplitudes bounded as in
+the scan fit: what is left along the surface then is left by any amplitudes a scan fit could
+find, whatever the normal correction does.  Only the colour step
+(:mod:`adt_synthesis.color_slide`) can go below it, and only where the skin's colour changes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["prior_floor"]
+
+_STEPS = 8
+
+
+def prior_floor(prior, true, region, normals, rotation) -> dict | None:
+    """{floor_mm, floor_along_surface_mm, amplitudes}: the best family fit to the truth.
+
+    prior    : adt_synthesis.prior_fit.MotionPrior (its wider copy ``prior.wide`` is tried too)
+    true     : (V, 3) true displacement of every Face vertex, world frame (mm)
+    region   : (V,) bool the vertices measured (the face region)
+    normals  : (V, 3) unit normals of the fitted neutral, world frame
+    rotation : (3, 3) the Face's local -> world rotation
+    floor_mm is the mean |fit - true| over the region, floor_along_surface_mm the mean of its
+    component along the surface (what a perfect normal correction would leave).  None
+    without a MotionPrior.
+    """
+    if prior is None or not hasattr(prior, "slopes"):
+        return None
+    best = None
+    for p in (prior, getattr(prior, "wide", None)):
+        if p is None:
+            continue
+        x = _fit(p, true, region, rotation)
+        e = (p.points(x) - p.base) @ rotation.T - true
+        along = e - np.einsum("ij,ij->i", e, normals)[:, None] * normals
+        got = {"floor_mm": float(np.linalg.norm(e, axis=1)[region].mean()),
+               "floor_along_surface_mm": float(np.linalg.norm(along, axis=1)[region].mean()),
+               "amplitudes": np.round(x, 1).tolist(), "wide": p is not prior}
+        if best is None or got["floor_mm"] < best["floor_mm"]:
+            best = got
+    return best
+
+
+def _fit(p, true, region, rotation) -> np.ndarray:
+    """(K,) amplitudes: bounded Gauss-Newton on the 3-D error over the region."""
+    from scipy.optimize import lsq_linear
+
+    lo, hi = p.bounds()
+    x = np.clip(np.asarray(p.x0, dtype=np.float64), lo, hi)
+    for _ in range(_STEPS):
+        J = p.slopes(x) @ rotation.T                          # (K, V, 3)
+        r = (true - (p.points(x) - p.base) @ rotation.T)[region].ravel()
+        A = J[:, region].reshape(len(x), -1).T
+        step = lsq_linear(A, r, bounds=(lo - x, hi - x)).x
+        x = np.clip(x + step, lo, hi)
+        if np.abs(step).max() < 1e-3:
+            break
+    return x
