@@ -26,6 +26,11 @@ from headmodel.errors import InputError
 __all__ = ["personalized_adt", "merge_generic", "EXPORT_SUFFIXES"]
 
 EXPORT_SUFFIXES = (".obj", ".wrl", ".wrz", ".gz", ".off")
+# a registered capture scan whose points lie further than this (median, mm) from the
+# registered face was not aligned: it is left out of the synthesis instead of being taken
+# for motion.  Registered captures on the synthetic subjects: 0.14-0.23 mm; the one rigid
+# alignment that failed there (ears put on the cheeks, fixed since): 14.9 mm
+MAX_SCAN_TO_FIT_MM = 1.0
 
 
 def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSettings(), log=print):
@@ -43,12 +48,16 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
         if reference is not None and Path(c.file).resolve() == Path(subject.neutral_export).resolve():
             continue
         reg, how = _register(c, fit, unit, reference, rigid, _prior(c, fit))
-        if how == "scan" and subject.neutral_scan is not None:
+        off = _misaligned(reg) if how == "scan" else None
+        if how == "scan" and subject.neutral_scan is not None and off is None:
             reg = _against_baseline(reg, fit, subject, rigid, baseline)
-        captures.append(Capture(c.fap, c.name, float(c.value), reg.points))
+        if off is None:
+            captures.append(Capture(c.fap, c.name, float(c.value), reg.points))
         per_capture[Path(c.file).name] = {"kind": how, "fap": c.fap, "name": c.name, "value": c.value,
-                                          **reg.metrics, "seconds": time.perf_counter() - t}
-        log(f"  [{k + 1}/{len(subject.captures)}] {Path(c.file).name}: {how}")
+                                          **reg.metrics, "seconds": time.perf_counter() - t,
+                                          **({"left_out": off} if off else {})}
+        log(f"  [{k + 1}/{len(subject.captures)}] {Path(c.file).name}: {how}"
+            + (f" - LEFT OUT: {off}" if off else ""))
     t = time.perf_counter()
     own = synthesize_adt(fit.scene, captures, fit.fapu, settings) if captures else ADT(dict(fit.fapu))
     synth_s = time.perf_counter() - t
@@ -59,9 +68,21 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
         own.temporal = [TemporalBlock(*b) for b in read_temporal_file(subject.temporal).to_blocks()]
     adt, sources = merge_generic(own, generic_path, fit.scene)
     metrics = {"captures": per_capture, "synthesizer_s": synth_s,
+               "captures_left_out": sorted(f for f, m in per_capture.items() if "left_out" in m),
                "tables_from_captures": sorted(f"{t.fap}:{t.name}" for t in own.tables),
                "tables_from_generic": sources, "threshold_mm": settings.threshold_mm}
     return adt, metrics
+
+
+def _misaligned(reg) -> str | None:
+    """Why a registered scan capture cannot be used (its points far from the registered
+    face: the rigid alignment failed), or None."""
+    med = (reg.metrics.get("scan_to_fit_mm") or {}).get("median")
+    if med is None or med <= MAX_SCAN_TO_FIT_MM:
+        return None
+    return (f"the scan lies {med:.1f} mm (median) from the registered face, over "
+            f"{MAX_SCAN_TO_FIT_MM:g} mm: not aligned to the neutral; its parameter keeps its other "
+            "captures or the generic table")
 
 
 def _prior(c, fit, related: bool = True):

@@ -291,12 +291,13 @@ def _color_options(vertex_colors, work) -> dict:
 
 def _rigid_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, skin):
     """(4, 4) model -> scan and its inlier RMSE (mm): robust ICP on the still regions from
-    each starting pose; the one that leaves the most still vertices on the scan wins."""
+    each starting pose; the one that leaves the most still vertices on the scan wins, among
+    those that leave at least half as much of the face on it as the best (:func:`_on_scan`)."""
     from scipy.spatial import cKDTree
 
     from fitting.fit_scan import _generic_profile_positions
     from fitting.profile_align import profile_pose
-    from fitting.rigid import icp, transform_points
+    from fitting.rigid import icp
 
     starts = [guess]
     if feature_points:
@@ -304,15 +305,33 @@ def _rigid_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, skin):
         if p is not None:
             starts.append(p)
     tree = cKDTree(work.points)
-    best = None
+    face = _face_region(len(V0))
+    found = []
     for init in starts:
         M, _ = icp(V0[rigid_mask], work.points, work.normals, init=init, max_dist=10.0)
         M, rmse = icp(V0[rigid_mask], work.points, work.normals, init=M, max_dist=3.0)
-        d, _ = tree.query(transform_points(M, V0[rigid_mask]))
-        score = float(np.mean(d < 1.5))
-        if best is None or score > best[0]:
-            best = (score, M, rmse)
-    return best[1], best[2]
+        found.append((_on_scan(M, V0, F, rigid_mask, tree), _on_scan(M, V0, F, face, tree, work.normals), M, rmse))
+    # the still regions alone can be fooled: a frontal capture that sees no ears let an ICP
+    # from a start 70 mm off put the ears on the cheeks (synth seed 3, lower_t_midlip -300:
+    # 22 % of the still vertices on the scan and none of the face, against 17 % and 70 %
+    # for the right pose); the face, expression and all, tells such a pose at once
+    top_face = max(f[1] for f in found)
+    best = max((f for f in found if f[1] >= 0.5 * top_face), key=lambda f: f[0])
+    return best[2], best[3]
+
+
+def _on_scan(M, V0, F, mask, tree, scan_normals=None, max_mm: float = 1.5, min_cos: float = 0.5) -> float:
+    """Share of the masked vertices of V0 (n, 3), F (m, 3) moved by M (4, 4) with a scan
+    point within max_mm (whose normal agrees with theirs, given the scan's normals (S, 3))."""
+    from fitting.rigid import transform_points
+    from headmodel.geometry import vertex_normals
+
+    Y = transform_points(M, V0)
+    d, j = tree.query(Y[mask])
+    near = d < max_mm
+    if scan_normals is not None:
+        near &= np.einsum("ij,ij->i", vertex_normals(Y, F)[mask], scan_normals[j]) > min_cos
+    return float(np.mean(near))
 
 
 def _landmark_constraints(landmarks, feature_points, to_model, skin):

@@ -80,8 +80,9 @@ def _capture_rows(synth: dict):
     for f, c in synth.get("captures", {}).items():
         med = c.get("scan_to_fit_mm", {}).get("median", "") if isinstance(c.get("scan_to_fit_mm"), dict) else ""
         motion = (c.get("max_motion_mm") or {}).get("Face", "")
+        how = c.get("registration", "same topology") + (f" (left out: {c['left_out']})" if c.get("left_out") else "")
         rows.append((f, c.get("kind", ""), c.get("name", ""), c.get("value", ""), _fmt(motion), _fmt(med),
-                     c.get("registration", "same topology"), _fmt(float(c.get("seconds", 0.0)))))
+                     how, _fmt(float(c.get("seconds", 0.0)))))
     return rows
 
 
