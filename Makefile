@@ -51,11 +51,13 @@ generic-head: setup
 # the generic head's own ADT (reads data/generic_head, so run it after generic-head; not a prerequisite of it).
 # It is generated, not tracked (2.2 MB; deterministic, byte-identical on a rebuild, ~5 s): setup makes it
 # when it is missing, `make generic-adt` remakes it after a change to tools/generic_adt or the synthesizer.
+BUILD_GENERIC_ADT = $(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $(GENERIC_ADT)
+
 $(GENERIC_ADT): | $(VENV)/.stamp
-	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $@
+	$(BUILD_GENERIC_ADT)
 
 generic-adt: sysdeps $(VENV)/.stamp
-	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $(GENERIC_ADT)
+	$(BUILD_GENERIC_ADT)
 
 # The small synthetic subject `make demo` builds (docs/synth.md, "Example subject"): coarse scan,
 # 1600x1200 JPEG photos, seven motions at full amplitude, 6-digit OBJ exports, no capture scans.

@@ -26,7 +26,6 @@ __all__ = ["color_slide", "color_slides", "color_loss", "informative", "smooth_t
 # were 0-0.04 mm worse there; a coarser node graph (800 nodes) found too little on joy 63
 # and lift_r_cheek 150 (refused)
 COLOR_SCHEDULE = ((3.0, 5.0, 3), (1.5, 4.0, 3), (0.8, 3.0, 2))
-COLOR_WEIGHT_MM = 80.0        # mm per colour unit in the correspondence search (fitting's; 40, 160 within 0.03 mm)
 GRAD_MIN = 0.02               # colour change per mm (0-1 units) that makes a vertex's match trusted
 SMOOTH = 10.0                 # edge weight of the tangential smoothing (50: a quarter to half the gain lost)
 # a still capture (an eyeball turn) gets a slide of ~0.1 mm from the step, the two scanners
@@ -91,9 +90,9 @@ def smooth_tangential(Y: np.ndarray, F: np.ndarray, delta: np.ndarray, sure: np.
     return out - np.einsum("ij,ij->i", out, Nv)[:, None] * Nv
 
 
-def color_loss(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, Cv: np.ndarray,
+def color_loss(Y: np.ndarray, P: np.ndarray, N: np.ndarray, Cv: np.ndarray,
                Cs: np.ndarray, region: np.ndarray, max_dist: float = 3.0, k: int = 6) -> tuple[float, float]:
-    """(colour loss, geometric loss) of a fit Y (n, 3), F (m, 3) against a scan P, N, Cs
+    """(colour loss, geometric loss) of a fit Y (n, 3) against a scan P, N, Cs
     (S, 3); Cv (n, 3) the template colours, both normalised; region (n,) bool.
 
     Colour: mean |Cv - the scan's colour at the vertex|, each channel clipped to 0.1 (hair
@@ -126,12 +125,15 @@ def color_slide(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, bord
 
     Returns (points (n, 3), info).  The result is Y itself unless the step lowers the colour
     loss by MIN_GAIN (relative) with the geometric loss at most MAX_GEOMETRY_LOSS times
-    what it was; ``force`` keeps the step regardless (the neutral scan's baseline, which must
-    be registered the same way as the capture it is subtracted from)."""
+    what it was; ``force`` keeps the step regardless (to measure what it does where the rule
+    would refuse it; the pipeline never forces it: the neutral scan's baseline goes
+    through the same rule)."""
+    # the neutral fit's mm per colour unit in the correspondence search (40 or 160 here: within 0.03 mm)
+    from fitting.fit_scan import COLOR_WEIGHT_MM
     from fitting.nricp import nricp, normal_refine
 
     Cv_n, Cs_n = _normalised(np.asarray(Cv, float), np.asarray(Cs, float), Y, P, region)
-    before = color_loss(Y, F, P, N, Cv_n, Cs_n, region)
+    before = color_loss(Y, P, N, Cv_n, Cs_n, region)
     still = np.zeros(len(Y), bool) if still is None else np.asarray(still, bool)
     # the still regions are where the rigid alignment put them: held there
     pins = (np.flatnonzero(still), Y[still]) if still.any() else None
@@ -142,7 +144,7 @@ def color_slide(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, bord
     size = np.linalg.norm(t, axis=1, keepdims=True)
     Z = Y + t * np.clip(1.0 - SHRINK_MM / np.maximum(size, 1e-12), 0.0, None)
     res.points = normal_refine(Z, F, P, N, border, smooth=refine_smooth)
-    after = color_loss(res.points, F, P, N, Cv_n, Cs_n, region)
+    after = color_loss(res.points, P, N, Cv_n, Cs_n, region)
     agree = res.info.get("color_agreement", 0.0)
     gain = 1.0 - after[0] / max(before[0], 1e-12)
     accepted = force or (agree >= 0.2 and gain >= MIN_GAIN and after[1] <= MAX_GEOMETRY_LOSS * before[1])

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from adt_synthesis.intervals import evaluate_piecewise
+from adt_synthesis.prior_fit import RELATED_OVERLAP, _bands, _face, _fits, _overlap, _pattern, related_members
 
 __all__ = ["decompose", "components", "add_parts", "MIN_SHARE", "CORRECTION_MIN_SHARE", "INSIDE", "SHARE_REACH",
            "PART_BANDS"]
@@ -95,11 +96,10 @@ def components(generic, table, own, n: int, amplitude: float, fapu: dict,
     on[own.vertices] = True
     cands = []
     for t in generic.tables:
-        m = next((m for m in t.meshes if m.node == "Face"), None)
-        if t.fap < 3 or m is None or len(m.vertices) == 0 or int(m.vertices.max()) >= n:
+        m = _face(t)
+        if t.fap < 3 or m is None or len(m.vertices) == 0 or not _fits(m, n):
             continue
-        top = m.borders[-1] if m.borders[-1] > 0 else m.borders[0]
-        e = (_motion(m, top, n, 1.0) ** 2).sum(axis=1)
+        e = (_pattern(m, n) ** 2).sum(axis=1)
         if e.sum() > 0 and e[on].sum() >= INSIDE * e.sum():
             cands.append((t, m, fapu_scale(fapu, t.fap)))
     if not cands:
@@ -132,13 +132,12 @@ def add_parts(prior, generic, table, own, amplitude: float, fapu: dict, members:
     parameter's own bands at 0, the other members at their x0), plus the wider copies of
     the one-way parts without related tables.  Tables in ``members`` (already in the
     family) are skipped.  Nothing happens for a low-level table."""
-    from adt_synthesis.prior_fit import RELATED_OVERLAP, _bands, _overlap, _pattern
     from headmodel.adt import fapu_scale
 
     n = len(prior.base)
     # a part moving the family's vertices the way a member does (open_jaw in viseme aa)
     # adds no freedom, only an ill-conditioned pair: left out, as in the related members
-    have = [_pattern(next(m for m in t.meshes if m.node == "Face"), n) for t in members]
+    have = [_pattern(_face(t), n) for t in members]
     found = [p for p in components(generic, table, own, n, amplitude, fapu, CORRECTION_MIN_SHARE)
              if not any(p[0] is t for t in members)]
     parts = [p for p in found if all(abs(_overlap(q, _pattern(p[1], n))) < RELATED_OVERLAP for q in have)]
@@ -157,7 +156,6 @@ def add_parts(prior, generic, table, own, amplitude: float, fapu: dict, members:
             _append(prior, x0, start, (m.borders, m.vertices, m.displacements * h[:, None, None],
                                        fapu_scale(fapu, t.fap)), t.name, (lo, hi), a)
     if complete:
-        from adt_synthesis.prior_fit import related_members
         from adt_synthesis.prior_widen import widened
 
         for t, m, a, (lo, hi), _ in parts:

@@ -245,21 +245,30 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
 def _color_step(Y, F, P, N, work, vertex_colors, still):
     """adt_synthesis.color_slide on a coloured capture from Y (n, 3), still (n,) bool the
     vertices held: (points (n, 3), info), info None without colours on both sides."""
-    if vertex_colors is None or work.colors is None:
+    filled = _filled_colors(vertex_colors, work)
+    if filled is None:
         return Y, None
     from adt_synthesis.color_slide import color_slides
 
-    C = np.asarray(vertex_colors, dtype=np.float64)
-    known = np.all(np.isfinite(C), axis=1)
-    if known.mean() < 0.5:
-        return Y, None
     t = time.perf_counter()
-    C = np.where(known[:, None], C, np.nanmedian(C[known], axis=0))
+    C, known = filled
     region = _face_region(len(Y)) & known
     Y2, info = color_slides(Y, F, P, N, work.boundary, C, work.colors, region, still=still,
                             refine_smooth=REFINE_SMOOTH)
     info["seconds"] = time.perf_counter() - t
     return Y2, info
+
+
+def _filled_colors(vertex_colors, work):
+    """(C (n, 3), known (n,) bool): the neutral's vertex colours with the unknown ones set to
+    the median, or None when either side has no colours or most vertices have none."""
+    if vertex_colors is None or work.colors is None:
+        return None
+    C = np.asarray(vertex_colors, dtype=np.float64)
+    known = np.all(np.isfinite(C), axis=1)
+    if known.mean() < 0.5:
+        return None
+    return np.where(known[:, None], C, np.nanmedian(C[known], axis=0)), known
 
 
 def _face_region(n: int) -> np.ndarray:
@@ -275,17 +284,13 @@ def _face_region(n: int) -> np.ndarray:
 
 def _color_options(vertex_colors, work) -> dict:
     """NRICP colour matching between the neutral's vertex colours and the capture scan's."""
-    if vertex_colors is None or work.colors is None:
+    filled = _filled_colors(vertex_colors, work)
+    if filled is None:
         return {}
     from fitting.color_match import normalise_colors
     from fitting.fit_scan import COLOR_WEIGHT_MM
 
-    C = np.asarray(vertex_colors, dtype=np.float64)
-    known = np.all(np.isfinite(C), axis=1)
-    if known.mean() < 0.5:
-        return {}
-    C = np.where(known[:, None], C, np.nanmedian(C[known], axis=0))
-    return {"colors": (normalise_colors(C), normalise_colors(work.colors)),
+    return {"colors": (normalise_colors(filled[0]), normalise_colors(work.colors)),
             "color_weight": COLOR_WEIGHT_MM, "color_stages": 2}
 
 

@@ -81,6 +81,7 @@ def main() -> None:
     print(f"  {'ours (vectorized lstsq)':32s} {ours:8.2f}   target <= 5 s: {'met' if ours <= 5 else 'NOT met'}")
     print(f"  {'per-vertex lstsq (baseline)':32s} {base:8.2f}   ratio {base / ours:.1f}x")
     _registration()
+    _synthetic_captures()
 
 
 def _registration() -> None:
@@ -107,7 +108,6 @@ def _registration() -> None:
     for mode, s in rows:
         print(f"  {'register_scan mode=' + mode:32s} {s:8.2f}   target <= 5 s: {'met' if s <= 5 else 'NOT met'}")
     print(f"  {'full neutral fit (baseline)':32s} {t_fit:8.2f}   ratio {t_fit / rows[0][1]:.1f}x")
-    _synthetic_captures()
 
 
 def _synthetic_captures(keys=("open_jaw", "lift_l_cheek", "raise_l_cornerlip")) -> None:

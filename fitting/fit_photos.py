@@ -74,7 +74,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     seed_spacing_px : nodes closer than this to the next start no labels of their own, they
     are reached by propagation along the photo's junction graph;
     island_views : views whose last labelling drops islands of fewer than MIN_ISLAND
-    junctions that contradict the rest (``grid_label._drop_islands``): a pair labelled one
+    junctions that contradict the rest (``grid_islands.drop_islands``): a pair labelled one
     row off; the side photo sees much of its grid in short pieces, correct ones, so not there;
     outline_weight : weight of each occluding-contour vertex held to the ray through the
     photo's head outline (fitting.photo_outline; 0 leaves the outline out), in every round
@@ -185,7 +185,7 @@ PRE_ANCHOR = 1e-5
 
 MIN_ISLAND = 3
 """The last labelling of ``island_views`` drops contradicting islands of fewer labelled
-junctions than this (grid_label._drop_islands)."""
+junctions than this (fitting.grid_islands.drop_islands)."""
 
 def _rgb(img: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 from gray, RGB or RGBA."""

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["islands", "trusted_junctions", "warp_from_labels", "drop_islands", "drop_lone", "shift_islands"]
+__all__ = ["islands", "contradicts", "trusted_junctions", "warp_from_labels", "drop_islands", "drop_lone", "shift_islands"]
 
 
 def islands(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:

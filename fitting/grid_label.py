@@ -160,7 +160,7 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     jn = _neighbours(jedges, n_j)
     mn = _neighbours(adj, n)
     args = (junctions, pred_ok, jn, mn, seed_share, prop_share, min_spacing_px, seed_spacing_px, pred_near)
-    labels = _label_pass(uv, *args)
+    labels, ok = _label_pass(uv, *args)
     if relabel:
         # the warp pairs nodes with their nearest junctions, and where the estimate is off by
         # about a node spacing along a line (a wide face's outer eye corner) it pairs them
@@ -169,19 +169,18 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
         trust = trusted_junctions(labels, jn, mn)
         if trust.sum() >= 12:
             uv2 = warp_from_labels(pred, pred_ok, labels, junctions, trust)
-            labels, uv = _label_pass(uv2, *args), uv2
+            (labels, ok), uv = _label_pass(uv2, *args), uv2
     if shift:
         # a patch a node off that touches the main grid: moved where its photo edges say
-        spacing = np.full(n, np.inf)
-        spacing[vis] = local_spacing(uv[vis])
-        labels = shift_islands(labels, jn, mn, pred_ok & (spacing >= min_spacing_px))
+        labels = shift_islands(labels, jn, mn, ok)
     labels = drop_islands(labels, jn, mn, min_island)
     return (drop_lone(labels, jn, mn) if lone else labels), uv
 
 
 def _label_pass(uv, junctions, pred_ok, jn, mn, seed_share, prop_share, min_spacing_px, seed_spacing_px,
-                pred_near) -> np.ndarray:
-    """(J,) labels from the prediction uv (N, 2): seeds, graph check, propagation."""
+                pred_near) -> tuple[np.ndarray, np.ndarray]:
+    """(J,) labels from the prediction uv (N, 2): seeds, graph check, propagation; and
+    (N,) bool the nodes it trusted (predicted visible, not crowded)."""
     from scipy.spatial import cKDTree
 
     n_j, n = len(junctions), len(uv)
@@ -202,7 +201,7 @@ def _label_pass(uv, junctions, pred_ok, jn, mn, seed_share, prop_share, min_spac
     for _ in range(2):
         labels = _graph_check(labels, jn, mn)
     near = np.flatnonzero(ok if pred_near is None else (pred_near | ok))
-    return _propagate(labels, junctions, uv, ok, spacing, jn, mn, prop_share, uv[near], near)
+    return _propagate(labels, junctions, uv, ok, spacing, jn, mn, prop_share, uv[near], near), ok
 
 
 def _neighbours(edges: np.ndarray, n: int) -> list[set]:

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from headmodel.geometry import mesh_edges
+
 __all__ = ["NricpResult", "ControlGraph", "control_graph", "nricp", "normal_refine", "DEFAULT_SCHEDULE"]
 
 # (stiffness alpha, max correspondence distance mm, ICP iterations)
@@ -57,9 +59,7 @@ class NricpResult:
     info: dict = field(default_factory=dict)
 
 
-def _mesh_edges(F: np.ndarray) -> np.ndarray:
-    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    return np.unique(E, axis=0)
+_mesh_edges = mesh_edges         # the name the fitting modules import
 
 
 def control_graph(V: np.ndarray, F: np.ndarray, max_nodes: int = 2500, k: int = 6) -> ControlGraph:

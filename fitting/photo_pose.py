@@ -225,12 +225,9 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
         return pose(s, Rm, T)
     # the pose from the outline: size, position and the head's pitch (see _outline_fit);
     # computed once, when first asked for
-    memo: list = []
+    from functools import cache
 
-    def from_outline():
-        if not memo:
-            memo.append(_outline_fit(cams, pairs, place, *start, R0[:, 0]))
-        return memo[0]
+    from_outline = cache(lambda: _outline_fit(cams, pairs, place, *start, R0[:, 0]))
 
     starts = [lambda w=w: pose(*chamfer(*from_outline(), w)) for w in OUTLINE_WEIGHTS]
     if info is not None:

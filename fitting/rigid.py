@@ -5,7 +5,6 @@ All transforms are (4, 4) float64 matrices acting on column vectors, p' = M[:3, 
 
 from __future__ import annotations
 
-import functools
 from contextlib import contextmanager
 
 import numpy as np
@@ -93,7 +92,8 @@ def open3d_single_thread():
     (a scan fit's vertices: median 0.04 mm, max 1.3 mm apart between two runs; a capture's
     colour step up to 1.1 mm).  On one thread the results repeat bit for bit, and the rigid
     ICP here (a few thousand points) costs milliseconds more.  ``OMP_NUM_THREADS`` does not
-    reach open3d's pool; ``open3d.utility.set_max_threads`` does."""
+    reach open3d's pool; ``open3d.utility.set_max_threads`` does.  Also a decorator:
+    ``@open3d_single_thread()``."""
     import open3d as o3d
 
     threads = o3d.utility.get_max_threads()
@@ -102,15 +102,6 @@ def open3d_single_thread():
         yield
     finally:
         o3d.utility.set_max_threads(threads)
-
-
-def open3d_single_threaded(f):
-    """Decorator: ``f`` runs inside :func:`open3d_single_thread`."""
-    @functools.wraps(f)
-    def run(*args, **kwargs):
-        with open3d_single_thread():
-            return f(*args, **kwargs)
-    return run
 
 
 def icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, *,
@@ -130,7 +121,7 @@ def icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, *,
     return _icp_similarity(source, target, target_normals, init, max_dist, iterations, k)
 
 
-@open3d_single_threaded
+@open3d_single_thread()         # a contextmanager decorates too, entering afresh per call
 def _icp_open3d(source, target, normals, init, max_dist, iterations, k):
     import open3d as o3d
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["axis_angle_matrix", "matrix_axis_angle", "apply_matrix", "vertex_normals",
-           "face_normals", "triangle_areas"]
+           "face_normals", "triangle_areas", "mesh_edges"]
 
 
 def axis_angle_matrix(axis, angle: float) -> np.ndarray:
@@ -52,6 +52,13 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
     ln = np.linalg.norm(n, axis=1, keepdims=True)
     return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
+
+
+def mesh_edges(F: np.ndarray) -> np.ndarray:
+    """F (T, 3) triangles -> (E, 2) int the unique edges, each as (low, high) vertex index,
+    sorted."""
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    return np.unique(E, axis=0)
 
 
 def triangle_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:

@@ -25,10 +25,10 @@ def edge_graph(V, F):
     """(M, M) scipy CSR matrix of edge lengths of the triangle mesh (V (M, 3), F (T, 3))."""
     from scipy.sparse import coo_matrix
 
+    from headmodel.geometry import mesh_edges
+
     V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    E = np.unique(np.sort(E, axis=1), axis=0)
+    E = mesh_edges(np.asarray(F, dtype=np.int64))
     w = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
     w = np.maximum(w, 1e-12)              # a zero weight would read as "no edge"
     n = len(V)

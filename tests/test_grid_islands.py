@@ -1,5 +1,6 @@
 """Islands of grid labels on a plain quad grid: a patch a row off is moved back, lone labels
-are dropped, and a correct patch behind a spurious photo edge is left alone."""
+are dropped, and a consistent labelling or a patch sharing no photo neighbour with the rest
+is left alone."""
 
 import numpy as np
 

@@ -43,7 +43,7 @@ def test_a_start_that_covers_poorly_makes_the_others_run_and_the_best_is_kept():
                                              0.55, sec=sec, covers=covers)
     assert tried == 3 and M[0, 3] == 1 and (labels["front"] >= 0).sum() == 50
     assert covers == [0.3, 0.5, 0.4]
-    assert sec["initial_pose_s"] >= 1.0
+    assert sec["initial_pose_s"] > 1.0              # the lazy starts' time is added
     # stops at the first that covers well
     _, tried = best_start([_pose(0), lambda: _pose(1), lambda: _pose(2)], _run_with({0: 0.3, 1: 0.6, 2: 0.9}),
                           {"front": 100, "side": 100}, 0.55)

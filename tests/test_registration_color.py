@@ -5,17 +5,14 @@ does not lower the scan-side loss."""
 import numpy as np
 
 from adt_synthesis.color_slide import color_loss, color_slide
+from test_registration_prior import _cap as _sphere_cap
 
-RADIUS = 60.0
+RADIUS = 60.0        # mm, the cap's sphere
 
 
-def _cap(n=31):
-    """A spherical cap, 80 mm across: (V (n*n, 3), F (m, 3))."""
-    x, y = np.meshgrid(np.linspace(-40, 40, n), np.linspace(-40, 40, n))
-    V = np.stack([x.ravel(), y.ravel(), np.sqrt(RADIUS ** 2 - x.ravel() ** 2 - y.ravel() ** 2)], axis=1)
-    F = [[i * n + j, i * n + j + 1, (i + 1) * n + j + 1] for i in range(n - 1) for j in range(n - 1)]
-    F += [[i * n + j, (i + 1) * n + j + 1, (i + 1) * n + j] for i in range(n - 1) for j in range(n - 1)]
-    return V, np.array(F)
+def _cap():
+    """A spherical cap, 80 mm across, 31 x 31 vertices: (V (n, 3), F (m, 3))."""
+    return _sphere_cap(31, RADIUS)
 
 
 def _color(X):
@@ -79,14 +76,17 @@ def test_color_slide_holds_the_still_vertices():
     Y, info = color_slide(V, F, P, N, None, _color(V), Cs, np.ones(len(V), bool), still=still, force=True)
     assert info["accepted"]
     assert np.linalg.norm(Y - V, axis=1)[still].mean() < 0.2
+    # ... while the free skin that slid does move (0.8 mm mean when measured)
+    free = ~still & (np.linalg.norm(_slide(V, 3.0) - V, axis=1) > 1.0)
+    assert np.linalg.norm(Y - V, axis=1)[free].mean() > 0.4
 
 
 def test_color_loss_counts_the_colour_mismatch():
-    V, F = _cap()
+    V, _ = _cap()
     C = _color(V)
     N = V / np.linalg.norm(V, axis=1, keepdims=True)
-    same = color_loss(V, F, V, N, C, C, np.ones(len(V), bool))
-    off = color_loss(V, F, V, N, C, _color(_slide(V, 3.0)), np.ones(len(V), bool))
+    same = color_loss(V, V, N, C, C, np.ones(len(V), bool))
+    off = color_loss(V, V, N, C, _color(_slide(V, 3.0)), np.ones(len(V), bool))
     # the scan's colour is interpolated from its nearest points, so even a perfect match
     # leaves a little (the pattern's curvature between the points)
     assert same[0] < 0.25 * off[0] and off[0] > 0.01

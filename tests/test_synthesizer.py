@@ -56,7 +56,7 @@ def test_three_captures_of_a_nonlinear_motion_are_reproduced_exactly():
         b = choose_borders(F, bidirectional=False, placement=placement)
         assert b[0] == 0 and b[-1] == 1000 and len(b) == 4
         D = fit_displacements(F, motion, b, 0.05)
-        assert np.abs(evaluate_piecewise(F, b, D, 0.05) - motion).max() < 1e-9
+        assert np.abs(evaluate_piecewise(F, b, D, 0.05) - motion).max() < 1e-12
     assert choose_borders(F, bidirectional=False, placement="captures").tolist() == [0, 300, 600, 1000]
 
 
@@ -96,7 +96,10 @@ def test_synthesizer_writes_vertices_for_flexible_and_transforms_for_rigid_motio
     jaw, yaw = adt.table("open_jaw"), adt.table("yaw_l_eyeball")
     assert [m.node for m in jaw.meshes] == ["Face"] and [t.node for t in jaw.transforms] == ["Jaw"]
     assert set(jaw.meshes[0].vertices.tolist()) == set(np.flatnonzero(chin).tolist())
-    assert jaw.meshes[0].borders.tolist() == choose_borders([200, 500, 1000], bidirectional=False).tolist()
+    # borders from 0 to the largest capture, the inner two between the captures (placed for
+    # the curved chin motion), one interval per capture
+    b = jaw.meshes[0].borders
+    assert b[0] == 0 and b[-1] == 1000 and len(b) == 4 and 200 < b[1] < 500 < b[2] < 1000
     assert not yaw.meshes and yaw.transforms[0].node == "LeftEyeY"
     assert yaw.transforms[0].direction is None              # AU: rate exactly 1
     assert np.isclose(jaw.transforms[0].rate, 2e-4 / (20.0 / 1024))
@@ -125,7 +128,8 @@ def test_expression_captures_become_fap2_tables():
     caps = [Capture(2, "joy", i, {"Face": face + [0, 0.02 * i, 0]}) for i in (21.0, 42.0, 63.0)]
     adt = synthesize_adt(scene, caps, FAPU, SynthesisSettings(rigid_nodes=()))
     t = adt.table("joy")
-    assert t.fap == 2 and t.meshes[0].borders.tolist() == choose_borders([21, 42, 63], bidirectional=False).tolist()
+    b = t.meshes[0].borders
+    assert t.fap == 2 and b[0] == 0 and b[-1] == 63 and len(b) == 4 and 0 < b[1] < 42 <= b[2] < 63
     posed = compile_adt(adt, scene).apply(scene, fap_values(expression=(1, 42, 0, 0)))
     assert np.allclose(posed.world_points("Face"), face + [0, 0.84, 0])
     assert isinstance(adt, ADT)

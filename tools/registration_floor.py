@@ -33,11 +33,11 @@ def prior_floor(prior, true, region, normals, rotation) -> dict | None:
     if prior is None or not hasattr(prior, "slopes"):
         return None
     best = None
-    for p in (prior, getattr(prior, "wide", None)):
+    for p in (prior, prior.wide):
         if p is None:
             continue
         x = _fit(p, true, region, rotation)
-        e = (p.points(x) - p.base) @ rotation.T - true
+        e = p.displacement(x) @ rotation.T - true
         along = e - np.einsum("ij,ij->i", e, normals)[:, None] * normals
         got = {"floor_mm": float(np.linalg.norm(e, axis=1)[region].mean()),
                "floor_along_surface_mm": float(np.linalg.norm(along, axis=1)[region].mean()),
@@ -55,7 +55,7 @@ def _fit(p, true, region, rotation) -> np.ndarray:
     x = np.clip(np.asarray(p.x0, dtype=np.float64), lo, hi)
     for _ in range(_STEPS):
         J = p.slopes(x) @ rotation.T                          # (K, V, 3)
-        r = (true - (p.points(x) - p.base) @ rotation.T)[region].ravel()
+        r = (true - p.displacement(x) @ rotation.T)[region].ravel()
         A = J[:, region].reshape(len(x), -1).T
         step = lsq_linear(A, r, bounds=(lo - x, hi - x)).x
         x = np.clip(x + step, lo, hi)

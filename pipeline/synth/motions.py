@@ -27,7 +27,7 @@ import numpy as np
 # a unit that moves some vertex this many times farther than its feature point is the wrong unit
 MAX_SPREAD = 4.0
 
-__all__ = ["FPRef", "UnitMotion", "RotationMotion", "CompositeMotion", "rotate_weighted"]
+__all__ = ["FPRef", "UnitMotion", "RotationMotion", "CompositeMotion", "rotate_weighted", "root_nearest_zero"]
 
 
 @dataclass(frozen=True)

@@ -31,14 +31,15 @@ def _fp_positions(scene, g) -> dict:
     return feature_point_positions(scene, g.feature_points)
 
 
-def neutral_scan(root: Path, rng, scene, g, s):
-    """Scan the truth neutral -> scan/neutral.ply (+ landmarks.json); returns the ScanResult."""
+def neutral_scan(root: Path, rng, scene, g, s, colors: np.ndarray):
+    """Scan the truth neutral -> scan/neutral.ply (+ landmarks.json); returns the ScanResult.
+    colors: (M, 3) the truth's vertex colours (:func:`_vertex_colors`)."""
     from pipeline.synth.scan_output import write_scan
     from pipeline.synth.scanner import scan
     from pipeline.synth.truth import head_arrays
 
     V, F, labels = head_arrays(scene)
-    res = scan(V, F, s.scanner, seed=rng, labels=labels, vertex_colors=_vertex_colors(scene, g.base_dir))
+    res = scan(V, F, s.scanner, seed=rng, labels=labels, vertex_colors=colors)
     write_scan(res, root / "scan" / "neutral.ply")
     if s.landmarks:
         from pipeline.synth.subject import _json
@@ -97,9 +98,10 @@ def _capture_values(key: str, s) -> list[float]:
     return sorted(set(v for v in vals if v != 0))
 
 
-def captures(root: Path, rng, model, g, s, unit: str) -> list[dict]:
+def captures(root: Path, rng, model, g, s, unit: str, colors: np.ndarray) -> list[dict]:
     """Every capture's exports and scan -> captures/; returns the entries of captures.json
-    (with the dense-truth arrays under the private key '_npz')."""
+    (with the dense-truth arrays under the private key '_npz').  colors: (M, 3) the truth
+    neutral's vertex colours (:func:`_vertex_colors`)."""
     from headmodel.formats import obj, vrml97
     from pipeline.manifest import UNIT_MM
     from pipeline.synth.captures import capture_stem, dense_amplitudes, expressions_npz, export_scene
@@ -119,7 +121,7 @@ def captures(root: Path, rng, model, g, s, unit: str) -> list[dict]:
     # a real expression scanner images the skin with every frame; the truth's texture is
     # sampled per vertex once and rides on the posed vertices, so the colour moves with the
     # skin (same topology in every pose)
-    colors = _vertex_colors(model.scene, g.base_dir) if scanner is not None and scanner.colors else None
+    colors = colors if scanner is not None and scanner.colors else None
     for key in s.keys:
         values = _capture_values(key, s)
         lo, hi = (0.0, 63.0) if ":" in key else capture_range(key)

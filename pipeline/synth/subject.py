@@ -156,7 +156,8 @@ def _build(root: Path, name: str, seed: int, s: SynthSettings, g, times: dict, s
     model = stages.expressions(truth_scene, g, info, s.keys)
     tick("identity")
     stage("scan")
-    scan_res = stages.neutral_scan(root, rngs[1], truth_scene, g, s)
+    colors = stages._vertex_colors(truth_scene, g.base_dir)    # the neutral's, posed with every capture
+    scan_res = stages.neutral_scan(root, rngs[1], truth_scene, g, s, colors)
     tick("scan")
     photos = None
     if s.photos is not None:
@@ -164,7 +165,7 @@ def _build(root: Path, name: str, seed: int, s: SynthSettings, g, times: dict, s
         photos = stages.photos(root, rngs[2], truth_scene, g, s)
         tick("photos")
     stage("captures")
-    captures = stages.captures(root, rngs[3], model, g, s, scan_res.unit)
+    captures = stages.captures(root, rngs[3], model, g, s, scan_res.unit, colors)
     tick("captures")
     stage("truth")
     stages.truth(root, truth_scene, g, info, model, scan_res, photos, captures, seed, s)

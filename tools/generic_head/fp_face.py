@@ -93,9 +93,8 @@ def mouth_points(c: FaceContext, contact, vermilion) -> dict[str, FeaturePoint]:
         out[c_l] = c.vertex(corner)
         out[half_u] = c.vertex(_along(P, [v for v in upper if P[v, 0] >= -1e-6], 0.5))
         out[half_l] = c.vertex(_along(P, [v for v in lower if P[v, 0] >= -1e-6], 0.5))
-    vul = [v for v in vu if P[v, 0] >= -1e-6]
     # Cupid's bow peak: the highest vertex of the upper vermilion loop off the midline
-    side = [v for v in vul if P[v, 0] > 1.0 and P[v, 0] < 0.6 * P[vcl, 0]]
+    side = [v for v in vu if 1.0 < P[v, 0] < 0.6 * P[vcl, 0]]
     out["8.10"] = c.vertex(max(side, key=lambda v: P[v, 1]))
     for l, r in (("2.4", "2.5"), ("2.6", "2.7"), ("2.8", "2.9"), ("8.3", "8.4"), ("8.5", "8.6"),
                  ("8.7", "8.8"), ("8.10", "8.9")):
