@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from adt_synthesis.prior_fit import MotionPrior, fit_prior, fit_prior_pose
-from adt_synthesis.prior_widen import fit_wide
+from adt_synthesis._scan_steps import carried_points, fitted_prior, normal_correction
+from adt_synthesis.prior_fit import MotionPrior
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 
@@ -147,9 +147,7 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           the NRICP's last stages match colours too), which finds motion
                           along the surface where the skin's colour changes
     """
-    from fitting import carry_along
-    from fitting.nricp import nricp
-    from fitting.rigid import invert, transform_normals, transform_points
+    from fitting.rigid import transform_points
     from fitting.scan_cleaning import clean_scan, working_cloud
     from headmodel.surface_distance import distance_stats
 
@@ -158,80 +156,24 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     work = working_cloud(clean_scan(scan, outliers_and_normals=False), 1.5)
     sec["clean_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    ifs = neutral.node(skin)
-    Mskin = neutral.world_matrix(skin)
-    V0 = transform_points(Mskin, ifs.points)
-    # model -> scan on the still regions; start from the session's pose and from the
-    # profile features (a capture may be taken in another head pose), keep the better
-    M, rmse = _rigid_pose(V0, ifs.triangles(), rigid_mask, work, invert(scan_to_model_guess),
-                          neutral, feature_points, skin)
-    to_model = invert(M)
-    P = transform_points(to_model, work.points)
-    N = transform_normals(to_model, work.normals)
+    ifs, Mskin = neutral.node(skin), neutral.world_matrix(skin)
+    V0, F = transform_points(Mskin, ifs.points), ifs.triangles()
+    to_model, P, N, rmse = _scan_in_model_frame(V0, F, rigid_mask, work, scan_to_model_guess, neutral,
+                                                feature_points, skin)
     sec["rigid_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    lm = _landmark_constraints(landmarks, feature_points, to_model, skin)
     prior_info = None
     if isinstance(prior, MotionPrior):
-        # the generic motion family fitted to this scan first: its amplitudes absorb what
-        # the person does differently along the surface (a jaw glide), which neither the
-        # normal correction nor a free NRICP can see
-        x, prior_info = fit_prior(prior, Mskin, ifs.triangles(), P, N, work.boundary)
-        wide = fit_wide(prior, Mskin, ifs.triangles(), P, N, work.boundary)
-        if wide is not None and wide[1]["accepted"]:
-            # the person's motion spreads wider than the generic table's patch (a cheek
-            # lift carrying the whole cheek): the family with the wider copy instead
-            prior, (x, prior_info) = prior.wide, wide
-        elif wide is not None:
-            prior_info["wide"] = {k: wide[1][k] for k in ("score", "wide_share", "accepted")}
-        # then the pose with it, over the whole face: motion that reaches the still regions
-        # (a cheek lift moves the nose bridge) is the family's, not a rigid shift
-        x, T, prior_info["pose"] = fit_prior_pose(prior, Mskin, ifs.triangles(), P, N, work.boundary, x,
-                                                  _face_region(len(V0)) | rigid_mask,
-                                                  amplitudes=prior_info["accepted"])
-        if prior_info["pose"]["accepted"]:
-            # the model moved by T is the scan moved by T^-1, which keeps the model's frame
-            to_model = invert(T) @ to_model
-            P = transform_points(invert(T), P)
-            N = transform_normals(invert(T), N)
-            lm = _landmark_constraints(landmarks, feature_points, to_model, skin)
-        prior_info["x"] = np.asarray(x, float).tolist()
-        prior = prior.points(x)
+        prior, prior_info, to_model, P, N = fitted_prior(prior, Mskin, F, P, N, work.boundary,
+                                                         _face_region(len(V0)) | rigid_mask, to_model)
+    lm = _landmark_constraints(landmarks, feature_points, to_model, skin)
     init = V0 if prior is None else transform_points(Mskin, np.asarray(prior, dtype=np.float64))
-    res, used, color_info = None, "nricp", None
-    if mode in ("normal", "auto", "normal+color"):       # no prior: the still face is its own prior
-        from fitting.nricp import NricpResult, normal_refine
-        from headmodel.surface_distance import point_to_surface
-
-        Y = normal_refine(init, ifs.triangles(), P, N, work.boundary, smooth=REFINE_SMOOTH)
-        d = point_to_surface(P, Y, ifs.triangles())[0]
-        # a fitted family is kept even when the scan stays far off somewhere: on synth_0005
-        # the NRICP fallback from it was worse in 3 of the 4 captures that triggered it
-        # (mean error normal / NRICP: cheek lifts 1.19 / 1.63 and 1.71 / 2.16 mm, joy 1.54 /
-        # 1.64) and 0.04 mm better in the fourth (joy 2.61 / 2.57)
-        if mode != "auto" or prior_info is not None or np.percentile(d, 95) <= auto_p95_mm:
-            res, used = NricpResult(Y, d, np.ones(len(Y), bool)), "normal"
-    if mode in ("auto", "normal+color") and res is not None:
-        # the neutral scan's baseline for a capture registered this way goes through the
-        # same test: the step is kept there only if the neutral scan shows a mismatch too
-        Y, color_info = _color_step(res.points, ifs.triangles(), P, N, work, vertex_colors, rigid_mask)
-        if color_info is not None:
-            sec["color_s"] = color_info.pop("seconds")
-            if color_info["accepted"]:
-                from fitting.nricp import NricpResult
-                from headmodel.surface_distance import point_to_surface
-
-                res = NricpResult(Y, point_to_surface(P, Y, ifs.triangles())[0], np.ones(len(Y), bool))
-                used = "normal+color"
-    if res is None:
-        res = nricp(V0, ifs.triangles(), P, N, work.boundary, landmarks=lm, schedule=SCAN_SCHEDULE,
-                    init_points=init, **_color_options(vertex_colors, work))
+    res, used, color_info = _nonrigid(mode, auto_p95_mm, prior_info is not None, init, V0, F, P, N, work, lm,
+                                      vertex_colors, rigid_mask)
+    if color_info is not None:
+        sec["color_s"] = color_info.pop("seconds")
     sec["nonrigid_s"] = time.perf_counter() - t
-    after = neutral.copy()
-    Mi = np.linalg.inv(Mskin)
-    after.node(skin).points = res.points @ Mi[:3, :3].T + Mi[:3, 3]
-    carry_along.carry_scene(after, skin, V0, res.points)
-    pts = {n: m.points for n, m in after.meshes().items()}
+    pts = carried_points(neutral, skin, Mskin, V0, res.points)
     metrics = {"rigid_rmse_mm": rmse, "scan_to_fit_mm": distance_stats(res.residual[np.isfinite(res.residual)]),
                "seconds": sec, "landmarks_used": sorted(landmarks) if landmarks else [],
                "registration": used, "prior": prior is not None}
@@ -240,6 +182,68 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     if color_info is not None:
         metrics["color_slide"] = color_info
     return Registered(pts, metrics)
+
+
+def _scan_in_model_frame(V0, F, rigid_mask, work, scan_to_model_guess, neutral, feature_points, skin):
+    """The working cloud in the model's frame by the rigid pose on the still regions.
+
+    V0 : (V, 3) float64 world skin points; F : (m, 3) int64; rigid_mask : (V,) bool;
+    work : the working ScanCloud; scan_to_model_guess : (4, 4) the session's pose
+    returns (to_model (4, 4), P (S, 3) points, N (S, 3) normals, rmse mm of the pose)
+    """
+    from fitting.rigid import invert, transform_normals, transform_points
+
+    # model -> scan on the still regions; start from the session's pose and from the
+    # profile features (a capture may be taken in another head pose), keep the better
+    M, rmse = _rigid_pose(V0, F, rigid_mask, work, invert(scan_to_model_guess), neutral, feature_points, skin)
+    to_model = invert(M)
+    return to_model, transform_points(to_model, work.points), transform_normals(to_model, work.normals), rmse
+
+
+def _nonrigid(mode, auto_p95_mm, fitted, init, V0, F, P, N, work, lm, vertex_colors, still):
+    """The skin registered non-rigidly as ``mode`` and ``auto_p95_mm`` ask (see
+    :func:`register_scan`).
+
+    fitted : whether the prior is a fitted MotionPrior; init : (V, 3) float64 world start
+    (prior or neutral); V0 : (V, 3) the neutral skin; F : (m, 3) int64; P, N : (S, 3) scan
+    in the model's frame; work : the working ScanCloud; lm : landmark constraints or None;
+    still : (V,) bool vertices the colour step holds
+    returns (NricpResult, registration used, colour step info or None)
+    """
+    from fitting.nricp import nricp
+
+    res, used, color_info = None, "nricp", None
+    if mode in ("normal", "auto", "normal+color"):       # no prior: the still face is its own prior
+        # a fitted family is kept even when the scan stays far off somewhere: on synth_0005
+        # the NRICP fallback from it was worse in 3 of the 4 captures that triggered it
+        # (mean error normal / NRICP: cheek lifts 1.19 / 1.63 and 1.71 / 2.16 mm, joy 1.54 /
+        # 1.64) and 0.04 mm better in the fourth (joy 2.61 / 2.57)
+        p95_limit = auto_p95_mm if mode == "auto" and not fitted else None
+        res = normal_correction(init, F, P, N, work.boundary, REFINE_SMOOTH, p95_limit)
+        if res is not None:
+            used = "normal"
+    if mode in ("auto", "normal+color") and res is not None:
+        # the neutral scan's baseline for a capture registered this way goes through the
+        # same test: the step is kept there only if the neutral scan shows a mismatch too
+        res, color_info = _kept_color_step(res, F, P, N, work, vertex_colors, still)
+        if color_info is not None and color_info["accepted"]:
+            used = "normal+color"
+    if res is None:
+        res = nricp(V0, F, P, N, work.boundary, landmarks=lm, schedule=SCAN_SCHEDULE,
+                    init_points=init, **_color_options(vertex_colors, work))
+    return res, used, color_info
+
+
+def _kept_color_step(res, F, P, N, work, vertex_colors, still):
+    """(res, info): :func:`_color_step` from res.points (V, 3); res is replaced (residual
+    against P (S, 3)) only when the step is accepted; info None without colours."""
+    from fitting.nricp import NricpResult
+    from headmodel.surface_distance import point_to_surface
+
+    Y, info = _color_step(res.points, F, P, N, work, vertex_colors, still)
+    if info is not None and info["accepted"]:
+        res = NricpResult(Y, point_to_surface(P, Y, F)[0], np.ones(len(Y), bool))
+    return res, info
 
 
 def _color_step(Y, F, P, N, work, vertex_colors, still):

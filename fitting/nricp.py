@@ -261,95 +261,41 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     """
     import time
 
-    from scipy.spatial import cKDTree
-
+    from fitting import _nricp_stages as stages
     from fitting.nricp_refine import _normal_refine
-    from fitting.nricp_reverse import with_claims
-    from headmodel.geometry import vertex_normals
 
     t0 = time.perf_counter()
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
-    target = (np.asarray(target_points, float), np.asarray(target_normals, float),
-              None if target_border is None else np.asarray(target_border, bool),
-              cKDTree(target_points))
-    col = None
-    if colors is not None and color_weight > 0 and color_stages > 0:
-        Ct = color_weight * np.asarray(colors[1], float)
-        col = (cKDTree(np.c_[target[0], Ct]), color_weight * np.asarray(colors[0], float))
+    target = stages.scan_target(target_points, target_normals, target_border)
+    col = stages.colour_match(target[0], colors, color_weight, color_stages)
     g = graph or control_graph(V, F, max_nodes)
-    c = V.mean(axis=0)
-    S = float(np.linalg.norm(np.ptp(V, axis=0)))
-    Vh = np.c_[(V - c) / S, np.ones(len(V))]
-    D = _data_matrix(g.W, Vh)
-    K = len(g.nodes)
-    ne = len(g.edges)
-    M = sp.coo_matrix((np.r_[-np.ones(ne), np.ones(ne)], (np.r_[np.arange(ne), np.arange(ne)],
-                       np.r_[g.edges[:, 0], g.edges[:, 1]])), shape=(ne, K)).tocsr()
-    MG = sp.kron(M, sp.diags([1.0, 1.0, 1.0, gamma])).tocsr()
-    KtK = (MG.T @ MG).tocsr()
-    Dl, Lpos = _landmark_rows(D, landmarks)
-    X = np.tile(np.vstack([np.eye(3), np.zeros((1, 3))]), (K, 1))
+    system = stages.affine_system(V, g, gamma, landmarks, landmark_weight)
     mask = np.ones(len(V), bool) if fit_mask is None else np.asarray(fit_mask, bool)
-    rev = None
-    slide_stages = reverse_stages if slide_stages is None or reverse_slide is None else slide_stages
-    if np.any(np.asarray(reverse_weight) > 0) and max(reverse_stages, slide_stages) > 0:
-        rev = {"mask": mask if reverse_mask is None else mask & np.asarray(reverse_mask, bool),
-               "sample": None if reverse_points is None else np.flatnonzero(reverse_points),
-               "slide": reverse_slide, "weight": np.asarray(reverse_weight, float),
-               "stages": (reverse_stages, slide_stages)}
-    # stiffness per node, independent of how many vertices each node carries
-    scale = len(V) / K
-    if init_points is not None:  # the smooth affine field closest to the first guess
-        A = 0.05 * scale * KtK + D.T @ D
-        X = _solve(A, D.T @ ((np.asarray(init_points, float) - c) / S))
+    rev = stages.reverse_claims(mask, reverse_weight, reverse_stages, reverse_mask, reverse_points,
+                                reverse_slide, slide_stages)
+    X = stages.initial_affines(system, len(g.nodes), init_points)
     t_setup = time.perf_counter() - t0
     solves = 0
     info = {}
     for stage, (alpha, max_dist, iters) in enumerate(schedule):
-        lu = None
         use_col = None
         if col is not None and stage >= len(schedule) - color_stages:
             if "color_agreement" not in info:
-                Y = D @ X * S + c
+                Y = stages.fitted_points(system, X)
                 info["color_agreement"] = _color_agreement(Y, target, colors, max_dist)
             use_col = col if info["color_agreement"] >= min_color_agreement else None
-        for _ in range(iters):
-            Y = D @ X * S + c
-            Ny = vertex_normals(Y, F)
-            U, ok, _, _ = _correspond(Y, Ny, target, max_dist, min_cos, use_col, border_slack)
-            w = (ok & mask).astype(float)
-            if rev is not None:
-                rv = _stage_claims(rev, len(schedule) - stage)
-                if rv is not None:
-                    w, U = with_claims(Y, Ny, target, max_dist, min_cos, rv, w, U)
-            A = alpha ** 2 * scale * KtK + D.T @ sp.diags(w) @ D
-            rhs = D.T @ (w[:, None] * (U - c) / S)
-            if Dl is not None:
-                beta2 = landmark_weight ** 2 * scale
-                A = A + beta2 * (Dl.T @ Dl)
-                rhs = rhs + beta2 * (Dl.T @ ((Lpos - c) / S))
-            A = A.tocsr()
-            if lu is None:
-                lu = _factor(A)
-                X_new = lu.solve(rhs)
-            else:
-                X_new = _pcg(A, rhs, X, lu)
-            solves += 1
-            step = float(np.abs(X_new - X).max())
-            X = X_new
-            if step < 1e-4:
-                break
-    Y = D @ X * S + c
+        claims = None if rev is None else _stage_claims(rev, len(schedule) - stage)
+        X, n = stages.run_stage(X, system, F, target, mask, claims, alpha, max_dist, iters, min_cos,
+                                use_col, border_slack)
+        solves += n
+    Y = stages.fitted_points(system, X)
     t_nricp = time.perf_counter() - t0
     Y = _normal_refine(Y, F, target, mask, landmarks, refine_steps, refine_smooth,
                        max_dist=schedule[-1][1], min_cos=min_cos, border_slack=border_slack,
                        reverse=rev)
-    _, ok, r, _ = _correspond(Y, vertex_normals(Y, F), target, schedule[-1][1], min_cos,
-                              border_slack=border_slack)
-    ok &= mask
-    res = np.where(ok, np.abs(r), np.nan)
-    info.update({"nodes": K, "solves": solves, "setup_s": t_setup, "nricp_s": t_nricp,
+    res, ok = stages.final_residual(Y, F, target, schedule[-1][1], min_cos, border_slack, mask)
+    info.update({"nodes": len(g.nodes), "solves": solves, "setup_s": t_setup, "nricp_s": t_nricp,
                  "total_s": time.perf_counter() - t0})
     return NricpResult(Y, res, ok, info)
 

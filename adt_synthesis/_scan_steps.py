@@ -1,0 +1,85 @@
+"""Steps of :func:`adt_synthesis.registration.register_scan` that need nothing of that
+module: the motion prior fitted to the scan, the normal correction, and the registered skin
+carried into the neutral's scene.  Plain functions on arrays, in the model's frame."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adt_synthesis.prior_fit import fit_prior, fit_prior_pose
+from adt_synthesis.prior_widen import fit_wide
+
+__all__ = ["fitted_prior", "normal_correction", "carried_points"]
+
+
+def fitted_prior(prior, Mskin, F, P, N, border, pose_region, to_model):
+    """The MotionPrior ``prior`` fitted to the scan, then the rigid pose refined with it.
+
+    Mskin       : (4, 4) float64 skin -> world
+    F           : (m, 3) int64 skin triangles
+    P, N        : (S, 3) float64 scan points and unit normals in the model's frame
+    border      : (S,) bool scan border flags, or None
+    pose_region : (V,) bool skin vertices the pose is fitted on
+    to_model    : (4, 4) float64 scan -> model
+    returns (points (V, 3) local skin points at the fitted amplitudes, info, to_model, P, N),
+    the last three moved by the refined pose when it is accepted
+    """
+    from fitting.rigid import invert, transform_normals, transform_points
+
+    # the generic motion family fitted to this scan first: its amplitudes absorb what
+    # the person does differently along the surface (a jaw glide), which neither the
+    # normal correction nor a free NRICP can see
+    x, info = fit_prior(prior, Mskin, F, P, N, border)
+    wide = fit_wide(prior, Mskin, F, P, N, border)
+    if wide is not None and wide[1]["accepted"]:
+        # the person's motion spreads wider than the generic table's patch (a cheek
+        # lift carrying the whole cheek): the family with the wider copy instead
+        prior, (x, info) = prior.wide, wide
+    elif wide is not None:
+        info["wide"] = {k: wide[1][k] for k in ("score", "wide_share", "accepted")}
+    # then the pose with it, over the whole face: motion that reaches the still regions
+    # (a cheek lift moves the nose bridge) is the family's, not a rigid shift
+    x, T, info["pose"] = fit_prior_pose(prior, Mskin, F, P, N, border, x, pose_region,
+                                        amplitudes=info["accepted"])
+    if info["pose"]["accepted"]:
+        # the model moved by T is the scan moved by T^-1, which keeps the model's frame
+        to_model = invert(T) @ to_model
+        P = transform_points(invert(T), P)
+        N = transform_normals(invert(T), N)
+    info["x"] = np.asarray(x, float).tolist()
+    return prior.points(x), info, to_model, P, N
+
+
+def normal_correction(init, F, P, N, border, smooth, p95_limit):
+    """The skin moved from ``init`` by a smooth motion along its normals onto the scan.
+
+    init      : (V, 3) float64 world skin points (the prior, or the still neutral)
+    F         : (m, 3) int64 skin triangles
+    P, N      : (S, 3) float64 scan points and unit normals in the model's frame
+    border    : (S,) bool scan border flags, or None
+    smooth    : edge weight of the correction's smoothing
+    p95_limit : mm, or None to keep the correction however far the scan stays
+    returns NricpResult (points (V, 3), residual (S,) scan-to-fit mm), or None when the
+    scan's p95 distance to the corrected skin is not within ``p95_limit``
+    """
+    from fitting.nricp import NricpResult, normal_refine
+    from headmodel.surface_distance import point_to_surface
+
+    Y = normal_refine(init, F, P, N, border, smooth=smooth)
+    d = point_to_surface(P, Y, F)[0]
+    if p95_limit is not None and not np.percentile(d, 95) <= p95_limit:
+        return None
+    return NricpResult(Y, d, np.ones(len(Y), bool))
+
+
+def carried_points(neutral, skin, Mskin, V0, Y) -> dict:
+    """{node: (n, 3) local points}: the neutral with its skin at Y (V, 3) float64 world and
+    every other mesh carried along (fitting.carry_along) from the skin's V0 (V, 3) world;
+    Mskin (4, 4) skin -> world."""
+    from fitting import carry_along
+
+    after = neutral.copy()
+    Mi = np.linalg.inv(Mskin)
+    after.node(skin).points = Y @ Mi[:3, :3].T + Mi[:3, 3]
+    carry_along.carry_scene(after, skin, V0, Y)
+    return {n: m.points for n, m in after.meshes().items()}
