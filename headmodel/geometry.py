@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["axis_angle_matrix", "matrix_axis_angle", "apply_matrix", "vertex_normals",
-           "face_normals", "triangle_areas", "mesh_edges"]
+           "face_normals", "triangle_areas", "mesh_edges", "vertex_gradient"]
 
 
 def axis_angle_matrix(axis, angle: float) -> np.ndarray:
@@ -74,3 +74,26 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
         np.add.at(out, F[:, k], n)
     ln = np.linalg.norm(out, axis=1, keepdims=True)
     return np.divide(out, ln, out=np.zeros_like(out), where=ln > 0)
+
+
+def vertex_gradient(V: np.ndarray, F: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """Gradient along the surface of a per-vertex field, linear over each triangle.
+
+    V (N, 3), F (T, 3), C (N, K) the field (colour channels, say) -> (N, 3, K): at every
+    vertex the area-weighted mean of its triangles' gradients (units of C per unit of V).
+    Degenerate triangles count with zero weight.
+    """
+    C = np.asarray(C, dtype=np.float64).reshape(len(V), -1)
+    e1, e2 = V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]
+    # the gradient g of a linear field solves [e1; e2] g = [dC1; dC2] in the triangle's plane,
+    # the minimum-norm solution of that 2 x 3 system
+    G = np.linalg.pinv(np.stack([e1, e2], axis=1))                         # (T, 3, 2)
+    dC = np.stack([C[F[:, 1]] - C[F[:, 0]], C[F[:, 2]] - C[F[:, 0]]], axis=1)  # (T, 2, K)
+    w = triangle_areas(V, F)
+    g = np.einsum("tij,tjk->tik", G, dC) * w[:, None, None]
+    out = np.zeros((len(V), 3, C.shape[1]))
+    total = np.zeros(len(V))
+    for k in range(3):
+        np.add.at(out, F[:, k], g)
+        np.add.at(total, F[:, k], w)
+    return out / np.maximum(total, 1e-300)[:, None, None]

@@ -33,3 +33,21 @@ def test_a_slide_the_family_cannot_make_is_left_along_the_surface():
     expected = np.linalg.norm(slide, axis=1).mean()
     assert 0.8 * expected < got["floor_along_surface_mm"] <= got["floor_mm"] <= 1.05 * expected
     assert prior_floor(None, true, region, N, np.eye(3)) is None
+
+
+def test_the_floor_left_on_plain_skin_is_unseen_by_colour_and_on_a_colour_edge_is_seen():
+    V, F = _cap()
+    prior = _family(V)
+    N = vertex_normals(V, F)
+    slide = np.cross(N, [0.0, 1.0, 0.0]) * 0.5
+    true = prior.points(np.array([300.0, 0.0])) - V + slide
+    region = np.ones(len(V), bool)
+    plain = np.zeros((len(V), 3, 3))
+    plain[:, :, 0] = 0.2 * 1e-3 * np.cross(N, [0.0, 1.0, 0.0])   # 0.03 of a level over 0.5 mm
+    edge = plain * 1e3                                            # 25 levels over 0.5 mm
+    dim = prior_floor(prior, true, region, N, np.eye(3), plain)
+    assert dim["unseen_share"] == 1.0
+    np.testing.assert_allclose(dim["floor_unseen_by_colour_mm"], dim["floor_along_surface_mm"], rtol=1e-12)
+    lit = prior_floor(prior, true, region, N, np.eye(3), edge)
+    assert lit["unseen_share"] < 0.2 and lit["floor_unseen_by_colour_mm"] < 0.2 * lit["floor_along_surface_mm"]
+    assert "unseen_share" not in prior_floor(prior, true, region, N, np.eye(3))

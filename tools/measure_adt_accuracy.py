@@ -187,6 +187,7 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
     face = regions["face"]
     normals = vertex_normals(Vf, fit.scene.node("Face").triangles())
     Mrot = fit.scene.world_matrix("Face")[:3, :3]
+    colour_gradient = _truth_colour_gradient(truth_scene, Vf, fit.scene.node("Face").triangles(), tri, bary)
     out = {}
     picked = [c for c in caps if c.get("scan")][::max(1, len(caps) // max(n_scans, 1))][:n_scans]
     if only:                                # by capture key ("open_jaw") or scan file stem
@@ -221,8 +222,22 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
                                      "registration": mode, "prior_fit": r.metrics.get("prior_fit"),
                                      "color_slide": r.metrics.get("color_slide"),
                                      "scan_to_fit_mm": r.metrics.get("scan_to_fit_mm"),
-                                     "prior_floor": prior_floor(prior, true, face, normals, Mrot)}
+                                     "prior_floor": prior_floor(prior, true, face, normals, Mrot, colour_gradient)}
     return out
+
+
+def _truth_colour_gradient(truth_scene, Vf, F, tri, bary) -> np.ndarray:
+    """(V, 3, 3) gradient along the fitted Face of the truth's skin colour at each fitted
+    vertex's surface point (the colour the synthetic scanner images, per vertex of the truth
+    and linear over its triangles; channels in [0, 1] per mm)."""
+    from headmodel.generic import generic_dir
+    from headmodel.geometry import vertex_gradient
+    from pipeline.synth.stages import _vertex_colors
+
+    Ft = truth_scene.node("Face").triangles()
+    # the synthetic truth's textures are the generic head's (pipeline.synth.subject)
+    C = _vertex_colors(truth_scene, generic_dir())[: truth_scene.node("Face").n_points]
+    return vertex_gradient(Vf, F, np.einsum("nk,nkc->nc", bary, C[Ft[tri]]))
 
 
 def _same_points(Q, Vt, Ft):
@@ -304,7 +319,7 @@ def main(argv=None) -> int:
         print(f"{f:32s} mean {r['mean_error_mm']:.3f} mm (moving {r['moving_mean_error_mm']}) "
               f"true max {r['true_motion_max_mm']:.2f} mm, {r['seconds']:.1f} s"
               + (f"; prior's floor {floor['floor_mm']:.3f}, along the surface {floor['floor_along_surface_mm']:.3f}"
-                 if floor else ""))
+                 f" (unseen by 8-bit colour {floor['floor_unseen_by_colour_mm']:.3f})" if floor else ""))
     if a.output:
         a.output.write_text(json.dumps(rep, indent=1) + "\n")
     return 0
