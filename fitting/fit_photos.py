@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fitting.fit_scan import FitResult, move_all_but, working_skin
+from fitting.fit_scan import FitResult, working_skin
 
 __all__ = ["PhotoFitResult", "fit_neutral_to_photos", "default_unlabelled"]
 
@@ -82,46 +82,24 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     the shape does).
     InputError naming the photo when its board is unusable, its grid is not found, or the
     best start's labels take up too few junctions (fitting.photo_checks)."""
-    from fitting import carry_along, photo_starts
-    from fitting.grid_detect import detect_grid
-    from fitting.photo_cameras import calibrate_pair
-    from fitting.photo_checks import check_grid, check_junctions, check_labelling, check_outline
-    from fitting.photo_outline import away_from_parts, photo_outlines
-    from fitting.photo_pose import grid_model, head_mesh, initial_pose
-    from fitting.rigid import invert, transform_points, umeyama
-    from headmodel.geometry import vertex_normals
+    from fitting._photo_fit_steps import (_best_start_rounds, _labels_allowed, _outline_vertices, _place_generic,
+                                          _read_photos, _texture, _to_model_frame)
+    from fitting.photo_checks import check_grid, check_labelling, check_outline
+    from fitting.photo_pose import grid_model
     from headmodel.grid import generic_grid
 
     sec: dict[str, float] = {}
     images = {"front": _rgb(front_img), "side": _rgb(side_img)}
     names = {v: Path(p).name for v, p in zip(images, paths)} if paths else None
-
-    t = time.perf_counter()
-    boards = calibrate_pair(images, board_settings, cameras_json, names)
-    cams = {v: b.camera for v, b in boards.items()}
-    sec["calibration_s"] = time.perf_counter() - t
-
-    t = time.perf_counter()
-    dets = {v: detect_grid(img) for v, img in images.items()}
-    check_junctions(dets, names)
-    sec["grid_detect_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    outlines = photo_outlines(images, boards, board_settings, dets)
-    sec["outline_s"] = time.perf_counter() - t
+    boards, cams, dets, outlines = _read_photos(images, board_settings, cameras_json, names, sec)
 
     t = time.perf_counter()
     scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
     edges = generic_grid(ifs, feature_points) if grid_edges is None else np.asarray(grid_edges, np.int64)
     gm = grid_model(edges, len(V0))
-    never = _grow(_unlabelled(unlabelled, len(V0)), F, 2) | _rim(F, len(V0)) if unlabelled is None \
-        else _unlabelled(unlabelled, len(V0))
-    allowed = ~never[gm.nodes]
-    # the outline may use the neck's sides, not the cut at its bottom
-    on_outline = ~(_grow(_unlabelled(unlabelled, len(V0)), F, 2) | _grow(_rim(F, len(V0)), F, 1))
-    on_outline &= away_from_parts(V0, *_occluder(scene, skin, np.eye(4)))
-    Vo, Fo, pose_info = *head_mesh(scene), {}
-    M0 = initial_pose(cams, {v: d.skel for v, d in dets.items()}, V0, vertex_normals(V0, F), edges, (Vo, Fo),
-                      outline=(outlines, on_outline) if outline_weight > 0 else None, info=pose_info)
+    allowed = _labels_allowed(gm, unlabelled, F, len(V0))
+    on_outline = _outline_vertices(scene, skin, V0, F, unlabelled)
+    M0, pose_info = _place_generic(scene, cams, dets, outlines, V0, F, edges, on_outline, outline_weight)
     sec["initial_pose_s"] = time.perf_counter() - t
 
     ctx = dict(scene=scene, skin=skin, V0=V0, F=F, cams=cams, dets=dets, outlines=outlines, gm=gm, allowed=allowed,
@@ -131,37 +109,14 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     sec["label_s"] = sec["deform_s"] = 0.0
     # the grid's own pose first, or the outline's when the grid's is off the outline; the
     # others (outline starts) run only when the first's labels cover poorly (a start one
-    # column off leaves a cheek unlabelled or wrongly labelled): photo_starts.best_start.
-    # Every start but the grid's own is first deformed onto the outline alone.
-    n_j, runs, covers = {v: len(d.points) for v, d in dets.items()}, [], []
-
-    def run(M):
-        runs.append(M)
-        return _rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False) or len(runs) > 1})
-
-    (M0, rest, Vcur, labels, report), tried = photo_starts.best_start(
-        [M0] + pose_info.pop("alternatives", []), run, n_j, photo_starts.GOOD_COVER, sec=sec, covers=covers)
-    report["initial_pose"] = {**pose_info, "starts_tried": tried, "start_covers": covers}
+    # column off leaves a cheek unlabelled or wrongly labelled): photo_starts.best_start
+    n_j = {v: len(d.points) for v, d in dets.items()}
+    (M0, rest, Vcur, labels, report), tried = _best_start_rounds(M0, pose_info, ctx, n_j, sec)
     check_grid(labels, dets, names)
     report["labelling"] = check_labelling(labels, n_j, names, tried)
     check_outline(report["outline_px"], names)
-    t = time.perf_counter()
-    A = umeyama(Vcur, V0, with_scale=False)               # board frame -> model frame
-    Vfit = transform_points(A, Vcur)
-    ifs.points = transform_points(invert(Mskin), Vfit)
-    AS = A @ M0
-    move_all_but(scene, skin, AS)
-    how = carry_along.carry_scene(scene, skin, transform_points(AS, V0), Vfit)
-    sec["carry_along_s"] = time.perf_counter() - t
-
-    tex = colors = None
-    if texture:
-        from fitting.photo_texture import photo_texture, texel_colors_at_vertices
-
-        t = time.perf_counter()
-        tex = photo_texture(ifs, Vcur, cams, images, {v: d.mask for v, d in dets.items()}, size=texture_size)
-        colors = texel_colors_at_vertices(ifs, tex)
-        sec["texture_s"] = time.perf_counter() - t
+    A, how = _to_model_frame(scene, ifs, skin, Mskin, M0, V0, Vcur, sec)
+    tex, colors = _texture(ifs, Vcur, cams, images, dets, texture_size, sec) if texture else (None, None)
 
     cams_model = {v: _camera_in(c, A) for v, c in cams.items()}
     metrics = _metrics(boards, cams_model, dets, labels, report, gm, A, how)

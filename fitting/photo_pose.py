@@ -130,113 +130,28 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
     OUTLINE_WEIGHTS not yet used) as functions of no arguments giving the (4, 4), for the
     caller to label and choose from when the first labels poorly
     (:func:`fitting.photo_starts.best_start`)."""
-    import cv2
-    from scipy.optimize import least_squares
-    from scipy.spatial.transform import Rotation
+    from fitting._photo_pose_steps import (_chamfer, _head_placement, _match_moments, _outline_offset_px,
+                                           _outline_starts, _paint_distances, _paint_moments)
 
-    R0 = _head_rotation(cams)
-    S, E, t = chain_samples(V, edges, 4.0)
-    Ns = normals[E[:, 0]] * (1 - t[:, None]) + normals[E[:, 1]] * t[:, None]
-    c0 = S.mean(axis=0)
-    img = {v: np.stack(np.nonzero(sk)[::-1], axis=1).astype(np.float64) for v, sk in skeletons.items()}
-    mom = {v: _moments(p) for v, p in img.items()}
-    # start: head centre where the two cameras' rays through the paint centroids meet
-    rays = []
-    for v, cam in cams.items():
-        d = np.linalg.solve(cam.K, np.append(mom[v][0], 1.0))
-        rays.append((cam.center, cam.R.T @ d / np.linalg.norm(d)))
-    A, b = np.zeros((3, 3)), np.zeros(3)
-    for o, d in rays:
-        P = np.eye(3) - np.outer(d, d)
-        A += P
-        b += P @ o
-    T = np.linalg.solve(A, b)
-    s = 1.0
-
-    def place(p, s, Rm, T):
-        return s * (p - c0) @ (Rm @ R0).T + T
-
-    Rm = np.eye(3)
-    for _ in range(iterations):
-        X = place(S, s, Rm, T)
-        Nx = Ns @ (Rm @ R0).T
-        J, r, ratios = [], [], []
-        for v, cam in cams.items():
-            vis = visible(cam, place(occluder[0], s, Rm, T), occluder[1], X, Nx)
-            uv, depth = cam.project(X[vis])
-            cm, rm = _moments(uv)
-            ci, ri = mom[v]
-            z = float(np.median(depth))
-            J.append(cam.K[:2, :2] @ cam.R[:2] / z)     # pixels per mm of head motion
-            r.append(ci - cm)
-            ratios.append(ri / rm)
-        # one motion for both views: they share the vertical
-        dT = np.linalg.lstsq(np.vstack(J), np.concatenate(r), rcond=None)[0]
-        T = T + dT
-        s *= float(np.sqrt(np.prod(ratios)))
-    dts = {v: cv2.distanceTransform((~sk).astype(np.uint8), cv2.DIST_L2, 5) for v, sk in skeletons.items()}
-
-    def pairs(s, Rm, T, max_px):
-        return _silhouette_pairs(cams, outline, V, normals, occluder, lambda q: place(q, s, Rm, T), Rm @ R0, max_px)
-
-    def chamfer(s, Rm, T, w_outline):
-        """Projected grid samples onto the painted centre lines (and the contour onto the
-        outline): (s, Rm, T) refined."""
-        X = place(S, s, Rm, T)
-        Nx = Ns @ (Rm @ R0).T
-        vis = {v: visible(cam, place(occluder[0], s, Rm, T), occluder[1], X, Nx) for v, cam in cams.items()}
-
-        def residual(p, s, Rm, T, sil):
-            Rr = Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm
-            Xp = place(S, s * np.exp(p[0]), Rr, T + p[4:7])
-            out = []
-            for v, cam in cams.items():
-                uv, _ = cam.project(Xp[vis[v]])
-                out.append(_sample(dts[v], uv))
-            if sil is not None:
-                # a few hundred outline points against thousands of grid samples: weighted up
-                out.append(w_outline * _outline_residual(
-                    cams, sil, lambda q: place(q, s * np.exp(p[0]), Rr, T + p[4:7])))
-            return np.concatenate(out)
-
-        for f_scale in (6.0, 2.0):
-            sil = pairs(s, Rm, T, 15.0) if w_outline else None
-            res = least_squares(residual, np.zeros(7), loss="soft_l1", f_scale=f_scale,
-                                x_scale=np.array([0.02, 0.02, 0.02, 0.02, 5.0, 5.0, 5.0]), max_nfev=30,
-                                args=(s, Rm, T, sil))
-            p = res.x
-            s, Rm, T = s * np.exp(p[0]), Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm, T + p[4:7]
-        return s, Rm, T
-
-    def pose(s, Rm, T):
-        M = np.eye(4)
-        M[:3, :3] = s * (Rm @ R0)
-        M[:3, 3] = T - M[:3, :3] @ c0
-        return M
-
-    start = (s, Rm, T)
-    s, Rm, T = chamfer(*start, 0.0)
-    sil = pairs(s, Rm, T, 60.0) if outline is not None else None
-    off = float(np.median(np.abs(_outline_residual(cams, sil, lambda q: place(q, s, Rm, T))))) if sil else None
+    head = _head_placement(cams, V, normals, edges, occluder, outline)
+    start = _match_moments(head, _paint_moments(skeletons), iterations)
+    dts = _paint_distances(skeletons)
+    s, Rm, T = _chamfer(head, dts, *start, 0.0)
+    off = _outline_offset_px(head, s, Rm, T)
     refit = bool(off and off > OUTLINE_REFIT_PX)
     if info is not None:
         info.update({"grid_pose_outline_px_median": off, "outline_refit": refit})
     if off is None:
-        return pose(s, Rm, T)
-    # the pose from the outline: size, position and the head's pitch (see _outline_fit);
-    # computed once, when first asked for
-    from functools import cache
-
-    from_outline = cache(lambda: _outline_fit(cams, pairs, place, *start, R0[:, 0]))
-
-    starts = [lambda w=w: pose(*chamfer(*from_outline(), w)) for w in OUTLINE_WEIGHTS]
+        return head.pose(s, Rm, T)
+    # the pose from the outline: size, position and the head's pitch (see _outline_fit)
+    starts = _outline_starts(head, dts, start, OUTLINE_WEIGHTS)
     if info is not None:
         # the other starts cost a chamfer fit each: computed only when asked for (a start
         # whose labels cover poorly: fitting.photo_starts.best_start)
         info["alternatives"] = starts[1:] if refit else starts
     # the grid fit is off the head's outline: start again from the outline, then the grid
     # and the outline together
-    return starts[0]() if refit else pose(s, Rm, T)
+    return starts[0]() if refit else head.pose(s, Rm, T)
 
 
 def _outline_fit(cams, pairs, place, s, Rm, T, axis, rounds: int = 3):
