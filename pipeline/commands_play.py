@@ -162,22 +162,26 @@ def _progress(stream, name: str):
 
 
 def contact_sheet_image(scene, adt, *, base_dir=None, backend: str = "auto", view: str = "front",
-                        size=(160, 160)):
-    """(H, W, 3) uint8 sheet: per ADT table a row of 3 tiles (neutral, minimum, maximum, rule
-    in the module docstring), each ``size`` = (width, height) and framed on the Face."""
+                        size=(160, 160), per_row: int = 4):
+    """(H, W, 3) uint8 sheet: per ADT table a group of 3 tiles (neutral, minimum, maximum,
+    rule in pipeline.sheet_ranges), ``per_row`` groups a row (the 86 tables of a full model
+    make 22 rows of 12 tiles, a page to look at rather than a strip to scroll), each tile
+    ``size`` = (width, height) and framed on the Face."""
     from headmodel.render import contact_sheet
     from pipeline.player import Player
     from pipeline.pose_values import merge_values
     from pipeline.sheet_ranges import table_extremes
 
+    extremes = table_extremes(adt)
+    per_row = max(1, min(int(per_row), len(extremes)))
     player = Player(scene, adt, view, size, backend=backend, base_dir=base_dir, frame_on="Face")
     neutral = player.render(merge_values(None, {}))
     images, labels = [], []
-    for label, lo, hi in table_extremes(adt):
+    for label, lo, hi in extremes:
         images += [neutral, player.render(lo[1]), player.render(hi[1])]
         labels += ["neutral", f"{label} = {lo[0]:g}", f"{label} = {hi[0]:g}"]
     tile_w = neutral.shape[1]
-    return contact_sheet(images, labels, cols=3, fontsize=max(5.0, min(9.0, tile_w / 24)))
+    return contact_sheet(images, labels, cols=3 * per_row, fontsize=max(5.0, min(9.0, tile_w / 24)))
 
 
 @app.command()
@@ -186,6 +190,7 @@ def sheet(
     output: Path = typer.Option(..., "-o", "--output", help="the contact sheet (.png)"),
     view: str = typer.Option("front", "--view", help="front | three_quarter | side"),
     size: str = typer.Option("160", "--size", help="N or WxH pixels per tile"),
+    per_row: int = typer.Option(4, "--per-row", min=1, help="parameters (neutral, min, max) per row"),
     backend: str = typer.Option("auto", "--backend", help="auto | numpy | open3d"),
 ) -> None:
     """Every parameter of the model's ADT at its minimum and maximum, beside the neutral."""
@@ -202,4 +207,4 @@ def sheet(
     if not adt.tables:
         raise InputError("the model's ADT defines no parameters", path=model)
     save_png(output, contact_sheet_image(scene, adt, base_dir=base_dir, backend=backend, view=view,
-                                         size=tile))
+                                         size=tile, per_row=per_row))

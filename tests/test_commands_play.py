@@ -244,7 +244,16 @@ def test_sheet_grid_of_every_table(model, tmp_path):
     r = run("sheet", model, "-o", out, "--size", "48", "--backend", "numpy")
     assert r.exit_code == 0, r.output
     img = iio.imread(out)
-    assert img.shape[:2] == (4 * 48, 3 * 48)            # 4 tables x (neutral, min, max)
+    assert img.shape[:2] == (48, 4 * 3 * 48)            # 4 tables x (neutral, min, max), one row
+    r = run("sheet", model, "-o", out, "--size", "48", "--backend", "numpy", "--per-row", "3")
+    assert r.exit_code == 0, r.output
+    img = iio.imread(out)
+    assert img.shape[:2] == (2 * 48, 3 * 3 * 48)        # 3 tables, then 1 and a blank rest
+    # below the labels (which may run past a 48-pixel tile): the 4th table, then blank
+    assert img[72:, 3 * 48 + 2:].min() >= 250 and img[72:, :3 * 48].min() < 240
+    r = run("sheet", model, "-o", out, "--size", "48", "--backend", "numpy", "--per-row", "1")
+    assert iio.imread(out).shape[:2] == (4 * 48, 3 * 48)
+    assert run("sheet", model, "-o", out, "--per-row", "0").exit_code == 2
 
 
 def test_sheet_ranges():
