@@ -47,8 +47,9 @@ def write_report(out: Path, name: str, scene, adt, metrics: dict, *, backend: st
 
 
 def _figures(items) -> str:
-    return "".join(f"<figure><img src='{html.escape(f)}' alt='{html.escape(c)}'><figcaption>"
-                   f"{html.escape(c)}</figcaption></figure>" for f, c in items)
+    # each picture links to itself: a contact sheet shrunk to the page is opened full size
+    return "".join(f"<figure><a href='{html.escape(f)}'><img src='{html.escape(f)}' alt='{html.escape(c)}'></a>"
+                   f"<figcaption>{html.escape(c)}</figcaption></figure>" for f, c in items)
 
 
 def _table(rows) -> str:
@@ -114,5 +115,6 @@ def _sheet(out: Path, scene, adt, backend) -> str | None:
         return None
     from headmodel.render import save_png
 
-    save_png(out / "sheet.png", contact_sheet_image(scene, adt, base_dir=out, backend=backend))
+    # 3 parameters a row: 1440 pixels, about the page's width, so the labels stay readable
+    save_png(out / "sheet.png", contact_sheet_image(scene, adt, base_dir=out, backend=backend, per_row=3))
     return "sheet.png"

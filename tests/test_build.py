@@ -41,8 +41,11 @@ def test_model_directory_is_complete_and_consistent(built):
     s2m = np.array(json.loads((out / "metrics.json").read_text())["scan_to_model"])
     assert s2m.shape == (4, 4)
     html = (out / "report.html").read_text()
-    for img in __import__("re").findall(r"src='([^']+)'", html):
+    for img in __import__("re").findall(r"(?:src|href)='([^']+)'", html):
         assert (out / img).is_file(), img
+    assert "<a href='sheet.png'>" in html
+    import imageio.v3 as iio
+    assert iio.imread(out / "sheet.png").shape[:2] == (29 * 160, 9 * 160)   # 86 tables, 3 a row
     compile_adt(adt, scene)
 
 
