@@ -5,6 +5,8 @@ Everything here is vectorized; shapes are given in each docstring.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 __all__ = ["axis_angle_matrix", "matrix_axis_angle", "apply_matrix", "vertex_normals",
@@ -56,9 +58,20 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def mesh_edges(F: np.ndarray) -> np.ndarray:
     """F (T, 3) triangles -> (E, 2) int the unique edges, each as (low, high) vertex index,
-    sorted."""
+    sorted.  The result is read-only: it is shared between calls on the same triangles."""
+    F = np.ascontiguousarray(F)
+    return _edges(F.dtype.str, F.shape, F.tobytes())
+
+
+@lru_cache(maxsize=16)
+def _edges(dtype: str, shape: tuple, data: bytes) -> np.ndarray:
+    # one registration asks for the same Face's edges a dozen times (every normal
+    # correction, colour pass and control graph); the sort is the expensive part
+    F = np.frombuffer(data, dtype=dtype).reshape(shape)
     E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    return np.unique(E, axis=0)
+    E = np.unique(E, axis=0)
+    E.setflags(write=False)
+    return E
 
 
 def triangle_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:

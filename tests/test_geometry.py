@@ -39,3 +39,16 @@ def test_the_gradient_lies_along_the_surface_and_ignores_a_degenerate_triangle()
     assert np.isfinite(g).all()
     F2 = np.vstack([F, [[0, 0, 1]]])          # a zero-area triangle adds nothing
     np.testing.assert_allclose(vertex_gradient(V, F2, C), vertex_gradient(V, F, C), atol=1e-12)
+
+
+def test_mesh_edges_are_shared_read_only_and_follow_the_triangles():
+    from headmodel.geometry import mesh_edges
+
+    V, F = _bent_strip()
+    E = mesh_edges(F)
+    assert len(E) == len(V) + len(F) - 1 and (E[:, 0] < E[:, 1]).all()   # Euler, a disc
+    assert len(np.unique(E, axis=0)) == len(E)
+    assert mesh_edges(F.copy()) is E and not E.flags.writeable
+    F2 = F[:-1]                                # a different mesh: its own edges
+    assert len(mesh_edges(F2)) == len(E) - 1 and mesh_edges(F2) is not E
+    assert mesh_edges(F.astype(np.int32)).tolist() == E.tolist()
