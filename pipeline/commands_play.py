@@ -8,7 +8,9 @@ The contact sheet shows every parameter table of the ADT at its minimum and maxi
 the neutral face.  The extremes are the table's outer interval borders, the range the model
 was defined over (past them the motion is extrapolated); a table with only Transform blocks
 has no borders and uses the FAP's usable range from the FAP table (Greta's slider range),
-else ±1024 FAP units.  Visemes and expressions run over their intensity range 0..63.
+else ±1024 FAP units.  Visemes and expressions run over their intensity range 0..63.  Where
+the range starts at 0 the first tile after the neutral shows half the maximum instead of a
+second neutral (:mod:`pipeline.sheet_ranges`).
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 Outer interval borders where the table has mesh blocks; else the FAP table's usable range;
 else ±1024 FAP units (0..1024 for unidirectional FAPs).  Visemes and expressions: 0..63.
+Where the range starts at 0 (unidirectional FAPs, visemes, expressions) the sheet's "minimum"
+would only repeat the neutral, so half the maximum is shown instead.
 """
 
 from __future__ import annotations
@@ -42,10 +44,12 @@ def _values(table, amplitude: float):
 
 def table_extremes(adt) -> list[tuple[str, tuple, tuple]]:
     """For each table in file order: (label '3 open_jaw' / '1 viseme aa', (min, FAPValues),
-    (max, FAPValues))."""
+    (max, FAPValues)); min is half of max where the range starts at 0 (module docstring)."""
     out = []
     for t in adt.tables:
         lo, hi = amplitude_range(t)
+        if lo == 0:
+            lo = hi / 2 if t.fap not in (1, 2) else float(round(hi / 2))
         kind = {1: "viseme ", 2: "expression "}.get(t.fap, "")
         out.append((f"{t.fap} {kind}{t.name}", (lo, _values(t, lo)), (hi, _values(t, hi))))
     return out

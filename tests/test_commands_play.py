@@ -266,6 +266,19 @@ def test_sheet_ranges():
         == (0, 63)
 
 
+def test_sheet_shows_half_the_maximum_where_the_range_starts_at_0():
+    from headmodel.adt import ADT
+    from pipeline.sheet_ranges import table_extremes
+
+    adt = ADT({}, tables=[ParameterTable(3, meshes=[MeshTable("F", [0, 540, 1080], [], [])]),
+                      ParameterTable(6, meshes=[MeshTable("F", [-600, 0, 600], [], [])]),
+                      ParameterTable(1, "aa", transforms=[TransformTable("E", "rotation", [0, 1, 0, 0])])])
+    (l3, lo3, hi3), (_, lo6, hi6), (l1, lo1, hi1) = table_extremes(adt)
+    assert (lo3[0], hi3[0]) == (540, 1080)
+    assert (lo6[0], hi6[0]) == (-600, 600)
+    assert l1 == "1 viseme aa" and (lo1[0], hi1[0]) == (32, 63)
+
+
 # -- --values syntax ---------------------------------------------------------------------------
 def test_values_syntax():
     assert parse_values("open_jaw=512, 19=-30.5") == {3: 512.0, 19: -30.5}
