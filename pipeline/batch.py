@@ -69,10 +69,16 @@ def run_batch(root: Path, outroot: Path, *, mode: str = "build", workers: int | 
     from headmodel.atomic import atomic_write_text
     from headmodel.errors import InputError
 
+    from pipeline.output_check import check_output_dir
+
+    if not Path(root).is_dir():
+        raise InputError("no such folder (expected a folder of subject directories)", path=root)
     subjects = find_subjects(root)
     if not subjects:
         raise InputError("no subject directories (*/subject.toml) here", path=root)
-    outroot = Path(outroot)
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    outroot = check_output_dir(outroot)
     outroot.mkdir(parents=True, exist_ok=True)
     address = os.environ.get("DASK_SCHEDULER_ADDRESS")
     if address:

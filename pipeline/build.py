@@ -28,18 +28,43 @@ def _subject(subject_dir: Path):
     return read_manifest(manifest)
 
 
+def _check_output(out: Path, backend: str) -> None:
+    """Before a minute of work: OUT can be written (and is not a folder of the user's own
+    that the swap would sweep away), the renderer exists."""
+    from pipeline.output_check import check_backend, check_model_dir
+
+    check_model_dir(out)
+    check_backend(backend)
+
+
+def _carry_kept(out: Path, tmp: Path, log) -> None:
+    """Copy what the old model folder holds besides a build's own files into the new one
+    (copied, not moved: until the swap the old folder stays whole)."""
+    import shutil
+
+    from pipeline.output_check import kept_files
+
+    kept = [p for p in kept_files(out) if not (tmp / p.name).exists()] if Path(out).is_dir() else []
+    for p in kept:
+        (shutil.copytree if p.is_dir() else shutil.copy2)(p, tmp / p.name)
+    if kept:
+        log(f"kept {len(kept)} of your files in {out}: {', '.join(p.name for p in kept)}")
+
+
 def fit_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print) -> dict:
     """Neutral only: OUT/<name>.wrl, its textures, previews and metrics.json."""
     from headmodel.atomic import atomic_dir
     from pipeline.build_fit import fit_neutral, write_neutral
 
     subject = _subject(subject_dir)
+    _check_output(out, backend)
     t0 = time.perf_counter()
     fit = fit_neutral(subject, log)
     with atomic_dir(out) as tmp:
         write_neutral(fit, subject.name, tmp, backend=backend)
         metrics = _metrics(subject, fit, {}, time.perf_counter() - t0)
         _write_json(tmp / "metrics.json", metrics)
+        _carry_kept(out, tmp, log)
     log(f"wrote {out}/{subject.name}.wrl")
     return metrics
 
@@ -54,6 +79,7 @@ def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=pr
     from pipeline.report import write_report
 
     subject = _subject(subject_dir)
+    _check_output(out, backend)
     t0 = time.perf_counter()
     fit = fit_neutral(subject, log)
     log(f"registering {len(subject.captures)} expression captures")
@@ -66,6 +92,7 @@ def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=pr
         _write_json(tmp / "metrics.json", metrics)
         log("writing report.html")
         write_report(tmp, subject.name, fit.scene, adt, metrics, backend=backend)
+        _carry_kept(out, tmp, log)
     log(f"wrote {out}/ ({subject.name}.wrl, .adt, .fdt.wrl, metrics.json, report.html)")
     return metrics
 

@@ -16,8 +16,20 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="HeadForge: personalized MPEG-4 talking heads from scans and photos.")
 
 
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            print(f"headforge {version('headforge')}")
+        except PackageNotFoundError:            # run from a source tree that is not installed
+            print("headforge (not installed)")
+        raise typer.Exit()
+
+
 @app.callback()
-def _root() -> None:
+def _root(show_version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                            help="print the version and exit")) -> None:
     """HeadForge: personalized MPEG-4 talking heads from scans and photos."""
     # A callback keeps typer in sub-command mode even while only one command exists
     # (otherwise `headforge show X` would read "show" as X).
@@ -35,9 +47,17 @@ for _mod in COMMAND_MODULES:
     importlib.import_module(_mod)
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    # a user reads "headforge: warning: <what>", not the source line that raised it
+    print(f"headforge: warning: {message}", file=sys.stderr if file is None else file)
+
+
 def main() -> None:
+    import warnings
+
     from headmodel.errors import InputError
 
+    warnings.showwarning = _one_line_warning
     try:
         app()
     except InputError as e:

@@ -49,7 +49,7 @@ def build(subject: Path = typer.Argument(..., help="subject directory (with subj
 def batch(root: Path = typer.Argument(..., help="folder of subject directories"),
           output: Path = typer.Option(..., "-o", "--output", help="folder for the models"),
           fit_only: bool = typer.Option(False, "--fit-only", help="neutral fits only"),
-          workers: int = typer.Option(None, help="local Dask workers (default: one per core)"),
+          workers: int = typer.Option(None, min=1, help="local Dask workers (default: one per core)"),
           evaluate: bool = typer.Option(True, help="evaluate subjects that have truth/")) -> None:
     """Many subjects on Dask (local cluster unless DASK_SCHEDULER_ADDRESS is set)."""
     from pipeline.batch import run_batch

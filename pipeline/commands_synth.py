@@ -112,8 +112,11 @@ def synth(
 
     from pipeline.synth.subject import make_subject
 
+    from pipeline.output_check import check_output_dir
+
     if n < 1:
         raise InputError(f"-n must be at least 1, got {n}")
+    check_output_dir(output)
     if name is not None and n != 1:
         raise InputError("--name needs -n 1")
     s = settings_from_options(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,

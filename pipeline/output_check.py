@@ -1,0 +1,119 @@
+"""Checks of a command's output location, made before any work starts.
+
+A build takes a minute and a batch hours: finding only at the end that ``-o`` names a place
+that cannot be written (a missing or read-only folder, a folder where a file is wanted, the
+working folder itself) loses all of it.  Each check raises :class:`InputError` naming the
+path and the reason, so the command line ends in one line and exit status 2.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from headmodel.errors import InputError
+
+__all__ = ["check_output_file", "check_output_dir", "check_model_dir", "check_backend", "kept_files"]
+
+
+def _writable_parent(path: Path) -> None:
+    """The nearest existing ancestor of ``path`` must be a folder this process may write."""
+    parent = path.parent
+    while not parent.exists():
+        if parent == parent.parent:
+            break
+        parent = parent.parent
+    if not parent.is_dir():
+        raise InputError(f"cannot write here: {parent} is not a folder", path=path)
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write here: folder {parent} is not writable", path=path)
+    # os.access says yes to root everywhere, and pseudo file systems (/proc, /sys) refuse
+    # new files whatever the mode bits say: try it
+    try:
+        probe = parent / f".headforge-probe-{os.getpid()}"
+        probe.touch()
+        probe.unlink()
+    except OSError as e:
+        raise InputError(f"cannot write here: folder {parent} refuses new files ({e.strerror})",
+                         path=path) from None
+
+
+def check_output_file(path: str | Path, suffixes: tuple[str, ...] | None = None) -> Path:
+    """``path`` can be written as a file: not an existing folder, its folder writable (made
+    on demand), and its suffix one of ``suffixes`` (lower case, with the dot) when given."""
+    path = Path(path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise InputError(f"expected a file ending in {' or '.join(suffixes)}", path=path)
+    if path.is_dir():
+        raise InputError("is a folder; expected a file name", path=path)
+    _writable_parent(path)
+    return path
+
+
+def check_output_dir(path: str | Path) -> Path:
+    """``path`` can be made or replaced as a folder: not an existing file, not the working
+    folder or one that holds it (a folder is replaced by renaming), its parent writable."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError("is a file; expected a folder", path=path)
+    here, target = Path.cwd().resolve(), path.resolve()
+    if target == here or target in here.parents:
+        raise InputError("is the working folder or holds it; name a folder below it (-o out/model)",
+                         path=path)
+    _writable_parent(path)
+    return path
+
+
+def check_model_dir(path: str | Path) -> Path:
+    """:func:`check_output_dir` for a model folder, which a build replaces as a whole: an
+    existing folder must be empty or a HeadForge output (``metrics.json``), so files of the
+    user's are never swept away with it."""
+    path = check_output_dir(path)
+    if path.is_dir() and any(path.iterdir()) and not (path / "metrics.json").is_file():
+        names = sorted(p.name for p in path.iterdir())
+        shown = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
+        raise InputError(f"the folder holds files that are not a HeadForge model ({shown}); "
+                         "refusing to replace it (name a new or empty folder)", path=path)
+    return path
+
+
+def check_backend(backend: str) -> str:
+    """A renderer name the machine can run (``auto``, ``numpy``, ``open3d``), or InputError."""
+    from headmodel.render import BACKENDS, resolve_backend
+
+    if backend not in BACKENDS:
+        raise InputError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    try:
+        resolve_backend(backend)
+    except RuntimeError as e:
+        raise InputError(f"--backend {backend}: {e}") from None
+    return backend
+
+
+# what a build writes besides <name>.* and <name>_*: its report's pictures and the metrics
+_BUILD_FILES = ("metrics.json", "report.html", "sheet.png", "iris.png", "fit_front.png", "fit_side.png",
+                "fit_residual.png")
+
+
+def kept_files(model_dir: Path) -> list[Path]:
+    """The entries of an existing model folder that are not a build's own output (a user's
+    notes, posed heads saved beside the model): a rebuild carries them into the new folder.
+    The build's own files are the ones named after the model (``metrics.json`` "subject")
+    and the report's pictures."""
+    import json
+
+    model_dir = Path(model_dir)
+    if not (model_dir / "metrics.json").is_file():
+        return []
+    try:
+        name = json.loads((model_dir / "metrics.json").read_text()).get("subject")
+    except (OSError, ValueError, AttributeError):
+        name = None
+    out = []
+    for p in sorted(model_dir.iterdir()):
+        own = p.name in _BUILD_FILES or p.name.startswith("pose_") and p.suffix == ".png"
+        if name:
+            own = own or p.name.startswith(f"{name}.") or p.name.startswith(f"{name}_")
+        if not own and not p.name.startswith("."):
+            out.append(p)
+    return out
