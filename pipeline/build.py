@@ -51,6 +51,30 @@ def _carry_kept(out: Path, tmp: Path, log) -> None:
         log(f"kept {len(kept)} of your files in {out}: {', '.join(p.name for p in kept)}")
 
 
+def _check_captures(subject, log) -> None:
+    """Every capture read once before the fit, so a truncated export or an unreadable scan
+    is named in seconds, not after a minute of fitting: exports must have the generic
+    head's topology (the fitted neutral keeps it), scans must parse."""
+    from adt_synthesis.personalize import EXPORT_SUFFIXES
+    from adt_synthesis.registration import read_export, register_export
+    from headmodel.formats import read_mesh
+    from headmodel.generic import load_generic_head
+
+    if not subject.captures:
+        return
+    generic = load_generic_head()[0]
+    faces = generic.node("Face").n_points
+    for c in subject.captures:
+        path = Path(c.file)
+        export = path.suffix.lower() in EXPORT_SUFFIXES or path.name.endswith(".wrl.gz")
+        if not export:
+            data = read_mesh(path)
+            export = data.faces is not None and len(data.points) == faces
+        if export:
+            register_export(generic, read_export(path), path)
+    log(f"checked {len(subject.captures)} capture files")
+
+
 def fit_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print) -> dict:
     """Neutral only: OUT/<name>.wrl, its textures, previews and metrics.json."""
     from headmodel.atomic import atomic_dir
@@ -80,6 +104,7 @@ def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=pr
 
     subject = _subject(subject_dir)
     _check_output(out, backend)
+    _check_captures(subject, log)
     t0 = time.perf_counter()
     fit = fit_neutral(subject, log)
     log(f"registering {len(subject.captures)} expression captures")

@@ -131,3 +131,21 @@ def test_a_warning_is_one_line_without_its_source(capsys):
 
     _one_line_warning(UserWarning("talk.fap:1: header says 500 frames"), UserWarning, "/x/fap.py", 172)
     assert capsys.readouterr().err == "headforge: warning: talk.fap:1: header says 500 frames\n"
+
+
+def test_a_truncated_capture_is_named_before_the_fit(tmp_path, monkeypatch):
+    import shutil
+
+    import pipeline.build_fit
+
+    def no_fit(*a, **k):
+        raise AssertionError("the fit started before the captures were checked")
+
+    monkeypatch.setattr(pipeline.build_fit, "fit_neutral", no_fit)
+    subject = tmp_path / "subject"
+    shutil.copytree(EXAMPLE, subject, ignore=shutil.ignore_patterns("truth"))
+    victim = sorted((subject / "captures").glob("*.obj"))[0]
+    victim.write_bytes(victim.read_bytes()[:3000])
+    r = run("build", subject, "-o", tmp_path / "m", "--backend", "numpy")
+    assert refused(r, rf"{victim.name}: node Face: \d+ vertices, the model's Face has \d+")
+    assert not (tmp_path / "m").exists()
