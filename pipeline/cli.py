@@ -52,15 +52,41 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
     print(f"headforge: warning: {message}", file=sys.stderr if file is None else file)
 
 
+def _click_exceptions():
+    """The click exceptions module typer raises from (recent typer vendors its own click)."""
+    try:
+        from typer._click import exceptions
+    except ImportError:
+        from click import exceptions
+    return exceptions
+
+
 def main() -> None:
     import warnings
 
     from headmodel.errors import InputError
 
+    click_errors = _click_exceptions()
+
     warnings.showwarning = _one_line_warning
     try:
-        app()
+        code = app(standalone_mode=False)
     except InputError as e:
         print(f"headforge: error: {e}", file=sys.stderr)
         sys.exit(2)
+    except click_errors.NoArgsIsHelpError as e:
+        e.show()                              # `headforge` or `headforge pose` alone: its help
+        sys.exit(e.exit_code)
+    except click_errors.UsageError as e:
+        # one line like every other bad input, not typer's framed box
+        where = e.ctx.command_path if e.ctx is not None else "headforge"
+        print(f"headforge: error: {e.format_message()} (see {where} --help)", file=sys.stderr)
+        sys.exit(e.exit_code)
+    except click_errors.ClickException as e:
+        print(f"headforge: error: {e.format_message()}", file=sys.stderr)
+        sys.exit(e.exit_code)
+    except click_errors.Abort:
+        print("headforge: aborted", file=sys.stderr)
+        sys.exit(1)
+    sys.exit(code if isinstance(code, int) else 0)
 

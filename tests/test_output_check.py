@@ -124,6 +124,13 @@ def test_the_command_line_prints_one_line_errors_and_warnings():
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("headforge: error: ")
     r = subprocess.run(exe + ["--version"], capture_output=True, text=True, env=env)
     assert r.returncode == 0 and r.stdout.startswith("headforge ")
+    for args, said in ((["sheet", "m", "-o", "s.png", "--per-row", "0"], "Invalid value for '--per-row'"),
+                       (["show"], "Missing argument 'model'"), (["bogus"], "No such command 'bogus'")):
+        r = subprocess.run(exe + args, capture_output=True, text=True, env=env)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert r.stderr.startswith(f"headforge: error: {said}") and "--help)" in r.stderr
+    r = subprocess.run(exe, capture_output=True, text=True, env=env)          # no command: the help
+    assert "Usage: headforge" in r.stdout + r.stderr
 
 
 def test_a_warning_is_one_line_without_its_source(capsys):
