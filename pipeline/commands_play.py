@@ -15,15 +15,26 @@ second neutral (:mod:`pipeline.sheet_ranges`).
 
 from __future__ import annotations
 
+import os
+import re
 from pathlib import Path
 
 import typer
 
 from headmodel.errors import InputError
 from pipeline.cli import app
+from pipeline.output_check import check_output_dir, check_output_file
 
 VIEWS = ("front", "three_quarter", "side")
 _MISSING = ("hold", "default", "zero")
+
+
+def _log(msg: str) -> None:
+    typer.echo(msg, err=True)
+
+
+def _warn(msg: str) -> None:
+    _log(f"headforge: warning: {msg}")
 
 
 def _check_choice(name: str, value: str, choices) -> None:
@@ -32,13 +43,9 @@ def _check_choice(name: str, value: str, choices) -> None:
 
 
 def _check_backend(backend: str) -> None:
-    from headmodel.render import BACKENDS, resolve_backend
+    from pipeline.output_check import check_backend
 
-    _check_choice("--backend", backend, BACKENDS)
-    try:
-        resolve_backend(backend)
-    except RuntimeError as e:
-        raise InputError(f"--backend {backend}: {e}") from None
+    check_backend(backend)
 
 
 def _read_stream(fap_file: Path, missing: str = "hold"):
@@ -61,10 +68,11 @@ def pose(
     from headmodel.adt_eval import compile_adt
     from headmodel.formats import vrml97
     from pipeline.model_dir import load_model
-    from pipeline.pose_values import frame_values, merge_values, parse_values
+    from pipeline.pose_values import frame_values, merge_values, parse_values, range_warnings
 
     if not output.name.lower().endswith(".wrl"):
         raise InputError("-o must name a .wrl file", path=output)
+    check_output_file(output)
     if fap_file is None and frame is not None:
         raise InputError("--frame needs --fap")
     if fap_file is None and not values:
@@ -74,9 +82,30 @@ def pose(
     if fap_file is not None:
         stream = _read_stream(fap_file)
         base = frame_values(stream, _row(stream, frame, fap_file))
-    scene, adt, _, _ = load_model(model)
-    posed = compile_adt(adt, scene).apply(scene, merge_values(base, parsed))
+    scene, adt, base_dir, _ = load_model(model)
+    merged = merge_values(base, parsed)
+    for msg in range_warnings(merged.low):
+        _warn(msg)
+    posed = compile_adt(adt, scene).apply(scene, merged)
+    _rebase_textures(posed, base_dir, output.parent)
     vrml97.write(posed, output)
+    _log(f"wrote {output}")
+
+
+_URL_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*:")
+
+
+def _rebase_textures(scene, base_dir: Path, out_dir: Path) -> None:
+    """Texture urls relative to the model folder, rewritten relative to ``out_dir``, so the
+    posed scene written there still finds its images (absolute urls and urls with a scheme
+    do not depend on where the file lies)."""
+    for shape, _ in scene.shapes():
+        app_ = shape.appearance
+        url = app_.texture_url if app_ is not None else None
+        if not url or os.path.isabs(url) or _URL_SCHEME.match(url):
+            continue
+        target = os.path.abspath(os.path.join(base_dir, url))
+        app_.texture_url = Path(os.path.relpath(target, os.path.abspath(out_dir))).as_posix()
 
 
 def _row(stream, frame: int | None, path: Path) -> int:
@@ -103,6 +132,7 @@ def animate(
     missing: str = typer.Option("hold", "--missing", help="untransmitted FAPs: hold | default | zero"),
 ) -> None:
     """Play a FAP stream (or a script) on a model at the stream's frame rate: an mp4 or PNG frames."""
+    from headmodel.formats import fap
     from pipeline.model_dir import load_model
     from pipeline.player import Player, output_kind, parse_size, write_mp4, write_png_dir
     from pipeline.pose_values import frame_values
@@ -116,9 +146,17 @@ def animate(
         w, h = w + w % 2, h + h % 2         # yuv420p needs even sides
     if (fap_file is None) == (script is None):
         raise InputError("give exactly one of --fap F.fap or --script S.txt")
+    if kind == "mp4":
+        check_output_file(out, (".mp4",))
+    else:
+        check_output_dir(out)
+    fap_out = None
+    if script is not None:
+        fap_out = check_output_file(out.with_suffix(".fap") if kind == "mp4"
+                                    else out.parent / f"{out.name}.fap")
     scene, adt, base_dir, name = load_model(model)
     if script is not None:
-        stream = _script_stream(script, adt, name, out, kind)
+        stream = _script_stream(script, adt, name)
     else:
         stream = _read_stream(fap_file, missing)
     if stream.n_frames == 0:
@@ -126,29 +164,41 @@ def animate(
     player = Player(scene, adt, view, (w, h), backend=backend, base_dir=base_dir)
     frames = (player.render(frame_values(stream, i)) for i in _progress(stream, name))
     if kind == "mp4":
-        write_mp4(frames, out, stream.fps)
+        n = write_mp4(frames, out, stream.fps)
     else:
-        write_png_dir(frames, out)
+        n = write_png_dir(frames, out)
+    _log(f"wrote {out}{'/' if kind == 'png' else ''} ({n} frames)")
+    if fap_out is not None:
+        # only now: a render cut short must not leave a new stream beside the old video
+        fap.write(stream, fap_out)
+        _log(f"wrote {fap_out}")
 
 
-def _script_stream(script: Path, adt, name: str, out: Path, kind: str):
-    """The script's FAP stream for this model, also written next to the output as .fap."""
-    from headmodel.formats import fap
-    from pipeline.script import read_script
-    from pipeline.script_stream import script_to_stream
+def _script_stream(script: Path, adt, name: str):
+    """The script's FAP stream for this model, its warnings printed."""
     from headmodel.temporal import TemporalParameters
+    from pipeline.script import read_script, script_warnings
+    from pipeline.script_stream import script_to_stream
 
     try:
         temporal = TemporalParameters.from_blocks(adt.temporal)
     except ValueError as e:
         raise InputError(f"the model's TEMPORAL blocks: {e}") from None
-    stream = script_to_stream(read_script(script), temporal, name=name)
-    fap.write(stream, out.with_suffix(".fap") if kind == "mp4" else out.parent / f"{out.name}.fap")
-    return stream
+    sc = read_script(script)
+    for msg in script_warnings(sc, script):
+        _warn(msg)
+    return script_to_stream(sc, temporal, name=name)
 
 
 def _progress(stream, name: str):
     """Row indices 0..N-1 with a rich progress bar on stderr."""
+    clock = lambda i: f"t={(i + 1) / stream.fps:6.2f} s"
+    yield from _bar(range(stream.n_frames), stream.n_frames,
+                    f"{name}: {stream.name or 'stream'} @ {stream.fps:g} fps", clock)
+
+
+def _bar(items, total: int, description: str, clock=lambda i: ""):
+    """``items`` passed through, with a rich progress bar on stderr."""
     from rich.console import Console
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                TimeElapsedColumn, TimeRemainingColumn)
@@ -156,19 +206,19 @@ def _progress(stream, name: str):
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("{task.fields[clock]}"), TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns, console=Console(stderr=True)) as progress:
-        task = progress.add_task(f"{name}: {stream.name or 'stream'} @ {stream.fps:g} fps",
-                                 total=stream.n_frames, clock="")
-        for i in range(stream.n_frames):
-            yield i
-            progress.update(task, advance=1, clock=f"t={(i + 1) / stream.fps:6.2f} s")
+        task = progress.add_task(description, total=total, clock="")
+        for i, item in enumerate(items):
+            yield item
+            progress.update(task, advance=1, clock=clock(i))
 
 
 def contact_sheet_image(scene, adt, *, base_dir=None, backend: str = "auto", view: str = "front",
-                        size=(160, 160), per_row: int = 4):
+                        size=(160, 160), per_row: int = 4, progress=None):
     """(H, W, 3) uint8 sheet: per ADT table a group of 3 tiles (neutral, minimum, maximum,
     rule in pipeline.sheet_ranges), ``per_row`` groups a row (the 86 tables of a full model
     make 22 rows of 12 tiles, a page to look at rather than a strip to scroll), each tile
-    ``size`` = (width, height) and framed on the Face."""
+    ``size`` = (width, height) and framed on the Face.  ``progress(items, total)`` may wrap
+    the loop over the tables (a progress bar)."""
     from headmodel.render import contact_sheet
     from pipeline.player import Player
     from pipeline.pose_values import merge_values
@@ -179,11 +229,45 @@ def contact_sheet_image(scene, adt, *, base_dir=None, backend: str = "auto", vie
     player = Player(scene, adt, view, size, backend=backend, base_dir=base_dir, frame_on="Face")
     neutral = player.render(merge_values(None, {}))
     images, labels = [], []
-    for label, lo, hi in extremes:
+    for label, lo, hi in (progress(extremes, len(extremes)) if progress else extremes):
         images += [neutral, player.render(lo[1]), player.render(hi[1])]
         labels += ["neutral", f"{label} = {lo[0]:g}", f"{label} = {hi[0]:g}"]
-    tile_w = neutral.shape[1]
-    return contact_sheet(images, labels, cols=3 * per_row, fontsize=max(5.0, min(9.0, tile_w / 24)))
+    labels, fontsize = fit_labels(labels, neutral.shape[1], neutral.shape[0])
+    return contact_sheet(images, labels, cols=3 * per_row, fontsize=fontsize)
+
+
+# headmodel._annotate.contact_sheet puts a label 8 px into its tile, in a box padded by 2 pt
+LABEL_INSET_PX = 8.0
+LABEL_PAD_PX = 2.0 * 100 / 72           # matplotlib points at the sheet's 100 dpi
+_MIN_FONT = 5.0                         # below this a label on one line is hard to read
+
+
+def fit_labels(labels: list[str], tile_w: int, tile_h: int) -> tuple[list[str], float]:
+    """(labels, font size in pt) so every label lies inside its tile: the preferred size
+    (tile width / 24, 5..9 pt) where the longest label fits on one line, else the larger of
+    a smaller size on one line and the labels broken before ' = ' onto two."""
+    room = tile_w - LABEL_INSET_PX - 2 * LABEL_PAD_PX - 1.0
+    size = max(_MIN_FONT, min(9.0, tile_w / 24))
+    one = float(min(size, room / max(_text_px(labels), 1e-9)))
+    if one >= size:
+        return labels, one
+    two_lines = [t.replace(" = ", "\n= ", 1) for t in labels]
+    # the two lines must also leave most of the tile's height to the face
+    two = float(min(size, room / max(_text_px(two_lines), 1e-9),
+                    tile_h / 3 / max(_text_px(two_lines, "height"), 1e-9)))
+    return (two_lines, two) if two > one else (labels, one)
+
+
+def _text_px(labels: list[str], what: str = "width") -> float:
+    """The largest width (or height) in pixels of the labels set at 1 pt (text scales linearly)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(dpi=100)
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    # measured at 10 pt: at 1 pt the glyph hinting rounds too coarsely
+    texts = [fig.text(0, 0, str(t), fontsize=10.0) for t in set(labels)]
+    return max((getattr(t.get_window_extent(renderer), what) for t in texts), default=0.0) / 10.0
 
 
 @app.command()
@@ -204,9 +288,12 @@ def sheet(
     _check_backend(backend)
     if output.suffix.lower() != ".png":
         raise InputError("-o must name a .png file", path=output)
+    check_output_file(output)
     tile = parse_size(size)
-    scene, adt, base_dir, _ = load_model(model)
+    scene, adt, base_dir, name = load_model(model)
     if not adt.tables:
         raise InputError("the model's ADT defines no parameters", path=model)
+    bar = lambda items, total: _bar(items, total, f"{name}: contact sheet")
     save_png(output, contact_sheet_image(scene, adt, base_dir=base_dir, backend=backend, view=view,
-                                         size=tile, per_row=per_row))
+                                         size=tile, per_row=per_row, progress=bar))
+    _log(f"wrote {output}")

@@ -31,10 +31,11 @@ def animate_script(model: Path, script_text: str, video: Path, *, size: int = 38
 
     scene, adt, base_dir, name = load_model(model)
     stream = model_stream(adt, script_text, seed=seed, name=name)
-    fap.write(stream, Path(video).with_suffix(".fap"))
     player = Player(scene, adt, "front", (size, size), backend=backend, base_dir=base_dir)
     log(f"animating {stream.n_frames} frames at {stream.fps:g} fps")
     frames = (player.render(FAPValues(stream.values[i], stream.viseme[i], stream.expression[i]))
               for i in range(stream.n_frames))
     write_mp4(frames, Path(video), stream.fps)
+    # after the video: a render cut short must not leave a new stream beside an old video
+    fap.write(stream, Path(video).with_suffix(".fap"))
     return Path(video)

@@ -13,7 +13,8 @@ Comma-separated items (``--values`` may also be repeated); spaces around items a
     joy=40  /  aa=63          shorthand: an expression / viseme name and its intensity / weight
 
 Visemes and expressions go by name (``aa``, ``viseme_aa``, ``joy``) or id.  A parameter named
-twice is an error.  Every problem is an InputError quoting the item.
+twice is an error.  Every problem is an InputError quoting the item.  Any amplitude is legal
+MPEG-4, but one far outside the FAP's usable range draws a warning (:func:`range_warnings`).
 """
 
 from __future__ import annotations
@@ -25,7 +26,15 @@ import numpy as np
 from headmodel.errors import InputError
 from headmodel.faps import EXPRESSIONS, expression_number, fap_number, viseme_number
 
-__all__ = ["parse_values", "frame_values", "merge_values"]
+__all__ = ["parse_values", "frame_values", "merge_values", "range_warnings", "RANGE_SLACK"]
+
+# The usable ranges (Greta's sliders) are where a face still looks like a face; a model's
+# tables may reach somewhat past them, but twice as far is a typo or a unit mix-up (1e9)
+# that deforms the mesh out of the picture
+RANGE_SLACK = 2.0
+# Greta's head sliders stop at +-1860 AU (about 1 degree), far below a real nod or turn
+# (the script's default nod is 0.12 rad = 12000 AU): no warning is drawn from them
+_NO_RANGE_CHECK = (48, 49, 50)
 
 _WHERE = "--values"
 
@@ -142,3 +151,23 @@ def merge_values(base, parsed: dict):
         else:
             low[key - 1] = value
     return FAPValues(low=low, viseme=vis, expression=expr)
+
+
+def range_warnings(low) -> list[str]:
+    """One line per low-level FAP (3..68) of ``low`` (68 amplitudes, FAP k at index k-1)
+    farther from the middle of its usable range than :data:`RANGE_SLACK` half-widths."""
+    from headmodel.faps import fap_by_number
+
+    out = []
+    for n in range(3, 69):
+        x = float(low[n - 1])
+        f = fap_by_number(n)
+        if x == 0 or not math.isfinite(x) or n in _NO_RANGE_CHECK or (f.range_min is None and f.range_max is None):
+            continue
+        lo = f.range_min if f.range_min is not None else -abs(f.range_max)
+        hi = f.range_max if f.range_max is not None else abs(f.range_min)
+        mid, half = (lo + hi) / 2.0, (hi - lo) / 2.0
+        if abs(x - mid) > RANGE_SLACK * half:
+            out.append(f"FAP {n} {f.name} = {x:g} is far outside its usable range {lo}..{hi} "
+                       f"(the face may leave the picture)")
+    return out
