@@ -18,7 +18,7 @@ import numpy as np
 
 from headmodel.errors import InputError
 
-__all__ = ["NeutralFit", "fit_neutral", "write_neutral"]
+__all__ = ["NeutralFit", "fit_neutral", "set_world_info", "write_neutral"]
 
 SKIN_TEXTURE_SIZE = 1024
 
@@ -46,8 +46,49 @@ def fit_neutral(subject, log=print) -> NeutralFit:
     generic, fps = load_generic_head()
     face_mask = generic_regions()["face"]
     if subject.neutral_scan is not None:
-        return _fit_scan(subject, generic, fps, face_mask, log)
-    return _fit_photos(subject, generic, fps, log)
+        fit = _fit_scan(subject, generic, fps, face_mask, log)
+        source = f"the neutral scan {_relative(subject.neutral_scan, subject.root)}"
+    else:
+        fit = _fit_photos(subject, generic, fps, log)
+        source = (f"the neutral photos {_relative(subject.neutral_photos.front, subject.root)} and "
+                  f"{_relative(subject.neutral_photos.side, subject.root)}")
+    set_world_info(fit.scene, subject.name, subject.root.name, source)
+    return fit
+
+
+def _relative(path: Path, root: Path) -> str:
+    try:
+        return Path(path).relative_to(root).as_posix()
+    except ValueError:
+        return Path(path).name
+
+
+def set_world_info(scene, name: str, subject: str, source: str) -> None:
+    """Title and info of the fitted model's WorldInfo, which the fit copied from the
+    generic head: only what holds for this head.  The generic's origin is its feature point
+    7.1 (the HeadX pivot), but the fit places a person where the generic head, scaled about
+    its eyes' midpoint, would sit (docs/README.md), so the pivot moves off the origin."""
+    scene.title = f"HeadForge model {name}, fitted from {subject}"
+    info = [f"HeadForge generic head (MakeHuman hm08 assets, CC0) fitted to {source} of subject {subject}",
+            "units mm; y up, face looks along +z, +x is the face's own left"]
+    pivot = _pivot(scene, "HeadX")
+    if pivot is not None and np.linalg.norm(pivot) < 0.01:
+        info[1] += "; origin at feature point 7.1"
+    elif pivot is not None:
+        info.append("origin: the generic head's frame (the person placed where the generic head, scaled "
+                    "about its eyes' midpoint, would sit); feature point 7.1 (the HeadX pivot) at "
+                    f"({pivot[0]:.2f}, {pivot[1]:.2f}, {pivot[2]:.2f})")
+    scene.info = info
+
+
+def _pivot(scene, name: str):
+    """World position (3,) of Transform ``name``'s centre, or None without that Transform."""
+    try:
+        node = scene.node(name)
+        world = scene.world_matrix(name) @ np.linalg.inv(node.matrix())
+    except (KeyError, AttributeError):
+        return None
+    return world[:3, :3] @ (np.asarray(node.translation) + np.asarray(node.center)) + world[:3, 3]
 
 
 def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:

@@ -8,6 +8,7 @@ import typer
 
 from headmodel.errors import InputError
 from pipeline.cli import app
+from pipeline.output_check import check_output_file
 
 VIEWS = ("front", "side", "three_quarter", "right", "back", "top", "all")
 # --view all: a 2 x 2 contact image, row-major
@@ -16,25 +17,10 @@ SHEET_VIEWS = (("front", "front"), ("side", "left side"), ("three_quarter", "thr
 
 
 def find_model_file(model: Path) -> Path:
-    """The .wrl of a model: ``model`` itself, or in a model directory ``<dir>/<name>.wrl``
-    (name = the directory's name), else its single ``.wrl`` (``*.fdt.wrl`` excluded)."""
-    model = Path(model)
-    if not model.exists():
-        raise InputError("no such file or directory", path=model)
-    if model.is_file():
-        if not model.name.lower().endswith((".wrl", ".wrl.gz", ".wrz")):
-            raise InputError("not a model: expected a .wrl file or a model directory", path=model)
-        return model
-    own = model / f"{model.resolve().name}.wrl"
-    if own.is_file():
-        return own
-    found = sorted(p for p in model.glob("*.wrl") if not p.name.endswith(".fdt.wrl"))
-    if len(found) == 1:
-        return found[0]
-    if not found:
-        raise InputError("not a model directory: it holds no .wrl file", path=model)
-    raise InputError(f"several .wrl files and none named {own.name}: "
-                     f"{', '.join(p.name for p in found)}", path=model)
+    """The .wrl of a model file or directory (rules: :func:`pipeline.model_dir.model_wrl`)."""
+    from pipeline.model_dir import model_wrl
+
+    return model_wrl(model)
 
 
 def load_model(model: Path):
@@ -77,9 +63,9 @@ def show(
         raise InputError(f"--backend must be one of {', '.join(render.BACKENDS)}, got {backend!r}")
     if not 16 <= size <= 4096:
         raise InputError(f"--size must be between 16 and 4096 pixels, got {size}")
-    if output.suffix.lower() != ".png":
-        raise InputError("the output must be a .png file", path=output)
-    scene, path = load_model(model)
+    path = find_model_file(model)
+    check_output_file(output, (".png",))
+    scene, path = load_model(path)
     image = model_picture(scene, view, size, backend, base_dir=path.parent,
                           title=path.name.removesuffix(".wrl") if view == "all" else None)
     render.save_png(output, image)

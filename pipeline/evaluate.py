@@ -13,8 +13,18 @@ The truth folder's layout is ``pipeline/synth/TRUTH.md``.  Every key names its u
   closest points;
 - ``feature_point_error_mm``: per MPEG-4 feature point;
 - ``scan_to_model_error_mm``: true face-region points sent to the scan by the true pose and
-  back by the fit's ``scan_to_model``; ``scan_to_fit_mm``, ``scan_to_truth_mm``: scan points
-  to the fitted / true whole head (``scan_inliers_to_fit_mm`` without the known outliers).
+  back by the fit's ``scan_to_model``, compared in the truth's frame.  The fit's model frame
+  is a convention (docs/README.md: the person sits where the generic head, scaled about its
+  eyes' midpoint, would), the truth's is the generator's, so this includes the constant
+  offset between the two frames: 24 mm for a subject whose MakeHuman shape moves the face
+  that far from the generic's place, while the registration is right to 0.4 mm.
+  ``scan_placement_error_mm`` (shared topology) takes that offset out by first matching the
+  frames with the rigid motion that best lays the fitted face region on the true one; the
+  offset itself is ``model_frame_offset_mm``;
+- ``scan_to_fit_mm``, ``scan_to_truth_mm``: scan points to the fitted / true whole head
+  (``scan_inliers_to_fit_mm`` without the known outliers);
+- ``warnings``: reasons to think the truth is not this model's subject (the names differ,
+  or the face lies farther from the truth than any fit does).
 """
 
 from __future__ import annotations
@@ -45,15 +55,15 @@ def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto"
                 motion that best takes its face-region vertices onto the truth's (shared
                 topology; the NoW protocol aligns this way); 'none' compares the
                 coordinates as written; 'auto' (default) is 'scan' when both poses are
-                known, else 'rigid'.  ``scan_to_model_error_mm`` always uses the fit's frame.
+                known, else 'rigid'.  The scan placement numbers do not use it (module docstring).
     returns the report dict (NaN becomes null in :func:`write_report`)
     """
     from headmodel import surface_distance as sd
     from headmodel.formats import vrml97
     from headmodel.geometry import vertex_normals
-    from pipeline.commands_model import find_model_file
+    from pipeline.model_dir import model_wrl
 
-    wrl = find_model_file(Path(model))
+    wrl = model_wrl(model)
     fitted = vrml97.read(wrl)
     truth = read_truth(truth_dir)
     Vf, Ff = _face(fitted, wrl)
@@ -63,7 +73,7 @@ def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto"
     mask_t = mask_f if shared else face_region(len(Vt), truth.face_mask)[0]
     report: dict = {"model": str(wrl), "truth": str(truth.root), "topology_shared": shared,
                     "face_region": region, "face_region_vertices": int(mask_f.sum())}
-    raw_fitted = fitted
+    raw_fitted, raw_face = fitted, Vf[mask_f] if shared else None
     if alignment not in ("auto", "scan", "rigid", "none"):
         raise InputError(f"alignment must be auto, scan, rigid or none, got {alignment!r}")
     s2m = _fit_scan_to_model(wrl)
@@ -97,7 +107,10 @@ def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto"
                                   tri=tri[mask_f], bary=bary[mask_f])
     report["face_normal_deviation_deg"] = _stats(dev)
     report.update(_feature_point_errors(fitted, wrl, truth, shared))
-    report.update(_scan_metrics(raw_fitted, wrl, truth, scan, Vt[mask_t]))
+    report.update(_scan_metrics(raw_fitted, wrl, truth, scan, Vt[mask_t], raw_face))
+    warnings = _mismatch_warnings(wrl, truth, report)
+    if warnings:
+        report["warnings"] = warnings
     if heatmap is not None:
         _heatmap(Vf, Ff, err if shared else d_all, mask_f, heatmap, backend)
         report["heatmap"] = str(heatmap)
@@ -169,19 +182,24 @@ def _feature_point_errors(fitted, wrl: Path, truth: Truth, shared: bool) -> dict
     return {"feature_point_error_mm": per, "feature_point_error_stats_mm": _stats(list(per.values()))}
 
 
-def _scan_metrics(fitted, wrl: Path, truth: Truth, scan, true_face) -> dict:
+def _scan_metrics(fitted, wrl: Path, truth: Truth, scan, true_face, fit_face=None) -> dict:
+    """fit_face: the fitted face region as written, vertex for vertex with true_face (shared
+    topology), or None."""
     from headmodel import surface_distance as sd
     from headmodel.geometry import apply_matrix
 
     out: dict = {}
-    metrics = wrl.parent / "metrics.json"
-    s2m = None
-    if metrics.is_file():
-        value = read_json(metrics).get("scan_to_model")
-        s2m = None if value is None else as_matrix(value, metrics, "scan_to_model")
+    s2m = _fit_scan_to_model(wrl)
     if s2m is not None and truth.scan_pose is not None:
         back = apply_matrix(apply_matrix(true_face, truth.scan_pose), s2m)
         out["scan_to_model_error_mm"] = _stats(np.linalg.norm(back - true_face, axis=1))
+        if fit_face is not None and len(fit_face) >= 3:
+            from fitting.rigid import umeyama
+
+            # fit frame -> truth frame as the face shapes say, independent of the scan
+            A = umeyama(fit_face, true_face, with_scale=False)
+            out["scan_placement_error_mm"] = _stats(np.linalg.norm(apply_matrix(back, A) - true_face, axis=1))
+            out["model_frame_offset_mm"] = _stats(np.linalg.norm(apply_matrix(fit_face, A) - fit_face, axis=1))
     path = Path(scan) if scan is not None else truth.scan_path
     if path is None or (scan is None and not path.is_file()):
         return out
@@ -203,6 +221,44 @@ def _scan_metrics(fitted, wrl: Path, truth: Truth, scan, true_face) -> dict:
         if inliers is not None:
             out["scan_inliers_to_fit_mm"] = _stats(d[inliers])
     return out
+
+
+# every fit of the robustness study (docs/robustness_scan.md) lay within about 1 mm of its
+# truth; another person's face lies centimetres away
+MISMATCH_FIT_TO_TRUTH_MM = 5.0
+
+
+def _mismatch_warnings(wrl: Path, truth: Truth, report: dict) -> list[str]:
+    """One message when the truth looks like another subject's (empty list otherwise)."""
+    reasons = []
+    fitted_from, truth_of = _fitted_subject(wrl), _truth_subject(truth.root)
+    if fitted_from and truth_of and fitted_from != truth_of:
+        reasons.append(f"the model was fitted from subject {fitted_from!r} (metrics.json), "
+                       f"the truth is of {truth_of!r} (subject.toml)")
+    med = (report.get("face_fit_to_truth_mm") or {}).get("median")
+    if med is not None and med > MISMATCH_FIT_TO_TRUTH_MM:
+        reasons.append(f"fit -> truth median {med:.1f} mm, beyond any plausible fit "
+                       f"(> {MISMATCH_FIT_TO_TRUTH_MM:g} mm)")
+    if not reasons:
+        return []
+    return [f"the truth {truth.root} may belong to another subject: " + "; ".join(reasons)]
+
+
+def _fitted_subject(wrl: Path) -> str | None:
+    metrics = wrl.parent / "metrics.json"
+    name = read_json(metrics).get("subject") if metrics.is_file() else None
+    return name if isinstance(name, str) and name else None
+
+
+def _truth_subject(root: Path) -> str | None:
+    """The name in subject.toml beside the truth folder (TRUTH.md: SUBJECT/truth), or None."""
+    import tomllib
+
+    try:
+        name = tomllib.loads((root.parent / "subject.toml").read_text()).get("name")
+    except (OSError, ValueError):          # TOMLDecodeError is a ValueError
+        return None
+    return name if isinstance(name, str) and name else None
 
 
 def _heatmap(V, F, err, mask, path, backend: str) -> None:

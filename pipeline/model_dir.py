@@ -1,9 +1,13 @@
 """Finding and loading a personalized model: ``<name>.wrl`` + ``<name>.adt`` (DESIGN.md).
 
 MODEL on the command line may be the model directory, its ``<name>.wrl`` (or ``.wrl.gz``,
-``.wrz``) or its ``<name>.adt``; the other file must sit beside it with the same stem.  In a
-directory holding several such pairs, the one named after the directory is the model.  The tables are
-validated against the scene before anything is drawn.
+``.wrz``) or its ``<name>.adt``; the other file must sit beside it with the same stem.  A
+directory is resolved by, in order: the one ``.wrl`` with a same-stem ``.adt`` beside it, the
+model ``metrics.json`` names (``subject``: a build names its files after the subject), the
+``.wrl`` named after the directory, the directory's only ``.wrl``.  Users save posed heads
+(``headforge pose -o model/p1.wrl``) into the model folder, so a bare count of ``.wrl`` files
+cannot be the rule.  ``*.fdt.wrl`` never counts.  The tables are validated against the
+scene before anything is drawn.
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ from pathlib import Path
 
 from headmodel.errors import InputError
 
-__all__ = ["load_model", "model_files"]
+__all__ = ["load_model", "model_files", "model_wrl"]
 
 _FDT = ".fdt.wrl"        # the FaceDefTables export shares the folder and the .wrl suffix
 _WRL_SUFFIXES = (".wrl", ".wrl.gz", ".wrz")
@@ -47,12 +51,65 @@ def model_files(path: str | Path) -> tuple[Path, Path, str]:
     return wrl, adt, stem
 
 
-def _from_dir(d: Path) -> tuple[Path, Path, str]:
-    wrls = sorted(p for p in d.glob("*.wrl") if not p.name.endswith(_FDT))
+def model_wrl(path: str | Path) -> Path:
+    """The ``.wrl`` of a model given as that file or its directory, for commands that need
+    only the scene (``show``, ``evaluate``): no ``.adt`` is required.  InputError otherwise."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError("no such file or directory", path=path)
+    if path.is_file():
+        if not path.name.lower().endswith(_WRL_SUFFIXES):
+            raise InputError("not a model: expected a .wrl file or a model directory", path=path)
+        return path
+    wrls = _dir_wrls(path)
+    chosen = _pick(path, wrls)
+    if chosen is not None:
+        return chosen
+    if len(wrls) == 1:
+        return wrls[0]
+    if not wrls:
+        raise InputError("not a model directory: it holds no .wrl file", path=path)
+    raise InputError(f"several .wrl files and none is the model (no single <name>.wrl with "
+                     f"<name>.adt, no metrics.json naming one, none named "
+                     f"{path.resolve().name}.wrl): {', '.join(p.name for p in wrls)}; "
+                     "give <name>.wrl", path=path)
+
+
+def _dir_wrls(d: Path) -> list[Path]:
+    return sorted(p for p in d.glob("*.wrl") if not p.name.endswith(_FDT))
+
+
+def _named_in_metrics(d: Path) -> str | None:
+    """The model name a build recorded in ``metrics.json`` (``subject``), or None; an
+    unreadable file is left for whoever reads it for its numbers to report."""
+    import json
+
+    try:
+        name = json.loads((d / "metrics.json").read_text()).get("subject")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return name if isinstance(name, str) and name else None
+
+
+def _pick(d: Path, wrls: list[Path], pairs_only: bool = False) -> Path | None:
+    """The model among ``wrls`` by the module's order of rules, or None when they do not
+    decide it; with ``pairs_only`` every rule looks only at .wrl files with their .adt."""
     pairs = [p for p in wrls if p.with_suffix(".adt").is_file()]
-    own = [p for p in pairs if p.stem == d.resolve().name]
-    if len(pairs) == 1 or own:
-        p = own[0] if own else pairs[0]
+    if len(pairs) == 1:
+        return pairs[0]
+    pool = pairs if pairs_only else wrls
+    for stem in (_named_in_metrics(d), d.resolve().name):
+        hit = [p for p in pool if p.stem == stem]
+        if stem and hit:
+            return hit[0]
+    return None
+
+
+def _from_dir(d: Path) -> tuple[Path, Path, str]:
+    wrls = _dir_wrls(d)
+    pairs = [p for p in wrls if p.with_suffix(".adt").is_file()]
+    p = _pick(d, wrls, pairs_only=True)
+    if p is not None:
         return p, p.with_suffix(".adt"), p.stem
     if len(pairs) > 1:
         names = ", ".join(p.stem for p in pairs)

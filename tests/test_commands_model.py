@@ -80,3 +80,21 @@ def test_show_error_is_one_line_and_exit_2(tmp_path):
                         "-o", str(tmp_path / "o.png")], capture_output=True, text=True)
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == [f"headforge: error: {tmp_path / 'x.wrl'}: no such file or directory"]
+
+
+@pytest.mark.parametrize("case", ["folder", "proc"])
+def test_show_checks_its_output_before_drawing(tmp_path, case, monkeypatch):
+    d = write_model(tmp_path)
+    out = {"folder": tmp_path / "d.png", "proc": Path("/proc/d.png")}[case]
+    if case == "folder":
+        out.mkdir()
+    drawn = []
+    monkeypatch.setattr("pipeline.commands_model.model_picture", lambda *a, **k: drawn.append(1))
+    r = invoke(["show", str(d), "-o", str(out), "--size", "32", "--backend", "numpy"])
+    assert isinstance(r.exception, InputError), (r.output, r.exception)
+    assert str(out) in str(r.exception) and not drawn
+    if case == "folder":
+        headforge = Path(sys.executable).parent / "headforge"
+        p = subprocess.run([str(headforge), "show", str(d), "-o", str(out)], capture_output=True, text=True)
+        assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+        assert p.stderr.startswith("headforge: error: ") and "folder" in p.stderr
