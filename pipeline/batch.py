@@ -78,7 +78,7 @@ def run_batch(root: Path, outroot: Path, *, mode: str = "build", workers: int | 
         raise InputError("no subject directories (*/subject.toml) here", path=root)
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
-    outroot = check_output_dir(outroot)
+    outroot = check_output_dir(outroot, replaced=False)
     outroot.mkdir(parents=True, exist_ok=True)
     address = os.environ.get("DASK_SCHEDULER_ADDRESS")
     if address:

@@ -8,6 +8,7 @@ interrupted run leaves the last good model in place.
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -46,7 +47,12 @@ def _carry_kept(out: Path, tmp: Path, log) -> None:
 
     kept = [p for p in kept_files(out) if not (tmp / p.name).exists()] if Path(out).is_dir() else []
     for p in kept:
-        (shutil.copytree if p.is_dir() else shutil.copy2)(p, tmp / p.name)
+        if p.is_symlink():                    # a link to a dataset stays a link, not a copy
+            os.symlink(os.readlink(p), tmp / p.name)
+        elif p.is_dir():
+            shutil.copytree(p, tmp / p.name, symlinks=True)
+        else:
+            shutil.copy2(p, tmp / p.name)
     if kept:
         log(f"kept {len(kept)} of your files in {out}: {', '.join(p.name for p in kept)}")
 
@@ -63,13 +69,13 @@ def _check_captures(subject, log) -> None:
     if not subject.captures:
         return
     generic = load_generic_head()[0]
-    faces = generic.node("Face").n_points
+    face_vertices = generic.node("Face").n_points
     for c in subject.captures:
         path = Path(c.file)
         export = path.suffix.lower() in EXPORT_SUFFIXES or path.name.endswith(".wrl.gz")
         if not export:
             data = read_mesh(path)
-            export = data.faces is not None and len(data.points) == faces
+            export = data.faces is not None and len(data.points) == face_vertices
         if export:
             register_export(generic, read_export(path), path)
     log(f"checked {len(subject.captures)} capture files")

@@ -48,8 +48,10 @@ for _mod in COMMAND_MODULES:
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    # a user reads "headforge: warning: <what>", not the source line that raised it
-    print(f"headforge: warning: {message}", file=sys.stderr if file is None else file)
+    # a user reads "headforge: warning: <what>", not the source line that raised it; a
+    # library's numeric or deprecation warning keeps its kind and place, to be traceable
+    where = "" if issubclass(category, UserWarning) else f" ({category.__name__}, {filename}:{lineno})"
+    print(f"headforge: warning: {message}{where}", file=sys.stderr if file is None else file)
 
 
 def _click_exceptions():
@@ -85,7 +87,7 @@ def main() -> None:
     except click_errors.ClickException as e:
         print(f"headforge: error: {e.format_message()}", file=sys.stderr)
         sys.exit(e.exit_code)
-    except click_errors.Abort:
+    except typer.Abort:                       # typer's own (recent typer: not in its click)
         print("headforge: aborted", file=sys.stderr)
         sys.exit(1)
     sys.exit(code if isinstance(code, int) else 0)

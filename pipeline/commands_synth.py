@@ -116,7 +116,7 @@ def synth(
 
     if n < 1:
         raise InputError(f"-n must be at least 1, got {n}")
-    check_output_dir(output)
+    check_output_dir(output, replaced=False)
     if name is not None and n != 1:
         raise InputError("--name needs -n 1")
     s = settings_from_options(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,

@@ -9,6 +9,7 @@ path and the reason, so the command line ends in one line and exit status 2.
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 from headmodel.errors import InputError
@@ -30,9 +31,9 @@ def _writable_parent(path: Path) -> None:
     # os.access says yes to root everywhere, and pseudo file systems (/proc, /sys) refuse
     # new files whatever the mode bits say: try it
     try:
-        probe = parent / f".headforge-probe-{os.getpid()}"
-        probe.touch()
-        probe.unlink()
+        fd, probe = tempfile.mkstemp(prefix=".headforge-probe-", dir=parent)   # unique per thread too
+        os.close(fd)
+        os.unlink(probe)
     except OSError as e:
         raise InputError(f"cannot write here: folder {parent} refuses new files ({e.strerror})",
                          path=path) from None
@@ -50,17 +51,22 @@ def check_output_file(path: str | Path, suffixes: tuple[str, ...] | None = None)
     return path
 
 
-def check_output_dir(path: str | Path) -> Path:
-    """``path`` can be made or replaced as a folder: not an existing file, not the working
-    folder or one that holds it (a folder is replaced by renaming), its parent writable."""
+def check_output_dir(path: str | Path, replaced: bool = True) -> Path:
+    """``path`` can be made (or, ``replaced``, swapped in whole) as a folder: not an existing
+    file, its parent writable; a folder swapped in whole (a model, frames) must not be the
+    working folder or one that holds it, since it is replaced by renaming.  A folder only
+    added to (batch, synth roots) may be the working folder."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InputError("is a file; expected a folder", path=path)
     here, target = Path.cwd().resolve(), path.resolve()
-    if target == here or target in here.parents:
+    if replaced and (target == here or target in here.parents):
         raise InputError("is the working folder or holds it; name a folder below it (-o out/model)",
                          path=path)
-    _writable_parent(path)
+    if path.is_dir() and not replaced:
+        _writable_parent(path / "x")
+    else:
+        _writable_parent(path)
     return path
 
 
@@ -69,8 +75,9 @@ def check_model_dir(path: str | Path) -> Path:
     existing folder must be empty or a HeadForge output (``metrics.json``), so files of the
     user's are never swept away with it."""
     path = check_output_dir(path)
-    if path.is_dir() and any(path.iterdir()) and not (path / "metrics.json").is_file():
-        names = sorted(p.name for p in path.iterdir())
+    visible = [p for p in path.iterdir() if not p.name.startswith(".")] if path.is_dir() else []
+    if visible and not (path / "metrics.json").is_file():
+        names = sorted(p.name for p in visible)
         shown = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
         raise InputError(f"the folder holds files that are not a HeadForge model ({shown}); "
                          "refusing to replace it (name a new or empty folder)", path=path)
@@ -90,16 +97,20 @@ def check_backend(backend: str) -> str:
     return backend
 
 
-# what a build writes besides <name>.* and <name>_*: its report's pictures and the metrics
-_BUILD_FILES = ("metrics.json", "report.html", "sheet.png", "iris.png", "fit_front.png", "fit_side.png",
-                "fit_residual.png")
+# what a build writes (besides the files named after the model) and what is written into a
+# model folder after it (headforge evaluate, batch): none of it is the user's to keep
+_BUILD_FILES = ("metrics.json", "report.html", "sheet.png", "iris.png", "skin.png", "fit_front.png",
+                "fit_side.png", "fit_residual.png", "evaluation.json", "evaluation_heatmap.png")
+_MODEL_SUFFIXES = (".wrl", ".adt", ".fdt.wrl", "_skin.png")
 
 
 def kept_files(model_dir: Path) -> list[Path]:
     """The entries of an existing model folder that are not a build's own output (a user's
-    notes, posed heads saved beside the model): a rebuild carries them into the new folder.
-    The build's own files are the ones named after the model (``metrics.json`` "subject")
-    and the report's pictures."""
+    notes, posed heads saved beside the model, even ones named after it): a rebuild carries
+    them into the new folder.  The build's own files are named exactly: ``<name>.wrl``,
+    ``.adt``, ``.fdt.wrl``, ``<name>_skin.png`` (``metrics.json`` "subject"), the report's
+    pictures and the evaluation; HeadForge's temporary names (``.<folder>.*``,
+    ``.headforge-probe-*``) are not kept either."""
     import json
 
     model_dir = Path(model_dir)
@@ -109,11 +120,8 @@ def kept_files(model_dir: Path) -> list[Path]:
         name = json.loads((model_dir / "metrics.json").read_text()).get("subject")
     except (OSError, ValueError, AttributeError):
         name = None
-    out = []
-    for p in sorted(model_dir.iterdir()):
-        own = p.name in _BUILD_FILES or p.name.startswith("pose_") and p.suffix == ".png"
-        if name:
-            own = own or p.name.startswith(f"{name}.") or p.name.startswith(f"{name}_")
-        if not own and not p.name.startswith("."):
-            out.append(p)
-    return out
+    own = set(_BUILD_FILES) | ({f"{name}{s}" for s in _MODEL_SUFFIXES} if name else set())
+    temporary = (f".{model_dir.name}.", ".headforge-probe-")
+    return [p for p in sorted(model_dir.iterdir())
+            if p.name not in own and not (p.name.startswith("pose_") and p.suffix == ".png")
+            and not p.name.startswith(temporary)]

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from headmodel import adt as adt_mod
 from headmodel.errors import InputError
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "example"

@@ -44,7 +44,16 @@ def test_an_output_folder_is_not_a_file_nor_the_working_folder(tmp_path, monkeyp
     for here in (".", tmp_path, tmp_path.parent):
         with pytest.raises(InputError, match="working folder"):
             check_output_dir(here)
+        assert check_output_dir(here, replaced=False) == Path(here)   # a root only added to
     assert check_output_dir("out/model") == Path("out/model")
+
+
+def test_the_write_probe_is_safe_from_several_threads(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda k: check_output_dir(tmp_path / f"m{k}"), range(32)))
+    assert got == [tmp_path / f"m{k}" for k in range(32)] and list(tmp_path.iterdir()) == []
 
 
 def test_a_model_folder_of_someone_elses_files_is_refused_and_a_model_is_replaced(tmp_path):
@@ -57,11 +66,18 @@ def test_a_model_folder_of_someone_elses_files_is_refused_and_a_model_is_replace
     with pytest.raises(InputError, match=r"not a HeadForge model \(notes.txt\); refusing"):
         check_model_dir(mine)
     (mine / "metrics.json").write_text(json.dumps({"subject": "ann"}))
-    for f in ("ann.wrl", "ann.adt", "ann.fdt.wrl", "ann_skin.png", "report.html", "pose_joy.png", "sheet.png"):
+    for f in ("ann.wrl", "ann.adt", "ann.fdt.wrl", "ann_skin.png", "report.html", "pose_joy.png", "sheet.png",
+              "evaluation.json", "evaluation_heatmap.png", ".mine.abc123", ".headforge-probe-x"):
         (mine / f).write_text("")
-    (mine / "posed.wrl").write_text("")
+    for f in ("posed.wrl", "ann_smile.wrl", "ann.happy.wrl", ".gitignore"):
+        (mine / f).write_text("")
     assert check_model_dir(mine) == mine
-    assert [p.name for p in kept_files(mine)] == ["notes.txt", "posed.wrl"]
+    assert [p.name for p in kept_files(mine)] == [".gitignore", "ann.happy.wrl", "ann_smile.wrl", "notes.txt",
+                                                  "posed.wrl"]
+    dots = tmp_path / "dots"
+    dots.mkdir()
+    (dots / ".DS_Store").write_text("")
+    assert check_model_dir(dots) == dots                  # only hidden files: as good as empty
 
 
 def test_a_rebuild_carries_the_users_files_into_the_new_model(tmp_path):
@@ -75,12 +91,15 @@ def test_a_rebuild_carries_the_users_files_into_the_new_model(tmp_path):
     (old / "notes.txt").write_text("important")
     (old / "poses").mkdir()
     (old / "poses" / "a.wrl").write_text("posed")
+    (tmp_path / "dataset").mkdir()
+    (old / "data").symlink_to(tmp_path / "dataset")
     (new / "ann.wrl").write_text("new model")
     said = []
     _carry_kept(old, new, said.append)
     assert (new / "notes.txt").read_text() == "important" and (new / "poses" / "a.wrl").read_text() == "posed"
     assert (new / "ann.wrl").read_text() == "new model" and (old / "notes.txt").exists()
-    assert said == [f"kept 2 of your files in {old}: notes.txt, poses"]
+    assert (new / "data").is_symlink() and os.readlink(new / "data") == str(tmp_path / "dataset")
+    assert said == [f"kept 3 of your files in {old}: data, notes.txt, poses"]
 
 
 def test_a_bad_backend_is_named():
@@ -131,6 +150,14 @@ def test_the_command_line_prints_one_line_errors_and_warnings():
         assert r.stderr.startswith(f"headforge: error: {said}") and "--help)" in r.stderr
     r = subprocess.run(exe, capture_output=True, text=True, env=env)          # no command: the help
     assert "Usage: headforge" in r.stdout + r.stderr
+    crash = [sys.executable, "-c", "import sys, typer; from pipeline.cli import app, main\n"
+             "@app.command()\ndef boom():\n    raise RuntimeError('a bug')\n"
+             "@app.command()\ndef stop():\n    raise typer.Abort()\n"
+             "sys.argv[0] = 'headforge'; main()"]
+    r = subprocess.run(crash + ["boom"], capture_output=True, text=True, env=env)
+    assert r.returncode == 1 and "RuntimeError: a bug" in r.stderr and "AttributeError" not in r.stderr
+    r = subprocess.run(crash + ["stop"], capture_output=True, text=True, env=env)
+    assert r.returncode == 1 and r.stderr == "headforge: aborted\n"
 
 
 def test_a_warning_is_one_line_without_its_source(capsys):
@@ -138,6 +165,9 @@ def test_a_warning_is_one_line_without_its_source(capsys):
 
     _one_line_warning(UserWarning("talk.fap:1: header says 500 frames"), UserWarning, "/x/fap.py", 172)
     assert capsys.readouterr().err == "headforge: warning: talk.fap:1: header says 500 frames\n"
+    _one_line_warning(RuntimeWarning("invalid value encountered in divide"), RuntimeWarning, "/x/a.py", 9)
+    assert capsys.readouterr().err == ("headforge: warning: invalid value encountered in divide "
+                                       "(RuntimeWarning, /x/a.py:9)\n")
 
 
 def test_a_truncated_capture_is_named_before_the_fit(tmp_path, monkeypatch):

@@ -229,9 +229,11 @@ def test_posed_scene_elsewhere_finds_its_textures(model, tmp_path):
     vrml97.write(scene, model / "tiny.wrl")
     assert run("pose", model, "--values", "3=10", "-o", out).exit_code == 0
     assert vrml97.read(out).shapes()[0][0].appearance.texture_url == absolute
-    # beside the model nothing changes
+    # beside the model a relative url stays as it is
+    shapes[0].appearance.texture_url = "tiny_skin.png"
+    vrml97.write(scene, model / "tiny.wrl")
     assert run("pose", model, "--values", "3=10", "-o", model / "p.wrl").exit_code == 0
-    assert vrml97.read(model / "p.wrl").shapes()[0][0].appearance.texture_url == absolute
+    assert vrml97.read(model / "p.wrl").shapes()[0][0].appearance.texture_url == "tiny_skin.png"
 
 
 def test_the_demo_writes_its_stream_after_the_video(model, tmp_path, monkeypatch):

@@ -235,8 +235,14 @@ def _truth_colour_gradient(truth_scene, Vf, F, tri, bary) -> np.ndarray:
     from pipeline.synth.stages import _vertex_colors
 
     Ft = truth_scene.node("Face").triangles()
-    # the synthetic truth's textures are the generic head's (pipeline.synth.subject)
-    C = _vertex_colors(truth_scene, generic_dir())[: truth_scene.node("Face").n_points]
+    # _vertex_colors runs over the shapes in file order: the Face's rows start after the
+    # shapes before it.  The synthetic truth's textures are the generic head's.
+    start = 0
+    for shape, _ in truth_scene.shapes():
+        if shape.geometry.name == "Face":
+            break
+        start += shape.geometry.n_points
+    C = _vertex_colors(truth_scene, generic_dir())[start:start + truth_scene.node("Face").n_points]
     return vertex_gradient(Vf, F, np.einsum("nk,nkc->nc", bary, C[Ft[tri]]))
 
 
