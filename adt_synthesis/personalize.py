@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from adt_synthesis.registration import read_export, register_export, register_scan
+from adt_synthesis.registration import check_topology, read_export, register_export, register_scan
 from adt_synthesis.synthesizer import Capture, SynthesisSettings, synthesize_adt
 from headmodel.adt import ADT, TemporalBlock
 from fitting.scan_cleaning import UNITS_MM as _UNIT_MM
 from headmodel.errors import InputError
 
-__all__ = ["personalized_adt", "merge_generic", "EXPORT_SUFFIXES"]
+__all__ = ["personalized_adt", "read_captures", "read_capture", "merge_generic", "EXPORT_SUFFIXES"]
 
 EXPORT_SUFFIXES = (".obj", ".wrl", ".wrz", ".gz", ".off")
 # a registered capture scan whose points lie further than this (median, mm) from the
@@ -33,11 +33,40 @@ EXPORT_SUFFIXES = (".obj", ".wrl", ".wrz", ".gz", ".off")
 MAX_SCAN_TO_FIT_MM = 1.0
 
 
-def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSettings(), log=print):
+def read_captures(subject, neutral) -> dict:
+    """{capture file: :func:`read_capture` of it}: every capture of the subject read once and
+    checked, exports against the topology of ``neutral`` (the generic head before the fit,
+    which keeps its topology; the fitted neutral after), so a bad file is named before any
+    work is spent on the others."""
+    return {str(c.file): read_capture(c.file, subject.units, neutral) for c in subject.captures}
+
+
+def read_capture(path, units: str, neutral):
+    """("export", Scene in mm) or ("scan", ScanCloud) of one capture file in the declared
+    ``units``; InputError naming the file if it cannot be read or an export's topology is
+    not that of ``neutral``."""
+    from fitting.scan_cleaning import load_scan
+
+    path = Path(path)
+    unit = _UNIT_MM[units]
+    if not (path.suffix.lower() in EXPORT_SUFFIXES or path.name.endswith(".wrl.gz")):
+        scan = load_scan(path, units)
+        # a PLY/STL of the model's own mesh is an export, whatever its suffix
+        if scan.faces is None or len(scan.points) != neutral.node("Face").n_points:
+            return "scan", scan
+    scene = _scaled(read_export(path), unit)
+    check_topology(neutral, scene, path)
+    return "export", scene
+
+
+def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSettings(), log=print,
+                     read: dict | None = None):
     """(ADT, metrics) for a subject (pipeline.manifest.Subject) and its fitted neutral
-    (pipeline.build_fit.NeutralFit)."""
+    (pipeline.build_fit.NeutralFit); ``read``: its captures as :func:`read_captures` gives
+    them (read here when None)."""
     from headmodel.generic import generic_dir, generic_regions
 
+    read = read_captures(subject, fit.scene) if read is None else read
     unit = _UNIT_MM[subject.units]
     reference = _reference_export(subject, unit)
     rigid = generic_regions().get("rigid")
@@ -47,7 +76,7 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
         t = time.perf_counter()
         if reference is not None and Path(c.file).resolve() == Path(subject.neutral_export).resolve():
             continue
-        reg, how = _register(c, fit, unit, reference, rigid, _prior(c, fit))
+        reg, how = _register(read[str(c.file)], c, fit, unit, reference, rigid, _prior(c, fit))
         off = _misaligned(reg) if how == "scan" else None
         if how == "scan" and subject.neutral_scan is not None and off is None:
             reg = _against_baseline(reg, fit, subject, rigid, baseline)
@@ -113,26 +142,16 @@ def _generic_adt(path):
     return _GENERIC_CACHE[key]
 
 
-def _register(c, fit, unit, reference, rigid, prior=None):
-    path = Path(c.file)
-    if path.suffix.lower() in EXPORT_SUFFIXES or path.name.endswith(".wrl.gz"):
-        scene = _scaled(read_export(path), unit)
-        return register_export(fit.scene, scene, path, reference), "export"
-    from headmodel.formats import read_mesh
-
-    data = read_mesh(path)
-    face_n = fit.scene.node("Face").n_points
-    if data.faces is not None and len(data.points) == face_n:
-        scene = _scaled(read_export(path), unit)
-        return register_export(fit.scene, scene, path, reference), "export"
-    from fitting.scan_cleaning import load_scan
-
+def _register(capture, c, fit, unit, reference, rigid, prior=None):
+    """(Registered, "export" | "scan") of one capture as :func:`read_captures` read it."""
+    kind, data = capture
+    if kind == "export":
+        return register_export(fit.scene, data, c.file, reference), "export"
     if fit.scan_to_model is None:
         guess = np.eye(4)
     else:
         guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
-    scan = load_scan(path, _unit_name(unit))
-    return register_scan(fit.scene, scan, rigid_mask=rigid, scan_to_model_guess=guess,
+    return register_scan(fit.scene, data, rigid_mask=rigid, scan_to_model_guess=guess,
                          feature_points=fit.feature_points, prior=prior,
                          vertex_colors=fit.vertex_colors), "scan"
 
@@ -155,10 +174,6 @@ def _against_baseline(reg, fit, subject, rigid, baseline: dict):
     meshes = fit.scene.meshes()
     pts = {n: meshes[n].points + (p - base.points[n]) for n, p in reg.points.items()}
     return type(reg)(pts, {**reg.metrics, "against_neutral_scan": True})
-
-
-def _unit_name(unit: float) -> str:
-    return next(k for k, v in _UNIT_MM.items() if v == unit)
 
 
 def _scaled(scene, unit: float):

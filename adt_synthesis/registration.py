@@ -31,7 +31,7 @@ from adt_synthesis.prior_fit import MotionPrior
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 
-__all__ = ["Registered", "read_export", "register_export", "register_scan", "SCAN_SCHEDULE"]
+__all__ = ["Registered", "read_export", "check_topology", "register_export", "register_scan", "SCAN_SCHEDULE"]
 
 # from the neutral, an expression is a small deformation: start softer than a neutral fit
 SCAN_SCHEDULE = ((20.0, 10.0, 3), (6.0, 6.0, 3), (2.0, 4.0, 3), (0.8, 3.0, 3))
@@ -70,22 +70,32 @@ def register_export(neutral: Scene, capture: Scene, path=None, reference: Scene 
     """
     t0 = time.perf_counter()
     mine = neutral.meshes()
-    theirs = _by_name(capture, mine)
+    theirs = check_topology(neutral, capture, path)
     ref = _by_name(reference, mine) if reference is not None else None
     out = {}
     for name, ifs in theirs.items():
         base = mine[name]
-        _same_topology(base, ifs, name, path)
         W = _world(capture, ifs, name)
         if ref is not None:
             _same_topology(base, ref[name], name, path)
             W = _world(neutral, base, name) + (W - _world(reference, ref[name], name))
         M = np.linalg.inv(neutral.world_matrix(name))
         out[name] = W @ M[:3, :3].T + M[:3, 3]
-    if "Face" in mine and "Face" not in out:
-        raise InputError("export has no Face mesh (node names: " + ", ".join(theirs) + ")", path=path)
     moved = {n: float(np.linalg.norm(p - mine[n].points, axis=1).max()) for n, p in out.items()}
     return Registered(out, {"max_motion_mm": moved, "seconds": time.perf_counter() - t0})
+
+
+def check_topology(neutral: Scene, capture: Scene, path=None) -> dict:
+    """{node name: the capture's IndexedFaceSet} of the capture's meshes matched to the
+    neutral's by DEF name (a single unnamed mesh is the Face); InputError naming ``path`` if
+    a node's vertex count or polygons differ from the neutral's, or the Face is missing."""
+    mine = neutral.meshes()
+    theirs = _by_name(capture, mine)
+    for name, ifs in theirs.items():
+        _same_topology(mine[name], ifs, name, path)
+    if "Face" in mine and "Face" not in theirs:
+        raise InputError("export has no Face mesh (node names: " + ", ".join(theirs) + ")", path=path)
+    return theirs
 
 
 def _by_name(scene: Scene, mine: dict) -> dict:

@@ -115,7 +115,7 @@ def _synthetic_captures(keys=("open_jaw", "lift_l_cheek", "raise_l_cornerlip")) 
     does: generic family prior fitted to the scan, normal correction, colour step."""
     import tempfile
 
-    from adt_synthesis.personalize import _prior, _register
+    from adt_synthesis.personalize import _prior, _register, read_capture
     from headmodel.generic import generic_regions
     from pipeline.build_fit import fit_neutral
     from pipeline.manifest import read_manifest
@@ -132,7 +132,8 @@ def _synthetic_captures(keys=("open_jaw", "lift_l_cheek", "raise_l_cornerlip")) 
             if not str(c.file).endswith(".ply"):
                 continue
             t = time.perf_counter()
-            reg, _ = _register(c, fit, subject.unit_mm, None, rigid, _prior(c, fit))
+            capture = read_capture(c.file, subject.units, fit.scene)     # reading is part of it
+            reg, _ = _register(capture, c, fit, subject.unit_mm, None, rigid, _prior(c, fit))
             s = time.perf_counter() - t
             name = f"{Path(c.file).stem} ({reg.metrics.get('registration')})"
             print(f"  {name:44s} {s:8.2f}   target <= 5 s: {'met' if s <= 5 else 'NOT met'}")

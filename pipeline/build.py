@@ -57,28 +57,18 @@ def _carry_kept(out: Path, tmp: Path, log) -> None:
         log(f"kept {len(kept)} of your files in {out}: {', '.join(p.name for p in kept)}")
 
 
-def _check_captures(subject, log) -> None:
-    """Every capture read once before the fit, so a truncated export or an unreadable scan
-    is named in seconds, not after a minute of fitting: exports must have the generic
-    head's topology (the fitted neutral keeps it), scans must parse."""
-    from adt_synthesis.personalize import EXPORT_SUFFIXES
-    from adt_synthesis.registration import read_export, register_export
-    from headmodel.formats import read_mesh
+def _read_captures(subject, log) -> dict:
+    """Every capture read (and checked) before the fit, so a truncated export or an
+    unreadable scan is named in seconds, not after a minute of fitting; the registration
+    then uses what was read here (:func:`adt_synthesis.personalize.read_captures`, exports
+    against the generic head's topology, which the fit keeps)."""
+    from adt_synthesis.personalize import read_captures
     from headmodel.generic import load_generic_head
 
-    if not subject.captures:
-        return
-    generic = load_generic_head()[0]
-    face_vertices = generic.node("Face").n_points
-    for c in subject.captures:
-        path = Path(c.file)
-        export = path.suffix.lower() in EXPORT_SUFFIXES or path.name.endswith(".wrl.gz")
-        if not export:
-            data = read_mesh(path)
-            export = data.faces is not None and len(data.points) == face_vertices
-        if export:
-            register_export(generic, read_export(path), path)
-    log(f"checked {len(subject.captures)} capture files")
+    read = read_captures(subject, load_generic_head()[0])
+    if read:
+        log(f"read {len(read)} capture files")
+    return read
 
 
 def fit_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print) -> dict:
@@ -110,11 +100,11 @@ def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=pr
 
     subject = _subject(subject_dir)
     _check_output(out, backend)
-    _check_captures(subject, log)
+    read = _read_captures(subject, log)
     t0 = time.perf_counter()
     fit = fit_neutral(subject, log)
     log(f"registering {len(subject.captures)} expression captures")
-    adt, synth_metrics = personalized_adt(subject, fit, log=log)
+    adt, synth_metrics = personalized_adt(subject, fit, log=log, read=read)
     with atomic_dir(out) as tmp:
         write_neutral(fit, subject.name, tmp, backend=backend)
         adt_mod.write(adt, tmp / f"{subject.name}.adt")

@@ -22,14 +22,15 @@ def test_misaligned_scan_capture_is_left_out_and_reported(monkeypatch):
     subject = SimpleNamespace(units="mm", captures=caps, neutral_export=None, neutral_scan=None, temporal=None)
     face = scene.node("Face").points
 
-    def fake_register(c, fit, unit, reference, rigid, prior=None):
+    def fake_register(capture, c, fit, unit, reference, rigid, prior=None):
         moved = face.copy()
         moved[:50] += [0.0, 2.0, 0.0]                 # some motion, so a table would be made
         median = 14.9 if c.name == "open_jaw" else 0.2
         return Registered({"Face": moved}, {"scan_to_fit_mm": {"median": median}, "registration": "normal"}), "scan"
 
     monkeypatch.setattr(personalize, "_register", fake_register)
-    adt, metrics = personalize.personalized_adt(subject, fit, log=lambda *_: None)
+    read = {str(c.file): ("scan", None) for c in caps}     # the files are never opened
+    adt, metrics = personalize.personalized_adt(subject, fit, log=lambda *_: None, read=read)
     assert metrics["captures_left_out"] == ["open_jaw_512_scan.ply"]
     assert "not aligned" in metrics["captures"]["open_jaw_512_scan.ply"]["left_out"]
     assert "left_out" not in metrics["captures"]["raise_l_i_eyebrow_100_scan.ply"]
