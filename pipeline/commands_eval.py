@@ -6,10 +6,9 @@ from pathlib import Path
 
 import typer
 
-from headmodel.errors import InputError
 from pipeline.cli import app
 from pipeline.commands_model import find_model_file
-from pipeline.output_check import check_output_file
+from pipeline.output_check import check_backend, check_output_file
 
 # report key -> what the summary calls it, and what a reader needs to know to read the number
 SUMMARY = (("face_vertex_error_mm", "Face per-vertex error", ""), ("face_fit_to_truth_mm", "fit -> truth", ""),
@@ -39,8 +38,7 @@ def evaluate(
     """Fitted versus ground truth: per-vertex, surface, normal, feature-point and scan errors."""
     from pipeline import evaluate as ev
 
-    if backend not in ("auto", "numpy", "open3d"):
-        raise InputError(f"--backend must be auto, numpy or open3d, got {backend!r}")
+    check_backend(backend)
     wrl = find_model_file(model)
     if output is None:
         output = (model if model.is_dir() else model.parent) / "evaluation.json"

@@ -8,7 +8,7 @@ import typer
 
 from headmodel.errors import InputError
 from pipeline.cli import app
-from pipeline.output_check import check_output_file
+from pipeline.output_check import check_backend, check_output_file
 
 VIEWS = ("front", "side", "three_quarter", "right", "back", "top", "all")
 # --view all: a 2 x 2 contact image, row-major
@@ -59,8 +59,7 @@ def show(
 
     if view not in VIEWS:
         raise InputError(f"--view must be one of {', '.join(VIEWS)}, got {view!r}")
-    if backend not in render.BACKENDS:
-        raise InputError(f"--backend must be one of {', '.join(render.BACKENDS)}, got {backend!r}")
+    check_backend(backend)
     if not 16 <= size <= 4096:
         raise InputError(f"--size must be between 16 and 4096 pixels, got {size}")
     path = find_model_file(model)

@@ -23,7 +23,7 @@ import typer
 
 from headmodel.errors import InputError
 from pipeline.cli import app
-from pipeline.output_check import check_output_dir, check_output_file
+from pipeline.output_check import check_backend, check_output_dir, check_output_file
 
 VIEWS = ("front", "three_quarter", "side")
 _MISSING = ("hold", "default", "zero")
@@ -40,12 +40,6 @@ def _warn(msg: str) -> None:
 def _check_choice(name: str, value: str, choices) -> None:
     if value not in choices:
         raise InputError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
-
-
-def _check_backend(backend: str) -> None:
-    from pipeline.output_check import check_backend
-
-    check_backend(backend)
 
 
 def _read_stream(fap_file: Path, missing: str = "hold"):
@@ -138,7 +132,7 @@ def animate(
     from pipeline.pose_values import frame_values
 
     _check_choice("--view", view, VIEWS)
-    _check_backend(backend)
+    check_backend(backend)
     out = Path(output)
     kind = output_kind(out, output)
     w, h = parse_size(size)
@@ -285,7 +279,7 @@ def sheet(
     from pipeline.player import parse_size
 
     _check_choice("--view", view, VIEWS)
-    _check_backend(backend)
+    check_backend(backend)
     if output.suffix.lower() != ".png":
         raise InputError("-o must name a .png file", path=output)
     check_output_file(output)
