@@ -85,8 +85,20 @@ def add_colorbar(image: np.ndarray, vmin: float, vmax: float, cmap: str = "virid
     return np.concatenate([img, _pixels(fig, bar, h)], axis=1)
 
 
-def contact_sheet(images, labels=None, cols: int = 2, *, fontsize: float | None = None) -> np.ndarray:
-    """Tile same-size images (each (H, W, 3) uint8) row-major into a grid, label each tile."""
+# a tile's label sits this far into the tile, in a white box padded by this many points
+LABEL_INSET_PX = 8.0
+LABEL_PAD_PT = 2.0
+_MIN_FONT = 5.0                         # below this a label on one line is hard to read
+
+
+def contact_sheet(images, labels=None, cols: int = 2, *, fontsize: float | None = None,
+                  fit_labels: bool = False) -> np.ndarray:
+    """Tile same-size images (each (H, W, 3) uint8) row-major into a grid, label each tile.
+
+    fit_labels : shrink the font (from ``fontsize``, default tile width / 24 within 5..9 pt)
+                 or break a label before ' = ' so every label stays inside its tile
+                 (:func:`fitted_labels`); otherwise ``fontsize`` (default tile height / 40).
+    """
     imgs = [_image(i) for i in images]
     if not imgs:
         raise ValueError("no images to tile")
@@ -100,13 +112,45 @@ def contact_sheet(images, labels=None, cols: int = 2, *, fontsize: float | None 
         sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = im
     if not labels:
         return sheet
+    if fit_labels:
+        labels, fontsize = fitted_labels(labels, w, h, fontsize)
     fig, ax = _figure(cols * w, rows * h)
     _show(ax, sheet)
     for k, text in enumerate(labels):
         r, c = divmod(k, cols)
-        ax.text(c * w + 8, r * h + 8, str(text), ha="left", va="top", fontsize=fontsize or h / 40,
-                bbox=dict(facecolor="white", alpha=0.75, edgecolor="none", pad=2))
+        ax.text(c * w + LABEL_INSET_PX, r * h + LABEL_INSET_PX, str(text), ha="left", va="top",
+                fontsize=fontsize or h / 40,
+                bbox=dict(facecolor="white", alpha=0.75, edgecolor="none", pad=LABEL_PAD_PT))
     return _pixels(fig, cols * w, rows * h)
+
+
+def fitted_labels(labels, tile_w: int, tile_h: int, preferred: float | None = None) -> tuple[list[str], float]:
+    """(labels, font size in pt) so every label lies inside a tile_w x tile_h tile: the
+    preferred size (default tile width / 24, 5..9 pt) where the longest label fits on one
+    line, else the larger of a smaller size on one line and the labels broken before ' = '
+    onto two lines (which must leave two thirds of the tile's height to the picture)."""
+    labels = [str(t) for t in labels]
+    room = tile_w - LABEL_INSET_PX - 2 * LABEL_PAD_PT * 100 / 72 - 1.0    # points at 100 dpi
+    size = preferred if preferred is not None else max(_MIN_FONT, min(9.0, tile_w / 24))
+    one = float(min(size, room / max(_text_px(labels), 1e-9)))
+    if one >= size:
+        return labels, one
+    two_lines = [t.replace(" = ", "\n= ", 1) for t in labels]
+    two = float(min(size, room / max(_text_px(two_lines), 1e-9),
+                    tile_h / 3 / max(_text_px(two_lines, "height"), 1e-9)))
+    return (two_lines, two) if two > one else (labels, one)
+
+
+def _text_px(labels: list[str], what: str = "width") -> float:
+    """The largest width (or height) in pixels of the labels set at 1 pt (text scales linearly)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(dpi=100)
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    # measured at 10 pt: at 1 pt the glyph hinting rounds too coarsely
+    texts = [fig.text(0, 0, t, fontsize=10.0) for t in set(labels)]
+    return max((getattr(t.get_window_extent(renderer), what) for t in texts), default=0.0) / 10.0
 
 
 # -- matplotlib plumbing -------------------------------------------------------------------

@@ -35,6 +35,16 @@ def _root(show_version: bool = typer.Option(False, "--version", callback=_versio
     # (otherwise `headforge show X` would read "show" as X).
 
 
+# defined before the command modules are imported: they use them
+def log(msg: str) -> None:
+    """A command's progress or result line, on stderr (stdout stays for data)."""
+    print(msg, file=sys.stderr, flush=True)
+
+
+def warn(msg: str) -> None:
+    log(f"headforge: warning: {msg}")
+
+
 COMMAND_MODULES = (
     "pipeline.commands_build",     # fit, build, batch, demo
     "pipeline.commands_model",     # show
@@ -51,7 +61,10 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
     # a user reads "headforge: warning: <what>", not the source line that raised it; a
     # library's numeric or deprecation warning keeps its kind and place, to be traceable
     where = "" if issubclass(category, UserWarning) else f" ({category.__name__}, {filename}:{lineno})"
-    print(f"headforge: warning: {message}{where}", file=sys.stderr if file is None else file)
+    if file is None:
+        warn(f"{message}{where}")
+    else:
+        print(f"headforge: warning: {message}{where}", file=file)
 
 
 def _click_exceptions():

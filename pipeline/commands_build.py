@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import typer
 
 from headmodel.errors import InputError
-from pipeline.cli import app
+from pipeline.cli import app, log
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "example"
 DEMO_SCRIPT = """# the demo: an expression, speech, a blink and a nod, in this model's own timing
@@ -21,10 +20,6 @@ nod at 4.6 s
 """
 
 
-def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
-
-
 @app.command()
 def fit(subject: Path = typer.Argument(..., help="subject directory (with subject.toml)"),
         output: Path = typer.Option(..., "-o", "--output", help="model directory to write"),
@@ -32,7 +27,7 @@ def fit(subject: Path = typer.Argument(..., help="subject directory (with subjec
     """Neutral only: the generic head fitted to the subject's scan or photos."""
     from pipeline.build import fit_subject
 
-    fit_subject(subject, output, backend=backend, log=_log)
+    fit_subject(subject, output, backend=backend, log=log)
 
 
 @app.command()
@@ -42,7 +37,7 @@ def build(subject: Path = typer.Argument(..., help="subject directory (with subj
     """The whole personalized model: <name>.wrl, .adt, .fdt.wrl, metrics.json, report.html."""
     from pipeline.build import build_subject
 
-    build_subject(subject, output, backend=backend, log=_log)
+    build_subject(subject, output, backend=backend, log=log)
 
 
 @app.command()
@@ -55,9 +50,9 @@ def batch(root: Path = typer.Argument(..., help="folder of subject directories")
     from pipeline.batch import run_batch
 
     rows = run_batch(root, output, mode="fit" if fit_only else "build", workers=workers,
-                     evaluate=evaluate, log=_log)
+                     evaluate=evaluate, log=log)
     failed = [r for r in rows if not r["ok"]]
-    _log(f"{len(rows) - len(failed)} of {len(rows)} subjects done; summary in {output}/summary.json")
+    log(f"{len(rows) - len(failed)} of {len(rows)} subjects done; summary in {output}/summary.json")
     if failed:
         raise typer.Exit(1)
 
@@ -74,6 +69,6 @@ def demo(output: Path = typer.Option(Path("out/demo"), "-o", "--output", help="d
     if not (subject / "subject.toml").is_file():
         raise InputError("example subject missing (expected subject.toml)", path=subject)
     model = output / "model"
-    build_subject(subject, model, backend=backend, log=_log)
-    video = animate_script(model, DEMO_SCRIPT, output / "demo.mp4", size=size, backend=backend, log=_log)
-    _log(f"demo done: {model}/report.html and {video}")
+    build_subject(subject, model, backend=backend, log=log)
+    video = animate_script(model, DEMO_SCRIPT, output / "demo.mp4", size=size, backend=backend, log=log)
+    log(f"demo done: {model}/report.html and {video}")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from pipeline.cli import app
+from pipeline.cli import app, warn
 from pipeline.commands_model import find_model_file
 from pipeline.output_check import check_backend, check_output_file
 
@@ -49,7 +49,7 @@ def evaluate(
     report = ev.evaluate(wrl, truth, scan=scan, heatmap=picture, backend=backend, alignment=alignment)
     ev.write_report(report, output)
     for message in report.get("warnings", ()):
-        typer.echo(f"headforge: warning: {message}", err=True)
+        warn(message)
     rows = list(SUMMARY)
     if "scan_placement_error_mm" not in report:
         rows.insert(5, RAW_PLACEMENT)

@@ -22,19 +22,11 @@ from pathlib import Path
 import typer
 
 from headmodel.errors import InputError
-from pipeline.cli import app
+from pipeline.cli import app, log, warn
 from pipeline.output_check import check_backend, check_output_dir, check_output_file
 
 VIEWS = ("front", "three_quarter", "side")
 _MISSING = ("hold", "default", "zero")
-
-
-def _log(msg: str) -> None:
-    typer.echo(msg, err=True)
-
-
-def _warn(msg: str) -> None:
-    _log(f"headforge: warning: {msg}")
 
 
 def _check_choice(name: str, value: str, choices) -> None:
@@ -79,11 +71,11 @@ def pose(
     scene, adt, base_dir, _ = load_model(model)
     merged = merge_values(base, parsed)
     for msg in range_warnings(merged.low):
-        _warn(msg)
+        warn(msg)
     posed = compile_adt(adt, scene).apply(scene, merged)
     _rebase_textures(posed, base_dir, output.parent)
     vrml97.write(posed, output)
-    _log(f"wrote {output}")
+    log(f"wrote {output}")
 
 
 _URL_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*:")
@@ -161,11 +153,11 @@ def animate(
         n = write_mp4(frames, out, stream.fps)
     else:
         n = write_png_dir(frames, out)
-    _log(f"wrote {out}{'/' if kind == 'png' else ''} ({n} frames)")
+    log(f"wrote {out}{'/' if kind == 'png' else ''} ({n} frames)")
     if fap_out is not None:
         # only now: a render cut short must not leave a new stream beside the old video
         fap.write(stream, fap_out)
-        _log(f"wrote {fap_out}")
+        log(f"wrote {fap_out}")
 
 
 def _script_stream(script: Path, adt, name: str):
@@ -180,7 +172,7 @@ def _script_stream(script: Path, adt, name: str):
         raise InputError(f"the model's TEMPORAL blocks: {e}") from None
     sc = read_script(script)
     for msg in script_warnings(sc, script):
-        _warn(msg)
+        warn(msg)
     return script_to_stream(sc, temporal, name=name)
 
 
@@ -226,42 +218,7 @@ def contact_sheet_image(scene, adt, *, base_dir=None, backend: str = "auto", vie
     for label, lo, hi in (progress(extremes, len(extremes)) if progress else extremes):
         images += [neutral, player.render(lo[1]), player.render(hi[1])]
         labels += ["neutral", f"{label} = {lo[0]:g}", f"{label} = {hi[0]:g}"]
-    labels, fontsize = fit_labels(labels, neutral.shape[1], neutral.shape[0])
-    return contact_sheet(images, labels, cols=3 * per_row, fontsize=fontsize)
-
-
-# headmodel._annotate.contact_sheet puts a label 8 px into its tile, in a box padded by 2 pt
-LABEL_INSET_PX = 8.0
-LABEL_PAD_PX = 2.0 * 100 / 72           # matplotlib points at the sheet's 100 dpi
-_MIN_FONT = 5.0                         # below this a label on one line is hard to read
-
-
-def fit_labels(labels: list[str], tile_w: int, tile_h: int) -> tuple[list[str], float]:
-    """(labels, font size in pt) so every label lies inside its tile: the preferred size
-    (tile width / 24, 5..9 pt) where the longest label fits on one line, else the larger of
-    a smaller size on one line and the labels broken before ' = ' onto two."""
-    room = tile_w - LABEL_INSET_PX - 2 * LABEL_PAD_PX - 1.0
-    size = max(_MIN_FONT, min(9.0, tile_w / 24))
-    one = float(min(size, room / max(_text_px(labels), 1e-9)))
-    if one >= size:
-        return labels, one
-    two_lines = [t.replace(" = ", "\n= ", 1) for t in labels]
-    # the two lines must also leave most of the tile's height to the face
-    two = float(min(size, room / max(_text_px(two_lines), 1e-9),
-                    tile_h / 3 / max(_text_px(two_lines, "height"), 1e-9)))
-    return (two_lines, two) if two > one else (labels, one)
-
-
-def _text_px(labels: list[str], what: str = "width") -> float:
-    """The largest width (or height) in pixels of the labels set at 1 pt (text scales linearly)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(dpi=100)
-    renderer = FigureCanvasAgg(fig).get_renderer()
-    # measured at 10 pt: at 1 pt the glyph hinting rounds too coarsely
-    texts = [fig.text(0, 0, str(t), fontsize=10.0) for t in set(labels)]
-    return max((getattr(t.get_window_extent(renderer), what) for t in texts), default=0.0) / 10.0
+    return contact_sheet(images, labels, cols=3 * per_row, fit_labels=True)
 
 
 @app.command()
@@ -290,4 +247,4 @@ def sheet(
     bar = lambda items, total: _bar(items, total, f"{name}: contact sheet")
     save_png(output, contact_sheet_image(scene, adt, base_dir=base_dir, backend=backend, view=view,
                                          size=tile, per_row=per_row, progress=bar))
-    _log(f"wrote {output}")
+    log(f"wrote {output}")

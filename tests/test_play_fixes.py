@@ -189,10 +189,10 @@ def test_sheet_labels_fit_inside_their_tiles(tile):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from pipeline.commands_play import LABEL_INSET_PX, fit_labels
+    from headmodel._annotate import LABEL_INSET_PX, LABEL_PAD_PT, fitted_labels
 
-    labels, size = fit_labels(["neutral", "6 stretch_l_cornerlip = -600", "48 head_pitch = -186000"],
-                              tile, tile)
+    labels, size = fitted_labels(["neutral", "6 stretch_l_cornerlip = -600", "48 head_pitch = -186000"],
+                                 tile, tile)
     assert size >= (5.0 if tile >= 96 else 2.0)
     # drawn as headmodel._annotate.contact_sheet draws them, box and all
     fig = Figure(figsize=(tile / 100, tile / 100), dpi=100)
@@ -201,7 +201,7 @@ def test_sheet_labels_fit_inside_their_tiles(tile):
     ax.set_xlim(0, tile), ax.set_ylim(tile, 0), ax.axis("off")
     for text in labels:
         t = ax.text(LABEL_INSET_PX, LABEL_INSET_PX, text, ha="left", va="top", fontsize=size,
-                    bbox=dict(facecolor="white", alpha=0.75, edgecolor="none", pad=2))
+                    bbox=dict(facecolor="white", alpha=0.75, edgecolor="none", pad=LABEL_PAD_PT))
         canvas.draw()
         box = t.get_bbox_patch().get_window_extent(canvas.get_renderer())
         assert box.x1 <= tile and box.y0 >= tile * 0.4, (text, size, box)
