@@ -230,8 +230,10 @@ MISMATCH_FIT_TO_TRUTH_MM = 5.0
 
 def _mismatch_warnings(wrl: Path, truth: Truth, report: dict) -> list[str]:
     """One message when the truth looks like another subject's (empty list otherwise)."""
+    from pipeline.model_dir import metrics_name
+
     reasons = []
-    fitted_from, truth_of = _fitted_subject(wrl), _truth_subject(truth.root)
+    fitted_from, truth_of = metrics_name(wrl.parent), _truth_subject(truth.root)
     if fitted_from and truth_of and fitted_from != truth_of:
         reasons.append(f"the model was fitted from subject {fitted_from!r} (metrics.json), "
                        f"the truth is of {truth_of!r} (subject.toml)")
@@ -242,12 +244,6 @@ def _mismatch_warnings(wrl: Path, truth: Truth, report: dict) -> list[str]:
     if not reasons:
         return []
     return [f"the truth {truth.root} may belong to another subject: " + "; ".join(reasons)]
-
-
-def _fitted_subject(wrl: Path) -> str | None:
-    metrics = wrl.parent / "metrics.json"
-    name = read_json(metrics).get("subject") if metrics.is_file() else None
-    return name if isinstance(name, str) and name else None
 
 
 def _truth_subject(root: Path) -> str | None:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from headmodel.errors import InputError
 
-__all__ = ["load_model", "model_files", "model_wrl"]
+__all__ = ["load_model", "model_files", "model_wrl", "metrics_name"]
 
 _FDT = ".fdt.wrl"        # the FaceDefTables export shares the folder and the .wrl suffix
 _WRL_SUFFIXES = (".wrl", ".wrl.gz", ".wrz")
@@ -79,13 +79,14 @@ def _dir_wrls(d: Path) -> list[Path]:
     return sorted(p for p in d.glob("*.wrl") if not p.name.endswith(_FDT))
 
 
-def _named_in_metrics(d: Path) -> str | None:
-    """The model name a build recorded in ``metrics.json`` (``subject``), or None; an
-    unreadable file is left for whoever reads it for its numbers to report."""
+def metrics_name(d: str | Path) -> str | None:
+    """The model name a build recorded in folder ``d``'s ``metrics.json`` (``subject``; a
+    build names its files after it), or None; an unreadable file is left for whoever reads
+    it for its numbers to report."""
     import json
 
     try:
-        name = json.loads((d / "metrics.json").read_text()).get("subject")
+        name = json.loads((Path(d) / "metrics.json").read_text()).get("subject")
     except (OSError, ValueError, AttributeError):
         return None
     return name if isinstance(name, str) and name else None
@@ -98,7 +99,7 @@ def _pick(d: Path, wrls: list[Path], pairs_only: bool = False) -> Path | None:
     if len(pairs) == 1:
         return pairs[0]
     pool = pairs if pairs_only else wrls
-    for stem in (_named_in_metrics(d), d.resolve().name):
+    for stem in (metrics_name(d), d.resolve().name):
         hit = [p for p in pool if p.stem == stem]
         if stem and hit:
             return hit[0]

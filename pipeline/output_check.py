@@ -111,15 +111,12 @@ def kept_files(model_dir: Path) -> list[Path]:
     ``.adt``, ``.fdt.wrl``, ``<name>_skin.png`` (``metrics.json`` "subject"), the report's
     pictures and the evaluation; HeadForge's temporary names (``.<folder>.*``,
     ``.headforge-probe-*``) are not kept either."""
-    import json
+    from pipeline.model_dir import metrics_name
 
     model_dir = Path(model_dir)
     if not (model_dir / "metrics.json").is_file():
         return []
-    try:
-        name = json.loads((model_dir / "metrics.json").read_text()).get("subject")
-    except (OSError, ValueError, AttributeError):
-        name = None
+    name = metrics_name(model_dir)
     own = set(_BUILD_FILES) | ({f"{name}{s}" for s in _MODEL_SUFFIXES} if name else set())
     temporary = (f".{model_dir.name}.", ".headforge-probe-")
     return [p for p in sorted(model_dir.iterdir())
