@@ -52,9 +52,9 @@ def informative(Y: np.ndarray, F: np.ndarray, C: np.ndarray, min_grad: float | N
     """(n,) bool: vertices of Y (n, 3), F (m, 3) where the colour C (n, 3) changes by at
     least ``min_grad`` per mm along some edge: there a colour match can say where the skin
     went along the surface; elsewhere (plain cheek) it only follows noise."""
-    from fitting.nricp import _mesh_edges
+    from headmodel.geometry import mesh_edges
 
-    E = _mesh_edges(F)
+    E = mesh_edges(F)
     g = np.linalg.norm(C[E[:, 0]] - C[E[:, 1]], axis=1) / np.maximum(np.linalg.norm(Y[E[:, 0]] - Y[E[:, 1]], axis=1), 1e-9)
     out = np.zeros(len(Y))
     np.maximum.at(out, E[:, 0], g)
@@ -72,12 +72,12 @@ def smooth_tangential(Y: np.ndarray, F: np.ndarray, delta: np.ndarray, sure: np.
     import scipy.sparse as sp
     from scipy.sparse.linalg import splu
 
-    from fitting.nricp import _mesh_edges
+    from headmodel.geometry import mesh_edges
     from headmodel.geometry import vertex_normals
 
     Nv = vertex_normals(Y, F)
     t = delta - np.einsum("ij,ij->i", delta, Nv)[:, None] * Nv
-    E = _mesh_edges(F)
+    E = mesh_edges(F)
     n, ne = len(Y), len(E)
     M = sp.coo_matrix((np.r_[-np.ones(ne), np.ones(ne)], (np.r_[np.arange(ne), np.arange(ne)],
                        np.r_[E[:, 0], E[:, 1]])), shape=(ne, n)).tocsr()

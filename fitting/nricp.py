@@ -59,9 +59,6 @@ class NricpResult:
     info: dict = field(default_factory=dict)
 
 
-_mesh_edges = mesh_edges         # the name the fitting modules import
-
-
 def control_graph(V: np.ndarray, F: np.ndarray, max_nodes: int = 2500, k: int = 6) -> ControlGraph:
     """Nodes, node graph and blend weights for a template V (n, 3), F (m, 3).
 
@@ -75,7 +72,7 @@ def control_graph(V: np.ndarray, F: np.ndarray, max_nodes: int = 2500, k: int = 
     from scipy.spatial import cKDTree
 
     n = len(V)
-    E = _mesh_edges(F)
+    E = mesh_edges(F)
     if n <= max_nodes:
         return ControlGraph(np.arange(n), E, sp.identity(n, format="csr"))
     ext = np.ptp(V, axis=0)

@@ -23,14 +23,15 @@ def _normal_refine(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, mi
                    border_slack=None, reverse=None):
     """Move vertices along their normals by heights h (n,) minimising
     sum w_i (h_i - r_i)^2 + smooth * sum_edges (h_a - h_b)^2 (+ landmarks, normal part)."""
-    from fitting.nricp import _correspond, _mesh_edges, _solve
+    from fitting.nricp import _correspond, _solve
+    from headmodel.geometry import mesh_edges
     from fitting.nricp_reverse import with_claims
     from headmodel.geometry import vertex_normals
 
     if steps <= 0:
         return Y
     n = len(Y)
-    E = _mesh_edges(F)
+    E = mesh_edges(F)
     ne = len(E)
     M = sp.coo_matrix((np.r_[-np.ones(ne), np.ones(ne)], (np.r_[np.arange(ne), np.arange(ne)],
                        np.r_[E[:, 0], E[:, 1]])), shape=(ne, n)).tocsr()
