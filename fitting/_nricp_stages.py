@@ -1,7 +1,7 @@
 """Setup and stages of :func:`fitting.nricp.nricp`: the scan target, the affine field's
 fixed linear system, the scan's claims, and the optimal-step iterations of one stage of the
-schedule.  Plain functions on arrays; the shared primitives (correspondences, factor, PCG)
-are looked up in :mod:`fitting.nricp` when called."""
+schedule.  Plain functions on arrays over the shared primitives of :mod:`fitting.nricp`
+(correspondences, factor, PCG)."""
 
 from __future__ import annotations
 
@@ -10,13 +10,17 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
+# no import cycle: fitting.nricp imports this module only inside nricp()
+from fitting.nricp import _correspond, _data_matrix, _factor, _landmark_rows, _pcg, _solve
+from fitting.nricp_reverse import with_claims
+from headmodel.geometry import vertex_normals
+
 __all__ = ["AffineSystem", "scan_target", "colour_match", "affine_system", "reverse_claims",
            "initial_affines", "fitted_points", "run_stage", "step_system", "final_residual"]
 
 
 class AffineSystem(NamedTuple):
     """What of the energy stays fixed over the schedule (K control nodes, n vertices).
-
     D               : (n, 4K) csr, row i holds W_ij [v_i 1] (template normalised by c, S)
     KtK             : (4K, 4K) csr, (M kron G)^T (M kron G), the stiffness term
     c               : (3,) float64 template centre (mm)
@@ -26,7 +30,6 @@ class AffineSystem(NamedTuple):
     Lpos            : (L, 3) float64 landmark positions (mm), or None
     landmark_weight : float, beta
     """
-
     D: sp.csr_matrix
     KtK: sp.csr_matrix
     c: np.ndarray
@@ -60,8 +63,6 @@ def colour_match(P, colors, color_weight, color_stages):
 def affine_system(V, graph, gamma, landmarks, landmark_weight) -> AffineSystem:
     """The fixed parts of every step for template V (n, 3) float64 on ``graph`` (a
     ControlGraph of K nodes); landmarks as :func:`fitting.nricp.nricp` takes them."""
-    from fitting.nricp import _data_matrix, _landmark_rows
-
     c = V.mean(axis=0)
     S = float(np.linalg.norm(np.ptp(V, axis=0)))
     Vh = np.c_[(V - c) / S, np.ones(len(V))]
@@ -97,8 +98,6 @@ def reverse_claims(mask, weight, stages, reverse_mask, points, slide, slide_stag
 def initial_affines(system: AffineSystem, K: int, init_points) -> np.ndarray:
     """(4K, 3) node affines to start from: the identity, or the smooth affine field closest
     to init_points (n, 3) float64 mm (a first guess of the fit)."""
-    from fitting.nricp import _solve
-
     if init_points is None:
         return np.tile(np.vstack([np.eye(3), np.zeros((1, 3))]), (K, 1))
     D, c, S = system.D, system.c, system.S
@@ -119,10 +118,6 @@ def run_stage(X, system: AffineSystem, F, target, mask, claims, alpha, max_dist,
     F (m, 3) int64; target as :func:`scan_target`; mask (n,) bool vertices with a data term;
     claims the stage's reverse claims or None; colour as :func:`colour_match` or None
     """
-    from fitting.nricp import _correspond, _factor, _pcg
-    from fitting.nricp_reverse import with_claims
-    from headmodel.geometry import vertex_normals
-
     # the stiffness and the factor's pattern stay over the stage: later steps only refine
     # the correspondences, so CG preconditioned with the first factor converges in a few
     lu = None
@@ -165,9 +160,6 @@ def step_system(system: AffineSystem, w, U, alpha) -> tuple[sp.csr_matrix, np.nd
 def final_residual(Y, F, target, max_dist, min_cos, border_slack, mask) -> tuple[np.ndarray, np.ndarray]:
     """(residual (n,) mm point-to-plane, NaN without a valid correspondence; valid (n,) bool)
     of the fit Y (n, 3) on F (m, 3), only on the mask (n,) vertices."""
-    from fitting.nricp import _correspond
-    from headmodel.geometry import vertex_normals
-
     _, ok, r, _ = _correspond(Y, vertex_normals(Y, F), target, max_dist, min_cos, border_slack=border_slack)
     ok &= mask
     return np.where(ok, np.abs(r), np.nan), ok
