@@ -7,18 +7,20 @@ PYTHON   ?= python3
 VENV     := .venv
 PY       := $(VENV)/bin/python
 HF       := $(VENV)/bin/headforge
-MAKEHUMAN ?= ../shared/assets/makehuman
-SUBJECT  ?= data/examples/example
+MAKEHUMAN ?= headmodel/data/makehuman
+EXAMPLES := pipeline/data/examples
+SUBJECT  ?= $(EXAMPLES)/example
 OUT      ?= out/model
 APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libosmesa6
 
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup sysdeps demo test bench generic-head generic-adt example-subject model batch clean fuzz
+.PHONY: setup sysdeps demo test bench generic-head generic-adt example-subject model batch clean fuzz lock wheel
 
-GENERIC_ADT := data/generic_head/generic_head.adt
+GENERIC_ADT := headmodel/data/generic_head/generic_head.adt
+LOCK := requirements.lock
 
-setup: sysdeps $(VENV)/.stamp $(GENERIC_ADT)
+setup: sysdeps $(VENV)/.stamp
 
 # apt packages: installed only when missing, and only as root (otherwise we say what is missing).
 sysdeps:
@@ -30,11 +32,29 @@ sysdeps:
 	  else echo "warning: missing system packages (run as root to install): $$missing"; fi; \
 	fi
 
-$(VENV)/.stamp: pyproject.toml
+# The environment CI tested: every package at the version in requirements.lock (made by `make lock`),
+# then the project itself, editable, with nothing more resolved.
+$(VENV)/.stamp: pyproject.toml $(LOCK)
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q -U pip
-	$(PY) -m pip install -q -e '.[dev]'
+	$(PY) -m pip install -q -r $(LOCK)
+	$(PY) -m pip install -q --no-deps -e .
 	@touch $@
+
+# Re-resolve the newest versions pyproject.toml allows, in a scratch environment, and write them down.
+# Upgrade: `make lock`, then `make test`, and commit requirements.lock if it passes.
+lock:
+	rm -rf build/lock-venv && $(PYTHON) -m venv build/lock-venv
+	build/lock-venv/bin/python -m pip install -q -U pip
+	build/lock-venv/bin/python -m pip install -q '.[dev]'
+	{ echo "# pip constraints: the versions make test passed with (make lock regenerates; README: Upgrading)"; \
+	  build/lock-venv/bin/python -m pip freeze --exclude headforge | LC_ALL=C sort -f; } > $(LOCK).tmp
+	mv $(LOCK).tmp $(LOCK)
+	rm -rf build/lock-venv
+
+# A wheel of the project with its package data (generic head, generic ADT, MakeHuman assets, example subject).
+wheel: setup
+	rm -rf build/wheel && $(PY) -m pip wheel -q --no-deps -w build/wheel .
 
 test: setup
 	$(PY) -m pytest
@@ -46,24 +66,19 @@ bench: setup
 	$(PY) bench/run.py
 
 generic-head: setup
-	$(PY) tools/build_generic_head.py --makehuman $(MAKEHUMAN) -o data/generic_head --renders docs
+	$(PY) tools/build_generic_head.py --makehuman $(MAKEHUMAN) -o headmodel/data/generic_head --renders docs
 
-# the generic head's own ADT (reads data/generic_head, so run it after generic-head; not a prerequisite of it).
-# It is generated, not tracked (2.2 MB; deterministic, byte-identical on a rebuild, ~5 s): setup makes it
-# when it is missing, `make generic-adt` remakes it after a change to tools/generic_adt or the synthesizer.
-BUILD_GENERIC_ADT = $(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $(GENERIC_ADT)
-
-$(GENERIC_ADT): | $(VENV)/.stamp
-	$(BUILD_GENERIC_ADT)
-
-generic-adt: sysdeps $(VENV)/.stamp
-	$(BUILD_GENERIC_ADT)
+# the generic head's own ADT (reads the generic head, so run it after generic-head; not a prerequisite of it).
+# Tracked and shipped in the wheel (2.2 MB; deterministic, byte-identical on a rebuild, a test checks that):
+# `make generic-adt` remakes it after a change to tools/generic_adt or the synthesizer.
+generic-adt: setup
+	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $(GENERIC_ADT)
 
 # The small synthetic subject `make demo` builds (docs/synth.md, "Example subject"): coarse scan,
 # 1600x1200 JPEG photos, seven motions at full amplitude, 6-digit OBJ exports, no capture scans.
 EXAMPLE_KEYS := open_jaw,raise_l_cornerlip,raise_r_cornerlip,close_t_l_eyelid,close_t_r_eyelid,expression:joy,viseme:aa
 example-subject: setup
-	$(HF) synth -n 1 --seed 1 --name example -o data/examples --scan-step-deg 1.5 \
+	$(HF) synth -n 1 --seed 1 --name example -o $(EXAMPLES) --scan-step-deg 1.5 \
 	  --photo-format jpg --photo-size 1600x1200 --amplitudes 1.0 --keys $(EXAMPLE_KEYS) \
 	  --no-capture-scans --export-formats obj --export-digits 6 --dense 4
 
@@ -74,7 +89,7 @@ model: setup
 	$(HF) build $(SUBJECT) -o $(OUT)
 
 batch: setup
-	$(HF) batch $(or $(ROOT),data/examples) -o $(or $(OUTROOT),out/batch)
+	$(HF) batch $(or $(ROOT),$(EXAMPLES)) -o $(or $(OUTROOT),out/batch)
 
 clean:
 	rm -rf out build

@@ -22,7 +22,9 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-GENERIC = Path(__file__).resolve().parents[1] / "data" / "generic_head" / "generic_head.wrl"
+from headmodel.generic import generic_dir  # noqa: E402
+
+GENERIC = generic_dir() / "generic_head.wrl"
 N_VERTICES, N_MOVED, N_FRAMES = 14_000, 2_000, 200
 
 

@@ -1,7 +1,6 @@
 """Fitting bench: our optimal-step NRICP against trimesh's nricp_amberg on the same inputs.
 
-Template: the generic head's Face (data/generic_head; the MakeHuman stand-in of
-bench/_mh_head.py when it is missing), midpoint-subdivided once to ~17k vertices.
+Template: the generic head's Face (package data), midpoint-subdivided once to ~17k vertices.
 Target: the template smoothly deformed (anisotropic scale plus low-frequency bumps), seen by
 three simulated range cameras as a 200k-point cloud with 0.2 mm depth noise and a hole over
 one cheek.  Errors are fit-to-truth surface distances on the face (front of the head).
@@ -28,15 +27,10 @@ def _template(subdivide: int):
     ``subdivide`` times for the NRICP timing; scene and feature points for the whole fit."""
     import open3d as o3d
 
-    try:
-        from headmodel.generic import load_generic_head
+    from headmodel.generic import load_generic_head
 
-        scene, fps = load_generic_head()
-        name = "generic head"
-    except (ImportError, FileNotFoundError, OSError, KeyError):
-        from _mh_head import makehuman_head
-
-        scene, fps, name = makehuman_head()[0], {}, "MakeHuman stand-in"
+    scene, fps = load_generic_head()
+    name = "generic head"
     V, F = scene.world_points("Face"), scene.node("Face").triangles()
     if subdivide:
         m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(F))

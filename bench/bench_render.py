@@ -1,7 +1,7 @@
 """Seconds per 512 x 512 frame, numpy z-buffer versus open3d/EGL, with the ratio numpy/open3d.
 
 Meshes: a 20,480-triangle icosphere and, when it has been built, the generic head
-(data/generic_head/generic_head.wrl).  Each frame includes building the mesh and its
+(headmodel/data/generic_head/generic_head.wrl).  Each frame includes building the mesh and its
 normals, as a preview or video frame of a deformed head does.
 """
 
@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from headmodel.generic import generic_dir
+
 SIZE = (512, 512)
-GENERIC_HEAD = Path(__file__).resolve().parents[1] / "data" / "generic_head" / "generic_head.wrl"
+GENERIC_HEAD = generic_dir() / "generic_head.wrl"
 
 
 def _seconds_per_frame(draw, repeats: int) -> float:

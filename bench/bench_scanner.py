@@ -33,7 +33,7 @@ def _best(fn, repeats: int = 3) -> tuple[float, object]:
 
 
 def _generic_head():
-    """(V, F, labels) of data/generic_head when it is built, else None."""
+    """(V, F, labels) of headmodel/data/generic_head when it is built, else None."""
     try:
         from headmodel.generic import load_generic_head
         from pipeline.synth.truth import head_arrays

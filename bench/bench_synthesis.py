@@ -21,7 +21,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+from headmodel.resources import package_data_dir  # noqa: E402
+
 
 
 def _exports(scene, adt, fapu):
@@ -91,7 +92,7 @@ def _registration() -> None:
     from headmodel.generic import generic_regions, load_generic_head
     from pipeline.manifest import read_manifest
 
-    subject = read_manifest(ROOT / "data" / "examples" / "example" / "subject.toml")
+    subject = read_manifest(package_data_dir("pipeline", "data", "examples", "example") / "subject.toml")
     generic, fps = load_generic_head()
     scan = load_scan(subject.neutral_scan, subject.units)
     t = time.perf_counter()

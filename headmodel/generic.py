@@ -1,4 +1,5 @@
-"""The project's generic head (data/generic_head/), built by tools/build_generic_head.py.
+"""The project's generic head (package data ``headmodel/data/generic_head/``), built by
+``make generic-head``.
 
 Files: ``generic_head.wrl`` (the neutral scene graph), ``feature_points.json`` (MPEG-4
 feature points as node + vertex or triangle + barycentric, plus free ``positions`` such as
@@ -9,22 +10,22 @@ feature points as node + vertex or triangle + barycentric, plus free ``positions
 
 from __future__ import annotations
 
-import os
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from headmodel.resources import generic_head_dir
+
 __all__ = ["GENERIC_DIR", "generic_dir", "load_generic_head", "generic_feature_points",
            "generic_fixed_positions", "generic_regions", "REGION_NAMES"]
 
-GENERIC_DIR = Path(os.environ.get("HEADFORGE_GENERIC_DIR",
-                                  Path(__file__).resolve().parent.parent / "data" / "generic_head"))
+GENERIC_DIR = generic_head_dir()
 REGION_NAMES = ("face", "lips", "eyelids", "ears", "scalp", "neck", "nose", "rigid")
 
 
 def generic_dir() -> Path:
-    """The generic head's folder (HEADFORGE_GENERIC_DIR, read at import, else data/generic_head)."""
+    """The generic head's folder (HEADFORGE_GENERIC_DIR, read at import, else the package's)."""
     return GENERIC_DIR
 
 

@@ -7,9 +7,10 @@ from pathlib import Path
 import typer
 
 from headmodel.errors import InputError
+from headmodel.resources import package_data_dir
 from pipeline.cli import app, log
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "example"
+EXAMPLE = package_data_dir("pipeline", "data", "examples", "example")
 DEMO_SCRIPT = """# the demo: an expression, speech, a blink and a nod, in this model's own timing
 duration 6 s
 joy 0.8 from 0.5 s for 2.5 s

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from headmodel.errors import InputError
+from headmodel.resources import package_data_dir
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "example"
+EXAMPLE = package_data_dir("pipeline", "data", "examples", "example")
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The committed generic head (data/generic_head/) and the build's small functions.
+"""The committed generic head (headmodel/data/generic_head/) and the build's small functions.
 
 What is expected of the Face: one connected mesh whose only border is the neck stump (hm08
 closes the eyes and the mouth with an inner socket and a mouth bag, so neither is a hole).

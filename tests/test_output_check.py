@@ -9,11 +9,12 @@ import pytest
 from typer.testing import CliRunner
 
 from headmodel.errors import InputError
+from headmodel.resources import package_data_dir
 from pipeline.cli import app
 from pipeline.output_check import (check_backend, check_model_dir, check_output_dir, check_output_file,
                                    kept_files)
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "example"
+EXAMPLE = package_data_dir("pipeline", "data", "examples", "example")
 UNWRITABLE = Path("/proc/headforge-test")       # refuses new files even for root
 
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Build the generic head's own ADT (data/generic_head/generic_head.adt).
+"""Build the generic head's own ADT (headmodel/data/generic_head/generic_head.adt).
 
-    tools/build_generic_adt.py [--makehuman ../shared/assets/makehuman] [-o data/generic_head/generic_head.adt]
+    tools/build_generic_adt.py [--makehuman headmodel/data/makehuman] [-o headmodel/data/generic_head/generic_head.adt]
 
 Every parameter (66 low-level FAPs, 14 visemes, 6 expressions) is synthesized by
 adt_synthesis.synthesizer from deformed exports of the generic head (tools/generic_adt/:
@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--makehuman", type=Path, default=None, help="the MakeHuman assets folder")
-    ap.add_argument("-o", "--out", type=Path, default=ROOT / "data" / "generic_head" / "generic_head.adt")
+    ap.add_argument("-o", "--out", type=Path, default=ROOT / "headmodel" / "data" / "generic_head" / "generic_head.adt")
     a = ap.parse_args(argv)
     from headmodel.adt import dumps, validate
     from headmodel.atomic import atomic_write_text

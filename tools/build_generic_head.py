@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Build the generic head (data/generic_head/) from the CC0 MakeHuman assets.
+"""Build the generic head (headmodel/data/generic_head/) from the CC0 MakeHuman assets.
 
-    tools/build_generic_head.py --makehuman ../shared/assets/makehuman -o data/generic_head [--renders docs]
+    tools/build_generic_head.py --makehuman headmodel/data/makehuman -o headmodel/data/generic_head [--renders docs]
 
 The build is deterministic: the same assets give the same arrays, vertex order and images.
 """
@@ -27,7 +27,7 @@ def _sha(path: Path) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--makehuman", type=Path, required=True, help="the MakeHuman assets folder")
-    ap.add_argument("-o", "--out", type=Path, required=True, help="output folder (data/generic_head)")
+    ap.add_argument("-o", "--out", type=Path, required=True, help="output folder (headmodel/data/generic_head)")
     ap.add_argument("--renders", type=Path, default=None, help="also render the pictures into this folder")
     a = ap.parse_args(argv)
     mh = a.makehuman

@@ -88,6 +88,6 @@ def _load(makehuman_root) -> Generic:
 
 
 def load_generic(makehuman_root=None) -> Generic:
-    """The project's generic head (headmodel.generic: data/generic_head, or the folder
+    """The project's generic head (headmodel.generic: headmodel/data/generic_head, or the folder
     ``HEADFORGE_GENERIC_DIR`` names) as a Generic (cached; do not mutate)."""
     return _load(None if makehuman_root is None else str(makehuman_root))

@@ -1,14 +1,13 @@
 """The MakeHuman assets the synthetic subjects are made of: shape targets and joints.
 
-The assets (CC0) live in ``../shared/assets/makehuman`` beside the repository, or where
-``HEADFORGE_MAKEHUMAN`` points.  A ``.target`` file is ``index dx dy dz`` lines in base.obj's
+The assets (CC0) are vendored as package data (``headmodel/data/makehuman``, see
+:func:`headmodel.resources.makehuman_dir`), or where ``HEADFORGE_MAKEHUMAN`` points.  A ``.target`` file is ``index dx dy dz`` lines in base.obj's
 decimetres (index 0-based into base.obj's ``v`` lines); joints are the centres of the small
 ``joint-*`` cubes of base.obj, whose 8 vertices the targets move like any other.
 """
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -16,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.errors import InputError
+from headmodel.resources import makehuman_dir
 
 __all__ = ["assets_root", "read_target", "Slider", "identity_sliders", "expression_unit",
            "joint_cubes", "base_groups", "base_vertices", "IDENTITY_REGIONS", "N_BASE"]
@@ -31,7 +31,7 @@ _PAIRS = (("-decr", "-incr"), ("-down", "-up"), ("-in", "-out"), ("-backward", "
 def assets_root(root: str | Path | None = None) -> Path:
     """The MakeHuman asset folder (with ``targets/`` and ``3dobjs/base.obj``)."""
     if root is None:
-        root = os.environ.get("HEADFORGE_MAKEHUMAN") or Path(__file__).resolve().parents[3] / "shared/assets/makehuman"
+        root = makehuman_dir()
     root = Path(root)
     if not (root / "targets").is_dir() or not (root / "3dobjs" / "base.obj").is_file():
         raise InputError("MakeHuman assets not found (need targets/ and 3dobjs/base.obj; "

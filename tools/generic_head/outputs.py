@@ -1,4 +1,4 @@
-"""Writing the generic head's files into data/generic_head/ (all atomically)."""
+"""Writing the generic head's files into headmodel/data/generic_head/ (all atomically)."""
 
 from __future__ import annotations
 
