@@ -202,10 +202,14 @@ def test_a_face_tilted_against_the_generic_head_is_placed_by_its_profile(tmp_pat
     the grid's chamfer pose lay 23 px off the outlines, and the outline fit, with size and
     position only, still 13 mm off: front labels 0.64, side 0.20, feature points 7.2 mm,
     passed silently.  The outline fit now turns the head about its left-right axis too.
-    Measured: front 0.991, side 0.972, face 0.39 / 1.54 mm, feature points 1.43 mm."""
+    The side view has only ~75 labels, so one label is 1.3 % of its share, and which of the
+    few near-ties flip depends on the CPU's kernels: measured over three kernel sets (and
+    one other CPU) side 0.921-0.972, feature points 1.43-1.97 mm (docs/thresholds.md).  The
+    bounds sit below that spread with a margin of about two labels and 0.5 mm, and far from
+    the failure they guard (side 0.20, feature points 7.2 mm)."""
     subject, scene, fps, truth, imgs, res, acc = _fit_synthetic_photos(tmp_path, 8)
     assert res.metrics["initial_pose"]["outline_refit"] is True
-    assert acc["front"] >= 0.98 and acc["side"] >= 0.95, acc
+    assert acc["front"] >= 0.98 and acc["side"] >= 0.90, acc
     e = shape_errors(res, truth, subject / "truth")
     assert e["face_fit_to_truth_mm_median"] <= 1.0, e
-    assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.0, e
+    assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.5, e
