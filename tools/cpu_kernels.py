@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     for name in a.kernels.split(","):
         env = dict(os.environ, **KERNELS[name])
         t0 = time.time()
-        r = subprocess.run([sys.executable, "-m", "pytest", "-q", *rest], env=env, capture_output=True, text=True)
+        r = subprocess.run([sys.executable, "-m", "pytest", *rest], env=env, capture_output=True, text=True)
         tail = [ln for ln in r.stdout.splitlines() if re.search(r"\d+ (passed|failed)", ln)]
         fails = [ln for ln in r.stdout.splitlines() if ln.startswith("FAILED")]
         rows.append((name, tail[-1] if tail else f"exit {r.returncode}", time.time() - t0, fails))
