@@ -70,7 +70,7 @@ generic-head: setup
 
 # the generic head's own ADT (reads the generic head, so run it after generic-head; not a prerequisite of it).
 # Tracked and shipped in the wheel (2.2 MB; deterministic, byte-identical on a rebuild, a test checks that):
-# `make generic-adt` remakes it after a change to tools/generic_adt or the synthesizer.
+# `make generic-adt` remakes it after a change to adt_synthesis/generic_adt or the synthesizer.
 generic-adt: setup
 	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $(GENERIC_ADT)
 

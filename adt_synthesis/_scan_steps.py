@@ -62,7 +62,7 @@ def normal_correction(init, F, P, N, border, smooth, p95_limit):
     returns NricpResult (points (V, 3), residual (S,) scan-to-fit mm), or None when the
     scan's p95 distance to the corrected skin is not within ``p95_limit``
     """
-    from fitting.nricp import NricpResult, normal_refine
+    from fitting.nonrigid.nricp import NricpResult, normal_refine
     from headmodel.surface_distance import point_to_surface
 
     Y = normal_refine(init, F, P, N, border, smooth=smooth)

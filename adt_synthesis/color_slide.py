@@ -5,7 +5,7 @@ family gives; where the person's skin moves along the surface (a cheek lifting u
 slope, the lips drawn back in joy) geometry cannot tell.  A coloured capture scan can, where
 the skin's colour changes (lip borders, brows, lids, nostrils): the neutral's vertex colours
 (sampled from the neutral scan) are matched to the capture scan's with a few soft non-rigid
-ICP stages (fitting.nricp, closest points in [position, colour]) whose template is the
+ICP stages (fitting.nonrigid.nricp, closest points in [position, colour]) whose template is the
 prior's result, so the stiffness holds that shape and only what the colour asks for moves.
 The still regions are held where the rigid alignment put them.  Of the step only its
 tangential part is kept, smoothed (trusted where the colour changes) and shrunk by the
@@ -129,8 +129,8 @@ def color_slide(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, bord
     would refuse it; the pipeline never forces it: the neutral scan's baseline goes
     through the same rule)."""
     # the neutral fit's mm per colour unit in the correspondence search (40 or 160 here: within 0.03 mm)
-    from fitting.fit_scan import COLOR_WEIGHT_MM
-    from fitting.nricp import nricp, normal_refine
+    from fitting.scan.fit_scan import COLOR_WEIGHT_MM
+    from fitting.nonrigid.nricp import nricp, normal_refine
 
     Cv_n, Cs_n = _normalised(np.asarray(Cv, float), np.asarray(Cs, float), Y, P, region)
     before = color_loss(Y, P, N, Cv_n, Cs_n, region)

@@ -20,7 +20,7 @@ import numpy as np
 from adt_synthesis.registration import check_topology, read_export, register_export, register_scan
 from adt_synthesis.synthesizer import Capture, SynthesisSettings, synthesize_adt
 from headmodel.adt import ADT, TemporalBlock
-from fitting.scan_cleaning import UNITS_MM as _UNIT_MM
+from fitting.scan.cleaning import UNITS_MM as _UNIT_MM
 from headmodel.errors import InputError
 
 __all__ = ["personalized_adt", "read_captures", "read_capture", "merge_generic", "EXPORT_SUFFIXES"]
@@ -45,7 +45,7 @@ def read_capture(path, units: str, neutral):
     """("export", Scene in mm) or ("scan", ScanCloud) of one capture file in the declared
     ``units``; InputError naming the file if it cannot be read or an export's topology is
     not that of ``neutral``."""
-    from fitting.scan_cleaning import load_scan
+    from fitting.scan.cleaning import load_scan
 
     path = Path(path)
     unit = _UNIT_MM[units]
@@ -61,7 +61,7 @@ def read_capture(path, units: str, neutral):
 
 def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSettings(), log=print,
                      read: dict | None = None):
-    """(ADT, metrics) for a subject (pipeline.manifest.Subject) and its fitted neutral
+    """(ADT, metrics) for a subject (subject.manifest.Subject) and its fitted neutral
     (pipeline.build_fit.NeutralFit); ``read``: its captures as :func:`read_captures` gives
     them (read here when None)."""
     from headmodel.generic import generic_dir, generic_regions
@@ -160,7 +160,7 @@ def _against_baseline(reg, fit, subject, rigid, baseline: dict):
     """Scan motion measured against the neutral scan registered the same way, so what the
     registration does to a still face (pulling the fit onto the scan, sliding) cancels
     instead of being taken for expression."""
-    from fitting.scan_cleaning import load_scan
+    from fitting.scan.cleaning import load_scan
 
     mode = reg.metrics.get("registration", "nricp")
     if mode not in baseline:

@@ -158,7 +158,7 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           along the surface where the skin's colour changes
     """
     from fitting.rigid import transform_points
-    from fitting.scan_cleaning import clean_scan, working_cloud
+    from fitting.scan.cleaning import clean_scan, working_cloud
     from headmodel.surface_distance import distance_stats
 
     sec = {}
@@ -220,7 +220,7 @@ def _nonrigid(mode, auto_p95_mm, fitted, init, V0, F, P, N, work, lm, vertex_col
     still : (V,) bool vertices the colour step holds
     returns (NricpResult, registration used, colour step info or None)
     """
-    from fitting.nricp import nricp
+    from fitting.nonrigid.nricp import nricp
 
     res, used, color_info = None, "nricp", None
     if mode in ("normal", "auto", "normal+color"):       # no prior: the still face is its own prior
@@ -247,7 +247,7 @@ def _nonrigid(mode, auto_p95_mm, fitted, init, V0, F, P, N, work, lm, vertex_col
 def _kept_color_step(res, F, P, N, work, vertex_colors, still):
     """(res, info): :func:`_color_step` from res.points (V, 3); res is replaced (residual
     against P (S, 3)) only when the step is accepted; info None without colours."""
-    from fitting.nricp import NricpResult
+    from fitting.nonrigid.nricp import NricpResult
     from headmodel.surface_distance import point_to_surface
 
     Y, info = _color_step(res.points, F, P, N, work, vertex_colors, still)
@@ -301,8 +301,8 @@ def _color_options(vertex_colors, work) -> dict:
     filled = _filled_colors(vertex_colors, work)
     if filled is None:
         return {}
-    from fitting.color_match import normalise_colors
-    from fitting.fit_scan import COLOR_WEIGHT_MM
+    from fitting.scan.color_match import normalise_colors
+    from fitting.scan.fit_scan import COLOR_WEIGHT_MM
 
     return {"colors": (normalise_colors(filled[0]), normalise_colors(work.colors)),
             "color_weight": COLOR_WEIGHT_MM, "color_stages": 2}
@@ -314,8 +314,8 @@ def _rigid_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, skin):
     those that leave at least half as much of the face on it as the best (:func:`_on_scan`)."""
     from scipy.spatial import cKDTree
 
-    from fitting.fit_scan import _generic_profile_positions
-    from fitting.profile_align import profile_pose
+    from fitting.scan.fit_scan import _generic_profile_positions
+    from fitting.scan.profile_align import profile_pose
     from fitting.rigid import icp
 
     starts = [guess]

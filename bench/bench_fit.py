@@ -50,8 +50,8 @@ def _face_errors(Y, T, F, face):
 def main() -> None:
     from _synthetic_scan import range_scan, smooth_deformation
 
-    from fitting.nricp import nricp
-    from fitting.scan_cleaning import ScanCloud, clean_scan, working_cloud
+    from fitting.nonrigid.nricp import nricp
+    from fitting.scan.cleaning import ScanCloud, clean_scan, working_cloud
 
     sub = int(os.environ.get("BENCH_FIT_SUBDIVIDE", "1"))
     scene, fps, V, F, name = _template(sub)
@@ -88,7 +88,7 @@ def main() -> None:
           f"our nodes {ours.info['nodes']}, solves {ours.info['solves']}")
 
     if scene is not None:
-        from fitting.fit_scan import fit_neutral_to_scan
+        from fitting.scan.fit_scan import fit_neutral_to_scan
 
         P2, _, _, C2 = range_scan(smooth_deformation(scene.world_points("Face"), seed=2),
                                   scene.node("Face").triangles(), n_points=200_000, noise_mm=0.2,

@@ -1,6 +1,6 @@
 """Photo-fit bench: seconds per photo subject, stage by stage, and what the time buys.
 
-Subject: a synthetic subject of ``pipeline.synth`` (seed 1, front + side 2000 x 1500 photos,
+Subject: a synthetic subject of ``synth`` (seed 1, front + side 2000 x 1500 photos,
 the same photos ``headforge synth -n 1 --seed 1 --neutral photos`` writes); made once into
 a temporary folder, or BENCH_PHOTO_SUBJECT=DIR reuses one.
 Rows: ``fit_neutral_to_photos`` stage by stage with the default deformation (the soft
@@ -28,7 +28,7 @@ def _subject(tmp: Path) -> Path:
     env = os.environ.get("BENCH_PHOTO_SUBJECT")
     if env:
         return Path(env)
-    from pipeline.synth.subject import SynthSettings, make_subject
+    from synth.subject import SynthSettings, make_subject
 
     s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
                       export_formats=("obj",))
@@ -38,7 +38,7 @@ def _subject(tmp: Path) -> Path:
 def _fit(subject: Path, **kw):
     import imageio.v3 as iio
 
-    from fitting.fit_photos import fit_neutral_to_photos
+    from fitting.photo.fit_photos import fit_neutral_to_photos
     from headmodel.generic import load_generic_head
 
     scene, fps = load_generic_head()
@@ -51,8 +51,8 @@ def _fit(subject: Path, **kw):
 
 
 def _accuracy(res, subject: Path) -> dict:
-    from fitting.fit_photos import default_unlabelled
-    from photo_truth import label_accuracy, load_truth, shape_errors
+    from fitting.photo.fit_photos import default_unlabelled
+    from helpers.photo_truth import label_accuracy, load_truth, shape_errors
 
     truth = load_truth(subject)
     face = truth["scene"].node("Face")

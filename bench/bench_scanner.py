@@ -36,7 +36,7 @@ def _generic_head():
     """(V, F, labels) of headmodel/data/generic_head when it is built, else None."""
     try:
         from headmodel.generic import load_generic_head
-        from pipeline.synth.truth import head_arrays
+        from synth.truth import head_arrays
 
         return head_arrays(load_generic_head()[0])
     except (ImportError, OSError, ValueError):
@@ -44,7 +44,7 @@ def _generic_head():
 
 
 def _scan_row(name, V, F, labels, settings) -> None:
-    from pipeline.synth.scanner import scan
+    from synth.scanner import scan
 
     sec, res = _best(lambda: scan(V, F, settings, seed=0, labels=labels), 2)
     nf = 0 if res.faces is None else len(res.faces)
@@ -55,7 +55,7 @@ def main() -> None:
     import igl
 
     from headmodel.surface_distance import point_to_surface
-    from pipeline.synth.scanner import ScannerSettings
+    from synth.scanner import ScannerSettings
 
     V, F, labels = _head()
     print(f"  head: {len(V)} vertices, {len(F)} triangles (ellipsoid 160 x 230 x 190 mm, hair cap)")

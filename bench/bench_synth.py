@@ -21,8 +21,8 @@ from pathlib import Path
 
 def _one(seed: int) -> dict:
     """Make one default subject after a warm-up; {'wall', 'cpu', stage: seconds, 'captures', 'mb'}."""
-    from pipeline.synth.generic import load_generic
-    from pipeline.synth.subject import SynthSettings, make_subject
+    from headmodel.makehuman.generic import load_generic
+    from synth.subject import SynthSettings, make_subject
 
     g = load_generic()
     s = SynthSettings()

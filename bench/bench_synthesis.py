@@ -87,10 +87,10 @@ def main() -> None:
 
 def _registration() -> None:
     from adt_synthesis.registration import register_scan
-    from fitting.fit_scan import fit_neutral_to_scan
-    from fitting.scan_cleaning import load_scan
+    from fitting.scan.fit_scan import fit_neutral_to_scan
+    from fitting.scan.cleaning import load_scan
     from headmodel.generic import generic_regions, load_generic_head
-    from pipeline.manifest import read_manifest
+    from subject.manifest import read_manifest
 
     subject = read_manifest(package_data_dir("pipeline", "data", "examples", "example") / "subject.toml")
     generic, fps = load_generic_head()
@@ -119,8 +119,8 @@ def _synthetic_captures(keys=("open_jaw", "lift_l_cheek", "raise_l_cornerlip")) 
     from adt_synthesis.personalize import _prior, _register, read_capture
     from headmodel.generic import generic_regions
     from pipeline.build_fit import fit_neutral
-    from pipeline.manifest import read_manifest
-    from pipeline.synth.subject import SynthSettings, make_subject
+    from subject.manifest import read_manifest
+    from synth.subject import SynthSettings, make_subject
 
     with tempfile.TemporaryDirectory() as tmp:
         path, _ = make_subject(Path(tmp), "bench", 5, SynthSettings(keys=keys, negative_keys=(), photos=None,

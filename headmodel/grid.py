@@ -1,8 +1,8 @@
 """The grid painted on a subject's skin for the photo path: a coarse subset of the Face's edge loops.
 
 It is a property of the generic head's topology, so it lives here, where both the synthetic
-photo generator (``pipeline.synth.grid``, the same definition) and the photo fit
-(``fitting.fit_photos``) can reach it.  :func:`generic_grid` is the grid the synthetic
+photo generator (``synth.grid``, the same definition) and the photo fit
+(``fitting.photo.fit_photos``) can reach it.  :func:`generic_grid` is the grid the synthetic
 subjects are painted with: seeded at the nose tip (feature point 9.3), every second loop.
 
 Definition (what the photo-fitting work may rely on): an **edge loop** is a chain of Face

@@ -20,7 +20,7 @@ __all__ = ["fit_subject", "build_subject"]
 
 
 def _subject(subject_dir: Path):
-    from pipeline.manifest import read_manifest
+    from subject.manifest import read_manifest
 
     subject_dir = Path(subject_dir)
     manifest = subject_dir / "subject.toml" if subject_dir.is_dir() else subject_dir

@@ -92,8 +92,8 @@ def _pivot(scene, name: str):
 
 
 def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
-    from fitting.fit_scan import fit_neutral_to_scan
-    from fitting.scan_cleaning import load_scan
+    from fitting.scan.fit_scan import fit_neutral_to_scan
+    from fitting.scan.cleaning import load_scan
 
     t = time.perf_counter()
     log(f"reading scan {subject.neutral_scan.name} ({subject.units})")
@@ -128,9 +128,9 @@ def _check_converged(metrics: dict, path) -> None:
 
 def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     try:
-        from fitting.fit_photos import fit_neutral_to_photos
+        from fitting.photo.fit_photos import fit_neutral_to_photos
     except ImportError:
-        raise InputError("photo subjects are not supported by this build (fitting.fit_photos missing)",
+        raise InputError("photo subjects are not supported by this build (fitting.photo.fit_photos missing)",
                          path=subject.root / "subject.toml") from None
     import imageio.v3 as iio
 
@@ -196,7 +196,7 @@ def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto
 def _bake_skin(face, vertex_colors, generic_texture: Path, path: Path) -> None:
     import imageio.v3 as iio
 
-    from fitting.texture_bake import bake_corner_colors, fill_empty_texels
+    from fitting.photo.texture_bake import bake_corner_colors, fill_empty_texels
     from headmodel.render import save_png
 
     tris, ttris = face.triangles(), face.tex_triangles()

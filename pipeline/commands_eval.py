@@ -28,7 +28,7 @@ RAW_PLACEMENT = ("scan_to_model_error_mm", "scan placement, raw",
 @app.command()
 def evaluate(
     model: Path = typer.Argument(..., help="a model directory (<name>.wrl, metrics.json) or its .wrl"),
-    truth: Path = typer.Option(..., "--truth", help="the subject's truth/ folder (see pipeline/synth/TRUTH.md)"),
+    truth: Path = typer.Option(..., "--truth", help="the subject's truth/ folder (see synth/TRUTH.md)"),
     output: Path = typer.Option(None, "-o", "--output", help="report JSON (default: MODEL/evaluation.json)"),
     scan: Path = typer.Option(None, "--scan", help="scan file for scan-to-fit (default: the truth's scan)"),
     heatmap: bool = typer.Option(True, "--heatmap/--no-heatmap", help="write <report>_heatmap.png"),

@@ -32,10 +32,10 @@ def settings_from_options(scanner: str, photos: bool, amplitudes: str, keys: str
     """SynthSettings from the command-line options (InputError on a bad one)."""
     from dataclasses import replace
 
-    from pipeline.synth.expressions import CAPTURE_RANGES
-    from pipeline.synth.photos import PhotoSettings
-    from pipeline.synth.scanner import KINDS, ScannerSettings
-    from pipeline.synth.subject import SynthSettings
+    from headmodel.makehuman.expressions import CAPTURE_RANGES
+    from synth.photos import PhotoSettings
+    from synth.scanner import KINDS, ScannerSettings
+    from synth.subject import SynthSettings
 
     if scanner not in KINDS:
         raise InputError(f"--scanner must be one of {', '.join(KINDS)}, got {scanner!r}")
@@ -110,7 +110,7 @@ def synth(
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from pipeline.synth.subject import make_subject
+    from synth.subject import make_subject
 
     from pipeline.output_check import check_output_dir
 

@@ -1,6 +1,6 @@
 """Fitted model versus ground truth: the numbers behind ``headforge evaluate``.
 
-The truth folder's layout is ``pipeline/synth/TRUTH.md``.  Every key names its unit (``_mm``,
+The truth folder's layout is ``synth/TRUTH.md``.  Every key names its unit (``_mm``,
 ``_deg``, ``_share`` in [0, 1]); distance summaries are
 :func:`headmodel.surface_distance.distance_stats` plus the sample count ``n``.
 
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.errors import InputError
-from pipeline.synth.truth import FACE, Truth, as_mask, as_matrix, head_arrays, read_json, read_truth
+from synth.truth import FACE, Truth, as_mask, as_matrix, head_arrays, read_json, read_truth
 
 __all__ = ["evaluate", "write_report", "face_region"]
 

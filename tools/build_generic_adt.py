@@ -4,10 +4,10 @@
     tools/build_generic_adt.py [--makehuman headmodel/data/makehuman] [-o headmodel/data/generic_head/generic_head.adt]
 
 Every parameter (66 low-level FAPs, 14 visemes, 6 expressions) is synthesized by
-adt_synthesis.synthesizer from deformed exports of the generic head (tools/generic_adt/:
+adt_synthesis.synthesizer from deformed exports of the generic head (adt_synthesis/generic_adt/:
 mouth, eyes, face, composites), plus the TEMPORAL blocks.  Checks before writing: the
 tables validate against the scene, and every feature point moves as its FAP says
-(tools/generic_adt/checks.py); a failed check writes nothing and exits 1.
+(adt_synthesis/generic_adt/checks.py); a failed check writes nothing and exits 1.
 Deterministic: the same generic head and assets give the same file.
 """
 
@@ -20,9 +20,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from generic_adt.build import build_adt  # noqa: E402
-from generic_adt.checks import check_adt  # noqa: E402
-from generic_adt.context import load_context  # noqa: E402
+from adt_synthesis.generic_adt.build import build_adt  # noqa: E402
+from adt_synthesis.generic_adt.checks import check_adt  # noqa: E402
+from adt_synthesis.generic_adt.context import load_context  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -27,7 +27,7 @@ def main(argv=None) -> int:
     from headmodel.formats import read_mesh
     from headmodel.geometry import apply_matrix
     from headmodel.surface_distance import point_to_surface
-    from pipeline.synth.truth import head_arrays, read_truth
+    from synth.truth import head_arrays, read_truth
 
     subject = Path((argv or sys.argv[1:])[0])
     truth = read_truth(subject / "truth")

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 def _render(scene, view: str, size=(360, 420), camera=None):
     from headmodel.render import render_scene
-    from pipeline.synth.generic import load_generic
+    from headmodel.makehuman.generic import load_generic
 
     return render_scene(scene, camera or view, size=size, backend="numpy", base_dir=load_generic().base_dir)
 
@@ -36,7 +36,7 @@ def _fixed_camera(scene, view: str, size):
 
 def identities(out: Path, seed: int, g) -> Path:
     from headmodel.render import contact_sheet, save_png
-    from pipeline.synth.identity import make_identity
+    from headmodel.makehuman.identity import make_identity
 
     tiles, labels = [], []
     for k in range(4):
@@ -51,9 +51,9 @@ def identities(out: Path, seed: int, g) -> Path:
 
 def expression(out: Path, seed: int, g, key: str, view: str) -> Path:
     from headmodel.render import contact_sheet, save_png
-    from pipeline.synth.expressions import build_expressions, capture_range, trajectory
-    from pipeline.synth.identity import make_identity
-    from pipeline.synth.subject import SynthSettings
+    from headmodel.makehuman.expressions import build_expressions, capture_range, trajectory
+    from headmodel.makehuman.identity import make_identity
+    from synth.subject import SynthSettings
 
     truth, info = make_identity(np.random.default_rng(np.random.SeedSequence(seed).spawn(5)[0]), g)
     model = build_expressions(truth, g, info, names=[key])
@@ -70,9 +70,9 @@ def photos(out: Path, seed: int, g) -> Path:
     import cv2
 
     from headmodel.render import contact_sheet, save_png
-    from pipeline.synth.grid import grid_edges
-    from pipeline.synth.identity import make_identity
-    from pipeline.synth.photos import make_photos
+    from synth.grid import grid_edges
+    from headmodel.makehuman.identity import make_identity
+    from synth.photos import make_photos
 
     rngs = [np.random.default_rng(x) for x in np.random.SeedSequence(seed).spawn(5)]
     truth, _ = make_identity(rngs[0], g)
@@ -87,7 +87,7 @@ def photos(out: Path, seed: int, g) -> Path:
 
 
 def main(argv=None) -> int:
-    from pipeline.synth.generic import load_generic
+    from headmodel.makehuman.generic import load_generic
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-o", "--output", type=Path, default=Path("docs"))

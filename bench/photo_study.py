@@ -1,0 +1,194 @@
+"""Robustness study of the photo fit: error against noise, blur, lighting, line width,
+resolution (camera distance) and a side camera off 90 degrees.  Writes docs/photo_study.md
+(a table) and docs/photo_labels_{front,side}.png, docs/photo_texture.png (pictures).
+
+    .venv/bin/python bench/photo_study.py [--quick]
+
+Every variant is the same synthetic person (seed 1) photographed under one change from the
+defaults of ``synth.photos.PhotoSettings``; then other people (seeds 2..6, on which
+the labelling rules were tuned, and seeds 7..12, out of sample) at the defaults, and seeds
+1..6 once more without the outline (``outline_weight=0``: no outline term, no outline pose
+refit) for comparison.  Takes ~6-15 s per row.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+
+
+@contextlib.contextmanager
+def _patched(light_dir=None, side_yaw_deg=0.0):
+    """Force the key light's direction, or turn the side camera about the vertical."""
+    from synth import photos
+
+    old_light, old_views = photos.Light, dict(photos.VIEWS)
+    if light_dir is not None:
+        d = np.asarray(light_dir, float) / np.linalg.norm(light_dir)
+        photos.Light = lambda **kw: old_light(**{**kw, "direction": tuple(d)})
+    if side_yaw_deg:
+        a = np.radians(side_yaw_deg)
+        photos.VIEWS["side"] = np.array([np.cos(a), 0.0, np.sin(a)])      # + towards the front
+    try:
+        yield
+    finally:
+        photos.Light = old_light
+        photos.VIEWS.update(old_views)
+
+
+VARIANTS = [
+    ("defaults", {}, {}),
+    ("noise sigma 6", {"noise_sigma": (6.0, 6.0)}, {}),
+    ("noise sigma 12", {"noise_sigma": (12.0, 12.0)}, {}),
+    ("blur sigma 1.5 px", {"blur_sigma": (1.5, 1.5)}, {}),
+    ("blur sigma 2.5 px", {"blur_sigma": (2.5, 2.5)}, {}),
+    ("lines 1.5 px", {"line_px": 1.5}, {}),
+    ("lines 4 px", {"line_px": 4.0}, {}),
+    ("light from the side (az 85, el 15)", {}, {"light_dir": (0.996, 0.26, 0.087)}),
+    ("light from above (el 70)", {}, {"light_dir": (0.0, 0.94, 0.34)}),
+    ("1000 x 750 px (camera 2x farther)", {"size": (1000, 750)}, {}),
+    ("3000 x 2250 px (camera 1.5x nearer)", {"size": (3000, 2250)}, {}),
+    ("side camera at 80 deg", {}, {"side_yaw_deg": 10.0}),
+    ("side camera at 100 deg", {}, {"side_yaw_deg": -10.0}),
+]
+
+
+def _run(tmp: Path, name: str, seed: int, photo_kw: dict, patch_kw: dict, fit_kw: dict | None = None):
+    import imageio.v3 as iio
+
+    from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
+    from headmodel.errors import InputError
+    from headmodel.generic import load_generic_head
+    from helpers.photo_truth import label_accuracy, load_truth, shape_errors
+    from synth.photos import PhotoSettings
+    from synth.subject import SynthSettings, make_subject
+
+    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
+                      export_formats=("obj",), photos=replace(PhotoSettings(), **photo_kw))
+    with _patched(**patch_kw):
+        subject, _ = make_subject(tmp, f"s{abs(hash(name)) % 10**8}_{seed}", seed, s)
+    scene, fps = load_generic_head()
+    truth = load_truth(subject)
+    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    t = time.perf_counter()
+    try:
+        res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                    subject / "photos" / "cameras.json", **(fit_kw or {}))
+    except InputError as e:
+        return {"variant": name, "seed": seed, "error": str(e)}, None, None
+    sec = time.perf_counter() - t
+    face = truth["scene"].node("Face")
+    ears = default_unlabelled(face.triangles(), len(face.points))[truth["nodes"]]
+    row = {"variant": name, "seed": seed, "seconds": sec,
+           "board_rms_px": res.metrics["board_reprojection_rms_px"], **shape_errors(res, truth, subject / "truth")}
+    for v in ("front", "side"):
+        a = label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)
+        row[f"{v}_correct"] = a["correct_share"]
+        row[f"{v}_coverage"] = a["resolvable_labelled_share"]
+        row[f"{v}_outline_px"] = res.metrics["outline_px"][v]["median"]
+    row["outline_refit"] = res.metrics["initial_pose"].get("outline_refit", False)
+    return row, res, (imgs, truth)
+
+
+def _pictures(res, imgs, truth, out: Path) -> None:
+    """Labelled junctions on both photos (green: right, red: wrong, grey: unlabelled) and
+    the photo texture."""
+    import cv2
+    import imageio.v3 as iio
+    from scipy.spatial import cKDTree
+
+    from helpers.photo_truth import visible_nodes
+
+    for v, img in imgs.items():
+        tuv, tvis = visible_nodes(truth, v)
+        idx = np.flatnonzero(tvis)
+        P, lab = res.junctions[v], res.labels[v]
+        _, n = cKDTree(tuv[tvis]).query(P)
+        pic = img.copy()
+        for j, p in enumerate(P):
+            c = (150, 150, 150) if lab[j] < 0 else ((0, 220, 0) if tvis[lab[j]] and idx[n[j]] == lab[j] else (255, 0, 0))
+            cv2.circle(pic, (int(round(p[0])), int(round(p[1]))), 3, c, -1, cv2.LINE_AA)
+        ys, xs = np.nonzero(res.paint[v])
+        pad = 40
+        crop = pic[max(0, ys.min() - pad):ys.max() + pad, max(0, xs.min() - pad):xs.max() + pad]
+        iio.imwrite(out / f"photo_labels_{v}.png", crop)
+    iio.imwrite(out / "photo_texture.png", res.texture)
+    iio.imwrite(out / "photo_texture_face.png", face_crop(res.scene.node("Face"), res.texture))
+
+
+def face_crop(face, tex: np.ndarray) -> np.ndarray:
+    """The face island of a texture (the generic 'face' region's texture coordinates)."""
+    from headmodel.generic import generic_regions
+
+    sel = generic_regions()["face"][face.face_index]
+    idx = face.tex_index if face.tex_index is not None else face.face_index
+    uv = face.tex_points[idx[sel]]
+    s = tex.shape[0]
+    x0, x1 = int(uv[:, 0].min() * s) - 8, int(uv[:, 0].max() * s) + 8
+    y0, y1 = int((1 - uv[:, 1].max()) * s) - 8, int((1 - uv[:, 1].min()) * s) + 8
+    return tex[max(0, y0):y1, max(0, x0):x1]
+
+
+def _px(v) -> str:
+    return "-" if v is None else f"{v:.2f}"
+
+
+def _table(rows) -> str:
+    head = ("| variant | seed | board rms px | labels right front / side | coverage front / side | "
+            "face fit->truth median / p95 mm | feature points median mm | outline px front / side | s |\n"
+            "|---|---|---|---|---|---|---|---|---|\n")
+    lines = []
+    for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['variant']} | {r['seed']} | refused: {r['error']} | | | | | | |")
+            continue
+        lines.append(f"| {r['variant']} | {r['seed']} | {r['board_rms_px']:.2f} | {r['front_correct']:.3f} / "
+                     f"{r['side_correct']:.3f} | {r['front_coverage']:.2f} / {r['side_coverage']:.2f} | "
+                     f"{r['face_fit_to_truth_mm_median']:.2f} / {r['face_fit_to_truth_mm_p95']:.2f} | "
+                     f"{r['feature_point_error_mm_median']:.2f} | {_px(r['front_outline_px'])} / "
+                     f"{_px(r['side_outline_px'])}{' (refit)' if r['outline_refit'] else ''} | {r['seconds']:.1f} |")
+    return head + "\n".join(lines) + "\n"
+
+
+def main(argv) -> int:
+    quick = "--quick" in argv
+    rows = []
+    docs = ROOT / "docs"
+    with tempfile.TemporaryDirectory() as tmp:
+        variants = VARIANTS[:3] if quick else VARIANTS
+        for name, pk, xk in variants:
+            row, res, extra = _run(Path(tmp), name, 1, pk, xk)
+            rows.append(row)
+            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
+            if name == "defaults" and res is not None:
+                _pictures(res, *extra, docs)
+        runs = [("defaults", seed, None) for seed in (2, 3, 4, 5, 6)]
+        runs += [("defaults (out of sample)", seed, None) for seed in (7, 8, 9, 10, 11, 12)]
+        runs += [("defaults, no outline", seed, {"outline_weight": 0.0}) for seed in (1, 2, 3, 4, 5, 6)]
+        for name, seed, fit_kw in ([] if quick else runs):
+            row, _, _ = _run(Path(tmp), name, seed, {}, {}, fit_kw)
+            rows.append(row)
+            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
+    (docs / "photo_study.md").write_text(
+        "# Photo fit: robustness study\n\nMade by `bench/photo_study.py` (see its docstring). "
+        "Labels right: share of labelled junctions whose label is the grid node projecting nearest to them (of the nodes whose paint can show: facing the camera, at most 3 mm behind the first surface); "
+        "coverage: share of the visible, resolvable (>= 6 px apart), non-ear grid nodes labelled correctly; "
+        "distances in the truth frame (fitted board frame mapped by the true board pose); "
+        "outline px: median distance from the fitted Face's occluding contour to the head's outline in the photo "
+        "(contour vertices away from ears, hair and the neck's cut; '(refit)': the initial pose was redone from the "
+        "outline).\n\n" + _table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,121 @@
+"""The stages of :func:`fitting.photo.fit_photos.fit_neutral_to_photos`, each timed into ``sec``
+{stage: seconds} under the stage's name."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from fitting.photo.fit_photos import _grow, _occluder, _rim, _rounds, _unlabelled
+from fitting.scan.fit_scan import move_all_but
+
+
+def _read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
+    """boards {view: calibrated board}, cams {view: Camera (board frame)}, dets {view: grid
+    detection (junctions, paint mask, centre lines)} and outlines {view: photo_outline.Outline}
+    of the photos images {view: (H, W, 3) uint8}.  InputError naming the photo (names
+    {view: file name} or None) when its board is unusable or its grid has too few junctions."""
+    from fitting.photo.grid_detect import detect_grid
+    from fitting.photo.cameras import calibrate_pair
+    from fitting.photo.checks import check_junctions
+    from fitting.photo.outline import photo_outlines
+
+    t = time.perf_counter()
+    boards = calibrate_pair(images, board_settings, cameras_json, names)
+    cams = {v: b.camera for v, b in boards.items()}
+    sec["calibration_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    dets = {v: detect_grid(img) for v, img in images.items()}
+    check_junctions(dets, names)
+    sec["grid_detect_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    outlines = photo_outlines(images, boards, board_settings, dets)
+    sec["outline_s"] = time.perf_counter() - t
+    return boards, cams, dets, outlines
+
+
+def _labels_allowed(gm, unlabelled, F: np.ndarray, n: int) -> np.ndarray:
+    """(N,) bool grid nodes (gm.nodes) that may be labelled: not in unlabelled (n,) bool, or
+    by default not in the grown 'ears' region nor on the Face's rim (F (f, 3))."""
+    never = _grow(_unlabelled(unlabelled, n), F, 2) | _rim(F, n) if unlabelled is None \
+        else _unlabelled(unlabelled, n)
+    return ~never[gm.nodes]
+
+
+def _outline_vertices(scene, skin: str, V0: np.ndarray, F: np.ndarray, unlabelled) -> np.ndarray:
+    """(n,) bool Face vertices V0 (n, 3), F (f, 3) that may meet the photos' outline."""
+    from fitting.photo.outline import away_from_parts
+
+    # the outline may use the neck's sides, not the cut at its bottom
+    on_outline = ~(_grow(_unlabelled(unlabelled, len(V0)), F, 2) | _grow(_rim(F, len(V0)), F, 1))
+    on_outline &= away_from_parts(V0, *_occluder(scene, skin, np.eye(4)))
+    return on_outline
+
+
+def _place_generic(scene, cams, dets, outlines, V0: np.ndarray, F: np.ndarray, edges: np.ndarray,
+                   on_outline: np.ndarray, outline_weight: float):
+    """(M0 (4, 4) generic Face -> board frame, pose_info dict) from photo_pose.initial_pose
+    of the Face V0 (n, 3), F (f, 3) with its painted edges (G, 2), the whole head of scene
+    hiding what it hides, and the outline unless outline_weight is 0."""
+    from fitting.photo.pose import head_mesh, initial_pose
+    from headmodel.geometry import vertex_normals
+
+    Vo, Fo, pose_info = *head_mesh(scene), {}
+    M0 = initial_pose(cams, {v: d.skel for v, d in dets.items()}, V0, vertex_normals(V0, F), edges, (Vo, Fo),
+                      outline=(outlines, on_outline) if outline_weight > 0 else None, info=pose_info)
+    return M0, pose_info
+
+
+def _best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec: dict):
+    """The label/deform rounds (fit_photos._rounds, shared state ctx) from the start M0 (4, 4)
+    and, only when its labels cover poorly, from pose_info's alternatives
+    (photo_starts.best_start).  n_j {view: junction count}.  returns ((M0, rest (n, 3),
+    Vcur (n, 3), labels {view: (J,)}, report) of the start kept, number of starts tried);
+    report['initial_pose'] holds pose_info, the starts tried and each one's cover."""
+    from fitting.photo import starts as photo_starts
+
+    runs, covers = [], []
+
+    def run(M):
+        runs.append(M)
+        # every start but the grid's own is first deformed onto the outline alone
+        return _rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False) or len(runs) > 1})
+
+    (M0, rest, Vcur, labels, report), tried = photo_starts.best_start(
+        [M0] + pose_info.pop("alternatives", []), run, n_j, photo_starts.GOOD_COVER, sec=sec, covers=covers)
+    report["initial_pose"] = {**pose_info, "starts_tried": tried, "start_covers": covers}
+    return (M0, rest, Vcur, labels, report), tried
+
+
+def _to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0: np.ndarray,
+                    Vcur: np.ndarray, sec: dict):
+    """(A (4, 4) board frame -> model frame, how {mesh: how it was carried}): the fit Vcur
+    (n, 3) (board frame) written into ifs (the skin's geometry, Mskin (4, 4) its world
+    matrix) in model coordinates, the rest of scene moved and carried along from the generic
+    Face V0 (n, 3) placed by M0 (4, 4)."""
+    from fitting import carry_along
+    from fitting.rigid import invert, transform_points, umeyama
+
+    t = time.perf_counter()
+    A = umeyama(Vcur, V0, with_scale=False)               # board frame -> model frame
+    Vfit = transform_points(A, Vcur)
+    ifs.points = transform_points(invert(Mskin), Vfit)
+    AS = A @ M0
+    move_all_but(scene, skin, AS)
+    how = carry_along.carry_scene(scene, skin, transform_points(AS, V0), Vfit)
+    sec["carry_along_s"] = time.perf_counter() - t
+    return A, how
+
+
+def _texture(ifs, Vcur: np.ndarray, cams: dict, images: dict, dets: dict, size: int, sec: dict):
+    """(texture (size, size, 3) uint8 in the skin's texture layout, vertex colours (n, 3)
+    float64 in [0, 1]) of the fit Vcur (n, 3) from both photos, the detected paint left out."""
+    from fitting.photo.texture import photo_texture, texel_colors_at_vertices
+
+    t = time.perf_counter()
+    tex = photo_texture(ifs, Vcur, cams, images, {v: d.mask for v, d in dets.items()}, size=size)
+    colors = texel_colors_at_vertices(ifs, tex)
+    sec["texture_s"] = time.perf_counter() - t
+    return tex, colors

@@ -1,0 +1,378 @@
+"""The neutral fit: the generic head, feature-aligned, scaled, then fitted to a range scan.
+
+``fit_neutral_to_scan`` composes the stages, each in its own module:
+clean (scan_cleaning) -> profile features (profile) -> similarity + piecewise vertical and
+horizontal scaling (initial_scaling) -> coverage check -> non-rigid ICP on the skin (nricp;
+its last stages also match the skin texture's colours to a coloured scan's, color_match)
+-> eyes, teeth, tongue, hair and Transform centres carried along (carry_along) -> metrics.
+
+The model frame is the generic head's: after the fit, the fitted Face is read as a scaled
+copy of the generic Face (similarity Procrustes over the shared vertex order, on the
+vertices the scan saw) and placed where the generic, scaled about its eyes' midpoint, would
+be; that rigid motion is folded into ``scan_to_model``.  (Any such rule is a convention: a
+synthetic truth whose face was moved relative to the generic's skull by identity targets
+differs from it by that motion, which no scan can reveal.)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from headmodel.errors import InputError
+
+__all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE"]
+
+MIN_FACE_COVERAGE = 0.4
+# colour matching (fitting.scan.color_match): mm per colour unit, last stages of the schedule
+COLOR_WEIGHT_MM, COLOR_STAGES = 80.0, 4
+# scan-to-template claims (fitting.nonrigid.reverse): weight on the face (last stages only: in
+# the stiff ones they drag the ears' feature points ~0.7 mm), on the eyelids (whose folds
+# they pull along the surface, every stage); heights smoothed less than nricp's default,
+# so a sharp chin is reached between the coarse skin's vertices
+REVERSE_WEIGHT, EYELID_REVERSE_WEIGHT, REVERSE_STAGES, REFINE_SMOOTH = 1.0, 10.0, 2, 0.3
+# profile features strong enough to hold the fit to the end (others only place the scaling)
+_CONSTRAINED = ("nose_tip", "mouth", "upper_lip", "lower_lip", "chin_boss", "nose_bridge")
+
+
+@dataclass
+class FitResult:
+    """scene: fitted Scene (generic node names and vertex order); scan_to_model (4, 4): scan
+    points in the declared unit -> model mm; metrics: JSON-ready, units in key names;
+    residual_mm (V_skin,) per skin vertex (NaN without data); vertex_colors (V_skin, 3) or
+    None: the scan's colour at each skin vertex, for the texture bake."""
+
+    scene: object
+    scan_to_model: np.ndarray
+    metrics: dict = field(default_factory=dict)
+    residual_mm: np.ndarray | None = None
+    vertex_colors: np.ndarray | None = None
+
+
+def working_skin(scene_generic, skin: str = "Face"):
+    """A deformable copy of the generic head and its skin: (scene, skin IndexedFaceSet,
+    skin world matrix (4, 4), skin world points V0 (V, 3), skin triangles F (T, 3))."""
+    from fitting.rigid import transform_points
+
+    scene = scene_generic.copy()
+    ifs = scene.node(skin)
+    Mskin = scene.world_matrix(skin)
+    return scene, ifs, Mskin, transform_points(Mskin, ifs.points), ifs.triangles()
+
+
+def _surface_samples(V, F, n=60000, seed=0):
+    """(n, 3) points uniformly on the mesh V (v, 3), F (f, 3), with their face normals (n, 3)."""
+    from headmodel.geometry import face_normals, triangle_areas
+
+    rng = np.random.default_rng(seed)
+    area = triangle_areas(V, F)
+    tri = rng.choice(len(F), n, p=area / area.sum())
+    u, v = rng.random((2, n))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    A, B, C = V[F[tri, 0]], V[F[tri, 1]], V[F[tri, 2]]
+    return A + u[:, None] * (B - A) + v[:, None] * (C - A), face_normals(V, F)[tri]
+
+
+def _generic_profile_positions(scene, fps) -> dict:
+    """Profile feature name -> generic position (3,) from the generic's feature points."""
+    from fitting.scan.profile import MPEG4_LABELS
+    from headmodel.feature_points import feature_point_positions
+
+    pos = feature_point_positions(scene, fps) if fps else {}
+    out = {name: pos[lab] for name, lab in MPEG4_LABELS.items() if lab in pos}
+    if "9.6" in pos and "9.7" in pos:
+        out["nose_bridge"] = 0.5 * (pos["9.6"] + pos["9.7"])
+    out.pop("forehead", None)  # 11.1 is the hairline; the curve's facial-thirds point is steadier
+    return out
+
+
+def _with_lateral(feats: dict, prof) -> dict:
+    """Add two points beside the nose tip along the symmetry plane's normal, so the
+    similarity also turns the symmetry planes onto each other."""
+    out = dict(feats)
+    tip = feats["nose_tip"]
+    out["_left"] = tip + 60.0 * prof.plane_normal
+    out["_right"] = tip - 60.0 * prof.plane_normal
+    return out
+
+
+def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
+    """(generic positions, scan positions, weights, report) for the similarity."""
+    from fitting.scan.profile import MPEG4_LABELS
+    from headmodel.feature_points import feature_point_positions
+
+    report = {}
+    if landmarks_mm and fps:
+        gpos = feature_point_positions(scene, {k: v for k, v in fps.items() if k in landmarks_mm})
+        if len(gpos) >= 4:
+            for k in gpos:
+                report[k] = {"source": "landmarks.json", "confidence": 1.0}
+            return gpos, {k: landmarks_mm[k] for k in gpos}, {k: 1.0 for k in gpos}, report
+    g = {k: p for k, (p, c) in gen_prof.features.items()}
+    s = {k: p for k, (p, c) in scan_prof.features.items() if c >= 0.3}
+    w = {k: c for k, (p, c) in scan_prof.features.items()}
+    if "nose_tip" not in s:
+        raise InputError("no nose tip found on the scan's profile: is it a face scan?")
+    for k in s:
+        report[MPEG4_LABELS.get(k, k)] = {"feature": k, "source": "profile",
+                                          "confidence": round(float(w[k]), 3)}
+    g, s = _with_lateral(g, gen_prof), _with_lateral(s, scan_prof)
+    w.update({"_left": 1.0, "_right": 1.0})
+    return g, s, w, report
+
+
+def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: dict | None = None, *,
+                        skin: str = "Face", face_mask: np.ndarray | None = None,
+                        voxel_mm: float = 1.5, max_nodes: int = 2500,
+                        nricp_options: dict | None = None, seed_scaling: bool = True,
+                        eyelid_mask: np.ndarray | None = None) -> FitResult:
+    """Fit the generic head to a scan.
+
+    scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
+    scan : a ScanCloud from ``load_scan`` (mm); landmarks : MPEG-4 label -> (3,) in the scan's
+    declared unit (landmarks.json) or None; face_mask : (V_skin,) bool, the face region
+    (coverage check and face metrics), default every skin vertex in front of the ears;
+    nricp_options : extra keyword arguments for :func:`fitting.nonrigid.nricp.nricp` (schedule, ...);
+    seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison);
+    eyelid_mask : (V_skin,) bool, default the generic head's 'eyelids' region when it fits.
+    """
+    from fitting import carry_along
+    from fitting.scan.metrics import fit_metrics
+    from fitting.nonrigid.nricp import nricp
+    from fitting.scan.profile import profile_features
+    from fitting.scan.profile_reference import reference_profile
+    from fitting.rigid import invert, similarity_matrix, transform_points
+    from fitting.scan.cleaning import clean_scan, face_coverage, working_cloud
+
+    sec = {}
+    t = time.perf_counter()
+    full = clean_scan(scan, outliers_and_normals=False)
+    work = working_cloud(full, voxel_mm)
+    sec["clean_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
+    Pg, Ng = _surface_samples(V0, F)
+    ref = reference_profile(Pg, Ng, _generic_profile_positions(scene, feature_points))
+    gen_prof = ref.profile
+    try:
+        scan_prof = profile_features(work.points, work.normals, ref)
+    except ValueError as e:
+        raise InputError(f"cannot find a face profile on the scan ({e}): is it a head scan?") from None
+    lm_mm = {k: np.asarray(v, float) * scan.unit_mm for k, v in (landmarks or {}).items()}
+    g, s, w, report = _landmark_pairs(gen_prof, scan_prof, scene_generic, feature_points, lm_mm)
+    sec["profile_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    ini = _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling)
+    to_model, Pm, Nm, Vi, scale = ini["to_model"], ini["Pm"], ini["Nm"], ini["Vi"], ini["scale"]
+    face_mask = ini["face_mask"]
+    sec["initial_scaling_s"] = time.perf_counter() - t
+
+    cover = face_coverage(type(work)(Pm, Nm, None, None, work.boundary), Vi[face_mask], max_dist_mm=6.0)
+    if cover < MIN_FACE_COVERAGE:
+        raise InputError(f"the scan covers only {cover:.0%} of the face (need "
+                         f"{MIN_FACE_COVERAGE:.0%}): too partial, or not a face scan")
+
+    t = time.perf_counter()
+    landmarks_arg, lw = _constraints(report, feature_points, skin, F, V0, ini["pg"], ini["ps"], lm_mm,
+                                     to_model, {k: c for k, (p, c) in scan_prof.features.items()})
+    opts = {**_color_options(scene, skin, work, face_mask),
+            **_reverse_options(work, face_mask, eyelid_mask, voxel_mm), **(nricp_options or {})}
+    res = nricp(V0 * scale, F, Pm, Nm, work.boundary, landmarks=landmarks_arg, landmark_weight=lw,
+                init_points=Vi, max_nodes=max_nodes, **opts)
+    sec["nricp_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    # everything else starts from the similarity-scaled generic and follows the skin's whole
+    # motion from there (seed scaling + NRICP), eyeballs rigidly
+    S = similarity_matrix(scale, np.eye(3), np.zeros(3))
+    ifs.points = transform_points(invert(Mskin), res.points)
+    move_all_but(scene, skin, S)
+    how = carry_along.carry_scene(scene, skin, transform_points(S, V0), res.points)
+    A = _model_frame(scene, scene_generic, how, res.points, V0, res.valid)
+    move_all_but(scene, None, A)
+    Vfit = transform_points(A, res.points)
+    scan_to_model = A @ to_model @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))
+    sec["carry_along_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    metrics, colors = fit_metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg,
+                                  how, scan_to_model)
+    metrics.update(_fapu(scene, feature_points))
+    sec["metrics_s"] = time.perf_counter() - t
+    metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
+    metrics["total_seconds"] = round(sum(sec.values()), 3)
+    return FitResult(scene, scan_to_model, metrics, res.residual, colors)
+
+
+def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling):
+    """The seed's stage: similarity on the landmark pairs, piecewise vertical and per-band
+    horizontal scaling of the generic, then a robust rigid ICP of the scan onto it.
+    Returns a dict: to_model (4, 4) scan mm -> model, Pm, Nm (M, 3) the working scan in model
+    coordinates, Pfull (N, 3), Vi (V, 3) the initialised skin, scale, knots, wrap factors,
+    T_icp (4, 4), pg / ps profile features (generic / scan frame), face_mask (V,)."""
+    from fitting.scan import initial_scaling as isc
+    from fitting.rigid import decompose_similarity, icp, invert, similarity_matrix, transform_points
+
+    scale, R, tr = decompose_similarity(isc.landmark_similarity(g, s, w))
+    to_model = invert(similarity_matrix(1.0, R, tr))   # scan mm -> model (generic frame * scale)
+    Pm = transform_points(to_model, work.points)
+    pg = {k: p for k, (p, c) in gen_prof.features.items()}
+    ps = {k: p for k, (p, c) in scan_prof.features.items() if c >= 0.3}
+    gen_m = {k: scale * p for k, p in pg.items()}
+    scan_m = {k: transform_points(to_model, p[None])[0] for k, p in ps.items()}
+    conf = {k: c for k, (p, c) in scan_prof.features.items()}
+    kf, kt = isc.vertical_knots({k: p[1] for k, p in gen_m.items()}, {k: p[1] for k, p in scan_m.items()},
+                                weights=conf)
+    if face_mask is None:
+        face_mask = V0[:, 2] > pg["nose_tip"][2] - 75.0
+    face_mask = np.asarray(face_mask, bool)
+    z_cut = gen_m["nose_tip"][2] - 60.0 * scale
+    y_range = (V0[face_mask, 1].min() * scale, V0[face_mask, 1].max() * scale)
+    cen, fac = isc.wrap_factors(isc.scale_vertically(Pg * scale, kf, kt), Pm, z_cut=z_cut,
+                                y_range=y_range)
+    if not seed_scaling:
+        kf, kt, fac = kf[:0], kt[:0], np.ones_like(fac)
+
+    def init_map(P):
+        return isc.scale_horizontally(isc.scale_vertically(P * scale, kf, kt), cen, fac)
+
+    # landmarks fix the pose only as well as they are found: a robust rigid ICP of the scan
+    # onto the scaled generic face takes out the rest before the non-rigid fit
+    Pi = init_map(Pg)
+    front = Pi[:, 2] > z_cut
+    sub = np.random.default_rng(0).choice(len(Pm), min(len(Pm), 12000), replace=False)
+    T, _ = icp(Pm[sub], Pi[front], Ng[front], max_dist=8.0, iterations=20)  # scalings < 25 %:
+    T, _ = icp(Pm[sub], Pi[front], Ng[front], init=T, max_dist=4.0, iterations=20)  # normals ok
+    to_model = T @ to_model
+    return {"to_model": to_model, "Pm": transform_points(T, Pm), "Nm": work.normals @ R @ T[:3, :3].T,
+            "Pfull": transform_points(to_model, full.points), "Vi": init_map(V0), "scale": scale,
+            "knots": (kf, kt), "wrap": fac, "T_icp": T, "pg": pg, "ps": ps, "face_mask": face_mask}
+
+
+def _color_options(scene, skin, work, face_mask) -> dict:
+    """NRICP colour-matching options when both the scan and the skin's texture have colour."""
+    from fitting.scan.color_match import normalise_colors, template_vertex_colors
+
+    Ct = template_vertex_colors(scene, skin) if work.colors is not None else None
+    if Ct is None or len(Ct) != len(face_mask):
+        return {}
+    return {"colors": (normalise_colors(Ct, face_mask), normalise_colors(work.colors)),
+            "color_weight": COLOR_WEIGHT_MM, "color_stages": COLOR_STAGES}
+
+
+def _reverse_options(work, face_mask, eyelids, voxel_mm) -> dict:
+    """NRICP options for border matches within a voxel of the rim, scan-to-template claims
+    on the face and, when the scan's colours tell skin from the eyeball seen through the
+    eye opening, point-to-point claims on the eyelids (fitting.nonrigid.reverse)."""
+    from fitting.scan.color_match import skin_like
+
+    opts = {"border_slack": voxel_mm, "refine_smooth": REFINE_SMOOTH, "reverse_mask": face_mask,
+            "reverse_weight": REVERSE_WEIGHT, "reverse_stages": REVERSE_STAGES}
+    if eyelids is None:
+        try:
+            from headmodel.generic import generic_regions
+
+            eyelids = generic_regions()["eyelids"]
+        except (ImportError, KeyError, OSError, ValueError):
+            eyelids = None
+    if work.colors is None or eyelids is None or len(eyelids) != len(face_mask):
+        return opts
+    eyelids = np.asarray(eyelids, bool)
+    opts.update(reverse_mask=face_mask | eyelids, reverse_slide=eyelids,
+                reverse_points=skin_like(work.colors),
+                reverse_weight=np.where(eyelids, EYELID_REVERSE_WEIGHT, REVERSE_WEIGHT),
+                slide_stages=99)
+    return opts
+
+
+def _constraints(report, fps, skin, F, V0, pg, ps, lm_mm, to_model, conf):
+    """NRICP landmark terms ((ids (L, 3), bary (L, 3), targets (L, 3)) or None, weight):
+    the subject's landmarks.json points on the skin when it gave them (strong), otherwise
+    the sharpest automatic profile features (weak: found to ~1-2 mm)."""
+    from fitting.rigid import transform_points
+
+    ids, bary, pos = [], [], []
+    user = [k for k, v in report.items() if v.get("source") == "landmarks.json"]
+    if user:
+        for k in user:
+            fp = fps[k]
+            if fp.node != skin:
+                continue
+            if fp.vertex is not None:
+                ids.append([fp.vertex] * 3)
+                bary.append([1.0, 0.0, 0.0])
+            else:
+                ids.append(F[fp.triangle])
+                bary.append(fp.bary)
+            pos.append(transform_points(to_model, lm_mm[k][None])[0])
+        weight = 10.0
+    else:
+        for k in _CONSTRAINED:
+            if k in pg and k in ps and conf.get(k, 0.0) >= 0.5:
+                ids.append([int(np.argmin(np.linalg.norm(V0 - pg[k], axis=1)))] * 3)
+                bary.append([1.0, 0.0, 0.0])
+                pos.append(transform_points(to_model, ps[k][None])[0])
+        weight = 3.0
+    if not ids:
+        return None, weight
+    return (np.array(ids, np.int64), np.array(bary, float), np.array(pos)), weight
+
+
+def move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
+    """Apply the world transform M (4, 4) to every mesh but ``skip`` and every Transform centre."""
+    from fitting.rigid import invert, transform_points
+
+    for name, mesh in scene.meshes().items():
+        if name != skip:
+            Mw = scene.world_matrix(name)
+            mesh.points = transform_points(invert(Mw) @ M @ Mw, mesh.points)
+    for node, _, _ in list(scene.walk()):
+        if hasattr(node, "center") and node.name:
+            _scale_pivot(scene, node, M)
+
+
+def _model_frame(scene, generic, how: dict, V_fit: np.ndarray, V_generic: np.ndarray,
+                 seen: np.ndarray) -> np.ndarray:
+    """(4, 4) rigid motion to model coordinates.
+
+    The fitted Face is read as a scaled copy of the generic Face: a similarity Procrustes
+    over their shared vertex order (the vertices the scan saw (n,) bool, the rest being
+    extrapolation) gives scale s, rotation R and translation t; the model is then placed
+    where the generic, scaled by s about its eyes' midpoint, would be.  So a person's model
+    sits where the generic head sits, and a bigger head grows about the eyes.
+    """
+    from fitting.rigid import decompose_similarity, umeyama
+
+    w = seen.astype(float) if seen.sum() >= 10 else np.ones(len(V_fit))
+    s, R, t = decompose_similarity(umeyama(V_generic, V_fit, w + 1e-9, with_scale=True))
+    eyes = [k for k, v in how.items() if v == "rigid"]
+    if eyes:
+        origin = np.mean([generic.world_points(e).mean(axis=0) for e in eyes], axis=0)
+    else:
+        origin = np.average(V_generic, axis=0, weights=w + 1e-9)
+    A = np.eye(4)
+    A[:3, :3] = R.T
+    A[:3, 3] = -R.T @ t + (1.0 - s) * origin
+    return A
+
+
+def _scale_pivot(scene, node, M) -> None:
+    """Move a Transform's centre by the world transform M (4, 4) (its children stay put)."""
+    world = scene.world_matrix(node.name) @ np.linalg.inv(node.matrix())
+    pivot = world[:3, :3] @ (node.translation + node.center) + world[:3, 3]
+    new = M[:3, :3] @ pivot + M[:3, 3]
+    node.center = np.linalg.solve(world[:3, :3], new - world[:3, 3]) - node.translation
+
+
+def _fapu(scene, fps) -> dict:
+    from headmodel.feature_points import fapu_from_points, feature_point_positions
+
+    try:
+        return {"fapu_mm": fapu_from_points(feature_point_positions(scene, fps))}
+    except (KeyError, TypeError, ValueError):
+        return {}
