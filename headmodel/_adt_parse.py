@@ -11,8 +11,8 @@ import re
 
 import numpy as np
 
-from headmodel.adt import (ADT, FIELDS, HEADER, MeshTable, ParameterTable, TemporalBlock,
-                           TransformTable, _canonical_name)
+from headmodel.adt_tables import (ADT, FIELDS, HEADER, MeshTable, ParameterTable, TemporalBlock,
+                                  TransformTable, canonical_name)
 from headmodel.errors import InputError
 from headmodel.faps import FAPU_NAMES, N_FAPS
 
@@ -104,7 +104,7 @@ class _Parser:
             raise self.error(no, f"bad FAP number {tokens[0]!r} (expected 1..{N_FAPS})")
         fap = int(tokens[0])
         try:
-            name = _canonical_name(fap, tokens[1] if len(tokens) > 1 else "")
+            name = canonical_name(fap, tokens[1] if len(tokens) > 1 else "")
         except ValueError as e:
             raise self.error(no, str(e)) from None
         first = self.table_lines.setdefault((fap, name), no)

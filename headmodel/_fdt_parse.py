@@ -11,7 +11,7 @@ from headmodel.adt import (ADT, HEADER as ADT_HEADER, MeshTable, ParameterTable,
                            parse as parse_adt, validate)
 from headmodel.errors import InputError
 from headmodel.faps import EXPRESSIONS, N_FAPS, VISEMES
-from headmodel.fdt import INFO_NODE, VRML_HEADER, _FIELDS
+from headmodel._fdt_names import FIELD_NAMES, INFO_NODE, VRML_HEADER
 from headmodel.formats._vrml_lexer import Lexer
 from headmodel.scenegraph import Scene, Transform
 
@@ -240,7 +240,7 @@ class FDTReader:
         return MeshTable(d["node"], b, v, disp.reshape(len(v), k, 3))
 
     def transform(self, d: dict, where: str, names: dict) -> TransformTable:
-        field = _FIELDS.get(d["fieldId"])
+        field = FIELD_NAMES.get(d["fieldId"])
         if field is None:
             raise self.error(f"{where}: fieldId {d['fieldId']} (expected 1 rotation, 2 scale, 3 translation)", d["pos"])
         node = names.get(d["node"])

@@ -123,7 +123,7 @@ def _set_lights(opt) -> None:
 
 
 def render(parts, camera, background: np.ndarray) -> np.ndarray:
-    """Draw ``parts`` (list of render._Part) through ``camera``; returns (H, W, 3) uint8."""
+    """Draw ``parts`` (list of scene_parts.Part) through ``camera``; returns (H, W, 3) uint8."""
     from headmodel.geometry import vertex_normals
 
     o3d = _o3d()

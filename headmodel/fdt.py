@@ -43,17 +43,16 @@ from pathlib import Path
 
 import numpy as np
 
-from headmodel.adt import ADT, MeshTable, TransformTable, _nums, dumps as dumps_adt, validate
+from headmodel.adt import ADT, MeshTable, TransformTable, dumps as dumps_adt, validate
+from headmodel.adt_tables import format_numbers
+from headmodel._fdt_names import FIELD_IDS, INFO_NODE, VRML_HEADER
+from headmodel._fdt_parse import FDTReader
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 
 __all__ = ["dumps_fdt", "write_fdt", "parse_fdt", "read_fdt", "FIELD_IDS", "INFO_NODE"]
 
-FIELD_IDS = {"rotation": 1, "scale": 2, "translation": 3}
-_FIELDS = {v: k for k, v in FIELD_IDS.items()}
 _DEF_FIELD = {"rotation": "rotationDef", "scale": "scaleDef", "translation": "translationDef"}
-INFO_NODE = "HeadForgeADT"
-VRML_HEADER = "#VRML V2.0 utf8"
 
 PROTOS = """\
 PROTO FDP [
@@ -100,7 +99,7 @@ def _neutral_scene(adt: ADT, scene: Scene) -> Scene:
 
 
 def _mesh_text(m: MeshTable) -> list[str]:
-    d = _nums(m.displacements)
+    d = format_numbers(m.displacements)
     rows = [" ".join(d[i:i + 3]) for i in range(0, len(d), 3)]
     return ["      FaceDefMesh {", f"        faceSceneGraphNode USE {m.node}",
             f"        intervalBorders [ {' '.join(map(str, m.borders.tolist()))} ]",
@@ -109,8 +108,8 @@ def _mesh_text(m: MeshTable) -> list[str]:
 
 
 def _transform_text(tr: TransformTable) -> list[str]:
-    value = (" ".join(_nums(tr.neutral[:3])) + " " + _nums(np.array([tr.rate]))[0] if tr.field == "rotation"
-             else " ".join(_nums(tr.direction)))
+    value = (" ".join(format_numbers(tr.neutral[:3])) + " " + format_numbers(np.array([tr.rate]))[0] if tr.field == "rotation"
+             else " ".join(format_numbers(tr.direction)))
     return ["      FaceDefTransform {", f"        faceSceneGraphNode USE {tr.node}",
             f"        fieldId {FIELD_IDS[tr.field]}", f"        {_DEF_FIELD[tr.field]} {value}", "      }"]
 
@@ -131,7 +130,7 @@ def dumps_fdt(adt: ADT, scene: Scene, feature_points: np.ndarray | None = None) 
            "  info [", *(f"    {_string(s)}" for s in info), "  ]", "}", "", "FDP {"]
     if feature_points is not None:
         fp = np.asarray(feature_points, dtype=np.float64).reshape(-1, 3)
-        out += ["  featurePointsCoord Coordinate { point [", *(f"    {' '.join(_nums(p))}," for p in fp), "  ] }"]
+        out += ["  featurePointsCoord Coordinate { point [", *(f"    {' '.join(format_numbers(p))}," for p in fp), "  ] }"]
     out += ["  faceSceneGraph [", graph, "  ]", "  faceDefTables ["]
     for t in adt.tables:
         out += [f"    FaceDefTables {{ fapID {t.fap} highLevelSelect {t.select or 1}", "      faceDefMesh ["]
@@ -169,5 +168,4 @@ def parse_fdt(text: str, path=None) -> tuple[Scene, ADT]:
     InputError naming the line for anything that is not a file :func:`dumps_fdt` could have
     written (missing FAPU info string, unknown fieldId, dangling USE, bad counts ...).
     """
-    from headmodel._fdt_parse import FDTReader
     return FDTReader(text.removeprefix("\ufeff"), path).run()

@@ -20,13 +20,13 @@ Annotation helpers (:func:`annotate`, :func:`add_title`, :func:`add_colorbar`,
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from headmodel._annotate import add_colorbar, add_title, annotate, contact_sheet, heat_colors
 from headmodel.camera import PRESETS, Camera, camera_preset
+from headmodel.scene_parts import Part, scene_parts, texture_image
 
 __all__ = ["Camera", "camera_preset", "PRESETS", "render_arrays", "render_scene", "heat_colors",
            "annotate", "add_title", "add_colorbar", "contact_sheet", "save_png", "BACKENDS",
@@ -35,21 +35,6 @@ __all__ = ["Camera", "camera_preset", "PRESETS", "render_arrays", "render_scene"
 BACKENDS = ("auto", "numpy", "open3d")
 DEFAULT_COLOR = (0.8, 0.8, 0.8)
 _warned_fallback = False
-
-
-@dataclass
-class _Part:
-    """One mesh to draw, in world coordinates.
-
-    V (N, 3) float64, F (T, 3) int64, albedo (N, 3) float64 in [0, 1],
-    corner_uv (T, 3, 2) float64 or None, texture (h, w, 3) uint8 or None
-    """
-
-    V: np.ndarray
-    F: np.ndarray
-    albedo: np.ndarray
-    corner_uv: np.ndarray | None = None
-    texture: np.ndarray | None = None
 
 
 def resolve_backend(backend: str, camera: Camera | None = None) -> str:
@@ -114,9 +99,9 @@ def render_arrays(V, F, camera: Camera, *, colors=None, uv=None, texture=None,
     if texture is not None:
         if uv is None:
             raise ValueError("a texture needs uv coordinates")
-        tex = _texture(texture)
+        tex = texture_image(texture)
         corner_uv = _corner_uv(uv, F, len(V))
-    return _draw([_Part(V, F, albedo, corner_uv, tex)], camera, background, backend)
+    return _draw([Part(V, F, albedo, corner_uv, tex)], camera, background, backend)
 
 
 def render_scene(scene, camera: Camera | str = "front", size=(512, 512), *,
@@ -132,9 +117,8 @@ def render_scene(scene, camera: Camera | str = "front", size=(512, 512), *,
                 drawn instead of the stored points (deformed heads without a scene copy)
     returns   : (H, W, 3) uint8
     """
-    from headmodel import _scene_parts
 
-    parts = _scene_parts.scene_parts(scene, base_dir, overrides or {}, DEFAULT_COLOR)
+    parts = scene_parts(scene, base_dir, overrides or {}, DEFAULT_COLOR)
     if isinstance(camera, str):
         camera = scene_camera(parts, camera, size)
     return _draw(parts, camera, background, backend)
@@ -153,7 +137,7 @@ def scene_camera(parts_or_scene, view: str, size=(512, 512)) -> Camera:
     return camera_preset(view, allp.min(axis=0), allp.max(axis=0), size)
 
 
-def _draw(parts: list[_Part], camera: Camera, background, backend: str) -> np.ndarray:
+def _draw(parts: list[Part], camera: Camera, background, backend: str) -> np.ndarray:
     bg = np.asarray(background, dtype=np.float64).reshape(3)
     if resolve_backend(backend, camera) == "open3d":
         from headmodel import _render_o3d
@@ -162,7 +146,7 @@ def _draw(parts: list[_Part], camera: Camera, background, backend: str) -> np.nd
     return _draw_numpy(parts, camera, bg)
 
 
-def _draw_numpy(parts: list[_Part], camera: Camera, bg: np.ndarray) -> np.ndarray:
+def _draw_numpy(parts: list[Part], camera: Camera, bg: np.ndarray) -> np.ndarray:
     from headmodel import _raster
     from headmodel.geometry import vertex_normals
 
@@ -226,15 +210,6 @@ def _albedo(colors, base_color, n: int) -> np.ndarray:
     if c.shape != (n, 3):
         raise ValueError(f"colors must be ({n}, 3), got {c.shape}")
     return np.clip(np.nan_to_num(c, nan=0.5), 0.0, 1.0)
-
-
-def _texture(texture) -> np.ndarray:
-    t = np.asarray(texture)
-    if t.ndim == 2:
-        t = np.repeat(t[:, :, None], 3, axis=2)
-    if t.ndim != 3 or t.shape[2] not in (3, 4) or t.dtype != np.uint8 or t.shape[0] * t.shape[1] == 0:
-        raise ValueError(f"texture must be (h, w, 3) uint8, got {t.shape} {t.dtype}")
-    return np.ascontiguousarray(t[:, :, :3])
 
 
 def _corner_uv(uv, F: np.ndarray, n: int) -> np.ndarray:

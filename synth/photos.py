@@ -238,7 +238,7 @@ def _tint(texture: np.ndarray, skin: np.ndarray) -> np.ndarray:
 
 def _scene_parts(scene, base_dir) -> tuple[list[PhotoPart], list[str]]:
     """One PhotoPart per Shape (world coordinates) and the mesh names, in file order."""
-    from headmodel._scene_parts import _load_texture, _tex_corners
+    from headmodel.scene_parts import load_texture, tex_corners
     from pathlib import Path
 
     parts, names, cache = [], [], {}
@@ -253,10 +253,10 @@ def _scene_parts(scene, base_dir) -> tuple[list[PhotoPart], list[str]]:
         tex = cuv = None
         if app is not None and app.texture_url:
             if app.texture_url not in cache:
-                cache[app.texture_url] = _load_texture(Path(base_dir or "."), app.texture_url)
+                cache[app.texture_url] = load_texture(Path(base_dir or "."), app.texture_url)
             tex = cache[app.texture_url]
         if tex is not None or ifs.tex_points is not None:
-            cuv = _tex_corners(ifs, F, ifs.points)
+            cuv = tex_corners(ifs, F, ifs.points)
         parts.append(PhotoPart(V, F, cuv, tex, color))
         names.append(ifs.name or shape.name or f"mesh{len(names)}")
     return parts, names

@@ -53,14 +53,14 @@ def neutral_scan(root: Path, rng, scene, g, s, colors: np.ndarray):
 def _vertex_colors(scene, base_dir) -> np.ndarray:
     """(M, 3) float colours in [0, 1] of every vertex in head_arrays order: textured meshes
     sampled at each vertex's texture coordinate, the others their material colour."""
-    from headmodel._scene_parts import _load_texture
+    from headmodel.scene_parts import load_texture
     from synth.shading import sample_bilinear
 
     out = []
     for shape, _ in scene.shapes():
         ifs, app = shape.geometry, shape.appearance
         col = np.tile(np.asarray(app.diffuse_color if app else (0.8, 0.8, 0.8), dtype=np.float64), (ifs.n_points, 1))
-        tex = _load_texture(Path(base_dir or "."), app.texture_url) if app is not None and app.texture_url else None
+        tex = load_texture(Path(base_dir or "."), app.texture_url) if app is not None and app.texture_url else None
         if tex is not None and ifs.tex_points is not None:
             first = np.zeros(ifs.n_points, np.int64)
             first[ifs.face_index] = ifs.tex_index if ifs.tex_index is not None else ifs.face_index

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from fitting.nonrigid import stages
+from fitting.nonrigid.refine import normal_refine, normal_refine_unchecked
 from headmodel.geometry import mesh_edges
 
 __all__ = ["NricpResult", "ControlGraph", "control_graph", "nricp", "normal_refine", "DEFAULT_SCHEDULE"]
@@ -116,103 +118,6 @@ def control_graph(V: np.ndarray, F: np.ndarray, max_nodes: int = 2500, k: int = 
     return ControlGraph(nodes, NE, W.tocsr())
 
 
-def _data_matrix(W: sp.csr_matrix, Vh: np.ndarray) -> sp.csr_matrix:
-    """D (n, 4K): row i holds W_ij [v_i 1] in columns 4j .. 4j+3."""
-    Wc = W.tocoo()
-    vals = Wc.data[:, None] * Vh[Wc.row]
-    rows = np.repeat(Wc.row, 4)
-    cols = (4 * Wc.col[:, None] + np.arange(4)).ravel()
-    return sp.csr_matrix((vals.ravel(), (rows, cols)), shape=(W.shape[0], 4 * W.shape[1]))
-
-
-def _landmark_rows(D: sp.csr_matrix, landmarks) -> tuple[sp.csr_matrix, np.ndarray]:
-    """Rows of D for landmarks given as (vertex ids (L,) or (L, 3) ids with bary (L, 3),
-    positions (L, 3)): D_l (L, 4K), L (L, 3)."""
-    if landmarks is None:
-        return None, None
-    ids, pos = landmarks[0], np.asarray(landmarks[-1], dtype=np.float64)
-    ids = np.asarray(ids, dtype=np.int64)
-    if ids.ndim == 1:
-        return D[ids], pos
-    bary = np.asarray(landmarks[1], dtype=np.float64)
-    B = sp.csr_matrix((bary.ravel(), (np.repeat(np.arange(len(ids)), 3), ids.ravel())),
-                      shape=(len(ids), D.shape[0]))
-    return (B @ D).tocsr(), pos
-
-
-def _factor(A: sp.spmatrix):
-    from scipy.sparse.linalg import splu
-
-    # symmetric positive definite: a symmetric ordering and no pivoting make SuperLU act
-    # like a sparse Cholesky (3x fewer fill-ins than COLAMD here)
-    return splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                options=dict(SymmetricMode=True))
-
-
-def _solve(A: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
-    return _factor(A).solve(rhs)
-
-
-def _pcg(A: sp.csr_matrix, rhs: np.ndarray, x0: np.ndarray, lu, tol: float = 1e-10,
-         maxiter: int = 30) -> np.ndarray:
-    """Solve A x = rhs (columns at once) by CG preconditioned with the factor ``lu`` of a
-    nearby matrix (the same stiffness, earlier correspondences): a few iterations suffice."""
-    x = x0.copy()
-    r = rhs - A @ x
-    z = lu.solve(r)
-    p = z.copy()
-    rz = np.einsum("ij,ij->j", r, z)
-    ref = np.einsum("ij,ij->j", rhs, rhs) + 1e-300
-    for _ in range(maxiter):
-        Ap = A @ p
-        a = rz / np.maximum(np.einsum("ij,ij->j", p, Ap), 1e-300)
-        x += a * p
-        r -= a * Ap
-        if np.all(np.einsum("ij,ij->j", r, r) < tol * ref):
-            break
-        z = lu.solve(r)
-        rz_new = np.einsum("ij,ij->j", r, z)
-        p = z + (rz_new / np.maximum(rz, 1e-300)) * p
-        rz = rz_new
-    return x
-
-
-def _correspond(Y, Ny, target, max_dist, min_cos, colour=None, border_slack=None):
-    """Closest scan points of Y (n, 3) with normals Ny: (targets (n, 3) on the scan's tangent
-    planes, valid (n,) bool, signed point-to-plane residual (n,), cosine between normals (n,)).
-    colour: (tree over [P, scaled scan colours], scaled template colours (n, c)): the match
-    is closest in position and colour together, and its target the matched point itself
-    (colour fixes where along the surface a vertex belongs).
-    border_slack: None rejects every match on a border point; a distance (mm) keeps those
-    whose offset along the scan's tangent plane is below it (the vertex lies over the
-    scanned side of the rim, not beyond it)."""
-    P, N, border, tree = target
-    if colour is None:
-        d, j = tree.query(Y, distance_upper_bound=max_dist)
-        ok = np.isfinite(d)
-    else:
-        _, j = colour[0].query(np.c_[Y, colour[1]], distance_upper_bound=3.0 * max_dist)
-        ok = j < len(P)
-        j = np.where(ok, j, 0)
-        ok &= np.linalg.norm(P[j] - Y, axis=1) < max_dist
-    j = np.where(ok, j, 0)
-    n = N[j]
-    r = np.einsum("ij,ij->i", P[j] - Y, n)
-    cos = np.einsum("ij,ij->i", Ny, n)
-    ok &= cos > min_cos
-    if border is not None:
-        off = border[j]
-        if border_slack is not None:
-            # a vertex beyond the rim has its closest point on the rim with a large tangential
-            # offset; one over the scanned side (a sharp chin seen to its lower edge, the fit
-            # still inside it) sits nearly on the rim point's normal line and needs its data
-            tang = np.linalg.norm(P[j] - Y - r[:, None] * n, axis=1)
-            off &= tang > border_slack
-        ok &= ~off
-    U = P[j] if colour is not None else Y + r[:, None] * n
-    return U, ok, r, cos
-
-
 def _color_agreement(Y, target, colors, max_dist) -> float:
     """Correlation in [-1, 1] of the template colours (n, c) with the scan colours at the
     closest points of Y (n, 3), both clipped to +-0.1 (so hair over the skin's edge does not
@@ -258,9 +163,6 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     """
     import time
 
-    from fitting.nonrigid import stages
-    from fitting.nonrigid.refine import _normal_refine
-
     t0 = time.perf_counter()
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
@@ -288,7 +190,7 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
         solves += n
     Y = stages.fitted_points(system, X)
     t_nricp = time.perf_counter() - t0
-    Y = _normal_refine(Y, F, target, mask, landmarks, refine_steps, refine_smooth,
+    Y = normal_refine_unchecked(Y, F, target, mask, landmarks, refine_steps, refine_smooth,
                        max_dist=schedule[-1][1], min_cos=min_cos, border_slack=border_slack,
                        reverse=rev)
     res, ok = stages.final_residual(Y, F, target, schedule[-1][1], min_cos, border_slack, mask)
@@ -307,6 +209,3 @@ def _stage_claims(rev: dict, left: int) -> dict | None:
         return {**rev, "mask": rev["mask"] & np.asarray(rev["slide"], bool)}
     return None
 
-
-# the last, per-vertex stage lives beside (fitting.nonrigid.refine); re-exported for callers
-from fitting.nonrigid.refine import normal_refine  # noqa: E402

@@ -9,7 +9,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["normal_refine"]
+from fitting.nonrigid.primitives import correspond, solve
+from fitting.nonrigid.reverse import with_claims
+from headmodel.geometry import mesh_edges, vertex_normals
+
+__all__ = ["normal_refine", "normal_refine_unchecked"]
 
 
 def _landmark_positions(Y, landmarks):
@@ -19,14 +23,11 @@ def _landmark_positions(Y, landmarks):
     return np.einsum("lk,lkj->lj", np.asarray(landmarks[1], float), Y[ids])
 
 
-def _normal_refine(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, min_cos,
-                   border_slack=None, reverse=None):
-    """Move vertices along their normals by heights h (n,) minimising
+def normal_refine_unchecked(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, min_cos,
+                            border_slack=None, reverse=None):
+    """The core of :func:`normal_refine` on prepared inputs (``target`` as fitting.nonrigid.stages.scan_target
+    gives it), no checks: move vertices along their normals by heights h (n,) minimising
     sum w_i (h_i - r_i)^2 + smooth * sum_edges (h_a - h_b)^2 (+ landmarks, normal part)."""
-    from fitting.nonrigid.nricp import _correspond, _solve
-    from headmodel.geometry import mesh_edges
-    from fitting.nonrigid.reverse import with_claims
-    from headmodel.geometry import vertex_normals
 
     if steps <= 0:
         return Y
@@ -38,7 +39,7 @@ def _normal_refine(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, mi
     L = (M.T @ M).tocsr()
     for _ in range(steps):
         Nv = vertex_normals(Y, F)
-        _, ok, r, cos = _correspond(Y, Nv, target, min(max_dist, 3.0), min_cos,
+        _, ok, r, cos = correspond(Y, Nv, target, min(max_dist, 3.0), min_cos,
                                     border_slack=border_slack)
         ok &= mask
         # moving by h along the vertex normal changes the point-to-plane residual by h * cos
@@ -60,7 +61,7 @@ def _normal_refine(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, mi
             w[ids] += lw
             rr[ids] = (rr[ids] * (w[ids] - lw) + lw * rl) / w[ids]
         A = sp.diags(w + 1e-4) + smooth * L
-        h = _solve(A, w * rr)
+        h = solve(A, w * rr)
         Y = Y + h[:, None] * Nv
     return Y
 
@@ -79,5 +80,5 @@ def normal_refine(Y: np.ndarray, F: np.ndarray, target_points: np.ndarray, targe
     P = np.asarray(target_points, float)
     target = (P, np.asarray(target_normals, float), target_border, cKDTree(P))
     mask = np.ones(len(Y), bool) if mask is None else np.asarray(mask, bool)
-    return _normal_refine(np.asarray(Y, float), F, target, mask, None, steps, smooth,
+    return normal_refine_unchecked(np.asarray(Y, float), F, target, mask, None, steps, smooth,
                           max_dist=max_dist, min_cos=min_cos)

@@ -11,7 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 
 # no import cycle: fitting.nonrigid.nricp imports this module only inside nricp()
-from fitting.nonrigid.nricp import _correspond, _data_matrix, _factor, _landmark_rows, _pcg, _solve
+from fitting.nonrigid.primitives import correspond, data_matrix, factor, landmark_rows, pcg, solve
 from fitting.nonrigid.reverse import with_claims
 from headmodel.geometry import vertex_normals
 
@@ -66,21 +66,21 @@ def affine_system(V, graph, gamma, landmarks, landmark_weight) -> AffineSystem:
     c = V.mean(axis=0)
     S = float(np.linalg.norm(np.ptp(V, axis=0)))
     Vh = np.c_[(V - c) / S, np.ones(len(V))]
-    D = _data_matrix(graph.W, Vh)
+    D = data_matrix(graph.W, Vh)
     K = len(graph.nodes)
     ne = len(graph.edges)
     M = sp.coo_matrix((np.r_[-np.ones(ne), np.ones(ne)], (np.r_[np.arange(ne), np.arange(ne)],
                        np.r_[graph.edges[:, 0], graph.edges[:, 1]])), shape=(ne, K)).tocsr()
     MG = sp.kron(M, sp.diags([1.0, 1.0, 1.0, gamma])).tocsr()
     KtK = (MG.T @ MG).tocsr()
-    Dl, Lpos = _landmark_rows(D, landmarks)
+    Dl, Lpos = landmark_rows(D, landmarks)
     # stiffness per node, independent of how many vertices each node carries
     return AffineSystem(D, KtK, c, S, len(V) / K, Dl, Lpos, landmark_weight)
 
 
 def reverse_claims(mask, weight, stages, reverse_mask, points, slide, slide_stages) -> dict | None:
     """The scan's claims on its closest vertices (fitting.nonrigid.reverse) as
-    :func:`fitting.nonrigid.nricp._stage_claims` takes them, or None when off.
+    :func:`fitting.nonrigid.nricp's stage_claims` takes them, or None when off.
 
     mask (n,) bool the vertices with a data term; weight float or (n,); stages int;
     reverse_mask (n,) bool or None; points (M,) bool or None; slide (n,) bool or None;
@@ -102,7 +102,7 @@ def initial_affines(system: AffineSystem, K: int, init_points) -> np.ndarray:
         return np.tile(np.vstack([np.eye(3), np.zeros((1, 3))]), (K, 1))
     D, c, S = system.D, system.c, system.S
     A = 0.05 * system.scale * system.KtK + D.T @ D
-    return _solve(A, D.T @ ((np.asarray(init_points, float) - c) / S))
+    return solve(A, D.T @ ((np.asarray(init_points, float) - c) / S))
 
 
 def fitted_points(system: AffineSystem, X) -> np.ndarray:
@@ -125,16 +125,16 @@ def run_stage(X, system: AffineSystem, F, target, mask, claims, alpha, max_dist,
     for _ in range(iters):
         Y = fitted_points(system, X)
         Ny = vertex_normals(Y, F)
-        U, ok, _, _ = _correspond(Y, Ny, target, max_dist, min_cos, colour, border_slack)
+        U, ok, _, _ = correspond(Y, Ny, target, max_dist, min_cos, colour, border_slack)
         w = (ok & mask).astype(float)
         if claims is not None:
             w, U = with_claims(Y, Ny, target, max_dist, min_cos, claims, w, U)
         A, rhs = step_system(system, w, U, alpha)
         if lu is None:
-            lu = _factor(A)
+            lu = factor(A)
             X_new = lu.solve(rhs)
         else:
-            X_new = _pcg(A, rhs, X, lu)
+            X_new = pcg(A, rhs, X, lu)
         solves += 1
         step = float(np.abs(X_new - X).max())
         X = X_new
@@ -160,6 +160,6 @@ def step_system(system: AffineSystem, w, U, alpha) -> tuple[sp.csr_matrix, np.nd
 def final_residual(Y, F, target, max_dist, min_cos, border_slack, mask) -> tuple[np.ndarray, np.ndarray]:
     """(residual (n,) mm point-to-plane, NaN without a valid correspondence; valid (n,) bool)
     of the fit Y (n, 3) on F (m, 3), only on the mask (n,) vertices."""
-    _, ok, r, _ = _correspond(Y, vertex_normals(Y, F), target, max_dist, min_cos, border_slack=border_slack)
+    _, ok, r, _ = correspond(Y, vertex_normals(Y, F), target, max_dist, min_cos, border_slack=border_slack)
     ok &= mask
     return np.where(ok, np.abs(r), np.nan), ok

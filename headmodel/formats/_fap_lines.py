@@ -1,7 +1,7 @@
 """Line-level parsing of ASCII ``.fap`` text: the header, mask lines and value lines.
 
 The dialects and the rules are in :mod:`headmodel.formats.fap`'s docstring; this module turns
-text into one :class:`_Record` per transmitted frame and raises InputError(path=, line=) on
+text into one :class:`Record` per transmitted frame and raises InputError(path=, line=) on
 anything malformed.  Assembling records into a stream is :func:`headmodel.formats.fap.parse`.
 """
 
@@ -15,18 +15,21 @@ import numpy as np
 from headmodel.errors import InputError
 from headmodel.faps import N_FAPS
 
+__all__ = ["VISEME_FIELDS", "EXPRESSION_FIELDS", "MAX_FRAMES", "VISEME_MAX", "EXPRESSION_MAX", "Record",
+           "token_lines", "parse_header", "parse_records"]
+
 VISEME_FIELDS = ("viseme_select1", "viseme_select2", "viseme_blend", "viseme_def")
 EXPRESSION_FIELDS = ("expression_select1", "expression_intensity1", "expression_select2",
                      "expression_intensity2", "init_face", "expression_def")
-_VISEME_MAX = np.array([31, 31, 63, 1])          # BIFS bounds (GPAC templates1.txt)
-_EXPRESSION_MAX = np.array([31, 63, 31, 63, 1, 1])
+VISEME_MAX = np.array([31, 31, 63, 1])          # BIFS bounds (GPAC templates1.txt)
+EXPRESSION_MAX = np.array([31, 63, 31, 63, 1, 1])
 MAX_FRAMES = 200_000                             # 2.2 h at 25 fps; refuses absurd frame-number jumps
 _INT = re.compile(r"[+-]?\d+\Z")
 _NUM = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
 _COMMENT = re.compile(r"(?:^|(?<=\s))#.*")
 
 
-def _token_lines(text: str) -> list[tuple[int, str]]:
+def token_lines(text: str) -> list[tuple[int, str]]:
     """(line number, line without comment) for every line that holds tokens."""
     out = []
     for no, raw in enumerate(re.split(r"\r\n|\r|\n", text), start=1):
@@ -36,7 +39,7 @@ def _token_lines(text: str) -> list[tuple[int, str]]:
     return out
 
 
-def _header(entry: tuple[int, str], path) -> tuple[str, str, float, int]:
+def parse_header(entry: tuple[int, str], path) -> tuple[str, str, float, int]:
     no, line = entry
     spans = list(re.finditer(r"\S+", line))
     toks = [m.group() for m in spans]
@@ -59,7 +62,7 @@ def _header(entry: tuple[int, str], path) -> tuple[str, str, float, int]:
 
 
 @dataclass
-class _Record:
+class Record:
     frame: int
     mask: np.ndarray          # (68,) bool
     low: np.ndarray           # (68,) float64, NaN where not transmitted
@@ -67,8 +70,8 @@ class _Record:
     expression: np.ndarray    # (6,) int64
 
 
-def _records(lines: list[tuple[int, str]], path) -> list[_Record]:
-    out: list[_Record] = []
+def parse_records(lines: list[tuple[int, str]], path) -> list[Record]:
+    out: list[Record] = []
     for k in range(0, len(lines), 2):
         mask_no, mask_line = lines[k]
         mask, greta_mask, extra = _mask(mask_no, mask_line, path)
@@ -100,7 +103,7 @@ def _mask(no: int, line: str, path) -> tuple[np.ndarray, bool, bool]:
     return bits[:N_FAPS], greta, greta and bool(bits[N_FAPS])
 
 
-def _values(entry: tuple[int, str], mask: np.ndarray, greta_mask: bool, extra: bool, path) -> _Record:
+def _values(entry: tuple[int, str], mask: np.ndarray, greta_mask: bool, extra: bool, path) -> Record:
     no, line = entry
     spans = list(re.finditer(r"\S+", line))
     toks = [m.group() for m in spans]
@@ -131,12 +134,12 @@ def _count_message(got: int, n_xface: int, n_greta: int, n_masked: int) -> str:
             f"the line above (FAP 1 takes 4 fields, FAP 2 takes 6), got {got}")
 
 
-def _split(frame: int, mask: np.ndarray, vals: list[str], greta: bool, no: int, path) -> _Record:
+def _split(frame: int, mask: np.ndarray, vals: list[str], greta: bool, no: int, path) -> Record:
     pos = 0
     viseme = np.zeros(4, dtype=np.int64)
     expression = np.zeros(6, dtype=np.int64)
-    for present, block, vmax, what in ((mask[0], viseme, _VISEME_MAX, VISEME_FIELDS),
-                                       (mask[1], expression, _EXPRESSION_MAX, EXPRESSION_FIELDS)):
+    for present, block, vmax, what in ((mask[0], viseme, VISEME_MAX, VISEME_FIELDS),
+                                       (mask[1], expression, EXPRESSION_MAX, EXPRESSION_FIELDS)):
         if not present:
             continue
         width = 1 if greta else len(block)
@@ -154,4 +157,4 @@ def _split(frame: int, mask: np.ndarray, vals: list[str], greta: bool, no: int, 
     low[idx] = np.array(vals[pos:pos + len(idx)], dtype=np.float64)
     if not np.isfinite(low[idx]).all():
         raise InputError("FAP values must be finite numbers", path=path, line=no)
-    return _Record(frame, mask.copy(), low, viseme, expression)
+    return Record(frame, mask.copy(), low, viseme, expression)

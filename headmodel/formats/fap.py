@@ -49,8 +49,8 @@ import numpy as np
 from headmodel.atomic import atomic_write_text
 from headmodel.errors import InputError
 from headmodel.faps import N_FAPS
-from headmodel.formats._fap_lines import (_EXPRESSION_MAX, _VISEME_MAX, EXPRESSION_FIELDS, MAX_FRAMES,
-                                          VISEME_FIELDS, _header, _Record, _records, _token_lines)
+from headmodel.formats._fap_lines import (EXPRESSION_MAX, VISEME_MAX, EXPRESSION_FIELDS, MAX_FRAMES,
+                                          VISEME_FIELDS, parse_header, Record, parse_records, token_lines)
 
 __all__ = ["FAPStream", "FAPFileWarning", "read", "parse", "write", "format_stream",
            "MISSING_POLICIES", "VISEME_FIELDS", "EXPRESSION_FIELDS", "MAX_FRAMES"]
@@ -96,8 +96,8 @@ class FAPStream:
         self.values = v
         n = len(v)
         sent_high = (self.viseme is not None, self.expression is not None)
-        self.viseme = _int_block(self.viseme, n, _VISEME_MAX, "viseme")
-        self.expression = _int_block(self.expression, n, _EXPRESSION_MAX, "expression")
+        self.viseme = _int_block(self.viseme, n, VISEME_MAX, "viseme")
+        self.expression = _int_block(self.expression, n, EXPRESSION_MAX, "expression")
         if self.mask is None:
             self.mask = ~np.isnan(v)
             self.mask[:, 0], self.mask[:, 1] = sent_high
@@ -176,12 +176,12 @@ def parse(text: str, *, path=None, missing: str = "hold") -> FAPStream:
     """Parse .fap text; ``path`` only names the source in errors.  See :func:`read`."""
     if missing not in MISSING_POLICIES:
         raise InputError(f"missing must be one of {', '.join(MISSING_POLICIES)}, got {missing!r}")
-    lines = _token_lines(text)
+    lines = token_lines(text)
     if not lines:
         raise InputError("empty FAP file: expected the header '<version> <name> <fps> <nFrames>'",
                          path=path, line=1)
-    version, name, fps, n_header = _header(lines[0], path)
-    records = _records(lines[1:], path)
+    version, name, fps, n_header = parse_header(lines[0], path)
+    records = parse_records(lines[1:], path)
     stream = _assemble(records, fps, name, version, missing)
     if len(records) != n_header:
         warnings.warn(FAPFileWarning(f"{path or '<text>'}:{lines[0][0]}: header says {n_header} frames, "
@@ -189,7 +189,7 @@ def parse(text: str, *, path=None, missing: str = "hold") -> FAPStream:
     return stream
 
 
-def _assemble(records: list[_Record], fps: float, name: str, version: str, missing: str) -> FAPStream:
+def _assemble(records: list[Record], fps: float, name: str, version: str, missing: str) -> FAPStream:
     first = records[0].frame if records else 0
     n = records[-1].frame - first + 1 if records else 0
     rows = np.array([r.frame - first for r in records], dtype=np.int64)

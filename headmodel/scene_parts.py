@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from headmodel.render import _Part, _texture
 from headmodel.scenegraph import IndexedFaceSet, Scene
 
+__all__ = ["Part", "scene_parts", "load_texture", "tex_corners", "texture_image"]
 
-def scene_parts(scene: Scene, base_dir, overrides: dict, default_color) -> list[_Part]:
-    """One :class:`~headmodel.render._Part` per Shape with at least one triangle.
+
+def scene_parts(scene: Scene, base_dir, overrides: dict, default_color) -> list[Part]:
+    """One :class:`Part` per Shape with at least one triangle.
 
     overrides : {mesh or Shape DEF name: (V, 3) local points}; unknown names raise KeyError,
                 a wrong point count ValueError
@@ -38,13 +40,13 @@ def scene_parts(scene: Scene, base_dir, overrides: dict, default_color) -> list[
         if app is not None and app.texture_url:
             url = app.texture_url
             if url not in textures:
-                textures[url] = _load_texture(base, url)
+                textures[url] = load_texture(base, url)
             tex = textures[url]
         corner_uv = None
         if tex is not None:
-            corner_uv = _tex_corners(ifs, F, pts)
+            corner_uv = tex_corners(ifs, F, pts)
             albedo = np.tile(np.asarray(color, dtype=np.float64), (len(V), 1))
-        parts.append(_Part(V, F, albedo, corner_uv, tex))
+        parts.append(Part(V, F, albedo, corner_uv, tex))
     unknown = set(overrides) - known
     if unknown:
         raise KeyError(f"overrides name no mesh in the scene: {', '.join(sorted(unknown))} "
@@ -63,7 +65,7 @@ def _override(ifs: IndexedFaceSet, names: set, overrides: dict) -> np.ndarray:
     return pts
 
 
-def _tex_corners(ifs: IndexedFaceSet, F: np.ndarray, pts: np.ndarray) -> np.ndarray:
+def tex_corners(ifs: IndexedFaceSet, F: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """(T, 3, 2) texture coordinates per triangle corner."""
     tri_tex = ifs.tex_triangles()
     if tri_tex is not None and len(tri_tex) == len(F) and len(ifs.tex_points):
@@ -79,7 +81,8 @@ def _tex_corners(ifs: IndexedFaceSet, F: np.ndarray, pts: np.ndarray) -> np.ndar
     return st[F]
 
 
-def _load_texture(base: Path, url: str) -> np.ndarray | None:
+def load_texture(base: Path, url: str) -> np.ndarray | None:
+    """The (h, w, 3) uint8 image at ``url`` (relative to ``base``), or None with a warning when unreadable."""
     import imageio.v3 as iio
 
     path = Path(url)
@@ -98,4 +101,29 @@ def _load_texture(base: Path, url: str) -> np.ndarray | None:
         img = img[:, :, :1]
     if img.ndim == 3 and img.shape[2] == 1:
         img = img[:, :, 0]
-    return _texture(img)
+    return texture_image(img)
+
+
+@dataclass
+class Part:
+    """One mesh to draw, in world coordinates.
+
+    V (N, 3) float64, F (T, 3) int64, albedo (N, 3) float64 in [0, 1],
+    corner_uv (T, 3, 2) float64 or None, texture (h, w, 3) uint8 or None
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    albedo: np.ndarray
+    corner_uv: np.ndarray | None = None
+    texture: np.ndarray | None = None
+
+
+def texture_image(texture) -> np.ndarray:
+    """A texture as contiguous (h, w, 3) uint8 (grey repeated, alpha dropped); ValueError otherwise."""
+    t = np.asarray(texture)
+    if t.ndim == 2:
+        t = np.repeat(t[:, :, None], 3, axis=2)
+    if t.ndim != 3 or t.shape[2] not in (3, 4) or t.dtype != np.uint8 or t.shape[0] * t.shape[1] == 0:
+        raise ValueError(f"texture must be (h, w, 3) uint8, got {t.shape} {t.dtype}")
+    return np.ascontiguousarray(t[:, :, :3])
