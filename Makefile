@@ -57,6 +57,7 @@ wheel: setup
 	rm -rf build/wheel && $(PY) -m pip wheel -q --no-deps -w build/wheel .
 
 test: setup
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest
 
 fuzz: setup

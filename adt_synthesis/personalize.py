@@ -118,7 +118,7 @@ def _prior(c, fit, related: bool = True):
     """The generic motion around capture ``c`` on the fitted neutral: a MotionPrior (the
     parameter's generic Face table at a free amplitude, and with ``related`` the generic
     tables moving the same vertices), or None when the generic head has no such table."""
-    from adt_synthesis.prior_fit import motion_prior
+    from adt_synthesis.prior_family import motion_prior
     from headmodel.generic import generic_dir
 
     path = generic_dir() / "generic_head.adt"

@@ -20,7 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from adt_synthesis.intervals import evaluate_piecewise
-from adt_synthesis.prior_fit import RELATED_OVERLAP, _bands, _face, _fits, _overlap, _pattern, related_members
+from adt_synthesis.prior_patterns import (RELATED_OVERLAP, band_weights, face_mesh, fits, overlap, pattern,
+                                         related_members)
 
 __all__ = ["decompose", "components", "add_parts", "MIN_SHARE", "CORRECTION_MIN_SHARE", "INSIDE", "SHARE_REACH",
            "PART_BANDS"]
@@ -96,10 +97,10 @@ def components(generic, table, own, n: int, amplitude: float, fapu: dict,
     on[own.vertices] = True
     cands = []
     for t in generic.tables:
-        m = _face(t)
-        if t.fap < 3 or m is None or len(m.vertices) == 0 or not _fits(m, n):
+        m = face_mesh(t)
+        if t.fap < 3 or m is None or len(m.vertices) == 0 or not fits(m, n):
             continue
-        e = (_pattern(m, n) ** 2).sum(axis=1)
+        e = (pattern(m, n) ** 2).sum(axis=1)
         if e.sum() > 0 and e[on].sum() >= INSIDE * e.sum():
             cands.append((t, m, fapu_scale(fapu, t.fap)))
     if not cands:
@@ -137,10 +138,10 @@ def add_parts(prior, generic, table, own, amplitude: float, fapu: dict, members:
     n = len(prior.base)
     # a part moving the family's vertices the way a member does (open_jaw in viseme aa)
     # adds no freedom, only an ill-conditioned pair: left out, as in the related members
-    have = [_pattern(_face(t), n) for t in members]
+    have = [pattern(face_mesh(t), n) for t in members]
     found = [p for p in components(generic, table, own, n, amplitude, fapu, CORRECTION_MIN_SHARE)
              if not any(p[0] is t for t in members)]
-    parts = [p for p in found if all(abs(_overlap(q, _pattern(p[1], n))) < RELATED_OVERLAP for q in have)]
+    parts = [p for p in found if all(abs(overlap(q, pattern(p[1], n))) < RELATED_OVERLAP for q in have)]
     complete = len(parts) == len(found)
     if complete:                      # the parts replace the composite: its main ones only
         parts = [p for p in parts if p[4] >= MIN_SHARE]
@@ -152,7 +153,7 @@ def add_parts(prior, generic, table, own, amplitude: float, fapu: dict, members:
     at = []                           # member index of each part's first band
     for t, m, a, (lo, hi), _ in parts:
         at.append(len(prior.tables))
-        for h in _bands(m, PART_BANDS):
+        for h in band_weights(m, PART_BANDS):
             _append(prior, x0, start, (m.borders, m.vertices, m.displacements * h[:, None, None],
                                        fapu_scale(fapu, t.fap)), t.name, (lo, hi), a)
     if complete:

@@ -22,14 +22,8 @@ import numpy as np
 
 from adt_synthesis.intervals import evaluate_piecewise
 
-__all__ = ["MotionPrior", "motion_prior", "related_members", "fit_prior", "fit_prior_pose", "RELATED_OVERLAP"]
+__all__ = ["MotionPrior", "fit_prior", "fit_prior_pose", "OWN_RANGE", "RELATED_REACH", "MIN_GAIN", "COMPOSITE_MIN_GAIN"]
 
-# a generic table joins the family when its motion pattern is this similar to the captured
-# one's on the captured one's vertices (cosine of the magnitude patterns; measured on the
-# generic head: thrust/shift_jaw 0.99 with open_jaw, push_b_lip 0.99 with raise_b_midlip,
-# the lip-corner tables 0.92-0.97 with each other, nothing else above 0.6) and its motion
-# vectors are not (the cosine of the vector fields stays below it)
-RELATED_OVERLAP = 0.9
 # the captured parameter's own amplitude may move within this fraction of the captured one
 OWN_RANGE = (0.4, 1.25)
 # related tables may reach this multiple of their table's borders
@@ -46,10 +40,6 @@ MIN_GAIN = 0.10
 # surface, where the loss sees little.  On synth_0005 the joy fits gained 0.2-3 % and,
 # kept, took joy 21/42/63 from 0.64/1.31/2.04 to 0.56/0.97/1.43 mm
 COMPOSITE_MIN_GAIN = 0.0
-# every member split into this many bands by its share of its largest motion (:func:`_bands`);
-# on synth_0005, 3 bands against 1: open_jaw 0.52 / 0.97 / 1.78 mm against 0.58 / 1.15 / 1.85,
-# viseme aa 0.84 against 0.90 at full intensity, every other capture within 0.01 mm
-BANDS = 3
 
 
 @dataclass
@@ -118,100 +108,6 @@ class MotionPrior:
             h = 0.5
             J[k, v] = (evaluate_piecewise([a + h], b, D, s)[0] - evaluate_piecewise([a - h], b, D, s)[0]) / (2 * h)
         return J
-
-
-def motion_prior(generic, fap: int, name: str | None, amplitude: float, base: np.ndarray,
-                 fapu: dict, related: bool = True, bands: int | None = None) -> MotionPrior | None:
-    """The family around the generic table of (fap, name) at ``amplitude``.
-
-    generic : the generic head's ADT; base (V, 3) the fitted neutral's local Face points
-    fapu    : the fitted model's FAPU distances (tables are per FAP unit, so they scale)
-    None when the generic ADT has no Face table for the parameter.
-    """
-    from headmodel.adt import fapu_scale
-
-    bands = BANDS if bands is None else bands
-    table = generic.table(fap, name if fap in (1, 2) else None)
-    own = _face(table)
-    if own is None:
-        return None
-    members = related_members(generic, table, own, len(base)) if related else [(table, own)]
-    if not _fits(own, len(base)):
-        return None
-    tables, names = [], []
-    for t, m in members:
-        for h in _bands(m, bands):
-            tables.append((m.borders, m.vertices, m.displacements * h[:, None, None], fapu_scale(fapu, t.fap)))
-            names.append(t.name)
-    x0 = np.zeros(len(tables))
-    x0[:bands] = amplitude
-    prior = MotionPrior(np.asarray(base, float), tables, x0, names, own=bands)
-    if related:                       # an expression or viseme: its low-level parts too
-        from adt_synthesis.prior_components import add_parts
-        from adt_synthesis.prior_widen import add_wide
-
-        add_parts(prior, generic, table, own, amplitude, fapu, [t for t, _ in members])
-        if len(members) == 1:         # a table alone may move a wider patch on this person
-            add_wide(prior, own, fapu_scale(fapu, fap) if fap >= 3 else None)
-    return prior
-
-
-def related_members(generic, table, own, n: int) -> list[tuple]:
-    """[(table, Face mesh)]: ``table`` (its Face mesh ``own``) and the generic low-level
-    tables moving the same vertices (magnitude patterns RELATED_OVERLAP alike over n
-    vertices) in another direction."""
-    members = [(table, own)]
-    mine = _pattern(own, n)
-    patterns = [mine]
-    for t in generic.tables:
-        m = _face(t)
-        if t.fap < 3 or t is table or m is None or not _fits(m, n):
-            continue
-        other = _pattern(m, n)
-        # same vertices, another direction: a duplicate (the outer-lip twin of a lip
-        # FAP) adds no freedom, only an ill-conditioned pair
-        if (_overlap(np.linalg.norm(mine, axis=1), np.linalg.norm(other, axis=1)) >= RELATED_OVERLAP
-                and all(abs(_overlap(p, other)) < RELATED_OVERLAP for p in patterns)):
-            members.append((t, m))
-            patterns.append(other)
-    return members
-
-
-def _bands(m, n: int) -> list[np.ndarray]:
-    """n partition-of-unity weights (M,) over a table's vertices by their share of its
-    largest motion (hats centred at 0, 1/(n-1), .. 1): with one amplitude per band the fit
-    can make the skin follow more or less of the motion than the generic head's (how far
-    the cheeks go with the jaw), not only scale all of it."""
-    if n <= 1:
-        return [np.ones(len(m.vertices))]
-    t = np.linalg.norm(_pattern(m, int(m.vertices.max()) + 1)[m.vertices], axis=1)
-    t = t / max(t.max(), 1e-12)
-    return [np.clip(1.0 - np.abs(t - k / (n - 1)) * (n - 1), 0.0, None) for k in range(n)]
-
-
-def _face(table):
-    if table is None:
-        return None
-    return next((m for m in table.meshes if m.node == "Face"), None)
-
-
-def _fits(m, n: int) -> bool:
-    return len(m.vertices) == 0 or int(m.vertices.max()) < n
-
-
-def _pattern(m, n: int) -> np.ndarray:
-    """(n, 3) motion at the table's outermost positive (else negative) border."""
-    top = m.borders[-1] if m.borders[-1] > 0 else m.borders[0]
-    w = np.zeros((n, 3))
-    w[m.vertices] = evaluate_piecewise([top], m.borders, m.displacements, 1.0)[0]
-    return w
-
-
-def _overlap(a: np.ndarray, b: np.ndarray) -> float:
-    """Cosine of two patterns ((n,) magnitudes or (n, 3) motions) on the first one's support."""
-    s = np.abs(a.reshape(len(a), -1)).sum(axis=1) > 0
-    na, nb = np.linalg.norm(a[s]), np.linalg.norm(b[s])
-    return float((a[s] * b[s]).sum() / (na * nb)) if na > 0 and nb > 0 else 0.0
 
 
 def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray,

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from adt_synthesis.prior_fit import fit_prior
+
 __all__ = ["widened", "add_wide", "fit_wide", "WIDEN_MM", "WIDE_SHARE"]
 
 # Gaussian scale of the spread (mm on the neutral); the reach is 2.5 times it
@@ -76,8 +78,6 @@ def fit_wide(prior, *args, **kwargs):
     the prior), kept when the wide member carries WIDE_SHARE of the captured amplitude and
     the loss drops at all: (x, info) with info["accepted"] saying so, or None without a
     wide family."""
-    from adt_synthesis.prior_fit import fit_prior
-
     wide = prior.wide
     if wide is None:
         return None

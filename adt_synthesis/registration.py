@@ -314,13 +314,13 @@ def _rigid_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, skin):
     those that leave at least half as much of the face on it as the best (:func:`_on_scan`)."""
     from scipy.spatial import cKDTree
 
-    from fitting.scan.fit_scan import _generic_profile_positions
+    from fitting.scan.profile_points import generic_profile_positions
     from fitting.scan.profile_align import profile_pose
     from fitting.rigid import icp
 
     starts = [guess]
     if feature_points:
-        p = profile_pose(V0, F, _generic_profile_positions(neutral, feature_points), work.points, work.normals)
+        p = profile_pose(V0, F, generic_profile_positions(neutral, feature_points), work.points, work.normals)
         if p is not None:
             starts.append(p)
     tree = cKDTree(work.points)

@@ -153,7 +153,7 @@ def profile_check(cloud, true_tip_mm: np.ndarray, generic) -> dict:
     """The fit's own first step, redone for the record (also for refused fits): where the
     profile search puts the nose tip, how far from the true one (mm) and how confident."""
     from fitting.scan import fit_scan as fs
-    from fitting.scan.profile import profile_features
+    from fitting.scan.features import profile_features
     from fitting.scan.profile_reference import reference_profile
     from fitting.rigid import transform_points
     from fitting.scan.cleaning import clean_scan, working_cloud

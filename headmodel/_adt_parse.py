@@ -16,6 +16,8 @@ from headmodel.adt_tables import (ADT, FIELDS, HEADER, MeshTable, ParameterTable
 from headmodel.errors import InputError
 from headmodel.faps import FAPU_NAMES, N_FAPS
 
+__all__ = ["parse_text"]
+
 _INT = re.compile(r"[+-]?[0-9]+\Z")
 _UINT = re.compile(r"[0-9]+\Z")
 _KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")

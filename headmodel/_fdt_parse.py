@@ -15,6 +15,8 @@ from headmodel._fdt_names import FIELD_NAMES, INFO_NODE, VRML_HEADER
 from headmodel.formats._vrml_lexer import Lexer
 from headmodel.scenegraph import Scene, Transform
 
+__all__ = ["FDTReader"]
+
 
 def _borders_problem(b: np.ndarray) -> str | None:
     if len(b) < 2:

@@ -17,6 +17,8 @@ import tempfile
 
 import numpy as np
 
+__all__ = ["available", "probe_error", "render"]
+
 _probe: dict[str, object] = {}
 _window: dict[str, object] = {"vis": None, "size": None}
 
@@ -94,7 +96,7 @@ def _visualizer(width: int, height: int):
 
 
 # The default rig has two full-power lights on the camera axis and washes a light-grey
-# head out to white.  This one follows the numpy shader (headmodel._raster): a key light
+# head out to white.  This one follows the numpy shader (headmodel.raster): a key light
 # above-left of the camera, a weak fill on the axis, ambient; positions are in open3d's
 # view frame (right, up, towards the eye) in bounding-box extents.
 _LIGHTS = {

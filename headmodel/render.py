@@ -2,7 +2,7 @@
 
 Two backends draw the same :class:`~headmodel.camera.Camera` exactly:
 
-- ``'numpy'``: a pure-numpy z-buffer (:mod:`headmodel._raster`); deterministic, needs no
+- ``'numpy'``: a pure-numpy z-buffer (:mod:`headmodel.raster`); deterministic, needs no
   system library; the one tests and golden images use.
 - ``'open3d'``: open3d's legacy ``Visualizer`` on an EGL offscreen context
   (:mod:`headmodel._render_o3d`), several times faster; it reproduces cameras with square
@@ -147,7 +147,7 @@ def _draw(parts: list[Part], camera: Camera, background, backend: str) -> np.nda
 
 
 def _draw_numpy(parts: list[Part], camera: Camera, bg: np.ndarray) -> np.ndarray:
-    from headmodel import _raster
+    from headmodel import raster
     from headmodel.geometry import vertex_normals
 
     offsets = np.cumsum([0] + [len(p.V) for p in parts])
@@ -165,7 +165,7 @@ def _draw_numpy(parts: list[Part], camera: Camera, bg: np.ndarray) -> np.ndarray
             ids.append(np.full(len(p.F), k if p.texture is not None else -1, dtype=np.int64))
             k += p.texture is not None
         tex_id = np.concatenate(ids)
-    return _raster.render(V, F, camera, albedo, corner_uv, tex_id, textures, bg, normals)
+    return raster.render(V, F, camera, albedo, corner_uv, tex_id, textures, bg, normals)
 
 
 def save_png(path, image: np.ndarray) -> None:

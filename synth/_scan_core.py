@@ -7,9 +7,13 @@ noise, outliers), so a seed fixes the scan.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from headmodel.geometry import apply_matrix, axis_angle_matrix
+
+__all__ = ["ScanResult", "run", "random_pose", "sensor_rays"]
 
 # Shadow rays start and stop this fraction of their length away from their ends, so a hit
 # does not shadow itself through float32 round-off.
@@ -19,7 +23,6 @@ _SHADOW_EPS = 1e-4
 def run(V, F, s, rng: np.random.Generator, drop: np.ndarray, color_source):
     from subject.manifest import UNIT_MM
     from synth import scan_output
-    from synth.scanner import ScanResult
 
     unit = str(s.unit if s.unit is not None else rng.choice(list(s.unit_choices)))
     pose_mm = random_pose(V, s, rng)
@@ -212,3 +215,34 @@ def _hit_bary(X, V, F, tri) -> np.ndarray:
     v = (d11 * d20 - d01 * d21) / den
     w = (d00 * d21 - d01 * d20) / den
     return np.clip(np.stack([1.0 - v - w, v, w], axis=1), 0.0, 1.0)
+
+
+@dataclass
+class ScanResult:
+    """One simulated scan.
+
+    points      : (N, 3) float64 scan coordinates, in ``unit``
+    colors      : (N, 3) float64 in [0, 1], or None
+    normals     : (N, 3) float64 unit, or None
+    faces       : (K, 3) int64 range-mesh triangles into ``points``, or None for a point cloud
+    pose        : (4, 4) float64 taking model mm to scan coordinates in ``unit``; the fitting's
+                  ``scan_to_model`` is its inverse
+    unit        : 'mm', 'cm', 'm', ... (what subject.toml declares)
+    hit_triangle: (N,) int64 the truth triangle each ray hit (outliers: the one it would have hit)
+    is_outlier  : (N,) bool
+    grid_index  : (N,) int64 flat index of the point's ray in the sensor grid
+    grid_shape  : (rows, columns) of the sensor grid
+    sensor      : (N, 3) float64 unit direction of each point's ray, in scan coordinates
+    """
+
+    points: np.ndarray
+    colors: np.ndarray | None
+    normals: np.ndarray | None
+    faces: np.ndarray | None
+    pose: np.ndarray
+    unit: str
+    hit_triangle: np.ndarray
+    is_outlier: np.ndarray
+    grid_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    grid_shape: tuple[int, int] = (0, 0)
+    sensor: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))

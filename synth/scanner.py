@@ -24,11 +24,13 @@ folds fail this test, and rays that reach them graze their walls (grazing dropou
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from headmodel.errors import InputError
+from synth import _scan_core
+from synth._scan_core import ScanResult
 
 __all__ = ["ScannerSettings", "ScanResult", "scan", "KINDS", "LABEL_DROPOUT"]
 
@@ -128,37 +130,6 @@ class ScannerSettings:
              f"units must be among {', '.join(UNIT_MM)} (got {', '.join(units) or 'none'})")
 
 
-@dataclass
-class ScanResult:
-    """One simulated scan.
-
-    points      : (N, 3) float64 scan coordinates, in ``unit``
-    colors      : (N, 3) float64 in [0, 1], or None
-    normals     : (N, 3) float64 unit, or None
-    faces       : (K, 3) int64 range-mesh triangles into ``points``, or None for a point cloud
-    pose        : (4, 4) float64 taking model mm to scan coordinates in ``unit``; the fitting's
-                  ``scan_to_model`` is its inverse
-    unit        : 'mm', 'cm', 'm', ... (what subject.toml declares)
-    hit_triangle: (N,) int64 the truth triangle each ray hit (outliers: the one it would have hit)
-    is_outlier  : (N,) bool
-    grid_index  : (N,) int64 flat index of the point's ray in the sensor grid
-    grid_shape  : (rows, columns) of the sensor grid
-    sensor      : (N, 3) float64 unit direction of each point's ray, in scan coordinates
-    """
-
-    points: np.ndarray
-    colors: np.ndarray | None
-    normals: np.ndarray | None
-    faces: np.ndarray | None
-    pose: np.ndarray
-    unit: str
-    hit_triangle: np.ndarray
-    is_outlier: np.ndarray
-    grid_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    grid_shape: tuple[int, int] = (0, 0)
-    sensor: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-
-
 def scan(V, F, settings: ScannerSettings | None = None, *, seed: int | np.random.Generator = 0,
          vertex_colors=None, uv=None, uv_faces=None, texture=None, labels=None) -> ScanResult:
     """Scan a head mesh given in model coordinates (mm, y up, face toward +z).
@@ -171,7 +142,6 @@ def scan(V, F, settings: ScannerSettings | None = None, *, seed: int | np.random
         else for no dropout), or None
     seed : an int or a ``numpy.random.Generator``; the same seed gives the same scan.
     """
-    from synth import _scan_core
 
     s = settings or ScannerSettings()
     V, F = _check_mesh(V, F)

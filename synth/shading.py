@@ -2,7 +2,7 @@
 
 The head renderer (:mod:`headmodel.render`) has one fixed studio light; a photo needs a
 light that changes from subject to subject and stays put between the front and the side
-view, so this module reuses only the rasterizer (:func:`headmodel._raster.rasterize`) and
+view, so this module reuses only the rasterizer (:func:`headmodel.raster.rasterize`) and
 shades by itself: Lambert from one coloured key light fixed in the world, an ambient term,
 a weak fill from the camera (on-camera flash) and a little specular.
 """
@@ -86,7 +86,7 @@ def rasterize_parts(parts: list[PhotoPart], camera) -> Frame:
 
 
 def _rasterize_meshes(parts: list[PhotoPart], camera) -> Frame:
-    from headmodel._raster import rasterize
+    from headmodel.raster import rasterize
     from headmodel.geometry import vertex_normals
 
     W, H = camera.width, camera.height

@@ -42,10 +42,10 @@ def neutral_scan(root: Path, rng, scene, g, s, colors: np.ndarray):
     res = scan(V, F, s.scanner, seed=rng, labels=labels, vertex_colors=colors)
     write_scan(res, root / "scan" / "neutral.ply")
     if s.landmarks:
-        from synth.subject import _json
+        from synth.files import write_json
 
         pos = _fp_positions(scene, g)
-        _json(root / "scan" / "landmarks.json",
+        write_json(root / "scan" / "landmarks.json",
               {k: (res.pose[:3, :3] @ p + res.pose[:3, 3]).tolist() for k, p in pos.items()})
     return res
 
@@ -73,7 +73,7 @@ def photos(root: Path, rng, scene, g, s):
     """Front and side photos -> photos/; returns (PhotoSet, grid edges (G, 2), {view: path})."""
     from synth.grid import grid_edges
     from synth.photos import cameras_json, make_photos
-    from synth.subject import _json, _write_image
+    from synth.files import write_image, write_json
 
     face = scene.node(g.face)
     seed_v = g.feature_points.get("9.3")
@@ -82,9 +82,9 @@ def photos(root: Path, rng, scene, g, s):
     pos = _fp_positions(scene, g)
     chin = float(pos["2.1"][1]) if "2.1" in pos else None
     ph = make_photos(scene, grid, rng, s.photos, face=g.face, base_dir=g.base_dir, chin_y=chin)
-    paths = {v: _write_image(root / "photos" / v, img, s.photo_format, s.jpeg_quality)
+    paths = {v: write_image(root / "photos" / v, img, s.photo_format, s.jpeg_quality)
              for v, img in ph.images.items()}
-    _json(root / "photos" / "cameras.json", cameras_json(ph.cameras, extrinsics=False))
+    write_json(root / "photos" / "cameras.json", cameras_json(ph.cameras, extrinsics=False))
     return ph, grid, paths
 
 
@@ -158,7 +158,7 @@ def truth(root: Path, scene, g, info, model, scan_res, photo_out, entries, seed:
     """truth/: TRUTH.md's files (truth.write_truth) plus this generator's own."""
     from synth.captures import save_npz
     from synth.photos import cameras_json
-    from synth.subject import GENERATOR_VERSION, _json
+    from synth.files import GENERATOR_VERSION, write_json
     from synth.truth import write_truth
 
     tdir = root / "truth"
@@ -166,17 +166,17 @@ def truth(root: Path, scene, g, info, model, scan_res, photo_out, entries, seed:
                 settings=s.scanner, seed=seed)
     npz = entries[0].pop("_npz") if entries and "_npz" in entries[0] else {}
     save_npz(tdir / "expressions.npz", npz)
-    _json(tdir / "captures.json", {"units": "mm (displacements); exports and scans in the subject unit",
+    write_json(tdir / "captures.json", {"units": "mm (displacements); exports and scans in the subject unit",
                                    "captures": entries})
     settings = asdict(s)
-    _json(tdir / "subject.json", {"generator_version": GENERATOR_VERSION, "seed": seed,
+    write_json(tdir / "subject.json", {"generator_version": GENERATOR_VERSION, "seed": seed,
                                   "fapu_mm": model.fapu, "identity": info, "settings": settings})
     if photo_out is not None:
         ph, grid, _ = photo_out
         cams = cameras_json(ph.cameras, ph.board_pose)
         cams["board"] = asdict(s.photos.board)
         cams["appearance"] = ph.info
-        _json(tdir / "cameras.json", cams)
+        write_json(tdir / "cameras.json", cams)
         from synth.grid import grid_nodes
 
         save_npz(tdir / "grid.npz", {"edges": grid, "nodes": grid_nodes(grid, scene.node(g.face).n_points)})

@@ -20,7 +20,6 @@ settings.  Everything is written into ``NAME.tmp`` and renamed to ``NAME`` at th
 
 from __future__ import annotations
 
-import json
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -28,12 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from synth import stages
+from synth.files import GENERATOR_VERSION
 from synth.photos import PhotoSettings
 from synth.scanner import ScannerSettings
 
 __all__ = ["SynthSettings", "make_subject", "DEFAULT_KEYS", "GENERATOR_VERSION"]
 
-GENERATOR_VERSION = 1
 DEFAULT_KEYS = ("open_jaw", "lower_t_midlip", "raise_b_midlip", "stretch_l_cornerlip", "stretch_r_cornerlip",
                 "raise_l_cornerlip", "raise_r_cornerlip", "close_t_l_eyelid", "close_t_r_eyelid", "yaw_l_eyeball",
                 "pitch_l_eyeball", "raise_l_i_eyebrow", "raise_r_i_eyebrow", "lift_l_cheek", "lift_r_cheek",
@@ -71,42 +71,6 @@ class SynthSettings:
     export_formats: tuple[str, ...] = ("obj", "wrl")
 
 
-def _write_image(path: Path, img: np.ndarray, fmt: str, quality: int) -> Path:
-    """RGB (H, W, 3) uint8 -> ``path`` with suffix .png or .jpg (atomically).
-
-    PNG uses zlib's Huffman-only strategy: noisy photos do not compress by matching anyway,
-    and it is ten times faster than the default at about the same size.
-    """
-    import cv2
-
-    from headmodel.atomic import atomic_write_bytes
-
-    path = path.with_suffix(".jpg" if fmt == "jpg" else ".png")
-    params = ([cv2.IMWRITE_JPEG_QUALITY, int(quality)] if fmt == "jpg" else
-              [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY])
-    ok, buf = cv2.imencode(path.suffix, np.ascontiguousarray(img[:, :, ::-1]), params)
-    if not ok:
-        raise RuntimeError(f"could not encode {path.name}")
-    atomic_write_bytes(path, buf.tobytes())
-    return path
-
-
-def _json(path: Path, data) -> None:
-    from headmodel.atomic import atomic_write_text
-
-    atomic_write_text(path, json.dumps(data, indent=1, default=_jsonable) + "\n")
-
-
-def _jsonable(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON: {type(o).__name__}")
-
-
 def make_subject(out_dir, name: str, seed: int, settings: SynthSettings | None = None, generic=None,
                  on_stage=None) -> tuple[Path, dict]:
     """Write the subject ``out_dir/name``; returns its path and {stage: seconds}.
@@ -141,7 +105,6 @@ def make_subject(out_dir, name: str, seed: int, settings: SynthSettings | None =
 
 
 def _build(root: Path, name: str, seed: int, s: SynthSettings, g, times: dict, stage) -> None:
-    from synth import stages
 
     rngs = [np.random.default_rng(x) for x in np.random.SeedSequence(seed).spawn(5)]
     clock = [time.perf_counter()]

@@ -1,1 +1,28 @@
-"""fitting.photo."""
+"""The neutral fit to a front and a side photo of a head with the generic head's grid painted on
+(seed 1, section 3.1).
+
+Data flow, one module each::
+
+    cameras        ChArUco board detection and the two cameras' calibration
+    grid_detect    the painted lines: paint mask, skeleton, junctions and their graph
+    outline        the head's outline in each photo, and the contour terms of the fit
+    pose           the generic grid as a graph, and the generic head's start pose
+                   (pose_steps: its moment and chamfer steps; projection: what a camera sees)
+    starts         the choice between start poses by how much of the grid they label
+    grid_label     junction labelling against the current shape (grid_islands: islands)
+    triangulate    labelled junctions -> 3D constraints -> the deformed Face
+    rounds         the label-and-deform rounds, coarse to fine, then with the outline
+    checks         the fit's refusals: too little grid, labelling or outline
+    texture        the photos' texture on the fitted head (texture_bake: texel filling)
+    fit_photos     the whole fit (fit_steps: its stages)
+
+Public API: :func:`fit_neutral_to_photos` (a PhotoFitResult), :class:`BoardSpec`,
+:func:`calibrate_pair`, :func:`detect_grid`.
+"""
+
+from fitting.photo.cameras import BoardSpec, calibrate_pair, detect_board
+from fitting.photo.fit_photos import PhotoFitResult, default_unlabelled, fit_neutral_to_photos
+from fitting.photo.grid_detect import GridDetection, detect_grid
+
+__all__ = ["fit_neutral_to_photos", "PhotoFitResult", "default_unlabelled", "BoardSpec", "calibrate_pair",
+           "detect_board", "detect_grid", "GridDetection"]

@@ -7,11 +7,14 @@ import time
 
 import numpy as np
 
-from fitting.photo.fit_photos import _grow, _occluder, _rim, _rounds, _unlabelled
-from fitting.scan.fit_scan import move_all_but
+from fitting.photo.rounds import fit_rounds, grow_mask, occluder, rim_mask, unlabelled_mask
+from fitting.neutral_fit import move_all_but
+
+__all__ = ["read_photos", "labels_allowed", "outline_vertices", "place_generic", "best_start_rounds", "to_model_frame",
+           "bake_texture"]
 
 
-def _read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
+def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     """boards {view: calibrated board}, cams {view: Camera (board frame)}, dets {view: grid
     detection (junctions, paint mask, centre lines)} and outlines {view: photo_outline.Outline}
     of the photos images {view: (H, W, 3) uint8}.  InputError naming the photo (names
@@ -36,25 +39,25 @@ def _read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     return boards, cams, dets, outlines
 
 
-def _labels_allowed(gm, unlabelled, F: np.ndarray, n: int) -> np.ndarray:
+def labels_allowed(gm, unlabelled, F: np.ndarray, n: int) -> np.ndarray:
     """(N,) bool grid nodes (gm.nodes) that may be labelled: not in unlabelled (n,) bool, or
     by default not in the grown 'ears' region nor on the Face's rim (F (f, 3))."""
-    never = _grow(_unlabelled(unlabelled, n), F, 2) | _rim(F, n) if unlabelled is None \
-        else _unlabelled(unlabelled, n)
+    never = grow_mask(unlabelled_mask(unlabelled, n), F, 2) | rim_mask(F, n) if unlabelled is None \
+        else unlabelled_mask(unlabelled, n)
     return ~never[gm.nodes]
 
 
-def _outline_vertices(scene, skin: str, V0: np.ndarray, F: np.ndarray, unlabelled) -> np.ndarray:
+def outline_vertices(scene, skin: str, V0: np.ndarray, F: np.ndarray, unlabelled) -> np.ndarray:
     """(n,) bool Face vertices V0 (n, 3), F (f, 3) that may meet the photos' outline."""
     from fitting.photo.outline import away_from_parts
 
     # the outline may use the neck's sides, not the cut at its bottom
-    on_outline = ~(_grow(_unlabelled(unlabelled, len(V0)), F, 2) | _grow(_rim(F, len(V0)), F, 1))
-    on_outline &= away_from_parts(V0, *_occluder(scene, skin, np.eye(4)))
+    on_outline = ~(grow_mask(unlabelled_mask(unlabelled, len(V0)), F, 2) | grow_mask(rim_mask(F, len(V0)), F, 1))
+    on_outline &= away_from_parts(V0, *occluder(scene, skin, np.eye(4)))
     return on_outline
 
 
-def _place_generic(scene, cams, dets, outlines, V0: np.ndarray, F: np.ndarray, edges: np.ndarray,
+def place_generic(scene, cams, dets, outlines, V0: np.ndarray, F: np.ndarray, edges: np.ndarray,
                    on_outline: np.ndarray, outline_weight: float):
     """(M0 (4, 4) generic Face -> board frame, pose_info dict) from photo_pose.initial_pose
     of the Face V0 (n, 3), F (f, 3) with its painted edges (G, 2), the whole head of scene
@@ -68,7 +71,7 @@ def _place_generic(scene, cams, dets, outlines, V0: np.ndarray, F: np.ndarray, e
     return M0, pose_info
 
 
-def _best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec: dict):
+def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec: dict):
     """The label/deform rounds (fit_photos._rounds, shared state ctx) from the start M0 (4, 4)
     and, only when its labels cover poorly, from pose_info's alternatives
     (photo_starts.best_start).  n_j {view: junction count}.  returns ((M0, rest (n, 3),
@@ -81,7 +84,7 @@ def _best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, se
     def run(M):
         runs.append(M)
         # every start but the grid's own is first deformed onto the outline alone
-        return _rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False) or len(runs) > 1})
+        return fit_rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False) or len(runs) > 1})
 
     (M0, rest, Vcur, labels, report), tried = photo_starts.best_start(
         [M0] + pose_info.pop("alternatives", []), run, n_j, photo_starts.GOOD_COVER, sec=sec, covers=covers)
@@ -89,7 +92,7 @@ def _best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, se
     return (M0, rest, Vcur, labels, report), tried
 
 
-def _to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0: np.ndarray,
+def to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0: np.ndarray,
                     Vcur: np.ndarray, sec: dict):
     """(A (4, 4) board frame -> model frame, how {mesh: how it was carried}): the fit Vcur
     (n, 3) (board frame) written into ifs (the skin's geometry, Mskin (4, 4) its world
@@ -109,7 +112,7 @@ def _to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0
     return A, how
 
 
-def _texture(ifs, Vcur: np.ndarray, cams: dict, images: dict, dets: dict, size: int, sec: dict):
+def bake_texture(ifs, Vcur: np.ndarray, cams: dict, images: dict, dets: dict, size: int, sec: dict):
     """(texture (size, size, 3) uint8 in the skin's texture layout, vertex colours (n, 3)
     float64 in [0, 1]) of the fit Vcur (n, 3) from both photos, the detected paint left out."""
     from fitting.photo.texture import photo_texture, texel_colors_at_vertices

@@ -4,7 +4,7 @@ of the painted centre lines, then by a chamfer fit of the projected grid to thos
 
 A pose here is (s float, Rm (3, 3), T (3,)): a point p (model mm) of the generic head goes to
 s (p - c0) (Rm R0)^T + T in the board frame, c0 the centroid of the grid samples and R0 the
-head axes from the cameras (photo_pose._head_rotation); Rm starts as the identity.
+head axes from the cameras (projection.head_rotation); Rm starts as the identity.
 """
 
 from __future__ import annotations
@@ -14,8 +14,11 @@ from functools import cache
 
 import numpy as np
 
-from fitting.photo.pose import (_head_rotation, _moments, _outline_fit, _outline_residual, _sample,
-                                _silhouette_pairs, chain_samples, visible)
+from fitting.photo.projection import (chain_samples, head_rotation, moments, outline_fit, outline_residual,
+                                      sample_image, silhouette_pairs, visible)
+
+__all__ = ["head_placement", "paint_moments", "match_moments", "paint_distances", "chamfer", "outline_offset_px",
+           "outline_starts"]
 
 
 @dataclass
@@ -55,29 +58,29 @@ class _HeadPlacement:
 
     def silhouette_pairs(self, s, Rm, T, max_px):
         """photo_pose._silhouette_pairs of the Face placed at (s, Rm, T), or None."""
-        return _silhouette_pairs(self.cams, self.outline, self.V, self.normals, self.occluder,
+        return silhouette_pairs(self.cams, self.outline, self.V, self.normals, self.occluder,
                                  lambda q: self.place(q, s, Rm, T), Rm @ self.R0, max_px)
 
 
-def _head_placement(cams, V, normals, edges, occluder, outline) -> _HeadPlacement:
+def head_placement(cams, V, normals, edges, occluder, outline) -> _HeadPlacement:
     """The generic Face V (n, 3), normals (n, 3) with samples every ~4 mm along its painted
     edges (G, 2) int64 (a chamfer fit needs no denser), about the cameras' head axes."""
-    R0 = _head_rotation(cams)
+    R0 = head_rotation(cams)
     S, E, t = chain_samples(V, edges, 4.0)
     Ns = normals[E[:, 0]] * (1 - t[:, None]) + normals[E[:, 1]] * t[:, None]
     c0 = S.mean(axis=0)
     return _HeadPlacement(cams, V, normals, occluder, outline, R0, S, Ns, c0)
 
 
-def _paint_moments(skeletons: dict) -> dict:
+def paint_moments(skeletons: dict) -> dict:
     """{view: (centroid (2,), RMS radius)} of the painted centre lines (H, W) bool."""
     img = {v: np.stack(np.nonzero(sk)[::-1], axis=1).astype(np.float64) for v, sk in skeletons.items()}
-    return {v: _moments(p) for v, p in img.items()}
+    return {v: moments(p) for v, p in img.items()}
 
 
 def _rays_meet(cams: dict, mom: dict) -> np.ndarray:
     """(3,) the board-frame point nearest (least squares) to every camera's ray through its
-    view's paint centroid (mom as _paint_moments)."""
+    view's paint centroid (mom as paint_moments)."""
     rays = []
     for v, cam in cams.items():
         d = np.linalg.solve(cam.K, np.append(mom[v][0], 1.0))
@@ -90,9 +93,9 @@ def _rays_meet(cams: dict, mom: dict) -> np.ndarray:
     return np.linalg.solve(A, b)
 
 
-def _match_moments(head: _HeadPlacement, mom: dict, iterations: int):
+def match_moments(head: _HeadPlacement, mom: dict, iterations: int):
     """The pose (s, Rm, T) whose visible grid samples have the paint's centroid and RMS
-    radius (mom as _paint_moments) in every view: rotation the cameras', the head centre
+    radius (mom as paint_moments) in every view: rotation the cameras', the head centre
     first where the rays through the paint centroids meet."""
     T = _rays_meet(head.cams, mom)
     s = 1.0
@@ -104,7 +107,7 @@ def _match_moments(head: _HeadPlacement, mom: dict, iterations: int):
         for v, cam in head.cams.items():
             vis = head.seen(cam, X, Nx, s, Rm, T)
             uv, depth = cam.project(X[vis])
-            cm, rm = _moments(uv)
+            cm, rm = moments(uv)
             ci, ri = mom[v]
             z = float(np.median(depth))
             J.append(cam.K[:2, :2] @ cam.R[:2] / z)     # pixels per mm of head motion
@@ -117,7 +120,7 @@ def _match_moments(head: _HeadPlacement, mom: dict, iterations: int):
     return s, Rm, T
 
 
-def _paint_distances(skeletons: dict) -> dict:
+def paint_distances(skeletons: dict) -> dict:
     """{view: (H, W) float32 px to the nearest painted centre line (H, W) bool}."""
     import cv2
 
@@ -135,15 +138,15 @@ def _chamfer_residual(p, head: _HeadPlacement, dts: dict, vis: dict, w_outline, 
     out = []
     for v, cam in head.cams.items():
         uv, _ = cam.project(Xp[vis[v]])
-        out.append(_sample(dts[v], uv))
+        out.append(sample_image(dts[v], uv))
     if sil is not None:
         # a few hundred outline points against thousands of grid samples: weighted up
-        out.append(w_outline * _outline_residual(
+        out.append(w_outline * outline_residual(
             head.cams, sil, lambda q: head.place(q, s * np.exp(p[0]), Rr, T + p[4:7])))
     return np.concatenate(out)
 
 
-def _chamfer(head: _HeadPlacement, dts: dict, s, Rm, T, w_outline):
+def chamfer(head: _HeadPlacement, dts: dict, s, Rm, T, w_outline):
     """Projected grid samples onto the painted centre lines (distance images dts {view:
     (H, W)}; and the contour onto the outline, weighted w_outline, unless 0): (s, Rm, T)
     refined, coarse to fine in the robust loss's scale."""
@@ -163,18 +166,18 @@ def _chamfer(head: _HeadPlacement, dts: dict, s, Rm, T, w_outline):
     return s, Rm, T
 
 
-def _outline_offset_px(head: _HeadPlacement, s, Rm, T):
+def outline_offset_px(head: _HeadPlacement, s, Rm, T):
     """Median px of the Face's contour at (s, Rm, T) off the photos' outlines (looking up to
     60 px along the contour's normals), or None without an outline or its pairs."""
     sil = head.silhouette_pairs(s, Rm, T, 60.0) if head.outline is not None else None
-    return float(np.median(np.abs(_outline_residual(head.cams, sil, lambda q: head.place(q, s, Rm, T))))) \
+    return float(np.median(np.abs(outline_residual(head.cams, sil, lambda q: head.place(q, s, Rm, T))))) \
         if sil else None
 
 
-def _outline_starts(head: _HeadPlacement, dts: dict, start, weights) -> list:
+def outline_starts(head: _HeadPlacement, dts: dict, start, weights) -> list:
     """[function of no arguments -> (4, 4)]: one per outline weight, the chamfer fit (grid and
     outline together) from the outline's pose of start (s, Rm, T) (photo_pose._outline_fit,
     size, position and pitch about the head's left-right axis R0[:, 0]).  The outline's pose
     is computed once, when first asked for: a start that labels well never needs it."""
-    from_outline = cache(lambda: _outline_fit(head.cams, head.silhouette_pairs, head.place, *start, head.R0[:, 0]))
-    return [lambda w=w: head.pose(*_chamfer(head, dts, *from_outline(), w)) for w in weights]
+    from_outline = cache(lambda: outline_fit(head.cams, head.silhouette_pairs, head.place, *start, head.R0[:, 0]))
+    return [lambda w=w: head.pose(*chamfer(head, dts, *from_outline(), w)) for w in weights]

@@ -86,7 +86,7 @@ def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | No
     V (n, 3) the fitted Face's vertices in the cameras' frame; cams {view: Camera};
     images {view: (H, W, 3) uint8 RGB}; paint {view: (H, W) bool} painted pixels to remove;
     a texel keeps photo colour when some camera sees it with cos > grazing_cos."""
-    from fitting.photo.pose import visible
+    from fitting.photo.projection import visible
     from headmodel.geometry import vertex_normals
 
     F = ifs.triangles()

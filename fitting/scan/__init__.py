@@ -1,1 +1,29 @@
-"""fitting.scan."""
+"""The neutral fit to a range scan (seed 1, section 3.2).
+
+Data flow, one module each::
+
+    cleaning          read the scan in its unit, check the head's size, clean it, cut the working cloud
+    profile           symmetry plane, profile line and nose tip of a head surface
+    profile_reference the generic head's profile, matched onto the scan's line
+    features          the profile features (nose tip, lips, chin ...) as positions with confidences
+    profile_points    the generic head's side of that match (its feature positions, surface samples)
+    profile_align     the similarity that puts the scan's profile onto the generic head's
+    initial_scaling   the seed's similarity, piecewise vertical scaling and horizontal wrap
+    color_match       the generic texture's pattern against the scan's colours
+    fit_scan          the whole fit: clean -> profile -> initial scaling -> non-rigid ICP
+                      (fitting.nonrigid) -> carry the other nodes along -> metrics
+    metrics           the numbers a finished fit reports
+
+Public API: :func:`fit_neutral_to_scan` (a FitResult), :func:`load_scan`, :func:`clean_scan`,
+:func:`profile_features`, :func:`reference_profile`.
+"""
+
+from fitting.scan.cleaning import UNITS_MM, ScanCloud, clean_scan, load_scan, working_cloud
+from fitting.scan.features import profile_features
+from fitting.scan.fit_scan import MIN_FACE_COVERAGE, FitResult, fit_neutral_to_scan
+from fitting.scan.profile import MPEG4_LABELS, Profile
+from fitting.scan.profile_reference import ReferenceProfile, reference_profile
+
+__all__ = ["fit_neutral_to_scan", "FitResult", "MIN_FACE_COVERAGE", "load_scan", "clean_scan", "working_cloud",
+           "ScanCloud", "UNITS_MM", "profile_features", "Profile", "MPEG4_LABELS", "reference_profile",
+           "ReferenceProfile"]

@@ -19,7 +19,7 @@ import numpy as np
 from headmodel.errors import InputError
 
 __all__ = ["ScanCloud", "UNITS_MM", "HEAD_SIZE_MM", "load_scan", "check_head_size",
-           "clean_scan", "working_cloud", "boundary_points", "face_coverage"]
+           "clean_scan", "working_cloud", "boundary_points", "face_coverage", "cell_ids"]
 
 UNITS_MM = {"mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "in": 25.4}
 # largest extent of a head scan, from a face-only capture to a head with neck and shoulders
@@ -147,7 +147,7 @@ def _read_with_open3d(path: Path):
     return P, None, N, C
 
 
-def _cell_ids(P: np.ndarray, size: float) -> np.ndarray:
+def cell_ids(P: np.ndarray, size: float) -> np.ndarray:
     """(N,) int64 dense index of each point's grid cell of edge ``size`` (first cell 0).
 
     Rows are sorted with lexsort (np.unique over rows is ~10x slower, and one scalar key
@@ -179,7 +179,7 @@ def clean_scan(scan: ScanCloud, *, min_component_fraction: float = 0.05,
     them on far fewer points (the fitter's way: 200k-point scans in a fraction of a second).
     """
     P, N, C, F = scan.points, scan.normals, scan.colors, scan.faces
-    inv = _cell_ids(P + 0.5e-4, 1e-4)
+    inv = cell_ids(P + 0.5e-4, 1e-4)
     _, first = np.unique(inv, return_index=True)
     keep = np.zeros(len(P), bool)
     keep[first] = True
@@ -220,7 +220,7 @@ def _cloud_components(P, frac: float) -> np.ndarray:
     """(N,) bool: points of DBSCAN clusters (on a 4 mm voxel grid) with >= frac of the largest."""
     import open3d as o3d
 
-    inv = _cell_ids(P, 4.0)
+    inv = cell_ids(P, 4.0)
     centres = np.zeros((inv.max() + 1, 3))
     np.add.at(centres, inv, P)
     centres /= np.bincount(inv)[:, None]
@@ -304,7 +304,7 @@ def working_cloud(scan: ScanCloud, voxel_mm: float = 1.5) -> ScanCloud:
     if N is None and scan.faces is not None:
         N = _estimate_normals(P, scan.faces)
     on_edge = _mesh_border(scan.faces, len(P)) if scan.faces is not None else None
-    inv = _cell_ids(P, voxel_mm)
+    inv = cell_ids(P, voxel_mm)
     m = inv.max() + 1
     cnt = np.bincount(inv, minlength=m)[:, None]
 

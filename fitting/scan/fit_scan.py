@@ -17,13 +17,14 @@ differs from it by that motion, which no scan can reveal.)
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from fitting.neutral_fit import FitResult, fapu_metrics, move_all_but, working_skin
+from fitting.scan.profile_points import generic_profile_positions, surface_samples, with_lateral
 from headmodel.errors import InputError
 
-__all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE"]
+__all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE", "COLOR_WEIGHT_MM", "COLOR_STAGES"]
 
 MIN_FACE_COVERAGE = 0.4
 # colour matching (fitting.scan.color_match): mm per colour unit, last stages of the schedule
@@ -35,68 +36,6 @@ COLOR_WEIGHT_MM, COLOR_STAGES = 80.0, 4
 REVERSE_WEIGHT, EYELID_REVERSE_WEIGHT, REVERSE_STAGES, REFINE_SMOOTH = 1.0, 10.0, 2, 0.3
 # profile features strong enough to hold the fit to the end (others only place the scaling)
 _CONSTRAINED = ("nose_tip", "mouth", "upper_lip", "lower_lip", "chin_boss", "nose_bridge")
-
-
-@dataclass
-class FitResult:
-    """scene: fitted Scene (generic node names and vertex order); scan_to_model (4, 4): scan
-    points in the declared unit -> model mm; metrics: JSON-ready, units in key names;
-    residual_mm (V_skin,) per skin vertex (NaN without data); vertex_colors (V_skin, 3) or
-    None: the scan's colour at each skin vertex, for the texture bake."""
-
-    scene: object
-    scan_to_model: np.ndarray
-    metrics: dict = field(default_factory=dict)
-    residual_mm: np.ndarray | None = None
-    vertex_colors: np.ndarray | None = None
-
-
-def working_skin(scene_generic, skin: str = "Face"):
-    """A deformable copy of the generic head and its skin: (scene, skin IndexedFaceSet,
-    skin world matrix (4, 4), skin world points V0 (V, 3), skin triangles F (T, 3))."""
-    from fitting.rigid import transform_points
-
-    scene = scene_generic.copy()
-    ifs = scene.node(skin)
-    Mskin = scene.world_matrix(skin)
-    return scene, ifs, Mskin, transform_points(Mskin, ifs.points), ifs.triangles()
-
-
-def _surface_samples(V, F, n=60000, seed=0):
-    """(n, 3) points uniformly on the mesh V (v, 3), F (f, 3), with their face normals (n, 3)."""
-    from headmodel.geometry import face_normals, triangle_areas
-
-    rng = np.random.default_rng(seed)
-    area = triangle_areas(V, F)
-    tri = rng.choice(len(F), n, p=area / area.sum())
-    u, v = rng.random((2, n))
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    A, B, C = V[F[tri, 0]], V[F[tri, 1]], V[F[tri, 2]]
-    return A + u[:, None] * (B - A) + v[:, None] * (C - A), face_normals(V, F)[tri]
-
-
-def _generic_profile_positions(scene, fps) -> dict:
-    """Profile feature name -> generic position (3,) from the generic's feature points."""
-    from fitting.scan.profile import MPEG4_LABELS
-    from headmodel.feature_points import feature_point_positions
-
-    pos = feature_point_positions(scene, fps) if fps else {}
-    out = {name: pos[lab] for name, lab in MPEG4_LABELS.items() if lab in pos}
-    if "9.6" in pos and "9.7" in pos:
-        out["nose_bridge"] = 0.5 * (pos["9.6"] + pos["9.7"])
-    out.pop("forehead", None)  # 11.1 is the hairline; the curve's facial-thirds point is steadier
-    return out
-
-
-def _with_lateral(feats: dict, prof) -> dict:
-    """Add two points beside the nose tip along the symmetry plane's normal, so the
-    similarity also turns the symmetry planes onto each other."""
-    out = dict(feats)
-    tip = feats["nose_tip"]
-    out["_left"] = tip + 60.0 * prof.plane_normal
-    out["_right"] = tip - 60.0 * prof.plane_normal
-    return out
 
 
 def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
@@ -119,7 +58,7 @@ def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
     for k in s:
         report[MPEG4_LABELS.get(k, k)] = {"feature": k, "source": "profile",
                                           "confidence": round(float(w[k]), 3)}
-    g, s = _with_lateral(g, gen_prof), _with_lateral(s, scan_prof)
+    g, s = with_lateral(g, gen_prof), with_lateral(s, scan_prof)
     w.update({"_left": 1.0, "_right": 1.0})
     return g, s, w, report
 
@@ -142,7 +81,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     from fitting import carry_along
     from fitting.scan.metrics import fit_metrics
     from fitting.nonrigid.nricp import nricp
-    from fitting.scan.profile import profile_features
+    from fitting.scan.features import profile_features
     from fitting.scan.profile_reference import reference_profile
     from fitting.rigid import invert, similarity_matrix, transform_points
     from fitting.scan.cleaning import clean_scan, face_coverage, working_cloud
@@ -155,8 +94,8 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
 
     t = time.perf_counter()
     scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
-    Pg, Ng = _surface_samples(V0, F)
-    ref = reference_profile(Pg, Ng, _generic_profile_positions(scene, feature_points))
+    Pg, Ng = surface_samples(V0, F)
+    ref = reference_profile(Pg, Ng, generic_profile_positions(scene, feature_points))
     gen_prof = ref.profile
     try:
         scan_prof = profile_features(work.points, work.normals, ref)
@@ -202,7 +141,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     t = time.perf_counter()
     metrics, colors = fit_metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg,
                                   how, scan_to_model)
-    metrics.update(_fapu(scene, feature_points))
+    metrics.update(fapu_metrics(scene, feature_points))
     sec["metrics_s"] = time.perf_counter() - t
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
     metrics["total_seconds"] = round(sum(sec.values()), 3)
@@ -323,19 +262,6 @@ def _constraints(report, fps, skin, F, V0, pg, ps, lm_mm, to_model, conf):
     return (np.array(ids, np.int64), np.array(bary, float), np.array(pos)), weight
 
 
-def move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
-    """Apply the world transform M (4, 4) to every mesh but ``skip`` and every Transform centre."""
-    from fitting.rigid import invert, transform_points
-
-    for name, mesh in scene.meshes().items():
-        if name != skip:
-            Mw = scene.world_matrix(name)
-            mesh.points = transform_points(invert(Mw) @ M @ Mw, mesh.points)
-    for node, _, _ in list(scene.walk()):
-        if hasattr(node, "center") and node.name:
-            _scale_pivot(scene, node, M)
-
-
 def _model_frame(scene, generic, how: dict, V_fit: np.ndarray, V_generic: np.ndarray,
                  seen: np.ndarray) -> np.ndarray:
     """(4, 4) rigid motion to model coordinates.
@@ -361,18 +287,3 @@ def _model_frame(scene, generic, how: dict, V_fit: np.ndarray, V_generic: np.nda
     return A
 
 
-def _scale_pivot(scene, node, M) -> None:
-    """Move a Transform's centre by the world transform M (4, 4) (its children stay put)."""
-    world = scene.world_matrix(node.name) @ np.linalg.inv(node.matrix())
-    pivot = world[:3, :3] @ (node.translation + node.center) + world[:3, 3]
-    new = M[:3, :3] @ pivot + M[:3, 3]
-    node.center = np.linalg.solve(world[:3, :3], new - world[:3, 3]) - node.translation
-
-
-def _fapu(scene, fps) -> dict:
-    from headmodel.feature_points import fapu_from_points, feature_point_positions
-
-    try:
-        return {"fapu_mm": fapu_from_points(feature_point_positions(scene, fps))}
-    except (KeyError, TypeError, ValueError):
-        return {}

@@ -17,7 +17,7 @@ lips, nose base, nose bridge, forehead - are found from the nose tip.  Steps:
    are extrema of b or deepest points under chords, searched in anthropometric windows
    below and above it.
 
-``profile_features`` returns each feature's position and a confidence in [0, 1] (how
+``fitting.scan.features.profile_features`` returns each feature's position and a confidence in [0, 1] (how
 pronounced the extremum is); ``MPEG4_LABELS`` maps them to MPEG-4 feature points.
 """
 
@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["Profile", "PROFILE_FEATURES", "MPEG4_LABELS", "facing_direction", "symmetry_plane",
-           "profile_curve", "nose_tip_candidates", "nose_tip_index",
-           "profile_features"]
+           "profile_curve", "nose_tip_candidates", "nose_tip_index", "features_on_curve", "profile_frame",
+           "curve_window"]
 
 PROFILE_FEATURES = ("forehead", "nose_bridge", "nose_tip", "nose_base", "upper_lip", "mouth",
                     "lower_lip", "chin_boss", "chin_bottom")
@@ -77,9 +77,9 @@ def facing_direction(normals: np.ndarray, guess=(0.0, 0.0, 1.0), *, cone_deg: fl
 
 
 def _subsample(P, N, voxel: float):
-    from fitting.scan.cleaning import _cell_ids
+    from fitting.scan.cleaning import cell_ids
 
-    _, first = np.unique(_cell_ids(P, voxel), return_index=True)
+    _, first = np.unique(cell_ids(P, voxel), return_index=True)
     return P[first], N[first]
 
 
@@ -262,7 +262,8 @@ def nose_tip_index(a: np.ndarray, b: np.ndarray, reach_mm: float = 20.0) -> int:
     return nose_tip_candidates(a, b, reach_mm, 1)[0]
 
 
-def _window(a, b, lo, hi):
+def curve_window(a, b, lo, hi):
+    """Indices of the curve bins with data whose height a lies in [lo, hi] (mm)."""
     sel = (a >= lo) & (a <= hi) & np.isfinite(b)
     return np.flatnonzero(sel)
 
@@ -281,7 +282,7 @@ def _chord_depth(a, b, i0, i1):
 
 
 def _argmax_in(a, b, lo, hi):
-    idx = _window(a, b, lo, hi)
+    idx = curve_window(a, b, lo, hi)
     if len(idx) == 0:
         return None
     return int(idx[np.argmax(b[idx])])
@@ -291,18 +292,18 @@ def _conf(x: float, full: float) -> float:
     return float(np.clip(x / full, 0.0, 1.0))
 
 
-def _features_on_curve(a: np.ndarray, b: np.ndarray) -> dict[str, tuple[float, float]]:
+def features_on_curve(a: np.ndarray, b: np.ndarray) -> dict[str, tuple[float, float]]:
     """name -> (height a, confidence) from the profile curve; windows in mm for adult heads."""
     out: dict[str, tuple[int, float]] = {}
     i_n = nose_tip_index(a, b)
     an = a[i_n]
-    around = _window(a, b, an - 35, an + 35)
+    around = curve_window(a, b, an - 35, an + 35)
     ring = around[np.abs(a[around] - an) > 25]
     prom = b[i_n] - (np.max(b[ring]) if len(ring) else np.nanmin(b))
     out["nose_tip"] = (i_n, _conf(prom, 12.0))
     # mouth: the deepest notch between two forward bumps below the nose
     best = None
-    for i in _window(a, b, an - 55, an - 18):
+    for i in curve_window(a, b, an - 55, an - 18):
         up_i = _argmax_in(a, b, a[i] + 1, a[i] + 14)
         dn_i = _argmax_in(a, b, a[i] - 14, a[i] - 1)
         if up_i is None or dn_i is None:
@@ -321,7 +322,7 @@ def _features_on_curve(a: np.ndarray, b: np.ndarray) -> dict[str, tuple[float, f
         out["nose_base"] = (i_b, _conf(d_b, 4.0))
     # chin boss: forward bump below the mentolabial sulcus
     i_s = None
-    idx = _window(a, b, a[i_ll] - 22, a[i_ll] - 4)
+    idx = curve_window(a, b, a[i_ll] - 22, a[i_ll] - 4)
     if len(idx):
         i_s = int(idx[np.argmin(b[idx])])
     i_c = _argmax_in(a, b, a[i_ll] - 45, (a[i_s] if i_s is not None else a[i_ll] - 8) - 2)
@@ -329,7 +330,7 @@ def _features_on_curve(a: np.ndarray, b: np.ndarray) -> dict[str, tuple[float, f
         sulcus = b[i_c] - b[i_s] if i_s is not None else 0.0
         out["chin_boss"] = (i_c, _conf(sulcus, 2.0))
         # chin bottom: where the profile turns under the chin (slope 45 degrees)
-        below = _window(a, b, a[i_c] - 40, a[i_c] - 1)[::-1]
+        below = curve_window(a, b, a[i_c] - 40, a[i_c] - 1)[::-1]
         if len(below) > 2:
             slope = (b[i_c] - b[below]) / np.maximum(a[i_c] - a[below], 1e-9)
             steep = below[slope >= 1.0]
@@ -352,39 +353,11 @@ def _features_on_curve(a: np.ndarray, b: np.ndarray) -> dict[str, tuple[float, f
     return {k: (float(a[i]), c) for k, (i, c) in out.items()}
 
 
-def _frame(P, N, guess_facing, up):
+def profile_frame(P, N, guess_facing, up):
+    """(plane normal n, point on the plane m, facing d, up u, mirror rmse) of the points P (N, 3), normals N."""
     n, m, rmse = symmetry_plane(P, N, _unit(guess_facing), up)
     d = facing_direction(N - np.outer(N @ n, n), guess_facing)  # the facing within the plane
     d = _unit(d - (d @ n) * n)
     return n, m, d, _unit(np.cross(d, n)), rmse
 
 
-def profile_features(P: np.ndarray, N: np.ndarray, reference=None, *,
-                     guess_facing=(0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0)) -> Profile:
-    """Symmetry plane, profile curve and profile features of a head scan.
-
-    P : (N, 3) float64 mm, N : (N, 3) unit outward normals; the head within ~30 degrees of
-    frontal (y up, facing +z).  With a ``reference`` (the generic head's profile, a
-    :class:`fitting.scan.profile_reference.ReferenceProfile`) the
-    features are the reference's, carried over by matching the curves; without, they are
-    searched in adult anthropometric windows.  ValueError when no profile can be found.
-    """
-    P = np.asarray(P, dtype=np.float64)
-    N = np.asarray(N, dtype=np.float64)
-    n, m, d, u, rmse = _frame(P, N, guess_facing, up)
-    a, b = profile_curve(P, m, u, d, n, normals=N)
-    if np.sum(np.isfinite(b)) < 30:
-        raise ValueError("the scan's profile line is too short to be a face")
-    if reference is not None:
-        from fitting.scan.profile_reference import features_from_reference
-        feats = features_from_reference(reference, a, b)
-    else:
-        feats = _features_on_curve(a, b)
-    out = {}
-    have = np.flatnonzero(np.isfinite(b))
-    for name, (ai, conf) in feats.items():
-        # the depth of the nearest bin with data (a feature's height may sit at a gap's edge)
-        j = have[np.argmin(np.abs(a[have] - ai))]
-        if abs(a[j] - ai) <= 3.0:
-            out[name] = (m + ai * u + b[j] * d, conf)
-    return Profile(n, m, d, u, out, a, b, rmse)

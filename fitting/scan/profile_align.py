@@ -21,12 +21,12 @@ def profile_pose(V: np.ndarray, F: np.ndarray, positions: dict, P: np.ndarray, N
     (3,) on the model (fitting.scan.fit_scan._generic_profile_positions of its feature points);
     P, N (M, 3): the scan's points and unit normals in mm.
     """
-    from fitting.scan.fit_scan import _surface_samples, _with_lateral
-    from fitting.scan.profile import profile_features
+    from fitting.scan.profile_points import surface_samples, with_lateral
+    from fitting.scan.features import profile_features
     from fitting.scan.profile_reference import reference_profile
     from fitting.rigid import umeyama
 
-    Pg, Ng = _surface_samples(V, F, n=30000)
+    Pg, Ng = surface_samples(V, F, n=30000)
     ref = reference_profile(Pg, Ng, positions)
     try:
         sp = profile_features(P, N, ref)
@@ -36,8 +36,8 @@ def profile_pose(V: np.ndarray, F: np.ndarray, positions: dict, P: np.ndarray, N
     s = {k: p for k, (p, c) in sp.features.items() if c >= min_confidence and k in g}
     if "nose_tip" not in s or len(s) < 3:
         return None
-    g = _with_lateral({k: g[k] for k in s}, ref.profile)
-    s = _with_lateral(s, sp)
+    g = with_lateral({k: g[k] for k in s}, ref.profile)
+    s = with_lateral(s, sp)
     conf = {k: c for k, (_, c) in sp.features.items()}
     keys = [k for k in sorted(s) if np.all(np.isfinite(s[k])) and np.all(np.isfinite(g[k]))
             and np.isfinite(conf.get(k, 1.0))]

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fitting.scan.profile import (Profile, _features_on_curve, _frame, _window, nose_tip_candidates,
+from fitting.scan.profile import (Profile, features_on_curve, profile_frame, curve_window, nose_tip_candidates,
                              nose_tip_index, profile_curve)
 
 __all__ = ["ReferenceProfile", "reference_profile", "features_from_reference"]
@@ -40,9 +40,9 @@ def reference_profile(P: np.ndarray, N: np.ndarray, features: dict | None = None
     features : name -> position (3,) of known profile features (from the generic head's
     feature points); names missing are detected on the curve.
     """
-    n, m, d, u, _ = _frame(np.asarray(P, float), np.asarray(N, float), guess_facing, up)
+    n, m, d, u, _ = profile_frame(np.asarray(P, float), np.asarray(N, float), guess_facing, up)
     a, b = profile_curve(P, m, u, d, n, normals=N)
-    found = _features_on_curve(a, b)
+    found = features_on_curve(a, b)
     heights = {k: v[0] for k, v in found.items()}
     for k, p in (features or {}).items():
         heights[k] = float((np.asarray(p) - m) @ u)
@@ -157,7 +157,7 @@ def features_from_reference(ref: ReferenceProfile, a, b):
         dlt, cost = _local_shift(Y, A, B, ah)
         if np.isfinite(cost):
             ah += dlt
-        idx = _window(A, B, ah - 2.5, ah + 2.5)
+        idx = curve_window(A, B, ah - 2.5, ah + 2.5)
         if len(idx) == 0:
             continue
         conf = fit_conf * (float(np.exp(-(cost / 1.5) ** 2)) if np.isfinite(cost) else 0.5)

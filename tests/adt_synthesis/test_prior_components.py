@@ -3,7 +3,8 @@
 import numpy as np
 
 from adt_synthesis.prior_components import decompose, components
-from adt_synthesis.prior_fit import fit_prior, motion_prior
+from adt_synthesis.prior_family import motion_prior
+from adt_synthesis.prior_fit import fit_prior
 from headmodel.adt import ADT, ParameterTable, fapu_scale
 from headmodel.faps import fap_number
 from test_registration_prior import FAPU, _cap, _hinge, _scan, _table

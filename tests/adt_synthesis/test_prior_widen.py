@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from adt_synthesis.prior_fit import motion_prior
+from adt_synthesis.prior_family import motion_prior
 from adt_synthesis.prior_widen import WIDEN_MM, fit_wide, widened
 from headmodel.adt import ADT, ParameterTable, fapu_scale
 from headmodel.faps import fap_number

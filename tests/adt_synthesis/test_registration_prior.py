@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from adt_synthesis.intervals import fit_displacements
-from adt_synthesis.prior_fit import MIN_GAIN, MotionPrior, fit_prior, fit_prior_pose, motion_prior
+from adt_synthesis.prior_family import motion_prior
+from adt_synthesis.prior_fit import MIN_GAIN, MotionPrior, fit_prior, fit_prior_pose
 from headmodel.adt import ADT, MeshTable, ParameterTable
 from headmodel.faps import fap_number
 from headmodel.geometry import vertex_normals

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from headmodel import _raster, render
+from headmodel import raster, render
 from headmodel.camera import Camera, camera_preset
 from headmodel.scenegraph import Appearance, IndexedFaceSet, Scene, Shape, Transform, polygons_from_faces
 
@@ -211,7 +211,7 @@ def test_chunked_rasterization_equals_single_pass(monkeypatch):
     V, F = sphere(100.0, 4)
     cam = camera_preset("front", V.min(axis=0), V.max(axis=0), (128, 128))
     whole = render.render_arrays(V, F, cam, backend="numpy")
-    monkeypatch.setattr(_raster, "_CHUNK", 500)
+    monkeypatch.setattr(raster, "_CHUNK", 500)
     np.testing.assert_array_equal(render.render_arrays(V, F, cam, backend="numpy"), whole)
 
 

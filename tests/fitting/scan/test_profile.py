@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from fitting.scan.profile import (MPEG4_LABELS, facing_direction, nose_tip_candidates, nose_tip_index,
-                             profile_curve, profile_features, symmetry_plane)
+from fitting.scan.profile import MPEG4_LABELS, facing_direction, nose_tip_candidates, nose_tip_index, profile_curve, symmetry_plane
+from fitting.scan.features import profile_features
 from fitting.scan.profile_reference import reference_profile
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["rasterize", "shade", "sample_texture", "render"]
+
 # Candidates per chunk: ~2M keeps the temporaries near 100 MB.
 _CHUNK = 2_000_000
 _INSIDE_EPS = 1e-9
