@@ -16,9 +16,11 @@ vertices, geometry not worse), so a capture the prior already explains is left a
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import numpy as np
+from headmodel.options import with_changes
 
-__all__ = ["color_slide", "color_slides", "color_loss", "informative", "smooth_tangential", "COLOR_SCHEDULE"]
+__all__ = ["ColorSlideOptions", "color_slide", "color_slides", "color_loss", "informative", "smooth_tangential", "COLOR_SCHEDULE"]
 
 # (stiffness, correspondence distance mm, iterations): soft, short reach (the prior has put
 # the skin within a few mm), all of them colour-matched.  Measured on synth_0005: stiffer
@@ -116,9 +118,19 @@ def color_loss(Y: np.ndarray, P: np.ndarray, N: np.ndarray, Cv: np.ndarray,
     return float(dc.mean()), float(np.mean(np.log1p(r * r)))
 
 
+@dataclass(frozen=True)
+class ColorSlideOptions:
+    """Settings of :func:`color_slide` and :func:`color_slides` (meanings in their docstrings); passes is color_slides' alone."""
+
+    still: np.ndarray | None = None
+    refine_smooth: float = 12.0
+    force: bool = False
+    passes: int = PASSES
+
+
 def color_slide(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, border, Cv: np.ndarray,
-                Cs: np.ndarray, region: np.ndarray, *, still: np.ndarray | None = None,
-                refine_smooth: float = 12.0, force: bool = False) -> tuple[np.ndarray, dict]:
+                Cs: np.ndarray, region: np.ndarray, options: ColorSlideOptions | None = None,
+                **changes) -> tuple[np.ndarray, dict]:
     """Colour-matched soft NRICP from Y (n, 3) mm (the prior's result) onto the scan P, N
     (S, 3), border (S,) bool or None, with colours Cv (n, 3) per vertex and Cs (S, 3) per
     scan point in [0, 1]; region (n,) bool: the vertices the loss is taken on (the face).
@@ -128,6 +140,8 @@ def color_slide(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, bord
     what it was; ``force`` keeps the step regardless (to measure what it does where the rule
     would refuse it; the pipeline never forces it: the neutral scan's baseline goes
     through the same rule)."""
+    o = with_changes(ColorSlideOptions, options, changes)
+    still, refine_smooth, force = o.still, o.refine_smooth, o.force
     # the neutral fit's mm per colour unit in the correspondence search (40 or 160 here: within 0.03 mm)
     from fitting.scan.fit_scan import COLOR_WEIGHT_MM
     from fitting.nonrigid.nricp import nricp, normal_refine
@@ -154,13 +168,14 @@ def color_slide(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, bord
 
 
 def color_slides(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, border, Cv: np.ndarray,
-                 Cs: np.ndarray, region: np.ndarray, *, still: np.ndarray | None = None,
-                 refine_smooth: float = 12.0, force: bool = False,
-                 passes: int = PASSES) -> tuple[np.ndarray, dict]:
+                 Cs: np.ndarray, region: np.ndarray, options: ColorSlideOptions | None = None,
+                 **changes) -> tuple[np.ndarray, dict]:
     """:func:`color_slide` repeated from its own result while it is accepted, at most
     ``passes`` times (each pass reaches a few mm: the soft stiffness and the shrink hold
     one pass short of a wide slide).  Same arguments and result; info of the first pass
     plus ``passes``, the number kept."""
+    o = with_changes(ColorSlideOptions, options, changes)
+    still, refine_smooth, force, passes = o.still, o.refine_smooth, o.force, o.passes
     Z, info = color_slide(Y, F, P, N, border, Cv, Cs, region, still=still,
                           refine_smooth=refine_smooth, force=force)
     info["passes"] = int(info["accepted"])

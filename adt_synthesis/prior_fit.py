@@ -21,8 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from adt_synthesis.intervals import evaluate_piecewise
+from headmodel.options import with_changes
 
-__all__ = ["MotionPrior", "fit_prior", "fit_prior_pose", "OWN_RANGE", "RELATED_REACH", "MIN_GAIN", "COMPOSITE_MIN_GAIN"]
+__all__ = ["PriorFitOptions", "PosePriorOptions", "MotionPrior", "fit_prior", "fit_prior_pose", "OWN_RANGE", "RELATED_REACH", "MIN_GAIN", "COMPOSITE_MIN_GAIN"]
 
 # the captured parameter's own amplitude may move within this fraction of the captured one
 OWN_RANGE = (0.4, 1.25)
@@ -110,11 +111,21 @@ class MotionPrior:
         return J
 
 
+@dataclass(frozen=True)
+class PriorFitOptions:
+    """Settings of :func:`fit_prior` (meanings in its docstring)."""
+
+    starts: object = (1.0, 0.75, 0.5)
+    schedule: object = (12.0, 8.0, 6.0, 4.0, 3.0, 3.0, 2.0, 2.0, 2.0)
+    min_cos: float = 0.5
+    robust_mm: float = 1.0
+    damping: float = 1e-3
+    min_gain: float | None = None
+
+
 def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray,
-              border: np.ndarray | None = None, *, starts=(1.0, 0.75, 0.5),
-              schedule=(12.0, 8.0, 6.0, 4.0, 3.0, 3.0, 2.0, 2.0, 2.0), min_cos: float = 0.5,
-              robust_mm: float = 1.0, damping: float = 1e-3,
-              min_gain: float | None = None) -> tuple[np.ndarray, dict]:
+              border: np.ndarray | None = None, options: PriorFitOptions | None = None,
+              **changes) -> tuple[np.ndarray, dict]:
     """Amplitudes (K,) of the family that bring the Face closest to the scan.
 
     to_world : (4, 4) Face local -> the frame of P; F (m, 3) Face triangles
@@ -131,6 +142,9 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
                COMPOSITE_MIN_GAIN for an expression's parts).
     Returns (x, info: family names, start and fitted amplitudes, score before and after).
     """
+    o = with_changes(PriorFitOptions, options, changes)
+    starts, schedule, min_cos, robust_mm, damping = o.starts, o.schedule, o.min_cos, o.robust_mm, o.damping
+    min_gain = o.min_gain
     from scipy.spatial import cKDTree
 
     R, t = to_world[:3, :3], to_world[:3, 3]
@@ -206,10 +220,20 @@ POSE_MIN_GAIN = 0.01
 POSE_ROBUST_MM = 0.3
 
 
+@dataclass(frozen=True)
+class PosePriorOptions:
+    """Settings of :func:`fit_prior_pose` (meanings in its docstring)."""
+
+    amplitudes: bool = True
+    schedule: object = (6.0, 4.0, 3.0, 3.0, 2.0, 2.0, 2.0)
+    min_cos: float = 0.5
+    robust_mm: float = POSE_ROBUST_MM
+    damping: float = 1e-3
+
+
 def fit_prior_pose(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray,
-                   border: np.ndarray | None, x: np.ndarray, region: np.ndarray, *, amplitudes: bool = True,
-                   schedule=(6.0, 4.0, 3.0, 3.0, 2.0, 2.0, 2.0), min_cos: float = 0.5,
-                   robust_mm: float = POSE_ROBUST_MM, damping: float = 1e-3) -> tuple[np.ndarray, np.ndarray, dict]:
+                   border: np.ndarray | None, x: np.ndarray, region: np.ndarray,
+                   options: PosePriorOptions | None = None, **changes) -> tuple[np.ndarray, np.ndarray, dict]:
     """The rigid pose refined jointly with the family's amplitudes, over the whole face.
 
     The still-region ICP takes for rigid whatever moves the forehead, nose bridge or ears
@@ -227,6 +251,9 @@ def fit_prior_pose(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: n
     region) by POSE_MIN_GAIN and stays within POSE_MAX_MM / POSE_MAX_DEG.  Moving the model
     by T is moving the scan by T^-1: the caller does the latter and keeps the model's frame.
     """
+    o = with_changes(PosePriorOptions, options, changes)
+    amplitudes, schedule, min_cos, robust_mm = o.amplitudes, o.schedule, o.min_cos, o.robust_mm
+    damping = o.damping
     from scipy.spatial import cKDTree
     from scipy.spatial.transform import Rotation
 

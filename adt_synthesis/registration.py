@@ -30,8 +30,9 @@ from adt_synthesis._scan_steps import carried_points, fitted_prior, normal_corre
 from adt_synthesis.prior_fit import MotionPrior
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
+from headmodel.options import with_changes
 
-__all__ = ["Registered", "read_export", "check_topology", "register_export", "register_scan", "SCAN_SCHEDULE"]
+__all__ = ["RegistrationOptions", "Registered", "read_export", "check_topology", "register_export", "register_scan", "SCAN_SCHEDULE"]
 
 # from the neutral, an expression is a small deformation: start softer than a neutral fit
 SCAN_SCHEDULE = ((20.0, 10.0, 3), (6.0, 6.0, 3), (2.0, 4.0, 3), (0.8, 3.0, 3))
@@ -123,11 +124,21 @@ def _same_topology(a, b, name: str, path) -> None:
                          "(vertex order changed?)", path=path)
 
 
+@dataclass(frozen=True)
+class RegistrationOptions:
+    """Settings of :func:`register_scan` and its optional inputs (meanings in its docstring)."""
+
+    landmarks: dict | None = None
+    feature_points: dict | None = None
+    skin: str = "Face"
+    prior: np.ndarray | None = None
+    mode: str = "auto"
+    auto_p95_mm: float = 1.2
+    vertex_colors: np.ndarray | None = None
+
+
 def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model_guess: np.ndarray,
-                  landmarks: dict | None = None, feature_points: dict | None = None,
-                  skin: str = "Face", prior: np.ndarray | None = None,
-                  mode: str = "auto", auto_p95_mm: float = 1.2,
-                  vertex_colors: np.ndarray | None = None) -> Registered:
+                  options: RegistrationOptions | None = None, **changes) -> Registered:
     """Register an expression scan (a ScanCloud in mm) to the fitted neutral.
 
     rigid_mask          : (V_skin,) bool, skin vertices no expression moves
@@ -157,6 +168,8 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           the NRICP's last stages match colours too), which finds motion
                           along the surface where the skin's colour changes
     """
+    o = with_changes(RegistrationOptions, options, changes)
+    landmarks, feature_points, skin, prior = o.landmarks, o.feature_points, o.skin, o.prior
     from fitting.rigid import transform_points
     from fitting.scan.cleaning import clean_scan, working_cloud
     from headmodel.surface_distance import distance_stats
@@ -178,8 +191,7 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                                                          _face_region(len(V0)) | rigid_mask, to_model)
     lm = _landmark_constraints(landmarks, feature_points, to_model, skin)
     init = V0 if prior is None else transform_points(Mskin, np.asarray(prior, dtype=np.float64))
-    res, used, color_info = _nonrigid(mode, auto_p95_mm, prior_info is not None, init, V0, F, P, N, work, lm,
-                                      vertex_colors, rigid_mask)
+    res, used, color_info = _nonrigid(o, prior_info is not None, init, V0, F, P, N, work, lm, rigid_mask)
     if color_info is not None:
         sec["color_s"] = color_info.pop("seconds")
     sec["nonrigid_s"] = time.perf_counter() - t
@@ -210,7 +222,7 @@ def _scan_in_model_frame(V0, F, rigid_mask, work, scan_to_model_guess, neutral, 
     return to_model, transform_points(to_model, work.points), transform_normals(to_model, work.normals), rmse
 
 
-def _nonrigid(mode, auto_p95_mm, fitted, init, V0, F, P, N, work, lm, vertex_colors, still):
+def _nonrigid(o: RegistrationOptions, fitted, init, V0, F, P, N, work, lm, still):
     """The skin registered non-rigidly as ``mode`` and ``auto_p95_mm`` ask (see
     :func:`register_scan`).
 
@@ -220,6 +232,7 @@ def _nonrigid(mode, auto_p95_mm, fitted, init, V0, F, P, N, work, lm, vertex_col
     still : (V,) bool vertices the colour step holds
     returns (NricpResult, registration used, colour step info or None)
     """
+    mode, auto_p95_mm, vertex_colors = o.mode, o.auto_p95_mm, o.vertex_colors
     from fitting.nonrigid.nricp import nricp
 
     res, used, color_info = None, "nricp", None

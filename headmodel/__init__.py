@@ -20,5 +20,5 @@ one ``register_format`` line in formats/__init__.py.
 
 __all__ = ["scenegraph", "formats", "adt", "adt_tables", "fdt", "adt_eval", "fap_values", "temporal", "faps",
            "feature_points", "generic", "resources", "generic_build", "makehuman", "geometry",
-           "surface_distance", "surface_correspondence", "grid", "camera", "render", "scene_parts", "atomic",
+           "surface_distance", "surface_correspondence", "grid", "camera", "render", "scene_parts", "options", "atomic",
            "errors"]

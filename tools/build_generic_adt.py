@@ -18,11 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from adt_synthesis.generic_adt.build import build_adt  # noqa: E402
-from adt_synthesis.generic_adt.checks import check_adt  # noqa: E402
-from adt_synthesis.generic_adt.context import load_context  # noqa: E402
+from adt_synthesis.generic_adt import build_adt, check_adt, load_context
 
 ROOT = Path(__file__).resolve().parent.parent
 

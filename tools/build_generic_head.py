@@ -13,11 +13,7 @@ import hashlib
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from headmodel.generic_build.assemble import build_head  # noqa: E402
-from headmodel.generic_build.outputs import write_all  # noqa: E402
-from headmodel.generic_build.scene_build import make_scene  # noqa: E402
+from headmodel.generic_build import build_head, make_scene, render_all, write_all
 
 
 def _sha(path: Path) -> str:
@@ -48,8 +44,6 @@ def main(argv=None) -> int:
         print(f"{k:11s} {v['vertices']:6d} vertices {v['faces']:6d} faces")
     print("FAPU (mm): " + ", ".join(f"{k} {v:.2f}" for k, v in meta["fapu_mm"].items()))
     if a.renders is not None:
-        from headmodel.generic_build.renders import render_all
-
         for path in render_all(a.out, a.renders):
             print(f"wrote {path}")
     return 0

@@ -10,7 +10,7 @@ the capture registration use it.
 Public API: :func:`nricp`, :func:`normal_refine`, :func:`control_graph`.
 """
 
-from fitting.nonrigid.nricp import DEFAULT_SCHEDULE, ControlGraph, NricpResult, control_graph, nricp
+from fitting.nonrigid.nricp import DEFAULT_SCHEDULE, ControlGraph, NricpOptions, NricpResult, control_graph, nricp
 from fitting.nonrigid.refine import normal_refine
 
-__all__ = ["nricp", "NricpResult", "DEFAULT_SCHEDULE", "control_graph", "ControlGraph", "normal_refine"]
+__all__ = ["nricp", "NricpOptions", "NricpResult", "DEFAULT_SCHEDULE", "control_graph", "ControlGraph", "normal_refine"]

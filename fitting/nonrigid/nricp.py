@@ -32,8 +32,9 @@ import scipy.sparse as sp
 from fitting.nonrigid import stages
 from fitting.nonrigid.refine import normal_refine, normal_refine_unchecked
 from headmodel.geometry import mesh_edges
+from headmodel.options import with_changes
 
-__all__ = ["NricpResult", "ControlGraph", "control_graph", "nricp", "normal_refine", "DEFAULT_SCHEDULE"]
+__all__ = ["NricpOptions", "NricpResult", "ControlGraph", "control_graph", "nricp", "normal_refine", "DEFAULT_SCHEDULE"]
 
 # (stiffness alpha, max correspondence distance mm, ICP iterations)
 # (30 mm at the start pulls the unseen sides of a frontal scan toward the face: 20 it is)
@@ -132,17 +133,39 @@ def _color_agreement(Y, target, colors, max_dist) -> float:
     return float((a * b).sum() / max(np.sqrt((a * a).sum() * (b * b).sum()), 1e-12))
 
 
+@dataclass(frozen=True)
+class NricpOptions:
+    """Settings of :func:`nricp`, and its per-call inputs besides the template and the scan: landmarks,
+    fit_mask, graph, init_points, colors and the reverse_* arrays are data, the rest is tuning (meanings
+    in :func:`nricp`'s docstring)."""
+
+    landmarks: object = None
+    landmark_weight: float = 3.0
+    fit_mask: np.ndarray | None = None
+    schedule: object = DEFAULT_SCHEDULE
+    gamma: float = 1.0
+    max_nodes: int = 2500
+    min_cos: float = 0.5
+    refine_steps: int = 2
+    refine_smooth: float = 1.0
+    graph: ControlGraph | None = None
+    init_points: np.ndarray | None = None
+    colors: object = None
+    color_weight: float = 0.0
+    color_stages: int = 0
+    min_color_agreement: float = 0.2
+    border_slack: float | None = None
+    reverse_weight: float = 0.0
+    reverse_stages: int = 0
+    reverse_mask: np.ndarray | None = None
+    reverse_points: np.ndarray | None = None
+    reverse_slide: np.ndarray | None = None
+    slide_stages: int | None = None
+
+
 def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normals: np.ndarray,
-          target_border: np.ndarray | None = None, *, landmarks=None, landmark_weight: float = 3.0,
-          fit_mask: np.ndarray | None = None, schedule=DEFAULT_SCHEDULE, gamma: float = 1.0,
-          max_nodes: int = 2500, min_cos: float = 0.5, refine_steps: int = 2,
-          refine_smooth: float = 1.0, graph: ControlGraph | None = None,
-          init_points: np.ndarray | None = None, colors=None, color_weight: float = 0.0,
-          color_stages: int = 0, min_color_agreement: float = 0.2,
-          border_slack: float | None = None, reverse_weight: float = 0.0,
-          reverse_stages: int = 0, reverse_mask: np.ndarray | None = None,
-          reverse_points: np.ndarray | None = None,
-          reverse_slide: np.ndarray | None = None, slide_stages: int | None = None) -> NricpResult:
+          target_border: np.ndarray | None = None, options: NricpOptions | None = None,
+          **changes) -> NricpResult:
     """Fit template V (n, 3) mm, F (m, 3) to a scan (target_points (M, 3) mm, unit normals
     (M, 3), border flags (M,) bool).  landmarks: (vertex ids (L,), positions (L, 3)) or
     (vertex ids (L, 3), bary (L, 3), positions (L, 3)); fit_mask (n,) bool: vertices allowed
@@ -161,6 +184,14 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     those in the last ``slide_stages``, default reverse_stages), see fitting.nonrigid.reverse.
     Returns NricpResult with points (n, 3).
     """
+    o = with_changes(NricpOptions, options, changes)
+    landmarks, landmark_weight, fit_mask, schedule = o.landmarks, o.landmark_weight, o.fit_mask, o.schedule
+    gamma, max_nodes, min_cos, refine_steps = o.gamma, o.max_nodes, o.min_cos, o.refine_steps
+    refine_smooth, graph, init_points, colors = o.refine_smooth, o.graph, o.init_points, o.colors
+    color_weight, color_stages, min_color_agreement = o.color_weight, o.color_stages, o.min_color_agreement
+    border_slack, reverse_weight, reverse_stages = o.border_slack, o.reverse_weight, o.reverse_stages
+    reverse_mask, reverse_points, reverse_slide = o.reverse_mask, o.reverse_points, o.reverse_slide
+    slide_stages = o.slide_stages
     import time
 
     t0 = time.perf_counter()
@@ -185,7 +216,7 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
                 info["color_agreement"] = _color_agreement(Y, target, colors, max_dist)
             use_col = col if info["color_agreement"] >= min_color_agreement else None
         claims = None if rev is None else _stage_claims(rev, len(schedule) - stage)
-        X, n = stages.run_stage(X, system, F, target, mask, claims, alpha, max_dist, iters, min_cos,
+        X, n = stages.run_stage(X, system, F, target, mask, claims, (alpha, max_dist, iters), min_cos,
                                 use_col, border_slack)
         solves += n
     Y = stages.fitted_points(system, X)

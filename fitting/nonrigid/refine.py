@@ -6,14 +6,16 @@ for per-vertex heights along the normals (Laplacian-smoothed) recovers it withou
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
 from fitting.nonrigid.primitives import correspond, solve
 from fitting.nonrigid.reverse import with_claims
 from headmodel.geometry import mesh_edges, vertex_normals
+from headmodel.options import with_changes
 
-__all__ = ["normal_refine", "normal_refine_unchecked"]
+__all__ = ["RefineOptions", "normal_refine", "normal_refine_unchecked"]
 
 
 def _landmark_positions(Y, landmarks):
@@ -23,11 +25,21 @@ def _landmark_positions(Y, landmarks):
     return np.einsum("lk,lkj->lj", np.asarray(landmarks[1], float), Y[ids])
 
 
+@dataclass(frozen=True)
+class RefineOptions:
+    """The reverse claims and border matches of :func:`normal_refine_unchecked` (as in fitting.nonrigid.nricp)."""
+
+    border_slack: object = None
+    reverse: object = None
+
+
 def normal_refine_unchecked(Y, F, target, mask, landmarks, steps, smooth, *, max_dist, min_cos,
-                            border_slack=None, reverse=None):
+                            options: RefineOptions | None = None, **changes):
     """The core of :func:`normal_refine` on prepared inputs (``target`` as fitting.nonrigid.stages.scan_target
     gives it), no checks: move vertices along their normals by heights h (n,) minimising
     sum w_i (h_i - r_i)^2 + smooth * sum_edges (h_a - h_b)^2 (+ landmarks, normal part)."""
+    o = with_changes(RefineOptions, options, changes)
+    border_slack, reverse = o.border_slack, o.reverse
 
     if steps <= 0:
         return Y

@@ -110,14 +110,15 @@ def fitted_points(system: AffineSystem, X) -> np.ndarray:
     return system.D @ X * system.S + system.c
 
 
-def run_stage(X, system: AffineSystem, F, target, mask, claims, alpha, max_dist, iters, min_cos,
+def run_stage(X, system: AffineSystem, F, target, mask, claims, step, min_cos,
               colour, border_slack) -> tuple[np.ndarray, int]:
-    """One stage of the schedule (stiffness alpha, correspondences within max_dist mm, at most
-    ``iters`` steps) from the node affines X (4K, 3): (X (4K, 3), solves made).
+    """One stage of the schedule, step = (stiffness alpha, correspondences within max_dist mm, at
+    most ``iters`` steps), from the node affines X (4K, 3): (X (4K, 3), solves made).
 
     F (m, 3) int64; target as :func:`scan_target`; mask (n,) bool vertices with a data term;
     claims the stage's reverse claims or None; colour as :func:`colour_match` or None
     """
+    alpha, max_dist, iters = step
     # the stiffness and the factor's pattern stay over the stage: later steps only refine
     # the correspondences, so CG preconditioned with the first factor converges in a few
     lu = None

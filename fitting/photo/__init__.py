@@ -21,8 +21,8 @@ Public API: :func:`fit_neutral_to_photos` (a PhotoFitResult), :class:`BoardSpec`
 """
 
 from fitting.photo.cameras import BoardSpec, calibrate_pair, detect_board
-from fitting.photo.fit_photos import PhotoFitResult, default_unlabelled, fit_neutral_to_photos
+from fitting.photo.fit_photos import PhotoFitOptions, PhotoFitResult, default_unlabelled, fit_neutral_to_photos
 from fitting.photo.grid_detect import GridDetection, detect_grid
 
-__all__ = ["fit_neutral_to_photos", "PhotoFitResult", "default_unlabelled", "BoardSpec", "calibrate_pair",
+__all__ = ["fit_neutral_to_photos", "PhotoFitOptions", "PhotoFitResult", "default_unlabelled", "BoardSpec", "calibrate_pair",
            "detect_board", "detect_grid", "GridDetection"]

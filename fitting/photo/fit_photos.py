@@ -29,8 +29,9 @@ from fitting.photo.fit_steps import (bake_texture, best_start_rounds, labels_all
                                      place_generic, read_photos, to_model_frame)
 from fitting.photo.rounds import default_unlabelled
 from fitting.neutral_fit import FitResult, fapu_metrics, working_skin
+from headmodel.options import with_changes
 
-__all__ = ["PhotoFitResult", "fit_neutral_to_photos", "default_unlabelled"]
+__all__ = ["PhotoFitOptions", "PhotoFitResult", "fit_neutral_to_photos", "default_unlabelled"]
 
 
 @dataclass
@@ -50,13 +51,29 @@ class PhotoFitResult(FitResult):
     paint: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class PhotoFitOptions:
+    """Settings of :func:`fit_neutral_to_photos` (meanings in its docstring)."""
+
+    paths: object = None
+    grid_edges: np.ndarray | None = None
+    skin: str = "Face"
+    spacing_px: object = (14.0, 10.0, 7.0, 7.0)
+    single_view_weight: float = 0.5
+    stiffness: float = 1.0
+    texture: bool = True
+    texture_size: int = 1024
+    unlabelled: np.ndarray | None = None
+    deformation: str = "biharmonic"
+    seed_spacing_px: float = 12.0
+    island_views: object = ("front",)
+    outline_weight: float = 0.1
+    outline_rounds: int = 2
+
+
 def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.ndarray, side_img: np.ndarray,
-                          board_settings, cameras_json=None, *, paths=None, grid_edges: np.ndarray | None = None,
-                          skin: str = "Face", spacing_px=(14.0, 10.0, 7.0, 7.0), single_view_weight: float = 0.5,
-                          stiffness: float = 1.0, texture: bool = True, texture_size: int = 1024,
-                          unlabelled: np.ndarray | None = None, deformation: str = "biharmonic",
-                          seed_spacing_px: float = 12.0, island_views=("front",), outline_weight: float = 0.1,
-                          outline_rounds: int = 2) -> PhotoFitResult:
+                          board_settings, cameras_json=None, options: PhotoFitOptions | None = None,
+                          **changes) -> PhotoFitResult:
     """Fit the generic head to two gridded photos.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
@@ -85,6 +102,12 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     the shape does).
     InputError naming the photo when its board is unusable, its grid is not found, or the
     best start's labels take up too few junctions (fitting.photo.checks)."""
+    o = with_changes(PhotoFitOptions, options, changes)
+    paths, grid_edges, skin, spacing_px = o.paths, o.grid_edges, o.skin, o.spacing_px
+    single_view_weight, stiffness, texture = o.single_view_weight, o.stiffness, o.texture
+    texture_size, unlabelled, deformation = o.texture_size, o.unlabelled, o.deformation
+    seed_spacing_px, island_views, outline_weight = o.seed_spacing_px, o.island_views, o.outline_weight
+    outline_rounds = o.outline_rounds
     from fitting.photo.checks import check_grid, check_labelling, check_outline
     from fitting.photo.pose import grid_model
     from headmodel.grid import generic_grid

@@ -32,11 +32,13 @@ one vocabulary and matched by it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import numpy as np
 
 from fitting.photo.grid_islands import drop_islands, drop_lone, shift_islands, trusted_junctions, warp_from_labels
+from headmodel.options import with_changes
 
-__all__ = ["label_view", "warp_prediction", "local_spacing"]
+__all__ = ["LabelOptions", "label_view", "warp_prediction", "local_spacing"]
 
 
 SEED_RATIO = 2.0
@@ -119,12 +121,25 @@ def _affine_icp(cur: np.ndarray, junctions: np.ndarray, radius: float, iteration
     return cur
 
 
+@dataclass(frozen=True)
+class LabelOptions:
+    """Settings of :func:`label_view` and its optional near-prediction mask (meanings in its docstring)."""
+
+    seed_share: float = 0.4
+    prop_share: float = 0.5
+    min_spacing_px: float = 6.0
+    seed_spacing_px: float = 12.0
+    warp: bool = True
+    pred_near: np.ndarray | None = None
+    min_island: int = 1
+    relabel: bool = True
+    lone: bool = False
+    shift: bool = True
+
+
 def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred_ok: np.ndarray,
-               adj: np.ndarray, seed_share: float = 0.4, prop_share: float = 0.5,
-               min_spacing_px: float = 6.0, seed_spacing_px: float = 12.0,
-               warp: bool = True, pred_near: np.ndarray | None = None,
-               min_island: int = 1, relabel: bool = True, lone: bool = False,
-               shift: bool = True) -> tuple[np.ndarray, np.ndarray]:
+               adj: np.ndarray, options: LabelOptions | None = None,
+               **changes) -> tuple[np.ndarray, np.ndarray]:
     """Grid-node labels of a photo's junctions.
 
     junctions (J, 2) px; jedges (E, 2) int64 junction graph; pred (N, 2) projected grid
@@ -146,6 +161,10 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
     shift: move an island that contradicts the main grid one node along it when its photo
     edges into the main grid say so (:func:`fitting.photo.grid_islands.shift_islands`).
     returns labels (J,) int64 node index or -1, and the warped prediction (N, 2)."""
+    o = with_changes(LabelOptions, options, changes)
+    seed_share, prop_share, min_spacing_px = o.seed_share, o.prop_share, o.min_spacing_px
+    seed_spacing_px, warp, pred_near, min_island = o.seed_spacing_px, o.warp, o.pred_near, o.min_island
+    relabel, lone, shift = o.relabel, o.lone, o.shift
     n_j, n = len(junctions), len(pred)
     labels = np.full(n_j, -1, np.int64)
     vis = np.flatnonzero(pred_ok)

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-__all__ = ["OUTLINE_REACH_PX", "PRE_ROUNDS", "PRE_ANCHOR", "MIN_ISLAND", "occluder", "default_unlabelled",
+__all__ = ["OUTLINE_REACH_PX", "PRE_ROUNDS", "PRE_ANCHOR", "MIN_ISLAND", "LABEL_MIN_COS", "occluder", "default_unlabelled",
            "unlabelled_mask", "rim_mask", "grow_mask", "fit_rounds"]
 
 OUTLINE_REACH_PX = 15.0
@@ -25,6 +25,10 @@ PRE_ANCHOR = 1e-5
 MIN_ISLAND = 3
 """The last labelling of ``island_views`` drops contradicting islands of fewer labelled
 junctions than this (fitting.photo.grid_islands.drop_islands)."""
+
+
+LABEL_MIN_COS = 0.15
+"""A grid node is labelled in a view when its normal faces the camera at least this much (cosine)."""
 
 
 def occluder(scene, skin: str, M: np.ndarray):
@@ -107,7 +111,7 @@ def fit_rounds(M0: np.ndarray, c: dict):
         occ_V[face_rows] = Vcur
         if k < n_label:
             min_px = c["spacing_px"][k]
-            labels = _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, c["allowed"], min_px, c["seed_px"],
+            labels = _label_views(cams, dets, Vcur, F, gm, (occ_V, occ_F), c["allowed"], (min_px, c["seed_px"]),
                                   {v: MIN_ISLAND if v in c["island_views"] and k == n_label - 1 else 1
                                    for v in dets}, last=k == n_label - 1)
         sec["label_s"] += time.perf_counter() - t
@@ -115,8 +119,7 @@ def fit_rounds(M0: np.ndarray, c: dict):
         # after the last labelling: outline rounds, the contour moves as the shape does
         out = outline_terms(cams, outlines, Vcur, F, (occ_V, occ_F), c["on_outline"], c["outline_weight"],
                             OUTLINE_REACH_PX)
-        Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, c["w_single"], c["stiffness"],
-                              c["deformation"], out)
+        Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, c, out)
         sec["deform_s"] += time.perf_counter() - t
     occ_V[face_rows] = Vcur
     report["outline_px_initial_pose"] = px0
@@ -125,11 +128,15 @@ def fit_rounds(M0: np.ndarray, c: dict):
     return rest, Vcur, labels, report
 
 
-def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px, min_island: dict,
-                 min_cos=0.15, last=False) -> dict:
-    """{view: (J,) int64 labels} from the current Face Vcur (n, 3), F (f, 3); allowed (N,) bool
-    grid nodes that may be labelled; min_island {view: int} (see grid_label.label_view); last:
+def _label_views(cams, dets, Vcur, F, gm, occluder, allowed, spacing_px, min_island: dict,
+                 last=False) -> dict:
+    """{view: (J,) int64 labels} from the current Face Vcur (n, 3), F (f, 3); occluder (V (m, 3),
+    F (f, 3)) the whole head; allowed (N,) bool grid nodes that may be labelled; spacing_px
+    (least junction spacing, seed spacing) in px; min_island {view: int} (see grid_label.label_view); last:
     the last labelling, which also drops lone labels (grid_islands.drop_lone)."""
+    occ_V, occ_F = occluder
+    min_px, seed_px = spacing_px
+    min_cos = LABEL_MIN_COS
     from fitting.photo.grid_label import label_view
     from fitting.photo.projection import visible
     from headmodel.geometry import vertex_normals
@@ -146,9 +153,11 @@ def _label_views(cams, dets, Vcur, F, gm, occ_V, occ_F, allowed, min_px, seed_px
     return out
 
 
-def _solve(cams, dets, labels, rest, Vcur, F, gm, w_single, stiffness, deformation, outline=None):
-    """Deformed Face (n, 3) and the triangulation report.  outline: (vertex idx (k,), target
+def _solve(cams, dets, labels, rest, Vcur, F, gm, c: dict, outline=None):
+    """Deformed Face (n, 3) and the triangulation report; c the fit's shared state (its w_single,
+    stiffness and deformation).  outline: (vertex idx (k,), target
     (k, 3), ray (k, 3), weight (k,)) extra ray constraints (the occluding contour)."""
+    w_single, stiffness, deformation = c["w_single"], c["stiffness"], c["deformation"]
     from fitting.photo.triangulate import deform, deform_rbf, node_constraints
 
     idx, tgt, ray, report = node_constraints(cams, labels, {v: d.points for v, d in dets.items()},

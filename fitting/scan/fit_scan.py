@@ -16,6 +16,7 @@ differs from it by that motion, which no scan can reveal.)
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import time
 
 import numpy as np
@@ -23,8 +24,9 @@ import numpy as np
 from fitting.neutral_fit import FitResult, fapu_metrics, move_all_but, working_skin
 from fitting.scan.profile_points import generic_profile_positions, surface_samples, with_lateral
 from headmodel.errors import InputError
+from headmodel.options import with_changes
 
-__all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE", "COLOR_WEIGHT_MM", "COLOR_STAGES"]
+__all__ = ["ScanFitOptions", "FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE", "COLOR_WEIGHT_MM", "COLOR_STAGES"]
 
 MIN_FACE_COVERAGE = 0.4
 # colour matching (fitting.scan.color_match): mm per colour unit, last stages of the schedule
@@ -63,11 +65,21 @@ def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
     return g, s, w, report
 
 
-def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: dict | None = None, *,
-                        skin: str = "Face", face_mask: np.ndarray | None = None,
-                        voxel_mm: float = 1.5, max_nodes: int = 2500,
-                        nricp_options: dict | None = None, seed_scaling: bool = True,
-                        eyelid_mask: np.ndarray | None = None) -> FitResult:
+@dataclass(frozen=True)
+class ScanFitOptions:
+    """Settings of :func:`fit_neutral_to_scan` (meanings in its docstring); nricp_options: NricpOptions field changes."""
+
+    skin: str = "Face"
+    face_mask: np.ndarray | None = None
+    voxel_mm: float = 1.5
+    max_nodes: int = 2500
+    nricp_options: dict | None = None
+    seed_scaling: bool = True
+    eyelid_mask: np.ndarray | None = None
+
+
+def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: dict | None = None,
+                        options: ScanFitOptions | None = None, **changes) -> FitResult:
     """Fit the generic head to a scan.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
@@ -78,6 +90,9 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison);
     eyelid_mask : (V_skin,) bool, default the generic head's 'eyelids' region when it fits.
     """
+    o = with_changes(ScanFitOptions, options, changes)
+    skin, face_mask, voxel_mm, max_nodes = o.skin, o.face_mask, o.voxel_mm, o.max_nodes
+    nricp_options, seed_scaling, eyelid_mask = o.nricp_options, o.seed_scaling, o.eyelid_mask
     from fitting import carry_along
     from fitting.scan.metrics import fit_metrics
     from fitting.nonrigid.nricp import nricp
@@ -139,7 +154,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     sec["carry_along_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    metrics, colors = fit_metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg,
+    metrics, colors = fit_metrics((full, work), ini, res, A, (Vfit, F), cover, report, landmarks_arg,
                                   how, scan_to_model)
     metrics.update(fapu_metrics(scene, feature_points))
     sec["metrics_s"] = time.perf_counter() - t

@@ -7,8 +7,11 @@ import numpy as np
 __all__ = ["fit_metrics"]
 
 
-def fit_metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg, how, scan_to_model):
-    """(metrics dict, per-vertex scan colours (V, 3) or None) of a finished fit."""
+def fit_metrics(clouds, ini, res, A, mesh, cover, report, landmarks_arg, how, scan_to_model):
+    """(metrics dict, per-vertex scan colours (V, 3) or None) of a finished fit; clouds: (the
+    whole cleaned scan, the working cloud); mesh: (the fitted skin Vfit (V, 3), its triangles F)."""
+    full, work = clouds
+    Vfit, F = mesh
     from scipy.spatial import cKDTree
 
     from fitting.rigid import transform_points

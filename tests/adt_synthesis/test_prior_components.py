@@ -7,13 +7,13 @@ from adt_synthesis.prior_family import motion_prior
 from adt_synthesis.prior_fit import fit_prior
 from headmodel.adt import ADT, ParameterTable, fapu_scale
 from headmodel.faps import fap_number
-from test_registration_prior import FAPU, _cap, _hinge, _scan, _table
+from helpers.prior_cases import FAPU, sphere_cap, hinge_motion, noisy_scan, motion_table
 
 
 def _parts(V):
     """Low-level motions on the cap: (corners: a linear pull up the upper half, jaw: the
     hinge on the lower half, cheek: a forward push on the middle)."""
-    w, hinge = _hinge(V)
+    w, hinge = hinge_motion(V)
     up = np.clip(V[:, 1] / 40.0, 0.0, 1.0)
     mid = np.exp(-(V[:, 1] / 15.0) ** 2)
     return (lambda a: a * 0.01 * up[:, None] * [0.3, 1.0, 0.0],
@@ -30,16 +30,16 @@ def _generic(V, recipe, extra=()):
     tables = []
     for name, motion, b in zip(names, (corner, jaw, cheek), borders):
         s = fapu_scale(FAPU, fap_number(name))
-        tables.append(ParameterTable(fap_number(name), name, meshes=[_table(V, motion, b, s)]))
+        tables.append(ParameterTable(fap_number(name), name, meshes=[motion_table(V, motion, b, s)]))
 
     def joy(i):
         return sum(m(r * i / 63.0) for m, r in zip((corner, jaw, cheek), recipe))
-    tables.append(ParameterTable(2, "joy", meshes=[_table(V, joy, [0, 21, 42, 63], 1.0)]))
+    tables.append(ParameterTable(2, "joy", meshes=[motion_table(V, joy, [0, 21, 42, 63], 1.0)]))
     return ADT(dict(FAPU), tables + list(extra)), (corner, jaw, cheek)
 
 
 def test_decompose_recovers_the_parts_of_a_sum_including_an_arc():
-    V, _ = _cap(9)
+    V, _ = sphere_cap(9)
     generic, (corner, jaw, cheek) = _generic(V, (200.0, 300.0, 100.0))
     meshes = [(t.meshes[0], fapu_scale(FAPU, t.fap)) for t in generic.tables[:3]]
     x = decompose(corner(150.0) + jaw(45.0) + cheek(80.0), meshes, len(V))
@@ -47,7 +47,7 @@ def test_decompose_recovers_the_parts_of_a_sum_including_an_arc():
 
 
 def test_an_expression_family_holds_its_parts_from_zero_and_starts_once_from_their_mix():
-    V, _ = _cap(9)
+    V, _ = sphere_cap(9)
     generic, _ = _generic(V, (300.0, 60.0, 150.0))
     prior = motion_prior(generic, 2, "joy", 42.0, V, FAPU, bands=1)
     # the one-way parts without related tables (the jaw, the cheek here) also come wider
@@ -73,9 +73,9 @@ def test_an_expression_family_holds_its_parts_from_zero_and_starts_once_from_the
 
 
 def test_a_part_duplicating_the_composite_is_left_out_and_the_rest_only_correct_it():
-    V, _ = _cap(9)
+    V, _ = sphere_cap(9)
     generic, (corner, jaw, _) = _generic(V, (200.0, 300.0, 100.0))
-    aa = ParameterTable(1, "aa", meshes=[_table(V, lambda i: jaw(300.0 * i / 63) + corner(100.0 * i / 63),
+    aa = ParameterTable(1, "aa", meshes=[motion_table(V, lambda i: jaw(300.0 * i / 63) + corner(100.0 * i / 63),
                                                 [0, 32, 63], 1.0)])
     generic = ADT(dict(FAPU), generic.tables[:3] + [aa])
     prior = motion_prior(generic, 1, "aa", 63.0, V, FAPU, bands=1)
@@ -88,12 +88,12 @@ def test_a_part_duplicating_the_composite_is_left_out_and_the_rest_only_correct_
 
 
 def test_fit_prior_finds_the_persons_own_mix_of_an_expression():
-    V, F = _cap(21)
+    V, F = sphere_cap(21)
     generic, (corner, jaw, cheek) = _generic(V, (300.0, 60.0, 150.0))
     prior = motion_prior(generic, 2, "joy", 63.0, V, FAPU, bands=1)
     # this person smiles with more corner and cheek and hardly opens the jaw
     truth = V + corner(500.0) + jaw(15.0) + cheek(260.0)
-    P, N = _scan(truth, F, noise_mm=0.1)
+    P, N = noisy_scan(truth, F, noise_mm=0.1)
     x, info = fit_prior(prior, np.eye(4), F, P, N)
     assert info["accepted"]
     err = np.linalg.norm(prior.points(x) - truth, axis=1).mean()

@@ -5,7 +5,7 @@ does not lower the scan-side loss."""
 import numpy as np
 
 from adt_synthesis.color_slide import color_loss, color_slide
-from test_registration_prior import _cap as _sphere_cap
+from helpers.prior_cases import sphere_cap as _sphere_cap
 
 RADIUS = 60.0        # mm, the cap's sphere
 

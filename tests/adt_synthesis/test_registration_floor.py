@@ -6,15 +6,15 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.geometry import vertex_normals
-from test_registration_prior import _cap, _family
+from helpers.prior_cases import sphere_cap, table_family
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from registration_floor import prior_floor  # noqa: E402
 
 
 def test_floor_is_zero_for_a_motion_the_family_makes_and_finds_its_amplitudes():
-    V, F = _cap()
-    prior = _family(V)
+    V, F = sphere_cap()
+    prior = table_family(V)
     true = prior.points(np.array([310.0, 120.0])) - V
     got = prior_floor(prior, true, np.ones(len(V), bool), vertex_normals(V, F), np.eye(3))
     assert got["floor_mm"] < 1e-3 and got["floor_along_surface_mm"] <= got["floor_mm"] + 1e-12
@@ -22,8 +22,8 @@ def test_floor_is_zero_for_a_motion_the_family_makes_and_finds_its_amplitudes():
 
 
 def test_a_slide_the_family_cannot_make_is_left_along_the_surface():
-    V, F = _cap()
-    prior = _family(V)
+    V, F = sphere_cap()
+    prior = table_family(V)
     N = vertex_normals(V, F)
     slide = np.cross(N, [0.0, 1.0, 0.0]) * 0.5          # 0.5 mm sideways, along the surface
     slide *= (V[:, 1] < 0)[:, None]                       # on the jaw only
@@ -36,8 +36,8 @@ def test_a_slide_the_family_cannot_make_is_left_along_the_surface():
 
 
 def test_the_floor_left_on_plain_skin_is_unseen_by_colour_and_on_a_colour_edge_is_seen():
-    V, F = _cap()
-    prior = _family(V)
+    V, F = sphere_cap()
+    prior = table_family(V)
     N = vertex_normals(V, F)
     slide = np.cross(N, [0.0, 1.0, 0.0]) * 0.5
     true = prior.points(np.array([300.0, 0.0])) - V + slide

@@ -7,58 +7,15 @@ import numpy as np
 import pytest
 
 from headmodel.errors import InputError
-from headmodel.feature_points import FeaturePoint
 from headmodel.geometry import vertex_normals
-from headmodel.scenegraph import IndexedFaceSet, Scene, Shape, Transform, polygons_from_faces
 from pipeline.evaluate import evaluate, write_report
 from synth.truth import head_arrays, read_truth, write_truth
-
-FPS = {"9.3": FeaturePoint("Face", vertex=5), "2.1": FeaturePoint("Face", triangle=7, bary=(0.2, 0.3, 0.5)),
-       "11.1": FeaturePoint("Hair", vertex=0)}
-
-
-def _ellipsoid(resolution, axes, centre=(0, 0, 0)):
-    import open3d as o3d
-
-    m = o3d.geometry.TriangleMesh.create_sphere(1.0, resolution)
-    return np.asarray(m.vertices) * axes + centre, np.asarray(m.triangles).astype(np.int64)
-
-
-def _head(face_points=None, resolution=24):
-    """Face: an ellipsoid (inside a translated Transform, to exercise world coordinates);
-    Hair: a cap above it."""
-    V, F = _ellipsoid(resolution, (75.0, 100.0, 90.0))
-    if face_points is not None:
-        V = face_points
-    Vh, Fh = _ellipsoid(12, (70.0, 40.0, 70.0), (0, 75.0, -10.0))
-    face = IndexedFaceSet("Face", V, *polygons_from_faces(F))
-    hair = IndexedFaceSet("Hair", Vh, *polygons_from_faces(Fh))
-    head = Transform("Head", [Shape("FaceShape", face), Shape("HairShape", hair)], translation=[0, 5.0, 0])
-    return Scene([head])
-
-
-TRUTH_FACE = _head().node("Face").points.copy()
-MASK = TRUTH_FACE[:, 2] > 0            # the front half is the 'face region'
-
-
-def _model_dir(tmp_path, scene, name="fit", scan_to_model=None):
-    from headmodel.formats import vrml97
-
-    out = tmp_path / name
-    out.mkdir()
-    vrml97.write(scene, out / f"{name}.wrl")
-    if scan_to_model is not None:
-        (out / "metrics.json").write_text(json.dumps({"scan_to_model": np.asarray(scan_to_model).tolist()}))
-    return out
-
-
-def _truth(tmp_path, **kw):
-    return write_truth(tmp_path / "subject" / "truth", _head(), feature_points=FPS, face_mask=MASK, **kw)
+from helpers.evaluate_cases import FPS, MASK, TRUTH_FACE, small_head, write_model_dir, write_truth_dir
 
 
 def test_truth_against_itself_is_zero(tmp_path):
-    gt = _truth(tmp_path)
-    r = evaluate(_model_dir(tmp_path, _head()), gt)
+    gt = write_truth_dir(tmp_path)
+    r = evaluate(write_model_dir(tmp_path, small_head()), gt)
     assert r["topology_shared"] and r["face_region"] == "truth face_mask.npy"
     assert r["face_region_vertices"] == MASK.sum()
     for key in ("face_vertex_error_mm", "all_face_vertex_error_mm", "face_fit_to_truth_mm",
@@ -71,11 +28,11 @@ def test_truth_against_itself_is_zero(tmp_path):
 
 @pytest.mark.parametrize("offset", [0.5, 1.5])
 def test_known_normal_offset(tmp_path, offset):
-    gt = _truth(tmp_path)
-    truth = _head()
+    gt = write_truth_dir(tmp_path)
+    truth = small_head()
     V, F = TRUTH_FACE, truth.node("Face").triangles()
     moved = V + offset * vertex_normals(V, F)
-    r = evaluate(_model_dir(tmp_path, _head(moved)), gt, alignment="none")
+    r = evaluate(write_model_dir(tmp_path, small_head(moved)), gt, alignment="none")
     assert r["face_vertex_error_mm"]["median"] == pytest.approx(offset, abs=1e-9)
     assert r["face_vertex_error_mm"]["max"] == pytest.approx(offset, abs=1e-9)
     assert r["face_fit_to_truth_mm"]["median"] == pytest.approx(offset, rel=0.03)
@@ -87,20 +44,20 @@ def test_known_normal_offset(tmp_path, offset):
 
 
 def test_known_translation_and_region(tmp_path):
-    gt = _truth(tmp_path)
+    gt = write_truth_dir(tmp_path)
     shifted = TRUTH_FACE + np.where(MASK[:, None], 0.0, [0.0, 0.0, 3.0])  # only outside the region
-    r = evaluate(_model_dir(tmp_path, _head(shifted)), gt, alignment="none")
+    r = evaluate(write_model_dir(tmp_path, small_head(shifted)), gt, alignment="none")
     assert r["face_vertex_error_mm"]["max"] == 0.0
     assert r["all_face_vertex_error_mm"]["max"] == pytest.approx(3.0)
-    everywhere = evaluate(_model_dir(tmp_path, _head(TRUTH_FACE + [2.0, 0.0, 0.0]), "b"), gt, alignment="none")
+    everywhere = evaluate(write_model_dir(tmp_path, small_head(TRUTH_FACE + [2.0, 0.0, 0.0]), "b"), gt, alignment="none")
     assert everywhere["face_vertex_error_mm"]["mean"] == pytest.approx(2.0)
     assert everywhere["feature_point_error_mm"]["2.1"] == pytest.approx(2.0)
 
 
 def test_other_topology_gives_surface_metrics_only(tmp_path):
-    gt = _truth(tmp_path)
-    fine = _head(resolution=40)
-    r = evaluate(_model_dir(tmp_path, fine), gt)
+    gt = write_truth_dir(tmp_path)
+    fine = small_head(resolution=40)
+    r = evaluate(write_model_dir(tmp_path, fine), gt)
     assert not r["topology_shared"] and "face_vertex_error_mm" not in r
     assert r["face_region"] != "truth face_mask.npy"
     # a finer tessellation of the same ellipsoid: its vertices lie inside the coarse one's chords
@@ -112,7 +69,7 @@ def test_scan_metrics(tmp_path):
     from synth.scan_output import write_scan
     from synth.scanner import ScannerSettings, scan
 
-    truth = _head()
+    truth = small_head()
     V, F, labels = head_arrays(truth)
     s = ScannerSettings(angular_step_deg=1.0, vertical_step_mm=2.0, unit="cm", normals="none", outlier_fraction=0.01)
     res = scan(V, F, s, seed=3, labels=labels)
@@ -123,22 +80,22 @@ def test_scan_metrics(tmp_path):
     t = read_truth(gt)
     assert np.allclose(t.scan_pose, res.pose) and t.scan_path == (subject / "scan" / "neutral.ply").resolve()
     assert np.array_equal(t.scan_outlier, res.is_outlier)
-    good = evaluate(_model_dir(tmp_path, _head(), scan_to_model=np.linalg.inv(res.pose)), gt)
+    good = evaluate(write_model_dir(tmp_path, small_head(), scan_to_model=np.linalg.inv(res.pose)), gt)
     assert good["scan_to_model_error_mm"]["max"] < 1e-9
     assert good["scan_to_truth_mm"]["median"] < 0.3 and good["scan_to_fit_mm"]["median"] < 0.3
     assert good["scan_inliers_to_fit_mm"]["max"] < 1.5 < good["scan_to_fit_mm"]["max"]
     assert good["scan_to_fit_mm"]["n"] == len(res.points)
     off = np.linalg.inv(res.pose)
     off[:3, 3] += [3.0, 0.0, 0.0]                  # a registration 3 mm off along x
-    bad = evaluate(_model_dir(tmp_path, _head(), "off", scan_to_model=off), gt)
+    bad = evaluate(write_model_dir(tmp_path, small_head(), "off", scan_to_model=off), gt)
     assert bad["scan_to_model_error_mm"]["median"] == pytest.approx(3.0)
     assert bad["scan_to_fit_mm"]["median"] > good["scan_to_fit_mm"]["median"] + 0.5
 
 
 def test_report_json_and_heatmap(tmp_path):
-    gt = _truth(tmp_path)
-    V, F = TRUTH_FACE, _head().node("Face").triangles()
-    out = _model_dir(tmp_path, _head(V + 0.5 * vertex_normals(V, F)))
+    gt = write_truth_dir(tmp_path)
+    V, F = TRUTH_FACE, small_head().node("Face").triangles()
+    out = write_model_dir(tmp_path, small_head(V + 0.5 * vertex_normals(V, F)))
     png = tmp_path / "heat.png"
     r = evaluate(out, gt, heatmap=png, backend="numpy", alignment="none")
     write_report(r, tmp_path / "r.json")
@@ -155,8 +112,8 @@ def test_cli_evaluate(tmp_path):
 
     from pipeline.cli import app
 
-    gt = _truth(tmp_path)
-    out = _model_dir(tmp_path, _head())
+    gt = write_truth_dir(tmp_path)
+    out = write_model_dir(tmp_path, small_head())
     res = CliRunner().invoke(app, ["evaluate", str(out), "--truth", str(gt), "--backend", "numpy"])
     assert res.exit_code == 0, res.output
     report = json.loads((out / "evaluation.json").read_text())
@@ -167,8 +124,8 @@ def test_cli_evaluate(tmp_path):
 
 
 def test_bad_truth_files_are_input_errors(tmp_path):
-    gt = _truth(tmp_path)
-    out = _model_dir(tmp_path, _head())
+    gt = write_truth_dir(tmp_path)
+    out = write_model_dir(tmp_path, small_head())
     (gt / "face_mask.npy").unlink()
     np.save(gt / "face_mask.npy", np.ones(3, bool))
     with pytest.raises(InputError, match="face_mask.npy"):
@@ -184,14 +141,14 @@ def test_bad_truth_files_are_input_errors(tmp_path):
     (gt / "feature_points.json").unlink()
     (out / "metrics.json").write_text("{not json")
     with pytest.raises(InputError, match="metrics.json"):
-        evaluate(out, _truth(tmp_path / "again", scan=None))
+        evaluate(out, write_truth_dir(tmp_path / "again", scan=None))
     (gt / "neutral.wrl").unlink()
     with pytest.raises(InputError, match="neutral.wrl"):
         evaluate(out, gt)
 
 
 def test_head_arrays_labels_and_world_coordinates():
-    scene = _head()
+    scene = small_head()
     V, F, labels = head_arrays(scene, None)
     n_face = len(scene.node("Face").triangles())
     assert (labels[:n_face] == "skin").all() and (labels[n_face:] == "hair").all()
@@ -200,7 +157,7 @@ def test_head_arrays_labels_and_world_coordinates():
 
 
 def test_head_arrays_labels_face_regions():
-    scene = _head()
+    scene = small_head()
     face_tri = scene.node("Face").triangles()
     ears = np.abs(TRUTH_FACE[:, 0]) > 70.0
     interior = TRUTH_FACE[:, 2] > 85.0
@@ -218,10 +175,10 @@ def test_rigid_alignment_removes_a_difference_of_model_frames(tmp_path):
     the default rigid alignment and millimetres without it."""
     from scipy.spatial.transform import Rotation
 
-    gt = _truth(tmp_path)
+    gt = write_truth_dir(tmp_path)
     R = Rotation.from_euler("xyz", [3.0, -2.0, 1.0], degrees=True).as_matrix()
     moved = TRUTH_FACE @ R.T + [5.0, -2.0, 1.0]
-    out = _model_dir(tmp_path, _head(moved), "moved")
+    out = write_model_dir(tmp_path, small_head(moved), "moved")
     aligned = evaluate(out, gt)
     raw = evaluate(out, gt, alignment="none")
     assert aligned["alignment"]["kind"] == "rigid" and aligned["alignment"]["translation_mm"] > 4

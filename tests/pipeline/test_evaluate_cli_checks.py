@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from headmodel.errors import InputError
 from pipeline.evaluate import evaluate
-from test_evaluate import FPS, MASK, TRUTH_FACE, _head, _model_dir, _truth
+from helpers.evaluate_cases import FPS, MASK, TRUTH_FACE, small_head, write_model_dir, write_truth_dir
 
 
 def invoke(args):
@@ -23,8 +23,8 @@ def invoke(args):
 
 @pytest.mark.parametrize("case", ["proc", "folder", "heatmap_folder"])
 def test_output_is_checked_before_the_work(tmp_path, case, monkeypatch):
-    gt = _truth(tmp_path)
-    out = _model_dir(tmp_path, _head())
+    gt = write_truth_dir(tmp_path)
+    out = write_model_dir(tmp_path, small_head())
     report = {"proc": Path("/proc/ev.json"), "folder": tmp_path / "ev.json",
               "heatmap_folder": tmp_path / "r.json"}[case]
     if case == "folder":
@@ -39,8 +39,8 @@ def test_output_is_checked_before_the_work(tmp_path, case, monkeypatch):
 
 
 def test_unwritable_report_is_one_line_and_exit_2(tmp_path):
-    gt = _truth(tmp_path)
-    out = _model_dir(tmp_path, _head())
+    gt = write_truth_dir(tmp_path)
+    out = write_model_dir(tmp_path, small_head())
     headforge = Path(sys.executable).parent / "headforge"
     p = subprocess.run([str(headforge), "evaluate", str(out), "--truth", str(gt), "-o", "/proc/ev.json"],
                        capture_output=True, text=True)
@@ -53,7 +53,7 @@ def _scanned_truth(tmp_path, truth_scene=None, name="subject"):
     from synth.scanner import ScannerSettings, scan
     from synth.truth import head_arrays, write_truth
 
-    truth = truth_scene or _head()
+    truth = truth_scene or small_head()
     V, F, labels = head_arrays(truth)
     s = ScannerSettings(angular_step_deg=2.0, vertical_step_mm=4.0, unit="cm", normals="none", outlier_fraction=0.0)
     res = scan(V, F, s, seed=3, labels=labels)
@@ -70,8 +70,8 @@ def test_a_model_frame_offset_is_not_a_scan_placement_error(tmp_path):
     gt, res = _scanned_truth(tmp_path)
     shift = np.eye(4)
     shift[:3, 3] = [-12.0, 16.0, 0.0]                     # truth frame -> the fit's frame
-    fitted = _head(TRUTH_FACE + shift[:3, 3])
-    out = _model_dir(tmp_path, fitted, scan_to_model=shift @ np.linalg.inv(res.pose))
+    fitted = small_head(TRUTH_FACE + shift[:3, 3])
+    out = write_model_dir(tmp_path, fitted, scan_to_model=shift @ np.linalg.inv(res.pose))
     r = evaluate(out, gt)
     assert r["scan_to_model_error_mm"]["median"] == pytest.approx(20.0)      # the raw number
     assert r["scan_placement_error_mm"]["max"] < 1e-6
@@ -79,7 +79,7 @@ def test_a_model_frame_offset_is_not_a_scan_placement_error(tmp_path):
     # a registration that is really off still shows, frames matched or not
     off = shift @ np.linalg.inv(res.pose)
     off[:3, 3] += [3.0, 0.0, 0.0]
-    bad = evaluate(_model_dir(tmp_path, fitted, "off", scan_to_model=off), gt)
+    bad = evaluate(write_model_dir(tmp_path, fitted, "off", scan_to_model=off), gt)
     assert bad["scan_placement_error_mm"]["median"] == pytest.approx(3.0)
     cli = invoke(["evaluate", out, "--truth", gt, "--no-heatmap", "--backend", "numpy"])
     assert cli.exit_code == 0, (cli.output, cli.exception)
@@ -96,7 +96,7 @@ def _warnings(output: str) -> list[str]:
 def test_another_subjects_truth_is_warned_about(tmp_path):
     gt, res = _scanned_truth(tmp_path, name="bob")
     (gt.parent / "subject.toml").write_text('name = "bob"\nunits = "cm"\n')
-    out = _model_dir(tmp_path, _head(), "alice", scan_to_model=np.linalg.inv(res.pose))
+    out = write_model_dir(tmp_path, small_head(), "alice", scan_to_model=np.linalg.inv(res.pose))
     metrics = json.loads((out / "metrics.json").read_text())
     (out / "metrics.json").write_text(json.dumps({**metrics, "subject": "alice"}))
     r = invoke(["evaluate", out, "--truth", gt, "--no-heatmap"])
@@ -109,8 +109,8 @@ def test_another_subjects_truth_is_warned_about(tmp_path):
 
 
 def test_a_face_centimetres_from_the_truth_is_warned_about(tmp_path):
-    gt = _truth(tmp_path)
-    other = _head(TRUTH_FACE * [1.3, 0.75, 1.3])         # no names to compare: the distance says it
-    r = evaluate(_model_dir(tmp_path, other), gt)
+    gt = write_truth_dir(tmp_path)
+    other = small_head(TRUTH_FACE * [1.3, 0.75, 1.3])         # no names to compare: the distance says it
+    r = evaluate(write_model_dir(tmp_path, other), gt)
     assert r["face_fit_to_truth_mm"]["median"] > 5 and "another subject" in r["warnings"][0]
-    assert "warnings" not in evaluate(_model_dir(tmp_path, _head(), "same"), gt)
+    assert "warnings" not in evaluate(write_model_dir(tmp_path, small_head(), "same"), gt)

@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from headmodel.errors import InputError
 from pipeline.model_dir import model_files, model_wrl
-from test_commands_play import tiny_model
+from helpers.play_cases import tiny_model
 
 
 def _with_posed_heads(d):

@@ -10,7 +10,7 @@ import pytest
 from headmodel.errors import InputError
 from headmodel.formats import fap, vrml97
 from pipeline.script import parse_script
-from test_commands_play import SIZE, jaw_stream, run, run_error, tiny_model
+from helpers.play_cases import SIZE, jaw_stream, run, run_error, tiny_model
 
 
 @pytest.fixture

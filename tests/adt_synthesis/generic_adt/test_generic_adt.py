@@ -9,9 +9,7 @@ closed mouth is taken on its own lip).
 
 from __future__ import annotations
 
-import sys
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,9 +19,9 @@ from headmodel.adt_eval import CompiledADT
 from headmodel.faps import EXPRESSIONS, VISEMES, fap_by_number
 from headmodel.generic import generic_dir, generic_regions
 
-from adt_synthesis.generic_adt.build import build_adt  # noqa: E402
-from adt_synthesis.generic_adt.checks import check_ends, fp_world  # noqa: E402
-from adt_synthesis.generic_adt.context import load_context  # noqa: E402
+from adt_synthesis.generic_adt.build import build_adt
+from adt_synthesis.generic_adt.checks import check_ends, fp_world
+from adt_synthesis.generic_adt.context import load_context
 
 ADT_PATH = generic_dir() / "generic_head.adt"
 

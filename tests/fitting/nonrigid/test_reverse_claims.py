@@ -5,7 +5,7 @@ from scipy.spatial import cKDTree
 
 from fitting.nonrigid.nricp import nricp
 from fitting.nonrigid.reverse import merge_reverse, reverse_targets
-from test_nricp import _deform, _dense_target, _grid
+from helpers.nricp_cases import bump_deform, dense_target, flat_grid
 
 
 def _sheet(x0, x1, step, z=0.0):
@@ -42,9 +42,9 @@ def test_merge_reverse_weights_a_claimed_vertex_like_a_data_term():
 
 
 def test_border_slack_keeps_data_over_the_scanned_side_of_a_rim():
-    V, F = _grid()
-    T = _deform(V)
-    P, N, border = _dense_target(T, F)
+    V, F = flat_grid()
+    T = bump_deform(V)
+    P, N, border = dense_target(T, F)
     cut = P[:, 0] < 10.0                              # the scan ends along x = 10
     P, N = P[cut], N[cut]
     from fitting.scan.cleaning import boundary_points
@@ -60,9 +60,9 @@ def test_border_slack_keeps_data_over_the_scanned_side_of_a_rim():
 
 
 def test_reverse_claims_leave_a_plain_fit_as_good():
-    V, F = _grid()
-    T = _deform(V)
-    P, N, border = _dense_target(T, F, hole=((25.0, -10.0), 14.0))
+    V, F = flat_grid()
+    T = bump_deform(V)
+    P, N, border = dense_target(T, F, hole=((25.0, -10.0), 14.0))
     r = nricp(V, F, P, N, border, reverse_weight=1.0, reverse_stages=99, border_slack=1.0)
     inner = np.abs(V[:, :2]).max(axis=1) < 45
     in_hole = np.hypot(V[:, 0] - 25.0, V[:, 1] + 10.0) < 10.0

@@ -5,22 +5,20 @@ closes the eyes and the mouth with an inner socket and a mouth bag, so neither i
 """
 
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from headmodel import generic as gh
-from headmodel.feature_points import (FeaturePoint, fapu_from_points, fdp_table,
+from headmodel.feature_points import (fapu_from_points, fdp_table,
                                       feature_point_positions, read_fixed_positions)
 from headmodel.geometry import triangle_areas
 from headmodel.scenegraph import IndexedFaceSet, Shape, Transform
 
-from headmodel.generic_build.head_cut import submesh  # noqa: E402
-from headmodel.generic_build.mhobj import BaseMesh  # noqa: E402
-from headmodel.generic_build.texture import paint_skin  # noqa: E402
-from headmodel.generic_build.topology import boundary_loops, trace_edge_loop, vertex_components  # noqa: E402
+from headmodel.generic_build.head_cut import submesh
+from headmodel.generic_build.mhobj import BaseMesh
+from headmodel.generic_build.texture import paint_skin
+from headmodel.generic_build.topology import boundary_loops, trace_edge_loop, vertex_components
 
 MESHES = ("Face", "Hair", "LeftEye", "RightEye", "UpperTeeth", "LowerTeeth", "Tongue")
 PARENT = {"Face": "HeadZ", "Hair": "HeadZ", "UpperTeeth": "HeadZ", "Tongue": "HeadZ",
