@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from headmodel.feature_points import scene_fapu
+
 __all__ = ["FitResult", "working_skin", "move_all_but", "fapu_metrics"]
 
 
@@ -52,10 +54,8 @@ def move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
 
 def fapu_metrics(scene, fps) -> dict:
     """{'fapu_mm': the FAPU the scene's feature points measure}, or {} when they do not resolve."""
-    from headmodel.feature_points import fapu_from_points, feature_point_positions
-
     try:
-        return {"fapu_mm": fapu_from_points(feature_point_positions(scene, fps))}
+        return {"fapu_mm": scene_fapu(scene, fps)}
     except (KeyError, TypeError, ValueError):
         return {}
 

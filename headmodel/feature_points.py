@@ -19,7 +19,7 @@ import numpy as np
 
 __all__ = ["FeaturePointSpec", "fdp_table", "FeaturePoint", "read_feature_points",
            "write_feature_points", "feature_point_positions", "fapu_from_points",
-           "FAPU_POINTS", "read_fixed_positions"]
+           "scene_fapu", "FAPU_POINTS", "read_fixed_positions"]
 
 
 @dataclass(frozen=True)
@@ -162,3 +162,9 @@ def fapu_from_points(positions: dict[str, np.ndarray]) -> dict[str, float]:
             vals.append(abs(float(positions[a][axis] - positions[b][axis])))
         out[name] = float(np.mean(vals))
     return out
+
+
+def scene_fapu(scene, feature_points: dict) -> dict[str, float]:
+    """The five FAPU distances (mm) a scene's feature points measure (:func:`fapu_from_points` of
+    :func:`feature_point_positions`); KeyError, TypeError or ValueError when they do not resolve."""
+    return fapu_from_points(feature_point_positions(scene, feature_points))

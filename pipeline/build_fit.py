@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.errors import InputError
+from headmodel.feature_points import scene_fapu
 
 __all__ = ["NeutralFit", "fit_neutral", "set_world_info", "write_neutral"]
 
@@ -106,7 +107,7 @@ def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
     metrics = dict(res.metrics)
     metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()
     metrics["fit_total_s"] = time.perf_counter() - t
-    fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
+    fapu = metrics.get("fapu_mm") or scene_fapu(res.scene, fps)
     return NeutralFit(res.scene, fps, fapu, res.scan_to_model, metrics, res.residual_mm, res.vertex_colors)
 
 
@@ -143,7 +144,7 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
                                 paths=(subject.neutral_photos.front, subject.neutral_photos.side))
     metrics = dict(res.metrics)
     metrics["fit_total_s"] = time.perf_counter() - t
-    fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
+    fapu = metrics.get("fapu_mm") or scene_fapu(res.scene, fps)
     return NeutralFit(res.scene, fps, fapu, None, metrics, getattr(res, "residual_mm", None),
                       getattr(res, "vertex_colors", None), getattr(res, "texture", None))
 
@@ -160,13 +161,6 @@ def _read_landmarks(path: Path) -> dict:
     if unknown:
         raise InputError(f"unknown feature point labels {', '.join(unknown)}", path=path)
     return out
-
-
-def _fapu(scene, fps) -> dict:
-    from headmodel.feature_points import fapu_from_points, feature_point_positions
-
-    return fapu_from_points(feature_point_positions(scene, fps))
-
 
 def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto") -> None:
     """``<name>.wrl`` with its textures, and the fit previews, into folder ``out``."""
