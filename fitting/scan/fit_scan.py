@@ -1,9 +1,10 @@
 """The neutral fit: the generic head, feature-aligned, scaled, then fitted to a range scan.
 
 ``fit_neutral_to_scan`` composes the stages, each in its own module:
-clean (scan_cleaning) -> profile features (profile) -> similarity + piecewise vertical and
-horizontal scaling (initial_scaling) -> coverage check -> non-rigid ICP on the skin (nricp;
-its last stages also match the skin texture's colours to a coloured scan's, color_match)
+clean (cleaning) -> profile features (profile, profile_reference, features) -> similarity +
+piecewise vertical and horizontal scaling (initial_scaling) -> coverage check -> non-rigid ICP
+on the skin (fitting.nonrigid; its last stages also match the skin texture's colours to a
+coloured scan's, color_match)
 -> eyes, teeth, tongue, hair and Transform centres carried along (carry_along) -> metrics.
 
 The model frame is the generic head's: after the fit, the fitted Face is read as a scaled
@@ -16,8 +17,8 @@ differs from it by that motion, which no scan can reveal.)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
