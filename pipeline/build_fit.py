@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.errors import InputError
+from headmodel.feature_points import scene_fapu
 
 __all__ = ["NeutralFit", "fit_neutral", "set_world_info", "write_neutral"]
 
@@ -92,8 +93,8 @@ def _pivot(scene, name: str):
 
 
 def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
-    from fitting.fit_scan import fit_neutral_to_scan
-    from fitting.scan_cleaning import load_scan
+    from fitting.scan.fit_scan import fit_neutral_to_scan
+    from fitting.scan.cleaning import load_scan
 
     t = time.perf_counter()
     log(f"reading scan {subject.neutral_scan.name} ({subject.units})")
@@ -106,7 +107,7 @@ def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
     metrics = dict(res.metrics)
     metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()
     metrics["fit_total_s"] = time.perf_counter() - t
-    fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
+    fapu = metrics.get("fapu_mm") or scene_fapu(res.scene, fps)
     return NeutralFit(res.scene, fps, fapu, res.scan_to_model, metrics, res.residual_mm, res.vertex_colors)
 
 
@@ -128,9 +129,9 @@ def _check_converged(metrics: dict, path) -> None:
 
 def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     try:
-        from fitting.fit_photos import fit_neutral_to_photos
+        from fitting.photo.fit_photos import fit_neutral_to_photos
     except ImportError:
-        raise InputError("photo subjects are not supported by this build (fitting.fit_photos missing)",
+        raise InputError("photo subjects are not supported by this build (fitting.photo.fit_photos missing)",
                          path=subject.root / "subject.toml") from None
     import imageio.v3 as iio
 
@@ -143,7 +144,7 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
                                 paths=(subject.neutral_photos.front, subject.neutral_photos.side))
     metrics = dict(res.metrics)
     metrics["fit_total_s"] = time.perf_counter() - t
-    fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
+    fapu = metrics.get("fapu_mm") or scene_fapu(res.scene, fps)
     return NeutralFit(res.scene, fps, fapu, None, metrics, getattr(res, "residual_mm", None),
                       getattr(res, "vertex_colors", None), getattr(res, "texture", None))
 
@@ -160,13 +161,6 @@ def _read_landmarks(path: Path) -> dict:
     if unknown:
         raise InputError(f"unknown feature point labels {', '.join(unknown)}", path=path)
     return out
-
-
-def _fapu(scene, fps) -> dict:
-    from headmodel.feature_points import fapu_from_points, feature_point_positions
-
-    return fapu_from_points(feature_point_positions(scene, fps))
-
 
 def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto") -> None:
     """``<name>.wrl`` with its textures, and the fit previews, into folder ``out``."""
@@ -196,7 +190,7 @@ def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto
 def _bake_skin(face, vertex_colors, generic_texture: Path, path: Path) -> None:
     import imageio.v3 as iio
 
-    from fitting.texture_bake import bake_corner_colors, fill_empty_texels
+    from fitting.photo.texture_bake import bake_corner_colors, fill_empty_texels
     from headmodel.render import save_png
 
     tris, ttris = face.triangles(), face.tex_triangles()

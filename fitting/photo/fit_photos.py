@@ -1,0 +1,194 @@
+"""The neutral fit from a front and a side photo of a head with the generic head's grid painted on.
+
+``fit_neutral_to_photos`` composes the stages, each in its own module:
+cameras from the ChArUco board in both photos (photo_cameras) -> painted grid junctions and
+graph (grid_detect) -> the head's outline in each photo (photo_outline) -> the generic head
+placed in the board frame (photo_pose; redone from the outline when the grid's pose is off
+it; the outline's starts are the fallbacks when a start labels poorly, photo_starts) ->
+iterate: label the junctions from the current model's projection (grid_label), triangulate
+nodes seen twice and hold nodes seen once to their ray (photo_triangulate), hold the
+occluding contour to the outline's rays (photo_outline), deform the generic Face smoothly
+onto them -> the labelling checked (photo_checks: too few junctions labelled is refused)
+-> eyes, teeth, tongue, hair and Transform centres carried along (carry_along) -> texture
+from both photos (photo_texture) -> metrics.
+
+The model frame is the generic head's, as for a scan: the rigid motion that best aligns the
+fitted Face with the generic Face takes the board frame to model coordinates
+(``board_to_model``), and the cameras are reported in both frames.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fitting.photo.fit_steps import (bake_texture, best_start_rounds, labels_allowed, outline_vertices,
+                                     place_generic, read_photos, to_model_frame)
+from fitting.photo.rounds import default_unlabelled
+from fitting.neutral_fit import FitResult, fapu_metrics, working_skin
+from headmodel.options import with_changes
+
+__all__ = ["PhotoFitOptions", "PhotoFitResult", "fit_neutral_to_photos", "default_unlabelled"]
+
+
+@dataclass
+class PhotoFitResult(FitResult):
+    """FitResult (scene, scan_to_model = board_to_model (4, 4), metrics, residual_mm,
+    vertex_colors) plus: texture (H, W, 3) uint8 in the Face's texture layout or None;
+    cameras {view: Camera in model coordinates}; labels {view: (J,) int64 grid-node index
+    per junction or -1}; junctions {view: (J, 2) px}; grid_nodes (N,) int64 Face vertices;
+    board_to_model (4, 4); paint {view: (H, W) bool detected paint}."""
+
+    texture: np.ndarray | None = None
+    cameras: dict = field(default_factory=dict)
+    labels: dict = field(default_factory=dict)
+    junctions: dict = field(default_factory=dict)
+    grid_nodes: np.ndarray | None = None
+    board_to_model: np.ndarray | None = None
+    paint: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PhotoFitOptions:
+    """Settings of :func:`fit_neutral_to_photos` (meanings in its docstring)."""
+
+    paths: object = None
+    grid_edges: np.ndarray | None = None
+    skin: str = "Face"
+    spacing_px: object = (14.0, 10.0, 7.0, 7.0)
+    single_view_weight: float = 0.5
+    stiffness: float = 1.0
+    texture: bool = True
+    texture_size: int = 1024
+    unlabelled: np.ndarray | None = None
+    deformation: str = "biharmonic"
+    seed_spacing_px: float = 12.0
+    island_views: object = ("front",)
+    outline_weight: float = 0.1
+    outline_rounds: int = 2
+
+
+def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.ndarray, side_img: np.ndarray,
+                          board_settings, cameras_json=None, options: PhotoFitOptions | None = None,
+                          **changes) -> PhotoFitResult:
+    """Fit the generic head to two gridded photos.
+
+    scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
+    front_img, side_img : (H, W, 3) uint8 RGB (alpha dropped); board_settings : the
+    manifest's board (object or dict: squares_x, squares_y, square_mm, marker_mm, dictionary)
+    cameras_json : dict or path with intrinsics per view ({"cameras": {"front": {"K": ...}}})
+    paths : (front, side) file paths for messages; grid_edges : (G, 2) painted Face edges
+    (default :func:`headmodel.grid.generic_grid`); spacing_px : one label/deform round per
+    entry, labelling only nodes predicted at least that far (px) from the next: coarse to
+    fine, so dense grid areas are labelled only once the model projects close to them; not
+    below 7: nodes 6 px apart (under the nose) are one merged junction of the paint;
+    unlabelled : (V,) bool Face vertices never labelled (default the generic head's 'ears'
+    region: ear folds hide and crowd their grid, wrong labels there cost more than they give;
+    and the Face's boundary, the cut at the neck: see :func:`rim_mask`);
+    deformation : 'biharmonic' (default: soft biharmonic from the placed generic head,
+    meeting points and rays), 'rbf' (thin-plate RBF of the node motion) or 'rbf+biharmonic'
+    (the RBF first, then the biharmonic); the bench compares them;
+    seed_spacing_px : nodes closer than this to the next start no labels of their own, they
+    are reached by propagation along the photo's junction graph;
+    island_views : views whose last labelling drops islands of fewer than MIN_ISLAND
+    junctions that contradict the rest (``grid_islands.drop_islands``): a pair labelled one
+    row off; the side photo sees much of its grid in short pieces, correct ones, so not there;
+    outline_weight : weight of each occluding-contour vertex held to the ray through the
+    photo's head outline (fitting.photo.outline; 0 leaves the outline out), in every round
+    and in outline_rounds more deformations after the last labelling (the contour moves as
+    the shape does).
+    InputError naming the photo when its board is unusable, its grid is not found, or the
+    best start's labels take up too few junctions (fitting.photo.checks)."""
+    o = with_changes(PhotoFitOptions, options, changes)
+    paths, grid_edges, skin, spacing_px = o.paths, o.grid_edges, o.skin, o.spacing_px
+    single_view_weight, stiffness, texture = o.single_view_weight, o.stiffness, o.texture
+    texture_size, unlabelled, deformation = o.texture_size, o.unlabelled, o.deformation
+    seed_spacing_px, island_views, outline_weight = o.seed_spacing_px, o.island_views, o.outline_weight
+    outline_rounds = o.outline_rounds
+    from fitting.photo.checks import check_grid, check_labelling, check_outline
+    from fitting.photo.pose import grid_model
+    from headmodel.grid import generic_grid
+
+    sec: dict[str, float] = {}
+    images = {"front": _rgb(front_img), "side": _rgb(side_img)}
+    names = {v: Path(p).name for v, p in zip(images, paths)} if paths else None
+    boards, cams, dets, outlines = read_photos(images, board_settings, cameras_json, names, sec)
+
+    t = time.perf_counter()
+    scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
+    edges = generic_grid(ifs, feature_points) if grid_edges is None else np.asarray(grid_edges, np.int64)
+    gm = grid_model(edges, len(V0))
+    allowed = labels_allowed(gm, unlabelled, F, len(V0))
+    on_outline = outline_vertices(scene, skin, V0, F, unlabelled)
+    M0, pose_info = place_generic(scene, cams, dets, outlines, V0, F, edges, on_outline, outline_weight)
+    sec["initial_pose_s"] = time.perf_counter() - t
+
+    ctx = dict(scene=scene, skin=skin, V0=V0, F=F, cams=cams, dets=dets, outlines=outlines, gm=gm, allowed=allowed,
+               on_outline=on_outline, spacing_px=spacing_px, seed_px=seed_spacing_px, island_views=island_views,
+               w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
+               outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec)
+    sec["label_s"] = sec["deform_s"] = 0.0
+    # the grid's own pose first, or the outline's when the grid's is off the outline; the
+    # others (outline starts) run only when the first's labels cover poorly (a start one
+    # column off leaves a cheek unlabelled or wrongly labelled): photo_starts.best_start
+    n_j = {v: len(d.points) for v, d in dets.items()}
+    (M0, rest, Vcur, labels, report), tried = best_start_rounds(M0, pose_info, ctx, n_j, sec)
+    check_grid(labels, dets, names)
+    report["labelling"] = check_labelling(labels, n_j, names, tried)
+    check_outline(report["outline_px"], names)
+    A, how = to_model_frame(scene, ifs, skin, Mskin, M0, V0, Vcur, sec)
+    tex, colors = bake_texture(ifs, Vcur, cams, images, dets, texture_size, sec) if texture else (None, None)
+
+    cams_model = {v: _camera_in(c, A) for v, c in cams.items()}
+    metrics = _metrics(boards, cams_model, dets, labels, report, gm, A, how)
+    metrics.update(fapu_metrics(scene, feature_points))
+    metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
+    metrics["total_seconds"] = round(sum(sec.values()), 3)
+    return PhotoFitResult(scene, A, metrics, None, colors, tex, cams_model, labels,
+                          {v: d.points for v, d in dets.items()}, gm.nodes, A,
+                          {v: d.mask for v, d in dets.items()})
+
+
+def _rgb(img: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8 from gray, RGB or RGBA."""
+    a = np.asarray(img)
+    if a.ndim == 2:
+        a = np.repeat(a[:, :, None], 3, axis=2)
+    return np.ascontiguousarray(a[..., :3]).astype(np.uint8)
+
+
+def _camera_in(cam, A: np.ndarray):
+    """The Camera (board frame) re-expressed for model coordinates X_m = A X_b."""
+    from headmodel.camera import Camera
+
+    R = cam.R @ A[:3, :3].T
+    return Camera(cam.K, R, cam.t - R @ A[:3, 3], cam.width, cam.height, cam.near, cam.far)
+
+
+def _metrics(boards, cams_model, dets, labels, report, gm, A, how) -> dict:
+    cams = {}
+    for v, b in boards.items():
+        s = b.summary()
+        c = cams_model[v]
+        s.update({"R_model": c.R.tolist(), "t_model_mm": c.t.tolist(), "center_model_mm": c.center.tolist()})
+        cams[v] = s
+    rms = [c["reprojection_rms_px"] for c in cams.values()]
+    labelled = {v: int((lab >= 0).sum()) for v, lab in labels.items()}
+    union = set()
+    for lab in labels.values():
+        union |= set(lab[lab >= 0].tolist())
+    return {
+        "cameras": cams,
+        "board_reprojection_rms_px": float(max(rms)),
+        "grid_junctions": {v: int(len(d.points)) for v, d in dets.items()},
+        "grid_junctions_labelled": labelled,
+        "grid_junctions_labelled_share": {v: labelled[v] / max(1, len(dets[v].points)) for v in dets},
+        "grid_nodes": int(len(gm.nodes)),
+        "grid_nodes_labelled_share": len(union) / max(1, len(gm.nodes)),
+        **report,
+        "board_to_model": A.tolist(),
+        "carried_meshes": how,
+    }
