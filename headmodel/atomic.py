@@ -1,6 +1,8 @@
 """Atomic file output: write to a temporary name in the same folder, then rename.
 
 An interrupted run therefore leaves either the previous file or the new one, never half.
+Temporaries carry their process id (:mod:`headmodel.temp_names`); the next write of the
+same output removes those a killed run left.
 """
 
 from __future__ import annotations
@@ -11,7 +13,10 @@ import tempfile
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_path", "atomic_dir", "swap_in_dir"]
+from headmodel.temp_names import old_prefix, remove_stale, temp_prefix
+
+__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_path", "atomic_dir", "swap_in_dir",
+           "named_os_error"]
 
 
 @contextlib.contextmanager
@@ -23,7 +28,8 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix if suffix is not None else path.suffix,
+    remove_stale(path)
+    fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path), suffix=suffix if suffix is not None else path.suffix,
                                dir=path.parent)
     os.close(fd)
     tmp_path = Path(tmp)
@@ -35,9 +41,11 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
         if tmp_path.exists():
             os.chmod(tmp_path, 0o666 & ~umask)
         os.replace(tmp_path, path)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+        if isinstance(e, OSError):
+            raise named_os_error(e, tmp_path, path) from e
         raise
 
 
@@ -62,16 +70,35 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    remove_stale(path)
+    tmp = Path(tempfile.mkdtemp(prefix=temp_prefix(path), dir=path.parent))
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o777 & ~umask)
     try:
         yield tmp
         swap_in_dir(tmp, path)
-    except BaseException:
+    except BaseException as e:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(e, OSError):
+            raise named_os_error(e, tmp, path) from e
         raise
+
+
+def named_os_error(e: OSError, tmp: Path, path: Path) -> OSError:
+    """``e`` naming the output the user asked for instead of a temporary name that no longer
+    exists (``tmp`` itself or a file inside it), or naming ``path`` when ``e`` names nothing
+    (a library's write that failed with "No space left on device")."""
+    name = e.filename
+    if name is not None:
+        try:
+            rel = Path(os.fsdecode(name)).relative_to(tmp)
+        except ValueError:
+            return e
+        name = path / rel if str(rel) != "." else path
+    else:
+        name = path
+    return OSError(e.errno, e.strerror or str(e), str(name))      # OSError picks the errno's subclass
 
 
 def swap_in_dir(new: Path, path: Path) -> None:
@@ -81,7 +108,7 @@ def swap_in_dir(new: Path, path: Path) -> None:
     if not path.exists():
         os.replace(new, path)
         return
-    old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=path.parent))
+    old = Path(tempfile.mkdtemp(prefix=old_prefix(path), dir=path.parent))
     os.rmdir(old)
     os.replace(path, old)
     try:

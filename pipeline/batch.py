@@ -14,6 +14,8 @@ import time
 import traceback
 from pathlib import Path
 
+from pipeline.dask_connect import DEFAULT_CONNECT_TIMEOUT_S, DaskOptions, lost_scheduler_error, open_client
+
 __all__ = ["find_subjects", "process_subject", "run_batch"]
 
 
@@ -62,9 +64,12 @@ def _get(d: dict, key: str, stat: str):
 
 
 def run_batch(root: Path, outroot: Path, *, mode: str = "build", workers: int | None = None,
-              evaluate: bool = True, log=print) -> list[dict]:
-    """Process every subject under ``root`` into ``outroot/<name>``; returns the rows."""
-    from dask.distributed import Client, LocalCluster, as_completed
+              evaluate: bool = True, log=print, connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S) -> list[dict]:
+    """Process every subject under ``root`` into ``outroot/<name>``; returns the rows.
+
+    ``outroot`` is made only once the Dask client is up, so a scheduler that cannot be
+    reached (named within ``connect_timeout_s``) leaves nothing behind."""
+    from dask.distributed import as_completed
 
     from headmodel.atomic import atomic_write_text
     from headmodel.errors import InputError
@@ -79,26 +84,21 @@ def run_batch(root: Path, outroot: Path, *, mode: str = "build", workers: int | 
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
     outroot = check_output_dir(outroot, replaced=False)
-    outroot.mkdir(parents=True, exist_ok=True)
-    address = os.environ.get("DASK_SCHEDULER_ADDRESS")
-    if address:
-        client, cluster = Client(address), None
-        log(f"dask: connected to {address}")
-    else:
-        n = workers or min(len(subjects), os.cpu_count() or 1)
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
-        client = Client(cluster)
-        log(f"dask: local cluster, {n} worker(s)")
+    opts = DaskOptions.from_env(workers=workers, connect_timeout_s=connect_timeout_s)
+    client, cluster = open_client(opts, len(subjects), log)
     rows = []
     try:
+        outroot.mkdir(parents=True, exist_ok=True)
         futures = [client.submit(process_subject, str(s), str(outroot / s.name), mode, evaluate,
                                  key=f"subject-{s.name}", pure=False) for s in subjects]
-        for k, fut in enumerate(as_completed(futures), start=1):
-            row = fut.result()
-            rows.append(row)
-            state = "ok" if row["ok"] else f"FAILED: {row.get('error', '')}"
-            log(f"[{k}/{len(subjects)}] {row['subject']} ({row['seconds']:.1f} s): {state}")
+        try:
+            for k, fut in enumerate(as_completed(futures), start=1):
+                row = _row(fut)
+                rows.append(row)
+                state = "ok" if row["ok"] else f"FAILED: {row.get('error', '')}"
+                log(f"[{k}/{len(subjects)}] {row['subject']} ({row['seconds']:.1f} s): {state}")
+        except (OSError, TimeoutError) as e:           # the scheduler went away
+            raise lost_scheduler_error(opts, e) from None
     finally:
         client.close()
         if cluster is not None:
@@ -106,3 +106,16 @@ def run_batch(root: Path, outroot: Path, *, mode: str = "build", workers: int | 
     rows.sort(key=lambda r: r["subject"])
     atomic_write_text(outroot / "summary.json", json.dumps(rows, indent=1) + "\n")
     return rows
+
+
+def _row(fut) -> dict:
+    """The future's summary row; a task Dask itself lost (its worker killed, say, by the
+    out-of-memory killer) is that subject's failure, not the batch's."""
+    try:
+        return fut.result()
+    except (OSError, TimeoutError):
+        raise
+    except Exception as e:
+        name = str(fut.key).removeprefix("subject-")
+        return {"subject": name, "ok": False, "seconds": 0.0,
+                "error": f"Dask lost the task ({type(e).__name__}: {str(e).strip()[:200]})"}

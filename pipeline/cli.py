@@ -80,15 +80,26 @@ def main() -> None:
     import warnings
 
     from headmodel.errors import InputError
+    from pipeline.failure_lines import Terminated, install_signal_handlers, os_error_line, signal_exit_status
 
     click_errors = _click_exceptions()
 
     warnings.showwarning = _one_line_warning
+    install_signal_handlers()
     try:
         code = app(standalone_mode=False)
     except InputError as e:
         print(f"headforge: error: {e}", file=sys.stderr)
         sys.exit(2)
+    except OSError as e:                      # the machine's refusal (disk full, permissions, ...)
+        print(f"headforge: error: {os_error_line(e)}", file=sys.stderr)
+        sys.exit(2)
+    except Terminated as e:                   # temporaries were removed on the way out
+        print(f"headforge: {e}", file=sys.stderr)
+        sys.exit(signal_exit_status(e.signum))
+    except KeyboardInterrupt:
+        print("headforge: interrupted", file=sys.stderr)
+        sys.exit(130)
     except click_errors.NoArgsIsHelpError as e:
         e.show()                              # `headforge` or `headforge pose` alone: its help
         sys.exit(e.exit_code)
@@ -100,7 +111,10 @@ def main() -> None:
     except click_errors.ClickException as e:
         print(f"headforge: error: {e.format_message()}", file=sys.stderr)
         sys.exit(e.exit_code)
-    except typer.Abort:                       # typer's own (recent typer: not in its click)
+    except typer.Abort as e:                  # typer's own (recent typer: not in its click)
+        if isinstance(e.__cause__, KeyboardInterrupt):   # click turns Ctrl-C into Abort
+            print("headforge: interrupted", file=sys.stderr)
+            sys.exit(130)
         print("headforge: aborted", file=sys.stderr)
         sys.exit(1)
     sys.exit(code if isinstance(code, int) else 0)

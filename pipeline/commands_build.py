@@ -45,12 +45,14 @@ def batch(root: Path = typer.Argument(..., help="folder of subject directories")
           output: Path = typer.Option(..., "-o", "--output", help="folder for the models"),
           fit_only: bool = typer.Option(False, "--fit-only", help="neutral fits only"),
           workers: int = typer.Option(None, min=1, help="local Dask workers (default: one per core)"),
-          evaluate: bool = typer.Option(True, help="evaluate subjects that have truth/")) -> None:
+          evaluate: bool = typer.Option(True, help="evaluate subjects that have truth/"),
+          connect_timeout: float = typer.Option(10.0, "--connect-timeout", min=0.1,
+                                                help="seconds to reach DASK_SCHEDULER_ADDRESS")) -> None:
     """Many subjects on Dask (local cluster unless DASK_SCHEDULER_ADDRESS is set)."""
     from pipeline.batch import run_batch
 
     rows = run_batch(root, output, mode="fit" if fit_only else "build", workers=workers,
-                     evaluate=evaluate, log=log)
+                     evaluate=evaluate, log=log, connect_timeout_s=connect_timeout)
     failed = [r for r in rows if not r["ok"]]
     log(f"{len(rows) - len(failed)} of {len(rows)} subjects done; summary in {output}/summary.json")
     if failed:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from fitting.photo_cameras import BoardSpec as Board   # the manifest's `board` table
 from headmodel.errors import InputError
+from pipeline.subject_paths import outside_reason
 
 __all__ = ["Subject", "Capture", "Photos", "Board", "UNITS", "UNIT_MM", "read_manifest",
            "write_manifest", "manifest_text"]
@@ -196,6 +197,9 @@ def _file(value, key: str, suffixes: tuple[str, ...], ctx: _Ctx, root: Path,
         ok = False
     if not ok:
         raise ctx.fail(f"{key} = {value!r}: no such file in {root}", key, section, index)
+    outside = outside_reason(full, root)
+    if outside:
+        raise ctx.fail(f"{key} = {value!r}: {outside}", key, section, index)
     return full
 
 

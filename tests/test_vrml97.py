@@ -218,7 +218,7 @@ def test_polygons_with_fewer_than_three_vertices_are_dropped_with_a_warning():
     ("#VRML V1.0 ascii\n", 1, 1, "found '#VRML V1.0 ascii' (VRML 1.0 is not supported)"),
     ("", 1, 1, "expected the header '#VRML V2.0 utf8'"),
     (H + "Transform [ ]", 2, 11, "expected '{' after node type Transform, found '['"),
-    (H + "DEF 1x Group {}", 2, 5, "expected a node name after DEF, found '1'"),
+    (H + "DEF 1x Group {}", 2, 5, "expected a node name after DEF, found '1x'"),
     (H + "Transform {\n  translation 1 2 }", 3, 19, "expected a number for translation of Transform, found '}'"),
     (H + "Shape { geometry IndexedFaceSet { coord Coordinate {\n point [ 1 2 3, 4 x 6 ] } } }", 3, 19,
      "expected a number or ']' in point of Coordinate, found 'x'"),

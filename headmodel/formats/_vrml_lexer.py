@@ -24,7 +24,7 @@ class VRMLWarning(UserWarning):
 
 
 class Token(NamedTuple):
-    kind: str  # 'id' 'num' 'str' '{' '}' '[' ']' '.' 'eof'
+    kind: str  # 'id' 'num' 'str' '{' '}' '[' ']' '.' 'eof', 'bad' (a malformed number)
     text: str
     pos: int
 
@@ -41,6 +41,12 @@ _NOT_INT = re.compile(r"[^0-9+\- \t\r\n]")
 _ARRAY_END = re.compile(r"(?:[^\]#]++|#[^\n\r]*+)*+")
 _COMMENT = re.compile(r"#[^\n\r]*")
 _CLOSE = {"{": "}", "[": "]"}
+# A number ends at whitespace, a comma, a comment or a bracket (VRML 97 Annex A: tokens are
+# separated by whitespace; no identifier starts with a digit, sign or dot).  Anything else
+# glued to it (``-34.92.4138``, ``1e``, ``1-2``, ``3abc``) makes the whole run malformed,
+# instead of being read as two tokens.
+_AFTER_NUMBER = frozenset(" \t\r\n,#[]{}")
+_RUN = re.compile(r"[^ \t\r\n,#\[\]{}]*")
 
 
 def _describe(tok: Token) -> str:
@@ -91,9 +97,20 @@ class Lexer:
             ch = self.text[pos]
             if ch == '"':
                 raise self.error("unterminated string (no closing '\"')", pos)
+            if ch in "+-.":                  # only a number starts so: '--1', '+.e5'
+                return Token("bad", _RUN.match(self.text, pos).group(), pos)
             raise self.error(f"unexpected character {ch!r}", pos)
         kind = m.lastgroup
+        if kind == "num" and m.end() < len(self.text) and self.text[m.end()] not in _AFTER_NUMBER:
+            # the parser names it in its context ("expected a node name after DEF, found
+            # '1x'"); where a number is wanted it is a malformed number
+            return Token("bad", _RUN.match(self.text, pos).group(), pos)
         return Token(m.group() if kind == "p" else kind, m.group(), pos)
+
+    def malformed(self, tok: Token, what: str) -> InputError:
+        run = _RUN.match(self.text, tok.pos).group() or tok.text
+        return self.error(f"malformed number {run[:40]!r} in {what} (VRML 97: [+-]digits[.digits]"
+                          "[e[+-]digits], or 0x hex for integers, separated by spaces or commas)", tok.pos)
 
     def expect(self, kind: str, what: str) -> Token:
         tok = self.next()
@@ -138,6 +155,8 @@ class Lexer:
     # -- numbers -------------------------------------------------------------------------
     def number(self, integer: bool, what: str) -> float | int:
         tok = self.next()
+        if tok.kind in ("bad", "."):
+            raise self.malformed(tok, what)
         if tok.kind != "num":
             raise self.error(f"expected {what}, found {_describe(tok)}", tok.pos)
         return self._convert(tok, integer, what)
@@ -215,6 +234,8 @@ class Lexer:
         sub = Lexer(self.text[:end], self.path, start)
         vals = []
         while (tok := sub.next()).kind != "eof":
+            if tok.kind in ("bad", "."):
+                raise self.malformed(tok, what)
             if tok.kind != "num":
                 raise self.error(f"expected a number or ']' in {what}, found {_describe(tok)}", tok.pos)
             vals.append(sub._convert(tok, integer, what))
