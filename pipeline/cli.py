@@ -117,5 +117,7 @@ def main() -> None:
             sys.exit(130)
         print("headforge: aborted", file=sys.stderr)
         sys.exit(1)
+    if code == 130:                           # typer's answer to Ctrl-C (KeyboardInterrupt)
+        print("headforge: interrupted", file=sys.stderr)
     sys.exit(code if isinstance(code, int) else 0)
 

@@ -46,7 +46,7 @@ def batch(root: Path = typer.Argument(..., help="folder of subject directories")
           fit_only: bool = typer.Option(False, "--fit-only", help="neutral fits only"),
           workers: int = typer.Option(None, min=1, help="local Dask workers (default: one per core)"),
           evaluate: bool = typer.Option(True, help="evaluate subjects that have truth/"),
-          connect_timeout: float = typer.Option(10.0, "--connect-timeout", min=0.1,
+          connect_timeout: float = typer.Option(5.0, "--connect-timeout", min=0.1,
                                                 help="seconds to reach DASK_SCHEDULER_ADDRESS")) -> None:
     """Many subjects on Dask (local cluster unless DASK_SCHEDULER_ADDRESS is set)."""
     from pipeline.batch import run_batch

@@ -19,8 +19,9 @@ __all__ = ["DaskOptions", "DEFAULT_CONNECT_TIMEOUT_S", "open_client", "lost_sche
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 # long enough for a scheduler across a slow network to answer (a LAN answers in
-# milliseconds), short enough that a typo in the address is named before one loses interest
-DEFAULT_CONNECT_TIMEOUT_S = 10.0
+# milliseconds), short enough that an address nobody answers at is named, imports included,
+# within 10 s (a refused connection is named at once: :func:`_probe`)
+DEFAULT_CONNECT_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,59 @@ def _cause(e: BaseException) -> str:
     return text[:200]
 
 
+def _probe(address: str, timeout_s: float) -> str | None:
+    """Why a plain TCP connection to a ``tcp://host:port`` scheduler fails, or None (it
+    answers, or the address is of another kind, which Dask itself then tries).  Dask retries a
+    refused connection until its timeout; a refusal is final, so it is named at once."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if not address.startswith("tcp://"):
+        return None
+    try:
+        u = urlsplit(address)
+        host, port = u.hostname, u.port
+    except ValueError:
+        return None
+    if not host or port is None:
+        return None
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            return None
+    except socket.gaierror as e:
+        return f"unknown host {host!r}: {e.strerror or e}"
+    except ConnectionRefusedError:
+        return "connection refused: no scheduler listens there"
+    except TimeoutError:
+        return f"no answer within {timeout_s:g} s"
+    except OSError as e:
+        return e.strerror or str(e)
+
+
+def _handshake(address: str, timeout_s: float) -> str | None:
+    """Why Dask's own handshake with ``address`` does not complete within ``timeout_s``, or
+    None.  distributed's Client waits forever on a server that accepts the connection but
+    never answers (a hung scheduler, a tarpit), whatever its ``timeout``: the handshake is
+    tried first under a deadline of our own."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def shake():
+        comm = await asyncio.wait_for(connect(address, timeout=timeout_s), timeout_s)
+        await comm.close()
+
+    try:
+        asyncio.run(shake())
+    except (asyncio.TimeoutError, TimeoutError):
+        return f"no answer within {timeout_s:g} s"
+    except (ValueError, TypeError):
+        return None                  # not an address; Client names that below
+    except Exception as e:           # noqa: BLE001 - whatever answers, it is not a scheduler
+        return f"no Dask handshake: {type(e).__name__}: {_cause(e)}"
+    return None
+
+
 def open_client(opts: DaskOptions, n_subjects: int, log):
     """(client, cluster or None).  InputError naming the scheduler's address (or the local
     cluster) and the cause when it cannot be used."""
@@ -52,6 +106,10 @@ def open_client(opts: DaskOptions, n_subjects: int, log):
         raise InputError(f"the Dask connect timeout must be a positive number of seconds, "
                          f"got {opts.connect_timeout_s}")
     if opts.address:
+        refused = _probe(opts.address, opts.connect_timeout_s) or _handshake(opts.address, opts.connect_timeout_s)
+        if refused:
+            raise InputError(f"cannot reach the Dask scheduler at {opts.address} ({refused}); check "
+                             f"{SCHEDULER_ENV} or unset it for a local cluster")
         try:
             client = Client(opts.address, timeout=opts.connect_timeout_s)
         except (OSError, TimeoutError) as e:
@@ -61,6 +119,9 @@ def open_client(opts: DaskOptions, n_subjects: int, log):
         except (ValueError, TypeError) as e:
             raise InputError(f"{SCHEDULER_ENV}={opts.address!r} is not a scheduler address "
                              f"({_cause(e)}); expected e.g. tcp://host:8786") from None
+        except Exception as e:       # something answers there, but not a Dask scheduler
+            raise InputError(f"the server at {opts.address} does not answer as a Dask scheduler "
+                             f"({type(e).__name__}: {_cause(e)}); check {SCHEDULER_ENV}") from None
         log(f"dask: connected to {opts.address}")
         return client, None
     n = opts.workers or min(n_subjects, os.cpu_count() or 1)
