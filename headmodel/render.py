@@ -193,8 +193,11 @@ def save_png(path, image: np.ndarray) -> None:
     image = np.asarray(image)
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] not in (3, 4):
         raise ValueError(f"image must be (H, W, 3|4) uint8, got {image.shape} {image.dtype}")
+    # encoded in memory: a write that fails (a full disk) is then one OSError of ours, not
+    # also an imageio plugin's second failure, printed as a traceback when it is collected
+    data = iio.imwrite("<bytes>", image, extension=".png")
     with atomic_path(Path(path), suffix=".png") as tmp:
-        iio.imwrite(tmp, image, extension=".png")
+        tmp.write_bytes(data)
 
 
 # -- validation ----------------------------------------------------------------------------

@@ -10,14 +10,11 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
-from headmodel.atomic import swap_in_dir
 from headmodel.errors import InputError
 
 __all__ = ["Player", "parse_size", "output_kind", "write_mp4", "write_png_dir", "FRAME_PATTERN"]
@@ -101,23 +98,43 @@ def output_kind(path: Path, raw: str) -> str:
 
 def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float) -> int:
     """H.264 yuv420p mp4 of (H, W, 3) uint8 frames (even H, W), written atomically.
-    Returns the number of frames written."""
+    Returns the number of frames written; OSError naming ``path`` when ffmpeg cannot write
+    it (its own messages are silenced: the cause is said once, in ours)."""
     import imageio.v2 as imageio
 
     from headmodel.atomic import atomic_path
 
     n = 0
     with atomic_path(path, suffix=".mp4") as tmp:
-        writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
-                                    pixelformat="yuv420p", macro_block_size=2,
-                                    ffmpeg_log_level="error", output_params=["-crf", "18"])
         try:
-            for img in frames:
-                writer.append_data(img)
-                n += 1
-        finally:
-            writer.close()
+            writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
+                                        pixelformat="yuv420p", macro_block_size=2,
+                                        ffmpeg_log_level="quiet", output_params=["-crf", "18"])
+            try:
+                for img in frames:
+                    writer.append_data(img)
+                    n += 1
+            finally:
+                writer.close()
+        except (OSError, RuntimeError) as e:
+            raise _ffmpeg_error(e, tmp) from None
     return n
+
+
+def _ffmpeg_error(e: Exception, tmp: Path) -> OSError:
+    """What stopped ffmpeg writing ``tmp``: a full file system (what a broken pipe to ffmpeg
+    almost always is), or ffmpeg's first line of complaint."""
+    import errno
+    import shutil
+
+    try:
+        full = shutil.disk_usage(tmp.parent).free < 1 << 20
+    except OSError:
+        full = False
+    if full:
+        return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp))
+    first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+    return OSError(errno.EIO, f"ffmpeg could not write the video ({first})", str(tmp))
 
 
 def write_png_dir(frames: Iterable[np.ndarray], path: Path) -> int:
@@ -125,18 +142,12 @@ def write_png_dir(frames: Iterable[np.ndarray], path: Path) -> int:
     (a previous frames folder is replaced whole).  Returns the number of frames written."""
     import imageio.v3 as iio
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)           # mkdtemp's 0700 would hide the frames from others
+    from headmodel.atomic import atomic_dir
+
     n = 0
-    try:
+    with atomic_dir(path) as tmp:
         for img in frames:
-            iio.imwrite(tmp / FRAME_PATTERN.format(n), img, extension=".png")
+            # encoded in memory, so a full disk fails in our write, not in imageio's finaliser
+            (tmp / FRAME_PATTERN.format(n)).write_bytes(iio.imwrite("<bytes>", img, extension=".png"))
             n += 1
-        swap_in_dir(tmp, path)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return n
