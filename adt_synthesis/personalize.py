@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from adt_synthesis.capture_identity import (IdentityOptions, export_difference, identity_verdict, scan_difference,
+                                            still_masks, warn_left_out)
 from adt_synthesis.registration import check_topology, read_export, register_export, register_scan
 from adt_synthesis.synthesizer import Capture, SynthesisSettings, synthesize_adt
 from headmodel.adt import ADT, TemporalBlock
@@ -60,30 +62,40 @@ def read_capture(path, units: str, neutral):
 
 
 def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSettings(), log=print,
-                     read: dict | None = None):
+                     read: dict | None = None, identity: IdentityOptions = IdentityOptions()):
     """(ADT, metrics) for a subject (pipeline.manifest.Subject) and its fitted neutral
     (pipeline.build_fit.NeutralFit); ``read``: its captures as :func:`read_captures` gives
-    them (read here when None)."""
+    them (read here when None); ``identity``: the check that each capture is of the
+    neutral's person (:mod:`adt_synthesis.capture_identity`)."""
     from headmodel.generic import generic_dir, generic_regions
 
     read = read_captures(subject, fit.scene) if read is None else read
     unit = _UNIT_MM[subject.units]
     reference = _reference_export(subject, unit)
     rigid = generic_regions().get("rigid")
+    still = still_masks(generic_regions(), fit.scene)
     captures, per_capture = [], {}
     baseline = {}        # the neutral scan registered like a capture, per registration mode
     for k, c in enumerate(subject.captures):
         t = time.perf_counter()
         if reference is not None and Path(c.file).resolve() == Path(subject.neutral_export).resolve():
             continue
-        reg, how = _register(read[str(c.file)], c, fit, unit, reference, rigid, _prior(c, fit))
-        off = _misaligned(reg) if how == "scan" else None
+        kind, data = read[str(c.file)]
+        reg, how = _register((kind, data), c, fit, unit, reference, rigid, _prior(c, fit))
+        same = (export_difference(fit.scene if reference is None else reference, data, still)
+                if how == "export" else scan_difference(reg.metrics))
+        other = identity_verdict(same, identity)
+        if other and identity.strict:
+            raise InputError(f"not the neutral's person: {other} (refused: --strict)", path=c.file)
+        if other:
+            warn_left_out(Path(c.file).name, other)
+        off = other or (_misaligned(reg) if how == "scan" else None)
         if how == "scan" and subject.neutral_scan is not None and off is None:
             reg = _against_baseline(reg, fit, subject, rigid, baseline)
         if off is None:
             captures.append(Capture(c.fap, c.name, float(c.value), reg.points))
         per_capture[Path(c.file).name] = {"kind": how, "fap": c.fap, "name": c.name, "value": c.value,
-                                          **reg.metrics, "seconds": time.perf_counter() - t,
+                                          **reg.metrics, "identity": same, "seconds": time.perf_counter() - t,
                                           **({"left_out": off} if off else {})}
         log(f"  [{k + 1}/{len(subject.captures)}] {Path(c.file).name}: {how}"
             + (f" - LEFT OUT: {off}" if off else ""))

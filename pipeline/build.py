@@ -89,8 +89,10 @@ def fit_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=prin
     return metrics
 
 
-def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print) -> dict:
-    """The whole personalized model directory of DESIGN.md."""
+def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print, strict: bool = False) -> dict:
+    """The whole personalized model directory of DESIGN.md.  ``strict``: a capture that is
+    not of the neutral's person is refused instead of left out with a warning."""
+    from adt_synthesis.capture_identity import IdentityOptions
     from adt_synthesis.personalize import personalized_adt
     from headmodel import adt as adt_mod
     from headmodel.atomic import atomic_dir
@@ -104,7 +106,8 @@ def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=pr
     t0 = time.perf_counter()
     fit = fit_neutral(subject, log)
     log(f"registering {len(subject.captures)} expression captures")
-    adt, synth_metrics = personalized_adt(subject, fit, log=log, read=read)
+    adt, synth_metrics = personalized_adt(subject, fit, log=log, read=read,
+                                          identity=IdentityOptions(strict=strict))
     with atomic_dir(out) as tmp:
         write_neutral(fit, subject.name, tmp, backend=backend)
         adt_mod.write(adt, tmp / f"{subject.name}.adt")

@@ -33,11 +33,13 @@ def fit(subject: Path = typer.Argument(..., help="subject directory (with subjec
 @app.command()
 def build(subject: Path = typer.Argument(..., help="subject directory (with subject.toml)"),
           output: Path = typer.Option(..., "-o", "--output", help="model directory to write"),
-          backend: str = typer.Option("auto", help="renderer for previews: auto, numpy, open3d")) -> None:
+          backend: str = typer.Option("auto", help="renderer for previews: auto, numpy, open3d"),
+          strict: bool = typer.Option(False, "--strict", help="refuse a capture that is not of the neutral's "
+                                                              "person (default: leave it out, warn)")) -> None:
     """The whole personalized model: <name>.wrl, .adt, .fdt.wrl, metrics.json, report.html."""
     from pipeline.build import build_subject
 
-    build_subject(subject, output, backend=backend, log=log)
+    build_subject(subject, output, backend=backend, log=log, strict=strict)
 
 
 @app.command()

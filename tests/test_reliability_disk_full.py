@@ -5,6 +5,7 @@ left.  Needs root to mount the tmpfs (CI runs as root); skipped, saying so, othe
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import uuid
@@ -61,7 +62,9 @@ def _one_line_no_space(p: subprocess.CompletedProcess, output: Path) -> str:
     assert "Traceback" not in p.stderr, p.stderr
     errors = [ln for ln in p.stderr.splitlines() if ln.startswith("headforge: error")]
     assert len(errors) == 1, p.stderr
-    assert errors[0].startswith(f"headforge: error: {output}: No space left on device"), p.stderr
+    # the output, or the file inside the output folder that did not fit
+    assert re.match(rf"headforge: error: {re.escape(str(output))}(/[^/: ]+)?: No space left on device", errors[0]), \
+        p.stderr
     return errors[0]
 
 
