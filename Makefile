@@ -39,8 +39,11 @@ $(VENV)/.stamp: pyproject.toml
 test: setup
 	$(PY) -m pytest
 
+# >= 10,000 mutated files per parser (tests/test_reliability_fuzz.py; counts printed and in
+# out/fuzz_counts.json), then the other fuzz tests at the long profile
 fuzz: setup
-	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests -k fuzz
+	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests/test_reliability_fuzz.py
+	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests -k "fuzz and not test_reliability_fuzz"
 
 bench: setup
 	$(PY) bench/run.py

@@ -9,9 +9,12 @@ after a rigid alignment on those parts the capture must coincide with the neutra
 
 - A same-topology export is compared vertex to vertex with the neutral it was made from
   (rigid alignment by Kabsch on the still vertices of Face and Hair).
-- A scan is compared by the registration's own rigid step, which aligns the neutral's still
-  regions to the scan by robust ICP: its inlier RMSE, and the share of still vertices it
-  leaves without a scan point close by.
+- A scan: the registration's rigid step (robust ICP of the neutral's still regions to the
+  scan) records its inlier RMSE, but it does not tell people apart (measured on two
+  synthetic subjects: the same person's captures 0.73-0.79 mm and its own neutral scan
+  1.40 mm, another person's 0.0-1.18 mm), so scans are recorded, not judged, until a
+  measure that separates them exists (docs/reliability.md).  A scan far off the registered
+  face is still left out by :func:`adt_synthesis.personalize` (``MAX_SCAN_TO_FIT_MM``).
 
 A capture over the limit is left out of the synthesis with a warning naming it and the
 measured difference (or refused with ``strict``); metrics.json records the measure of every
@@ -47,12 +50,13 @@ class IdentityOptions:
         cheeks into the ear region: up to 0.101 mm), another person 7.0-10.4 mm, the same
         person with hair 4 mm fuller 3.99 mm.  0.5 mm is 5x the same person's largest and
         14x below another person's smallest.
-    max_scan_rmse_mm : inlier RMSE of the still regions' ICP to a capture scan.
+    max_scan_rmse_mm : inlier RMSE of the still regions' ICP to a capture scan, or None
+        (the default: not judged, see the module docstring).
     strict : refuse (InputError) instead of leaving the capture out.
     """
 
     max_export_median_mm: float = 0.5
-    max_scan_rmse_mm: float = 0.8
+    max_scan_rmse_mm: float | None = None
     strict: bool = False
 
 
@@ -121,7 +125,7 @@ def identity_verdict(measure: dict, opts: IdentityOptions) -> str | None:
                 f"{med:.2f} mm (median after rigid alignment; p95 {measure['still_p95_mm']:.2f} mm), over "
                 f"{opts.max_export_median_mm:g} mm: another person, another haircut or a broken export")
     rmse = measure.get("still_rigid_rmse_mm")
-    if rmse is not None and rmse > opts.max_scan_rmse_mm:
+    if rmse is not None and opts.max_scan_rmse_mm is not None and rmse > opts.max_scan_rmse_mm:
         return (f"its still parts (skull, forehead, nose bridge, ears) lie {rmse:.2f} mm (RMSE after rigid "
                 f"alignment) from the neutral's, over {opts.max_scan_rmse_mm:g} mm: another person, "
                 "another haircut or a broken scan")

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fitting.photo_sizes import calibrated_sizes, check_photo_size
 from headmodel.errors import InputError
 
 __all__ = ["BoardSpec", "BoardView", "board_spec", "charuco_board", "detect_board",
@@ -203,8 +204,10 @@ def calibrate_pair(images: dict, board, cameras_json=None, names: dict | None = 
     board."""
     intr = read_intrinsics(cameras_json) if cameras_json is not None else {}
     out = {}
+    sizes = calibrated_sizes(cameras_json) if cameras_json is not None else {}
     for view, img in images.items():
         name = (names or {}).get(view, f"{view} photo")
+        check_photo_size(view, img.shape, name, cameras_json, sizes)
         det = detect_board(img, board)
         out[view] = calibrate_view(det, (img.shape[1], img.shape[0]), str(name), intr.get(view))
     return out

@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from headmodel.adt_lines import vertex_line
 from headmodel.errors import InputError
 from headmodel.faps import (EXPRESSIONS, FAPU_NAMES, VISEMES, expression_number, fap_by_number,
                             fap_number, viseme_number)
@@ -336,8 +337,10 @@ def validate(adt: ADT, scene: Scene, path=None) -> None:
             if not isinstance(node, IndexedFaceSet):
                 raise InputError(f"{where}: no IndexedFaceSet DEF {m.node!r} in the model", path=path)
             if len(m.vertices) and (m.vertices.min() < 0 or m.vertices.max() >= node.n_points):
+                bad = int(m.vertices.max())
                 raise InputError(f"{where}: IndexedFaceSet {m.node!r} has {node.n_points} points, the table "
-                                 f"indexes vertex {int(m.vertices.max())}", path=path)
+                                 f"indexes vertex {bad}", path=path,
+                                 line=vertex_line(path, t.fap, t.name, m.node, bad) if path is not None else None)
         for tr in t.transforms:
             if not isinstance(names.get(tr.node), Transform):
                 raise InputError(f"{where}: no Transform DEF {tr.node!r} in the model", path=path)

@@ -6,7 +6,9 @@ command line prints the message alone (no traceback) and exits with status 2.
 
 from __future__ import annotations
 
-__all__ = ["InputError"]
+import contextlib
+
+__all__ = ["InputError", "about"]
 
 
 class InputError(ValueError):
@@ -25,3 +27,15 @@ class InputError(ValueError):
         self.path = path
         self.line = line
         self.column = column
+
+
+@contextlib.contextmanager
+def about(path):
+    """An InputError raised inside that names no file is given ``path`` (a fit's "the scan
+    covers only 12 % of the face" is about the scan the caller read)."""
+    try:
+        yield
+    except InputError as e:
+        if e.path is not None:
+            raise
+        raise InputError(str(e), path=path, line=e.line, column=e.column) from None

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from headmodel.errors import InputError
+from headmodel.errors import InputError, about
 
 __all__ = ["NeutralFit", "fit_neutral", "set_world_info", "write_neutral"]
 
@@ -101,7 +101,8 @@ def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
     landmarks = _read_landmarks(subject.landmarks) if subject.landmarks else None
     log(f"fitting the generic head to {len(scan):,} scan points"
         + (f" with {len(landmarks)} given landmarks" if landmarks else " (automatic features)"))
-    res = fit_neutral_to_scan(generic, fps, scan, landmarks, face_mask=face_mask)
+    with about(subject.neutral_scan):
+        res = fit_neutral_to_scan(generic, fps, scan, landmarks, face_mask=face_mask)
     _check_converged(res.metrics, subject.neutral_scan)
     metrics = dict(res.metrics)
     metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()

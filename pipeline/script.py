@@ -180,22 +180,33 @@ def _statement(sc: Script, stmt: str, path, lineno: int) -> None:
               "blinks, nod at T, turn A at T or visemes from T: ...)")
 
 
+def _number(s: str, err) -> float:
+    """A finite number; a viseme's seconds are free tokens ('0-1.15', 'nan' are not numbers)."""
+    try:
+        v = float(s)
+    except ValueError:
+        raise err(f"expected a number, got {s!r}") from None
+    if v != v or v in (float("inf"), float("-inf")):
+        raise err(f"expected a finite number, got {s!r}")
+    return v
+
+
 def _positive(s: str, err) -> float:
-    v = float(s)
+    v = _number(s, err)
     if not v > 0:
         raise err("value must be > 0")
     return v
 
 
 def _head_angle(s: str, err) -> float:
-    v = float(s)
+    v = _number(s, err)
     if abs(v) > MAX_HEAD_RAD:
         raise err(f"a head angle is in radians, at most {MAX_HEAD_RAD:g} either way")
     return v
 
 
 def _nonneg(s: str, err) -> float:
-    v = float(s)
+    v = _number(s, err)
     if v < 0:
         raise err("time must be >= 0")
     return v

@@ -90,7 +90,11 @@ def read(path) -> MeshData:
         raise InputError("PLY file has no vertices", path=path)
     points = _column(vert, ("x", "y", "z"), "vertex", path)
     if not np.isfinite(points).all():
-        raise InputError("PLY vertex coordinates hold infinite values", path=path)
+        bad = ~np.isfinite(points).all(axis=1)
+        kind = "NaN" if np.isnan(points[bad]).any() else "infinite"
+        kind = "NaN and infinite" if kind == "NaN" and np.isinf(points[bad]).any() else kind
+        raise InputError(f"PLY vertex coordinates hold {kind} values ({int(bad.sum())} of {len(points)} "
+                         f"vertices, the first is vertex {int(np.argmax(bad))})", path=path)
     normals = _column(vert, ("nx", "ny", "nz"), "vertex", path) if _first(vert, [("nx", "ny", "nz")]) else None
     if normals is not None and not np.isfinite(normals).all():
         normals = None
