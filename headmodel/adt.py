@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from headmodel.adt_lines import vertex_line
 from headmodel.errors import InputError
 from headmodel.faps import (FAPU_NAMES)
 from headmodel.adt_tables import (ADT, FIELDS, HEADER, MeshTable, ParameterTable, TemporalBlock, TransformTable,
@@ -133,8 +134,10 @@ def validate(adt: ADT, scene: Scene, path=None) -> None:
             if not isinstance(node, IndexedFaceSet):
                 raise InputError(f"{where}: no IndexedFaceSet DEF {m.node!r} in the model", path=path)
             if len(m.vertices) and (m.vertices.min() < 0 or m.vertices.max() >= node.n_points):
+                bad = int(m.vertices.max())
                 raise InputError(f"{where}: IndexedFaceSet {m.node!r} has {node.n_points} points, the table "
-                                 f"indexes vertex {int(m.vertices.max())}", path=path)
+                                 f"indexes vertex {bad}", path=path,
+                                 line=vertex_line(path, t.fap, t.name, m.node, bad) if path is not None else None)
         for tr in t.transforms:
             if not isinstance(names.get(tr.node), Transform):
                 raise InputError(f"{where}: no Transform DEF {tr.node!r} in the model", path=path)
