@@ -14,7 +14,7 @@ APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 lib
 
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup sysdeps demo test bench generic-head generic-adt example-subject model batch clean fuzz
+.PHONY: setup sysdeps node-tools demo test bench generic-head generic-adt example-subject model batch clean fuzz
 
 GENERIC_ADT := data/generic_head/generic_head.adt
 
@@ -36,8 +36,19 @@ $(VENV)/.stamp: pyproject.toml
 	$(PY) -m pip install -q -e '.[dev]'
 	@touch $@
 
-test: setup
+test: setup node-tools
 	$(PY) -m pytest
+
+# the Khronos glTF validator for tests/test_gltf_validator.py, into .node/ (npm from Debian when
+# node is there without it; without node at all the test skips and says why)
+GLTF_VALIDATOR := gltf-validator@2.0.0-dev.3.10
+node-tools:
+	@if [ -d .node/node_modules/gltf-validator ]; then exit 0; fi; \
+	if ! command -v npm >/dev/null && command -v node >/dev/null && [ "$$(id -u)" = 0 ]; then \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends npm >/dev/null || true; fi; \
+	if command -v npm >/dev/null; then npm install -s --no-audit --no-fund --prefix .node $(GLTF_VALIDATOR) \
+	  || echo "warning: npm could not install $(GLTF_VALIDATOR); the glTF validator test will skip"; \
+	else echo "warning: no node/npm: the glTF validator test will skip"; fi
 
 fuzz: setup
 	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests -k fuzz

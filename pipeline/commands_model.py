@@ -20,6 +20,8 @@ def find_model_file(model: Path) -> Path:
     """The .wrl of a model file or directory (rules: :func:`pipeline.model_dir.model_wrl`)."""
     from pipeline.model_dir import model_wrl
 
+    if model.suffix.lower() == ".glb" and model.is_file():     # an export reads back
+        return model
     return model_wrl(model)
 
 
@@ -28,6 +30,10 @@ def load_model(model: Path):
     from headmodel.formats import vrml97
 
     path = find_model_file(model)
+    if path.suffix.lower() == ".glb":
+        from pipeline.commands_export import read_glb_scene
+
+        return read_glb_scene(path), path
     return vrml97.read(path), path
 
 
@@ -48,7 +54,7 @@ def model_picture(scene, view: str, size: int, backend: str, base_dir=None, titl
 
 @app.command()
 def show(
-    model: Path = typer.Argument(..., help="a .wrl file or a model directory"),
+    model: Path = typer.Argument(..., help="a .wrl file, a model directory or an exported .glb"),
     output: Path = typer.Option(..., "-o", "--output", help="the picture to write (.png)"),
     view: str = typer.Option("front", "--view", help=f"one of: {', '.join(VIEWS)}"),
     size: int = typer.Option(512, "--size", help="pixels per side of one view"),

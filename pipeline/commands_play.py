@@ -142,7 +142,7 @@ def animate(
                                     else out.parent / f"{out.name}.fap")
     scene, adt, base_dir, name = load_model(model)
     if script is not None:
-        stream = _script_stream(script, adt, name)
+        stream = script_stream(script, adt, name)
     else:
         stream = _read_stream(fap_file, missing)
     if stream.n_frames == 0:
@@ -160,7 +160,7 @@ def animate(
         log(f"wrote {fap_out}")
 
 
-def _script_stream(script: Path, adt, name: str):
+def script_stream(script: Path, adt, name: str):
     """The script's FAP stream for this model, its warnings printed."""
     from headmodel.temporal import TemporalParameters
     from pipeline.script import read_script, script_warnings

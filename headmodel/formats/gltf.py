@@ -98,7 +98,7 @@ def build_glb(scene: Scene, adt: ADT | None = None, *, base_dir=None, stream=Non
     compiled = None
     if adt is not None:
         compiled = compile_adt(adt, scene, dtype=np.float64)
-        scene = compiled.apply(scene, FAPValues())          # Transform fields at their ADT neutral
+        scene = _neutral_transforms(scene, compiled)
     buf = GlbBuffer()
     w = SceneWriter(buf, Path(base_dir) if base_dir is not None else None)
     meshes = scene.meshes()
@@ -132,6 +132,16 @@ def write_glb(path, scene: Scene, adt: ADT | None = None, *, base_dir=None, stre
     data = build_glb(scene, adt, base_dir=base_dir, stream=stream, options=options)
     atomic_write_bytes(path, data)
     return len(data)
+
+
+def _neutral_transforms(scene: Scene, compiled) -> Scene:
+    """A copy of ``scene`` with every driven Transform field at its ADT neutral value."""
+    out = scene.copy()
+    names = out.names()
+    for node, fields in compiled.transform_fields(FAPValues()).items():
+        for name, value in fields.items():
+            setattr(names[node], name, value)
+    return out
 
 
 def _add_targets(buf: GlbBuffer, mesh: dict, prim: dict, ifs: IndexedFaceSet, layout: MeshLayout,

@@ -148,7 +148,7 @@ class GlbModel:
             out = Path(self._image_dir) / name
             if not out.exists():
                 out.write_bytes(view_bytes(self.doc, self.binary, img["bufferView"]))
-            app.texture_url = name
+            app.texture_url = str(out.resolve())
         return app
 
     # -- a player ----------------------------------------------------------------------
