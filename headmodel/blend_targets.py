@@ -22,7 +22,8 @@ import numpy as np
 from headmodel.adt import ADT
 from headmodel.adt_eval import table_amplitudes
 
-__all__ = ["BlendTarget", "MeshTargets", "TransformDrive", "mesh_targets", "target_weights",
+__all__ = ["BlendTarget", "MeshTargets", "TransformDrive", "SideShape", "mesh_targets", "target_weights",
+           "side_shapes", "side_weights",
            "transform_drives", "target_label", "target_key"]
 
 
@@ -168,3 +169,68 @@ def transform_drives(adt: ADT) -> list[TransformDrive]:
                 out.append(TransformDrive(ti, t.fap, t.name, tr.node, "scale", tr.direction.copy(), 1.0))
     return out
 
+
+
+@dataclass(frozen=True)
+class SideShape:
+    """One side (sign +1: F > 0, -1: F < 0) of one table on one mesh as a single blend shape
+    with inbetweens (UsdSkel, Maya): weight ``w = max(sign * F, 0) / reach``, ``reach`` the
+    |outermost border|; the primary shape is the motion at w = 1, the inbetween k the motion
+    at the interior border ``inbetween_weights[k] * reach``.  Linear between them and linear
+    past w = 1 (the ADT's extended end interval), so it is the ADT exactly.
+
+    vertices    : (M,) int64 points moved by any interval of the side
+    primary     : (M, 3) float64 mm; inbetweens : (K, M, 3) float64 mm, K = intervals - 1
+    """
+
+    table: int
+    fap: int
+    name: str
+    sign: int
+    reach: int
+    inbetween_weights: tuple
+    vertices: np.ndarray
+    primary: np.ndarray
+    inbetweens: np.ndarray
+
+    @property
+    def label(self) -> str:
+        base = f"viseme_{self.name}" if self.fap == 1 else self.name
+        return base if self.sign > 0 else f"{base}_neg"
+
+
+def side_shapes(mt: MeshTargets) -> list[SideShape]:
+    """The targets of ``mt`` grouped into one :class:`SideShape` per table and side, in the
+    order the targets come (table order; negative side first)."""
+    groups: dict[tuple[int, int], list[BlendTarget]] = {}
+    for t in mt.targets:
+        groups.setdefault((t.table, 1 if t.end > t.start else -1), []).append(t)
+    out = []
+    for (table, sign), ts in groups.items():
+        ts = sorted(ts, key=lambda t: abs(t.start))
+        verts = np.unique(np.concatenate([t.vertices for t in ts]))
+        dense = np.zeros((len(ts), len(verts), 3))
+        for k, t in enumerate(ts):
+            dense[k, np.searchsorted(verts, t.vertices)] = t.displacements
+        cum = np.cumsum(dense, axis=0)
+        reach = abs(ts[-1].end)
+        out.append(SideShape(table, ts[0].fap, ts[0].name, sign, reach,
+                             tuple(abs(t.end) / reach for t in ts[:-1]), verts, cum[-1], cum[:-1]))
+    return out
+
+
+def side_weights(adt: ADT, shapes: list[SideShape], low: np.ndarray, viseme: np.ndarray | None = None,
+                 expression: np.ndarray | None = None) -> np.ndarray:
+    """(N, n_shapes) weights ``max(sign * F, 0) / reach`` for N frames (arguments as
+    :func:`target_weights`)."""
+    low = np.asarray(low, dtype=np.float64).reshape(-1, 68)
+    n = len(low)
+    vis = np.zeros((n, 3)) if viseme is None else np.asarray(viseme, dtype=np.float64).reshape(n, -1)[:, :3]
+    exp = np.zeros((n, 4)) if expression is None else np.asarray(expression, dtype=np.float64).reshape(n, -1)[:, :4]
+    amp = table_amplitudes(adt.tables, low, vis, exp)
+    if not shapes:
+        return np.zeros((n, 0))
+    tab = np.array([s.table for s in shapes])
+    sign = np.array([s.sign for s in shapes], dtype=np.float64)
+    reach = np.array([s.reach for s in shapes], dtype=np.float64)
+    return np.maximum(sign * amp[:, tab], 0.0) / reach

@@ -1,5 +1,7 @@
 """glTF export of the generic head: morph targets and node drives replay the ADT exactly.
 
+Random FAP vectors: tests/export_cases.py.
+
 The glb is read back by :mod:`headmodel.formats.gltf_read`, whose player knows only the
 file (extras records and node drives), and compared with the float64 ADT evaluation that
 ``headforge pose`` runs.  Threshold 1e-3 mm (the issue's); the measured error is about
@@ -18,10 +20,11 @@ from headmodel.blend_targets import mesh_targets, target_weights
 from headmodel.errors import InputError
 from headmodel.fap_values import FAPValues
 from headmodel.formats import fap, gltf_read, vrml97
-from headmodel.formats._gltf_buffer import parse_glb
+from headmodel.formats.gltf_read import parse_glb, read_accessor
 from headmodel.formats.gltf import GlbOptions, build_glb, write_glb
 from headmodel.generic import generic_dir
 from pipeline.cli import app
+from export_cases import random_values
 
 MODEL = generic_dir()
 ADT_PATH = MODEL / "generic_head.adt"
@@ -43,17 +46,6 @@ def glb(model, tmp_path_factory):
     return path
 
 
-def random_values(rng: np.random.Generator) -> FAPValues:
-    """Amplitudes over 1.5x each table's outermost borders (extrapolation included), random
-    visemes / expressions (the same one in both selectors sometimes)."""
-    low = np.zeros(68)
-    low[2:] = rng.uniform(-1.5, 1.5, 66) * rng.choice([200, 1000, 2000, 60000], 66)
-    vis = [rng.integers(0, 15), rng.integers(0, 15), rng.uniform(0, 63)]
-    e1 = rng.integers(0, 7)
-    exp = [e1, rng.uniform(0, 80), rng.choice([e1, rng.integers(0, 7)]), rng.uniform(0, 63)]
-    return FAPValues(low=low, viseme=vis, expression=exp)
-
-
 def test_200_random_fap_vectors_match_pose(model, glb):
     scene, adt = model
     compiled = compile_adt(adt, scene, dtype=np.float64)
@@ -61,7 +53,7 @@ def test_200_random_fap_vectors_match_pose(model, glb):
     rng = np.random.default_rng(20)
     worst = {}
     for _ in range(200):
-        fv = random_values(rng)
+        fv = random_values(adt, rng)
         ref, got = compiled.apply(scene, fv), back.pose(fv)
         assert np.abs(ref.node("Face").points - got.node("Face").points).max() < TOL_MM
         for name in ("Face", "Tongue", "Hair", "LowerTeeth", "LeftEye", "RightEye", "UpperTeeth"):
@@ -132,7 +124,7 @@ def test_sparse_and_dense_targets_play_the_same(model, glb, mode):
     path = glb.parent / f"{mode}.glb"
     path.write_bytes(data)
     a, b = gltf_read.read(glb), gltf_read.read(path)
-    fv = random_values(np.random.default_rng(3))
+    fv = random_values(adt, np.random.default_rng(3))
     assert np.array_equal(a.pose(fv).node("Face").points, b.pose(fv).node("Face").points)
     assert len(data) > glb.stat().st_size if mode == "never" else True
 
@@ -144,7 +136,7 @@ def test_weights_of_the_writer_and_of_the_reader_agree(model, glb):
     back = gltf_read.read(glb)
     rng = np.random.default_rng(5)
     for _ in range(20):
-        fv = random_values(rng)
+        fv = random_values(adt, rng)
         w = target_weights(adt, mt, fv.low[None], fv.viseme[None], fv.expression[None])[0]
         assert np.allclose(w, back.weights("Face", fv), atol=1e-12)
 

@@ -90,18 +90,18 @@ def axis_angle_quaternion(axis_angle: np.ndarray) -> np.ndarray:
     return np.concatenate([axis / norm * np.sin(half), [np.cos(half)]])
 
 
-def node_trs(tr: Transform) -> dict:
-    """glTF translation / rotation / scale (metres) of a VRML Transform, or ``matrix`` when a
+def node_trs(tr: Transform, *, unit: float = MM) -> dict:
+    """glTF translation / rotation / scale (mm times ``unit``: metres) of a VRML Transform, or ``matrix`` when a
     non-uniform scale has its own orientation (no TRS then).  VRML's centre moves into the
     translation: T.C.R.S.-C = (T + C - R S C) . R . S."""
     s = tr.scale
     skewed = tr.scale_orientation[3] % (2 * np.pi) != 0 and not np.allclose(s, s[0])
     if skewed:
         m = tr.matrix()
-        m[:3, 3] *= MM
+        m[:3, 3] *= unit
         return {"matrix": [float(x) for x in m.T.ravel()]}
     r = axis_angle_matrix(tr.rotation[:3], tr.rotation[3])
-    t = (tr.translation + tr.center - r @ (s * tr.center)) * MM
+    t = (tr.translation + tr.center - r @ (s * tr.center)) * unit
     out = {}
     if np.any(t != 0):
         out["translation"] = [float(x) for x in t]

@@ -23,7 +23,7 @@ from headmodel.formats._gltf_scene import MM
 from headmodel.geometry import axis_angle_matrix, matrix_axis_angle
 from headmodel.scenegraph import Appearance, IndexedFaceSet, Scene, Shape, Transform
 
-__all__ = ["GlbMesh", "GlbModel", "read", "read_scene", "quaternion_axis_angle"]
+__all__ = ["GlbMesh", "GlbModel", "read", "read_scene", "quaternion_axis_angle", "parse_glb", "read_accessor"]
 
 _INTENSITY_MAX = 63.0
 
