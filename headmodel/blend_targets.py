@@ -15,14 +15,14 @@ gets from the FAP 1 / FAP 2 fields is :func:`headmodel.adt_eval.table_amplitudes
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from headmodel.adt import ADT
 from headmodel.adt_eval import table_amplitudes
 
-__all__ = ["BlendTarget", "MeshTargets", "TransformDrive", "SideShape", "mesh_targets", "target_weights",
+__all__ = ["BlendTarget", "ExtraTarget", "MeshTargets", "TransformDrive", "SideShape", "mesh_targets", "target_weights",
            "side_shapes", "side_weights",
            "transform_drives", "target_label", "target_key"]
 
@@ -89,6 +89,19 @@ class TransformDrive:
     field: str
     vector: np.ndarray
     per_unit: float
+
+
+@dataclass(frozen=True)
+class ExtraTarget:
+    """A blend target beyond the ADT's own (e.g. an ARKit blend shape, headmodel.arkit).
+
+    displacements : {mesh DEF name: (V, 3) float64 displacement at weight 1, mm, local}
+    record        : JSON-able description (glTF extras.headforge.extraTargets, USD customData)
+    """
+
+    name: str
+    displacements: dict
+    record: dict = field(default_factory=dict)
 
 
 def target_label(fap: int, name: str, start: int, end: int) -> str:

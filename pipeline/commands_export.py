@@ -30,6 +30,7 @@ def export(
     fap_file: Path = typer.Option(None, "--fap", help="a .fap stream to add as an animation"),
     script: Path = typer.Option(None, "--script", help="or a script (pipeline/script.py) played in "
                                 "this model's own timing"),
+    arkit_csv: Path = typer.Option(None, "--arkit-csv", help="or a Live Link Face CSV take as the animation"),
     arkit: bool = typer.Option(False, "--arkit", help="add the 52 ARKit blend shapes"),
     sparse: str = typer.Option("auto", "--sparse", help="glb morph targets: auto | always | never"),
 ) -> None:
@@ -40,8 +41,8 @@ def export(
 
     check_output_file(output, SUFFIXES)
     kind = output.suffix.lower()
-    if fap_file is not None and script is not None:
-        raise InputError("give at most one of --fap F.fap or --script S.txt")
+    if sum(x is not None for x in (fap_file, script, arkit_csv)) > 1:
+        raise InputError("give at most one of --fap F.fap, --script S.txt or --arkit-csv TAKE.csv")
     if sparse not in ("auto", "always", "never"):
         raise InputError(f"--sparse must be one of auto, always, never, got {sparse!r}")
     if sparse != "auto" and kind != ".glb":
@@ -52,10 +53,14 @@ def export(
         stream = script_stream(script, adt, name)
     elif fap_file is not None:
         stream = fap.read(fap_file)
+    elif arkit_csv is not None:
+        from headmodel.formats import arkit_csv as take
+
+        stream = take.take_stream(take.read(arkit_csv))
     if stream is not None and stream.n_frames == 0:
-        raise InputError("the FAP stream has no frames", path=fap_file or script)
-    extra = _arkit_targets(scene, adt) if arkit else ()
+        raise InputError("the FAP stream has no frames", path=fap_file or script or arkit_csv)
     t0 = time.perf_counter()
+    extra = _arkit_targets(scene, adt) if arkit else ()
     try:
         if kind == ".glb":
             from headmodel.formats.gltf import GlbOptions, write_glb

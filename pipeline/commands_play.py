@@ -116,8 +116,10 @@ def animate(
     size: str = typer.Option("256", "--size", help="N or WxH pixels (mp4: rounded up to even)"),
     backend: str = typer.Option("auto", "--backend", help="auto | numpy | open3d"),
     missing: str = typer.Option("hold", "--missing", help="untransmitted FAPs: hold | default | zero"),
+    arkit_csv: Path = typer.Option(None, "--arkit-csv", help="or a Live Link Face CSV take (ARKit weights, "
+                                   "docs/arkit_mapping.md)"),
 ) -> None:
-    """Play a FAP stream (or a script) on a model at the stream's frame rate: an mp4 or PNG frames."""
+    """Play a FAP stream (or a script, or an ARKit take) on a model at the stream's frame rate: an mp4 or PNG frames."""
     from headmodel.formats import fap
     from pipeline.model_dir import load_model
     from pipeline.player import Player, output_kind, parse_size, write_mp4, write_png_dir
@@ -130,8 +132,8 @@ def animate(
     w, h = parse_size(size)
     if kind == "mp4":
         w, h = w + w % 2, h + h % 2         # yuv420p needs even sides
-    if (fap_file is None) == (script is None):
-        raise InputError("give exactly one of --fap F.fap or --script S.txt")
+    if sum(x is not None for x in (fap_file, script, arkit_csv)) != 1:
+        raise InputError("give exactly one of --fap F.fap, --script S.txt or --arkit-csv TAKE.csv")
     if kind == "mp4":
         check_output_file(out, (".mp4",))
     else:
@@ -143,10 +145,14 @@ def animate(
     scene, adt, base_dir, name = load_model(model)
     if script is not None:
         stream = script_stream(script, adt, name)
+    elif arkit_csv is not None:
+        from headmodel.formats import arkit_csv as take
+
+        stream = take.take_stream(take.read(arkit_csv))
     else:
         stream = _read_stream(fap_file, missing)
     if stream.n_frames == 0:
-        raise InputError("the FAP stream has no frames", path=fap_file or script)
+        raise InputError("the FAP stream has no frames", path=fap_file or script or arkit_csv)
     player = Player(scene, adt, view, (w, h), backend=backend, base_dir=base_dir)
     frames = (player.render(frame_values(stream, i)) for i in _progress(stream, name))
     if kind == "mp4":

@@ -42,7 +42,7 @@ stream's fps, LINEAR).  :func:`read` loads a .glb back (:mod:`headmodel.formats.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +50,7 @@ import numpy as np
 from headmodel.adt import ADT
 from headmodel.adt_eval import compile_adt
 from headmodel.atomic import atomic_write_bytes
-from headmodel.blend_targets import MeshTargets, mesh_targets, target_key, transform_drives
+from headmodel.blend_targets import ExtraTarget, MeshTargets, mesh_targets, target_key, transform_drives
 from headmodel.fap_values import FAPValues
 from headmodel.faps import FAPU_NAMES
 from headmodel.formats import _gltf_anim
@@ -61,19 +61,6 @@ from headmodel.scenegraph import IndexedFaceSet, Scene, Transform
 __all__ = ["GlbOptions", "ExtraTarget", "SPARSE_MODES", "build_glb", "write_glb"]
 
 SPARSE_MODES = ("auto", "always", "never")
-
-
-@dataclass(frozen=True)
-class ExtraTarget:
-    """A morph target beyond the ADT's intervals (e.g. an ARKit blend shape).
-
-    displacements : {mesh DEF name: (V, 3) float64 displacement at weight 1, mm}
-    record        : JSON-able description written to extras.headforge.extraTargets
-    """
-
-    name: str
-    displacements: dict
-    record: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

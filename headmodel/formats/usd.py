@@ -197,7 +197,7 @@ def _build_stage(layer: Path, scene: Scene, adt: ADT, compiled, base_dir, stream
             bs = UsdSkel.BlendShape.Define(stage, mesh.GetPath().AppendChild(_identifier(t.name)))
             bs.CreatePointIndicesAttr().Set(Vt.IntArray.FromNumpy(rows.astype(np.int32)))
             bs.CreateOffsetsAttr().Set(Vt.Vec3fArray.FromNumpy((d[rows] @ lin.T).astype(np.float32)))
-            bs.GetPrim().SetCustomData({k: v for k, v in t.record.items() if isinstance(v, (str, int, float))})
+            bs.GetPrim().SetCustomData(dict(t.record))
             shapes.append(bs)
             tokens.append(_channel(channels, _identifier(t.name), ("extra", t.name), None, name))
         if shapes:
