@@ -108,3 +108,14 @@ def test_animate_plays_a_live_link_take(tmp_path):
     from PIL import Image
     a, b = (np.asarray(Image.open(f)).astype(int) for f in (frames[0], frames[-1]))
     assert np.abs(a - b).max() > 50                          # the jaw opened
+
+
+def test_the_mapping_doc_is_the_code_table():
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "arkit_mapping.md").read_text()
+    rows = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in doc.splitlines()
+            if line.startswith("| ") and not line.startswith("| ARKit") and not line.startswith("| ---")}
+    assert set(rows) == set(ARKIT_NAMES)
+    for name, faps in ARKIT_FAPS.items():
+        for fap, amp in faps.items():
+            assert f"({fap}) {amp:+g}" in rows[name], name

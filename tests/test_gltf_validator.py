@@ -82,3 +82,15 @@ def test_animated_glb_from_a_script_has_no_errors(validate, tmp_path):
 def test_dense_targets_validate_too(validate, tmp_path):
     report = validate(_export(tmp_path, "dense.glb", "--sparse", "never"))
     assert report["issues"]["numErrors"] == 0, _issues(report)
+
+
+def test_arkit_targets_and_a_live_link_take_validate(validate, tmp_path):
+    from headmodel.arkit import ARKIT_NAMES
+    take = tmp_path / "take.csv"
+    header = ["Timecode", "BlendShapeCount"] + [k[0].upper() + k[1:] for k in ARKIT_NAMES] + ["HeadYaw"]
+    rows = [",".join(header)] + [",".join([f"00:00:00:{i:02d}.0", "61"] + [f"{(i + k) % 7 / 7:g}" for k in range(52)]
+                                          + ["0.1"]) for i in range(10)]
+    take.write_text("\n".join(rows) + "\n")
+    report = validate(_export(tmp_path, "ark.glb", "--arkit", "--arkit-csv", take))
+    assert report["issues"]["numErrors"] == 0, _issues(report)
+    assert report["issues"]["numWarnings"] == 0, _issues(report)

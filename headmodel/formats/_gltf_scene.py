@@ -80,6 +80,17 @@ def point_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return np.where(norm > 1e-300, out / np.where(norm > 0, norm, 1.0), [0.0, 0.0, 1.0])
 
 
+def srgb_to_linear(c) -> np.ndarray:
+    """VRML colours are display (sRGB) values; glTF colour factors are linear."""
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c) -> np.ndarray:
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
+
+
 def axis_angle_quaternion(axis_angle: np.ndarray) -> np.ndarray:
     """(4,) axis + angle -> (4,) unit quaternion x, y, z, w (glTF order)."""
     axis = np.asarray(axis_angle[:3], dtype=np.float64)
@@ -167,10 +178,10 @@ class SceneWriter:
                      "pbrMetallicRoughness": pbr, "doubleSided": not shape.geometry.solid}
         if a is not None:
             alpha = 1.0 - float(a.transparency)
-            pbr["baseColorFactor"] = [float(c) for c in a.diffuse_color] + [alpha]
+            pbr["baseColorFactor"] = [float(c) for c in srgb_to_linear(a.diffuse_color)] + [alpha]
             pbr["roughnessFactor"] = float(np.clip(1.0 - a.shininess, 0.0, 1.0))
             if any(a.emissive_color):
-                mat["emissiveFactor"] = [float(c) for c in a.emissive_color]
+                mat["emissiveFactor"] = [float(c) for c in srgb_to_linear(a.emissive_color)]
             if alpha < 1.0:
                 mat["alphaMode"] = "BLEND"
             tex = self._texture(a.texture_url)

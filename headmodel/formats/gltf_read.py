@@ -19,7 +19,7 @@ from headmodel.errors import InputError
 from headmodel.fap_values import FAPValues, as_fap_values
 from headmodel.faps import expression_number, viseme_number
 from headmodel.formats._gltf_buffer import parse_glb, read_accessor, view_bytes
-from headmodel.formats._gltf_scene import MM
+from headmodel.formats._gltf_scene import MM, linear_to_srgb
 from headmodel.geometry import axis_angle_matrix, matrix_axis_angle
 from headmodel.scenegraph import Appearance, IndexedFaceSet, Scene, Shape, Transform
 
@@ -137,9 +137,9 @@ class GlbModel:
         mat = self.doc["materials"][index]
         pbr = mat.get("pbrMetallicRoughness", {})
         color = pbr.get("baseColorFactor", [1, 1, 1, 1])
-        app = Appearance(diffuse_color=tuple(color[:3]), transparency=1.0 - color[3],
-                         shininess=1.0 - pbr.get("roughnessFactor", 1.0),
-                         emissive_color=tuple(mat.get("emissiveFactor", [0, 0, 0])))
+        app = Appearance(diffuse_color=tuple(float(c) for c in linear_to_srgb(color[:3])),
+                         transparency=1.0 - color[3], shininess=1.0 - pbr.get("roughnessFactor", 1.0),
+                         emissive_color=tuple(float(c) for c in linear_to_srgb(mat.get("emissiveFactor", [0, 0, 0]))))
         tex = pbr.get("baseColorTexture")
         if tex is not None and self._image_dir is not None:
             img = self.doc["images"][self.doc["textures"][tex["index"]]["source"]]
