@@ -33,8 +33,8 @@ def quad_scene() -> Scene:
 # -- registry -----------------------------------------------------------------------------------
 def test_registry_dispatches_by_suffix_and_lists_choices():
     assert format_of("a/b.WRL").name == "vrml97" and format_of("x.wrl.gz").name == "vrml97"
-    assert {f.name for f in formats().values()} == {"vrml97", "obj", "ply", "stl", "off"}
-    with pytest.raises(InputError, match=r"unknown mesh format '\.fbx'; pick one of: .obj, .off, .ply, .stl, "
+    assert {f.name for f in formats().values()} == {"vrml97", "obj", "ply", "stl", "off", "gltf"}
+    with pytest.raises(InputError, match=r"unknown mesh format '\.fbx'; pick one of: .glb, .obj, .off, .ply, .stl, "
                                          r"\.vrml, \.wrl, \.wrl\.gz, \.wrz"):
         read_mesh("head.fbx")
     with pytest.raises(InputError, match="no such file"):

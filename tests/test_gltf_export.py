@@ -211,3 +211,16 @@ def test_show_renders_the_glb_like_the_model(glb, tmp_path):
     y = np.asarray(Image.open(b)).astype(int)
     # the same head: only texture-filtering and triangulation-edge pixels differ
     assert (np.abs(x - y).max(axis=2) > 40).mean() < 0.01
+
+
+def test_the_formats_registry_reads_and_writes_glb(model, glb, tmp_path):
+    from headmodel.formats import format_of, read_mesh, read_scene, write_mesh
+    scene, _ = model
+    assert format_of("x.GLB").name == "gltf"
+    back = read_scene(glb)
+    assert set(back.meshes()) == set(scene.meshes())
+    out = tmp_path / "plain.glb"
+    write_mesh(out, back)                                   # a scene without an ADT: no targets
+    again = read_scene(out)
+    assert np.abs(again.world_points("Face") - scene.world_points("Face")).max() < TOL_MM
+    assert read_mesh(out).faces.shape[1] == 3

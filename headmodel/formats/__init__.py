@@ -8,6 +8,8 @@ obj        .obj                         Scene (a Shape per group)   Scene, exact
 ply        .ply                         MeshData, own numpy reader  own, binary or ASCII
 stl        .stl                         MeshData via pymeshlab      own, binary float32
 off        .off                         MeshData, own reader        own, OFF / COFF text
+gltf       .glb                         Scene (gltf_read)           Scene (gltf; with an
+                                                                    ADT: gltf.write_glb)
 =========  ===========================  ==========================  =====================
 
 :func:`read_mesh` gives a :class:`MeshData` for every format (scene formats flattened to
@@ -115,3 +117,23 @@ register_format("obj", [".obj"], obj.read_mesh, obj.write, obj.read)
 register_format("ply", [".ply"], ply.read, ply.write)
 register_format("stl", [".stl"], stl.read, stl.write)
 register_format("off", [".off"], off.read, off.write)
+
+
+# glTF loads the ADT evaluation it exports, so it is imported when a .glb is met
+def _read_glb_scene(path) -> Scene:
+    from headmodel.formats import gltf_read
+
+    return gltf_read.read_scene(path)
+
+
+def _read_glb_mesh(path) -> MeshData:
+    return mesh_from_scene(_read_glb_scene(path))
+
+
+def _write_glb(path, data, **options) -> None:
+    from headmodel.formats import gltf
+
+    gltf.write_glb(path, as_scene(data), **options)
+
+
+register_format("gltf", [".glb"], _read_glb_mesh, _write_glb, _read_glb_scene)

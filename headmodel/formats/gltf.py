@@ -95,6 +95,8 @@ def build_glb(scene: Scene, adt: ADT | None = None, *, base_dir=None, stream=Non
         prim = w.primitive(ifs, layout, material)
         mesh = {"name": ifs.name or f"mesh{len(w.meshes)}", "primitives": [prim]}
         _add_targets(buf, mesh, prim, ifs, layout, targets.get(ifs.name), adt, options)
+        if layout.split and "extras" not in mesh:          # the reader's way back to the points
+            mesh["extras"] = {"headforge": {"pointCount": ifs.n_points}}
         w.meshes.append(mesh)
         return len(w.meshes) - 1
 
