@@ -153,3 +153,16 @@ def test_usdz_packs_its_textures(tmp_path):
     assert names[0].endswith(".usdc") and any(n.endswith(".png") for n in names)
     assert Usd.Stage.Open(str(out)).GetPrimAtPath("/HeadForge/Face").IsValid()
     assert [p.name for p in tmp_path.iterdir()] == ["head.usdz"]      # nothing left beside it
+
+
+def test_usd_validators_report_no_errors(tmp_path):
+    """OpenUSD's own validation framework (UsdValidation: UsdSkel bindings, shading, usdz
+    packaging, stage metadata, attribute types) over the exported files."""
+    validation = pytest.importorskip("pxr.UsdValidation")
+    validators = validation.ValidationRegistry().GetOrLoadAllValidators()
+    assert len(validators) >= 20
+    context = validation.ValidationContext(validators)
+    for name in ("head.usdz", "head.usda"):
+        errors = context.Validate(Usd.Stage.Open(str(_export(tmp_path / name))))
+        bad = [e for e in errors if e.GetType() == validation.ValidationErrorType.Error]
+        assert not bad, [e.GetMessage() for e in bad[:5]]

@@ -297,7 +297,7 @@ def _material(stage, root_path, shape: Shape, base_dir, tmp: Path, stem: str, ma
                 textures.append(name)
             reader = UsdShade.Shader.Define(stage, mpath.AppendChild("st"))
             reader.CreateIdAttr("UsdPrimvarReader_float2")
-            reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st")
+            reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
             tex = UsdShade.Shader.Define(stage, mpath.AppendChild("Texture"))
             tex.CreateIdAttr("UsdUVTexture")
             tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(name)
