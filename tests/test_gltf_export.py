@@ -224,3 +224,21 @@ def test_the_formats_registry_reads_and_writes_glb(model, glb, tmp_path):
     again = read_scene(out)
     assert np.abs(again.world_points("Face") - scene.world_points("Face")).max() < TOL_MM
     assert read_mesh(out).faces.shape[1] == 3
+
+
+def test_a_glb_from_another_writer_reads(tmp_path):
+    """trimesh's glTF writer (node matrices, no HeadForge extras) through read_scene and show."""
+    trimesh = pytest.importorskip("trimesh")
+    box = trimesh.creation.box(extents=[100.0, 200.0, 50.0])
+    scene = trimesh.Scene()
+    scene.add_geometry(box, node_name="Box", transform=trimesh.transformations.translation_matrix([0, 0.01, 0]))
+    path = tmp_path / "box.glb"
+    path.write_bytes(scene.export(file_type="glb"))
+    back = gltf_read.read_scene(path)
+    (name,) = back.meshes()
+    pts = back.world_points(name)
+    assert pts.shape == (8, 3)
+    assert np.allclose(pts.max(axis=0) - pts.min(axis=0), [100e3, 200e3, 50e3])   # glTF metres -> mm
+    r = CliRunner().invoke(app, ["show", str(path), "-o", str(tmp_path / "box.png"), "--size", "64",
+                                 "--backend", "numpy"])
+    assert r.exit_code == 0, r.output

@@ -157,5 +157,8 @@ def read_accessor(doc: dict, binary: bytes, index: int) -> np.ndarray:
         vals = np.frombuffer(view_bytes(doc, binary, sv["bufferView"]), dtype=dtype,
                              count=sparse["count"] * width, offset=sv.get("byteOffset", 0))
         a[idx.astype(np.int64)] = vals.reshape(-1, width)
-    a = a.astype(np.float64) if dtype == np.float32 else a
+    if acc.get("normalized") and dtype.kind in "ui":
+        a = np.maximum(a.astype(np.float64) / np.iinfo(dtype).max, -1.0)   # glTF's normalized integers
+    elif dtype == np.float32:
+        a = a.astype(np.float64)
     return a[:, 0] if width == 1 else a

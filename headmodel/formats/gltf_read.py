@@ -85,10 +85,12 @@ class GlbModel:
     def _node(self, nodes: list, i: int):
         n = nodes[i]
         if "mesh" in n:
-            ifs, app = self._mesh(n["mesh"])
-            name = n.get("name")
-            return Shape(None if name == ifs.name else name, ifs, app)
-        t = Transform(n.get("name"))
+            shapes = self._shapes(n["mesh"], n.get("name"))
+            if len(shapes) == 1 and not n.get("children") and not ({"matrix", "translation", "rotation", "scale"} & set(n)):
+                return shapes[0]                         # HeadForge's own mesh nodes
+        else:
+            shapes = []
+        t = Transform(n.get("name") if not shapes else None)
         if "matrix" in n:
             m = np.array(n["matrix"], dtype=np.float64).reshape(4, 4).T
             t.translation = m[:3, 3] / MM
@@ -101,13 +103,23 @@ class GlbModel:
         hf = n.get("extras", {}).get("headforge", {})
         if "drives" in hf and t.name:
             self.drives[t.name] = (hf["drives"], hf["vrml"])
-        t.children = [self._node(nodes, c) for c in n.get("children", [])]
+        t.children = shapes + [self._node(nodes, c) for c in n.get("children", [])]
         return t
 
-    def _mesh(self, index: int) -> tuple[IndexedFaceSet, Appearance | None]:
+    def _shapes(self, index: int, node_name: str | None) -> list[Shape]:
+        """One Shape per triangle primitive of mesh ``index`` (other modes are skipped)."""
+        mesh = self.doc["meshes"][index]
+        out = []
+        for k, prim in enumerate(mesh["primitives"]):
+            if prim.get("mode", 4) != 4:
+                continue
+            base = mesh.get("name") or f"mesh{index}"
+            ifs, app = self._mesh(mesh, prim, base if k == 0 else f"{base}_{k}")
+            out.append(Shape(None if node_name in (None, ifs.name) else node_name, ifs, app))
+        return out
+
+    def _mesh(self, mesh: dict, prim: dict, name: str) -> tuple[IndexedFaceSet, Appearance | None]:
         doc, binary = self.doc, self.binary
-        mesh = doc["meshes"][index]
-        prim = mesh["primitives"][0]
         attrs = prim["attributes"]
         pos = read_accessor(doc, binary, attrs["POSITION"]) / MM
         hf = mesh.get("extras", {}).get("headforge", {})
@@ -118,7 +130,7 @@ class GlbModel:
                if "indices" in prim else np.arange(len(pos)).reshape(-1, 3))
         uv = read_accessor(doc, binary, attrs["TEXCOORD_0"]) if "TEXCOORD_0" in attrs else None
         colors = read_accessor(doc, binary, attrs["COLOR_0"])[:n, :3] if "COLOR_0" in attrs else None
-        ifs = IndexedFaceSet(mesh.get("name"), pos[:n], np.full(len(tri), 3), pv[tri].reshape(-1),
+        ifs = IndexedFaceSet(name, pos[:n], np.full(len(tri), 3), pv[tri].reshape(-1),
                              tex_points=None if uv is None else np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1),
                              tex_index=None if uv is None else tri.reshape(-1), colors=colors)
         targets = np.array([read_accessor(doc, binary, t["POSITION"])[:n] / MM
