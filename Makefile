@@ -15,7 +15,7 @@ APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 lib
 
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup sysdeps demo test bench generic-head generic-adt example-subject model batch clean fuzz lock wheel
+.PHONY: setup sysdeps demo test bench generic-head generic-adt example-subject model batch clean fuzz lock wheel node-tools
 
 GENERIC_ADT := headmodel/data/generic_head/generic_head.adt
 LOCK := requirements.lock
@@ -56,9 +56,20 @@ lock:
 wheel: setup
 	rm -rf build/wheel && $(PY) -m pip wheel -q --no-deps -w build/wheel .
 
-test: setup
+test: setup node-tools
 	$(VENV)/bin/lint-imports
 	$(PY) -m pytest
+
+# the Khronos glTF validator for the glTF tests, into .node/ (node and npm from Debian when missing,
+# as root; without them the validator test skips and says why)
+GLTF_VALIDATOR := gltf-validator@2.0.0-dev.3.10
+node-tools:
+	@if [ -d .node/node_modules/gltf-validator ]; then exit 0; fi; \
+	if ! command -v npm >/dev/null && [ "$$(id -u)" = 0 ]; then \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null || true; fi; \
+	if command -v npm >/dev/null; then npm install -s --no-audit --no-fund --prefix .node $(GLTF_VALIDATOR) \
+	  || echo "warning: npm could not install $(GLTF_VALIDATOR); the glTF validator test will skip"; \
+	else echo "warning: no node/npm: the glTF validator test will skip"; fi
 
 # >= 10,000 mutated files per parser (tests/test_reliability_fuzz.py; counts printed and in
 # out/fuzz_counts.json), then the other fuzz tests at the long profile
