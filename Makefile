@@ -10,11 +10,11 @@ HF       := $(VENV)/bin/headforge
 MAKEHUMAN ?= ../shared/assets/makehuman
 SUBJECT  ?= data/examples/example
 OUT      ?= out/model
-APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libosmesa6
+APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libosmesa6 chromium
 
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: setup sysdeps node-tools demo test bench generic-head generic-adt example-subject model batch clean fuzz
+.PHONY: setup sysdeps node-tools viewer-bundle demo test bench generic-head generic-adt example-subject model batch clean fuzz
 
 GENERIC_ADT := data/generic_head/generic_head.adt
 
@@ -49,6 +49,16 @@ node-tools:
 	if command -v npm >/dev/null; then npm install -s --no-audit --no-fund --prefix .node $(GLTF_VALIDATOR) \
 	  || echo "warning: npm could not install $(GLTF_VALIDATOR); the glTF validator test will skip"; \
 	else echo "warning: no node/npm: the glTF validator test will skip"; fi
+
+# the web viewer's page script (pipeline/viewer/static/headforge-viewer.js, committed): three.js at a
+# pinned version and the page's sources (pipeline/viewer/src) in one classic script, so file:// works
+VIEWER_NPM := three@0.187.0 esbuild@0.28.2
+viewer-bundle:
+	npm install -s --no-audit --no-fund --prefix .node $(VIEWER_NPM)
+	NODE_PATH=.node/node_modules .node/node_modules/.bin/esbuild pipeline/viewer/src/main.js --bundle \
+	  --format=iife --minify --target=es2020 --legal-comments=eof --log-level=warning \
+	  --outfile=pipeline/viewer/static/headforge-viewer.js
+	cp .node/node_modules/three/LICENSE pipeline/viewer/static/THREE_LICENSE
 
 fuzz: setup
 	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests -k fuzz

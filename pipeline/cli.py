@@ -52,6 +52,7 @@ COMMAND_MODULES = (
     "pipeline.commands_eval",      # evaluate
     "pipeline.commands_synth",     # synth
     "pipeline.commands_export",    # export
+    "pipeline.commands_view",      # view
 )
 
 for _mod in COMMAND_MODULES:

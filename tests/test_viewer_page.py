@@ -1,0 +1,183 @@
+"""The web viewer in Debian's Chromium (Playwright, SwiftShader WebGL), opened from file://.
+
+The page is written by ``headforge view`` for the generic head; every test reads what a person
+sees (canvas pixels) or what the page says it shows (its pose and morph weights), never the
+page's own arithmetic alone.  Thresholds: docs/viewer.md has the measured spreads.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from headmodel.camera import camera_preset
+from headmodel.fap_values import FAPValues
+from headmodel.feature_points import feature_point_positions, read_feature_points
+from headmodel.formats import fap, gltf_read, vrml97
+from headmodel.formats.fap import FAPStream
+from headmodel.formats.gltf import build_glb
+from headmodel.generic import generic_dir
+from headmodel.render import scene_camera
+from pipeline.cli import app
+from pipeline.pose_values import frame_values
+from viewer_browser import launch, open_page, sync_playwright
+
+MODEL = generic_dir()
+ADT_PATH = MODEL / "generic_head.adt"
+SIZE = 512
+N_FRAMES = 20
+IOU_MIN = 0.97          # the issue's bar; measured 0.99+ (docs/viewer.md)
+
+pytestmark = pytest.mark.skipif(not ADT_PATH.exists(), reason="generic_head.adt is built by `make setup`")
+
+
+def _talk_stream() -> FAPStream:
+    """20 frames: the jaw opens, the left lip corner rises, viseme aa and joy fade in."""
+    s = FAPStream.empty(N_FRAMES, fps=25.0, name="talk")
+    ramp = np.linspace(0.0, 1.0, N_FRAMES)
+    s.values[:, 2] = np.round(900 * ramp)            # open_jaw
+    s.values[:, 11] = np.round(250 * ramp)           # raise_l_cornerlip (FAP 12)
+    s.viseme = np.stack([np.full(N_FRAMES, 10), np.zeros(N_FRAMES), np.round(40 * ramp), np.zeros(N_FRAMES)], 1).astype(int)
+    s.expression = np.stack([np.ones(N_FRAMES), np.round(50 * ramp)] + [np.zeros(N_FRAMES)] * 4, 1).astype(int)
+    s.mask[:, :2] = True
+    return s
+
+
+@pytest.fixture(scope="module")
+def viewer(tmp_path_factory):
+    d = tmp_path_factory.mktemp("viewer")
+    stream = _talk_stream()
+    fap.write(stream, d / "talk.fap")
+    out = d / "page"
+    r = CliRunner().invoke(app, ["view", str(MODEL), "-o", str(out), "--fap", str(d / "talk.fap")])
+    assert r.exit_code == 0, r.output
+    return out, fap.read(d / "talk.fap")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_playwright() as p:
+        b = launch(p)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def glb_model(tmp_path_factory):
+    from headmodel import adt as adt_mod
+
+    path = tmp_path_factory.mktemp("glb") / "head.glb"
+    path.write_bytes(build_glb(vrml97.read(MODEL / "generic_head.wrl"), adt_mod.read(ADT_PATH), base_dir=MODEL))
+    return gltf_read.read(path)
+
+
+def _canvas(page) -> np.ndarray:
+    import imageio.v3 as iio
+
+    page.evaluate("window.headforge.drawn()")
+    return iio.imread(io.BytesIO(page.locator("#view canvas").screenshot()))[..., :3].astype(np.int16)
+
+
+def _front_camera():
+    scene = vrml97.read(MODEL / "generic_head.wrl")
+    pts = np.concatenate([(m[:3, :3] @ s.geometry.points.T + m[:3, 3:]).T for s, m in scene.shapes()])
+    return scene, camera_preset("front", pts.min(0), pts.max(0), (SIZE, SIZE))
+
+
+def _set_camera(page, cam) -> None:
+    eye = cam.center * 1e-3
+    page.evaluate("([e, t, u]) => window.headforge.setCamera(e, t, u)",
+                  [eye.tolist(), (eye + cam.R[2]).tolist(), (-cam.R[1]).tolist()])
+
+
+def test_page_loads_from_file_without_console_errors(viewer, browser):
+    out, _ = viewer
+    page, errors = open_page(browser, (out / "index.html").as_uri())
+    assert errors == []
+    groups = page.eval_on_selector_all("#faps summary", "els => els.map(e => e.textContent.split(' ')[0])")
+    assert {"jaw", "lips", "eyes", "eyelids", "brows", "head"} <= set(groups)
+    assert page.locator("#fap-open_jaw").count() == 1
+    assert page.locator("#visemes button:not([disabled])").count() >= 1
+    page.close()
+
+
+def test_slider_moves_the_mouth_region_only(viewer, browser):
+    out, _ = viewer
+    page, errors = open_page(browser, (out / "index.html").as_uri())
+    page.evaluate(f"window.headforge.setSize({SIZE}, {SIZE})")
+    scene, cam = _front_camera()
+    _set_camera(page, cam)
+    before = _canvas(page)
+    page.locator("#fap-open_jaw").fill("1000")          # a person dragging the jaw slider
+    after = _canvas(page)
+    assert "open_jaw=1000" in page.evaluate("window.headforge.pose()")
+    fps = feature_point_positions(scene, read_feature_points(MODEL / "feature_points.json"))
+    mouth = np.array([fps[k] for k in fps if k.split(".")[0] in ("2", "8")])
+    uv, _ = cam.project(mouth)
+    x0, y0 = np.floor(uv.min(0)).astype(int) - 12
+    x1, y1 = np.ceil(uv.max(0)).astype(int) + 12
+    changed = np.abs(after - before).max(axis=2) > 24
+    in_mouth = changed[y0:y1, x0:x1].mean()
+    eyes_up = changed[: max(y0 - 60, 1)].mean()          # forehead and eyes, well above the mouth
+    assert in_mouth > 0.05, in_mouth
+    assert eyes_up < 0.002, eyes_up
+    assert errors == []
+    page.close()
+
+
+def test_hash_pose_matches_pose_and_show_silhouette(viewer, browser, tmp_path):
+    import imageio.v3 as iio
+
+    out, _ = viewer
+    runner = CliRunner()
+    r = runner.invoke(app, ["pose", str(MODEL), "--values", "open_jaw=1000", "-o", str(tmp_path / "posed.wrl")])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["show", str(tmp_path / "posed.wrl"), "-o", str(tmp_path / "show.png"),
+                            "--size", str(SIZE), "--backend", "numpy"])
+    assert r.exit_code == 0, r.output
+    shown = iio.imread(tmp_path / "show.png")[..., :3].astype(np.int16)
+    cam = scene_camera(vrml97.read(tmp_path / "posed.wrl"), "front", (SIZE, SIZE))   # show's camera
+    page, errors = open_page(browser, (out / "index.html").as_uri() + "#open_jaw=1000")
+    page.evaluate(f"window.headforge.setSize({SIZE}, {SIZE})")
+    _set_camera(page, cam)
+    drawn = _canvas(page)
+    a = (shown < 250).any(axis=2)          # both draw on white; no lit surface reaches 250 in all channels
+    b = (drawn < 250).any(axis=2)
+    iou = (a & b).sum() / (a | b).sum()
+    assert iou >= IOU_MIN, iou
+    assert errors == []
+    page.close()
+
+
+def test_hash_pose_weights_are_the_glb_players(viewer, browser, glb_model):
+    out, _ = viewer
+    page, errors = open_page(browser, (out / "index.html").as_uri() +
+                             "#open_jaw=1000,raise_l_cornerlip=300,viseme=aa:oh:20,expression=joy:40")
+    got = np.array(page.evaluate("window.headforge.weights('Face')"))
+    low = np.zeros(68)
+    low[2], low[11] = 1000, 300                          # FAP 3 open_jaw, FAP 12 raise_l_cornerlip
+    fv = FAPValues(low=low, viseme=[10, 13, 20], expression=[1, 40, 0, 0])
+    np.testing.assert_allclose(got, glb_model.weights("Face", fv), atol=1e-9)
+    assert errors == []
+    page.close()
+
+
+def test_fap_stream_played_ends_at_its_last_frame(viewer, browser, glb_model):
+    out, stream = viewer
+    page, errors = open_page(browser, (out / "index.html").as_uri() + "#fap=talk.fap")
+    page.wait_for_function("!window.headforge.player().playing", timeout=60_000)
+    state = page.evaluate("window.headforge.player()")
+    assert state["nFrames"] == N_FRAMES and state["frame"] == N_FRAMES - 1
+    last = frame_values(stream, N_FRAMES - 1)
+    np.testing.assert_allclose(page.evaluate("window.headforge.weights('Face')"),
+                               glb_model.weights("Face", last), atol=1e-9)
+    played = _canvas(page)
+    page.evaluate("window.headforge.seek(0)")
+    assert np.abs(_canvas(page) - played).max() > 24     # the last frame is not the first
+    page.evaluate(f"window.headforge.seek({N_FRAMES - 1})")
+    assert np.abs(_canvas(page) - played).max() <= 2     # and it is the stream's last frame
+    assert errors == []
+    page.close()
