@@ -29,7 +29,8 @@ MODEL = generic_dir()
 ADT_PATH = MODEL / "generic_head.adt"
 SIZE = 512
 N_FRAMES = 20
-IOU_MIN = 0.97          # the issue's bar; measured 0.99+ (docs/viewer.md)
+IOU_MIN = 0.97          # the issue's bar; measured 0.995 (docs/viewer.md)
+MOVED_AGREE = 0.8       # of the pixels the pose moves in the Face's outline, the page draws as show
 
 pytestmark = pytest.mark.skipif(not ADT_PATH.exists(), reason="generic_head.adt is built by `make setup`")
 
@@ -87,6 +88,16 @@ def _front_camera():
     return scene, camera_preset("front", pts.min(0), pts.max(0), (SIZE, SIZE))
 
 
+def _mouth_box(cam, *, margin: int) -> tuple[int, int, int, int]:
+    """(y0, y1, x0, x1) pixel box of the neutral head's lip and chin feature points (2.x, 8.x)."""
+    scene = vrml97.read(MODEL / "generic_head.wrl")
+    fps = feature_point_positions(scene, read_feature_points(MODEL / "feature_points.json"))
+    uv, _ = cam.project(np.array([fps[k] for k in fps if k.split(".")[0] in ("2", "8")]))
+    x0, y0 = np.floor(uv.min(0)).astype(int) - margin
+    x1, y1 = np.ceil(uv.max(0)).astype(int) + margin
+    return max(y0, 0), y1, max(x0, 0), x1
+
+
 def _set_camera(page, cam) -> None:
     eye = cam.center * 1e-3
     page.evaluate("([e, t, u]) => window.headforge.setCamera(e, t, u)",
@@ -114,11 +125,7 @@ def test_slider_moves_the_mouth_region_only(viewer, browser):
     page.locator("#fap-open_jaw").fill("1000")          # a person dragging the jaw slider
     after = _canvas(page)
     assert "open_jaw=1000" in page.evaluate("window.headforge.pose()")
-    fps = feature_point_positions(scene, read_feature_points(MODEL / "feature_points.json"))
-    mouth = np.array([fps[k] for k in fps if k.split(".")[0] in ("2", "8")])
-    uv, _ = cam.project(mouth)
-    x0, y0 = np.floor(uv.min(0)).astype(int) - 12
-    x1, y1 = np.ceil(uv.max(0)).astype(int) + 12
+    y0, y1, x0, x1 = _mouth_box(cam, margin=12)
     changed = np.abs(after - before).max(axis=2) > 24
     in_mouth = changed[y0:y1, x0:x1].mean()
     eyes_up = changed[: max(y0 - 60, 1)].mean()          # forehead and eyes, well above the mouth
@@ -128,8 +135,21 @@ def test_slider_moves_the_mouth_region_only(viewer, browser):
     page.close()
 
 
+def _silhouette(image: np.ndarray) -> np.ndarray:
+    return (image < 250).any(axis=2)      # both draw on white; no lit surface reaches 250 in all channels
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum() / (a | b).sum())
+
+
 def test_hash_pose_matches_pose_and_show_silhouette(viewer, browser, tmp_path):
+    """The whole head's silhouette (the issue's test) and the Face mesh's alone: the head's
+    outline hardly moves with the jaw (a neutral page scores 0.991 against the open jaw), the
+    Face's does (the mouth opens a hole in it), so the second says the pose was drawn."""
     import imageio.v3 as iio
+
+    from headmodel.render import render_arrays
 
     out, _ = viewer
     runner = CliRunner()
@@ -143,11 +163,18 @@ def test_hash_pose_matches_pose_and_show_silhouette(viewer, browser, tmp_path):
     page, errors = open_page(browser, (out / "index.html").as_uri() + "#open_jaw=1000")
     page.evaluate(f"window.headforge.setSize({SIZE}, {SIZE})")
     _set_camera(page, cam)
-    drawn = _canvas(page)
-    a = (shown < 250).any(axis=2)          # both draw on white; no lit surface reaches 250 in all channels
-    b = (drawn < 250).any(axis=2)
-    iou = (a & b).sum() / (a | b).sum()
-    assert iou >= IOU_MIN, iou
+    assert _iou(_silhouette(shown), _silhouette(_canvas(page))) >= IOU_MIN
+    posed = vrml97.read(tmp_path / "posed.wrl")
+    face = _silhouette(render_arrays(posed.world_points("Face"), posed.node("Face").triangles(), cam,
+                                     backend="numpy"))
+    page.evaluate("window.headforge.only(['Face'])")
+    drawn_face = _silhouette(_canvas(page))
+    neutral = vrml97.read(MODEL / "generic_head.wrl")
+    neutral_face = _silhouette(render_arrays(neutral.world_points("Face"), neutral.node("Face").triangles(), cam,
+                                             backend="numpy"))
+    moved = face != neutral_face                  # the pixels the pose changes in the Face's outline
+    agree = float((drawn_face[moved] == face[moved]).mean())
+    assert moved.sum() > 200 and agree >= MOVED_AGREE, (int(moved.sum()), agree)
     assert errors == []
     page.close()
 
@@ -179,5 +206,38 @@ def test_fap_stream_played_ends_at_its_last_frame(viewer, browser, glb_model):
     assert np.abs(_canvas(page) - played).max() > 24     # the last frame is not the first
     page.evaluate(f"window.headforge.seek({N_FRAMES - 1})")
     assert np.abs(_canvas(page) - played).max() <= 2     # and it is the stream's last frame
+    assert errors == []
+    page.close()
+
+
+def _mask(faps, n=68):
+    return " ".join("1" if k in faps else "0" for k in range(1, n + 1))
+
+
+DIALECTS = {
+    # Xface: CRLF, 4/6-field viseme and expression, FAPs held between frames
+    "xface.fap": "\r\n".join([r"2.1 C:\x\take 25 3", _mask({3, 19}), "0 512 -100", _mask({19}), "1 300",
+                              _mask({1, 2, 3}), "2 10 12 32 0 1 40 0 0 0 0 700"]) + "\r\n",
+    # Greta: 69 mask entries (the 69th value skipped), one int per viseme / expression, a spaced name
+    "greta.fap": "\n".join(["2.1 AU Interp 1.fap 25 2", _mask({12, 13, 19}, 69) + " ", "0 100 -80 40",
+                            _mask({1, 2, 3, 69}, 69), "1 11 4 500 77"]),
+    # VREng: 2.0, tabs, a comment, a frame gap
+    "vreng.fap": "\n".join(["2.0 jag 5 2  # header", _mask({3, 48}), "4\t300\t20000", _mask({3}), "6\t-200"]),
+}
+
+
+def test_dialects_play_as_the_python_reader_reads_them(viewer, browser, glb_model, tmp_path):
+    out, _ = viewer
+    page, errors = open_page(browser, (out / "index.html").as_uri())
+    for name, text in DIALECTS.items():
+        (tmp_path / name).write_bytes(text.encode())
+        stream = fap.read(tmp_path / name)
+        page.evaluate("([t, n]) => window.headforge.loadFap(t, n)", [text, name])
+        assert page.evaluate("window.headforge.player().nFrames") == stream.n_frames, name
+        for i in range(stream.n_frames):
+            page.evaluate(f"window.headforge.seek({i})")
+            np.testing.assert_allclose(page.evaluate("window.headforge.weights('Face')"),
+                                       glb_model.weights("Face", frame_values(stream, i)), atol=1e-9,
+                                       err_msg=f"{name} frame {i}")
     assert errors == []
     page.close()

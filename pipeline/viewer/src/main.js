@@ -10,12 +10,13 @@ import { copyPose, formatValues, neutralPose, outerFlags, parseValues, targetWei
 import { parseFap, streamPose } from "./fapstream.js";
 import { GROUPS, fapGroup, sliderRange } from "./groups.js";
 
-const T0 = performance.now();
+// performance.now() counts from the navigation's start: timings include loading model.js
+const timings = { scriptStart: performance.now() };
 const MODEL = window.HEADFORGE_MODEL;
 const STREAMS = window.HEADFORGE_STREAMS || {};
 const meta = MODEL.meta;
 const $ = (id) => document.getElementById(id);
-const api = { firstFrameMs: null, errors: [] };
+const api = { firstFrameMs: null, timings };
 window.headforge = api;
 
 function status(msg, bad = false) {
@@ -197,7 +198,7 @@ function draw(now) {
   if (player.playing) advancePlayer(now);
   renderer.render(scene, camera);
   if (api.firstFrameMs === null && root) {
-    api.firstFrameMs = performance.now() - T0;
+    api.firstFrameMs = timings.firstFrame = performance.now();
     status(`${MODEL.name}: first frame after ${api.firstFrameMs.toFixed(0)} ms`);
   }
   lastFrameTimes.push(now);
@@ -419,6 +420,11 @@ Object.assign(api, {
   // eye, target, up in metres (the glb's units)
   setCamera: (eye, target, up) => placeCamera({ eye: new THREE.Vector3(...eye), target: new THREE.Vector3(...target),
                                                 up: new THREE.Vector3(...up), near: 0.01, far: 5 }),
+  // draw only the meshes named (a mesh or its node), e.g. ["Face"]; [] draws all again
+  only: (names) => {
+    root.traverse((o) => { if (o.isMesh) o.visible = !names.length || names.includes(o.name) || names.includes(o.parent && o.parent.name); });
+    requestRender();
+  },
   setBackground: (hex) => { renderer.setClearColor(hex); requestRender(); },
   loadFap: (text, name = "stream.fap") => { loadStream(text, name); },
   play, pause: stopPlayer, seek: (i) => showFrame(i),
@@ -429,7 +435,10 @@ Object.assign(api, {
 });
 
 api.ready = new Promise((resolve, reject) => {
-  new GLTFLoader().parse(decodeBase64(MODEL.glb), "", (gltf) => {
+  const glb = decodeBase64(MODEL.glb);
+  timings.decoded = performance.now();
+  new GLTFLoader().parse(glb, "", (gltf) => {
+    timings.parsed = performance.now();
     root = gltf.scene;
     scene.add(root);
     collect(root);
