@@ -10,7 +10,7 @@ HF       := $(VENV)/bin/headforge
 MAKEHUMAN ?= ../shared/assets/makehuman
 SUBJECT  ?= data/examples/example
 OUT      ?= out/model
-APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libosmesa6
+APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libosmesa6 espeak-ng
 
 export OMP_NUM_THREADS ?= 2
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -80,17 +81,24 @@ def _tex_corners(ifs: IndexedFaceSet, F: np.ndarray, pts: np.ndarray) -> np.ndar
 
 
 def _load_texture(base: Path, url: str) -> np.ndarray | None:
-    import imageio.v3 as iio
-
     path = Path(url)
     if not path.is_absolute():
         path = base / path
     try:
-        img = iio.imread(path)
+        st = path.stat()
+        # a player draws the same images every frame: decode each file once (per version)
+        return _read_texture(str(path), st.st_mtime_ns, st.st_size)
     except (OSError, ValueError) as e:
         warnings.warn(f"texture {path} could not be read ({type(e).__name__}); drawing the "
                       "material colour", RuntimeWarning, stacklevel=4)
         return None
+
+
+@lru_cache(maxsize=16)
+def _read_texture(path: str, mtime_ns: int, size: int) -> np.ndarray:
+    import imageio.v3 as iio
+
+    img = iio.imread(path)
     if img.dtype != np.uint8:
         img = np.clip(img.astype(np.float64) / (np.iinfo(img.dtype).max if np.issubdtype(
             img.dtype, np.integer) else 1.0) * 255.0, 0, 255).astype(np.uint8)
@@ -98,4 +106,6 @@ def _load_texture(base: Path, url: str) -> np.ndarray | None:
         img = img[:, :, :1]
     if img.ndim == 3 and img.shape[2] == 1:
         img = img[:, :, 0]
-    return _texture(img)
+    tex = _texture(img)
+    tex.flags.writeable = False                 # shared by every caller
+    return tex

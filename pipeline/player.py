@@ -99,9 +99,9 @@ def output_kind(path: Path, raw: str) -> str:
     raise InputError("-o must be a .mp4 file or a folder for PNG frames", path=path)
 
 
-def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float) -> int:
-    """H.264 yuv420p mp4 of (H, W, 3) uint8 frames (even H, W), written atomically.
-    Returns the number of frames written."""
+def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float, *, audio: Path | None = None) -> int:
+    """H.264 yuv420p mp4 of (H, W, 3) uint8 frames (even H, W), written atomically; with
+    ``audio`` (a wav) muxed in as AAC.  Returns the number of frames written."""
     import imageio.v2 as imageio
 
     from headmodel.atomic import atomic_path
@@ -110,7 +110,8 @@ def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float) -> int:
     with atomic_path(path, suffix=".mp4") as tmp:
         writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
                                     pixelformat="yuv420p", macro_block_size=2,
-                                    ffmpeg_log_level="error", output_params=["-crf", "18"])
+                                    ffmpeg_log_level="error", output_params=["-crf", "18"],
+                                    **({"audio_path": str(audio), "audio_codec": "aac"} if audio else {}))
         try:
             for img in frames:
                 writer.append_data(img)

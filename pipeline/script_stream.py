@@ -26,14 +26,16 @@ _PITCH, _YAW = fap_number("head_pitch") - 1, fap_number("head_yaw") - 1
 
 
 def script_to_stream(script: Script, temporal: TemporalParameters, *, seed: int = 0,
-                     name: str = "HeadForge") -> FAPStream:
+                     name: str = "HeadForge", viseme_track=None) -> FAPStream:
     """Frames at ``script.fps`` covering the script; every FAP the script drives is sent in
-    every frame, so readers that hold and readers that zero untransmitted FAPs agree."""
+    every frame, so readers that hold and readers that zero untransmitted FAPs agree.
+    ``viseme_track`` ((n, 4) viseme fields, (n,) weight of lip-closing visemes) replaces the
+    script's own visemes (speech: :mod:`pipeline.speech.talk`)."""
     n = int(np.ceil(script.end_s() * script.fps)) + 1
     t = np.arange(n) / script.fps
     rng = np.random.default_rng(seed)
     values = np.full((n, 68), np.nan)
-    viseme, closure_w = _visemes(script, t, temporal)
+    viseme, closure_w = _visemes(script, t, temporal) if viseme_track is None else viseme_track
     expression = _expressions(script, t, temporal, closure_w, rng)
     if script.blinks_at or script.auto_blinks:
         values[:, _LIDS] = _blinks(script, t, temporal, rng)[:, None]

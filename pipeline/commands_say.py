@@ -1,0 +1,157 @@
+"""``headforge say``: visual text-to-speech, the model speaking a text with bookmarks.
+
+``-o talk.mp4`` writes the video with the speech muxed in, and beside it ``talk.fap`` (the
+FAP stream), ``talk.wav`` (the speech, as long as the video) and ``talk_timeline.png``
+(phonemes, visemes and the stream on one time axis); ``-o talk.fap`` writes the last three
+only (no rendering); ``-o -`` prints the FAP stream to stdout frame by frame (``--live``:
+at the stream's own pace, for a live player).  Bookmark syntax: :mod:`pipeline.speech.bookmarks`;
+the pipeline: :mod:`pipeline.speech.talk`; docs/speech.md.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import typer
+
+from headmodel.errors import InputError
+from pipeline.cli import app, log, warn
+from pipeline.output_check import check_backend, check_output_file
+
+__all__ = ["say", "side_outputs"]
+
+VIEWS = ("front", "three_quarter", "side")
+
+
+def side_outputs(out: Path) -> dict[str, Path]:
+    """The files written beside ``out`` (.mp4 or .fap): fap, wav, timeline."""
+    return {"fap": out.with_suffix(".fap"), "wav": out.with_suffix(".wav"),
+            "timeline": out.with_name(f"{out.stem}_timeline.png")}
+
+
+def _read_text(text: str | None, text_file: Path | None) -> tuple[str, Path | None]:
+    if (text is None) == (text_file is None):
+        raise InputError("give the text to speak either as an argument or with --text-file FILE")
+    if text_file is None:
+        return text, None
+    try:
+        return text_file.read_text(encoding="utf-8"), text_file
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read the text ({e})", path=text_file) from None
+
+
+@app.command()
+def say(
+    model: Path = typer.Argument(..., help="model directory, <name>.wrl or <name>.adt"),
+    text: str = typer.Argument(None, help='the text, with bookmarks: "Hello <joy 0.8 for 2 s> world <blink>"'),
+    output: str = typer.Option(..., "-o", "--output", help="talk.mp4, talk.fap, or - for FAP frames on stdout"),
+    text_file: Path = typer.Option(None, "--text-file", help="read the text from a UTF-8 file"),
+    voice: str = typer.Option("en", "--voice", help="espeak-ng voice or language: en, en-us, de, fr, ..."),
+    rate: int = typer.Option(175, "--rate", help="speaking rate, words per minute (80..450)"),
+    fps: float = typer.Option(25.0, "--fps", help="frame rate of the stream and video"),
+    size: str = typer.Option("256", "--size", help="video frame size: N or WxH pixels"),
+    view: str = typer.Option("front", "--view", help="front | three_quarter | side"),
+    backend: str = typer.Option("auto", "--backend", help="auto | numpy | open3d"),
+    seed: int = typer.Option(0, "--seed", help="the model's own random behaviour (blink times)"),
+    own_blinks: bool = typer.Option(True, "--own-blinks/--no-own-blinks", help="the model's own blinking"),
+    own_nods: bool = typer.Option(True, "--own-nods/--no-own-nods", help="the model's own nods at phrase ends"),
+    live: bool = typer.Option(False, "--live", help="with -o -: send each frame at its time"),
+) -> None:
+    """The model speaks TEXT: espeak-ng speech, coarticulated visemes, bookmarked expressions."""
+    from pipeline.player import parse_size
+    from pipeline.speech.espeak import VoiceOptions
+    from pipeline.speech.talk import TalkOptions
+
+    body, text_path = _read_text(text, text_file)
+    to_stdout = output == "-"
+    out = Path(output)
+    if not to_stdout:
+        if out.suffix.lower() == ".glb":
+            raise InputError("glTF export is not available to say yet; write .mp4 or .fap", path=out)
+        check_output_file(out, (".mp4", ".fap"))
+        for p in side_outputs(out).values():
+            check_output_file(p)
+    elif live is False and sys.stdout.isatty():
+        warn("writing the FAP stream to a terminal")
+    if view not in VIEWS:
+        raise InputError(f"--view must be one of {', '.join(VIEWS)}, got {view!r}")
+    check_backend(backend)
+    w, h = parse_size(size)
+    options = TalkOptions(voice=VoiceOptions(voice, rate), fps=fps, seed=seed,
+                          own_blinks=own_blinks, own_nods=own_nods)
+    scene, adt, base_dir, name, tk = _talk(model, body, options, text_path)
+    if to_stdout:
+        _stream_out(tk.stream, live)
+        return
+    sides = side_outputs(out)
+    if out.suffix.lower() == ".mp4":
+        _render(scene, adt, base_dir, name, tk, out, (w + w % 2, h + h % 2), view, backend)
+    _write_sides(tk, sides)
+
+
+def _talk(model: Path, body: str, options, text_path):
+    from headmodel.phoneme_visemes import unknown_symbols
+    from headmodel.temporal import TemporalParameters
+    from pipeline.model_dir import load_model
+    from pipeline.speech.lips import lip_opening_expressions
+    from pipeline.speech.talk import talk
+
+    scene, adt, base_dir, name = load_model(model)
+    try:
+        temporal = TemporalParameters.from_blocks(adt.temporal)
+    except ValueError as e:
+        raise InputError(f"the model's TEMPORAL blocks: {e}", path=model) from None
+    held = lip_opening_expressions(scene, adt, temporal.mouth_closure.visemes)
+    tk = talk(body, temporal, options=options, name=name, held_back=held, path=text_path)
+    odd = unknown_symbols(p.symbol for p in tk.speech.phonemes)
+    if odd:
+        warn(f"phonemes without a viseme in the table, shown as E: {' '.join(odd)}")
+    log(f"{name}: {tk.speech.duration_s:.2f} s of speech, {len(tk.speech.phonemes)} phonemes, "
+        f"{tk.stream.n_frames} frames at {tk.stream.fps:g} fps")
+    return scene, adt, base_dir, name, tk
+
+
+def _render(scene, adt, base_dir, name, tk, out: Path, size, view, backend) -> None:
+    from pipeline.player import Player, write_mp4
+    from pipeline.pose_values import frame_values
+    from pipeline.speech.espeak import write_wav
+
+    player = Player(scene, adt, view, size, backend=backend, base_dir=base_dir)
+    stream = tk.stream
+    with tempfile.TemporaryDirectory(prefix=".say.", dir=out.parent if out.parent.exists() else None) as d:
+        wav = Path(d) / "speech.wav"
+        write_wav(tk.speech, wav)
+        frames = (player.render(frame_values(stream, i)) for i in range(stream.n_frames))
+        n = write_mp4(frames, out, stream.fps, audio=wav)
+    log(f"wrote {out} ({n} frames, {n / stream.fps:.2f} s, audio muxed)")
+
+
+def _write_sides(tk, sides: dict[str, Path]) -> None:
+    from headmodel.formats import fap
+    from pipeline.speech.espeak import write_wav
+    from pipeline.speech.timeline import write_timeline
+
+    fap.write(tk.stream, sides["fap"])
+    write_wav(tk.speech, sides["wav"])
+    write_timeline(tk, sides["timeline"])
+    log(f"wrote {sides['fap']}, {sides['wav']} and {sides['timeline']}")
+
+
+def _stream_out(stream, live: bool) -> None:
+    """The .fap text on stdout: the header, then each frame's two lines (flushed per frame,
+    and with ``live`` sent at the frame's time)."""
+    from headmodel.formats import fap
+
+    lines = fap.format_stream(stream).splitlines()     # the header, then mask and values per frame
+    out = sys.stdout
+    out.write(lines[0] + "\n")
+    out.flush()
+    t0 = time.monotonic()
+    for i in range(stream.n_frames):
+        if live:
+            time.sleep(max(0.0, t0 + i / stream.fps - time.monotonic()))
+        out.write(lines[1 + 2 * i] + "\n" + lines[2 + 2 * i] + "\n")
+        out.flush()
