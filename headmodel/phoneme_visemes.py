@@ -10,12 +10,12 @@ articulation and lip rounding for the symbols it does not name::
     PP      p b m  pf ɸ β                                 bilabial closure (pf starts closed)
     FF      f v  ʋ ɱ                                      lower lip to upper teeth
     TH      θ ð                                           tongue between the teeth
-    DD      t d  ɾ ʈ ɖ                                    alveolar stop
+    DD      t d  ʈ ɖ                                      alveolar stop
     kk      k g ɡ ŋ x ç ɣ χ h ɦ ʔ  q ɢ                    velar/uvular/glottal: jaw follows the vowel
     CH      tʃ dʒ ʃ ʒ  tɕ dʑ ɕ ʑ ʂ ʐ                     postalveolar, lips pushed out
     SS      s z  ts dz                                    alveolar fricative, teeth close
     nn      n l ɫ ɲ ʎ  (syllabic əl)                       alveolar nasal / lateral
-    RR      r ɹ ʁ ʀ ɻ                                     rhotic
+    RR      r ɹ ɾ ʁ ʀ ɻ                                   rhotic (espeak writes German r as ɾ)
     aa      a ɑ ɐ ʌ æ  aɪ aʊ (first element)             open vowels
     E       e ɛ ə ɜ ɘ  eɪ eə                              mid front / central vowels
     ih      i ɪ j ɨ                                       close front vowels, palatal glide
@@ -41,12 +41,12 @@ _TABLE = {
     "PP": "p b m pf ɸ β",
     "FF": "f v ʋ ɱ",
     "TH": "θ ð",
-    "DD": "t d ɾ ʈ ɖ",
+    "DD": "t d ʈ ɖ",
     "kk": "k g ɡ ŋ x ç ɣ χ h ɦ ʔ q ɢ",
     "CH": "tʃ dʒ ʃ ʒ tɕ dʑ ɕ ʑ ʂ ʐ",
     "SS": "s z ts dz",
     "nn": "n l ɫ ɲ ʎ əl",
-    "RR": "r ɹ ʁ ʀ ɻ",
+    "RR": "r ɹ ɾ ʁ ʀ ɻ",
     "aa": "a ɑ ɐ ʌ æ",
     "E": "e ɛ ə ɜ ɘ",
     "ih": "i ɪ j ɨ",
