@@ -18,6 +18,8 @@ blink at 1.8 s
 blinks
 nod at 4.6 s
 """
+# the visual text-to-speech of the demo (headforge say), bookmarks in the model's own timing
+DEMO_SAY = "Hello, <joy 0.8 for 2 s> I am a personalized talking head. <blink> Pleased to meet you! <nod>"
 
 
 @app.command()
@@ -64,6 +66,7 @@ def demo(output: Path = typer.Option(Path("out/demo"), "-o", "--output", help="d
          backend: str = typer.Option("auto", help="renderer: auto, numpy, open3d")) -> None:
     """The main job on the example subject: build its model, then animate it."""
     from pipeline.build import build_subject
+    from pipeline.commands_say import say_to_files
     from pipeline.demo import animate_script
 
     if not (subject / "subject.toml").is_file():
@@ -71,4 +74,5 @@ def demo(output: Path = typer.Option(Path("out/demo"), "-o", "--output", help="d
     model = output / "model"
     build_subject(subject, model, backend=backend, log=log)
     video = animate_script(model, DEMO_SCRIPT, output / "demo.mp4", size=size, backend=backend, log=log)
-    log(f"demo done: {model}/report.html and {video}")
+    talk = say_to_files(model, DEMO_SAY, output / "say.mp4", size=(size, size), backend=backend)
+    log(f"demo done: {model}/report.html, {video} and {talk}")

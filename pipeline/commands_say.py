@@ -21,7 +21,7 @@ from headmodel.errors import InputError
 from pipeline.cli import app, log, warn
 from pipeline.output_check import check_backend, check_output_file
 
-__all__ = ["say", "side_outputs"]
+__all__ = ["say", "side_outputs", "say_to_files"]
 
 VIEWS = ("front", "three_quarter", "side")
 
@@ -82,14 +82,25 @@ def say(
     w, h = parse_size(size)
     options = TalkOptions(voice=VoiceOptions(voice, rate), fps=fps, seed=seed,
                           own_blinks=own_blinks, own_nods=own_nods)
-    scene, adt, base_dir, name, tk = _talk(model, body, options, text_path)
     if to_stdout:
-        _stream_out(tk.stream, live)
+        _stream_out(_talk(model, body, options, text_path)[-1].stream, live)
         return
-    sides = side_outputs(out)
+    say_to_files(model, body, out, options=options, size=(w, h), view=view, backend=backend,
+                 text_path=text_path)
+
+
+def say_to_files(model: Path, text: str, out: Path, *, options=None, size=(256, 256), view: str = "front",
+                 backend: str = "auto", text_path=None) -> Path:
+    """``text`` spoken by ``model`` into ``out`` (.mp4: rendered with the audio muxed; .fap:
+    the stream only) plus the .fap, .wav and timeline beside it (:func:`side_outputs`)."""
+    from pipeline.speech.talk import TalkOptions
+
+    scene, adt, base_dir, name, tk = _talk(model, text, options or TalkOptions(), text_path)
     if out.suffix.lower() == ".mp4":
+        w, h = size
         _render(scene, adt, base_dir, name, tk, out, (w + w % 2, h + h % 2), view, backend)
-    _write_sides(tk, sides)
+    _write_sides(tk, side_outputs(out))
+    return out
 
 
 def _talk(model: Path, body: str, options, text_path):
