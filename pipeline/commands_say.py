@@ -10,6 +10,7 @@ the pipeline: :mod:`pipeline.speech.talk`; docs/speech.md.
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -54,7 +55,8 @@ def say(
     fps: float = typer.Option(25.0, "--fps", help="frame rate of the stream and video"),
     size: str = typer.Option("256", "--size", help="video frame size: N or WxH pixels"),
     view: str = typer.Option("front", "--view", help="front | three_quarter | side"),
-    backend: str = typer.Option("auto", "--backend", help="auto | numpy | open3d"),
+    backend: str = typer.Option("numpy", "--backend", help="numpy (on --jobs threads) | open3d | auto"),
+    jobs: int = typer.Option(min(2, os.cpu_count() or 1), "--jobs", min=1, help="render threads (numpy)"),
     seed: int = typer.Option(0, "--seed", help="the model's own random behaviour (blink times)"),
     own_blinks: bool = typer.Option(True, "--own-blinks/--no-own-blinks", help="the model's own blinking"),
     own_nods: bool = typer.Option(True, "--own-nods/--no-own-nods", help="the model's own nods at phrase ends"),
@@ -86,11 +88,11 @@ def say(
         _stream_out(_talk(model, body, options, text_path)[-1].stream, live)
         return
     say_to_files(model, body, out, options=options, size=(w, h), view=view, backend=backend,
-                 text_path=text_path)
+                 jobs=jobs, text_path=text_path)
 
 
 def say_to_files(model: Path, text: str, out: Path, *, options=None, size=(256, 256), view: str = "front",
-                 backend: str = "auto", text_path=None) -> Path:
+                 backend: str = "numpy", jobs: int = 2, text_path=None) -> Path:
     """``text`` spoken by ``model`` into ``out`` (.mp4: rendered with the audio muxed; .fap:
     the stream only) plus the .fap, .wav and timeline beside it (:func:`side_outputs`)."""
     from pipeline.speech.talk import TalkOptions
@@ -98,7 +100,7 @@ def say_to_files(model: Path, text: str, out: Path, *, options=None, size=(256, 
     scene, adt, base_dir, name, tk = _talk(model, text, options or TalkOptions(), text_path)
     if out.suffix.lower() == ".mp4":
         w, h = size
-        _render(scene, adt, base_dir, name, tk, out, (w + w % 2, h + h % 2), view, backend)
+        _render(scene, adt, base_dir, tk, out, (w + w % 2, h + h % 2), view, backend, jobs)
     _write_sides(tk, side_outputs(out))
     return out
 
@@ -125,17 +127,17 @@ def _talk(model: Path, body: str, options, text_path):
     return scene, adt, base_dir, name, tk
 
 
-def _render(scene, adt, base_dir, name, tk, out: Path, size, view, backend) -> None:
-    from pipeline.player import Player, write_mp4
-    from pipeline.pose_values import frame_values
+def _render(scene, adt, base_dir, tk, out: Path, size, view, backend, jobs) -> None:
+    from pipeline.player import write_mp4
     from pipeline.speech.espeak import write_wav
+    from pipeline.speech.frames import stream_frames
 
-    player = Player(scene, adt, view, size, backend=backend, base_dir=base_dir)
     stream = tk.stream
     with tempfile.TemporaryDirectory(prefix=".say.", dir=out.parent if out.parent.exists() else None) as d:
         wav = Path(d) / "speech.wav"
         write_wav(tk.speech, wav)
-        frames = (player.render(frame_values(stream, i)) for i in range(stream.n_frames))
+        frames = stream_frames(scene, adt, stream, view=view, size=size, backend=backend,
+                               base_dir=base_dir, jobs=jobs)
         n = write_mp4(frames, out, stream.fps, audio=wav)
     log(f"wrote {out} ({n} frames, {n / stream.fps:.2f} s, audio muxed)")
 

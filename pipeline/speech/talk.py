@@ -8,9 +8,9 @@ spoken times (:mod:`pipeline.speech.bookmarks`), played in the model's own timin
 own blinks and nods (:mod:`pipeline.script_stream`); and closures win: while a closure
 viseme is spoken, every expression that would keep this model's lips open is held back.
 
-Frame i shows time i / fps.  The stream has ``ceil(D * fps) + 1`` frames for D seconds of
-speech, and the audio is padded with silence to exactly that many frame periods, so video
-and audio end together.
+Frame i shows time i / fps.  The stream has ``ceil((D + TAIL_S) * fps) + 1`` frames for D
+seconds of speech (the tail lets a last expression or nod play out), and the audio is padded
+with silence to exactly that many frame periods, so video and audio end together.
 """
 
 from __future__ import annotations
@@ -31,8 +31,10 @@ from pipeline.script_stream import script_to_stream
 from pipeline.speech.bookmarks import bookmark_script, parse_bookmarks, ssml_text
 from pipeline.speech.espeak import Speech, VoiceOptions, synthesize
 
-__all__ = ["TalkOptions", "Talk", "talk", "speech_visemes", "OWN_NOD_RAD", "OWN_NOD_PAUSE_S"]
+__all__ = ["TalkOptions", "Talk", "talk", "speech_visemes", "OWN_NOD_RAD", "OWN_NOD_PAUSE_S", "TAIL_S"]
 
+# silence after the speech, so an expression's offset or a nod at the last word plays out
+TAIL_S = 0.5
 # the model's own nods: a small one at each phrase boundary (a pause inside the text)
 OWN_NOD_RAD = 0.05
 OWN_NOD_PAUSE_S = 0.15
@@ -97,7 +99,7 @@ def talk(text: str, temporal: TemporalParameters, *, options: TalkOptions = Talk
                          f"{MAX_SCRIPT_S:g} s of a stream; split the text", path=path)
     closures = tuple(v for v in temporal.mouth_closure.visemes if v in VISEMES)
     dominance = dataclasses.replace(options.dominance, closures=closures)
-    script = bookmark_script(marks, speech.marks, speech.duration_s, options.fps,
+    script = bookmark_script(marks, speech.marks, speech.duration_s + TAIL_S, options.fps,
                              extra=_own_behaviour(speech, options), path=path)
     n = int(np.ceil(script.end_s() * options.fps)) + 1
     t = np.arange(n) / options.fps
