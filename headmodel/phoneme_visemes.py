@@ -23,7 +23,7 @@ articulation and lip rounding for the symbols it does not name::
     ou      u ʊ w y ʏ ɯ ʉ ɥ                               close rounded vowels, labial glide
 
 A symbol is matched by its longest known prefix after dropping stress, length and
-diacritic marks (``ˈ ˌ ː ˑ`` and combining characters), so ``aɪə`` and ``iː`` find ``a`` and
+diacritic marks (``ˈ ˌ ː ˑ`` and combining characters left over after NFC composition), so ``aɪə`` and ``iː`` find ``a`` and
 ``i``; a diphthong takes the viseme of its first element.  Unknown symbols fall back to
 ``E`` (a neutral mid vowel) and are reported by :func:`unknown_symbols`.
 """
@@ -63,7 +63,8 @@ _DROP = set("ˈˌːˑ'-_.")
 
 
 def _base(symbol: str) -> str:
-    s = unicodedata.normalize("NFD", symbol)
+    # NFC keeps ç and other precomposed letters whole; ties and syllabic marks stay separate
+    s = unicodedata.normalize("NFC", symbol)
     return "".join(c for c in s if c not in _DROP and not unicodedata.combining(c))
 
 
