@@ -43,6 +43,10 @@ DEFAULT_ALPHA = {"sil": 0.5, "PP": 1.0, "FF": 0.9, "TH": 0.6, "DD": 0.45, "kk": 
                  "ou": 0.9}
 
 
+_CHUNK = 1024
+_REACH_S = 1.5
+
+
 @dataclass(frozen=True)
 class DominanceOptions:
     """alpha : {viseme name: dominance magnitude > 0}; theta_anticipation_per_s /
@@ -88,24 +92,36 @@ def _weights(v, a, d, t, alpha, o: DominanceOptions, min_hold_s: float) -> np.nd
         out[:, 0] = 1.0
         return out
     c = a + 0.5 * d
-    dt = t[:, None] - c[None, :]                                       # (n, S)
-    # log-dominance relative to the frame's strongest segment keeps exp() in range for long texts
-    logd = np.log(alpha[v])[None, :] - np.where(dt < 0, -o.theta_anticipation_per_s * dt,
-                                                o.theta_carryover_per_s * dt)
-    dom = np.exp(logd - logd.max(axis=1, keepdims=True))
-    np.add.at(out.T, v, dom.T)
-    out /= out.sum(axis=1, keepdims=True)
+    # frames in chunks against the segments near them: an hour of speech would otherwise be
+    # a (frames x phonemes) matrix of gigabytes; beyond REACH_S a segment's dominance is
+    # below exp(-16 * 1.5) of one whose centre is at most a segment away
+    order = np.argsort(c, kind="stable")
+    cs = c[order]
+    for lo in range(0, n, _CHUNK):
+        tt = t[lo:lo + _CHUNK]
+        i0 = max(int(np.searchsorted(cs, tt.min() - _REACH_S)) - 1, 0)
+        i1 = min(int(np.searchsorted(cs, tt.max() + _REACH_S)) + 1, len(cs))
+        seg = order[i0:i1]
+        dt = tt[:, None] - c[None, seg]
+        logd = np.log(alpha[v[seg]])[None, :] - np.where(dt < 0, -o.theta_anticipation_per_s * dt,
+                                                         o.theta_carryover_per_s * dt)
+        # relative to the frame's strongest segment, so exp() stays in range
+        dom = np.exp(logd - logd.max(axis=1, keepdims=True))
+        block = np.zeros((len(tt), len(VISEMES)))
+        np.add.at(block.T, v[seg], dom.T)
+        out[lo:lo + _CHUNK] = block / block.sum(axis=1, keepdims=True)
     closing = [VISEMES.index(name) for name in o.closures if name in VISEMES]
     for k in np.flatnonzero(np.isin(v, closing)):
         hold = max(o.closure_hold_share * d[k], min_hold_s)
         ramp = max(o.closure_ramp_s, 1e-9)
-        h = np.clip((hold + ramp - np.abs(t - c[k])) / ramp, 0.0, 1.0)
-        w = out[:, v[k]]
+        near = np.flatnonzero(np.abs(t - c[k]) < hold + ramp)
+        h = np.clip((hold + ramp - np.abs(t[near] - c[k])) / ramp, 0.0, 1.0)
+        w = out[near, v[k]]
         raised = np.maximum(w, h)
         rest = 1.0 - w
-        scale = np.divide(1.0 - raised, rest, out=np.zeros(n), where=rest > 1e-12)
-        out *= scale[:, None]
-        out[:, v[k]] = raised
+        scale = np.divide(1.0 - raised, rest, out=np.zeros(len(near)), where=rest > 1e-12)
+        out[near] *= scale[:, None]
+        out[near, v[k]] = raised
     return out
 
 

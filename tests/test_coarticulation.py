@@ -110,3 +110,23 @@ def test_bookmarks_reuse_the_script_grammar():
     assert "&amp;" in ssml and '<mark name="b6"/>' in ssml
     with pytest.raises(InputError, match="intensity must be in 0..1"):
         parse_bookmarks("x <joy 3 for 1 s>")
+
+
+def test_long_speech_in_chunks_equals_the_dense_model():
+    """Frames are weighed in chunks against nearby segments only; over 2048 frames (three
+    chunks) and 1200 segments the result equals the dense formula to 1e-9."""
+    vis, starts, dur = _segments(np.random.default_rng(7), 1200)
+    t = np.arange(0, starts[-1] + dur[-1], 1 / 25)
+    assert len(t) > 2048
+    o = DominanceOptions(closures=())
+    w = viseme_weights(vis, starts, dur, t, options=o)
+    c = starts + dur / 2
+    dt = t[:, None] - c[None, :]
+    alpha = np.array([o.alpha[name] for name in VISEMES])
+    dom = alpha[vis][None, :] * np.exp(np.where(dt < 0, o.theta_anticipation_per_s * dt,
+                                                -o.theta_carryover_per_s * dt))
+    ref = np.zeros_like(w)
+    for s in range(len(vis)):
+        ref[:, vis[s]] += dom[:, s]
+    ref /= ref.sum(axis=1, keepdims=True)
+    assert np.abs(w - ref).max() < 1e-9
