@@ -11,7 +11,7 @@ MAKEHUMAN ?= headmodel/data/makehuman
 EXAMPLES := pipeline/data/examples
 SUBJECT  ?= $(EXAMPLES)/example
 OUT      ?= out/model
-APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libosmesa6 chromium
+APT_PKGS := python3 python3-venv ca-certificates libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libosmesa6 chromium espeak-ng
 
 export OMP_NUM_THREADS ?= 2
 

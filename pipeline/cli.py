@@ -53,6 +53,7 @@ COMMAND_MODULES = (
     "pipeline.commands_synth",     # synth
     "pipeline.commands_export",    # export
     "pipeline.commands_view",      # view
+    "pipeline.commands_say",       # say
 )
 
 for _mod in COMMAND_MODULES:
