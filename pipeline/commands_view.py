@@ -50,7 +50,7 @@ def model_glb(model: Path):
     return data, viewer_meta(scene, points), name, (scene, adt)
 
 
-def _script_fap(adt, name: str):
+def script_fap_converter(adt, name: str):
     """script text -> .fap text in this model's timing (the server's POST /script)."""
     from headmodel.formats.fap import format_stream
     from headmodel.temporal import TemporalParameters
@@ -63,25 +63,30 @@ def _script_fap(adt, name: str):
     return convert
 
 
-def _streams(fap_files: list[Path], scripts: list[Path], model) -> tuple:
+def _fap_streams(fap_files: list[Path]) -> list:
+    """[(file name, bytes)] of .fap files, each read first (InputError naming it when bad)."""
+    from headmodel.formats import fap
+
+    out = []
+    for f in fap_files:
+        stream = fap.read(f)
+        if not stream.n_frames:
+            raise InputError("the FAP stream has no frames", path=f)
+        out.append((f.name, f.read_bytes()))
+    return out
+
+
+def _script_streams(scripts: list[Path], model) -> list:
     from headmodel.formats import fap
     from pipeline.commands_play import script_stream
 
     out = []
-    for f in fap_files:
-        stream = fap.read(f)                      # InputError naming the file on bad input
-        if not stream.n_frames:
-            raise InputError("the FAP stream has no frames", path=f)
-        out.append((f.name, f.read_text(encoding="utf-8", errors="replace")))
     for s in scripts:
         if model is None:
             raise InputError("--script needs the model's TEMPORAL blocks: give the model folder, not a .glb",
                              path=s)
-        out.append((s.stem + ".fap", fap.format_stream(script_stream(s, model[1], s.stem))))
-    names = [n for n, _ in out]
-    if len(set(names)) != len(names):
-        raise InputError(f"two streams would be written under one name: {', '.join(names)}")
-    return tuple(out)
+        out.append((s.stem + ".fap", fap.format_stream(script_stream(s, model[1], s.stem)).encode("utf-8")))
+    return out
 
 
 @app.command()
@@ -95,7 +100,7 @@ def view(
     seconds: float = typer.Option(0.0, "--seconds", help="with --serve: stop after this many seconds (0: never)"),
 ) -> None:
     """A web page of the model: FAP sliders, visemes, expressions, .fap playback; opens from file://."""
-    from pipeline.viewer import ViewerOptions, ViewerServer, write_viewer
+    from pipeline.viewer import PAGE_FILES, ViewerOptions, ViewerServer, write_viewer
 
     if output is None and not serve:
         raise InputError("give -o DIR (the viewer folder) or --serve")
@@ -107,9 +112,13 @@ def view(
         if visible and not (output / "model.js").is_file():
             raise InputError("the folder holds other files and is not a viewer folder; "
                              "the viewer replaces its folder whole", path=output)
+    names = [f.name for f in fap_file] + [s.stem + ".fap" for s in script]
+    if len(set(names)) != len(names) or set(names) & set(PAGE_FILES):
+        raise InputError(f"the streams would be written under clashing names: {', '.join(names)}")
     t0 = time.perf_counter()
+    faps = _fap_streams(list(fap_file))
     glb, meta, name, loaded = model_glb(model)
-    streams = _streams(list(fap_file), list(script), loaded)
+    streams = tuple(faps + _script_streams(list(script), loaded))
     with tempfile.TemporaryDirectory(prefix="headforge-view-") as scratch:
         out = output if output is not None else Path(scratch) / "viewer"
         sizes = write_viewer(out, name, glb, meta, options=ViewerOptions(streams=streams))
@@ -117,7 +126,7 @@ def view(
             f"{time.perf_counter() - t0:.1f} s)")
         if not serve:
             return
-        convert = _script_fap(loaded[1], name) if loaded is not None else None
+        convert = script_fap_converter(loaded[1], name) if loaded is not None else None
         try:
             server = ViewerServer(out, port=port, script_to_fap=convert)
         except OSError as e:

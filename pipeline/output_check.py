@@ -100,7 +100,7 @@ def check_backend(backend: str) -> str:
 # what a build writes (besides the files named after the model) and what is written into a
 # model folder after it (headforge evaluate, batch): none of it is the user's to keep
 _BUILD_FILES = ("metrics.json", "report.html", "sheet.png", "iris.png", "skin.png", "fit_front.png",
-                "fit_side.png", "fit_residual.png", "evaluation.json", "evaluation_heatmap.png")
+                "fit_side.png", "fit_residual.png", "evaluation.json", "evaluation_heatmap.png", "viewer")
 _MODEL_SUFFIXES = (".wrl", ".adt", ".fdt.wrl", "_skin.png")
 
 

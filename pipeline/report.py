@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.viewer.report_embed import report_viewer
+
 __all__ = ["write_report"]
 
 _SHOWCASE = (("open_jaw", {"open_jaw": 700}), ("joy", {"joy": 63}), ("surprise", {"surprise": 63}),
@@ -38,6 +40,7 @@ def write_report(out: Path, name: str, scene, adt, metrics: dict, *, backend: st
         body += ["<h2>Expressions</h2>", _figures(poses)]
     if sheet:
         body += ["<h2>Every parameter at its extremes</h2>", _figures([(sheet, "contact sheet")])]
+    body.append(report_viewer(out, name, scene, adt))
     page = ("<!doctype html><html><head><meta charset='utf-8'><title>HeadForge: "
             f"{html.escape(name)}</title><style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}"
             "figure{display:inline-block;margin:6px}img{max-width:100%}table{border-collapse:collapse}"

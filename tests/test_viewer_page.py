@@ -179,15 +179,22 @@ def test_hash_pose_matches_pose_and_show_silhouette(viewer, browser, tmp_path):
     page.close()
 
 
-def test_hash_pose_weights_are_the_glb_players(viewer, browser, glb_model):
+def test_hash_pose_weights_and_node_drives_are_the_glb_players(viewer, browser, glb_model):
     out, _ = viewer
     page, errors = open_page(browser, (out / "index.html").as_uri() +
-                             "#open_jaw=1000,raise_l_cornerlip=300,viseme=aa:oh:20,expression=joy:40")
+                             "#open_jaw=1000,raise_l_cornerlip=300,viseme=aa:oh:20,expression=joy:40,"
+                             "head_yaw=20000,head_pitch=-9000,yaw_l_eyeball=-15000,pitch_r_eyeball=8000,thrust_jaw=200")
     got = np.array(page.evaluate("window.headforge.weights('Face')"))
     low = np.zeros(68)
-    low[2], low[11] = 1000, 300                          # FAP 3 open_jaw, FAP 12 raise_l_cornerlip
+    for n, v in {3: 1000, 12: 300, 49: 20000, 48: -9000, 23: -15000, 26: 8000, 14: 200}.items():
+        low[n - 1] = v
     fv = FAPValues(low=low, viseme=[10, 13, 20], expression=[1, 40, 0, 0])
     np.testing.assert_allclose(got, glb_model.weights("Face", fv), atol=1e-9)
+    posed = glb_model.pose(fv)
+    for node in ("HeadX", "HeadY", "Jaw", "LeftEyeY", "RightEyeX"):
+        m = np.array(page.evaluate(f"window.headforge.nodeWorld('{node}')")).reshape(4, 4)
+        m[:3, 3] *= 1e3                                  # metres -> mm
+        np.testing.assert_allclose(m, posed.world_matrix(node), atol=1e-4, err_msg=node)
     assert errors == []
     page.close()
 

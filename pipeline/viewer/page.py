@@ -28,7 +28,8 @@ PAGE_FILES = ("index.html", "headforge-viewer.js", "model.js", "streams.js", "TH
 
 @dataclass(frozen=True)
 class ViewerOptions:
-    """streams : ((file name, .fap text), ...) written beside the page and into streams.js."""
+    """streams : ((file name, .fap bytes), ...) written beside the page as they are, and into
+    streams.js as text (UTF-8, else latin-1: how headmodel.formats.fap reads them)."""
 
     streams: tuple = ()
 
@@ -67,7 +68,7 @@ def write_viewer(out: Path, name: str, glb: bytes, meta: dict, *, options: Viewe
     page = static.joinpath("index.html").read_text().replace("__NAME__", _html(name)).replace(
         "__THREE__", THREE_VERSION)
     model = {"name": name, "glb": base64.b64encode(glb).decode("ascii"), "meta": meta}
-    streams = {fname: text for fname, text in options.streams}
+    streams = {fname: _text(data) for fname, data in options.streams}
     with atomic_dir(out) as tmp:
         (tmp / "index.html").write_text(page, encoding="utf-8")
         (tmp / "model.js").write_text(_js_assign("HEADFORGE_MODEL", model), encoding="utf-8")
@@ -75,10 +76,17 @@ def write_viewer(out: Path, name: str, glb: bytes, meta: dict, *, options: Viewe
         for f in ("headforge-viewer.js", "THREE_LICENSE"):
             with resources.as_file(static.joinpath(f)) as src:
                 shutil.copyfile(src, tmp / f)
-        for fname, text in options.streams:
-            (tmp / fname).write_text(text, encoding="utf-8")
+        for fname, data in options.streams:
+            (tmp / fname).write_bytes(data)
         sizes = {p.name: p.stat().st_size for p in sorted(tmp.iterdir())}
     return sizes
+
+
+def _text(data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
 
 
 def _html(text: str) -> str:

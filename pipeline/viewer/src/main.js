@@ -420,6 +420,8 @@ Object.assign(api, {
   // eye, target, up in metres (the glb's units)
   setCamera: (eye, target, up) => placeCamera({ eye: new THREE.Vector3(...eye), target: new THREE.Vector3(...target),
                                                 up: new THREE.Vector3(...up), near: 0.01, far: 5 }),
+  // a node's world matrix, row-major 4x4, metres
+  nodeWorld: (name) => { const o = root.getObjectByName(name); o.updateWorldMatrix(true, false); return o.matrixWorld.clone().transpose().toArray(); },
   // draw only the meshes named (a mesh or its node), e.g. ["Face"]; [] draws all again
   only: (names) => {
     root.traverse((o) => { if (o.isMesh) o.visible = !names.length || names.includes(o.name) || names.includes(o.parent && o.parent.name); });
