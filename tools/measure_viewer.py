@@ -34,6 +34,7 @@ def main() -> None:
     from headmodel.formats import vrml97
     from headmodel.generic import generic_dir
     from pipeline.cli import app
+    from pipeline.model_dir import model_wrl
     from viewer_browser import CHROMIUM_ARGS, chromium_path
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -64,7 +65,9 @@ def main() -> None:
             print(f"time to first frame (page clock, SwiftShader, {args.loads} loads): median "
                   f"{statistics.median(firsts):.0f} ms, range {min(firsts):.0f}..{max(firsts):.0f} ms; "
                   f"goto to first frame {statistics.median(walls):.1f} s")
-            from headmodel.render import scene_camera
+            from headmodel.render import render_arrays, scene_camera
+
+            neutral = vrml97.read(model_wrl(args.model))
 
             # the control: the neutral page against each posed picture says how much a pose
             # moves the silhouette, i.e. how far below the measured IoU a page ignoring it lands
@@ -89,7 +92,21 @@ def main() -> None:
                 shown = iio.imread(d / "show.png")[..., :3]
                 a, bb = (shown < 250).any(axis=2), (drawn < 250).any(axis=2)
                 what = f"#{pose}" if pose else "control: neutral page vs pose open_jaw=1000"
-                print(f"IoU {what}: {(a & bb).sum() / (a | bb).sum():.4f}")
+                line = f"IoU {what}: {(a & bb).sum() / (a | bb).sum():.4f}"
+                if pose:
+                    # the Face alone on the pixels the pose moves in its outline (the test's second check)
+                    posed = vrml97.read(d / "posed.wrl")
+                    face = render_arrays(posed.world_points("Face"), posed.node("Face").triangles(), cam,
+                                         backend="numpy")
+                    still = render_arrays(neutral.world_points("Face"), neutral.node("Face").triangles(), cam,
+                                          backend="numpy")
+                    page.evaluate("window.headforge.only(['Face'])")
+                    page.evaluate("window.headforge.drawn()")
+                    mine = iio.imread(io.BytesIO(page.locator("#view canvas").screenshot()))[..., :3]
+                    f, n, m = ((x < 250).any(axis=2) for x in (face, still, mine))
+                    moved = f != n
+                    line += f"; Face outline: {moved.sum()} px moved, page agrees on {(m[moved] == f[moved]).mean():.3f}"
+                print(line)
                 page.close()
             b.close()
 
