@@ -23,7 +23,8 @@ import numpy as np
 
 from headmodel.errors import InputError
 
-__all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE"]
+__all__ = ["FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE", "working_skin", "surface_samples",
+           "generic_profile_positions"]
 
 MIN_FACE_COVERAGE = 0.4
 # colour matching (fitting.color_match): mm per colour unit, last stages of the schedule
@@ -89,6 +90,9 @@ def _generic_profile_positions(scene, fps) -> dict:
     return out
 
 
+surface_samples, generic_profile_positions = _surface_samples, _generic_profile_positions
+
+
 def _with_lateral(feats: dict, prof) -> dict:
     """Add two points beside the nose tip along the symmetry plane's normal, so the
     similarity also turns the symmetry planes onto each other."""
@@ -146,10 +150,18 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     from fitting.profile_reference import reference_profile
     from fitting.rigid import invert, similarity_matrix, transform_points
     from fitting.scan_cleaning import clean_scan, face_coverage, working_cloud
+    from fitting.scan_densify import densify_mesh
+    from fitting.scan_frame import upright_scan
 
     sec = {}
     t = time.perf_counter()
-    full = clean_scan(scan, outliers_and_normals=False)
+    # any scanner's frame and unit: upright, +z-facing, mm, the head cut from a bust
+    up = upright_scan(scan, scene_generic, feature_points, landmarks, skin=skin)
+    pre = up.pre @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))  # file -> upright mm
+    scan = up.scan
+    sec["orient_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    full = densify_mesh(clean_scan(scan, outliers_and_normals=False), voxel_mm)
     work = working_cloud(full, voxel_mm)
     sec["clean_s"] = time.perf_counter() - t
 
@@ -162,7 +174,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
         scan_prof = profile_features(work.points, work.normals, ref)
     except ValueError as e:
         raise InputError(f"cannot find a face profile on the scan ({e}): is it a head scan?") from None
-    lm_mm = {k: np.asarray(v, float) * scan.unit_mm for k, v in (landmarks or {}).items()}
+    lm_mm = up.landmarks_mm
     g, s, w, report = _landmark_pairs(gen_prof, scan_prof, scene_generic, feature_points, lm_mm)
     sec["profile_s"] = time.perf_counter() - t
 
@@ -196,13 +208,14 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     A = _model_frame(scene, scene_generic, how, res.points, V0, res.valid)
     move_all_but(scene, None, A)
     Vfit = transform_points(A, res.points)
-    scan_to_model = A @ to_model @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))
+    scan_to_model = A @ to_model @ pre
     sec["carry_along_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
     metrics, colors = fit_metrics(full, work, ini, res, A, Vfit, F, cover, report, landmarks_arg,
                                   how, scan_to_model)
     metrics.update(_fapu(scene, feature_points))
+    metrics["scan_frame"] = {**up.orientation.report(), "head_cut_kept_share": round(up.head_kept, 3)}
     sec["metrics_s"] = time.perf_counter() - t
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
     metrics["total_seconds"] = round(sum(sec.values()), 3)

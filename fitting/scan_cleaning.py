@@ -37,6 +37,8 @@ class ScanCloud:
     faces    : (F, 3) int64 triangles into points, or None for a point cloud
     boundary : (N,) bool, True on the scan's border (hole rims, outer rim), or None
     unit_mm  : mm per unit of the file (the declared unit), for scan_to_model
+    units    : the declared unit, or "auto" (points as in the file, unit_mm 1, until
+               fitting.scan_frame finds the unit from the head's size)
     """
 
     points: np.ndarray
@@ -45,6 +47,7 @@ class ScanCloud:
     faces: np.ndarray | None = None
     boundary: np.ndarray | None = None
     unit_mm: float = 1.0
+    units: str = "mm"
 
     def __len__(self) -> int:
         return len(self.points)
@@ -57,7 +60,7 @@ def load_scan(path: str | Path, units: str = "mm") -> ScanCloud:
     the file has (quads and polygons are triangulated).
     """
     path = Path(path)
-    if units not in UNITS_MM:
+    if units not in UNITS_MM and units != "auto":
         raise InputError(f"unknown unit {units!r} (expected one of {', '.join(UNITS_MM)})", path=path)
     if not path.is_file():
         raise InputError("scan file not found", path=path)
@@ -67,9 +70,11 @@ def load_scan(path: str | Path, units: str = "mm") -> ScanCloud:
     if not np.all(np.isfinite(P)):
         keep = np.all(np.isfinite(P), axis=1)
         P, N, C, F = _subset(P, N, C, F, keep)
+    if units == "auto":  # the unit comes from the head's size (fitting.scan_units)
+        return ScanCloud(P, N, C, F, None, 1.0, "auto")
     k = UNITS_MM[units]
     check_head_size(P * k, units, path=path)
-    return ScanCloud(P * k, N, C, F, None, k)
+    return ScanCloud(P * k, N, C, F, None, k, units)
 
 
 def check_head_size(points_mm: np.ndarray, units: str, *, path=None) -> float:

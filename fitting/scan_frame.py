@@ -1,0 +1,121 @@
+"""A loaded scan brought upright and cut to the head, before the profile stage sees it.
+
+``upright_scan`` composes ``fitting.scan_orientation`` (frame and size, from given landmarks
+when there are four or more, else from the hypothesis search), ``fitting.scan_units`` (the
+unit, "auto" or checked) and the head cut (neck, shoulders, floor and floaters away).  The
+result is a ScanCloud in mm, y up, the face along +z, where the generic head sits scaled by
+the head's size, and ``pre`` (4, 4): loaded scan points -> that frame, which the fit folds
+into its ``scan_to_model``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from headmodel.errors import InputError
+
+__all__ = ["UprightScan", "generic_template", "upright_scan"]
+
+# below this score the search found no face (corpus: real faces 0.35-0.75, wrong frames
+# and non-faces < 0.2; docs/scan_conventions.md)
+MIN_ORIENTATION_SCORE = 0.2
+
+
+@dataclass
+class UprightScan:
+    """scan: ScanCloud (mm, upright, head only); pre (4, 4): loaded points -> scan's frame;
+    orientation: fitting.scan_orientation.Orientation; head_kept: share of points kept by
+    the head cut; landmarks_mm: given landmarks in the upright frame (label -> (3,));
+    all_points (N, 3): every loaded point in the upright frame, kept (N,) bool: the head cut;
+    head_size: the head's size over the generic's; template: the HeadTemplate used."""
+
+    scan: object
+    pre: np.ndarray
+    orientation: object
+    head_kept: float
+    landmarks_mm: dict
+    all_points: np.ndarray
+    kept: np.ndarray
+    head_size: float
+    template: object
+
+
+def generic_template(scene, feature_points: dict, skin: str = "Face", face_mask=None):
+    """fitting.scan_orientation.HeadTemplate of the generic head's skin."""
+    from fitting.scan_orientation import head_template
+    from headmodel.feature_points import feature_point_positions
+
+    V = scene.world_points(skin)
+    F = scene.node(skin).triangles()
+    pos = feature_point_positions(scene, feature_points)
+    nose = pos.get("9.3", V[np.argmax(V[:, 2])])
+    chin_y = float(pos["2.1"][1]) if "2.1" in pos else float(V[:, 1].min())
+    if face_mask is None or len(face_mask) != len(V):
+        face_mask = _face_region(V, nose)
+    return head_template(V, F, face_mask, nose, chin_y)
+
+
+def _face_region(V, nose):
+    try:
+        from headmodel.generic import generic_regions
+
+        face = generic_regions()["face"]
+        if len(face) == len(V):
+            return face
+    except (ImportError, KeyError, OSError, ValueError):
+        pass
+    return V[:, 2] > nose[2] - 75.0
+
+
+def upright_scan(scan, scene, feature_points: dict, landmarks: dict | None = None, *,
+                 skin: str = "Face", template=None) -> UprightScan:
+    """Orient, size and cut a loaded ScanCloud (``scan.units`` "auto" or the declared unit,
+    points already multiplied by ``scan.unit_mm``); landmarks: label -> (3,) in file units."""
+    from fitting.rigid import transform_points
+    from fitting.scan_densify import densify_mesh
+    from fitting.scan_orientation import head_region, orient_scan, orientation_from_landmarks
+    from headmodel.feature_points import feature_point_positions
+
+    units = getattr(scan, "units", "mm")
+    tpl = template if template is not None else generic_template(scene, feature_points, skin)
+    lm = {k: np.asarray(v, float) * scan.unit_mm for k, v in (landmarks or {}).items()}
+    orient = None
+    if len(lm) >= 4:
+        gpos = feature_point_positions(scene, {k: v for k, v in feature_points.items() if k in lm})
+        orient = orientation_from_landmarks(gpos, lm, units=units, loaded_unit_mm=scan.unit_mm)
+    if orient is None:
+        # a coarse mesh's vertices are too sparse for the face score: sample its triangles
+        ext = float(np.max(np.ptp(scan.points, axis=0)))
+        dense = densify_mesh(scan, ext / 250.0)
+        try:
+            orient = orient_scan(dense.points, dense.normals, tpl, units=units, loaded_unit_mm=scan.unit_mm)
+        except ValueError as e:
+            raise InputError(f"cannot find a head in the scan ({e})") from None
+        if orient.score < MIN_ORIENTATION_SCORE:
+            raise InputError(f"no face found in the scan in any orientation (best frame {orient.frame}: "
+                             f"{orient.score:.0%} of the generic face lands on it, need "
+                             f"{MIN_ORIENTATION_SCORE:.0%}): is it a head scan?")
+    pre = orient.to_upright
+    Q = transform_points(pre, scan.points)
+    size = orient.head_scale * float(np.cbrt(np.linalg.det(pre[:3, :3])))  # head / generic
+    keep = head_region(Q, tpl, size)
+    if keep.sum() < 100:
+        raise InputError(f"the head cut leaves only {int(keep.sum())} points of the scan")
+    R = pre[:3, :3] / np.cbrt(np.linalg.det(pre[:3, :3]))
+    N = None if scan.normals is None else scan.normals @ R.T
+    out = _subset(replace(scan, points=Q, normals=N, unit_mm=orient.unit_mm, boundary=None), keep)
+    lm_up = {k: transform_points(pre, v[None])[0] for k, v in lm.items()}
+    return UprightScan(out, pre, orient, float(keep.mean()), lm_up, Q, keep, float(size), tpl)
+
+
+def _subset(scan, keep: np.ndarray):
+    """The ScanCloud's points where keep (N,) bool; triangles with a dropped corner go."""
+    new = np.cumsum(keep) - 1
+    F = scan.faces
+    if F is not None:
+        F = new[F[np.all(keep[F], axis=1)]]
+    pick = (lambda X: None if X is None else X[keep])
+    return replace(scan, points=scan.points[keep], normals=pick(scan.normals), colors=pick(scan.colors),
+                   faces=F, boundary=pick(scan.boundary))
