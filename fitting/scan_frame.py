@@ -16,11 +16,14 @@ import numpy as np
 
 from headmodel.errors import InputError
 
-__all__ = ["UprightScan", "generic_template", "upright_scan"]
+__all__ = ["UprightScan", "generic_template", "upright_scan", "face_evidence", "MIN_ORIENTATION_SCORE",
+           "AMBIGUOUS_MARGIN"]
 
 # below this score the search found no face (corpus: real faces 0.35-0.75, wrong frames
 # and non-faces < 0.2; docs/scan_conventions.md)
-MIN_ORIENTATION_SCORE = 0.2
+MIN_ORIENTATION_SCORE = 0.15
+# a winner by less than this over a frame far from it is checked by the face's evidence
+AMBIGUOUS_MARGIN = 0.1
 
 
 @dataclass
@@ -73,9 +76,8 @@ def upright_scan(scan, scene, feature_points: dict, landmarks: dict | None = Non
                  skin: str = "Face", template=None) -> UprightScan:
     """Orient, size and cut a loaded ScanCloud (``scan.units`` "auto" or the declared unit,
     points already multiplied by ``scan.unit_mm``); landmarks: label -> (3,) in file units."""
-    from fitting.rigid import transform_points
     from fitting.scan_densify import densify_mesh
-    from fitting.scan_orientation import head_region, orient_scan, orientation_from_landmarks
+    from fitting.scan_orientation import orient_scan, orientation_from_landmarks
     from headmodel.feature_points import feature_point_positions
 
     units = getattr(scan, "units", "mm")
@@ -97,6 +99,41 @@ def upright_scan(scan, scene, feature_points: dict, landmarks: dict | None = Non
             raise InputError(f"no face found in the scan in any orientation (best frame {orient.frame}: "
                              f"{orient.score:.0%} of the generic face lands on it, need "
                              f"{MIN_ORIENTATION_SCORE:.0%}): is it a head scan?")
+    up = _apply(scan, orient, tpl, lm)
+    if orient.source == "search" and orient.alternative is not None and orient.margin < AMBIGUOUS_MARGIN:
+        # two frames fit the generic about as well: the face's own evidence decides
+        alt = _apply(scan, orient.alternative, tpl, lm)
+        e1, e2 = face_evidence(up.scan), face_evidence(alt.scan)
+        orient.details["face_evidence"] = round(e1, 3)
+        orient.alternative.details["face_evidence"] = round(e2, 3)
+        if orient.alternative.score + e2 > orient.score + e1:
+            alt.orientation.details["chosen_over"] = orient.frame
+            up = alt
+    return up
+
+
+def face_evidence(scan) -> float:
+    """Face evidence in [0, ~1.2] of an upright ScanCloud (mm, facing +z): its mirror
+    symmetry share plus a fifth of the profile's nose-tip confidence (no reference: the
+    adult anthropometric windows); 0 when no profile is found."""
+    from fitting.profile import profile_features
+    from fitting.scan_cleaning import clean_scan, working_cloud
+    from fitting.scan_densify import densify_mesh
+
+    work = working_cloud(densify_mesh(clean_scan(scan, outliers_and_normals=False), 2.0), 2.0)
+    try:
+        prof = profile_features(work.points, work.normals)
+    except ValueError:
+        return 0.0
+    nose = prof.features.get("nose_tip", (None, 0.0))[1]
+    return float(prof.symmetry) + 0.2 * float(nose)
+
+
+def _apply(scan, orient, tpl, lm) -> UprightScan:
+    """The scan in the orientation's upright frame, cut to the head."""
+    from fitting.rigid import transform_points
+    from fitting.scan_orientation import head_region
+
     pre = orient.to_upright
     Q = transform_points(pre, scan.points)
     size = orient.head_scale * float(np.cbrt(np.linalg.det(pre[:3, :3])))  # head / generic

@@ -14,7 +14,8 @@ the generic head fits it:
    ICP in both directions (generic -> scan so the head is found inside a bust, scan ->
    generic so it does not shrink into it), a few iterations for all, more for the best;
 3. the score: how much of the generic's face region lands on the scan (within 6 mm, the
-   normals agreeing), in [0, 1]; the best wins, and its margin over the best hypothesis
+   normals agreeing), and, at half weight, how much of the rest of its head, in [0, 1]
+   (a face matched onto a crown leaves the rest in the air); the best wins, and its margin over the best hypothesis
    more than 45 degrees away says how sure the choice is.
 
 The winner gives the rotation, the head's scale (units: ``fitting.scan_units``) and a
@@ -30,6 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from headmodel.errors import InputError
+
 __all__ = ["OrientOptions", "HeadTemplate", "Orientation", "head_template", "axis_frames",
            "orient_scan", "orientation_from_landmarks", "head_region", "frame_label"]
 
@@ -38,14 +41,16 @@ __all__ = ["OrientOptions", "HeadTemplate", "Orientation", "head_template", "axi
 class OrientOptions:
     """Search settings (generic-head mm unless said)."""
 
-    n_scan: int = 4000          # scan points the search works on (voxel-thinned)
+    n_scan: int = 3000          # scan points the search works on (voxel-thinned)
     n_template: int = 1200      # generic samples
     screen_template: int = 300  # generic samples in the screen (half on the face)
     screen_iterations: int = 3  # coarse ICP iterations for every hypothesis
     refine_iterations: int = 12
     refine_count: int = 6       # hypotheses refined after the screen
     scale_steps: tuple = (0.8, 0.9, 1.1, 1.2)  # sizes tried about the winner
+    pitch_starts_deg: tuple = (0.0, -25.0, 25.0)  # the best screened, bowed and raised
     face_hit_mm: float = 6.0    # a generic face sample counts as on the scan within this
+    rest_weight: float = 0.5    # weight of the rest of the head in the score
     distinct_deg: float = 45.0  # the runner-up is the best hypothesis this far from the winner
 
 
@@ -83,6 +88,7 @@ class Orientation:
     source: str = "search"
     hypotheses: int = 0
     details: dict = field(default_factory=dict)
+    alternative: "Orientation | None" = None  # the best hypothesis far from this one
 
     @property
     def margin(self) -> float:
@@ -223,16 +229,21 @@ class _Search:
             s = float(np.clip(s_new, 0.6 * s, 1.6 * s))  # one step never runs off in size
         return s, R, t
 
-    def score(self, s, R, t) -> float:
-        """Share of the generic's face samples within face_hit_mm of the scan, normals agreeing."""
-        tpl = self.tpl
-        X, Xn = s * tpl.G[tpl.face] @ R.T + t, tpl.Gn[tpl.face] @ R.T
-        d, j = self.tree.query(X, distance_upper_bound=s * self.opts.face_hit_mm)
+    def score(self, s, R, t, *, screen: bool = False) -> float:
+        """Share of the generic's face samples within face_hit_mm of the scan (normals
+        agreeing, weighted down with distance), plus ``rest_weight`` times the same share
+        of its other samples: a face matched to a crown leaves the rest of the head in air."""
+        tpl, o = self.tpl, self.opts
+        G, Gn, face = tpl.G, tpl.Gn, tpl.face
+        if screen:
+            G, Gn, face = G[self.screen_idx], Gn[self.screen_idx], face[self.screen_idx]
+        X, Xn = s * G @ R.T + t, Gn @ R.T
+        d, j = self.tree.query(X, distance_upper_bound=s * o.face_hit_mm)
         ok = np.isfinite(d)
         ok[ok] &= np.einsum("ij,ij->i", Xn[ok], self.N[j[ok]]) > 0.5
         w = np.zeros(len(X))
-        w[ok] = 1.0 - (d[ok] / (s * self.opts.face_hit_mm)) ** 2
-        return float(w.mean())
+        w[ok] = 1.0 - (d[ok] / (s * o.face_hit_mm)) ** 2
+        return float(w[face].mean() + o.rest_weight * w[~face].mean()) / (1.0 + o.rest_weight)
 
     def starts(self, R, s):
         """Two placements (t (3,)) of the generic at rotation R, scale s."""
@@ -251,6 +262,11 @@ class _Search:
         b = (u * (top - s * tpl.crown_y) + f * (front - s * tpl.nose[2])
              + l * (lat - s * tpl.nose[0]))
         return [a, b]
+
+
+def _rot_x(deg: float) -> np.ndarray:
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def _principal_frames(P: np.ndarray, skip_within_deg: float = 20.0) -> list[np.ndarray]:
@@ -277,7 +293,7 @@ def orient_scan(points: np.ndarray, normals: np.ndarray | None, template: HeadTe
     units : "auto" or the declared unit, whose factor ``loaded_unit_mm`` the loaded points
     already carry (then only the frame is searched and the unit is checked).
     """
-    from fitting.scan_units import check_declared_unit, infer_unit, rough_unit_candidates
+    from fitting.scan_units import rough_unit_candidates
 
     P = np.asarray(points, np.float64)
     Ps, Ns = _thin(P, normals, options.n_scan)
@@ -294,27 +310,53 @@ def orient_scan(points: np.ndarray, normals: np.ndarray | None, template: HeadTe
             s0 = 1.0 / f
             for t0 in search.starts(R, s0):
                 s, Rf, t = search.fit(s0, R, t0, options.screen_iterations, two_way=False)
-                screened.append((search.score(s, Rf, t), s, Rf, t))
+                screened.append((search.score(s, Rf, t, screen=True), s, Rf, t))
     if not screened:
         raise ValueError("no head-sized structure found in the scan")
     screened.sort(key=lambda x: -x[0])
-    refined = []
+    # bowed and raised heads: the best hypotheses again, pitched about the head's centre
+    c0 = template.G.mean(axis=0)
+    pitched = []
     for _, s, R, t in screened[:options.refine_count]:
-        s, R, t = search.fit(s, R, t, options.refine_iterations, start_dist_mm=20.0, end_dist_mm=5.0)
+        for deg in options.pitch_starts_deg:
+            Rp = R @ _rot_x(deg)
+            tp = s * R @ c0 + t - s * Rp @ c0
+            s1, R1, t1 = search.fit(s, Rp, tp, options.screen_iterations * 2, start_dist_mm=25.0,
+                                    end_dist_mm=8.0, two_way=False)
+            pitched.append((search.score(s1, R1, t1), s1, R1, t1))
+    pitched.sort(key=lambda x: -x[0])
+    refined = []
+    for _, s, R, t in pitched[:3]:
+        s, R, t = search.fit(s, R, t, options.refine_iterations, start_dist_mm=15.0, end_dist_mm=5.0)
         refined.append((search.score(s, R, t), s, R, t))
     refined.sort(key=lambda x: -x[0])
     # ICP with missing data is loose in scale (a generic too big matches a bowed head's
-    # face to its brow): the face score decides among nearby sizes
+    # face to its brow): the score decides among nearby sizes
     sc0, s0, R0, t0 = refined[0]
     for f in options.scale_steps:
-        c = s0 * R0 @ template.G.mean(axis=0) + t0  # rescale about the head's centre
-        s1, R1, t1 = search.fit(s0 * f, R0, c - s0 * f * R0 @ template.G.mean(axis=0),
-                                options.refine_iterations // 2, start_dist_mm=10.0, end_dist_mm=5.0)
+        c = s0 * R0 @ c0 + t0  # rescale about the head's centre
+        s1, R1, t1 = search.fit(s0 * f, R0, c - s0 * f * R0 @ c0, options.refine_iterations // 2,
+                                start_dist_mm=10.0, end_dist_mm=5.0)
         refined.append((search.score(s1, R1, t1), s1, R1, t1))
     refined.sort(key=lambda x: -x[0])
     best, s, R, t = refined[0]
-    others = [sc for sc, _, R2, _ in refined[1:] + screened if _angle_deg(R, R2) > options.distinct_deg]
+    others = [sc for sc, _, R2, _ in refined[1:] + pitched if _angle_deg(R, R2) > options.distinct_deg]
     runner = max(others) if others else 0.0
+    out = _make(s, R, t, best, runner, units, loaded_unit_mm, len(screened) + len(pitched))
+    distinct = [h for h in refined[1:] + pitched if _angle_deg(R, h[2]) > options.distinct_deg]
+    if distinct:
+        sc2, s2, R2, t2 = max(distinct, key=lambda h: h[0])
+        try:
+            out.alternative = _make(s2, R2, t2, sc2, best, units, loaded_unit_mm, out.hypotheses)
+        except InputError:
+            out.alternative = None
+    return out
+
+
+def _make(s, R, t, score, runner, units, loaded_unit_mm, count) -> Orientation:
+    """Orientation of the similarity (s, R, t) (generic mm -> loaded units)."""
+    from fitting.scan_units import check_declared_unit, infer_unit
+
     # s: loaded units per generic mm, so a generic-sized head has 1 / s mm per loaded unit
     if units == "auto":
         unit, unit_mm = infer_unit(1.0 / s)
@@ -322,9 +364,7 @@ def orient_scan(points: np.ndarray, normals: np.ndarray | None, template: HeadTe
     else:
         check_declared_unit(units, loaded_unit_mm / s)
         unit, unit_mm, k = units, loaded_unit_mm, 1.0
-    to_up = _upright(R, t, k)
-    return Orientation(to_up, R, s, unit, unit_mm, best, runner, frame_label(R), "search",
-                       len(screened))
+    return Orientation(_upright(R, t, k), R, s, unit, unit_mm, score, runner, frame_label(R), "search", count)
 
 
 def _upright(R, t, k) -> np.ndarray:

@@ -1,0 +1,146 @@
+"""Corpus study of the scan frame search (issue 16): scans in many conventions, found or not.
+
+    .venv/bin/python tools/scan_conventions_study.py [--count 40] [--ict 20] [--out docs]
+
+Corpus: (a) synthetic heads (the generic head smoothly deformed, tests/_fit_subjects's
+recipe, seeds 0..), (b) ICT-FaceKit identities 0..19 (../shared/data/ict-facekit: the
+neutral plus identity mode k at +-2 sigma, head and neck), each range-scanned
+(bench/_synthetic_scan: three orthographic views, noise 0.2 mm) and then written in a
+random convention: one of the 24 axis frames turned by up to 20 degrees more, a unit drawn
+from mm / cm / m / in, a shift, a point cloud with or without normals or the views'
+points alone; (c) the real scans in ../shared/data/real-scans (no truth: frame checked
+against the README's stated convention).  For each scan ``fitting.scan_frame.upright_scan``
+runs with units "auto"; success: rotation within 20 degrees of the truth and the unit
+right.  Writes docs/scan_conventions.{json,md}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+sys.path.insert(0, str(ROOT))
+
+UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
+
+
+def _angle(R1, R2) -> float:
+    return float(np.degrees(np.arccos(np.clip((np.trace(R1.T @ R2) - 1) / 2, -1, 1))))
+
+
+def _random_frame(rng):
+    from scipy.spatial.transform import Rotation
+
+    from fitting.scan_orientation import axis_frames
+
+    R = axis_frames()[rng.integers(24)]
+    tilt = Rotation.from_rotvec(rng.normal(size=3) / np.sqrt(3) * np.radians(rng.uniform(0, 20))).as_matrix()
+    return R @ tilt
+
+
+def _ict_meshes(n):
+    data = np.load(ROOT.parent / "shared/data/ict-facekit/ict_skin.npz")
+    V0 = data["neutral"].astype(float) * 10.0
+    Q = data["polygons"]
+    tri = np.vstack([Q[:, [0, 1, 2]], Q[Q[:, 3] >= 0][:, [0, 2, 3]]]).astype(np.int64)
+    for k in range(n):
+        sign = 2.0 if k % 2 == 0 else -2.0
+        yield f"ict{k:02d}", V0 + sign * data["identity_modes"][k].astype(float) * 10.0, tri
+
+
+def _synthetic_meshes(n):
+    from _synthetic_scan import smooth_deformation
+
+    from headmodel.generic import load_generic_head
+
+    scene, _ = load_generic_head()
+    V0, F = scene.world_points("Face"), scene.node("Face").triangles()
+    for k in range(n):
+        yield f"synth{k:02d}", smooth_deformation(V0, seed=k, amplitude_mm=3.0), F
+
+
+def _scan_of(V, F, rng):
+    from _synthetic_scan import range_scan
+
+    views = [(-70, 0, 70), (-90, -30, 30, 90), (0,), (-60, 0, 60, 180)][rng.integers(4)]
+    P, N, _, _ = range_scan(V, F, n_points=60000, yaw_spread_deg=views, seed=int(rng.integers(1 << 30)))
+    return P, N, views
+
+
+def study(count: int, ict: int, seed: int = 0) -> list[dict]:
+    from fitting.scan_cleaning import ScanCloud, load_scan
+    from fitting.scan_frame import upright_scan
+    from headmodel.errors import InputError
+    from headmodel.generic import load_generic_head
+
+    scene, fps = load_generic_head()
+    rng = np.random.default_rng(seed)
+    rows = []
+    meshes = list(_synthetic_meshes(count)) + list(_ict_meshes(ict))
+    for name, V, F in meshes:
+        P, N, views = _scan_of(V, F, rng)
+        R = _random_frame(rng)
+        unit = list(UNITS)[rng.integers(len(UNITS))]
+        normals = bool(rng.random() < 0.5)
+        Pf = (P @ R.T + rng.uniform(-300, 300, 3)) / UNITS[unit]
+        scan = ScanCloud(Pf, (N @ R.T) if normals else None, None, None, None, 1.0, "auto")
+        rows.append(_run(name, scan, R, unit, scene, fps, upright_scan, InputError,
+                         {"views_deg": list(views), "normals": normals, "kind": name.rstrip("0123456789")}))
+        print(json.dumps(rows[-1]), flush=True)
+    real = ROOT.parent / "shared/data/real-scans"
+    for f, unit in (("lee_perry_smith_head.obj", "m"), ("demosthenes_bust.obj", None)):
+        if (real / f).is_file():
+            scan = load_scan(real / f, "auto")
+            rows.append(_run(f, scan, np.eye(3), unit, scene, fps, upright_scan, InputError,
+                             {"kind": "real", "views_deg": [], "normals": False}))
+            print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def _run(name, scan, R_true, unit, scene, fps, upright_scan, InputError, extra) -> dict:
+    t = time.perf_counter()
+    row = {"scan": name, "true_unit": unit, **extra}
+    try:
+        up = upright_scan(scan, scene, fps)
+    except InputError as e:
+        return {**row, "refused": str(e), "seconds": round(time.perf_counter() - t, 2)}
+    o = up.orientation
+    err = _angle(o.rotation, R_true)
+    ok_unit = unit is None or o.unit == unit
+    return {**row, "frame": o.frame, "unit": o.unit, "rotation_error_deg": round(err, 1),
+            "score": round(o.score, 3), "margin": round(o.margin, 3), "head_size": round(up.head_size, 3),
+            "found": bool(err < 20.0 and ok_unit), "seconds": round(time.perf_counter() - t, 2)}
+
+
+def write(rows, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scan_conventions.json").write_text(json.dumps(rows, indent=1))
+    lines = ["| corpus | scans | frame and unit found | refused | wrong (accepted) | median rotation error (deg) | median s |",
+             "|---|---|---|---|---|---|---|"]
+    for kind in sorted({r["kind"] for r in rows}):
+        rs = [r for r in rows if r["kind"] == kind]
+        found = [r for r in rs if r.get("found")]
+        refused = [r for r in rs if "refused" in r]
+        wrong = [r for r in rs if "refused" not in r and not r.get("found")]
+        errs = [r["rotation_error_deg"] for r in found]
+        secs = [r["seconds"] for r in rs]
+        lines.append(f"| {kind} | {len(rs)} | {len(found)} | {len(refused)} | {len(wrong)} | "
+                     f"{np.median(errs) if errs else float('nan'):.1f} | {np.median(secs):.1f} |")
+    (out / "scan_conventions_table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--count", type=int, default=40)
+    ap.add_argument("--ict", type=int, default=20)
+    ap.add_argument("--out", type=Path, default=ROOT / "docs")
+    a = ap.parse_args()
+    write(study(a.count, a.ict), a.out)
