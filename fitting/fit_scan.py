@@ -50,6 +50,7 @@ class FitResult:
     metrics: dict = field(default_factory=dict)
     residual_mm: np.ndarray | None = None
     vertex_colors: np.ndarray | None = None
+    upright: object = None  # fitting.scan_frame.UprightScan: the frame, unit and head cut found
 
 
 def working_skin(scene_generic, skin: str = "Face"):
@@ -136,14 +137,36 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     """Fit the generic head to a scan.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
-    scan : a ScanCloud from ``load_scan`` (mm); landmarks : MPEG-4 label -> (3,) in the scan's
+    scan : a ScanCloud from ``load_scan`` (a declared unit or "auto", any frame: fitting.scan_frame
+    finds the head, its unit and frame); landmarks : MPEG-4 label -> (3,) in the scan's
     declared unit (landmarks.json) or None; face_mask : (V_skin,) bool, the face region
     (coverage check and face metrics), default every skin vertex in front of the ears;
     nricp_options : extra keyword arguments for :func:`fitting.nricp.nricp` (schedule, ...);
     seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison);
     eyelid_mask : (V_skin,) bool, default the generic head's 'eyelids' region when it fits.
     """
+    from fitting.fit_confidence import FitRefused
+    from fitting.scan_frame import upright_scan
+
+    t = time.perf_counter()
+    # any scanner's frame and unit: upright, +z-facing, mm, the head cut from a bust
+    up = upright_scan(scan, scene_generic, feature_points, landmarks, skin=skin)
+    try:
+        return _fit_upright(scene_generic, feature_points, scan, up, time.perf_counter() - t, skin=skin,
+                            face_mask=face_mask, voxel_mm=voxel_mm, max_nodes=max_nodes,
+                            nricp_options=nricp_options, seed_scaling=seed_scaling,
+                            eyelid_mask=eyelid_mask)
+    except FitRefused:
+        raise
+    except InputError as e:  # no face profile, too little of the face: refused with the frame seen
+        raise FitRefused(str(e), upright=up) from None
+
+
+def _fit_upright(scene_generic, feature_points, scan, up, orient_s, *, skin, face_mask, voxel_mm,
+                 max_nodes, nricp_options, seed_scaling, eyelid_mask) -> FitResult:
+    """fit_neutral_to_scan's stages after the frame search (up: fitting.scan_frame.UprightScan)."""
     from fitting import carry_along
+    from fitting.fit_confidence import fit_confidence
     from fitting.fit_scan_metrics import fit_metrics
     from fitting.nricp import nricp
     from fitting.profile import profile_features
@@ -151,15 +174,10 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     from fitting.rigid import invert, similarity_matrix, transform_points
     from fitting.scan_cleaning import clean_scan, face_coverage, working_cloud
     from fitting.scan_densify import densify_mesh
-    from fitting.scan_frame import upright_scan
 
-    sec = {}
-    t = time.perf_counter()
-    # any scanner's frame and unit: upright, +z-facing, mm, the head cut from a bust
-    up = upright_scan(scan, scene_generic, feature_points, landmarks, skin=skin)
+    sec = {"orient_s": orient_s}
     pre = up.pre @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))  # file -> upright mm
     scan = up.scan
-    sec["orient_s"] = time.perf_counter() - t
     t = time.perf_counter()
     full = densify_mesh(clean_scan(scan, outliers_and_normals=False), voxel_mm)
     work = working_cloud(full, voxel_mm)
@@ -219,7 +237,8 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     sec["metrics_s"] = time.perf_counter() - t
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
     metrics["total_seconds"] = round(sum(sec.values()), 3)
-    return FitResult(scene, scan_to_model, metrics, res.residual, colors)
+    metrics["confidence"] = fit_confidence(metrics)
+    return FitResult(scene, scan_to_model, metrics, res.residual, colors, up)
 
 
 def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling):

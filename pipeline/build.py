@@ -79,7 +79,7 @@ def fit_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=prin
     subject = _subject(subject_dir)
     _check_output(out, backend)
     t0 = time.perf_counter()
-    fit = fit_neutral(subject, log)
+    fit = fit_neutral(subject, log, refusal_png=out / "fit_failed.png")
     with atomic_dir(out) as tmp:
         write_neutral(fit, subject.name, tmp, backend=backend)
         metrics = _metrics(subject, fit, {}, time.perf_counter() - t0)
@@ -97,12 +97,13 @@ def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=pr
     from headmodel.fdt import write_fdt
     from pipeline.build_fit import fit_neutral, write_neutral
     from pipeline.report import write_report
+    from pipeline.subject_units import resolve_auto_units
 
-    subject = _subject(subject_dir)
+    subject = resolve_auto_units(_subject(subject_dir), log)
     _check_output(out, backend)
     read = _read_captures(subject, log)
     t0 = time.perf_counter()
-    fit = fit_neutral(subject, log)
+    fit = fit_neutral(subject, log, refusal_png=out / "fit_failed.png")
     log(f"registering {len(subject.captures)} expression captures")
     adt, synth_metrics = personalized_adt(subject, fit, log=log, read=read)
     with atomic_dir(out) as tmp:

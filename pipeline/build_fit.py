@@ -39,14 +39,23 @@ class NeutralFit:
     texture: np.ndarray | None = None       # (H, W, 3) uint8 in the Face's UV layout (photos)
 
 
-def fit_neutral(subject, log=print) -> NeutralFit:
-    """Fit the generic head to the subject's neutral scan or photos."""
+def fit_neutral(subject, log=print, *, refusal_png: Path | None = None) -> NeutralFit:
+    """Fit the generic head to the subject's neutral scan or photos; a scan fit refused as
+    likely wrong draws ``refusal_png`` (fit_failed.png: the scan, the frame found) first."""
+    from fitting.fit_confidence import FitRefused, write_refusal_picture
     from headmodel.generic import generic_regions, load_generic_head
 
     generic, fps = load_generic_head()
     face_mask = generic_regions()["face"]
     if subject.neutral_scan is not None:
-        fit = _fit_scan(subject, generic, fps, face_mask, log)
+        try:
+            fit = _fit_scan(subject, generic, fps, face_mask, log)
+        except FitRefused as e:
+            if refusal_png is not None:
+                Path(refusal_png).parent.mkdir(parents=True, exist_ok=True)
+                if write_refusal_picture(refusal_png, e):
+                    log(f"wrote {refusal_png}")
+            raise
         source = f"the neutral scan {_relative(subject.neutral_scan, subject.root)}"
     else:
         fit = _fit_photos(subject, generic, fps, log)
@@ -93,37 +102,31 @@ def _pivot(scene, name: str):
 
 def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
     from fitting.fit_scan import fit_neutral_to_scan
+    from fitting.fit_confidence import FitRefused, check_confidence
     from fitting.scan_cleaning import load_scan
+    from pipeline.landmark_orders import read_landmarks
 
     t = time.perf_counter()
     log(f"reading scan {subject.neutral_scan.name} ({subject.units})")
     scan = load_scan(subject.neutral_scan, subject.units)
-    landmarks = _read_landmarks(subject.landmarks) if subject.landmarks else None
+    landmarks = read_landmarks(subject.landmarks) if subject.landmarks else None
     log(f"fitting the generic head to {len(scan):,} scan points"
         + (f" with {len(landmarks)} given landmarks" if landmarks else " (automatic features)"))
-    res = fit_neutral_to_scan(generic, fps, scan, landmarks, face_mask=face_mask)
-    _check_converged(res.metrics, subject.neutral_scan)
+    try:
+        res = fit_neutral_to_scan(generic, fps, scan, landmarks, face_mask=face_mask)
+        res.metrics["confidence"] = check_confidence(res.metrics, upright=res.upright, path=subject.neutral_scan)
+    except FitRefused:
+        raise
+    except InputError as e:  # found no face: refused as such, with what was seen if anything
+        raise FitRefused(str(e).split(": ", 1)[-1] if e.path else str(e), path=subject.neutral_scan) from None
+    scan_frame = res.metrics.get("scan_frame", {})
+    log(f"scan frame {scan_frame.get('frame')}, unit {scan_frame.get('unit')}, "
+        f"confidence {res.metrics['confidence']['confidence']:.2f}")
     metrics = dict(res.metrics)
     metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()
     metrics["fit_total_s"] = time.perf_counter() - t
     fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
     return NeutralFit(res.scene, fps, fapu, res.scan_to_model, metrics, res.residual_mm, res.vertex_colors)
-
-
-# every good fit of the robustness study (docs/robustness_scan.md) stayed within these;
-# the wrong-but-smooth fits (profile features locked onto outliers, poses past 35 degrees)
-# were far outside, so they are refused instead of written as a model
-MAX_SCAN_TO_FIT_MEDIAN_MM = 1.5
-MIN_FIT_FACE_COVERAGE = 0.6
-
-
-def _check_converged(metrics: dict, path) -> None:
-    med = (metrics.get("scan_to_fit_mm") or {}).get("median")
-    cover = metrics.get("face_coverage_share")
-    if (med is not None and med > MAX_SCAN_TO_FIT_MEDIAN_MM) or (cover is not None and cover < MIN_FIT_FACE_COVERAGE):
-        raise InputError(f"the fit did not settle onto the scan (scan-to-fit median {med:.2f} mm, "
-                         f"face coverage {cover:.0%}): the head pose or the profile features were "
-                         "not found; give scan/landmarks.json with a few feature points", path=path)
 
 
 def _fit_photos(subject, generic, fps, log) -> NeutralFit:

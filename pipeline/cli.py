@@ -51,6 +51,7 @@ COMMAND_MODULES = (
     "pipeline.commands_play",      # pose, animate, sheet
     "pipeline.commands_eval",      # evaluate
     "pipeline.commands_synth",     # synth
+    "pipeline.commands_inspect",   # inspect
 )
 
 for _mod in COMMAND_MODULES:

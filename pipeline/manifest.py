@@ -157,9 +157,9 @@ def _subject(data: dict, ctx: _Ctx, root: Path) -> Subject:
     name = data.get("name")
     if not isinstance(name, str) or not _NAME_RE.match(name):
         raise ctx.fail(f"name must be a word of letters, digits, '_', '-' or '.' (got {name!r})", "name")
-    units = data.get("units", "mm")
-    if units not in UNIT_MM:
-        raise ctx.fail(f"units must be one of {' | '.join(UNITS)} (got {units!r})", "units")
+    units = data.get("units", "auto")  # auto: from the head's size (fitting.scan_units)
+    if units not in UNIT_MM and units != "auto":
+        raise ctx.fail(f"units must be one of auto | {' | '.join(UNITS)} (got {units!r})", "units")
     neutral = data.get("neutral")
     if not isinstance(neutral, dict):
         raise ctx.fail("missing [neutral] table (with scan = ... or photos = {front, side})")
