@@ -74,7 +74,36 @@ def _scan_of(V, F, rng):
     return P, N, views
 
 
-def study(count: int, ict: int, seed: int = 0) -> list[dict]:
+def _fit_row(scan, truth, scene, fps) -> dict:
+    """Fit to the end: accepted or refused (fitting.fit_confidence), face scan-to-fit median and,
+    with truth (V (n, 3) mm, F, model -> file (4, 4)), the face's fit -> truth median (mm)."""
+    from fitting.fit_confidence import check_confidence
+    from fitting.fit_scan import fit_neutral_to_scan
+    from fitting.rigid import transform_points
+    from headmodel.errors import InputError
+    from headmodel.generic import generic_regions
+    from headmodel.surface_distance import point_to_surface
+
+    face = generic_regions()["face"]
+    t = time.perf_counter()
+    try:
+        res = fit_neutral_to_scan(scene, fps, scan, face_mask=face)
+        conf = check_confidence(res.metrics)
+    except InputError as e:
+        return {"fit": "refused", "fit_reason": str(e)[:200], "fit_seconds": round(time.perf_counter() - t, 1)}
+    row = {"fit": "accepted", "confidence": conf["confidence"],
+           "scan_to_fit_median_mm": round(res.metrics["scan_to_fit_mm"]["median"], 3),
+           "fit_seconds": round(time.perf_counter() - t, 1)}
+    if truth is not None:
+        V, F, model_to_file = truth
+        Vt = transform_points(res.scan_to_model @ model_to_file, V)
+        d = point_to_surface(res.scene.world_points("Face")[face], Vt, F)[0]
+        row["face_fit_to_truth_median_mm"] = round(float(np.median(d)), 3)
+        row["face_fit_to_truth_p95_mm"] = round(float(np.percentile(d, 95)), 3)
+    return row
+
+
+def study(count: int, ict: int, seed: int = 0, fit: bool = False) -> list[dict]:
     from fitting.scan_cleaning import ScanCloud, load_scan
     from fitting.scan_frame import upright_scan
     from headmodel.errors import InputError
@@ -89,10 +118,15 @@ def study(count: int, ict: int, seed: int = 0) -> list[dict]:
         R = _random_frame(rng)
         unit = list(UNITS)[rng.integers(len(UNITS))]
         normals = bool(rng.random() < 0.5)
-        Pf = (P @ R.T + rng.uniform(-300, 300, 3)) / UNITS[unit]
+        shift = rng.uniform(-300, 300, 3)
+        Pf = (P @ R.T + shift) / UNITS[unit]
         scan = ScanCloud(Pf, (N @ R.T) if normals else None, None, None, None, 1.0, "auto")
         rows.append(_run(name, scan, R, unit, scene, fps, upright_scan, InputError,
                          {"views_deg": list(views), "normals": normals, "kind": name.rstrip("0123456789")}))
+        if fit:
+            M = np.eye(4)
+            M[:3, :3], M[:3, 3] = R / UNITS[unit], shift / UNITS[unit]
+            rows[-1].update(_fit_row(scan, (V, F, M), scene, fps))
         print(json.dumps(rows[-1]), flush=True)
     real = ROOT.parent / "shared/data/real-scans"
     for f, unit in (("lee_perry_smith_head.obj", "m"), ("demosthenes_bust.obj", None)):
@@ -100,6 +134,8 @@ def study(count: int, ict: int, seed: int = 0) -> list[dict]:
             scan = load_scan(real / f, "auto")
             rows.append(_run(f, scan, np.eye(3), unit, scene, fps, upright_scan, InputError,
                              {"kind": "real", "views_deg": [], "normals": False}))
+            if fit:
+                rows[-1].update(_fit_row(scan, None, scene, fps))
             print(json.dumps(rows[-1]), flush=True)
     return rows
 
@@ -124,6 +160,9 @@ def write(rows, out: Path) -> None:
     (out / "scan_conventions.json").write_text(json.dumps(rows, indent=1))
     lines = ["| corpus | scans | frame and unit found | refused | wrong (accepted) | median rotation error (deg) | median s |",
              "|---|---|---|---|---|---|---|"]
+    fits = ["", "| corpus | scans | fits accepted | refused | accepted with face error > 2 mm | face scan-to-fit median (mm) | "
+            "face fit-to-truth median (mm) | worst accepted fit-to-truth median (mm) | median seconds |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for kind in sorted({r["kind"] for r in rows}):
         rs = [r for r in rows if r["kind"] == kind]
         found = [r for r in rs if r.get("found")]
@@ -133,6 +172,16 @@ def write(rows, out: Path) -> None:
         secs = [r["seconds"] for r in rs]
         lines.append(f"| {kind} | {len(rs)} | {len(found)} | {len(refused)} | {len(wrong)} | "
                      f"{np.median(errs) if errs else float('nan'):.1f} | {np.median(secs):.1f} |")
+        if any("fit" in r for r in rs):
+            acc = [r for r in rs if r.get("fit") == "accepted"]
+            e = [r["face_fit_to_truth_median_mm"] for r in acc if "face_fit_to_truth_median_mm" in r]
+            s2f = [r["scan_to_fit_median_mm"] for r in acc]
+            fits.append(f"| {kind} | {len(rs)} | {len(acc)} | {len(rs) - len(acc)} | "
+                        f"{sum(x > 2.0 for x in e)} | {np.median(s2f) if s2f else float('nan'):.3f} | "
+                        f"{np.median(e) if e else float('nan'):.3f} | {max(e) if e else float('nan'):.3f} | "
+                        f"{np.median([r['fit_seconds'] for r in rs]):.0f} |")
+    if len(fits) > 3:
+        lines += fits
     (out / "scan_conventions_table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -142,5 +191,6 @@ if __name__ == "__main__":
     ap.add_argument("--count", type=int, default=40)
     ap.add_argument("--ict", type=int, default=20)
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
+    ap.add_argument("--fit", action="store_true", help="also fit each scan to the end (slow)")
     a = ap.parse_args()
-    write(study(a.count, a.ict), a.out)
+    write(study(a.count, a.ict, fit=a.fit), a.out)
