@@ -66,13 +66,14 @@ def check_confidence(metrics: dict, *, upright=None, path=None) -> dict:
 
 def write_refusal_picture(path, refused: FitRefused, raw_points=None) -> bool:
     """fit_failed.png for a refusal that carries its upright scan; False when it has none."""
+    from fitting.rigid import invert, transform_points
     from fitting.scan_picture import scan_picture
 
     up = refused.upright
     if up is None:
         return False
     o = up.orientation
-    raw = up.all_points if raw_points is None else raw_points
+    raw = transform_points(invert(up.pre), up.all_points) if raw_points is None else raw_points
     scan_picture(path, raw, up.all_points, up.kept, o.rotation, generic=up.template.G * up.head_size,
                  title="fit refused", lines=(str(refused).split(": ", 1)[-1][:160],
                                              f"frame {o.frame}, unit {o.unit}, score {o.score:.2f}, "

@@ -47,7 +47,7 @@ class UprightScan:
 
 def generic_template(scene, feature_points: dict, skin: str = "Face", face_mask=None):
     """fitting.scan_orientation.HeadTemplate of the generic head's skin."""
-    from fitting.scan_orientation import head_template
+    from fitting.coarse_head_fit import head_template
     from headmodel.feature_points import feature_point_positions
 
     V = scene.world_points(skin)
@@ -100,15 +100,23 @@ def upright_scan(scan, scene, feature_points: dict, landmarks: dict | None = Non
                              f"{orient.score:.0%} of the generic face lands on it, need "
                              f"{MIN_ORIENTATION_SCORE:.0%}): is it a head scan?")
     up = _apply(scan, orient, tpl, lm)
-    if orient.source == "search" and orient.alternative is not None and orient.margin < AMBIGUOUS_MARGIN:
-        # two frames fit the generic about as well: the face's own evidence decides
-        alt = _apply(scan, orient.alternative, tpl, lm)
-        e1, e2 = face_evidence(up.scan), face_evidence(alt.scan)
-        orient.details["face_evidence"] = round(e1, 3)
-        orient.alternative.details["face_evidence"] = round(e2, 3)
-        if orient.alternative.score + e2 > orient.score + e1:
-            alt.orientation.details["chosen_over"] = orient.frame
-            up = alt
+    if orient.source == "search" and orient.alternatives and orient.margin < AMBIGUOUS_MARGIN:
+        # frames that fit the generic about as well: the face's own evidence decides
+        best, best_total = up, orient.score + face_evidence(up.scan)
+        orient.details["face_evidence"] = round(best_total - orient.score, 3)
+        for alt_o in orient.alternatives:
+            try:
+                alt = _apply(scan, alt_o, tpl, lm)
+            except InputError:
+                continue
+            total = alt_o.score + face_evidence(alt.scan)
+            alt_o.details["face_evidence"] = round(total - alt_o.score, 3)
+            if total > best_total:
+                best, best_total = alt, total
+        if best is not up:
+            best.orientation.details["chosen_over"] = orient.frame
+            best.orientation.runner_up = orient.score
+        up = best
     return up
 
 

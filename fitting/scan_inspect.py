@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["inspect_scan", "write_inspection", "inspection_lines"]
+__all__ = ["inspect_scan", "write_inspection", "inspection_lines", "scan_frame_picture"]
 
 
 def inspect_scan(scan, scene, feature_points: dict, landmarks: dict | None = None, *,
@@ -73,3 +73,17 @@ def write_inspection(path, scan, scene, feature_points: dict, landmarks: dict | 
                  generic=tpl.G * up.head_size, features=feats, title=title,
                  lines=inspection_lines(summary))
     return summary
+
+
+def scan_frame_picture(path, up, *, title: str = "", features: dict | None = None) -> None:
+    """The picture of a fitting.scan_frame.UprightScan (frame, unit, head cut) to ``path``."""
+    from fitting.scan_picture import scan_picture
+
+    from fitting.rigid import invert, transform_points
+
+    o = up.orientation
+    raw = transform_points(invert(up.pre), up.all_points)  # the points as loaded
+    scan_picture(path, raw, up.all_points, up.kept, o.rotation, generic=up.template.G * up.head_size,
+                 features=features, title=title,
+                 lines=(f"unit {o.unit} ({o.unit_mm:g} mm per unit), frame {o.frame}, score {o.score:.2f}, "
+                        f"margin {o.margin:.2f} ({o.source}); head cut keeps {up.head_kept:.0%}",))

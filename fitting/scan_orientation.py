@@ -31,9 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fitting.coarse_head_fit import CoarseHeadFit, HeadTemplate, similarity_from_pairs
 from headmodel.errors import InputError
 
-__all__ = ["OrientOptions", "HeadTemplate", "Orientation", "head_template", "axis_frames",
+__all__ = ["OrientOptions", "Orientation", "axis_frames",
            "orient_scan", "orientation_from_landmarks", "head_region", "frame_label"]
 
 
@@ -52,21 +53,7 @@ class OrientOptions:
     face_hit_mm: float = 6.0    # a generic face sample counts as on the scan within this
     rest_weight: float = 0.5    # weight of the rest of the head in the score
     distinct_deg: float = 45.0  # the runner-up is the best hypothesis this far from the winner
-
-
-@dataclass
-class HeadTemplate:
-    """The generic head as the search sees it: samples G (n, 3) mm with normals Gn (n, 3),
-    face (n,) bool (the generic's face region), nose (3,), crown_y, neck_y (lowest skin y),
-    chin_y; the generic's model frame: y up, face along +z."""
-
-    G: np.ndarray
-    Gn: np.ndarray
-    face: np.ndarray
-    nose: np.ndarray
-    crown_y: float
-    neck_y: float
-    chin_y: float
+    alternatives: int = 2       # distinct runner-up frames kept for the face-evidence check
 
 
 @dataclass
@@ -88,7 +75,7 @@ class Orientation:
     source: str = "search"
     hypotheses: int = 0
     details: dict = field(default_factory=dict)
-    alternative: "Orientation | None" = None  # the best hypothesis far from this one
+    alternatives: list = field(default_factory=list)  # the best frames far from this one and each other
 
     @property
     def margin(self) -> float:
@@ -101,27 +88,6 @@ class Orientation:
                 round(float(self.head_scale * self.unit_mm), 4), "score": round(self.score, 3),
                 "runner_up_score": round(self.runner_up, 3), "margin": round(self.margin, 3),
                 "hypotheses": self.hypotheses, **self.details}
-
-
-def head_template(V: np.ndarray, F: np.ndarray, face_mask: np.ndarray, nose: np.ndarray,
-                  chin_y: float, *, n: int = 1200, seed: int = 0) -> HeadTemplate:
-    """Template from the generic skin V (v, 3) mm, F (f, 3), its face region (v,) bool,
-    nose tip (3,) and chin height: n area-uniform samples, face flags by nearest vertex."""
-    from scipy.spatial import cKDTree
-
-    from headmodel.geometry import face_normals, triangle_areas
-
-    rng = np.random.default_rng(seed)
-    area = triangle_areas(V, F)
-    tri = rng.choice(len(F), n, p=area / area.sum())
-    u, w = rng.random((2, n))
-    flip = u + w > 1
-    u[flip], w[flip] = 1 - u[flip], 1 - w[flip]
-    A, B, C = V[F[tri, 0]], V[F[tri, 1]], V[F[tri, 2]]
-    G = A + u[:, None] * (B - A) + w[:, None] * (C - A)
-    _, j = cKDTree(V).query(G)
-    return HeadTemplate(G, face_normals(V, F)[tri], np.asarray(face_mask, bool)[j], np.asarray(nose, float),
-                        float(V[:, 1].max()), float(V[:, 1].min()), float(chin_y))
 
 
 def axis_frames() -> list[np.ndarray]:
@@ -149,11 +115,12 @@ def frame_label(R: np.ndarray) -> str:
 
 
 def _thin(P: np.ndarray, N: np.ndarray | None, n: int, seed: int = 0):
-    """About n points of P (N, 3) (voxel-thinned, then sampled) with their normals."""
+    """About n points of P (N, 3) (one per cell of a 70-cell grid over the extent, then
+    sampled) with their normals."""
     lo, hi = P.min(axis=0), P.max(axis=0)
-    cell = float(np.max(hi - lo)) / 70.0
-    k = np.floor((P - lo) / max(cell, 1e-12)).astype(np.int64)
-    _, first = np.unique(k, axis=0, return_index=True)
+    cell = max(float(np.max(hi - lo)) / 70.0, 1e-12)
+    k = np.minimum(np.floor((P - lo) / cell).astype(np.int64), 70)
+    _, first = np.unique((k[:, 0] * 71 + k[:, 1]) * 71 + k[:, 2], return_index=True)
     if len(first) > n:
         first = np.random.default_rng(seed).choice(first, n, replace=False)
     return P[first], None if N is None else N[first]
@@ -168,100 +135,6 @@ def _normals(P: np.ndarray) -> np.ndarray:
     N = np.asarray(pcd.normals).copy()
     N[np.einsum("ij,ij->i", N, P - P.mean(axis=0)) < 0] *= -1
     return N
-
-
-def _similarity(src, dst):
-    """(s, R, t) least squares dst ~ s R src + t for paired (K, 3) arrays."""
-    ms, md = src.mean(axis=0), dst.mean(axis=0)
-    X, Y = src - ms, dst - md
-    U, S, Vt = np.linalg.svd(Y.T @ X)
-    D = np.eye(3)
-    D[2, 2] = np.sign(np.linalg.det(U @ Vt))
-    R = U @ D @ Vt
-    s = float(np.trace(np.diag(S) @ D) / max((X ** 2).sum(), 1e-12))
-    return s, R, md - s * R @ ms
-
-
-class _Search:
-    """One scan's search state: thinned points and normals, their tree, the template."""
-
-    def __init__(self, P, N, tpl: HeadTemplate, opts: OrientOptions):
-        from scipy.spatial import cKDTree
-
-        self.P, self.N, self.tpl, self.opts = P, N, tpl, opts
-        self.tree = cKDTree(P)
-        rng = np.random.default_rng(1)
-        # the screen's template: a third of the samples, half of them on the face
-        face, rest = np.flatnonzero(tpl.face), np.flatnonzero(~tpl.face)
-        m = opts.screen_template // 2
-        self.screen_idx = np.r_[rng.choice(face, min(m, len(face)), replace=False),
-                                rng.choice(rest, min(m, len(rest)), replace=False)]
-        self.reverse_idx = rng.choice(len(P), min(len(P), 1500), replace=False)
-
-    def fit(self, s, R, t, iterations, start_dist_mm=40.0, end_dist_mm=8.0, *, two_way=True):
-        """Trimmed similarity ICP from (s, R, t) (generic mm -> scan units); the screen
-        goes one way (generic -> scan) on a subset, the refinement both ways."""
-        from scipy.spatial import cKDTree
-
-        G, Gn = self.tpl.G, self.tpl.Gn
-        if not two_way:
-            G, Gn = G[self.screen_idx], Gn[self.screen_idx]
-        for it in range(iterations):
-            frac = it / max(iterations - 1, 1)
-            dmax = s * (start_dist_mm * (end_dist_mm / start_dist_mm) ** frac)
-            X, Xn = s * G @ R.T + t, Gn @ R.T
-            d, j = self.tree.query(X, distance_upper_bound=dmax)
-            ok = np.isfinite(d)
-            ok[ok] &= np.einsum("ij,ij->i", Xn[ok], self.N[j[ok]]) > 0.3
-            src, dst = G[ok], self.P[j[ok]]
-            if two_way:  # scan -> generic, for the scan points inside the head's box
-                Pr = self.P[self.reverse_idx]
-                lo, hi = X.min(axis=0) - 10.0 * s, X.max(axis=0) + 10.0 * s
-                inside = self.reverse_idx[np.all((Pr > lo) & (Pr < hi), axis=1)]
-                d2, i2 = cKDTree(X).query(self.P[inside], distance_upper_bound=dmax)
-                ok2 = np.isfinite(d2)
-                ok2[ok2] &= np.einsum("ij,ij->i", Xn[i2[ok2]], self.N[inside[ok2]]) > 0.3
-                src = np.vstack([src, G[i2[ok2]]])
-                dst = np.vstack([dst, self.P[inside[ok2]]])
-            if len(src) < 30:
-                break
-            s_new, R, t = _similarity(src, dst)
-            s = float(np.clip(s_new, 0.6 * s, 1.6 * s))  # one step never runs off in size
-        return s, R, t
-
-    def score(self, s, R, t, *, screen: bool = False) -> float:
-        """Share of the generic's face samples within face_hit_mm of the scan (normals
-        agreeing, weighted down with distance), plus ``rest_weight`` times the same share
-        of its other samples: a face matched to a crown leaves the rest of the head in air."""
-        tpl, o = self.tpl, self.opts
-        G, Gn, face = tpl.G, tpl.Gn, tpl.face
-        if screen:
-            G, Gn, face = G[self.screen_idx], Gn[self.screen_idx], face[self.screen_idx]
-        X, Xn = s * G @ R.T + t, Gn @ R.T
-        d, j = self.tree.query(X, distance_upper_bound=s * o.face_hit_mm)
-        ok = np.isfinite(d)
-        ok[ok] &= np.einsum("ij,ij->i", Xn[ok], self.N[j[ok]]) > 0.5
-        w = np.zeros(len(X))
-        w[ok] = 1.0 - (d[ok] / (s * o.face_hit_mm)) ** 2
-        return float(w[face].mean() + o.rest_weight * w[~face].mean()) / (1.0 + o.rest_weight)
-
-    def starts(self, R, s):
-        """Two placements (t (3,)) of the generic at rotation R, scale s."""
-        tpl, P = self.tpl, self.P
-        u, f, l = R[:, 1], R[:, 2], R[:, 0]
-        h = P @ u
-        top = np.percentile(h, 99.5)
-        slab = P[h > top - s * 250.0]
-        if len(slab) < 20:
-            return []
-        fr = slab @ f
-        nose = slab[fr >= np.percentile(fr, 99.0)].mean(axis=0)
-        lat = np.median(slab @ l)
-        front = np.percentile(fr, 99.5)
-        a = nose - s * R @ tpl.nose
-        b = (u * (top - s * tpl.crown_y) + f * (front - s * tpl.nose[2])
-             + l * (lat - s * tpl.nose[0]))
-        return [a, b]
 
 
 def _rot_x(deg: float) -> np.ndarray:
@@ -299,7 +172,7 @@ def orient_scan(points: np.ndarray, normals: np.ndarray | None, template: HeadTe
     Ps, Ns = _thin(P, normals, options.n_scan)
     if Ns is None or len(Ns) != len(Ps) or not np.all(np.isfinite(Ns)):
         Ns = _normals(Ps)
-    search = _Search(Ps, Ns, template, options)
+    search = CoarseHeadFit(Ps, Ns, template, options)
     # auto: the loaded points are file units and each factor a guess of mm per unit;
     # declared: they are mm already
     factors = rough_unit_candidates(P, "auto") if units == "auto" else [1.0]
@@ -343,13 +216,16 @@ def orient_scan(points: np.ndarray, normals: np.ndarray | None, template: HeadTe
     others = [sc for sc, _, R2, _ in refined[1:] + pitched if _angle_deg(R, R2) > options.distinct_deg]
     runner = max(others) if others else 0.0
     out = _make(s, R, t, best, runner, units, loaded_unit_mm, len(screened) + len(pitched))
-    distinct = [h for h in refined[1:] + pitched if _angle_deg(R, h[2]) > options.distinct_deg]
-    if distinct:
-        sc2, s2, R2, t2 = max(distinct, key=lambda h: h[0])
-        try:
-            out.alternative = _make(s2, R2, t2, sc2, best, units, loaded_unit_mm, out.hypotheses)
-        except InputError:
-            out.alternative = None
+    kept = [R]
+    for sc2, s2, R2, t2 in sorted(refined[1:] + pitched, key=lambda h: -h[0]):
+        if len(out.alternatives) == options.alternatives:
+            break
+        if all(_angle_deg(K, R2) > options.distinct_deg for K in kept):
+            kept.append(R2)
+            try:
+                out.alternatives.append(_make(s2, R2, t2, sc2, best, units, loaded_unit_mm, out.hypotheses))
+            except InputError:  # a declared unit this frame's size contradicts: not a candidate
+                pass
     return out
 
 
@@ -384,7 +260,7 @@ def orientation_from_landmarks(generic_pos: dict, scan_pos: dict, *, units: str 
     keys = [k for k in generic_pos if k in scan_pos]
     if len(keys) < 4:
         return None
-    s, R, t = _similarity(np.array([generic_pos[k] for k in keys]), np.array([scan_pos[k] for k in keys]))
+    s, R, t = similarity_from_pairs(np.array([generic_pos[k] for k in keys]), np.array([scan_pos[k] for k in keys]))
     if units == "auto":
         unit, unit_mm = infer_unit(1.0 / (s * loaded_unit_mm))
         k = unit_mm / loaded_unit_mm

@@ -37,6 +37,7 @@ class NeutralFit:
     residual_mm: np.ndarray | None = None
     vertex_colors: np.ndarray | None = None
     texture: np.ndarray | None = None       # (H, W, 3) uint8 in the Face's UV layout (photos)
+    upright: object = None                  # fitting.scan_frame.UprightScan: frame, unit, head cut (scans)
 
 
 def fit_neutral(subject, log=print, *, refusal_png: Path | None = None) -> NeutralFit:
@@ -126,7 +127,8 @@ def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
     metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()
     metrics["fit_total_s"] = time.perf_counter() - t
     fapu = metrics.get("fapu_mm") or _fapu(res.scene, fps)
-    return NeutralFit(res.scene, fps, fapu, res.scan_to_model, metrics, res.residual_mm, res.vertex_colors)
+    return NeutralFit(res.scene, fps, fapu, res.scan_to_model, metrics, res.residual_mm, res.vertex_colors,
+                      upright=res.upright)
 
 
 def _fit_photos(subject, generic, fps, log) -> NeutralFit:
@@ -218,8 +220,12 @@ def _bake_skin(face, vertex_colors, generic_texture: Path, path: Path) -> None:
 
 
 def _previews(fit: NeutralFit, name: str, out: Path, backend: str) -> None:
+    from fitting.scan_inspect import scan_frame_picture
     from headmodel.render import add_colorbar, add_title, heat_colors, render_arrays, render_scene
     from headmodel.render import save_png, scene_camera
+
+    if fit.upright is not None:  # what the fit saw in the scan: frame, unit, head cut
+        scan_frame_picture(out / "scan_frame.png", fit.upright, title=f"{name}: the scan as the fit saw it")
 
     for view in ("front", "side"):
         img = render_scene(fit.scene, view, size=(512, 512), backend=backend, base_dir=out)

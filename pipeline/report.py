@@ -23,7 +23,8 @@ def write_report(out: Path, name: str, scene, adt, metrics: dict, *, backend: st
 
     pictures = [(f, cap) for f, cap in (("fit_front.png", "fitted neutral, front"),
                                         ("fit_side.png", "fitted neutral, side"),
-                                        ("fit_residual.png", "scan-to-fit residual (mm)"))
+                                        ("fit_residual.png", "scan-to-fit residual (mm)"),
+                                        ("scan_frame.png", "the scan: frame, unit and head cut found"))
                 if (out / f).is_file()]
     poses = _poses(out, scene, adt, backend)
     sheet = _sheet(out, scene, adt, backend)
