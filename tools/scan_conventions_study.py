@@ -17,6 +17,7 @@ right.  Writes docs/scan_conventions.{json,md}.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import time
@@ -112,7 +113,9 @@ def study(count: int, ict: int, seed: int = 0, fit: bool = False) -> list[dict]:
     scene, fps = load_generic_head()
     rng = np.random.default_rng(seed)
     rows = []
-    meshes = list(_synthetic_meshes(count)) + list(_ict_meshes(ict))
+    synth, icts = list(_synthetic_meshes(count)), list(_ict_meshes(ict))
+    # interleaved, so a study stopped early (--rows-from) still holds both kinds
+    meshes = [m for pair in itertools.zip_longest(synth, icts) for m in pair if m is not None]
     for name, V, F in meshes:
         P, N, views = _scan_of(V, F, rng)
         R = _random_frame(rng)
@@ -192,5 +195,10 @@ if __name__ == "__main__":
     ap.add_argument("--ict", type=int, default=20)
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--fit", action="store_true", help="also fit each scan to the end (slow)")
+    ap.add_argument("--rows-from", type=Path, help="tabulate the JSON rows of an earlier run's log instead")
     a = ap.parse_args()
-    write(study(a.count, a.ict, fit=a.fit), a.out)
+    if a.rows_from:
+        rows = [json.loads(x) for x in a.rows_from.read_text().splitlines() if x.startswith("{")]
+    else:
+        rows = study(a.count, a.ict, fit=a.fit)
+    write(rows, a.out)
