@@ -1,17 +1,21 @@
 """Corpus study of the scan frame search (issue 16): scans in many conventions, found or not.
 
-    .venv/bin/python tools/scan_conventions_study.py [--count 40] [--ict 20] [--out docs]
+    .venv/bin/python tools/scan_conventions_study.py [--count 40] [--ict 20] [--fit] [--out docs]
+    .venv/bin/python tools/scan_conventions_study.py --rows-from run.log    (tabulate a log)
 
 Corpus: (a) synthetic heads (the generic head smoothly deformed, tests/_fit_subjects's
 recipe, seeds 0..), (b) ICT-FaceKit identities 0..19 (../shared/data/ict-facekit: the
 neutral plus identity mode k at +-2 sigma, head and neck), each range-scanned
-(bench/_synthetic_scan: three orthographic views, noise 0.2 mm) and then written in a
+(bench/_synthetic_scan: 1-4 orthographic views - front only, ear to ear, around -
+noise 0.2 mm), in 30 % of them with a floor disc and floaters added, and then written in a
 random convention: one of the 24 axis frames turned by up to 20 degrees more, a unit drawn
-from mm / cm / m / in, a shift, a point cloud with or without normals or the views'
-points alone; (c) the real scans in ../shared/data/real-scans (no truth: frame checked
+from mm / cm / m / in, a shift, a point cloud with or without normals; (c) the real scans in ../shared/data/real-scans (no truth: frame checked
 against the README's stated convention).  For each scan ``fitting.scan_frame.upright_scan``
 runs with units "auto"; success: rotation within 20 degrees of the truth and the unit
-right.  Writes docs/scan_conventions.{json,md}.
+right.  With --fit each scan is also fitted to the end (fit_neutral_to_scan, then
+fitting.fit_confidence): accepted or refused, face scan-to-fit median and, against the
+truth mesh taken through the fit's scan_to_model, the face's fit -> truth median.
+Writes OUT/scan_conventions.json and OUT/scan_conventions_table.md.
 """
 
 from __future__ import annotations
@@ -104,6 +108,20 @@ def _fit_row(scan, truth, scene, fps) -> dict:
     return row
 
 
+def _extras(P, N, rng):
+    """A floor or turntable disc under the neck (r 300 mm, 30 mm below) and 40 floaters up
+    to 400 mm from the head, added to a scan P, N (model mm); returns P, N, what was added."""
+    lo = P.min(axis=0)
+    c = P.mean(axis=0)
+    m = 6000
+    r, a = 300.0 * np.sqrt(rng.random(m)), rng.uniform(0, 2 * np.pi, m)
+    floor = np.c_[c[0] + r * np.cos(a), np.full(m, lo[1] - 30.0), c[2] + r * np.sin(a)]
+    floaters = c + rng.uniform(-400, 400, (40, 3))
+    Nf = np.r_[np.tile([0.0, 1.0, 0.0], (m, 1)), rng.normal(size=(40, 3))]
+    Nf /= np.linalg.norm(Nf, axis=1, keepdims=True)
+    return np.vstack([P, floor, floaters]), np.vstack([N, Nf]), "floor + floaters"
+
+
 def study(count: int, ict: int, seed: int = 0, fit: bool = False) -> list[dict]:
     from fitting.scan_cleaning import ScanCloud, load_scan
     from fitting.scan_frame import upright_scan
@@ -118,6 +136,9 @@ def study(count: int, ict: int, seed: int = 0, fit: bool = False) -> list[dict]:
     meshes = [m for pair in itertools.zip_longest(synth, icts) for m in pair if m is not None]
     for name, V, F in meshes:
         P, N, views = _scan_of(V, F, rng)
+        extra = "none"
+        if rng.random() < 0.3:
+            P, N, extra = _extras(P, N, rng)
         R = _random_frame(rng)
         unit = list(UNITS)[rng.integers(len(UNITS))]
         normals = bool(rng.random() < 0.5)
@@ -125,7 +146,8 @@ def study(count: int, ict: int, seed: int = 0, fit: bool = False) -> list[dict]:
         Pf = (P @ R.T + shift) / UNITS[unit]
         scan = ScanCloud(Pf, (N @ R.T) if normals else None, None, None, None, 1.0, "auto")
         rows.append(_run(name, scan, R, unit, scene, fps, upright_scan, InputError,
-                         {"views_deg": list(views), "normals": normals, "kind": name.rstrip("0123456789")}))
+                         {"views_deg": list(views), "normals": normals, "kind": name.rstrip("0123456789"),
+                          "extras": extra}))
         if fit:
             M = np.eye(4)
             M[:3, :3], M[:3, 3] = R / UNITS[unit], shift / UNITS[unit]
@@ -158,6 +180,27 @@ def _run(name, scan, R_true, unit, scene, fps, upright_scan, InputError, extra) 
             "found": bool(err < 20.0 and ok_unit), "seconds": round(time.perf_counter() - t, 2)}
 
 
+def _by_convention(rows) -> str:
+    """Success per convention: the unit written, normals or not, the view set, the up axis."""
+    def up_axis(r):
+        return r["frame"].split(",")[0] if "frame" in r and r.get("found") else "not found"
+
+    keys = (("unit written", lambda r: r.get("true_unit") or "none"),
+            ("normals in file", lambda r: "yes" if r.get("normals") else "no"),
+            ("views (deg)", lambda r: " ".join(map(str, r.get("views_deg") or [])) or "real scan"),
+            ("up axis found", up_axis), ("extras", lambda r: r.get("extras", "none")))
+    out = ["| convention | value | scans | frame and unit found | fits accepted | face fit-to-truth median (mm) |",
+           "|---|---|---|---|---|---|"]
+    for title, key in keys:
+        for v in sorted({key(r) for r in rows}):
+            rs = [r for r in rows if key(r) == v]
+            e = [r["face_fit_to_truth_median_mm"] for r in rs if "face_fit_to_truth_median_mm" in r]
+            acc = sum(r.get("fit") == "accepted" for r in rs) if any("fit" in r for r in rs) else "-"
+            out.append(f"| {title} | {v} | {len(rs)} | {sum(bool(r.get('found')) for r in rs)} | {acc} | "
+                       f"{np.median(e) if e else float('nan'):.3f} |")
+    return "\n".join(out)
+
+
 def write(rows, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "scan_conventions.json").write_text(json.dumps(rows, indent=1))
@@ -185,6 +228,7 @@ def write(rows, out: Path) -> None:
                         f"{np.median([r['fit_seconds'] for r in rs]):.0f} |")
     if len(fits) > 3:
         lines += fits
+    lines += ["", _by_convention(rows)]
     (out / "scan_conventions_table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
