@@ -36,8 +36,11 @@ def fit_confidence(metrics: dict) -> dict:
     med = (metrics.get("scan_to_fit_mm") or {}).get("median")
     cover = metrics.get("face_coverage_share")
     frame = metrics.get("scan_frame") or {}
+    # feature agreement: how far the rigid ICP had to move the profile features' similarity
     checks = {"scan_to_fit_median_mm": med, "face_coverage_share": cover,
-              "frame_score": frame.get("score"), "frame_margin": frame.get("margin")}
+              "frame_score": frame.get("score"), "frame_margin": frame.get("margin"),
+              "feature_disagreement_mm": metrics.get("rigid_icp_correction_mm"),
+              "feature_disagreement_deg": metrics.get("rigid_icp_correction_deg")}
     reasons = []
     if med is not None and med > LIMITS["scan_to_fit_median_mm"]:
         reasons.append(f"scan-to-fit median {med:.2f} mm (limit {LIMITS['scan_to_fit_median_mm']} mm)")
