@@ -54,6 +54,7 @@ COMMAND_MODULES = (
     "pipeline.commands_export",    # export
     "pipeline.commands_view",      # view
     "pipeline.commands_say",       # say
+    "pipeline.commands_inspect",   # inspect
 )
 
 for _mod in COMMAND_MODULES:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from fitting.photo.cameras import BoardSpec as Board   # the manifest's `board` table
 from headmodel.errors import InputError
-from pipeline.subject_paths import outside_reason
+from subject.paths import outside_reason
 
 __all__ = ["Subject", "Capture", "Photos", "Board", "UNITS", "UNIT_MM", "read_manifest",
            "write_manifest", "manifest_text"]
@@ -158,9 +158,9 @@ def _subject(data: dict, ctx: _Ctx, root: Path) -> Subject:
     name = data.get("name")
     if not isinstance(name, str) or not _NAME_RE.match(name):
         raise ctx.fail(f"name must be a word of letters, digits, '_', '-' or '.' (got {name!r})", "name")
-    units = data.get("units", "mm")
-    if units not in UNIT_MM:
-        raise ctx.fail(f"units must be one of {' | '.join(UNITS)} (got {units!r})", "units")
+    units = data.get("units", "auto")  # auto: from the head's size (fitting.scan.units)
+    if units not in UNIT_MM and units != "auto":
+        raise ctx.fail(f"units must be one of auto | {' | '.join(UNITS)} (got {units!r})", "units")
     neutral = data.get("neutral")
     if not isinstance(neutral, dict):
         raise ctx.fail("missing [neutral] table (with scan = ... or photos = {front, side})")

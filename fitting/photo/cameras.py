@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fitting.photo_sizes import calibrated_sizes, check_photo_size
+from fitting.photo.sizes import calibrated_sizes, check_photo_size
 from headmodel.errors import InputError
 
 __all__ = ["BoardSpec", "BoardView", "board_spec", "charuco_board", "detect_board",

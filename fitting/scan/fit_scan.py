@@ -84,27 +84,49 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     """Fit the generic head to a scan.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
-    scan : a ScanCloud from ``load_scan`` (mm); landmarks : MPEG-4 label -> (3,) in the scan's
+    scan : a ScanCloud from ``load_scan`` (a declared unit or "auto", any frame: fitting.scan.frame
+    finds the head, its unit and frame); landmarks : MPEG-4 label -> (3,) in the scan's
     declared unit (landmarks.json) or None; face_mask : (V_skin,) bool, the face region
     (coverage check and face metrics), default every skin vertex in front of the ears;
     nricp_options : extra keyword arguments for :func:`fitting.nonrigid.nricp.nricp` (schedule, ...);
     seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison);
     eyelid_mask : (V_skin,) bool, default the generic head's 'eyelids' region when it fits.
     """
+    from fitting.scan.confidence import FitRefused
+    from fitting.scan.frame import upright_scan
+
     o = with_changes(ScanFitOptions, options, changes)
+    t = time.perf_counter()
+    # any scanner's frame and unit: upright, +z-facing, mm, the head cut from a bust
+    up = upright_scan(scan, scene_generic, feature_points, landmarks, skin=o.skin)
+    try:
+        return _fit_upright(scene_generic, feature_points, scan, up, time.perf_counter() - t, o)
+    except FitRefused:
+        raise
+    except InputError as e:  # no face profile, too little of the face: refused with the frame seen
+        raise FitRefused(str(e), upright=up) from None
+
+
+def _fit_upright(scene_generic, feature_points, scan, up, orient_s, o: ScanFitOptions) -> FitResult:
+    """fit_neutral_to_scan's stages after the frame search (up: fitting.scan.frame.UprightScan;
+    o: its options)."""
     skin, face_mask, voxel_mm, max_nodes = o.skin, o.face_mask, o.voxel_mm, o.max_nodes
     nricp_options, seed_scaling, eyelid_mask = o.nricp_options, o.seed_scaling, o.eyelid_mask
     from fitting import carry_along
+    from fitting.scan.confidence import fit_confidence
     from fitting.scan.metrics import fit_metrics
     from fitting.nonrigid.nricp import nricp
     from fitting.scan.features import profile_features
     from fitting.scan.profile_reference import reference_profile
     from fitting.rigid import invert, similarity_matrix, transform_points
     from fitting.scan.cleaning import clean_scan, face_coverage, working_cloud
+    from fitting.scan.densify import densify_mesh
 
-    sec = {}
+    sec = {"orient_s": orient_s}
+    pre = up.pre @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))  # file -> upright mm
+    scan = up.scan
     t = time.perf_counter()
-    full = clean_scan(scan, outliers_and_normals=False)
+    full = densify_mesh(clean_scan(scan, outliers_and_normals=False), voxel_mm)
     work = working_cloud(full, voxel_mm)
     sec["clean_s"] = time.perf_counter() - t
 
@@ -117,7 +139,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
         scan_prof = profile_features(work.points, work.normals, ref)
     except ValueError as e:
         raise InputError(f"cannot find a face profile on the scan ({e}): is it a head scan?") from None
-    lm_mm = {k: np.asarray(v, float) * scan.unit_mm for k, v in (landmarks or {}).items()}
+    lm_mm = up.landmarks_mm
     g, s, w, report = _landmark_pairs(gen_prof, scan_prof, scene_generic, feature_points, lm_mm)
     sec["profile_s"] = time.perf_counter() - t
 
@@ -151,17 +173,19 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     A = _model_frame(scene, scene_generic, how, res.points, V0, res.valid)
     move_all_but(scene, None, A)
     Vfit = transform_points(A, res.points)
-    scan_to_model = A @ to_model @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))
+    scan_to_model = A @ to_model @ pre
     sec["carry_along_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
     metrics, colors = fit_metrics((full, work), ini, res, A, (Vfit, F), cover, report, landmarks_arg,
                                   how, scan_to_model)
     metrics.update(fapu_metrics(scene, feature_points))
+    metrics["scan_frame"] = {**up.orientation.report(), "head_cut_kept_share": round(up.head_kept, 3)}
     sec["metrics_s"] = time.perf_counter() - t
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
     metrics["total_seconds"] = round(sum(sec.values()), 3)
-    return FitResult(scene, scan_to_model, metrics, res.residual, colors)
+    metrics["confidence"] = fit_confidence(metrics)
+    return FitResult(scene, scan_to_model, metrics, res.residual, colors, up)
 
 
 def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling):

@@ -9,7 +9,7 @@ import pytest
 
 from headmodel.errors import InputError, about
 
-from test_commands_play import run, tiny_model
+from helpers.play_cases import run, tiny_model
 
 
 def test_nan_coordinates_are_called_nan(tmp_path):
@@ -29,7 +29,7 @@ def test_nan_coordinates_are_called_nan(tmp_path):
 
 
 def test_a_photo_of_another_size_than_its_camera_is_named(tmp_path):
-    from fitting.photo_sizes import check_photo_size
+    from fitting.photo.sizes import check_photo_size
 
     cams = {"cameras": {"front": {"K": np.eye(3).tolist(), "width": 1600, "height": 1200}}}
     check_photo_size("front", (1200, 1600, 3), "front.jpg", cams)
@@ -40,8 +40,8 @@ def test_a_photo_of_another_size_than_its_camera_is_named(tmp_path):
 
 
 def test_tiny_photos_are_refused_before_the_board_is_looked_for(tmp_path):
-    from fitting.photo_cameras import calibrate_pair
-    from pipeline.manifest import Board
+    from fitting.photo.cameras import calibrate_pair
+    from subject.manifest import Board
 
     cams = {"cameras": {v: {"K": [[1000, 0, 5], [0, 1000, 5], [0, 0, 1]], "width": 1600, "height": 1200}
                         for v in ("front", "side")}}

@@ -11,7 +11,7 @@ import pytest
 
 from pipeline.viewer import THREE_VERSION
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 NODE = ROOT / ".node" / "node_modules"
 VIEWER = ROOT / "pipeline" / "viewer"
 

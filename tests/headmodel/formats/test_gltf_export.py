@@ -24,7 +24,7 @@ from headmodel.formats.gltf_read import parse_glb, read_accessor
 from headmodel.formats.gltf import GlbOptions, build_glb, write_glb
 from headmodel.generic import generic_dir
 from pipeline.cli import app
-from export_cases import random_values
+from helpers.export_cases import random_values
 
 MODEL = generic_dir()
 ADT_PATH = MODEL / "generic_head.adt"

@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 
 from headmodel.errors import InputError
 from headmodel.formats import vrml97
+from headmodel.resources import generic_head_dir
 
-GENERIC_WRL = Path(__file__).resolve().parents[1] / "data" / "generic_head" / "generic_head.wrl"
+GENERIC_WRL = generic_head_dir() / "generic_head.wrl"
 H = "#VRML V2.0 utf8\n"
 SHAPE = H + "Shape { geometry IndexedFaceSet { coord Coordinate { point [\n0 0 0,\n1 0 0,\n{p} 1 0 ] }\n" \
             "coordIndex [ 0 1 2 -1 ] } }\n"

@@ -112,7 +112,7 @@ def test_animate_plays_a_live_link_take(tmp_path):
 
 def test_the_mapping_doc_is_the_code_table():
     from pathlib import Path
-    doc = (Path(__file__).resolve().parent.parent / "docs" / "arkit_mapping.md").read_text()
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "arkit_mapping.md").read_text()
     rows = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in doc.splitlines()
             if line.startswith("| ") and not line.startswith("| ARKit") and not line.startswith("| ---")}
     assert set(rows) == set(ARKIT_NAMES)

@@ -12,8 +12,9 @@ import time
 from pathlib import Path
 
 import pytest
+from headmodel.resources import package_data_dir
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "data" / "examples"
+EXAMPLES = package_data_dir("pipeline", "data", "examples")
 
 
 def _batch(tmp_path: Path, address: str, *extra: str) -> tuple[subprocess.CompletedProcess, float, Path]:

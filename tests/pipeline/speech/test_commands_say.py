@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_commands_play import tiny_model  # noqa: E402
+from helpers.play_cases import tiny_model
 
 from headmodel.errors import InputError
 from headmodel.faps import fap_number

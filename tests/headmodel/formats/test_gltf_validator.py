@@ -17,7 +17,7 @@ import pytest
 
 from headmodel.generic import generic_dir
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 NODE_DIR = ROOT / ".node"
 VALIDATOR = NODE_DIR / "node_modules" / "gltf-validator"
 PACKAGE = "gltf-validator@2.0.0-dev.3.10"

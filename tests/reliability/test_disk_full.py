@@ -17,9 +17,10 @@ import pytest
 from headmodel.formats import fap
 from headmodel.formats.fap import FAPStream
 
-from test_commands_play import tiny_model
+from helpers.play_cases import tiny_model
+from headmodel.resources import package_data_dir
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples" / "example"
+EXAMPLE = package_data_dir("pipeline", "data", "examples") / "example"
 
 
 @pytest.fixture

@@ -23,7 +23,7 @@ from headmodel.generic import generic_dir
 from headmodel.render import scene_camera
 from pipeline.cli import app
 from pipeline.pose_values import frame_values
-from viewer_browser import launch, open_page, sync_playwright
+from helpers.viewer_browser import launch, open_page, sync_playwright
 
 MODEL = generic_dir()
 ADT_PATH = MODEL / "generic_head.adt"

@@ -1,14 +1,11 @@
 """espeak-ng speech and its phoneme timing: checked against the audio itself, in English
 and German, and the lip sync of the stream built on it (>= 20 sentences, two languages)."""
 
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _speech_sentences import CORPUS  # noqa: E402
+from helpers.speech_sentences import CORPUS
 
 from headmodel.coarticulation import viseme_amplitudes
 from headmodel.errors import InputError

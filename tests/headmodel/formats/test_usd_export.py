@@ -22,7 +22,7 @@ from headmodel.generic import generic_dir
 pxr = pytest.importorskip("pxr", reason="usd-core is not installed (pip install usd-core)")
 from pxr import Usd, UsdSkel, Vt  # noqa: E402
 
-from export_cases import random_values  # noqa: E402
+from helpers.export_cases import random_values  # noqa: E402
 
 MODEL = generic_dir()
 ADT_PATH = MODEL / "generic_head.adt"

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from headmodel.errors import InputError
-from pipeline.manifest import read_manifest
+from subject.manifest import read_manifest
 
 MANIFEST = """\
 name = "alice"

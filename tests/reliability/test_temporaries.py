@@ -19,7 +19,7 @@ from headmodel.formats import fap
 from headmodel.formats.fap import FAPStream
 from headmodel.temp_names import owner_of, remove_stale, temp_prefix
 
-from test_commands_play import tiny_model
+from helpers.play_cases import tiny_model
 
 KILLED_BUILD = """
 import os, signal, sys

@@ -14,16 +14,15 @@ import pytest
 from adt_synthesis.capture_identity import (CaptureIdentityWarning, IdentityOptions, export_difference,
                                             identity_verdict, still_masks)
 from headmodel.errors import InputError
+from headmodel.resources import package_data_dir
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "data" / "examples" / "example"
-MAKEHUMAN = ROOT.parent / "shared" / "assets" / "makehuman"
+EXAMPLE = package_data_dir("pipeline", "data", "examples", "example")
 JAW = "captures/open_jaw_1080.obj"
 
 
 def _need_example():
     if not (EXAMPLE / "subject.toml").is_file():
-        pytest.skip("data/examples/example missing (make example-subject)")
+        pytest.skip("the example subject is missing from pipeline/data/examples")
 
 
 def _scaled_export(path: Path, unit_mm: float):
@@ -38,12 +37,10 @@ def _scaled_export(path: Path, unit_mm: float):
 def _other_person_export(path: Path, like: Path) -> None:
     """A second synthetic person's neutral (MakeHuman identity, seed 5), written as ``like``
     is written (units, OBJ digits): another person's capture."""
-    if not MAKEHUMAN.is_dir():
-        pytest.skip("../shared/assets/makehuman missing: no second person to swap in")
     from headmodel.formats import obj
-    from pipeline.synth.captures import export_scene
-    from pipeline.synth.generic import load_generic
-    from pipeline.synth.identity import make_identity
+    from synth.captures import export_scene
+    from headmodel.makehuman.generic import load_generic
+    from headmodel.makehuman.identity import make_identity
 
     scene, _ = make_identity(np.random.default_rng(5), load_generic())
     obj.write(path, export_scene(scene, 1000.0), digits=6)
@@ -107,7 +104,7 @@ def swapped(tmp_path_factory):
     fitted neutral (one fit for the tests below)."""
     _need_example()
     from pipeline.build_fit import fit_neutral
-    from pipeline.manifest import read_manifest
+    from subject.manifest import read_manifest
 
     root = tmp_path_factory.mktemp("swap") / "example"
     shutil.copytree(EXAMPLE, root)

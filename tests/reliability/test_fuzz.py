@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from headmodel.errors import InputError
 
-from test_commands_play import jaw_stream, tiny_model
+from helpers.play_cases import jaw_stream, tiny_model
 
 LONG = os.environ.get("HYPOTHESIS_PROFILE") == "long"
 FUZZ_CASES = 10_000 if LONG else 40
@@ -211,7 +211,7 @@ def test_fuzz_script(seeds):
 
 
 def test_fuzz_subject_manifest(tmp_path_factory, seeds):
-    from pipeline.manifest import read_manifest
+    from subject.manifest import read_manifest
 
     root = tmp_path_factory.mktemp("subject")
     for f in _MANIFEST_FILES:
