@@ -25,7 +25,7 @@ import json, sys, tempfile
 from pathlib import Path
 sys.path.insert(0, sys.argv[2])
 from test_photo_fit import _fit_synthetic_photos
-from photo_truth import shape_errors
+from helpers.photo_truth import shape_errors
 with tempfile.TemporaryDirectory() as d:
     subject, scene, fps, truth, imgs, res, acc = _fit_synthetic_photos(Path(d), int(sys.argv[1]))
     e = shape_errors(res, truth, subject / "truth")

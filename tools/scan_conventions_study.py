@@ -3,19 +3,20 @@
     .venv/bin/python tools/scan_conventions_study.py [--count 40] [--ict 20] [--fit] [--out docs]
     .venv/bin/python tools/scan_conventions_study.py --rows-from run.log    (tabulate a log)
 
-Corpus: (a) synthetic heads (the generic head smoothly deformed, tests/_fit_subjects's
-recipe, seeds 0..), (b) ICT-FaceKit identities 0..19 (../shared/data/ict-facekit: the
+Corpus: (a) synthetic heads (the generic head smoothly deformed, tests/helpers/fit_subjects's
+recipe, seeds 0..), (b) ICT-FaceKit identities 0..19 (CORPORA/ict-facekit: the
 neutral plus identity mode k at +-2 sigma, head and neck), each range-scanned
 (bench/_synthetic_scan: 1-4 orthographic views - front only, ear to ear, around -
 noise 0.2 mm), in 30 % of them with a floor disc and floaters added, and then written in a
 random convention: one of the 24 axis frames turned by up to 20 degrees more, a unit drawn
-from mm / cm / m / in, a shift, a point cloud with or without normals; (c) the real scans in ../shared/data/real-scans (no truth: frame checked
+from mm / cm / m / in, a shift, a point cloud with or without normals; (c) the real scans in CORPORA/real-scans (no truth: frame checked
 against the README's stated convention).  For each scan ``fitting.scan.frame.upright_scan``
 runs with units "auto"; success: rotation within 20 degrees of the truth and the unit
 right.  With --fit each scan is also fitted to the end (fit_neutral_to_scan, then
 fitting.scan.confidence): accepted or refused, face scan-to-fit median and, against the
 truth mesh taken through the fit's scan_to_model, the face's fit -> truth median.
-Writes OUT/scan_conventions.json and OUT/scan_conventions_table.md.
+Writes OUT/scan_conventions.json and OUT/scan_conventions_table.md.  CORPORA: --corpora, else
+$HEADFORGE_CORPORA, else ../shared/data beside the checkout; without it (b) and (c) are left out.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -33,6 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
 sys.path.insert(0, str(ROOT))
 
+CORPORA = Path(os.environ.get("HEADFORGE_CORPORA", ROOT.parent / "shared" / "data"))
 UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
 
 
@@ -51,7 +54,10 @@ def _random_frame(rng):
 
 
 def _ict_meshes(n):
-    data = np.load(ROOT.parent / "shared/data/ict-facekit/ict_skin.npz")
+    if not (CORPORA / "ict-facekit" / "ict_skin.npz").is_file():
+        print(f"no {CORPORA / 'ict-facekit'}: the ICT-FaceKit identities are left out", file=sys.stderr)
+        return
+    data = np.load(CORPORA / "ict-facekit" / "ict_skin.npz")
     V0 = data["neutral"].astype(float) * 10.0
     Q = data["polygons"]
     tri = np.vstack([Q[:, [0, 1, 2]], Q[Q[:, 3] >= 0][:, [0, 2, 3]]]).astype(np.int64)
@@ -153,7 +159,7 @@ def study(count: int, ict: int, seed: int = 0, fit: bool = False) -> list[dict]:
             M[:3, :3], M[:3, 3] = R / UNITS[unit], shift / UNITS[unit]
             rows[-1].update(_fit_row(scan, (V, F, M), scene, fps))
         print(json.dumps(rows[-1]), flush=True)
-    real = ROOT.parent / "shared/data/real-scans"
+    real = CORPORA / "real-scans"
     for f, unit in (("lee_perry_smith_head.obj", "m"), ("demosthenes_bust.obj", None)):
         if (real / f).is_file():
             scan = load_scan(real / f, "auto")
@@ -239,8 +245,10 @@ if __name__ == "__main__":
     ap.add_argument("--ict", type=int, default=20)
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--fit", action="store_true", help="also fit each scan to the end (slow)")
+    ap.add_argument("--corpora", type=Path, help="the optional corpora folder (real-scans/, ict-facekit/)")
     ap.add_argument("--rows-from", type=Path, help="tabulate the JSON rows of an earlier run's log instead")
     a = ap.parse_args()
+    CORPORA = a.corpora or CORPORA
     if a.rows_from:
         rows = [json.loads(x) for x in a.rows_from.read_text().splitlines() if x.startswith("{")]
     else:

@@ -56,6 +56,11 @@ def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
     g = {k: p for k, (p, c) in gen_prof.features.items()}
     s = {k: p for k, (p, c) in scan_prof.features.items() if c >= 0.3}
     w = {k: c for k, (p, c) in scan_prof.features.items()}
+    # the frame search has already put the face upright and forward, so a flat nose (a weak
+    # tip, confidence under 0.3) still anchors the similarity, at its own weight; whether
+    # the fit then settled is the confidence check's to say (fitting.scan.confidence)
+    if w.get("nose_tip", 0.0) > 0.0:
+        s["nose_tip"] = scan_prof.features["nose_tip"][0]
     if "nose_tip" not in s:
         raise InputError("no nose tip found on the scan's profile: is it a face scan?")
     for k in s:
