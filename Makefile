@@ -81,10 +81,10 @@ viewer-bundle:
 	  --outfile=pipeline/viewer/static/headforge-viewer.js
 	cp .node/node_modules/three/LICENSE pipeline/viewer/static/THREE_LICENSE
 
-# >= 10,000 mutated files per parser (tests/test_reliability_fuzz.py; counts printed and in
+# >= 10,000 mutated files per parser (tests/reliability/test_fuzz.py; counts printed and in
 # out/fuzz_counts.json), then the other fuzz tests at the long profile
 fuzz: setup
-	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests/test_reliability_fuzz.py
+	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests/reliability/test_fuzz.py
 	HYPOTHESIS_PROFILE=long $(PY) -m pytest tests -k "fuzz and not test_reliability_fuzz"
 
 bench: setup

@@ -53,7 +53,8 @@ def fit_neutral(subject, log=print, *, refusal_png: Path | None = None) -> Neutr
         try:
             fit = _fit_scan(subject, generic, fps, face_mask, log)
         except FitRefused as e:
-            if refusal_png is not None:
+            # the picture is the one thing a refusal leaves, and only when a frame was found
+            if refusal_png is not None and e.upright is not None:
                 Path(refusal_png).parent.mkdir(parents=True, exist_ok=True)
                 if write_refusal_picture(refusal_png, e):
                     log(f"wrote {refusal_png}")

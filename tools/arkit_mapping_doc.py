@@ -33,7 +33,7 @@ nodes too (their `drives`), and `--arkit-csv` playback moves them through the AD
 The amplitudes are this project's first choice, set to look like Apple's reference faces on the
 generic head within the FAPs' usable ranges; they are not measured from captures.
 Source of truth: `headmodel/arkit.py` (this page is written from it by
-`tools/arkit_mapping_doc.py`; `tests/test_arkit.py` checks they agree).
+`tools/arkit_mapping_doc.py`; `tests/headmodel/formats/test_arkit.py` checks they agree).
 
 | ARKit shape | FAPs at weight 1 (FAP units) |
 | --- | --- |

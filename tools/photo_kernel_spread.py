@@ -24,10 +24,9 @@ _CHILD = r'''
 import json, sys, tempfile
 from pathlib import Path
 sys.path.insert(0, sys.argv[2])
-from test_photo_fit import _fit_synthetic_photos
-from helpers.photo_truth import shape_errors
+from helpers.photo_truth import fit_synthetic_photos, shape_errors
 with tempfile.TemporaryDirectory() as d:
-    subject, scene, fps, truth, imgs, res, acc = _fit_synthetic_photos(Path(d), int(sys.argv[1]))
+    subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(Path(d), int(sys.argv[1]))
     e = shape_errors(res, truth, subject / "truth")
 print(json.dumps({"labels_right": acc, "face_median_mm": e["face_fit_to_truth_mm_median"],
                   "face_p95_mm": e["face_fit_to_truth_mm_p95"], "feature_points_mm": e["feature_point_error_mm_median"]}))
@@ -37,7 +36,7 @@ print(json.dumps({"labels_right": acc, "face_median_mm": e["face_fit_to_truth_mm
 def main(argv=None) -> int:
     seeds = [int(s) for s in (argv if argv is not None else sys.argv[1:])] or [8]
     tests = Path(__file__).resolve().parents[1] / "tests"
-    test_dir = next((p.parent for p in tests.rglob("test_*photo*.py") if "_fit_synthetic_photos" in p.read_text()), tests)
+    test_dir = tests  # helpers.photo_truth is imported from the tests folder
     for seed in seeds:
         for name, extra in KERNELS.items():
             r = subprocess.run([sys.executable, "-c", _CHILD, str(seed), str(test_dir)], env=dict(os.environ, **extra),

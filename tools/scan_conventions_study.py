@@ -16,7 +16,8 @@ right.  With --fit each scan is also fitted to the end (fit_neutral_to_scan, the
 fitting.scan.confidence): accepted or refused, face scan-to-fit median and, against the
 truth mesh taken through the fit's scan_to_model, the face's fit -> truth median.
 Writes OUT/scan_conventions.json and OUT/scan_conventions_table.md.  CORPORA: --corpora, else
-$HEADFORGE_CORPORA, else ../shared/data beside the checkout; without it (b) and (c) are left out.
+$HEADFORGE_CORPORA (the optional corpora's folder, see tests/helpers/corpora.py); without it (b) and
+(c) are left out.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
 sys.path.insert(0, str(ROOT))
 
-CORPORA = Path(os.environ.get("HEADFORGE_CORPORA", ROOT.parent / "shared" / "data"))
+CORPORA = Path(os.environ.get("HEADFORGE_CORPORA", ROOT / "no-corpora"))
 UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
 
 

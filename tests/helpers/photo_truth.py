@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 
 
@@ -119,3 +120,25 @@ def shape_errors(res, truth: dict, truth_dir) -> dict:
     return {"face_fit_to_truth_mm_median": float(np.median(d)), "face_fit_to_truth_mm_p95": float(np.percentile(d, 95)),
             "face_vertex_error_mm_median": float(np.median(ve)), "face_vertex_error_mm_p95": float(np.percentile(ve, 95)),
             "feature_point_error_mm_median": float(np.median(e)), "feature_points": int(len(e))}
+
+
+def fit_synthetic_photos(tmp_path, seed: int):
+    """(subject, scene, fps, truth, imgs, res, acc): synthetic person ``seed`` photographed,
+    fitted from its photos, and the share of right labels per view (ears left out)."""
+    from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
+    from headmodel.generic import load_generic_head
+    from synth.subject import SynthSettings, make_subject
+
+    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
+                      export_formats=("obj",))
+    subject, _ = make_subject(tmp_path, f"synth_{seed:04d}", seed, s)
+    scene, fps = load_generic_head()
+    truth = load_truth(subject)
+    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                subject / "photos" / "cameras.json", texture=False)
+    F = truth["scene"].node("Face").triangles()
+    ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
+    acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)["correct_share"]
+           for v in ("front", "side")}
+    return subject, scene, fps, truth, imgs, res, acc

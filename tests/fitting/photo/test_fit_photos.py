@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from headmodel.errors import InputError
-from helpers.photo_truth import label_accuracy, load_truth, shape_errors
+from helpers.photo_truth import fit_synthetic_photos, label_accuracy, load_truth, shape_errors
 
 
 @pytest.fixture(scope="module")
@@ -135,28 +135,6 @@ def test_the_fitted_silhouette_meets_the_photos_outlines(fitted):
     assert m["initial_pose"]["outline_refit"] is False
 
 
-def _fit_synthetic_photos(tmp_path, seed: int):
-    """(subject, scene, fps, truth, imgs, res, acc): synthetic person ``seed`` photographed,
-    fitted from its photos, and the share of right labels per view (ears left out)."""
-    from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
-    from headmodel.generic import load_generic_head
-    from synth.subject import SynthSettings, make_subject
-
-    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
-                      export_formats=("obj",))
-    subject, _ = make_subject(tmp_path, f"synth_{seed:04d}", seed, s)
-    scene, fps = load_generic_head()
-    truth = load_truth(subject)
-    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
-    res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
-                                subject / "photos" / "cameras.json", texture=False)
-    F = truth["scene"].node("Face").triangles()
-    ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
-    acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)["correct_share"]
-           for v in ("front", "side")}
-    return subject, scene, fps, truth, imgs, res, acc
-
-
 def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path):
     """Seed 6: the grid's chamfer pose is 8 % too small and locks one column off (front
     labels 0.57 right, face p95 7.3 mm without the outline); its outline sends the pose back.
@@ -165,7 +143,7 @@ def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path)
     a node off), side 0.988, face 0.29 / 1.18 mm, feature points 0.75 mm."""
     from fitting.photo.fit_photos import fit_neutral_to_photos
 
-    subject, scene, fps, truth, imgs, res, acc = _fit_synthetic_photos(tmp_path, 6)
+    subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 6)
     assert res.metrics["initial_pose"]["outline_refit"] is True
     assert res.metrics["initial_pose"]["starts_tried"] == 1
     assert acc["front"] >= 0.98 and acc["side"] >= 0.98, acc
@@ -207,7 +185,7 @@ def test_a_face_tilted_against_the_generic_head_is_placed_by_its_profile(tmp_pat
     one other CPU) side 0.921-0.972, feature points 1.43-1.97 mm (docs/thresholds.md).  The
     bounds sit below that spread with a margin of about two labels and 0.5 mm, and far from
     the failure they guard (side 0.20, feature points 7.2 mm)."""
-    subject, scene, fps, truth, imgs, res, acc = _fit_synthetic_photos(tmp_path, 8)
+    subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 8)
     assert res.metrics["initial_pose"]["outline_refit"] is True
     assert acc["front"] >= 0.98 and acc["side"] >= 0.90, acc
     e = shape_errors(res, truth, subject / "truth")

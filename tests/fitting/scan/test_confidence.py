@@ -21,7 +21,7 @@ def test_a_good_fit_is_confident_and_each_limit_refuses():
 
 
 def test_a_refusal_draws_the_scan_and_its_frame(tmp_path):
-    from _fit_subjects import generic, subject
+    from helpers.fit_subjects import generic, subject
     from fitting.scan.cleaning import ScanCloud
     from fitting.scan.frame import upright_scan
 
