@@ -26,7 +26,6 @@ class FitResult:
     metrics: dict = field(default_factory=dict)
     residual_mm: np.ndarray | None = None
     vertex_colors: np.ndarray | None = None
-    upright: object = None  # fitting.scan.frame.UprightScan: the frame, unit and head cut found (scans)
 
 
 def working_skin(scene_generic, skin: str = "Face"):

@@ -30,11 +30,11 @@ from fitting.scan.frame import UprightScan, upright_scan
 from fitting.scan.inspect import inspect_scan, write_inspection
 from fitting.scan.cleaning import UNITS_MM, ScanCloud, clean_scan, load_scan, working_cloud
 from fitting.scan.features import profile_features
-from fitting.scan.fit_scan import MIN_FACE_COVERAGE, FitResult, ScanFitOptions, fit_neutral_to_scan
+from fitting.scan.fit_scan import MIN_FACE_COVERAGE, FitResult, ScanFitOptions, ScanFitResult, fit_neutral_to_scan
 from fitting.scan.profile import MPEG4_LABELS, Profile
 from fitting.scan.profile_reference import ReferenceProfile, reference_profile
 
-__all__ = ["fit_neutral_to_scan", "ScanFitOptions", "FitResult", "MIN_FACE_COVERAGE", "load_scan", "clean_scan", "working_cloud",
+__all__ = ["fit_neutral_to_scan", "ScanFitOptions", "ScanFitResult", "FitResult", "MIN_FACE_COVERAGE", "load_scan", "clean_scan", "working_cloud",
            "ScanCloud", "UNITS_MM", "profile_features", "Profile", "MPEG4_LABELS", "reference_profile",
            "ReferenceProfile", "upright_scan", "UprightScan", "FitRefused", "check_confidence",
            "fit_confidence", "inspect_scan", "write_inspection"]

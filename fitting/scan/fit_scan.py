@@ -27,7 +27,7 @@ from fitting.scan.profile_points import generic_profile_positions, surface_sampl
 from headmodel.errors import InputError
 from headmodel.options import with_changes
 
-__all__ = ["ScanFitOptions", "FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE", "COLOR_WEIGHT_MM", "COLOR_STAGES"]
+__all__ = ["ScanFitOptions", "ScanFitResult", "FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE", "COLOR_WEIGHT_MM", "COLOR_STAGES"]
 
 MIN_FACE_COVERAGE = 0.4
 # colour matching (fitting.scan.color_match): mm per colour unit, last stages of the schedule
@@ -71,6 +71,13 @@ def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
     return g, s, w, report
 
 
+@dataclass
+class ScanFitResult(FitResult):
+    """FitResult plus upright: the fitting.scan.frame.UprightScan (frame, unit, head cut found)."""
+
+    upright: object = None
+
+
 @dataclass(frozen=True)
 class ScanFitOptions:
     """Settings of :func:`fit_neutral_to_scan` (meanings in its docstring); nricp_options: NricpOptions field changes."""
@@ -85,7 +92,7 @@ class ScanFitOptions:
 
 
 def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: dict | None = None,
-                        options: ScanFitOptions | None = None, **changes) -> FitResult:
+                        options: ScanFitOptions | None = None, **changes) -> ScanFitResult:
     """Fit the generic head to a scan.
 
     scene_generic : the generic Scene (not modified); feature_points : label -> FeaturePoint
@@ -112,7 +119,7 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
         raise FitRefused(str(e), upright=up) from None
 
 
-def _fit_upright(scene_generic, feature_points, scan, up, orient_s, o: ScanFitOptions) -> FitResult:
+def _fit_upright(scene_generic, feature_points, scan, up, orient_s, o: ScanFitOptions) -> ScanFitResult:
     """fit_neutral_to_scan's stages after the frame search (up: fitting.scan.frame.UprightScan;
     o: its options)."""
     skin, face_mask, voxel_mm, max_nodes = o.skin, o.face_mask, o.voxel_mm, o.max_nodes
@@ -190,7 +197,7 @@ def _fit_upright(scene_generic, feature_points, scan, up, orient_s, o: ScanFitOp
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
     metrics["total_seconds"] = round(sum(sec.values()), 3)
     metrics["confidence"] = fit_confidence(metrics)
-    return FitResult(scene, scan_to_model, metrics, res.residual, colors, up)
+    return ScanFitResult(scene, scan_to_model, metrics, res.residual, colors, upright=up)
 
 
 def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling):
