@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from export_cases import random_values  # noqa: E402
+from helpers.export_cases import random_values, shape_weight  # noqa: E402
 
 from headmodel.adt_eval import compile_adt  # noqa: E402
 from headmodel.formats import gltf_read  # noqa: E402
@@ -90,7 +90,6 @@ def main() -> None:
 
 def usd_error(path: Path, scene, refs, vectors) -> float:
     from pxr import Usd, UsdSkel, Vt
-    from test_usd_export import _shape_weight
 
     stage = Usd.Stage.Open(str(path))
     worst = 0.0
@@ -104,7 +103,7 @@ def usd_error(path: Path, scene, refs, vectors) -> float:
         name = prim.GetName()
         m = scene.world_matrix(name)
         for ref, fv in zip(refs, vectors):
-            sub = q.ComputeSubShapeWeights(Vt.FloatArray([_shape_weight(c, fv) for c in customs]))
+            sub = q.ComputeSubShapeWeights(Vt.FloatArray([shape_weight(c, fv) for c in customs]))
             pts = Vt.Vec3fArray(rest)
             q.ComputeDeformedPoints(sub[0], sub[1], sub[2], indices, offsets, pts)
             want = ref.node(name).points @ m[:3, :3].T + m[:3, 3]

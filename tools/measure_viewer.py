@@ -35,7 +35,7 @@ def main() -> None:
     from headmodel.generic import generic_dir
     from pipeline.cli import app
     from pipeline.model_dir import model_wrl
-    from viewer_browser import CHROMIUM_ARGS, chromium_path
+    from helpers.viewer_browser import CHROMIUM_ARGS, chromium_path
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("model", nargs="?", type=Path, default=generic_dir())

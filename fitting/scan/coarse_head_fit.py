@@ -37,18 +37,11 @@ def head_template(V: np.ndarray, F: np.ndarray, face_mask: np.ndarray, nose: np.
     nose tip (3,) and chin height: n area-uniform samples, face flags by nearest vertex."""
     from scipy.spatial import cKDTree
 
-    from headmodel.geometry import face_normals, triangle_areas
+    from fitting.scan.profile_points import surface_samples
 
-    rng = np.random.default_rng(seed)
-    area = triangle_areas(V, F)
-    tri = rng.choice(len(F), n, p=area / area.sum())
-    u, w = rng.random((2, n))
-    flip = u + w > 1
-    u[flip], w[flip] = 1 - u[flip], 1 - w[flip]
-    A, B, C = V[F[tri, 0]], V[F[tri, 1]], V[F[tri, 2]]
-    G = A + u[:, None] * (B - A) + w[:, None] * (C - A)
+    G, Gn = surface_samples(V, F, n, seed)
     _, j = cKDTree(V).query(G)
-    return HeadTemplate(G, face_normals(V, F)[tri], np.asarray(face_mask, bool)[j], np.asarray(nose, float),
+    return HeadTemplate(G, Gn, np.asarray(face_mask, bool)[j], np.asarray(nose, float),
                         float(V[:, 1].max()), float(V[:, 1].min()), float(chin_y))
 
 

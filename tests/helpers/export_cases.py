@@ -31,3 +31,19 @@ def random_values(adt: ADT, rng: np.random.Generator) -> FAPValues:
     e1 = rng.integers(0, 7)
     exp = [e1, rng.uniform(0, 80), rng.choice([e1, rng.integers(0, 7)]), rng.uniform(0, 63)]
     return FAPValues(low=low, viseme=vis, expression=exp)
+
+
+def shape_weight(custom: dict, fv) -> float:
+    """A player's weight from a USD BlendShape's customData alone (fv: headmodel FAPValues)."""
+    from headmodel.faps import expression_number, viseme_number
+
+    if "fap" in custom:
+        amp = fv.low[int(custom["fap"]) - 1]
+    elif "viseme" in custom:
+        s = viseme_number(custom["viseme"])
+        amp = fv.viseme[2] * (fv.viseme[0] == s) + (63 - fv.viseme[2]) * (fv.viseme[1] == s)
+    else:
+        s = expression_number(custom["expression"])
+        amp = fv.expression[1] * (fv.expression[0] == s) + fv.expression[3] * (fv.expression[2] == s)
+    sign = 1.0 if custom["side"] == "positive" else -1.0
+    return max(sign * amp, 0.0) / custom["reach"]

@@ -22,7 +22,7 @@ from headmodel.generic import generic_dir
 pxr = pytest.importorskip("pxr", reason="usd-core is not installed (pip install usd-core)")
 from pxr import Usd, UsdSkel, Vt  # noqa: E402
 
-from helpers.export_cases import random_values  # noqa: E402
+from helpers.export_cases import random_values, shape_weight  # noqa: E402
 
 MODEL = generic_dir()
 ADT_PATH = MODEL / "generic_head.adt"
@@ -43,25 +43,10 @@ def _export(path, *args):
     return path
 
 
-def _shape_weight(custom: dict, fv: FAPValues) -> float:
-    """A player's weight from the BlendShape's customData alone."""
-    from headmodel.faps import expression_number, viseme_number
-    if "fap" in custom:
-        amp = fv.low[int(custom["fap"]) - 1]
-    elif "viseme" in custom:
-        s = viseme_number(custom["viseme"])
-        amp = fv.viseme[2] * (fv.viseme[0] == s) + (63 - fv.viseme[2]) * (fv.viseme[1] == s)
-    else:
-        s = expression_number(custom["expression"])
-        amp = fv.expression[1] * (fv.expression[0] == s) + fv.expression[3] * (fv.expression[2] == s)
-    sign = 1.0 if custom["side"] == "positive" else -1.0
-    return max(sign * amp, 0.0) / custom["reach"]
-
-
 def _deformed(mesh_prim, fv: FAPValues) -> np.ndarray:
     binding = UsdSkel.BindingAPI(mesh_prim)
     query = UsdSkel.BlendShapeQuery(binding)
-    weights = [_shape_weight(query.GetBlendShape(i).GetPrim().GetCustomData(), fv)
+    weights = [shape_weight(query.GetBlendShape(i).GetPrim().GetCustomData(), fv)
                for i in range(query.GetNumBlendShapes())]
     sub = query.ComputeSubShapeWeights(Vt.FloatArray(weights))
     points = mesh_prim.GetAttribute("points").Get()
