@@ -114,6 +114,12 @@ def _long_stream(path: Path, n: int = 3000) -> Path:
     return path
 
 
+def _interruptible() -> None:
+    """A test run in the background (``make test &``, CI) has SIGINT ignored, and a child
+    inherits that, so Ctrl-C is made deliverable again the way a terminal delivers it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("sig, status, word", [(signal.SIGTERM, 143, "terminated by SIGTERM"),
                                                (signal.SIGINT, 130, "interrupted")])
 @pytest.mark.parametrize("target", ["out.mp4", "frames"])
@@ -122,7 +128,8 @@ def test_animate_stopped_by_a_signal_leaves_nothing(tmp_path, sig, status, word,
     out = tmp_path / target
     p = subprocess.Popen([sys.executable, "-m", "pipeline", "animate", str(model), "--fap",
                           str(_long_stream(tmp_path / "jaw.fap")), "-o", str(out), "--size", "64",
-                          "--backend", "numpy"], stderr=subprocess.PIPE, text=True)
+                          "--backend", "numpy"], stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_interruptible)
     deadline = time.monotonic() + 60
     while not _hidden(tmp_path, target) and time.monotonic() < deadline and p.poll() is None:
         time.sleep(0.05)
