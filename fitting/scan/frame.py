@@ -76,6 +76,7 @@ def upright_scan(scan, scene, feature_points: dict, landmarks: dict | None = Non
                  skin: str = "Face", template=None) -> UprightScan:
     """Orient, size and cut a loaded ScanCloud (``scan.units`` "auto" or the declared unit,
     points already multiplied by ``scan.unit_mm``); landmarks: label -> (3,) in file units."""
+    from fitting.scan.clutter import clutter_mask
     from fitting.scan.densify import densify_mesh
     from fitting.scan.orientation import orient_scan, orientation_from_landmarks
     from headmodel.feature_points import feature_point_positions
@@ -91,8 +92,11 @@ def upright_scan(scan, scene, feature_points: dict, landmarks: dict | None = Non
         # a coarse mesh's vertices are too sparse for the face score: sample its triangles
         ext = float(np.max(np.ptp(scan.points, axis=0)))
         dense = densify_mesh(scan, ext / 250.0)
+        # a floor, a wall or floaters would spread the search over more than the subject
+        subject = clutter_mask(dense.points)
+        normals = None if dense.normals is None else dense.normals[subject]
         try:
-            orient = orient_scan(dense.points, dense.normals, tpl, units=units, loaded_unit_mm=scan.unit_mm)
+            orient = orient_scan(dense.points[subject], normals, tpl, units=units, loaded_unit_mm=scan.unit_mm)
         except ValueError as e:
             raise InputError(f"cannot find a head in the scan ({e})") from None
         if orient.score < MIN_ORIENTATION_SCORE:
