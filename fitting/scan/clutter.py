@@ -9,8 +9,8 @@ not known yet, so every length is a multiple of the scan's point spacing or exte
 - **planes**: RANSAC planes (open3d) holding a sizeable share of the points with nearly all
   the other points on one side of them: a floor, a turntable, a wall behind the subject.  A
   face or a skull has points on both sides of any plane through a tenth of it;
-- **floaters**: clusters (DBSCAN on a voxel grid) far from the largest one and small beside
-  it.
+- **floaters**: points more than a few spacings from the large clusters (DBSCAN on a voxel
+  grid) of what is left.
 
 The fit's head cut (``fitting.scan.frame``) still decides what the fit uses; this mask only
 keeps the search on the subject.
@@ -36,8 +36,9 @@ class ClutterOptions:
     min_plane_share: float = 0.05    # of the voxel points, for a plane to count
     one_side_share: float = 0.97     # of the other points on one side of it
     max_planes: int = 3
-    cluster_gap: float = 3.0         # DBSCAN eps: points this close are one object
-    min_cluster_share: float = 0.10  # of the largest cluster, for another cluster to stay
+    cluster_gap: float = 3.0         # DBSCAN eps, in point spacings: points this close are one object
+    min_cluster_share: float = 0.10  # of the largest cluster, for another cluster to count as subject
+    near_gap: float = 10.0           # point spacings from the subject within which points stay
 
 
 def clutter_mask(points: np.ndarray, *, options: ClutterOptions = ClutterOptions()) -> np.ndarray:
@@ -78,12 +79,16 @@ def _clutter_mask(P: np.ndarray, o: ClutterOptions) -> np.ndarray:
         subject[rest[inl]] = False
     labels = np.full(len(V), -1)
     kept = np.flatnonzero(subject)
+    # a sparse cloud (bare mesh vertices, a thin point cloud) is spaced wider than the grid
+    spacing = max(voxel, float(np.median(cKDTree(V[kept]).query(V[kept], k=2)[0][:, 1])))
     sub = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(V[kept]))
-    labels[kept] = np.asarray(sub.cluster_dbscan(eps=o.cluster_gap * voxel, min_points=3))
+    labels[kept] = np.asarray(sub.cluster_dbscan(eps=o.cluster_gap * spacing, min_points=3))
     sizes = np.bincount(labels[labels >= 0]) if (labels >= 0).any() else np.zeros(0, int)
     if len(sizes) == 0:
         return np.ones(len(P), bool)
-    big = np.flatnonzero(sizes >= o.min_cluster_share * sizes.max())
-    good = np.isin(labels, big)
+    big = np.isin(labels, np.flatnonzero(sizes >= o.min_cluster_share * sizes.max()))
+    # DBSCAN's noise and small clusters beside the subject (eyelashes, a sparse ear) stay
+    near = cKDTree(V[big]).query(V)[0] <= o.near_gap * spacing
+    good = subject & near
     # every loaded point follows its voxel's verdict
     return good[cKDTree(V).query(P)[1]]
