@@ -1,6 +1,6 @@
 """The figures of docs/export.md: file sizes, export times and replay errors of a model's exports.
 
-Usage: .venv/bin/python tools/export_figures.py MODEL [--vectors 200] [--seed 20]
+Usage: .venv/bin/python bench/export_figures.py MODEL [--vectors 200] [--seed 20]
 
 Exports MODEL as .glb (sparse / dense targets, an animated clip, --arkit) and .usda / .usdc /
 .usdz through ``headforge export`` (wall time of the command, the process start included),

@@ -1,7 +1,7 @@
 """The web viewer's figures for docs/viewer.md: page weight, time to first frame, and the
 silhouette IoU of hash poses against ``headforge pose`` + ``headforge show`` (same camera).
 
-Usage: .venv/bin/python tools/measure_viewer.py [MODEL] [--loads 3]
+Usage: .venv/bin/python bench/measure_viewer.py [MODEL] [--loads 3]
 (needs chromium and the playwright package; MODEL defaults to the generic head)
 """
 

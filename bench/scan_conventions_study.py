@@ -1,7 +1,7 @@
 """Corpus study of the scan frame search (issue 16): scans in many conventions, found or not.
 
-    .venv/bin/python tools/scan_conventions_study.py [--count 40] [--ict 20] [--fit] [--out docs]
-    .venv/bin/python tools/scan_conventions_study.py --rows-from run.log    (tabulate a log)
+    .venv/bin/python bench/scan_conventions_study.py [--count 40] [--ict 20] [--fit] [--out docs]
+    .venv/bin/python bench/scan_conventions_study.py --rows-from run.log    (tabulate a log)
 
 Corpus: (a) synthetic heads (the generic head smoothly deformed, tests/helpers/fit_subjects's
 recipe, seeds 0..), (b) ICT-FaceKit identities 0..19 (CORPORA/ict-facekit: the

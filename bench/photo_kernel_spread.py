@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The photo fit of synthetic seeds under each emulated CPU kernel set (tools/cpu_kernels.py).
 
-    tools/photo_kernel_spread.py 8 [6 1 ...]
+    bench/photo_kernel_spread.py 8 [6 1 ...]
 
 prints, per seed and kernel set, the labels-right share per view, the face fit-to-truth
 median and p95 and the feature-point median: the spread docs/thresholds.md gives for the
@@ -16,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 
 from cpu_kernels import KERNELS  # noqa: E402
 
