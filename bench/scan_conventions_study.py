@@ -78,6 +78,39 @@ def _synthetic_meshes(n):
         yield f"synth{k:02d}", smooth_deformation(V0, seed=k, amplitude_mm=3.0), F
 
 
+def _body_below_the_head():
+    """(V (n, 3) mm, F (m, 3)): MakeHuman's body (the vendored CC0 base mesh) below the generic
+    head's neck cut, in the generic head's frame, down to mid-chest and without the arms: a bust."""
+    from headmodel.generic_build.head_cut import cut_head, neck_loop
+    from headmodel.generic_build.mhobj import joint_position, read_base_obj
+    from headmodel.resources import makehuman_dir
+
+    base = read_base_obj(makehuman_dir() / "3dobjs" / "base.obj")
+    V = 100.0 * (base.vertices - joint_position(base, "head"))   # dm -> mm, 7.1 at the origin
+    body = np.setdiff1d(base.group_faces("body"), cut_head(base, neck_loop(base)))
+    Q = base.faces[body]
+    keep = (V[Q][:, :, 1].min(axis=1) > -300.0) & (np.abs(V[Q][:, :, 0]).max(axis=1) < 230.0)
+    Q = Q[keep]
+    T = np.vstack([Q[:, [0, 1, 2]], Q[:, [0, 2, 3]]])
+    used, T = np.unique(T, return_inverse=True)
+    return V[used], T.reshape(-1, 3).astype(np.int64)
+
+
+def _bust_meshes(n):
+    """Synthetic busts: the generic head's Face on MakeHuman's shoulders and chest, deformed
+    together (seeds 100.. so they are other people than the synth heads)."""
+    from _synthetic_scan import smooth_deformation
+
+    from headmodel.generic import load_generic_head
+
+    scene, _ = load_generic_head()
+    Vf, Ff = scene.world_points("Face"), scene.node("Face").triangles()
+    Vb, Fb = _body_below_the_head()
+    V0, F = np.vstack([Vf, Vb]), np.vstack([Ff, Fb + len(Vf)])
+    for k in range(n):
+        yield f"bust{k:02d}", smooth_deformation(V0, seed=100 + k, amplitude_mm=3.0), F
+
+
 def _scan_of(V, F, rng):
     from _synthetic_scan import range_scan
 
@@ -129,7 +162,7 @@ def _extras(P, N, rng):
     return np.vstack([P, floor, floaters]), np.vstack([N, Nf]), "floor + floaters"
 
 
-def study(count: int, ict: int, seed: int = 0, fit: bool = False) -> list[dict]:
+def study(count: int, ict: int, seed: int = 0, fit: bool = False, busts: int = 0) -> list[dict]:
     from fitting.scan.cleaning import ScanCloud, load_scan
     from fitting.scan.frame import upright_scan
     from headmodel.errors import InputError
@@ -140,7 +173,7 @@ def study(count: int, ict: int, seed: int = 0, fit: bool = False) -> list[dict]:
     rows = []
     synth, icts = list(_synthetic_meshes(count)), list(_ict_meshes(ict))
     # interleaved, so a study stopped early (--rows-from) still holds both kinds
-    meshes = [m for pair in itertools.zip_longest(synth, icts) for m in pair if m is not None]
+    meshes = [m for group in itertools.zip_longest(synth, icts, _bust_meshes(busts)) for m in group if m is not None]
     for name, V, F in meshes:
         P, N, views = _scan_of(V, F, rng)
         extra = "none"
@@ -244,6 +277,7 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--count", type=int, default=40)
     ap.add_argument("--ict", type=int, default=20)
+    ap.add_argument("--busts", type=int, default=10, help="synthetic busts (MakeHuman shoulders and chest)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--fit", action="store_true", help="also fit each scan to the end (slow)")
     ap.add_argument("--corpora", type=Path, help="the optional corpora folder (real-scans/, ict-facekit/)")
@@ -253,5 +287,5 @@ if __name__ == "__main__":
     if a.rows_from:
         rows = [json.loads(x) for x in a.rows_from.read_text().splitlines() if x.startswith("{")]
     else:
-        rows = study(a.count, a.ict, fit=a.fit)
+        rows = study(a.count, a.ict, fit=a.fit, busts=a.busts)
     write(rows, a.out)
