@@ -13,7 +13,7 @@
    compared with the truth displacement at the same point of the face surface (closest
    point on the truth neutral near the vertex's own counterpart, displacement interpolated
    there; target mean <= 0.3 mm), next to the floor of the registration's motion prior
-   (tools/registration_floor.py: the prior fitted to the true motion itself).
+   (bench/registration_floor.py: the prior fitted to the true motion itself).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""tools/registration_floor.py: the motion prior fitted to the true 3-D motion."""
+"""bench/registration_floor.py: the motion prior fitted to the true 3-D motion."""
 
 import sys
 from pathlib import Path
@@ -8,7 +8,7 @@ import numpy as np
 from headmodel.geometry import vertex_normals
 from helpers.prior_cases import sphere_cap, table_family
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 from registration_floor import prior_floor  # noqa: E402
 
 

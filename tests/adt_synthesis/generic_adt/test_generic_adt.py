@@ -249,8 +249,50 @@ def test_a_missing_generic_adt_is_a_clear_error(tmp_path):
 
 
 @pytest.mark.slow
+def _last_place(token: str) -> float:
+    """One unit in the last printed place of a number token ('-0.0016' -> 1e-4)."""
+    mantissa = token.lower().split("e")[0]
+    digits = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    scale = 10.0 ** int(token.lower().split("e")[1]) if "e" in token.lower() else 1.0
+    return 10.0 ** -digits * scale
+
+
+def _number(token: str):
+    try:
+        return float(token)
+    except ValueError:
+        return None
+
+
+def _first_difference(a: str, b: str) -> str | None:
+    """Where two ADT texts differ beyond one unit in a number's last printed place (None: they agree)."""
+    wa, wb = a.split(), b.split()
+    if len(wa) != len(wb):
+        return f"{len(wa)} words against {len(wb)}"
+    for i, (x, y) in enumerate(zip(wa, wb)):
+        nx, ny = _number(x), _number(y)
+        if nx is None or ny is None:
+            if x != y:
+                return f"word {i}: {x!r} against {y!r}"
+        elif abs(nx - ny) > 1.01 * max(_last_place(x), _last_place(y)) + 1e-12 * abs(ny):
+            return f"word {i}: {x} against {y}"
+    return None
+
+
 def test_the_shipped_generic_adt_is_what_the_builder_makes():
     """The tracked file is generated: a change to the builder or the synthesizer without
-    `make generic-adt` would ship stale tables (the build is deterministic, so bytes compare)."""
-    built = dumps(build_adt(load_context(None)))
-    assert built == ADT_PATH.read_text(encoding="utf-8"), "run `make generic-adt` and commit the file"
+    `make generic-adt` would ship stale tables.  The build is deterministic on one CPU, but
+    another CPU's kernels round a few values across a last printed digit (seen under
+    tools/cpu_kernels.py sandybridge), so every word must match and every number agree to
+    one unit in its last printed place."""
+    diff = _first_difference(dumps(build_adt(load_context(None))), ADT_PATH.read_text(encoding="utf-8"))
+    assert diff is None, f"run `make generic-adt` and commit the file ({diff})"
+
+
+def test_the_comparison_catches_a_changed_value_or_word():
+    text = "MIAP 3 open_jaw\nvertex 268 0 -0.0016 0.002 61.55002239524744"
+    assert _first_difference(text, text.replace("-0.0016", "-0.0017")) is None      # a rounding flip
+    assert _first_difference(text, text.replace("-0.0016", "-0.0018")) is not None  # a real change
+    assert _first_difference(text, text.replace("61.55002239524744", "61.55002239534744")) is not None
+    assert _first_difference(text, text.replace("open_jaw", "lower_t_midlip")) is not None
+    assert _first_difference(text, text + " 1") is not None
