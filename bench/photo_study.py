@@ -3,6 +3,12 @@ resolution (camera distance) and a side camera off 90 degrees.  Writes docs/phot
 (a table) and docs/photo_labels_{front,side}.png, docs/photo_texture.png (pictures).
 
     .venv/bin/python bench/photo_study.py [--quick]
+    .venv/bin/python bench/photo_study.py --formats [--seeds 1-12]
+
+``--formats`` instead photographs each seed once and fits the same photos written as PNG,
+JPEG quality 90 and JPEG quality 75 (the synthetic subject's own writer, 4:2:0 chroma, as
+``headforge synth --photo-format jpg``); it replaces the "File formats" section of
+docs/photo_study.md and leaves the rest.
 
 Every variant is the same synthetic person (seed 1) photographed under one change from the
 defaults of ``synth.photos.PhotoSettings``; then other people (seeds 2..6, on which
@@ -160,7 +166,117 @@ def _table(rows) -> str:
     return head + "\n".join(lines) + "\n"
 
 
+FORMATS = (("PNG", "png", 0), ("JPEG q90 4:2:0", "jpg", 90), ("JPEG q75 4:2:0", "jpg", 75))
+_SECTION = "## File formats"
+
+
+def _fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict) -> dict:
+    """One fit of ``imgs`` {'front', 'side'} (H, W, 3) uint8 of ``subject``: a study row."""
+    from fitting.photo.fit_photos import fit_neutral_to_photos
+    from headmodel.errors import InputError
+    from headmodel.generic import load_generic_head
+    from helpers.photo_truth import shape_errors
+
+    scene, fps = load_generic_head()
+    t = time.perf_counter()
+    try:
+        res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                    subject / "photos" / "cameras.json", texture=False)
+    except InputError as e:
+        return {"variant": name, "seed": seed, "error": str(e)}
+    return {"variant": name, "seed": seed, "seconds": time.perf_counter() - t,
+            **shape_errors(res, truth, subject / "truth")}
+
+
+def _chroma_subsampled(path: Path) -> bool:
+    """True when the JPEG at ``path`` stores its chroma at half resolution both ways (4:2:0)."""
+    from PIL import Image
+
+    with Image.open(path) as im:
+        (h0, v0), (h1, v1) = im.layer[0][1:3], im.layer[1][1:3]
+    return (h0, v0) == (2 * h1, 2 * v1)
+
+
+def format_study(seeds) -> list[dict]:
+    """Rows of the file-format study: every seed photographed once, fitted per format."""
+    import imageio.v3 as iio
+
+    from helpers.photo_truth import load_truth
+    from synth.files import write_image
+    from synth.subject import SynthSettings, make_subject
+
+    rows = []
+    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
+                      export_formats=("obj",))
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in seeds:
+            subject, _ = make_subject(Path(tmp), f"synth_{seed:04d}", seed, s)
+            truth = load_truth(subject)
+            png = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+            for name, fmt, q in FORMATS:
+                imgs = png
+                if fmt == "jpg":
+                    paths = {v: write_image(Path(tmp) / f"{v}_q{q}", png[v], fmt, q) for v in png}
+                    if not all(_chroma_subsampled(p) for p in paths.values()):
+                        raise RuntimeError("the JPEG writer no longer subsamples chroma (4:2:0)")
+                    imgs = {v: iio.imread(p) for v, p in paths.items()}
+                row = _fit_row(name, seed, subject, imgs, truth)
+                rows.append(row)
+                print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}),
+                      flush=True)
+    return rows
+
+
+def _format_summary(rows) -> str:
+    head = ("| photos | fitted | face fit->truth median mm: median / worst over seeds | "
+            "face p95 mm: median / worst | refusals |\n|---|---|---|---|---|\n")
+    lines = []
+    for name, _, _ in FORMATS:
+        rs = [r for r in rows if r["variant"] == name]
+        ok = [r for r in rs if "error" not in r]
+        med = np.array([r["face_fit_to_truth_mm_median"] for r in ok])
+        p95 = np.array([r["face_fit_to_truth_mm_p95"] for r in ok])
+        fails = "; ".join(f"seed {r['seed']}: {r['error']}" for r in rs if "error" in r) or "-"
+        stat = (lambda a: f"{np.median(a):.2f} / {a.max():.2f}" if len(a) else "-")
+        lines.append(f"| {name} | {len(ok)} / {len(rs)} | {stat(med)} | {stat(p95)} | {fails} |")
+    return head + "\n".join(lines) + "\n"
+
+
+def _format_table(rows) -> str:
+    head = "| photos | seed | face fit->truth median / p95 mm | feature points median mm | s |\n|---|---|---|---|---|\n"
+    lines = [f"| {r['variant']} | {r['seed']} | refused: {r['error']} | | |" if "error" in r else
+             f"| {r['variant']} | {r['seed']} | {r['face_fit_to_truth_mm_median']:.2f} / "
+             f"{r['face_fit_to_truth_mm_p95']:.2f} | {r['feature_point_error_mm_median']:.2f} | {r['seconds']:.1f} |"
+             for r in sorted(rows, key=lambda r: ([n for n, _, _ in FORMATS].index(r["variant"]), r["seed"]))]
+    return head + "\n".join(lines) + "\n"
+
+
+def _seeds(argv) -> list[int]:
+    if "--seeds" not in argv:
+        return list(range(1, 13))
+    lo, _, hi = argv[argv.index("--seeds") + 1].partition("-")
+    return list(range(int(lo), int(hi or lo) + 1))
+
+
+def write_format_section(rows, seeds, doc: Path) -> None:
+    """Replace (or append) the file-format section of ``doc``."""
+    text = doc.read_text() if doc.exists() else "# Photo fit: robustness study\n"
+    before = text.split(_SECTION)[0].rstrip() + "\n\n"
+    section = (f"{_SECTION}\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_study.py --formats "
+               f"--seeds {seeds[0]}-{seeds[-1]}`: each synthetic person (default photo settings) is photographed "
+               "once, and the same photos are fitted as PNG and as JPEG written by the subject's own writer "
+               "(`synth.files.write_image`, what `headforge synth --photo-format jpg` writes; the study checks "
+               "that the files store chroma at half resolution both ways, 4:2:0).\n\n"
+               + _format_summary(rows) + "\n" + _format_table(rows))
+    doc.write_text(before + section)
+
+
 def main(argv) -> int:
+    if "--formats" in argv:
+        seeds = _seeds(argv)
+        rows = format_study(seeds)
+        write_format_section(rows, seeds, ROOT / "docs" / "photo_study.md")
+        return 0
     quick = "--quick" in argv
     rows = []
     docs = ROOT / "docs"
@@ -179,14 +295,17 @@ def main(argv) -> int:
             row, _, _ = _run(Path(tmp), name, seed, {}, {}, fit_kw)
             rows.append(row)
             print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
-    (docs / "photo_study.md").write_text(
+    doc = docs / "photo_study.md"
+    # the file-format section is made by --formats; a plain run keeps it
+    kept = (_SECTION + doc.read_text().split(_SECTION, 1)[1]) if doc.exists() and _SECTION in doc.read_text() else ""
+    doc.write_text(
         "# Photo fit: robustness study\n\nMade by `bench/photo_study.py` (see its docstring). "
         "Labels right: share of labelled junctions whose label is the grid node projecting nearest to them (of the nodes whose paint can show: facing the camera, at most 3 mm behind the first surface); "
         "coverage: share of the visible, resolvable (>= 6 px apart), non-ear grid nodes labelled correctly; "
         "distances in the truth frame (fitted board frame mapped by the true board pose); "
         "outline px: median distance from the fitted Face's occluding contour to the head's outline in the photo "
         "(contour vertices away from ears, hair and the neck's cut; '(refit)': the initial pose was redone from the "
-        "outline).\n\n" + _table(rows))
+        "outline).\n\n" + _table(rows) + ("\n" + kept if kept else ""))
     return 0
 
 
