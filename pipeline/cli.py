@@ -55,6 +55,7 @@ COMMAND_MODULES = (
     "pipeline.commands_view",      # view
     "pipeline.commands_say",       # say
     "pipeline.commands_inspect",   # inspect
+    "pipeline.commands_guide",     # grid-guide
 )
 
 for _mod in COMMAND_MODULES:
