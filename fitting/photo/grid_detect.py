@@ -209,11 +209,19 @@ def junction_graph(zones: np.ndarray, branches: np.ndarray, n: int):
     return e.astype(np.int64), L[idx]
 
 
-def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_options) -> GridDetection:
+def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: bool = True,
+                **mask_options) -> GridDetection:
     """The grid of a photo (H, W, 3) uint8 RGB: junctions, graph, mask and skeleton.
 
-    region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`"""
+    region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`
+    learn  : grow the strict mask by the paint's colour learned from this photo
+             (:mod:`fitting.photo.paint_model`), and weigh the line fits by its ridge"""
+    from fitting.photo.paint_model import learned_paint_mask
+
     m = paint_mask(image, region=region, **mask_options)
+    ridge = None
+    if learn:
+        m, ridge = learned_paint_mask(image, m, region=region)
     H, W = m.shape
     ys, xs = np.nonzero(m)
     if len(xs) == 0:
@@ -225,7 +233,10 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_opti
     y0, y1 = max(0, ys.min() - pad), min(H, ys.max() + pad + 1)
     mc = m[y0:y1, x0:x1]
     im = np.asarray(image[y0:y1, x0:x1], dtype=np.float32)
-    strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
+    if ridge is not None:
+        strength = np.where(mc, np.maximum(ridge[y0:y1, x0:x1] - 0.5, 0.0) ** 2, 0.0)
+    else:
+        strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
     skc = skeleton(mc)
     pts, zones, branches, refined = junctions(skc, strength)
     e, L = junction_graph(zones, branches, len(pts))

@@ -1,0 +1,114 @@
+"""The paint of one photo learned from the photo itself: its colour against the skin around it.
+
+A fixed colour test (:func:`fitting.photo.grid_detect.paint_mask`) finds the cores of the
+lines, but a camera's JPEG stores colour at half resolution (4:2:0): a line 2-3 px wide
+keeps its darkness and loses much of its hue, so the test breaks it into fragments.  Here
+those cores are the paint's sample and the skin a few pixels beside them the skin's; the
+colour direction that separates the two best (Fisher's discriminant over their covariances,
+so it leans on whichever of brightness and hue is the cleaner cue in this photo) scores
+every pixel (skin 0, paint 1).  Lines are the narrow ridges of that score: the score less
+its grey-level opening by a disc a few line widths across (a top-hat), so shading and wide
+dark areas (hair, nostrils, the board) fall away while lines of the expected width stay.
+A pixel is paint when its ridge reaches half the paint-skin difference (the half-maximum
+edge of a line) and it is connected to a core: hysteresis from the strict test, so nothing
+is found where no paint was seen at all.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PaintModelOptions", "learned_paint_mask", "line_width_px"]
+
+
+@dataclass(frozen=True)
+class PaintModelOptions:
+    """ring_px: (inner, outer) distance of the skin sample from the cores, px;
+    half: the ridge a pixel needs, in units of the paint-skin difference (a half-maximum:
+    the width a line is measured at);
+    min_core_px: fewer core pixels than this learn nothing (the cores are returned);
+    samples: at most this many pixels per class for the statistics."""
+
+    ring_px: tuple[int, int] = (3, 8)
+    half: float = 0.5
+    min_core_px: int = 200
+    samples: int = 40000
+
+
+def line_width_px(core: np.ndarray) -> float:
+    """Mean width, px, of the lines in a mask (H, W) bool: its area over its centre lines' length."""
+    import cv2
+
+    m = core.astype(np.uint8) * 255
+    skel = cv2.ximgproc.thinning(m, thinningType=cv2.ximgproc.THINNING_GUOHALL) > 0
+    return float(core.sum()) / max(float(skel.sum()), 1.0)
+
+
+def _ring(core: np.ndarray, inner: int, outer: int) -> np.ndarray:
+    import cv2
+
+    def grow(r):
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        return cv2.dilate(core.astype(np.uint8), k) > 0
+
+    return grow(outer) & ~grow(inner)
+
+
+def _sample(X: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    return X if len(X) <= n else X[rng.choice(len(X), n, replace=False)]
+
+
+def learned_paint_mask(image: np.ndarray, core: np.ndarray, *, region: np.ndarray | None = None,
+                       options: PaintModelOptions = PaintModelOptions()):
+    """Paint pixels of ``image`` (H, W, 3) uint8 RGB grown from ``core`` (H, W) bool, the
+    pixels a strict colour test is sure of.
+
+    region : optional (H, W) bool where paint may be
+    returns mask (H, W) bool (the cores included) and ridge (H, W) float32: the paint score's
+    top-hat in units of the paint-skin difference (0 on skin, about 1 on a line's centre)
+    """
+    image = np.asarray(image)
+    core = np.asarray(core, bool)
+    if image.ndim != 3 or image.shape[2] != 3 or core.shape != image.shape[:2]:
+        raise ValueError(f"need an (H, W, 3) image and an (H, W) core, got {image.shape} and {core.shape}")
+    if region is not None:
+        core = core & region
+    if core.sum() < options.min_core_px:
+        return core, core.astype(np.float32)
+    return _learned(image, core, region, options)
+
+
+def _learned(image, core, region, o: PaintModelOptions):
+    import cv2
+
+    im = image.astype(np.float32)
+    ring = _ring(core, *o.ring_px)
+    if region is not None:
+        ring &= region
+    rng = np.random.default_rng(0)            # fixed: the same photo gives the same mask
+    P = _sample(im[core], o.samples, rng).astype(np.float64)
+    S = _sample(im[ring], o.samples, rng).astype(np.float64)
+    mp, ms = P.mean(axis=0), S.mean(axis=0)
+    Sw = np.cov(P.T) + np.cov(S.T)
+    w = np.linalg.solve(Sw + 1e-3 * np.trace(Sw) * np.eye(3), mp - ms)
+    w /= max(float((mp - ms) @ w), 1e-9)      # skin 0, paint 1 along w
+    score = ((im - ms.astype(np.float32)) @ w.astype(np.float32)).astype(np.float32)
+    width = line_width_px(core)
+    r = int(np.ceil(1.5 * width))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    ridge = score - cv2.morphologyEx(score, cv2.MORPH_OPEN, disc)
+    # in shade the paint-skin difference shrinks with the light: compare like with like
+    luma = im.mean(axis=2)
+    light = cv2.blur(luma, (31, 31))
+    ref = float(np.median(luma[ring])) if ring.any() else float(light.mean())
+    ridge *= np.clip(ref / np.maximum(light, 1.0), 0.5, 3.0).astype(np.float32)
+    cand = (ridge > o.half) | core
+    if region is not None:
+        cand &= region
+    n, lab = cv2.connectedComponents(cand.astype(np.uint8), connectivity=8)
+    touched = np.zeros(n, bool)
+    touched[np.unique(lab[core])] = True
+    touched[0] = False
+    return touched[lab], ridge
