@@ -7,25 +7,7 @@ from scipy.spatial import cKDTree
 from fitting.photo.grid_detect import detect_grid, paint_mask
 from fitting.photo.grid_label import label_view, local_spacing
 from fitting.photo.pose import grid_model
-
-SKIN, PAINT = np.array([215.0, 165.0, 135.0]), np.array([15.0, 20.0, 72.0])
-
-
-def _paint(polylines, size, ss=4, width=2.5, blur=0.7, noise=2.0, seed=0):
-    """(H, W, 3) uint8 skin with dark-blue lines along polylines [(k, 2) px], rendered at ss x
-    and area-averaged, so line centres are exact to the pixel-centre convention."""
-    import cv2
-
-    W, H = size
-    cov = np.zeros((H * ss, W * ss), np.uint8)
-    for p in polylines:
-        q = np.round((np.asarray(p) * ss + (ss - 1) / 2) * 16).astype(np.int32)
-        cv2.polylines(cov, [q], False, 255, int(round(width * ss)), cv2.LINE_AA, 4)
-    c = cv2.resize(cov.astype(np.float32) / 255, (W, H), interpolation=cv2.INTER_AREA)
-    c = cv2.GaussianBlur(c, (0, 0), blur)
-    rng = np.random.default_rng(seed)
-    img = SKIN * (1 - c[..., None]) + PAINT * c[..., None] + rng.normal(0, noise, (H, W, 3))
-    return np.clip(img, 0, 255).astype(np.uint8)
+from helpers.painted_lines import PAINT, SKIN, paint_lines
 
 
 def _warp(u, v):
@@ -37,7 +19,7 @@ def _warp(u, v):
 def warped():
     t = np.linspace(0, 12, 500)
     lines = [_warp(np.full_like(t, k), t) for k in range(13)] + [_warp(t, np.full_like(t, k)) for k in range(13)]
-    img = _paint(lines, (480, 480))
+    img = paint_lines(lines, (480, 480))
     uu, vv = np.meshgrid(np.arange(13.0), np.arange(13.0))
     return img, _warp(uu.ravel(), vv.ravel()).reshape(13, 13, 2)
 
@@ -111,7 +93,7 @@ def test_labels_on_a_sphere_from_a_wrong_size_estimate():
             P = V[a] + t * (V[b] - V[a])
             P = 80.0 * P / np.linalg.norm(P, axis=1, keepdims=True)
             lines.append(cam.project(P)[0])
-    img = _paint(lines, (700, 700), width=2.2)
+    img = paint_lines(lines, (700, 700), width=2.2)
     det = detect_grid(img)
     # the estimate: 2.5 % too big, shifted and turned a little: about 9 px (0.6 node
     # spacings) off, as the initial pose of a photo fit can be
