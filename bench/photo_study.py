@@ -259,16 +259,19 @@ def _seeds(argv) -> list[int]:
 
 
 def write_format_section(rows, seeds, doc: Path) -> None:
-    """Replace (or append) the file-format section of ``doc``."""
+    """Replace (or append) the file-format section of ``doc``, keeping the sections after it."""
     text = doc.read_text() if doc.exists() else "# Photo fit: robustness study\n"
-    before = text.split(_SECTION)[0].rstrip() + "\n\n"
+    before, _, rest = text.partition(_SECTION)
+    before = before.rstrip() + "\n\n"
+    nxt = rest.find("\n## ")                  # later sections (notes) are kept
+    after = rest[nxt:] if nxt >= 0 else ""
     section = (f"{_SECTION}\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_study.py --formats "
                f"--seeds {seeds[0]}-{seeds[-1]}`: each synthetic person (default photo settings) is photographed "
                "once, and the same photos are fitted as PNG and as JPEG written by the subject's own writer "
                "(`synth.files.write_image`, what `headforge synth --photo-format jpg` writes; the study checks "
                "that the files store chroma at half resolution both ways, 4:2:0).\n\n"
                + _format_summary(rows) + "\n" + _format_table(rows))
-    doc.write_text(before + section)
+    doc.write_text(before + section + after)
 
 
 def main(argv) -> int:

@@ -3,6 +3,9 @@
 1. :func:`paint_mask`: the paint is a saturated dark blue on skin that is red-dominant, so a
    pixel is paint when its blueness (b - max(r, g)) stands out from the local skin's and its
    blue share of r + g + b is high; both are relative, so shading and blur matter little.
+   Those are the lines' cores; :mod:`fitting.photo.paint_model` then learns this photo's
+   paint against its skin from them and takes the whole lines (JPEG's half-resolution
+   colour breaks thin lines into cores a fixed test cannot join).
 2. :func:`skeleton`: ``cv2.ximgproc.thinning`` (Guo-Hall) to one-pixel centre lines.
 3. :func:`junctions`: skeleton pixels with >= 3 branches (crossing number), merged within a
    couple of pixels (thinning splits an X into two T's); each is then placed at the least-
@@ -216,7 +219,7 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: b
     region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`
     learn  : grow the strict mask by the paint's colour learned from this photo
              (:mod:`fitting.photo.paint_model`), and weigh the line fits by its ridge"""
-    from fitting.photo.paint_model import learned_paint_mask
+    from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask
 
     m = paint_mask(image, region=region, **mask_options)
     ridge = None
@@ -234,7 +237,9 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: b
     mc = m[y0:y1, x0:x1]
     im = np.asarray(image[y0:y1, x0:x1], dtype=np.float32)
     if ridge is not None:
-        strength = np.where(mc, np.maximum(ridge[y0:y1, x0:x1] - 0.5, 0.0) ** 2, 0.0)
+        # the learned mask reaches out to a line's half-maximum edges; the line fits lean on
+        # its centre, where the ridge is well above half
+        strength = np.where(mc, np.maximum(ridge[y0:y1, x0:x1] - PaintModelOptions().half, 0.0) ** 2, 0.0)
     else:
         strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
     skc = skeleton(mc)
