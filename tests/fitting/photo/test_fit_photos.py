@@ -135,13 +135,20 @@ def test_the_fitted_silhouette_meets_the_photos_outlines(fitted):
     assert m["initial_pose"]["outline_refit"] is False
 
 
-def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path):
-    """Seed 6: the grid's chamfer pose is 8 % too small and locks one column off (front
-    labels 0.57 right, face p95 7.3 mm without the outline); its outline sends the pose back.
-    Its first start covers well, so the other starts are not tried.  Measured: front 0.995
-    (before the second labelling pass, 0.959: an island by the left eye's outer corner was
-    a node off), side 0.988, face 0.29 / 1.18 mm, feature points 0.75 mm."""
+def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path, monkeypatch):
+    """Seed 6 with the paint found by the fixed colour test alone (``learn=False``; the
+    learned paint finds more of its lines and needs no outline refit): the grid's chamfer
+    pose is 8 % too small and locks one column off (front labels 0.57 right, face p95 7.3 mm
+    without the outline); its outline sends the pose back.  Its first start covers well, so
+    the other starts are not tried.  Measured: front 0.995 (before the second labelling
+    pass, 0.959: an island by the left eye's outer corner was a node off), side 0.988, face
+    0.29 / 1.18 mm, feature points 0.75 mm."""
+    import functools
+
+    import fitting.photo.grid_detect as grid_detect
     from fitting.photo.fit_photos import fit_neutral_to_photos
+
+    monkeypatch.setattr(grid_detect, "detect_grid", functools.partial(grid_detect.detect_grid, learn=False))
 
     subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 6)
     assert res.metrics["initial_pose"]["outline_refit"] is True
