@@ -221,6 +221,8 @@ def format_study(seeds) -> list[dict]:
                         raise RuntimeError("the JPEG writer no longer subsamples chroma (4:2:0)")
                     imgs = {v: iio.imread(p) for v, p in paths.items()}
                 row = _fit_row(name, seed, subject, imgs, truth)
+                # 0 light .. 1 dark (synth.photos draws it per person)
+                row["skin_tone"] = json.loads((subject / "truth" / "cameras.json").read_text())["appearance"]["skin_tone"]
                 rows.append(row)
                 print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}),
                       flush=True)
@@ -243,9 +245,10 @@ def _format_summary(rows) -> str:
 
 
 def _format_table(rows) -> str:
-    head = "| photos | seed | face fit->truth median / p95 mm | feature points median mm | s |\n|---|---|---|---|---|\n"
-    lines = [f"| {r['variant']} | {r['seed']} | refused: {r['error']} | | |" if "error" in r else
-             f"| {r['variant']} | {r['seed']} | {r['face_fit_to_truth_mm_median']:.2f} / "
+    head = ("| photos | seed | skin tone (0 light, 1 dark) | face fit->truth median / p95 mm | "
+            "feature points median mm | s |\n|---|---|---|---|---|---|\n")
+    lines = [f"| {r['variant']} | {r['seed']} | {r['skin_tone']:.2f} | refused: {r['error']} | | |" if "error" in r else
+             f"| {r['variant']} | {r['seed']} | {r['skin_tone']:.2f} | {r['face_fit_to_truth_mm_median']:.2f} / "
              f"{r['face_fit_to_truth_mm_p95']:.2f} | {r['feature_point_error_mm_median']:.2f} | {r['seconds']:.1f} |"
              for r in sorted(rows, key=lambda r: ([n for n, _, _ in FORMATS].index(r["variant"]), r["seed"]))]
     return head + "\n".join(lines) + "\n"
