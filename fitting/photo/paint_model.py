@@ -87,6 +87,8 @@ def _learned(image, core, region, o: PaintModelOptions):
     ring = _ring(core, *o.ring_px)
     if region is not None:
         ring &= region
+    if ring.sum() < o.min_core_px:            # no skin beside the paint to learn from
+        return core, core.astype(np.float32)
     rng = np.random.default_rng(0)            # fixed: the same photo gives the same mask
     P = _sample(im[core], o.samples, rng).astype(np.float64)
     S = _sample(im[ring], o.samples, rng).astype(np.float64)
@@ -102,7 +104,8 @@ def _learned(image, core, region, o: PaintModelOptions):
     # in shade the paint-skin difference shrinks with the light: compare like with like
     luma = im.mean(axis=2)
     light = cv2.blur(luma, (31, 31))
-    ref = float(np.median(luma[ring])) if ring.any() else float(light.mean())
+    ref = float(np.median(luma[ring]))
+    # bounded: in deep shadow or glare the ratio tells more about the light than the paint
     ridge *= np.clip(ref / np.maximum(light, 1.0), 0.5, 3.0).astype(np.float32)
     cand = (ridge > o.half) | core
     if region is not None:
