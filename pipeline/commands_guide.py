@@ -39,9 +39,9 @@ How to paint the grid
    measure 10 mm and 50 mm.  The views show the generic head: a real head differs in size
    and shape, so copy the pattern (which line meets which, how many cells between the nose
    and the ear), not the distances.
-2. Paint with a dark colour that stands out from the skin: dark blue face paint or a blue
-   eyeliner pencil works on any skin tone.  Lines about 1.5 mm wide (1.3-1.8 mm), unbroken,
-   crossing cleanly; a little wobble does not matter, a gap or a smeared crossing does.
+2. Paint in dark blue (face paint or a blue eyeliner pencil): the fit looks for blue on
+   skin, any skin tone.  Lines about 1.5 mm wide (1.3-1.8 mm), unbroken, crossing
+   cleanly; a little wobble does not matter, a gap or a smeared crossing does.
 3. Start at the nose tip (the red ring): the vertical line down the middle of the face and
    the line across the nose tip, then every line parallel to them, keeping the number of
    cells of the guide.  Paint around the eyes and the lips as drawn, not on the eyelids'
