@@ -122,9 +122,10 @@ def shape_errors(res, truth: dict, truth_dir) -> dict:
             "feature_point_error_mm_median": float(np.median(e)), "feature_points": int(len(e))}
 
 
-def fit_synthetic_photos(tmp_path, seed: int):
+def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None):
     """(subject, scene, fps, truth, imgs, res, acc): synthetic person ``seed`` photographed,
-    fitted from its photos, and the share of right labels per view (ears left out)."""
+    fitted from its photos, and the share of right labels per view (ears left out).
+    jpeg_quality: fit the photos as the subject's own writer stores them in JPEG (4:2:0)."""
     from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
     from headmodel.generic import load_generic_head
     from synth.subject import SynthSettings, make_subject
@@ -135,6 +136,11 @@ def fit_synthetic_photos(tmp_path, seed: int):
     scene, fps = load_generic_head()
     truth = load_truth(subject)
     imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    if jpeg_quality is not None:
+        from synth.files import write_image
+
+        imgs = {v: iio.imread(write_image(Path(tmp_path) / f"{v}_q{jpeg_quality}", im, "jpg", jpeg_quality))
+                for v, im in imgs.items()}
     res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
                                 subject / "photos" / "cameras.json", texture=False)
     F = truth["scene"].node("Face").triangles()

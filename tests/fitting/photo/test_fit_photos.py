@@ -135,6 +135,17 @@ def test_the_fitted_silhouette_meets_the_photos_outlines(fitted):
     assert m["initial_pose"]["outline_refit"] is False
 
 
+def test_jpeg_photos_fit_like_png(tmp_path):
+    """Seed 4 as the subject's own writer stores it in JPEG, quality 90, 4:2:0 chroma (the
+    issue's case: its side photo was refused, 27 junctions matched).  Over seeds 1-12 at q90
+    (docs/photo_study.md, "File formats") all fit, face median 0.28-0.73 mm, p95 1.26-3.00;
+    the bounds are those worsts with a margin (1.0 and 3.5 mm).  Measured here: 0.31 / 1.76."""
+    subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 4, jpeg_quality=90)
+    e = shape_errors(res, truth, subject / "truth")
+    assert e["face_fit_to_truth_mm_median"] <= 1.0 and e["face_fit_to_truth_mm_p95"] <= 3.5, e
+    assert acc["front"] >= 0.95 and acc["side"] >= 0.95, acc
+
+
 def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path, monkeypatch):
     """Seed 6 with the paint found by the fixed colour test alone (``learn=False``; the
     learned paint finds more of its lines and needs no outline refit): the grid's chamfer
