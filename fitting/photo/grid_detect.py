@@ -3,6 +3,9 @@
 1. :func:`paint_mask`: the paint is a saturated dark blue on skin that is red-dominant, so a
    pixel is paint when its blueness (b - max(r, g)) stands out from the local skin's and its
    blue share of r + g + b is high; both are relative, so shading and blur matter little.
+   Those are the lines' cores; :mod:`fitting.photo.paint_model` then learns this photo's
+   paint against its skin from them and takes the whole lines (JPEG's half-resolution
+   colour breaks thin lines into cores a fixed test cannot join).
 2. :func:`skeleton`: ``cv2.ximgproc.thinning`` (Guo-Hall) to one-pixel centre lines.
 3. :func:`junctions`: skeleton pixels with >= 3 branches (crossing number), merged within a
    couple of pixels (thinning splits an X into two T's); each is then placed at the least-
@@ -209,11 +212,19 @@ def junction_graph(zones: np.ndarray, branches: np.ndarray, n: int):
     return e.astype(np.int64), L[idx]
 
 
-def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_options) -> GridDetection:
+def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: bool = True,
+                **mask_options) -> GridDetection:
     """The grid of a photo (H, W, 3) uint8 RGB: junctions, graph, mask and skeleton.
 
-    region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`"""
+    region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`
+    learn  : grow the strict mask by the paint's colour learned from this photo
+             (:mod:`fitting.photo.paint_model`), and weigh the line fits by its ridge"""
+    from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask
+
     m = paint_mask(image, region=region, **mask_options)
+    ridge = None
+    if learn:
+        m, ridge = learned_paint_mask(image, m, region=region)
     H, W = m.shape
     ys, xs = np.nonzero(m)
     if len(xs) == 0:
@@ -225,7 +236,12 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, **mask_opti
     y0, y1 = max(0, ys.min() - pad), min(H, ys.max() + pad + 1)
     mc = m[y0:y1, x0:x1]
     im = np.asarray(image[y0:y1, x0:x1], dtype=np.float32)
-    strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
+    if ridge is not None:
+        # the learned mask reaches out to a line's half-maximum edges; the line fits lean on
+        # its centre, where the ridge is well above half
+        strength = np.where(mc, np.maximum(ridge[y0:y1, x0:x1] - PaintModelOptions().half, 0.0) ** 2, 0.0)
+    else:
+        strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
     skc = skeleton(mc)
     pts, zones, branches, refined = junctions(skc, strength)
     e, L = junction_graph(zones, branches, len(pts))
