@@ -1,0 +1,114 @@
+"""Capture registration on a motion family the generic ADT does not contain (issue 17).
+
+    PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--seeds 0-4]
+        [--amplitudes 360,720,1080] [--rest | --no-rest] [-o report.json]
+
+Per seed a hinge-jaw subject (tests/helpers/capture_families.py: the generic head reshaped,
+the lower face turned about a random pivot and axis by a power law of the amplitude; posed,
+noisy range scans).  Each capture scan is registered as the pipeline does it
+(adt_synthesis.registration.register_scan from the open_jaw motion family, measured against
+the neutral scan registered the same way, adt_synthesis.personalize); reported per capture:
+the mean |registered - true| displacement over the face region (the neutral is exact, so
+vertices correspond), over the vertices that truly move more than 0.5 mm, and the capture
+scan-to-fit median.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from helpers.capture_families import hinge_case  # noqa: E402
+
+
+def register_family_case(case, **options) -> list[dict]:
+    """Per capture of a tests.helpers.capture_families.CaptureCase: amplitude, errors (mm),
+    scan-to-fit median (mm), registration used, seconds.  ``options``: RegistrationOptions
+    changes for every registration (the neutral scan's included)."""
+    from adt_synthesis.prior_family import motion_prior
+    from adt_synthesis.registration import register_scan
+    from headmodel import adt as adt_mod
+    from headmodel.faps import fap_number
+    from headmodel.generic import generic_dir, generic_regions
+
+    regions = generic_regions()
+    face = regions["face"]
+    V0 = case.scene.node("Face").points
+    generic = adt_mod.read(generic_dir() / "generic_head.adt")
+
+    def reg(scan, prior=None, **more):
+        return register_scan(case.scene, scan, rigid_mask=regions["rigid"], scan_to_model_guess=case.scan_to_model,
+                             feature_points=case.feature_points, prior=prior, **{**options, **more})
+
+    base, out = {}, []
+    for cap in case.captures:
+        t = time.perf_counter()
+        prior = motion_prior(generic, fap_number("open_jaw"), "open_jaw", cap.amplitude, V0, case.fapu)
+        r = reg(cap.scan, prior)
+        mode = r.metrics["registration"]
+        if mode not in base:
+            base[mode] = reg(case.neutral_scan, mode=mode).points["Face"]
+        got = r.points["Face"] - base[mode]
+        err = np.linalg.norm(got - cap.true_displacement, axis=1)
+        moving = face & (np.linalg.norm(cap.true_displacement, axis=1) > 0.5)
+        out.append({"amplitude": cap.amplitude, "mean_error_mm": float(err[face].mean()),
+                    "moving_mean_error_mm": float(err[moving].mean()),
+                    "true_motion_max_mm": float(np.linalg.norm(cap.true_displacement, axis=1).max()),
+                    "scan_to_fit_median_mm": float(r.metrics["scan_to_fit_mm"]["median"]),
+                    "registration": mode, "rest": r.metrics.get("rest_on_capture"),
+                    "seconds": time.perf_counter() - t})
+    return out
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        a, b = text.split("-")
+        return list(range(int(a), int(b) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0-4")
+    ap.add_argument("--amplitudes", default="360,720,1080")
+    ap.add_argument("--rest", dest="rest", action="store_true", default=None,
+                    help="force the final stage that rests the registration on the capture")
+    ap.add_argument("--no-rest", dest="rest", action="store_false", help="the registration without it")
+    ap.add_argument("-o", "--output", type=Path)
+    a = ap.parse_args(argv)
+    amps = tuple(float(x) for x in a.amplitudes.split(","))
+    options = {} if a.rest is None else {"rest_on_capture": a.rest}
+    rep = {}
+    for seed in _seeds(a.seeds):
+        case = hinge_case(seed, amps)
+        rows = register_family_case(case, **options)
+        rep[seed] = rows
+        h = case.hinge
+        print(f"seed {seed}: pivot {np.round(h.pivot, 1)}, axis {np.round(h.axis, 2)}, "
+              f"{h.max_angle:.3f} rad, power {h.power:.2f}")
+        for r in rows:
+            print(f"  open_jaw {r['amplitude']:6.0f}: mean {r['mean_error_mm']:.3f} mm, moving "
+                  f"{r['moving_mean_error_mm']:.3f} mm (true max {r['true_motion_max_mm']:.1f}), scan-to-fit "
+                  f"median {r['scan_to_fit_median_mm']:.3f} mm, {r['registration']}, {r['seconds']:.1f} s")
+    print("amplitude  mean error mm (min / median / max over seeds)  moving  scan-to-fit median")
+    for k, amp in enumerate(amps):
+        col = lambda key: np.array([rows[k][key] for rows in rep.values()])  # noqa: E731
+        m, mv, s2f = col("mean_error_mm"), col("moving_mean_error_mm"), col("scan_to_fit_median_mm")
+        print(f"{amp:6.0f}     {m.min():.3f} / {np.median(m):.3f} / {m.max():.3f}"
+              f"      {mv.min():.3f} / {np.median(mv):.3f} / {mv.max():.3f}"
+              f"      {s2f.min():.3f} / {np.median(s2f):.3f} / {s2f.max():.3f}")
+    if a.output:
+        a.output.write_text(json.dumps(rep, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

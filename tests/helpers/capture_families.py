@@ -1,0 +1,169 @@
+"""Expression captures from a motion family the generic ADT does not contain (issue 17).
+
+A rigid hinge jaw: the lower face (a smooth weight built from the head's geometry, not from
+any ADT table) turns about a random pivot behind the cheek and a random, slightly tilted
+axis, by an angle that is a nonlinear function of the open_jaw amplitude (a power law).
+The neutral is the generic head smoothly reshaped per seed and is taken as perfectly fitted,
+so what is measured is the registration of the captures alone.  Captures are posed, noisy
+range scans (bench/_synthetic_scan.range_scan), the neutral scan too.
+
+Shared by tests/adt_synthesis/test_capture_family_registration.py and
+bench/capture_registration_study.py.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+
+from _synthetic_scan import range_scan, smooth_deformation  # noqa: E402
+
+__all__ = ["HingeJaw", "CaptureCase", "FamilyCapture", "jaw_weight", "random_hinge", "hinge_displacement",
+           "hinge_case", "OPEN_JAW_MAX"]
+
+OPEN_JAW_MAX = 1080.0          # the synthetic subjects' open_jaw capture range (FAP units)
+
+
+@dataclass(frozen=True)
+class HingeJaw:
+    """pivot (3,) mm; axis (3,) unit; angle(a) = max_angle * (a / OPEN_JAW_MAX) ** power rad."""
+
+    pivot: np.ndarray
+    axis: np.ndarray
+    max_angle: float
+    power: float
+
+    def angle(self, amplitude: float) -> float:
+        return self.max_angle * (max(amplitude, 0.0) / OPEN_JAW_MAX) ** self.power
+
+
+@dataclass
+class FamilyCapture:
+    """amplitude (FAP units); scan: a ScanCloud (mm, posed); true_displacement (V, 3) mm of
+    the Face in the model's frame."""
+
+    amplitude: float
+    scan: object
+    true_displacement: np.ndarray
+
+
+@dataclass
+class CaptureCase:
+    """scene: the neutral (its Face exact); feature_points; fapu (mm); neutral_scan: a ScanCloud;
+    scan_to_model (4, 4): the neutral scan's pose; captures: [FamilyCapture]; hinge: HingeJaw."""
+
+    scene: object
+    feature_points: dict
+    fapu: dict
+    neutral_scan: object
+    scan_to_model: np.ndarray
+    captures: list
+    hinge: HingeJaw
+
+
+def _smooth(t):
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def _diffuse(w: np.ndarray, F: np.ndarray, rounds: int) -> np.ndarray:
+    """w (V,) averaged with its one-ring ``rounds`` times (a soft border a few rings wide)."""
+    import scipy.sparse as sp
+
+    n = len(w)
+    E = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    A = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n)).tocsr()
+    A = ((A + A.T) > 0).astype(np.float64) + sp.identity(n)
+    A = sp.diags(1.0 / np.asarray(A.sum(axis=1)).ravel()) @ A
+    for _ in range(rounds):
+        w = A @ w
+    return w
+
+
+def jaw_weight(V: np.ndarray, F: np.ndarray, feature_points: dict) -> np.ndarray:
+    """(V,) in [0, 1]: 1 on the chin, lower lip and jaw, 0 above the mouth line and behind
+    the jaw angle, with a border a few rings wide.  V (V, 3) mm, F (m, 3) int.
+
+    The mouth line runs through the lip contact (feature point 2.2) at the corners' height
+    and rises backwards (the jaw line); the weight fades under the chin into the neck."""
+    mouth = V[feature_points["2.2"].vertex]
+    corner_z = V[feature_points["8.3"].vertex][2]
+    chin = V[feature_points["2.1"].vertex]
+    y_line = mouth[1] + 0.35 * np.maximum(corner_z - V[:, 2], 0.0)
+    below = V[:, 1] < y_line
+    front = _smooth((V[:, 2] - (corner_z - 75.0)) / 20.0)
+    neck = 1.0 - _smooth((chin[1] - V[:, 1] - 5.0) / 25.0) * _smooth((chin[2] - 25.0 - V[:, 2]) / 20.0)
+    w = below * front * neck
+    return np.clip(_diffuse(w, F, 2), 0.0, 1.0)
+
+
+def random_hinge(rng: np.random.Generator, V: np.ndarray, feature_points: dict) -> HingeJaw:
+    """A hinge behind the cheek, where a condyle sits: pivot 80-100 mm behind and 45-65 mm
+    above the lip contact, axis left-right tilted up to 8 degrees, 0.15-0.25 rad at
+    OPEN_JAW_MAX (the chin 17-30 mm along its arc), power 0.6-1.6."""
+    from scipy.spatial.transform import Rotation
+
+    mouth = V[feature_points["2.2"].vertex]
+    pivot = mouth + np.array([0.0, rng.uniform(45.0, 65.0), -rng.uniform(80.0, 100.0)])
+    tilt = Rotation.from_rotvec(np.r_[0.0, rng.uniform(-1, 1), rng.uniform(-1, 1)] * np.radians(8.0))
+    return HingeJaw(pivot, tilt.apply([1.0, 0.0, 0.0]), float(rng.uniform(0.15, 0.25)),
+                    float(rng.uniform(0.6, 1.6)))
+
+
+def hinge_displacement(V: np.ndarray, weight: np.ndarray, hinge: HingeJaw, amplitude: float) -> np.ndarray:
+    """(V, 3) mm: each point of V (V, 3) turned about the hinge by weight (V,) times its angle
+    at ``amplitude`` (the jaw opens downwards: a positive angle about +x moves the chin down)."""
+    from scipy.spatial.transform import Rotation
+
+    th = hinge.angle(amplitude)
+    R = Rotation.from_rotvec(hinge.axis[None] * (weight * th)[:, None]).as_matrix()
+    rel = V - hinge.pivot
+    return np.einsum("nij,nj->ni", R, rel) - rel
+
+
+def _scan_cloud(V, F, *, seed, pose_deg, n_points, noise_mm):
+    from fitting.scan.cleaning import ScanCloud
+
+    P, N, pose, _ = range_scan(V, F, n_points=n_points, noise_mm=noise_mm, pose_deg=pose_deg, seed=seed)
+    return ScanCloud(P, N), pose
+
+
+def hinge_case(seed: int, amplitudes=(360.0, 720.0, 1080.0), *, n_points: int = 120_000,
+               noise_mm: float = 0.2, capture_pose_deg: float = 10.0) -> CaptureCase:
+    """One subject of the hinge family: the generic head reshaped by ``seed``, its neutral
+    scan (pose up to 3 degrees) and one capture scan per amplitude (pose up to
+    ``capture_pose_deg`` from the neutral's), noise ``noise_mm`` along the rays."""
+    from headmodel.feature_points import scene_fapu
+    from headmodel.generic import load_generic_head
+
+    rng = np.random.default_rng(seed)
+    scene, fps = load_generic_head()
+    scene = scene.copy()
+    meshes = scene.meshes()
+    shape_seed = int(rng.integers(1 << 30))
+    for name, ifs in meshes.items():
+        M = scene.world_matrix(name)
+        W = ifs.points @ M[:3, :3].T + M[:3, 3]
+        W = smooth_deformation(W, seed=shape_seed, amplitude_mm=3.0)
+        Mi = np.linalg.inv(M)
+        ifs.points = W @ Mi[:3, :3].T + Mi[:3, 3]
+    V = scene.world_points("Face")
+    F = scene.node("Face").triangles()
+    hinge = random_hinge(rng, V, fps)
+    w = jaw_weight(V, F, fps)
+    pose0 = rng.uniform(-3.0, 3.0, 3)
+    neutral_scan, pose = _scan_cloud(V, F, seed=seed * 101, pose_deg=pose0, n_points=n_points, noise_mm=noise_mm)
+    captures = []
+    for k, a in enumerate(amplitudes):
+        D = hinge_displacement(V, w, hinge, a)
+        pose_k = pose0 + rng.uniform(-1.0, 1.0, 3) * capture_pose_deg / np.sqrt(3.0)
+        cloud, _ = _scan_cloud(V + D, F, seed=seed * 101 + k + 1, pose_deg=pose_k, n_points=n_points,
+                               noise_mm=noise_mm)
+        Mi = np.linalg.inv(scene.world_matrix("Face"))
+        captures.append(FamilyCapture(float(a), cloud, D @ Mi[:3, :3].T))
+    return CaptureCase(scene, fps, scene_fapu(scene, fps), neutral_scan, np.linalg.inv(pose), captures, hinge)
