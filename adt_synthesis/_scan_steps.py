@@ -9,7 +9,7 @@ import numpy as np
 from adt_synthesis.prior_fit import fit_prior, fit_prior_pose
 from adt_synthesis.prior_widen import fit_wide
 
-__all__ = ["fitted_prior", "normal_correction", "carried_points"]
+__all__ = ["fitted_prior", "normal_correction", "rested", "carried_points"]
 
 
 def fitted_prior(prior, Mskin, F, P, N, border, pose_region, to_model):
@@ -70,6 +70,33 @@ def normal_correction(init, F, P, N, border, smooth, p95_limit):
     if p95_limit is not None and not np.percentile(d, 95) <= p95_limit:
         return None
     return NricpResult(Y, d, np.ones(len(Y), bool))
+
+
+def rested(V0, F, res, P, N, border, still, smooth):
+    """(NricpResult, info): the registration res (points (V, 3), residual (S,)) kept, or
+    replaced by one resting on the capture when that leaves the scan P, N (S, 3) nearer: the
+    part res moves furthest from the neutral V0 (V, 3) put on the scan rigidly
+    (:func:`adt_synthesis.capture_rest.rigid_part_on_scan`), the face following it
+    (:func:`adt_synthesis.capture_rest.blended_part`), ``still`` (V,) bool where res has
+    them, then corrected along the normals (``smooth``) like res itself."""
+    from adt_synthesis.capture_rest import blended_part, rigid_part_on_scan
+
+    def loss(d):
+        # clipped: scan the skin has no counterpart for (hair, shoulders) weighs the same
+        return float(np.mean(np.minimum(d[np.isfinite(d)], 3.0)))
+
+    info = {"loss_family_mm": loss(res.residual), "kept": "family"}
+    part = rigid_part_on_scan(V0, res.points, P, N)
+    if part is None:
+        return res, info
+    Y = blended_part(V0, F, res.points, part)
+    Y[still] = res.points[still]
+    rest = normal_correction(Y, F, P, N, border, smooth, None)
+    info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual))
+    if info["loss_rested_mm"] < info["loss_family_mm"]:
+        info["kept"] = "rested"
+        return rest, info
+    return res, info
 
 
 def carried_points(neutral, skin, Mskin, V0, Y) -> dict:

@@ -15,7 +15,9 @@ per IndexedFaceSet of the neutral, in the neutral's vertex order.
   and, on a coloured scan, slid along the surface where the colours say the skin went
   (:mod:`adt_synthesis.color_slide`, kept only when it lowers the scan-side loss), or with
   the same non-rigid ICP as the neutral fit (landmarks as constraints when given) when the
-  normal correction leaves the scan far off.
+  normal correction leaves the scan far off.  Last, where the family put a part elsewhere
+  than the capture shows (a jaw about another pivot), that part is put on the scan rigidly
+  and the face follows (:mod:`adt_synthesis.capture_rest`), kept when the scan is nearer.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adt_synthesis._scan_steps import carried_points, fitted_prior, normal_correction
+from adt_synthesis._scan_steps import carried_points, fitted_prior, normal_correction, rested
 from adt_synthesis.prior_fit import MotionPrior
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
@@ -135,6 +137,7 @@ class RegistrationOptions:
     mode: str = "auto"
     auto_p95_mm: float = 1.2
     vertex_colors: np.ndarray | None = None
+    rest_on_capture: bool = True
 
 
 def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model_guess: np.ndarray,
@@ -167,6 +170,11 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           None; with a coloured capture scan it drives the colour step (and
                           the NRICP's last stages match colours too), which finds motion
                           along the surface where the skin's colour changes
+    rest_on_capture     : finish with :mod:`adt_synthesis.capture_rest`: the part the result
+                          moves furthest put on the scan as one rigid body, the face blended
+                          after it, kept when it leaves the scan nearer (a jaw turning about
+                          another pivot than the family's).  ``metrics["rest_on_capture"]``
+                          says what it found and which was kept
     """
     o = with_changes(RegistrationOptions, options, changes)
     landmarks, feature_points, skin, prior = o.landmarks, o.feature_points, o.skin, o.prior
@@ -195,6 +203,11 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     if color_info is not None:
         sec["color_s"] = color_info.pop("seconds")
     sec["nonrigid_s"] = time.perf_counter() - t
+    rest_info = None
+    if o.rest_on_capture:
+        t = time.perf_counter()
+        res, rest_info = rested(V0, F, res, P, N, work.boundary, rigid_mask, REFINE_SMOOTH)
+        sec["rest_s"] = time.perf_counter() - t
     pts = carried_points(neutral, skin, Mskin, V0, res.points)
     metrics = {"rigid_rmse_mm": rmse, "scan_to_fit_mm": distance_stats(res.residual[np.isfinite(res.residual)]),
                "seconds": sec, "landmarks_used": sorted(landmarks) if landmarks else [],
@@ -203,6 +216,8 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         metrics["prior_fit"] = prior_info
     if color_info is not None:
         metrics["color_slide"] = color_info
+    if rest_info is not None:
+        metrics["rest_on_capture"] = rest_info
     return Registered(pts, metrics)
 
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,46 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from helpers.capture_families import hinge_case  # noqa: E402
-
-
-def register_family_case(case, **options) -> list[dict]:
-    """Per capture of a tests.helpers.capture_families.CaptureCase: amplitude, errors (mm),
-    scan-to-fit median (mm), registration used, seconds.  ``options``: RegistrationOptions
-    changes for every registration (the neutral scan's included)."""
-    from adt_synthesis.prior_family import motion_prior
-    from adt_synthesis.registration import register_scan
-    from headmodel import adt as adt_mod
-    from headmodel.faps import fap_number
-    from headmodel.generic import generic_dir, generic_regions
-
-    regions = generic_regions()
-    face = regions["face"]
-    V0 = case.scene.node("Face").points
-    generic = adt_mod.read(generic_dir() / "generic_head.adt")
-
-    def reg(scan, prior=None, **more):
-        return register_scan(case.scene, scan, rigid_mask=regions["rigid"], scan_to_model_guess=case.scan_to_model,
-                             feature_points=case.feature_points, prior=prior, **{**options, **more})
-
-    base, out = {}, []
-    for cap in case.captures:
-        t = time.perf_counter()
-        prior = motion_prior(generic, fap_number("open_jaw"), "open_jaw", cap.amplitude, V0, case.fapu)
-        r = reg(cap.scan, prior)
-        mode = r.metrics["registration"]
-        if mode not in base:
-            base[mode] = reg(case.neutral_scan, mode=mode).points["Face"]
-        got = r.points["Face"] - base[mode]
-        err = np.linalg.norm(got - cap.true_displacement, axis=1)
-        moving = face & (np.linalg.norm(cap.true_displacement, axis=1) > 0.5)
-        out.append({"amplitude": cap.amplitude, "mean_error_mm": float(err[face].mean()),
-                    "moving_mean_error_mm": float(err[moving].mean()),
-                    "true_motion_max_mm": float(np.linalg.norm(cap.true_displacement, axis=1).max()),
-                    "scan_to_fit_median_mm": float(r.metrics["scan_to_fit_mm"]["median"]),
-                    "registration": mode, "rest": r.metrics.get("rest_on_capture"),
-                    "seconds": time.perf_counter() - t})
-    return out
+from helpers.capture_families import hinge_case, register_family_case  # noqa: E402
 
 
 def _seeds(text: str) -> list[int]:

@@ -195,10 +195,13 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
 
     from subject.manifest import Capture as ManifestCapture
 
+    # HEADFORGE_REST=0: without the last stage that rests the registration on the capture
+    rest = os.environ.get("HEADFORGE_REST", "1") != "0"
+
     def reg(path, prior=None, mode="auto"):
         return register_scan(fit.scene, load_scan(path, subject.units), rigid_mask=regions["rigid"],
                              scan_to_model_guess=guess, feature_points=fit.feature_points,
-                             prior=prior, mode=mode, vertex_colors=fit.vertex_colors)
+                             prior=prior, mode=mode, vertex_colors=fit.vertex_colors, rest_on_capture=rest)
 
     base = {}                               # as the pipeline does (adt_synthesis.personalize)
     for c in picked:
@@ -222,6 +225,7 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
                                      "registration": mode, "prior_fit": r.metrics.get("prior_fit"),
                                      "color_slide": r.metrics.get("color_slide"),
                                      "scan_to_fit_mm": r.metrics.get("scan_to_fit_mm"),
+                                     "rest_on_capture": r.metrics.get("rest_on_capture"),
                                      "prior_floor": prior_floor(prior, true, face, normals, Mrot, colour_gradient)}
     return out
 
@@ -323,7 +327,8 @@ def main(argv=None) -> int:
     for f, r in rep.get("scans", {}).items():
         floor = r["prior_floor"]
         print(f"{f:32s} mean {r['mean_error_mm']:.3f} mm (moving {r['moving_mean_error_mm']}) "
-              f"true max {r['true_motion_max_mm']:.2f} mm, {r['seconds']:.1f} s"
+              f"true max {r['true_motion_max_mm']:.2f} mm, scan-to-fit median "
+              f"{r['scan_to_fit_mm']['median']:.3f} mm, {r['seconds']:.1f} s"
               + (f"; prior's floor {floor['floor_mm']:.3f}, along the surface {floor['floor_along_surface_mm']:.3f}"
                  f" (unseen by 8-bit colour {floor['floor_unseen_by_colour_mm']:.3f})" if floor else ""))
     if a.output:

@@ -14,6 +14,7 @@ bench/capture_registration_study.py.
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 from _synthetic_scan import range_scan, smooth_deformation  # noqa: E402
 
 __all__ = ["HingeJaw", "CaptureCase", "FamilyCapture", "jaw_weight", "random_hinge", "hinge_displacement",
-           "hinge_case", "OPEN_JAW_MAX"]
+           "hinge_case", "register_family_case", "OPEN_JAW_MAX"]
 
 OPEN_JAW_MAX = 1080.0          # the synthetic subjects' open_jaw capture range (FAP units)
 
@@ -167,3 +168,43 @@ def hinge_case(seed: int, amplitudes=(360.0, 720.0, 1080.0), *, n_points: int = 
         Mi = np.linalg.inv(scene.world_matrix("Face"))
         captures.append(FamilyCapture(float(a), cloud, D @ Mi[:3, :3].T))
     return CaptureCase(scene, fps, scene_fapu(scene, fps), neutral_scan, np.linalg.inv(pose), captures, hinge)
+
+
+def register_family_case(case, **options) -> list[dict]:
+    """Per capture of a :class:`CaptureCase`, registered as the pipeline does it (from the
+    open_jaw motion family, against the neutral scan registered the same way): amplitude, errors (mm),
+    scan-to-fit median (mm), registration used, seconds.  ``options``: RegistrationOptions
+    changes for every registration (the neutral scan's included)."""
+    from adt_synthesis.prior_family import motion_prior
+    from adt_synthesis.registration import register_scan
+    from headmodel import adt as adt_mod
+    from headmodel.faps import fap_number
+    from headmodel.generic import generic_dir, generic_regions
+
+    regions = generic_regions()
+    face = regions["face"]
+    V0 = case.scene.node("Face").points
+    generic = adt_mod.read(generic_dir() / "generic_head.adt")
+
+    def reg(scan, prior=None, **more):
+        return register_scan(case.scene, scan, rigid_mask=regions["rigid"], scan_to_model_guess=case.scan_to_model,
+                             feature_points=case.feature_points, prior=prior, **{**options, **more})
+
+    base, out = {}, []
+    for cap in case.captures:
+        t = time.perf_counter()
+        prior = motion_prior(generic, fap_number("open_jaw"), "open_jaw", cap.amplitude, V0, case.fapu)
+        r = reg(cap.scan, prior)
+        mode = r.metrics["registration"]
+        if mode not in base:
+            base[mode] = reg(case.neutral_scan, mode=mode).points["Face"]
+        got = r.points["Face"] - base[mode]
+        err = np.linalg.norm(got - cap.true_displacement, axis=1)
+        moving = face & (np.linalg.norm(cap.true_displacement, axis=1) > 0.5)
+        out.append({"amplitude": cap.amplitude, "mean_error_mm": float(err[face].mean()),
+                    "moving_mean_error_mm": float(err[moving].mean()),
+                    "true_motion_max_mm": float(np.linalg.norm(cap.true_displacement, axis=1).max()),
+                    "scan_to_fit_median_mm": float(r.metrics["scan_to_fit_mm"]["median"]),
+                    "registration": mode, "rest": r.metrics.get("rest_on_capture"),
+                    "seconds": time.perf_counter() - t})
+    return out
