@@ -1,6 +1,7 @@
 """Steps of :func:`adt_synthesis.registration.register_scan` that need nothing of that
-module: the motion prior fitted to the scan, the normal correction, and the registered skin
-carried into the neutral's scene.  Plain functions on arrays, in the model's frame."""
+module: the motion prior fitted to the scan, the normal correction, the result rested on
+the capture (:mod:`adt_synthesis.capture_rest`), and the registered skin carried into the
+neutral's scene.  Plain functions on arrays, in the model's frame."""
 
 from __future__ import annotations
 
@@ -9,7 +10,14 @@ import numpy as np
 from adt_synthesis.prior_fit import fit_prior, fit_prior_pose
 from adt_synthesis.prior_widen import fit_wide
 
-__all__ = ["fitted_prior", "normal_correction", "rested", "carried_points"]
+__all__ = ["fitted_prior", "normal_correction", "rested", "carried_points", "REST_MIN_GAIN"]
+
+# the rigid-part result replaces the family's only when it lowers the clipped scan loss by
+# this fraction (prior_fit.MIN_GAIN's rule, measured again here, docs/capture_registration.md):
+# every capture that gained more improved (hinge jaws 11 of 11 at 12-48 %; synth_0005's cheek
+# lifts 4 of 4 at 16-21 %), while of synth_0005's 10 below it (0.1-5 %) 7 got worse (eyelids
+# 0.23 -> 0.40 mm: a lid sliding over the eyeball is no rigid part)
+REST_MIN_GAIN = 0.10
 
 
 def fitted_prior(prior, Mskin, F, P, N, border, pose_region, to_model):
@@ -74,7 +82,8 @@ def normal_correction(init, F, P, N, border, smooth, p95_limit):
 
 def rested(V0, F, res, P, N, border, still, smooth):
     """(NricpResult, info): the registration res (points (V, 3), residual (S,)) kept, or
-    replaced by one resting on the capture when that leaves the scan P, N (S, 3) nearer: the
+    replaced by one resting on the capture when that leaves the scan P, N (S, 3) nearer by
+    REST_MIN_GAIN: the
     part res moves furthest from the neutral V0 (V, 3) put on the scan rigidly
     (:func:`adt_synthesis.capture_rest.rigid_part_on_scan`), the face following it
     (:func:`adt_synthesis.capture_rest.blended_part`), ``still`` (V,) bool where res has
@@ -93,7 +102,7 @@ def rested(V0, F, res, P, N, border, still, smooth):
     Y[still] = res.points[still]
     rest = normal_correction(Y, F, P, N, border, smooth, None)
     info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual))
-    if info["loss_rested_mm"] < info["loss_family_mm"]:
+    if info["loss_rested_mm"] < (1.0 - REST_MIN_GAIN) * info["loss_family_mm"]:
         info["kept"] = "rested"
         return rest, info
     return res, info
