@@ -60,20 +60,21 @@ test: setup node-tools
 	$(VENV)/bin/lint-imports
 	$(PY) -m pytest
 
-# the Khronos glTF validator for the glTF tests, into .node/ (node and npm from Debian when missing,
-# as root; without them the validator test skips and says why)
-GLTF_VALIDATOR := gltf-validator@2.0.0-dev.3.10
-node-tools:
-	@if [ -d .node/node_modules/gltf-validator ]; then exit 0; fi; \
-	if ! command -v npm >/dev/null && [ "$$(id -u)" = 0 ]; then \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null || true; fi; \
-	if command -v npm >/dev/null; then npm install -s --no-audit --no-fund --prefix .node $(GLTF_VALIDATOR) \
-	  || echo "warning: npm could not install $(GLTF_VALIDATOR); the glTF validator test will skip"; \
-	else echo "warning: no node/npm: the glTF validator test will skip"; fi
-
 # the web viewer's page script (pipeline/viewer/static/headforge-viewer.js, committed): three.js at a
 # pinned version and the page's sources (pipeline/viewer/src) in one classic script, so file:// works
 VIEWER_NPM := three@0.187.0 esbuild@0.28.2
+
+# into .node/, for the tests: the Khronos glTF validator, and three + esbuild, with which a test rebuilds
+# the viewer bundle and compares it with the committed one (node and npm from Debian when missing, as
+# root; without them those tests skip and say why)
+GLTF_VALIDATOR := gltf-validator@2.0.0-dev.3.10
+node-tools:
+	@if [ -d .node/node_modules/gltf-validator ] && [ -d .node/node_modules/three ] && [ -x .node/node_modules/.bin/esbuild ]; then exit 0; fi; \
+	if ! command -v npm >/dev/null && [ "$$(id -u)" = 0 ]; then \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null || true; fi; \
+	if command -v npm >/dev/null; then npm install -s --no-audit --no-fund --prefix .node $(GLTF_VALIDATOR) $(VIEWER_NPM) \
+	  || echo "warning: npm could not install $(GLTF_VALIDATOR) $(VIEWER_NPM); the validator and bundle tests will skip"; \
+	else echo "warning: no node/npm: the glTF validator and viewer bundle tests will skip"; fi
 viewer-bundle:
 	npm install -s --no-audit --no-fund --prefix .node $(VIEWER_NPM)
 	NODE_PATH=.node/node_modules .node/node_modules/.bin/esbuild pipeline/viewer/src/main.js --bundle \

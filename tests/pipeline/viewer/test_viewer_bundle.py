@@ -19,7 +19,7 @@ VIEWER = ROOT / "pipeline" / "viewer"
 def test_bundle_is_built_from_the_sources(tmp_path):
     esbuild = NODE / ".bin" / "esbuild"
     if not esbuild.exists() or not (NODE / "three").is_dir():
-        pytest.skip("esbuild and three are not in .node (make viewer-bundle installs them from npm)")
+        pytest.skip("esbuild and three are not in .node (make node-tools, run by make test, installs them from npm)")
     out = tmp_path / "bundle.js"
     make = (ROOT / "Makefile").read_text()
     flags = re.search(r"esbuild pipeline/viewer/src/main.js --bundle \\\n\s*(.+?) \\\n\s*--outfile", make).group(1)
