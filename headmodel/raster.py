@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rasterize", "shade", "sample_texture", "render"]
+__all__ = ["rasterize", "surface_weights", "shade", "sample_texture", "render"]
 
 # Candidates per chunk: ~2M keeps the temporaries near 100 MB.
 _CHUNK = 2_000_000
@@ -158,6 +158,22 @@ def sample_texture(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return (top * (1 - fy) + bottom * fy) / 255.0
 
 
+def surface_weights(tri: np.ndarray, bary: np.ndarray, inv_z: np.ndarray, F: np.ndarray):
+    """What :func:`rasterize` saw, ready to interpolate vertex attributes with.
+
+    tri (H*W,) triangle per pixel or -1, bary (H*W, 3) screen-space weights, inv_z (N,) 1/depth
+    per vertex, F (T, 3) -> (hit (m,) covered pixel indices, t (m,) their triangles, corners
+    (m, 3) vertex ids, w (m, 3) perspective-correct barycentric weights): an attribute A (N, k)
+    at the pixels is ``np.einsum("mk,mkj->mj", w, A[corners])``.
+    """
+    hit = np.flatnonzero(tri >= 0)
+    t = tri[hit]
+    corners = F[t]
+    w = bary[hit] * inv_z[corners]
+    w /= w.sum(axis=1, keepdims=True)
+    return hit, t, corners, w
+
+
 def _unit(a: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(a, axis=1, keepdims=True)
     return np.divide(a, n, out=np.zeros_like(a), where=n > 0)
@@ -178,14 +194,9 @@ def render(V, F, camera, vertex_albedo, corner_uv, tex_id, textures, background,
     tri, bary = rasterize(xy, inv_z, F, W, H)
     img = np.empty((H * W, 3))
     img[:] = np.asarray(background, dtype=np.float64)
-    hit = np.flatnonzero(tri >= 0)
+    hit, t, corners, bp = surface_weights(tri, bary, inv_z, F)
     if len(hit) == 0:
         return _to_uint8(img.reshape(H, W, 3))
-    t = tri[hit]
-    corners = F[t]
-    # perspective-correct weights from the screen-space ones
-    bp = bary[hit] * inv_z[corners]
-    bp /= bp.sum(axis=1, keepdims=True)
     P = np.einsum("mk,mkj->mj", bp, V[corners])
     N = np.einsum("mk,mkj->mj", bp, normals[corners])
     albedo = np.einsum("mk,mkj->mj", bp, vertex_albedo[corners])

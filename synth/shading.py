@@ -86,7 +86,7 @@ def rasterize_parts(parts: list[PhotoPart], camera) -> Frame:
 
 
 def _rasterize_meshes(parts: list[PhotoPart], camera) -> Frame:
-    from headmodel.raster import rasterize
+    from headmodel.raster import rasterize, surface_weights
     from headmodel.geometry import vertex_normals
 
     W, H = camera.width, camera.height
@@ -103,11 +103,7 @@ def _rasterize_meshes(parts: list[PhotoPart], camera) -> Frame:
     xy, depth = camera.project(V)
     inv_z = np.divide(1.0, depth, out=np.zeros_like(depth), where=depth > camera.near)
     tri, bary = rasterize(xy, inv_z, F, W, H)
-    hit = np.flatnonzero(tri >= 0)
-    t = tri[hit]
-    corners = F[t]
-    bp = bary[hit] * inv_z[corners]
-    bp /= bp.sum(axis=1, keepdims=True)
+    hit, t, corners, bp = surface_weights(tri, bary, inv_z, F)
     P = np.einsum("mk,mkj->mj", bp, V[corners])
     N = np.einsum("mk,mkj->mj", bp, normals[corners])
     uv = np.einsum("mk,mkj->mj", bp, cuv[t])

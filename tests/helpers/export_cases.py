@@ -7,10 +7,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from headmodel import adt as adt_mod
 from headmodel.adt import ADT
 from headmodel.fap_values import FAPValues
+from headmodel.formats import vrml97
+from headmodel.generic import generic_dir
 
 ROTATION_AU = 60000            # 0.6 rad: a wide head turn or eye look
+TOL_MM = 1e-3                  # an exported pose against `headforge pose`, at every vertex
+
+
+def generic_model():
+    """(scene, ADT): the generic head the package ships, the export tests' model."""
+    return vrml97.read(generic_dir() / "generic_head.wrl"), adt_mod.read(generic_dir() / "generic_head.adt")
 
 
 def fap_ranges(adt: ADT) -> np.ndarray:

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from headmodel import adt as adt_mod
 from headmodel.adt_eval import compile_adt
 from headmodel.blend_targets import mesh_targets, target_weights
 from headmodel.errors import InputError
@@ -24,18 +23,14 @@ from headmodel.formats.gltf_read import parse_glb, read_accessor
 from headmodel.formats.gltf import GlbOptions, build_glb, write_glb
 from headmodel.generic import generic_dir
 from pipeline.cli import app
-from helpers.export_cases import random_values
+from helpers.export_cases import TOL_MM, generic_model, random_values
 
 MODEL = generic_dir()
-ADT_PATH = MODEL / "generic_head.adt"
-TOL_MM = 1e-3
-
-pytestmark = pytest.mark.skipif(not ADT_PATH.exists(), reason="generic_head.adt is built by `make setup`")
 
 
 @pytest.fixture(scope="module")
 def model():
-    return vrml97.read(MODEL / "generic_head.wrl"), adt_mod.read(ADT_PATH)
+    return generic_model()
 
 
 @pytest.fixture(scope="module")
@@ -228,7 +223,7 @@ def test_the_formats_registry_reads_and_writes_glb(model, glb, tmp_path):
 
 def test_a_glb_from_another_writer_reads(tmp_path):
     """trimesh's glTF writer (node matrices, no HeadForge extras) through read_scene and show."""
-    trimesh = pytest.importorskip("trimesh")
+    import trimesh  # a dev dependency (pyproject [dev], requirements.lock)
     box = trimesh.creation.box(extents=[100.0, 200.0, 50.0])
     scene = trimesh.Scene()
     scene.add_geometry(box, node_name="Box", transform=trimesh.transformations.translation_matrix([0, 0.01, 0]))

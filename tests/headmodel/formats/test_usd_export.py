@@ -12,28 +12,21 @@ import sys
 import numpy as np
 import pytest
 
-from headmodel import adt as adt_mod
 from headmodel.adt_eval import compile_adt
 from headmodel.blend_targets import mesh_targets, side_shapes
 from headmodel.fap_values import FAPValues
-from headmodel.formats import fap, vrml97
+from headmodel.formats import fap
 from headmodel.generic import generic_dir
 
-pxr = pytest.importorskip("pxr", reason="usd-core is not installed (pip install usd-core)")
-from pxr import Usd, UsdSkel, Vt  # noqa: E402
-
-from helpers.export_cases import random_values, shape_weight  # noqa: E402
+from helpers.export_cases import TOL_MM, generic_model, random_values, shape_weight
+from pxr import Usd, UsdSkel, Vt  # usd-core: a dependency of the package
 
 MODEL = generic_dir()
-ADT_PATH = MODEL / "generic_head.adt"
-TOL_MM = 1e-3
-
-pytestmark = pytest.mark.skipif(not ADT_PATH.exists(), reason="generic_head.adt is built by `make setup`")
 
 
 @pytest.fixture(scope="module")
 def model():
-    return vrml97.read(MODEL / "generic_head.wrl"), adt_mod.read(ADT_PATH)
+    return generic_model()
 
 
 def _export(path, *args):
