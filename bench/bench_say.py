@@ -25,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from headmodel.resources import generic_head_dir
+
 ROOT = Path(__file__).resolve().parents[1]
 TEXT = ("Hello <joy 0.8 for 2 s> world, my name is Bob. <blink> I build <nod> talking heads "
         "from scans and photos, and they speak with their own voice.")
@@ -34,7 +36,7 @@ def _model() -> tuple[Path, str]:
     demo = ROOT / "out" / "demo" / "model"
     if demo.is_dir():
         return demo, "demo model (out/demo/model)"
-    return ROOT / "data" / "generic_head", "generic head (no out/demo/model)"
+    return generic_head_dir(), "generic head (no out/demo/model)"
 
 
 def main() -> None:
