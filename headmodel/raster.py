@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from headmodel._raster_kernel import raster_loop
+from headmodel._shade_kernel import ShadeInputs, shade_pixels
+
 __all__ = ["rasterize", "surface_weights", "shade", "sample_texture", "render"]
 
 # Candidates per chunk: ~2M keeps the temporaries near 100 MB.
@@ -26,14 +29,16 @@ _KEY_CAM = np.array([-0.35, -0.45, -1.0]) / np.linalg.norm([-0.35, -0.45, -1.0])
 _AMBIENT, _KEY, _FILL, _SPECULAR, _SHININESS = 0.28, 0.62, 0.18, 0.12, 24.0
 
 
-def rasterize(xy: np.ndarray, inv_z: np.ndarray, F: np.ndarray, width: int, height: int
-              ) -> tuple[np.ndarray, np.ndarray]:
+def rasterize(xy: np.ndarray, inv_z: np.ndarray, F: np.ndarray, width: int, height: int, *,
+              compiled: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Nearest triangle per pixel.
 
-    xy    : (N, 2) float64 pixel coordinates of the vertices
-    inv_z : (N,) float64, 1 / camera depth; <= 0 marks a vertex at or behind the camera
-            (its triangles are dropped, not clipped)
-    F     : (T, 3) int64
+    xy       : (N, 2) float64 pixel coordinates of the vertices
+    inv_z    : (N,) float64, 1 / camera depth; <= 0 marks a vertex at or behind the camera
+               (its triangles are dropped, not clipped)
+    F        : (T, 3) int64
+    compiled : the numba loop (:mod:`headmodel._raster_kernel`); False: the pure-numpy
+               candidate arrays, the reference it reproduces bit for bit
     returns tri (H*W,) int64 (-1 where empty) and bary (H*W, 3) float64 screen-space
     barycentrics of the pixel centre in that triangle.
     """
@@ -41,10 +46,11 @@ def rasterize(xy: np.ndarray, inv_z: np.ndarray, F: np.ndarray, width: int, heig
     best = np.full(n_pix, -np.inf)
     tri_buf = np.full(n_pix, -1, dtype=np.int64)
     bary = np.zeros((n_pix, 2))
+    if compiled:
+        raster_loop(xy, inv_z, F, width, height, _INSIDE_EPS, best, tri_buf, bary)
+        return tri_buf, np.column_stack([1.0 - bary[:, 0] - bary[:, 1], bary])
     setup = _triangle_setup(xy, inv_z, F, width, height)
-    if setup is None:
-        return tri_buf, np.zeros((n_pix, 3))
-    ids, box, coef, counts = setup
+    ids, box, coef, counts = setup if setup is not None else (np.zeros(0, np.int64),) * 4
     ends = np.cumsum(counts)
     lo = 0
     while lo < len(ids):
@@ -179,19 +185,28 @@ def _unit(a: np.ndarray) -> np.ndarray:
     return np.divide(a, n, out=np.zeros_like(a), where=n > 0)
 
 
-def render(V, F, camera, vertex_albedo, corner_uv, tex_id, textures, background, normals
-           ) -> np.ndarray:
+def render(V, F, camera, vertex_albedo, corner_uv, tex_id, textures, background, normals, *,
+           compiled: bool = True) -> np.ndarray:
     """Rasterize + shade one batch of triangles (all shapes of a scene concatenated).
 
     V (N, 3) world points, F (T, 3) int64, vertex_albedo (N, 3) float [0, 1],
     corner_uv (T, 3, 2) or None, tex_id (T,) int64 index into ``textures`` (-1: none),
     textures list of (h, w, 3) uint8, background (3,) float, normals (N, 3).
+    compiled : the numba passes (:mod:`headmodel._raster_kernel`, :mod:`headmodel._shade_kernel`);
+               False: the numpy reference (at most one grey level apart on a few pixels)
     returns (H, W, 3) uint8
     """
     W, H = camera.width, camera.height
     xy, depth = camera.project(V)
     inv_z = np.divide(1.0, depth, out=np.zeros_like(depth), where=depth > camera.near)
-    tri, bary = rasterize(xy, inv_z, F, W, H)
+    tri, bary = rasterize(xy, inv_z, F, W, H, compiled=compiled)
+    if compiled:
+        out = np.empty((H * W, 3), dtype=np.uint8)
+        out[:] = _to_uint8(np.asarray(background, dtype=np.float64))
+        light = np.array([_AMBIENT, _KEY, _FILL, _SPECULAR, _SHININESS])
+        shade_pixels(tri, bary, ShadeInputs(V, F, inv_z, normals, vertex_albedo, corner_uv, tex_id, textures,
+                                            camera.center, camera.R.T @ _KEY_CAM, light), out)
+        return out.reshape(H, W, 3)
     img = np.empty((H * W, 3))
     img[:] = np.asarray(background, dtype=np.float64)
     hit, t, corners, bp = surface_weights(tri, bary, inv_z, F)

@@ -3,7 +3,8 @@
 ``-o talk.mp4`` writes the video with the speech muxed in, and beside it ``talk.fap`` (the
 FAP stream), ``talk.wav`` (the speech, as long as the video) and ``talk_timeline.png``
 (phonemes, visemes and the stream on one time axis); ``-o talk.fap`` writes the last three
-only (no rendering); ``-o -`` prints the FAP stream to stdout frame by frame (``--live``:
+only (no rendering); ``-o talk.glb`` the model with the talk as its glTF animation and
+the same three beside it; ``-o -`` prints the FAP stream to stdout frame by frame (``--live``:
 at the stream's own pace, for a live player).  Bookmark syntax: :mod:`pipeline.speech.bookmarks`;
 the pipeline: :mod:`pipeline.speech.talk`; docs/speech.md.
 """
@@ -14,6 +15,7 @@ import os
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import typer
@@ -21,6 +23,7 @@ import typer
 from headmodel.errors import InputError
 from pipeline.cli import app, log, warn
 from pipeline.output_check import check_backend, check_output_file
+from pipeline.speech.timeline import timeline_png, write_timeline
 
 __all__ = ["say", "side_outputs", "say_to_files"]
 
@@ -48,7 +51,7 @@ def _read_text(text: str | None, text_file: Path | None) -> tuple[str, Path | No
 def say(
     model: Path = typer.Argument(..., help="model directory, <name>.wrl or <name>.adt"),
     text: str = typer.Argument(None, help='the text, with bookmarks: "Hello <joy 0.8 for 2 s> world <blink>"'),
-    output: str = typer.Option(..., "-o", "--output", help="talk.mp4, talk.fap, or - for FAP frames on stdout"),
+    output: str = typer.Option(..., "-o", "--output", help="talk.mp4, talk.fap, talk.glb (the talk as its animation), or - for FAP frames on stdout"),
     text_file: Path = typer.Option(None, "--text-file", help="read the text from a UTF-8 file"),
     voice: str = typer.Option("en", "--voice", help="espeak-ng voice or language: en, en-us, de, fr, ..."),
     rate: int = typer.Option(175, "--rate", help="speaking rate, words per minute (80..450)"),
@@ -71,9 +74,7 @@ def say(
     to_stdout = output == "-"
     out = Path(output)
     if not to_stdout:
-        if out.suffix.lower() == ".glb":
-            raise InputError("glTF export is not available to say yet; write .mp4 or .fap", path=out)
-        check_output_file(out, (".mp4", ".fap"))
+        check_output_file(out, (".mp4", ".fap", ".glb"))
         for p in side_outputs(out).values():
             check_output_file(p)
     elif live is False and sys.stdout.isatty():
@@ -98,11 +99,31 @@ def say_to_files(model: Path, text: str, out: Path, *, options=None, size=(256, 
     from pipeline.speech.talk import TalkOptions
 
     scene, adt, base_dir, name, tk = _talk(model, text, options or TalkOptions(), text_path)
+    png = None
     if out.suffix.lower() == ".mp4":
         w, h = size
-        _render(scene, adt, base_dir, tk, out, (w + w % 2, h + h % 2), view, backend, jobs)
-    _write_sides(tk, side_outputs(out))
+        # the timeline is drawn while the frames render: the frame threads spend most of
+        # their time in compiled loops that release the GIL
+        with ThreadPoolExecutor(max_workers=1) as ex:
+            picture = ex.submit(timeline_png, tk)
+            _render(scene, adt, base_dir, tk, out, (w + w % 2, h + h % 2), view, backend, jobs)
+            png = picture.result()
+    elif out.suffix.lower() == ".glb":
+        _write_glb(scene, adt, base_dir, tk, out)
+    _write_sides(tk, side_outputs(out), png)
     return out
+
+
+def _write_glb(scene, adt, base_dir, tk, out: Path) -> None:
+    """The model with the talk as its animation (glTF has no audio: the .wav is beside it)."""
+    from headmodel.formats.gltf import GlbOptions, write_glb
+
+    try:
+        size = write_glb(out, scene, adt, base_dir=base_dir, stream=tk.stream,
+                         options=GlbOptions(animation_name=tk.stream.name or "say"))
+    except ValueError as e:
+        raise InputError(f"cannot export: {e}", path=out) from None
+    log(f"wrote {out} ({size / 1e6:.2f} MB, {tk.stream.n_frames} frames at {tk.stream.fps:g} fps)")
 
 
 def _talk(model: Path, body: str, options, text_path):
@@ -142,14 +163,13 @@ def _render(scene, adt, base_dir, tk, out: Path, size, view, backend, jobs) -> N
     log(f"wrote {out} ({n} frames, {n / stream.fps:.2f} s, audio muxed)")
 
 
-def _write_sides(tk, sides: dict[str, Path]) -> None:
+def _write_sides(tk, sides: dict[str, Path], png: bytes | None = None) -> None:
     from headmodel.formats import fap
     from pipeline.speech.espeak import write_wav
-    from pipeline.speech.timeline import write_timeline
 
     fap.write(tk.stream, sides["fap"])
     write_wav(tk.speech, sides["wav"])
-    write_timeline(tk, sides["timeline"])
+    write_timeline(tk, sides["timeline"], png=png)
     log(f"wrote {sides['fap']}, {sides['wav']} and {sides['timeline']}")
 
 

@@ -18,7 +18,7 @@ import errno
 import os
 import signal
 
-__all__ = ["Terminated", "os_error_line", "install_signal_handlers", "signal_exit_status"]
+__all__ = ["Terminated", "os_error_line", "os_error_hint", "install_signal_handlers", "signal_exit_status"]
 
 
 class Terminated(BaseException):
@@ -41,10 +41,16 @@ _HINTS = {
 }
 
 
+def os_error_hint(e: OSError) -> str | None:
+    """What the user can do about ``e`` (a full disk, permissions, a read-only folder, too
+    many open files), or None."""
+    return _HINTS.get(e.errno)
+
+
 def os_error_line(e: OSError) -> str:
     """``<path>: <cause> (<what to do>)`` for an OSError; the second path of a rename too."""
     cause = e.strerror or (os.strerror(e.errno) if e.errno else None) or str(e) or type(e).__name__
-    hint = _HINTS.get(e.errno)
+    hint = os_error_hint(e)
     tail = f" ({hint})" if hint else ""
     if e.filename is None:
         return f"{cause}{tail}"

@@ -13,6 +13,7 @@ import tempfile
 from pathlib import Path
 
 from headmodel.errors import InputError
+from pipeline.failure_lines import os_error_hint
 
 __all__ = ["check_output_file", "check_output_dir", "check_model_dir", "check_backend", "kept_files"]
 
@@ -35,8 +36,9 @@ def _writable_parent(path: Path) -> None:
         os.close(fd)
         os.unlink(probe)
     except OSError as e:
-        raise InputError(f"cannot write here: folder {parent} refuses new files ({e.strerror})",
-                         path=path) from None
+        hint = os_error_hint(e)
+        raise InputError(f"cannot write here: folder {parent} refuses new files ({e.strerror}"
+                         f"{'; ' + hint if hint else ''})", path=path) from None
 
 
 def check_output_file(path: str | Path, suffixes: tuple[str, ...] | None = None) -> Path:

@@ -8,6 +8,7 @@ is, on its own viseme's curve, so a peak off its dot is a sync error); the FAP 1
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -15,24 +16,29 @@ import numpy as np
 from headmodel.atomic import atomic_path
 from headmodel.faps import EXPRESSIONS, VISEMES, fap_number
 
-__all__ = ["timeline_figure", "write_timeline"]
+__all__ = ["timeline_figure", "timeline_png", "write_timeline"]
 
 _LIDS = fap_number("close_t_l_eyelid") - 1
 _PITCH = fap_number("head_pitch") - 1
 
 
 def timeline_figure(talk, *, width_in: float | None = None):
-    """A matplotlib Figure of ``talk`` (a :class:`pipeline.speech.talk.Talk`)."""
+    """A matplotlib Figure of ``talk`` (a :class:`pipeline.speech.talk.Talk`).
+
+    A bare Figure on the Agg canvas, not pyplot: no global figure manager, so ``say`` can draw
+    it on a thread while its frames render.
+    """
     import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     sp, st = talk.speech, talk.stream
     t = np.arange(st.n_frames) / st.fps
     width = width_in or float(np.clip(3.0 + 4.0 * sp.duration_s, 8.0, 40.0))
-    fig, ax = plt.subplots(4, 1, figsize=(width, 8.5), sharex=True,
-                           gridspec_kw={"height_ratios": [1.2, 1.6, 0.8, 0.9]})
-    colours = plt.get_cmap("tab20")(np.linspace(0, 1, 20))[:len(VISEMES)]
+    fig = Figure(figsize=(width, 8.5))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots(4, 1, sharex=True, gridspec_kw={"height_ratios": [1.2, 1.6, 0.8, 0.9]})
+    colours = matplotlib.colormaps["tab20"](np.linspace(0, 1, 20))[:len(VISEMES)]
     # audio and phonemes
     ta = np.arange(len(sp.samples)) / sp.sample_rate
     step = max(1, len(ta) // 20000)
@@ -79,13 +85,15 @@ def timeline_figure(talk, *, width_in: float | None = None):
     return fig
 
 
-def write_timeline(talk, path: str | Path) -> None:
-    """The timeline picture as PNG, written atomically."""
-    import matplotlib.pyplot as plt
+def timeline_png(talk) -> bytes:
+    """The timeline picture, PNG-encoded in memory."""
+    buf = io.BytesIO()
+    timeline_figure(talk).savefig(buf, format="png", dpi=90)
+    return buf.getvalue()
 
-    fig = timeline_figure(talk)
-    try:
-        with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, dpi=90)
-    finally:
-        plt.close(fig)
+
+def write_timeline(talk, path: str | Path, *, png: bytes | None = None) -> None:
+    """The timeline picture (or ``png``, drawn before by :func:`timeline_png`) written atomically."""
+    data = png if png is not None else timeline_png(talk)
+    with atomic_path(path, suffix=".png") as tmp:
+        tmp.write_bytes(data)

@@ -210,9 +210,12 @@ def test_deterministic_bytes():
 def test_chunked_rasterization_equals_single_pass(monkeypatch):
     V, F = sphere(100.0, 4)
     cam = camera_preset("front", V.min(axis=0), V.max(axis=0), (128, 128))
-    whole = render.render_arrays(V, F, cam, backend="numpy")
+    xy, depth = cam.project(V)
+    whole = raster.rasterize(xy, 1.0 / depth, F, 128, 128, compiled=False)
     monkeypatch.setattr(raster, "_CHUNK", 500)
-    np.testing.assert_array_equal(render.render_arrays(V, F, cam, backend="numpy"), whole)
+    chunked = raster.rasterize(xy, 1.0 / depth, F, 128, 128, compiled=False)
+    for a, b in zip(whole, chunked):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_triangles_behind_the_camera_are_dropped():

@@ -1,52 +1,24 @@
-"""The Khronos glTF validator (npm gltf-validator, run through node) on exported files.
-
-The validator lives in ``.node/`` (``make node-tools``, a prerequisite of ``make test``); when
-it is missing the test installs it there with npm, and skips, saying why, only on a machine
-without node or npm.
-"""
+"""The Khronos glTF validator (npm gltf-validator, through node: ``helpers.gltf_validation``) on
+exported files."""
 
 from __future__ import annotations
 
-import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from helpers.gltf_validation import gltf_validator, issues_text
+
 from headmodel.generic import generic_dir
 
-ROOT = Path(__file__).resolve().parents[3]
-NODE_DIR = ROOT / ".node"
-VALIDATOR = NODE_DIR / "node_modules" / "gltf-validator"
-PACKAGE = "gltf-validator@2.0.0-dev.3.10"
 MODEL = generic_dir()
-
-pytestmark = pytest.mark.skipif(not (MODEL / "generic_head.adt").exists(),
-                                reason="generic_head.adt is built by `make setup`")
 
 
 @pytest.fixture(scope="module")
 def validate():
-    node = shutil.which("node")
-    if node is None:
-        pytest.skip("node is not installed: cannot run the Khronos glTF validator")
-    if not VALIDATOR.exists():
-        npm = shutil.which("npm")
-        if npm is None:
-            pytest.skip("npm is not installed and .node/ has no gltf-validator (make node-tools)")
-        p = subprocess.run([npm, "install", "-s", "--no-audit", "--no-fund", "--prefix", str(NODE_DIR), PACKAGE],
-                           capture_output=True, text=True, timeout=300)
-        assert p.returncode == 0, f"npm install {PACKAGE} failed: {p.stderr[-500:]}"
-
-    def run(path: Path) -> dict:
-        p = subprocess.run([node, str(ROOT / "tools" / "gltf_validate.js"), str(path)],
-                           capture_output=True, text=True, timeout=300)
-        assert p.returncode == 0, p.stderr
-        return json.loads(p.stdout)
-
-    return run
+    return gltf_validator()
 
 
 def _export(tmp_path: Path, name: str, *args) -> Path:
@@ -57,14 +29,10 @@ def _export(tmp_path: Path, name: str, *args) -> Path:
     return out
 
 
-def _issues(report: dict) -> str:
-    return "; ".join(f"{m['code']} at {m.get('pointer')}" for m in report["issues"]["messages"][:10])
-
-
 def test_static_glb_has_no_errors_or_warnings(validate, tmp_path):
     report = validate(_export(tmp_path, "head.glb"))
-    assert report["issues"]["numErrors"] == 0, _issues(report)
-    assert report["issues"]["numWarnings"] == 0, _issues(report)
+    assert report["issues"]["numErrors"] == 0, issues_text(report)
+    assert report["issues"]["numWarnings"] == 0, issues_text(report)
     info = report["info"]
     assert info["hasMorphTargets"] and info["hasTextures"] and info["animationCount"] == 0
 
@@ -74,14 +42,14 @@ def test_animated_glb_from_a_script_has_no_errors(validate, tmp_path):
     script.write_text("duration 3 s\njoy 0.8 from 0.5 s for 1 s\nblink at 1.2 s\nnod at 1.5 s\n"
                       "turn 0.2 at 2 s\nvisemes from 0.3 s: PP 0.12 aa 0.2 ou 0.15\n")
     report = validate(_export(tmp_path, "talk.glb", "--script", script))
-    assert report["issues"]["numErrors"] == 0, _issues(report)
-    assert report["issues"]["numWarnings"] == 0, _issues(report)
+    assert report["issues"]["numErrors"] == 0, issues_text(report)
+    assert report["issues"]["numWarnings"] == 0, issues_text(report)
     assert report["info"]["animationCount"] == 1
 
 
 def test_dense_targets_validate_too(validate, tmp_path):
     report = validate(_export(tmp_path, "dense.glb", "--sparse", "never"))
-    assert report["issues"]["numErrors"] == 0, _issues(report)
+    assert report["issues"]["numErrors"] == 0, issues_text(report)
 
 
 def test_arkit_targets_and_a_live_link_take_validate(validate, tmp_path):
@@ -92,5 +60,5 @@ def test_arkit_targets_and_a_live_link_take_validate(validate, tmp_path):
                                           + ["0.1"]) for i in range(10)]
     take.write_text("\n".join(rows) + "\n")
     report = validate(_export(tmp_path, "ark.glb", "--arkit", "--arkit-csv", take))
-    assert report["issues"]["numErrors"] == 0, _issues(report)
-    assert report["issues"]["numWarnings"] == 0, _issues(report)
+    assert report["issues"]["numErrors"] == 0, issues_text(report)
+    assert report["issues"]["numWarnings"] == 0, issues_text(report)

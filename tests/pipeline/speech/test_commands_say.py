@@ -1,6 +1,8 @@
 """headforge say: the mp4 with its audio, the .fap/.wav/timeline beside it, FAP frames on
 stdout, and bad input as one line with exit status 2 and no output."""
 
+import json
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -9,11 +11,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from helpers.gltf_validation import gltf_validator, issues_text
 from helpers.play_cases import tiny_model
 
 from headmodel.errors import InputError
 from headmodel.faps import fap_number
 from headmodel.formats import fap
+from headmodel.generic import generic_dir
 from pipeline.cli import app
 from pipeline.speech.espeak import espeak_available, read_wav
 
@@ -71,6 +75,26 @@ def test_fap_output_renders_nothing_and_reads_back(model, tmp_path):
     assert (tmp_path / "talk.wav").is_file() and (tmp_path / "talk_timeline.png").is_file()
 
 
+def test_glb_output_carries_the_talk_as_its_animation(tmp_path):
+    """On the generic head (the tiny model has no Face glTF can morph the way a player does):
+    one animation as long as the talk, valid for the Khronos validator, the .wav beside it."""
+    validate = gltf_validator()
+    out = tmp_path / "talk.glb"
+    r = run("say", generic_dir(), "Hello <joy 0.8 for 1 s> Bob.", "-o", out)
+    assert r.exit_code == 0, r.output
+    stream = fap.read(tmp_path / "talk.fap")
+    assert (tmp_path / "talk.wav").is_file() and not (tmp_path / "talk.mp4").exists()
+    data = out.read_bytes()
+    assert data[:4] == b"glTF"
+    n = struct.unpack_from("<I", data, 12)[0]                  # the JSON chunk comes first
+    doc = json.loads(data[20:20 + n])
+    assert len(doc["animations"]) == 1
+    times = doc["accessors"][doc["animations"][0]["samplers"][0]["input"]]
+    assert times["max"][0] == pytest.approx((stream.n_frames - 1) / stream.fps, abs=1e-4)
+    report = validate(out)
+    assert report["issues"]["numErrors"] == 0, issues_text(report)
+
+
 def test_text_file_and_stdout_stream(model, tmp_path):
     text = tmp_path / "t.txt"
     text.write_text("Maybe <nod 0.1> tomorrow.", encoding="utf-8")
@@ -87,8 +111,7 @@ def test_text_file_and_stdout_stream(model, tmp_path):
     (["Hello < world", "-o", "{d}/a.mp4"], "never closed"),
     (["Hello", "-o", "{d}/a.mp4", "--voice", "xx-nope"], "unknown espeak-ng voice"),
     (["Hello", "-o", "{d}/a.mp4", "--rate", "5"], "--rate must be"),
-    (["Hello", "-o", "{d}/a.avi"], "expected a file ending in .mp4 or .fap"),
-    (["Hello", "-o", "{d}/a.glb"], "glTF export is not available"),
+    (["Hello", "-o", "{d}/a.avi"], "expected a file ending in .mp4 or .fap or .glb"),
     (["<joy 1> <blink>", "-o", "{d}/a.mp4"], "no text to speak"),
     (["-o", "{d}/a.mp4"], "give the text"),
 ])
