@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from headmodel._jit import build_once
+
 __all__ = ["accumulate_blocks"]
-
-_kernel = None
-
 
 def _compile():
     import numba
@@ -60,7 +59,4 @@ def accumulate_blocks(data: np.ndarray, data_ptr: np.ndarray, row_ptr: np.ndarra
     rows     : (R,) int64 output rows; cols : (K,) int64 columns of w
     w        : (C,) float64 weights; out : (3 V,) float64, added to
     """
-    global _kernel
-    if _kernel is None:
-        _kernel = _compile()
-    _kernel(data, data_ptr, row_ptr, col_ptr, rows, cols, w, out)
+    build_once("adt_blocks", _compile)(data, data_ptr, row_ptr, col_ptr, rows, cols, w, out)

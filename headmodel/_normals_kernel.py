@@ -12,15 +12,12 @@ numba is imported on the first call, as in :mod:`headmodel._raster_kernel`.
 
 from __future__ import annotations
 
-import threading
 
 import numpy as np
 
+from headmodel._jit import build_once
+
 __all__ = ["normal_sums"]
-
-_kernel = None
-_lock = threading.Lock()
-
 
 def _compile():
     import numba
@@ -48,11 +45,7 @@ def _compile():
 def normal_sums(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """V (N, 3) float64, F (T, 3) int64 indices into V -> (N, 3) float64: at each vertex the sum
     of its triangles' cross products (twice their area along their normal)."""
-    global _kernel
-    if _kernel is None:
-        with _lock:
-            if _kernel is None:
-                _kernel = _compile()
+    kernel = build_once("normal_sums", _compile)
     out = np.zeros((len(V), 3))
-    _kernel(np.ascontiguousarray(V, dtype=np.float64), np.ascontiguousarray(F, dtype=np.int64), out)
+    kernel(np.ascontiguousarray(V, dtype=np.float64), np.ascontiguousarray(F, dtype=np.int64), out)
     return out

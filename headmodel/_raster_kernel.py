@@ -15,15 +15,12 @@ draws nothing should not pay); ``cache=True`` keeps the compiled loop between pr
 
 from __future__ import annotations
 
-import threading
 
 import numpy as np
 
+from headmodel._jit import build_once
+
 __all__ = ["raster_loop"]
-
-_kernel = None
-_lock = threading.Lock()
-
 
 def _compile():
     import numba
@@ -78,10 +75,6 @@ def raster_loop(xy: np.ndarray, inv_z: np.ndarray, F: np.ndarray, width: int, he
     dropped); F (T, 3) int64; eps the inside test's tolerance; best (H*W,) float64 inverse
     depth so far; tri_buf (H*W,) int64; bary (H*W, 2) float64 (b1, b2) of the winner.
     """
-    global _kernel
-    if _kernel is None:
-        with _lock:                 # frames are drawn on several threads
-            if _kernel is None:
-                _kernel = _compile()
-    _kernel(np.ascontiguousarray(xy, dtype=np.float64), np.ascontiguousarray(inv_z, dtype=np.float64),
+    kernel = build_once("zbuffer", _compile)
+    kernel(np.ascontiguousarray(xy, dtype=np.float64), np.ascontiguousarray(inv_z, dtype=np.float64),
             np.ascontiguousarray(F, dtype=np.int64), int(width), int(height), float(eps), best, tri_buf, bary)

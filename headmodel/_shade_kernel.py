@@ -16,21 +16,25 @@ numba is imported on the first call, as in :mod:`headmodel._raster_kernel`.
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 
 import numpy as np
 
+from headmodel._jit import build_once
+
 __all__ = ["ShadeInputs", "shade_pixels"]
-
-_kernel = None
-_lock = threading.Lock()
-
 
 def _compile():
     import numba
 
-    @numba.njit(cache=True, nogil=True)
+    t = numba.types
+
+    def sig(readonly: bool):         # decoded textures are shared read-only (scene_parts)
+        tex = t.Array(t.uint8, 3, "C", readonly=readonly)
+        return t.void(t.int64[::1], t.float64[:, ::1], t.float64[:, ::1], t.int64[:, ::1], t.float64[:, :, ::1],
+                      t.int64[::1], t.int64, tex, t.float64[::1], t.uint8[:, ::1])
+
+    @numba.njit([sig(False), sig(True)], cache=True, nogil=True)
     def kernel(tri, bary, verts, F, corner_uv, tex_id, which, tex, params, out):  # pragma: no cover
         # verts (N, 10): point, normal, albedo, 1/z; params: eye (3), key (3), light (5)
         V, normals, albedo, inv_z = verts[:, 0:3], verts[:, 3:6], verts[:, 6:9], verts[:, 9]
@@ -125,11 +129,7 @@ def shade_pixels(tri: np.ndarray, bary: np.ndarray, inputs: ShadeInputs, out: np
     tri (H*W,) int64 triangle per pixel (-1: left as it is); bary (H*W, 3) float64 the
     rasterizer's screen-space weights.
     """
-    global _kernel
-    if _kernel is None:
-        with _lock:
-            if _kernel is None:
-                _kernel = _compile()
+    kernel = build_once("shade", _compile)
     f8 = np.float64
     textured = inputs.corner_uv is not None and bool(inputs.textures)
     corner_uv = inputs.corner_uv if textured else np.zeros((1, 3, 2))
@@ -140,6 +140,6 @@ def shade_pixels(tri: np.ndarray, bary: np.ndarray, inputs: ShadeInputs, out: np
             np.ascontiguousarray(inputs.F, dtype=np.int64), np.ascontiguousarray(corner_uv, dtype=f8),
             np.ascontiguousarray(tex_id, dtype=np.int64))
     # one pass per texture (and one for the untextured parts): no texture is copied
-    _kernel(*args, -1, np.zeros((1, 1, 3), np.uint8), params, out)
+    kernel(*args, -1, np.zeros((1, 1, 3), np.uint8), params, out)
     for k, tex in enumerate(inputs.textures if textured else []):
-        _kernel(*args, k, np.ascontiguousarray(tex, dtype=np.uint8), params, out)
+        kernel(*args, k, np.ascontiguousarray(tex, dtype=np.uint8), params, out)
