@@ -17,16 +17,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from headmodel._jit import build_once
+from headmodel._jit import build_once, njit
 
 __all__ = ["accumulate_blocks"]
 
 def _compile():
-    import numba
-
     sigs = [f"void({t}[::1], i8[::1], i8[::1], i8[::1], i8[::1], i8[::1], f8[::1], f8[::1])" for t in ("f4", "f8")]
 
-    @numba.njit(sigs, cache=True, fastmath=True, nogil=True)
+    @njit(sigs, fastmath=True)
     def kernel(data, data_ptr, row_ptr, col_ptr, rows, cols, w, out):  # pragma: no cover (compiled)
         n_max = 0
         for b in range(len(row_ptr) - 1):

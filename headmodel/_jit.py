@@ -6,6 +6,10 @@ is inside such a callback has its exception printed as "ignored" and dropped, an
 stopped command runs on to the end (seen in ``tests/reliability/test_temporaries.py``).
 While a kernel is built in the calling thread, the two signals are held back; they arrive
 as soon as it is built.
+
+Compiled code is cached between processes next to the module or in the user's cache; where
+neither is writable (a read-only install, a home folder that is not one's own) numba refuses
+to make a cached kernel at all, so :func:`njit` then compiles it for this process only.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ import signal
 import threading
 from typing import Callable
 
-__all__ = ["build_once"]
+__all__ = ["build_once", "njit"]
 
 _HELD = {signal.SIGINT, signal.SIGTERM}
 _lock = threading.Lock()
@@ -34,3 +38,18 @@ def build_once(name: str, build: Callable[[], Callable]) -> Callable:
                 finally:
                     signal.pthread_sigmask(signal.SIG_SETMASK, old)
     return kernel
+
+
+def njit(signature, **options):
+    """``numba.njit(signature, cache=True, nogil=True, **options)``, uncached where no cache
+    folder can be written.  Called inside a kernel's build: numba is imported there."""
+    import numba
+
+    def decorate(fn):
+        try:
+            return numba.njit(signature, cache=True, nogil=True, **options)(fn)
+        except RuntimeError as e:
+            if "no locator available" not in str(e):
+                raise
+            return numba.njit(signature, cache=False, nogil=True, **options)(fn)
+    return decorate

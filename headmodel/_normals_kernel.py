@@ -15,14 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from headmodel._jit import build_once
+from headmodel._jit import build_once, njit
 
 __all__ = ["normal_sums"]
 
 def _compile():
-    import numba
-
-    @numba.njit("void(f8[:, ::1], i8[:, ::1], f8[:, ::1])", cache=True, nogil=True)
+    @njit("void(f8[:, ::1], i8[:, ::1], f8[:, ::1])")
     def kernel(V, F, out):  # pragma: no cover (compiled)
         T = F.shape[0]
         n = np.empty((T, 3))

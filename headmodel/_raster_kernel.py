@@ -18,16 +18,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from headmodel._jit import build_once
+from headmodel._jit import build_once, njit
 
 __all__ = ["raster_loop"]
 
 def _compile():
-    import numba
-
     sig = "void(f8[:, ::1], f8[::1], i8[:, ::1], i8, i8, f8, f8[::1], i8[::1], f8[:, ::1])"
 
-    @numba.njit(sig, cache=True, nogil=True)
+    @njit(sig)
     def kernel(xy, inv_z, F, width, height, eps, best, tri_buf, bary):  # pragma: no cover (compiled)
         for t in range(F.shape[0]):
             i0, i1, i2 = F[t, 0], F[t, 1], F[t, 2]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from headmodel._jit import build_once
+from headmodel._jit import build_once, njit
 
 __all__ = ["ShadeInputs", "shade_pixels"]
 
@@ -34,7 +34,7 @@ def _compile():
         return t.void(t.int64[::1], t.float64[:, ::1], t.float64[:, ::1], t.int64[:, ::1], t.float64[:, :, ::1],
                       t.int64[::1], t.int64, tex, t.float64[::1], t.uint8[:, ::1])
 
-    @numba.njit([sig(False), sig(True)], cache=True, nogil=True)
+    @njit([sig(False), sig(True)])
     def kernel(tri, bary, verts, F, corner_uv, tex_id, which, tex, params, out):  # pragma: no cover
         # verts (N, 10): point, normal, albedo, 1/z; params: eye (3), key (3), light (5)
         V, normals, albedo, inv_z = verts[:, 0:3], verts[:, 3:6], verts[:, 6:9], verts[:, 9]

@@ -1,9 +1,12 @@
-"""Kernels are built once, and a SIGTERM or SIGINT that comes while one is built arrives after it."""
+"""Kernels are built once; a SIGTERM or SIGINT that comes while one is built arrives after it; a read-only install with no cache folder still draws."""
 
+import os
+import shutil
 import subprocess
 import sys
 import textwrap
 import threading
+from pathlib import Path
 
 from headmodel._jit import build_once
 
@@ -46,3 +49,51 @@ def test_a_signal_during_the_build_arrives_after_it():
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert p.returncode == 143, p.stderr
     assert p.stdout.strip() == "built,signal"
+
+
+_DRAW = """
+import ctypes, os
+if os.geteuid() == 0:          # root writes anywhere: drop what bypasses permission bits
+    libc = ctypes.CDLL(None, use_errno=True)
+    for cap in (1, 2, 3):      # CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH, CAP_FOWNER
+        assert libc.prctl(24, cap, 0, 0, 0) == 0
+    os.execv(sys.executable, [sys.executable, "-c", CHILD])
+"""
+
+_CHILD = """
+import numpy as np
+import headmodel
+from headmodel.generic import generic_dir, load_generic_head
+from headmodel.render import render_scene
+assert headmodel.__file__.startswith(os.environ["COPY"]), headmodel.__file__
+scene, _ = load_generic_head()
+img = render_scene(scene, "front", (64, 64), backend="numpy", base_dir=generic_dir())
+print(int((img.min(axis=2) < 200).sum()))
+"""
+
+
+def test_kernels_work_from_a_read_only_install_with_no_cache_folder(tmp_path):
+    """numba refuses to make a cached kernel where no cache folder is writable; the kernels
+    are then compiled for the process only, and a picture is still drawn."""
+    import headmodel
+
+    copy = tmp_path / "site"
+    shutil.copytree(Path(headmodel.__file__).parent, copy / "headmodel",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    home = tmp_path / "home"
+    home.mkdir()
+    for p in [copy, home, *copy.rglob("*")]:
+        p.chmod(0o555 if p.is_dir() else 0o444)
+    env = {**os.environ, "PYTHONPATH": str(copy), "HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache"),
+           "COPY": str(copy)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    code = "import os, sys\nCHILD = " + repr("import os\n" + _CHILD) + "\n" + _DRAW + _CHILD
+    try:
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env,
+                           cwd=tmp_path)
+    finally:
+        for q in [copy, home, *copy.rglob("*")]:
+            q.chmod(0o755 if q.is_dir() else 0o644)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert int(p.stdout.split()[-1]) > 500                   # the head is drawn
+    assert not list(copy.rglob("*.nbi"))                     # and nothing was cached
