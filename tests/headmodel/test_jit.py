@@ -1,4 +1,5 @@
-"""Kernels are built once; a SIGTERM or SIGINT that comes while one is built arrives after it; a read-only install with no cache folder still draws."""
+"""Kernels are built once; a SIGTERM or SIGINT that comes while one is built arrives after it;
+a read-only install with no cache folder still draws."""
 
 import os
 import shutil
