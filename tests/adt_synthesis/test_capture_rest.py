@@ -40,10 +40,13 @@ def test_the_part_moved_furthest_lands_where_the_capture_shows_it(hinge):
     before = np.linalg.norm(Yw[ids] - Vt[ids], axis=1).mean()
     after = np.linalg.norm(pos - Vt[ids], axis=1).mean()
     # the wrong pivot leaves the part 10 mm off; as one rigid body on the capture 1.2 mm
-    # (what is left: its border vertices, which the hinge turns by less than the whole angle)
+    # (what is left: its border vertices, which the hinge turns by less than the whole angle).
+    # Over 20 random hinges 15 land like this one (0.09-0.12 of the error left, ICP rmse
+    # 0.69-0.83 mm) and 5 miss (0.58-2.1 of it, rmse 1.94-2.07: three of them under the old
+    # 2.0 mm): the rmse bound now sits between the two (docs/thresholds_synthesis.md)
     assert before > 8.0
     assert after < 0.2 * before, (before, after)
-    assert rmse < 2.0
+    assert rmse < 1.2
 
 
 def test_the_face_follows_the_part_and_keeps_what_barely_moves(hinge):
@@ -54,7 +57,8 @@ def test_the_face_follows_the_part_and_keeps_what_barely_moves(hinge):
     moved = np.linalg.norm(Yw - V0, axis=1)
     quiet = moved < 0.05 * np.percentile(moved, 99)
     assert np.array_equal(Y[quiet], Yw[quiet])
-    # 1.20 -> 0.44 mm over the Face: the harmonic weight is not the hinge's own
+    # 1.20 -> 0.44 mm over the Face (0.33-0.37 of it on the 15 landing hinges of 20): the
+    # harmonic weight is not the hinge's own
     assert np.linalg.norm(Y - Vt, axis=1).mean() < 0.5 * np.linalg.norm(Yw - Vt, axis=1).mean()
 
 

@@ -59,6 +59,7 @@ def test_fit_wide_keeps_a_wider_lift_and_not_the_generic_one():
     truth = V + _lift(V, 18.0)(150.0)
     P, N = noisy_scan(truth, F, noise_mm=0.05)
     x, info = fit_wide(prior, np.eye(4), F, P, N)
+    # ten noise draws: share 1.14-1.20, error 0.22-0.25 of the generic's (docs/thresholds_synthesis.md)
     assert info["accepted"] and info["wide_share"] >= 0.5
     assert (np.linalg.norm(prior.wide.points(x) - truth, axis=1).mean()
             < 0.5 * np.linalg.norm(prior.points() - truth, axis=1).mean())

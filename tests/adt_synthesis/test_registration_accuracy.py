@@ -17,10 +17,13 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
-# measured at this commit (mm): brow 0.040, lid 0.260, eyeball 0.03-0.06, jaw 1.415, stretch 0.549
+# measured on this recipe as persons 5 (the test's), 1, 2 and 3 (mm; bench/threshold_spread.py
+# registration, docs/thresholds_synthesis.md): brow 0.039-0.068, lid 0.224-0.260 (0.04 under
+# the target), eyeball 0.064-0.104, jaw 1.01-1.31, stretch 0.445-0.537
 TARGET_MM = 0.3
 # a capture whose skin does not move: what the registration invents stays under half the target
-# (0.03-0.06 mm natively, 0.109 under tools/cpu_kernels.py sandybridge; docs/thresholds.md)
+# (0.064-0.104 mm natively over the four persons, 0.109 for seed 5 under tools/cpu_kernels.py
+# sandybridge in docs/thresholds.md)
 STILL_MM = 0.5 * TARGET_MM
 HELD_MM = {"open_jaw_1080_scan.ply": 1.6, "stretch_l_cornerlip_180_scan.ply": 0.65}
 
@@ -63,7 +66,8 @@ def test_jaw_and_stretch_no_worse_than_now_and_why_they_miss_the_target(register
     r = registered[name]
     assert r["mean_error_mm"] <= HELD_MM[name], r["mean_error_mm"]
     # the reason: the family fitted to the true motion leaves more than the target along the
-    # surface, where the scan shows nothing and only the colour step could add to it
+    # surface, where the scan shows nothing and only the colour step could add to it (jaw
+    # 0.89-1.07, stretch 0.32-0.42 mm over the four persons)
     assert r["prior_floor"]["floor_along_surface_mm"] > TARGET_MM
 
 

@@ -52,7 +52,9 @@ def test_color_slide_finds_a_slide_geometry_cannot_see():
     moving = np.linalg.norm(truth - V, axis=1) > 1.0
     before = np.linalg.norm(V - truth, axis=1)[moving].mean()
     after = np.linalg.norm(Y - truth, axis=1)[moving].mean()
-    assert after < 0.6 * before
+    # 0.48-0.55 of the slide is left over 20 draws of the samples and noise, all of it
+    # (1.0) when the colour finds nothing (docs/thresholds_synthesis.md)
+    assert after < 0.7 * before
     assert info["color_loss"][1] < info["color_loss"][0]
 
 
@@ -75,8 +77,9 @@ def test_color_slide_holds_the_still_vertices():
     still = V[:, 1] > 25.0                                # the top rows: a 'forehead'
     Y, info = color_slide(V, F, P, N, None, _color(V), Cs, np.ones(len(V), bool), still=still, force=True)
     assert info["accepted"]
+    # 0.007-0.018 mm over 20 draws (docs/thresholds_synthesis.md)
     assert np.linalg.norm(Y - V, axis=1)[still].mean() < 0.2
-    # ... while the free skin that slid does move (0.8 mm mean when measured)
+    # ... while the free skin that slid does move (0.74-0.84 mm mean over the 20)
     free = ~still & (np.linalg.norm(_slide(V, 3.0) - V, axis=1) > 1.0)
     assert np.linalg.norm(Y - V, axis=1)[free].mean() > 0.4
 

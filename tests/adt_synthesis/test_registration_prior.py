@@ -17,7 +17,9 @@ def test_fit_prior_recovers_a_hinge_that_also_glides():
     P, N = noisy_scan(prior.points(truth), F, noise_mm=0.1)
     x, info = fit_prior(prior, np.eye(4), F, P, N)
     assert info["accepted"]
-    assert x == pytest.approx(truth, rel=0.05)
+    # over 40 noise draws the amplitudes are 0.2-4.5 % off (the start is 33 % and 100 % off),
+    # the error 0.1-6.7 % of the start's (docs/thresholds_synthesis.md)
+    assert x == pytest.approx(truth, rel=0.06)
     err = np.linalg.norm(prior.points(x) - prior.points(truth), axis=1).mean()
     start = np.linalg.norm(prior.points() - prior.points(truth), axis=1).mean()
     assert err < 0.1 * start
@@ -101,8 +103,9 @@ def test_fit_prior_pose_recovers_a_rigid_pose_the_still_regions_got_wrong():
     assert pose["accepted"]
     off = np.linalg.norm(_turned(Y, 1.0, [1.0, -0.8, 0.8]) - Y, axis=1).mean()
     got = np.linalg.norm(prior.points(x) @ T[:3, :3].T + T[:3, 3] - _turned(Y, 1.0, [1.0, -0.8, 0.8]), axis=1)
+    # 40 noise draws: 1.7-7.7 % of the offset left, amplitudes 0.1-4.6 % off
     assert off > 1.4 and got.mean() < 0.1 * off
-    assert x == pytest.approx(truth, rel=0.05)
+    assert x == pytest.approx(truth, rel=0.06)
 
 
 def test_fit_prior_pose_keeps_the_pose_when_it_is_right_and_the_amplitudes_when_told():
@@ -110,8 +113,10 @@ def test_fit_prior_pose_keeps_the_pose_when_it_is_right_and_the_amplitudes_when_
     prior = table_family(V)
     P, N = noisy_scan(prior.points(np.array([300.0, 250.0])), F, noise_mm=0.1)
     x, T, pose = fit_prior_pose(prior, np.eye(4), F, P, N, None, np.array([300.0, 250.0]), np.ones(len(V), bool))
-    # nothing to correct: the pose stays within the noise's reach
-    assert pose["shift_mm"] < 0.15 and pose["turn_deg"] < 0.15
+    # nothing to correct: the pose stays within the noise's reach, 0.01-0.15 mm and
+    # 0.01-0.22 degrees over 40 noise draws (the old 0.15 / 0.15 failed one), a fifth of the
+    # 1 degree / 1.5 mm correction the test above makes (docs/thresholds_synthesis.md)
+    assert pose["shift_mm"] < 0.2 and pose["turn_deg"] < 0.3
     P2, N2 = noisy_scan(_turned(prior.points(np.array([390.0, 5.0])), 1.0, [1.0, 0.0, 0.0]), F, noise_mm=0.1)
     x, T, pose = fit_prior_pose(prior, np.eye(4), F, P2, N2, None, prior.x0,
                                 np.ones(len(V), bool), amplitudes=False)

@@ -66,6 +66,7 @@ def test_icp_recovers_a_15_degree_pose():
     est, rmse = icp(src, P, N, max_dist=30.0, iterations=60)
     est, rmse = icp(src, P, N, init=est, max_dist=5.0, iterations=60)
     err = np.linalg.norm(transform_points(est, src) - P[::2], axis=1)
+    # exact correspondences: 3e-14-6e-14 mm over five clouds (docs/thresholds_fitting.md)
     assert err.max() < 0.05, err.max()
 
 
@@ -76,6 +77,7 @@ def test_icp_with_scale_recovers_a_similarity():
     src = transform_points(invert(M), P[::3])
     est, _ = icp(src, P, N, max_dist=20.0, with_scale=True, iterations=300)
     s, _, _ = decompose_similarity(est)
+    # five clouds: scale 1e-6-1e-5 off, median 0.11-0.19 mm (docs/thresholds_fitting.md)
     assert abs(s - 1.06) < 2e-3
     err = np.linalg.norm(transform_points(est, src) - P[::3], axis=1)
     assert np.median(err) < 0.3

@@ -23,13 +23,16 @@ def generic():
     return scene, fps, generic_regions()
 
 
-def subject(n_points=80_000, **scan_kw):
-    """(V0 generic Face (n, 3), Vt true Face (n, 3), F, points, pose model->scan, colours)."""
+def subject(n_points=80_000, deform_seed=2, scan_seed=3, **scan_kw):
+    """(V0 generic Face (n, 3), Vt true Face (n, 3), F, points, pose model->scan, colours).
+
+    The tests use the default seeds; bench/threshold_spread.py draws other subjects and scans
+    with the same recipe to measure the spread their bounds are set from."""
     scene, _, _ = generic()
     V0 = scene.world_points("Face")
     F = scene.node("Face").triangles()
-    Vt = smooth_deformation(V0, seed=2, amplitude_mm=3.0)
-    P, N, pose, C = range_scan(Vt, F, n_points=n_points, seed=3, with_colors=True, **scan_kw)
+    Vt = smooth_deformation(V0, seed=deform_seed, amplitude_mm=3.0)
+    P, N, pose, C = range_scan(Vt, F, n_points=n_points, seed=scan_seed, with_colors=True, **scan_kw)
     return V0, Vt, F, P, pose, C
 
 

@@ -53,12 +53,13 @@ def table_family(V):
                        np.array([400.0, 0.0]), ["open_jaw", "thrust_jaw"])
 
 
-def noisy_scan(Y, F, noise_mm=0.3):
+def noisy_scan(Y, F, noise_mm=0.3, seed=1):
     """Vertices and edge midpoints of the posed cap with normals, depth noise along the
-    normals as a scanner has: (P (S, 3), N (S, 3))."""
+    normals as a scanner has: (P (S, 3), N (S, 3)).  The tests use seed 1;
+    bench/threshold_spread.py draws the noise from others for the spread behind their bounds."""
     Nv = vertex_normals(Y, F)
     E = np.unique(np.sort(np.r_[F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]], axis=1), axis=0)
     P = np.r_[Y, (Y[E[:, 0]] + Y[E[:, 1]]) / 2]
     N = np.r_[Nv, Nv[E[:, 0]] + Nv[E[:, 1]]]
     N /= np.linalg.norm(N, axis=1, keepdims=True)
-    return P + N * np.random.default_rng(1).normal(0.0, noise_mm, (len(P), 1)), N
+    return P + N * np.random.default_rng(seed).normal(0.0, noise_mm, (len(P), 1)), N

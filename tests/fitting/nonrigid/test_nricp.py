@@ -19,6 +19,8 @@ def test_fits_a_smooth_deformation_with_a_hole_and_no_pull_to_its_border():
     P, N, border = dense_target(T, F, hole=hole)
     r = nricp(V, F, P, N, border)
     err = _to_truth(r.points, T, F)
+    # over five samplings of the target (docs/thresholds_fitting.md): inner 0.003-0.004 mm,
+    # hole p95 0.26-0.27, near the rim valid 0-0.09, error 0.22-0.24, displacement 1.85-1.96
     inner = np.abs(V[:, :2]).max(axis=1) < 45
     in_hole = np.hypot(V[:, 0] - 25.0, V[:, 1] + 10.0) < 10.0
     assert np.median(err[inner & ~in_hole]) < 0.05
@@ -41,6 +43,7 @@ def test_landmarks_are_honoured_to_half_a_millimetre():
     ids = np.array([820, 300, 1300, 700, 1000])
     target = T[ids] + [0.8, -0.6, 0.0]            # a tangential pull the surface alone would not give
     r = nricp(V, F, P, N, border, landmarks=(ids, target), landmark_weight=10.0)
+    # 0.006-0.007 mm over five samplings; landmarks ignored leave the whole 1.0 mm pull
     assert np.linalg.norm(r.points[ids] - target, axis=1).max() < 0.5
 
 
@@ -59,6 +62,7 @@ def test_a_large_template_through_control_nodes_still_fits():
     T = bump_deform(V)
     P, N, border = dense_target(T, F)
     r = nricp(V, F, P, N, border, max_nodes=900)
+    # five samplings: 0.0056-0.0057 mm to the truth, residual 0.0052-0.0055 mm
     inner = np.abs(V[:, :2]).max(axis=1) < 45
     assert r.info["nodes"] <= 900
     assert np.median(_to_truth(r.points, T, F)[inner]) < 0.05

@@ -55,6 +55,7 @@ def test_border_slack_keeps_data_over_the_scanned_side_of_a_rim():
     x = slack.points[:, 0]
     inner = (np.abs(V[:, 1]) < 45) & (x > 6.0) & (x < 10.0)   # within 4 mm of the rim, scanned
     beyond = (np.abs(V[:, 1]) < 45) & (x > 13.0)
+    # strict keeps 0.51-0.63 of them over five samplings (docs/thresholds_fitting.md)
     assert slack.valid[inner].all() and strict.valid[inner].mean() < 0.7
     assert not slack.valid[beyond].any()
 
@@ -69,6 +70,7 @@ def test_reverse_claims_leave_a_plain_fit_as_good():
     from headmodel.surface_distance import point_to_surface
 
     err = point_to_surface(r.points, T, F)[0]
+    # five samplings: 0.0040-0.0044 and 0.21-0.22 mm (docs/thresholds_fitting.md)
     assert np.median(err[inner & ~in_hole]) < 0.05
     assert np.percentile(err[in_hole], 95) < 1.0
 

@@ -58,6 +58,8 @@ def test_pose_with_known_intrinsics_matches_truth(yaw):
     view = detect_board(img, BOARD)
     assert len(view.ids) == (BOARD.squares_x - 1) * (BOARD.squares_y - 1)
     view = calibrate_view(view, (W, H), "front.png", (K, np.zeros(5)))
+    # five noise draws, both yaws: rms 0.12, max 0.21-0.23 px, 0.02-0.03 deg, 0.24-0.34 mm
+    # (docs/thresholds_fitting.md)
     assert np.sqrt(np.mean(view.reprojection_px ** 2)) < 0.5
     assert view.reprojection_px.max() <= 1.0
     assert _rot_err_deg(view.camera.R, R) < 0.1
@@ -68,6 +70,7 @@ def test_intrinsics_from_the_board_alone():
     K, R, t = _camera(40.0)
     view = calibrate_view(detect_board(render_board(K, R, t), BOARD), (W, H), "side.png")
     assert view.intrinsics_from == "board"
+    # five noise draws: focal length 0.62-0.63 % off, max 0.20-0.21 px
     assert abs(view.camera.K[0, 0] - K[0, 0]) / K[0, 0] < 0.03
     assert view.reprojection_px.max() <= 1.0
 

@@ -59,7 +59,9 @@ def test_labels_are_right_where_given(fitted):
     F = truth["scene"].node("Face").triangles()
     ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
     acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears) for v in ("front", "side")}
-    # the issue's target; this subject measures 0.986 / 0.991, seeds 2-4 0.990-1.0
+    # the issue's target; this subject measures 0.991 / 1.000 under all three kernel sets
+    # (bench/photo_kernel_spread.py 1), seeds 1-12 0.985-1.000 / 0.972-1.000 (docs/photo_study.md):
+    # two labels of margin on the front (docs/thresholds_fitting.md)
     assert acc["front"]["correct_share"] >= 0.98, acc
     assert acc["side"]["correct_share"] >= 0.98, acc
     assert acc["front"]["resolvable_labelled_share"] >= 0.65, acc
@@ -139,7 +141,9 @@ def test_jpeg_photos_fit_like_png(tmp_path):
     """Seed 4 as the subject's own writer stores it in JPEG, quality 90, 4:2:0 chroma (the
     issue's case: its side photo was refused, 27 junctions matched).  Over seeds 1-12 at q90
     (docs/photo_study.md, "File formats") all fit, face median 0.28-0.73 mm, p95 1.26-3.00;
-    the bounds are those worsts with a margin (1.0 and 3.5 mm).  Measured here: 0.31 / 1.76."""
+    the bounds are those worsts with a margin (1.0 and 3.5 mm).  Measured here under the three
+    kernel sets (bench/photo_kernel_spread.py 4 --jpeg 90): 0.31 / 1.68-1.76 mm, labels right
+    0.991 / 1.000."""
     subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 4, jpeg_quality=90)
     e = shape_errors(res, truth, subject / "truth")
     assert e["face_fit_to_truth_mm_median"] <= 1.0 and e["face_fit_to_truth_mm_p95"] <= 3.5, e
@@ -152,8 +156,9 @@ def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path,
     pose is 8 % too small and locks one column off (front labels 0.57 right, face p95 7.3 mm
     without the outline); its outline sends the pose back.  Its first start covers well, so
     the other starts are not tried.  Measured: front 0.995 (before the second labelling
-    pass, 0.959: an island by the left eye's outer corner was a node off), side 0.988, face
-    0.29 / 1.18 mm, feature points 0.75 mm."""
+    pass, 0.959: an island by the left eye's outer corner was a node off), side 1.000, face
+    0.28-0.29 / 1.42-1.45 mm, feature points 0.78-0.86 mm under the three kernel sets
+    (bench/photo_kernel_spread.py 6 --fixed-paint; docs/thresholds_fitting.md)."""
     import functools
 
     import fitting.photo.grid_detect as grid_detect

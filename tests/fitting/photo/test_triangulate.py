@@ -21,8 +21,11 @@ def test_triangulation_is_exact_without_noise_and_scales_with_it():
     assert np.abs(Y - X).max() < 1e-6 and err.max() < 1e-6
     Y, err = triangulate(f, s, uf + rng.normal(0, 0.5, uf.shape), us + rng.normal(0, 0.5, us.shape))
     mm_per_px = 900.0 / f.K[0, 0]
+    # over 30 draws: 0.62-0.72 mm-per-px, residual 0.22-0.29 px for 0.5 px noise (the old
+    # lower bound 0.2 sat within 0.02 of it); a residual not computed would be 0
+    # (docs/thresholds_fitting.md)
     assert np.median(np.linalg.norm(Y - X, axis=1)) < 1.5 * mm_per_px
-    assert 0.2 < np.median(err) < 1.0
+    assert 0.15 < np.median(err) < 1.0
 
 
 def test_ray_constraint_keeps_the_model_depth():

@@ -31,6 +31,8 @@ def test_colour_matching_moves_a_vertex_along_the_surface_to_its_colour():
     i = int(np.argmin(np.linalg.norm(V[:, :2], axis=1)))
     plain = nricp(V, F, P, N, None, refine_steps=0)
     col = nricp(V, F, P, N, None, refine_steps=0, colors=(Ct, Cs), color_weight=80.0, color_stages=4)
+    # five draws of the samples (docs/thresholds_fitting.md): plain 2e-14 mm, colour leaves
+    # 0.19-0.27 of the shift, agreement 0.92-0.93, garbage -0.03-0.03
     assert np.linalg.norm(plain.points[i, :2]) < 0.5                  # geometry: no cue
     # colour: most of the way (the uniform skin around the spot holds the rest back)
     assert np.linalg.norm(col.points[i, :2] - shift) < 0.4 * np.linalg.norm(shift)

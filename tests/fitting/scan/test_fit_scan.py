@@ -27,6 +27,10 @@ def test_fits_a_posed_coloured_cloud_in_metres_with_a_cheek_hole(tmp_path):
     _write_ply(f, P[hole] / 1000.0, C[hole])
     res = fit_neutral_to_scan(scene, fps, load_scan(f, "m"), face_mask=regions["face"])
     m = res.metrics
+    # bounds against the spread over five subjects and scans (docs/thresholds_fitting.md,
+    # bench/threshold_spread.py scan_cheek): scan-to-fit 0.16-0.18 / p95 0.57-0.71, face
+    # 0.07-0.09 / p95 0.35-0.76, over the hole p95 0.43-1.14, eye pivot 0.10-0.30 mm; a fit
+    # placed a feature off or pulled into the hole is millimetres off
     assert set(res.scene.meshes()) == set(scene.meshes())
     for name, ifs in scene.meshes().items():
         assert res.scene.node(name).points.shape == ifs.points.shape
@@ -57,6 +61,8 @@ def test_a_scan_missing_the_top_of_the_head_still_fits_the_face():
     V0, Vt, F, P, pose, C = subject()
     keep = P[:, 1] < np.percentile(Vt[:, 1], 80)
     res = fit_neutral_to_scan(scene, fps, ScanCloud(P[keep], None, C[keep]), face_mask=regions["face"])
+    # five subjects and scans: 0.14-0.16 mm, the top's extent 1.005-1.041 of the generic's
+    # (docs/thresholds_fitting.md)
     assert res.metrics["scan_to_fit_mm"]["median"] < 0.3
     Vf = res.scene.world_points("Face")
     top = V0[:, 1] > np.percentile(V0[:, 1], 95)

@@ -36,7 +36,10 @@ def test_a_triangulated_range_mesh_in_cm_with_landmarks(tmp_path):
     fitted = feature_point_positions(res.scene, {k: fps[k] for k in labels if fps[k].node == "Face"})
     truth = truth_in_model(res, pose, lm_model, 10.0)
     err = [np.linalg.norm(fitted[k] - truth[labels.index(k)]) for k in fitted]
-    assert np.median(err) < 1.0
+    # the landmarks are honoured: 0.003-0.010 mm over seeds 1-5; with them ignored the surface
+    # alone puts these points 1.0 mm off (seed 2), which the old 1.0 mm bound let pass
+    # (docs/thresholds_fitting.md)
+    assert np.median(err) < 0.1
 
 
 def test_refuses_a_scan_that_is_not_a_face():

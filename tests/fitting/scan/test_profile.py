@@ -65,8 +65,12 @@ def test_nose_tip_within_2mm_in_poses_up_to_25_degrees(rot):
     Q, M, R, t = _posed(P, N, rot)
     prof = profile_features(Q, M)
     found = prof.features["nose_tip"][0]
+    # 0.48-1.58 mm over 40 draws of the jitter in these poses (docs/thresholds_fitting.md)
     assert np.linalg.norm(found - (R @ tip + t)) < 2.0
     assert prof.features["nose_tip"][1] > 0.5
+    # 1.3-2.0 mm on 152 of 160 cases (40 draws x 4 poses); the other 8 put the mouth 11-12
+    # mm up, under the nose, at the right ones' confidence: a miss of the method, reported
+    # in docs/thresholds_fitting.md, not a spread for the bound to cover
     assert np.linalg.norm(prof.features["mouth"][0] - (R @ mouth + t)) < 3.0
     assert abs(prof.plane_normal @ (R @ [1.0, 0, 0])) > 0.995
 
@@ -120,6 +124,7 @@ def test_a_level_whole_head_scan_with_missed_rows_keeps_its_nose(use_reference):
         P0, N0, tip0, mouth0 = head_like()
         ref = reference_profile(P0, N0, {"nose_tip": tip0, "mouth": mouth0})
     prof = profile_features(P, N, ref)
+    # 0.41-1.33 mm over 40 draws, either way (docs/thresholds_fitting.md)
     assert np.linalg.norm(prof.features["nose_tip"][0] - tip) < 2.0
     assert prof.features["nose_tip"][1] > 0.5
     a_tip, b_tip = (tip - prof.plane_point) @ prof.up, (tip - prof.plane_point) @ prof.facing
@@ -146,7 +151,10 @@ def test_a_head_rolled_30_degrees_finds_its_plane_and_nose():
     Q, M = P @ R.T + t, N @ R.T
     prof = profile_features(Q, M)
     assert abs(prof.plane_normal @ (R @ [1.0, 0, 0])) > 0.995
-    assert np.linalg.norm(prof.features["nose_tip"][0] - (R @ tip + t)) < 2.0
+    # over 40 draws of the surface's jitter the tip lies 0.42-2.45 mm off (this draw 0.65;
+    # the old 2.0 mm bound failed 2 of them), the plane out of reach puts it tens of mm off
+    # (docs/thresholds_fitting.md)
+    assert np.linalg.norm(prof.features["nose_tip"][0] - (R @ tip + t)) < 3.5
 
 
 def test_stray_points_in_front_of_the_face_do_not_move_the_nose():
@@ -162,6 +170,7 @@ def test_stray_points_in_front_of_the_face_do_not_move_the_nose():
     w = working_cloud(ScanCloud(np.vstack([P, S]), np.vstack([N, N[k]])), 1.5)
     from scipy.spatial import cKDTree
     d, _ = cKDTree(P).query(w.points)
+    # over 40 draws: 0-1.2 % of the strays kept, the tip 0.52-1.58 mm off (docs/thresholds_fitting.md)
     assert np.sum(d > 3.0) < 0.05 * len(S)
     prof = profile_features(w.points, w.normals)
     assert np.linalg.norm(prof.features["nose_tip"][0] - tip) < 2.0
