@@ -10,7 +10,9 @@ noisy range scans).  Each capture scan is registered as the pipeline does it
 the neutral scan registered the same way, adt_synthesis.personalize); reported per capture:
 the mean |registered - true| displacement over the face region (the neutral is exact, so
 vertices correspond), over the vertices that truly move more than 0.5 mm, and the capture
-scan-to-fit median.
+scan-to-fit median; per seed, the piecewise-linear table through the registered captures
+against the truth every 30 FAP units and against the best table with the same borders
+(helpers.capture_families.between_captures).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from helpers.capture_families import hinge_case, register_family_case  # noqa: E402
+from helpers.capture_families import between_captures, hinge_case, register_family_case  # noqa: E402
 
 
 def _seeds(text: str) -> list[int]:
@@ -46,11 +48,14 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     amps = tuple(float(x) for x in a.amplitudes.split(","))
     options = {} if a.rest is None else {"rest_on_capture": a.rest}
-    rep = {}
+    rep, between_rep = {}, {}
     for seed in _seeds(a.seeds):
         case = hinge_case(seed, amps)
         rows = register_family_case(case, **options)
+        between = between_captures(case, rows)
+        rows = [{k: v for k, v in r.items() if k != "displacement"} for r in rows]
         rep[seed] = rows
+        between_rep[seed] = between
         h = case.hinge
         print(f"seed {seed}: pivot {np.round(h.pivot, 1)}, axis {np.round(h.axis, 2)}, "
               f"{h.max_angle:.3f} rad, power {h.power:.2f}")
@@ -58,6 +63,9 @@ def main(argv=None) -> int:
             print(f"  open_jaw {r['amplitude']:6.0f}: mean {r['mean_error_mm']:.3f} mm, moving "
                   f"{r['moving_mean_error_mm']:.3f} mm (true max {r['true_motion_max_mm']:.1f}), scan-to-fit "
                   f"median {r['scan_to_fit_median_mm']:.3f} mm, {r['registration']}, {r['seconds']:.1f} s")
+        print(f"  table through the captures (borders {between['borders']}): {between['table_mm']:.3f} mm "
+              f"from the truth every 30 units, the best table {between['best_mm']:.3f} mm: "
+              f"{between['ratio']:.2f}x")
     print("amplitude  mean error mm (min / median / max over seeds)  moving  scan-to-fit median")
     for k, amp in enumerate(amps):
         col = lambda key: np.array([rows[k][key] for rows in rep.values()])  # noqa: E731
@@ -65,8 +73,10 @@ def main(argv=None) -> int:
         print(f"{amp:6.0f}     {m.min():.3f} / {np.median(m):.3f} / {m.max():.3f}"
               f"      {mv.min():.3f} / {np.median(mv):.3f} / {mv.max():.3f}"
               f"      {s2f.min():.3f} / {np.median(s2f):.3f} / {s2f.max():.3f}")
+    ratios = np.array([b["ratio"] for b in between_rep.values()])
+    print(f"between captures, table / best: {ratios.min():.2f} / {np.median(ratios):.2f} / {ratios.max():.2f}")
     if a.output:
-        a.output.write_text(json.dumps(rep, indent=1) + "\n")
+        a.output.write_text(json.dumps({"captures": rep, "between": between_rep}, indent=1) + "\n")
     return 0
 
 

@@ -172,7 +172,8 @@ def hinge_case(seed: int, amplitudes=(360.0, 720.0, 1080.0), *, n_points: int = 
 
 def register_family_case(case, **options) -> list[dict]:
     """Per capture of a :class:`CaptureCase`, registered as the pipeline does it (from the
-    open_jaw motion family, against the neutral scan registered the same way): amplitude, errors (mm),
+    open_jaw motion family, against the neutral scan registered the same way): amplitude, the
+    registered displacement (V, 3) of the Face (its local frame), errors (mm),
     scan-to-fit median (mm), registration used, seconds.  ``options``: RegistrationOptions
     changes for every registration (the neutral scan's included)."""
     from adt_synthesis.prior_family import motion_prior
@@ -201,10 +202,39 @@ def register_family_case(case, **options) -> list[dict]:
         got = r.points["Face"] - base[mode]
         err = np.linalg.norm(got - cap.true_displacement, axis=1)
         moving = face & (np.linalg.norm(cap.true_displacement, axis=1) > 0.5)
-        out.append({"amplitude": cap.amplitude, "mean_error_mm": float(err[face].mean()),
+        out.append({"amplitude": cap.amplitude, "displacement": got, "mean_error_mm": float(err[face].mean()),
                     "moving_mean_error_mm": float(err[moving].mean()),
                     "true_motion_max_mm": float(np.linalg.norm(cap.true_displacement, axis=1).max()),
                     "scan_to_fit_median_mm": float(r.metrics["scan_to_fit_mm"]["median"]),
                     "registration": mode, "rest": r.metrics.get("rest_on_capture"),
                     "seconds": time.perf_counter() - t})
     return out
+
+
+def between_captures(case, rows: list[dict], *, step: float = 30.0) -> dict:
+    """How the piecewise-linear table through the registered captures follows the true hinge
+    between and at the captures, against the best table with the same borders.
+
+    The table is what the synthesizer fits (adt_synthesis.intervals: borders placed from the
+    captured motion, least squares through the captures); the best is the least-squares table
+    through the true motion at every ``step`` FAP units up to the largest capture (the
+    reference of bench/measure_adt_accuracy.py).  Errors: mean |table - truth| over the face
+    region and over the amplitudes, mm; ``ratio`` = table / best.
+    """
+    from adt_synthesis.intervals import best_piecewise_error, choose_borders, evaluate_piecewise, fit_displacements
+    from headmodel.generic import generic_regions
+
+    face = generic_regions()["face"]
+    amps = np.array([r["amplitude"] for r in rows])
+    motion = np.stack([r["displacement"] for r in rows])[:, face]
+    borders = choose_borders(amps, bidirectional=False, motion=motion)
+    table = fit_displacements(amps, motion, borders, 1.0)       # the FAPU cancels out of fit and use
+    dense = np.arange(step, amps.max() + step / 2, step)
+    V = case.scene.world_points("Face")
+    w = jaw_weight(V, case.scene.node("Face").triangles(), case.feature_points)
+    Mi = np.linalg.inv(case.scene.world_matrix("Face"))
+    truth = np.stack([hinge_displacement(V, w, case.hinge, a) @ Mi[:3, :3].T for a in dense])[:, face]
+    got = np.linalg.norm(evaluate_piecewise(dense, borders, table, 1.0) - truth, axis=2).mean(axis=1)
+    best = best_piecewise_error(dense, truth, borders, 1.0)
+    return {"borders": borders.tolist(), "table_mm": float(got.mean()), "best_mm": float(best.mean()),
+            "ratio": float(got.mean() / best.mean())}
