@@ -2,16 +2,17 @@
 
 Two backends draw the same :class:`~headmodel.camera.Camera` exactly:
 
-- ``'numpy'``: a pure-numpy z-buffer (:mod:`headmodel.raster`); deterministic, needs no
-  system library; the one tests and golden images use.
+- ``'numpy'``: the z-buffer of :mod:`headmodel.raster` (its loops compiled with numba, the
+  same bytes as its pure-numpy reference); deterministic, needs no system library.
 - ``'open3d'``: open3d's legacy ``Visualizer`` on an EGL offscreen context
-  (:mod:`headmodel._render_o3d`), several times faster; it reproduces cameras with square
-  pixels and a centred principal point (all presets and ``Camera.look_at``), others go to
-  numpy (:func:`open3d_can_draw`).
+  (:mod:`headmodel._render_o3d`); it reproduces cameras with square pixels and a centred
+  principal point (all presets and ``Camera.look_at``), others go to numpy
+  (:func:`open3d_can_draw`).
 
-``backend='auto'`` takes open3d when an EGL context can be made (probed once per process)
-and otherwise warns once and uses numpy.  Shading is two-sided per-pixel Lambert with a key
-light above-left of the camera, a weak fill from the camera and a little specular.
+``backend='auto'`` is numpy: since its loops are compiled it draws a head 2-3x faster than
+open3d on Mesa's software EGL (``make bench``, bench_render), and the same pictures on every
+machine, with or without EGL.  Shading is two-sided per-pixel Lambert with a key light
+above-left of the camera, a weak fill from the camera and a little specular.
 
 Annotation helpers (:func:`annotate`, :func:`add_title`, :func:`add_colorbar`,
 :func:`contact_sheet`) live in :mod:`headmodel._annotate` and are re-exported here.
@@ -19,7 +20,6 @@ Annotation helpers (:func:`annotate`, :func:`add_title`, :func:`add_colorbar`,
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -34,38 +34,27 @@ __all__ = ["Camera", "camera_preset", "PRESETS", "render_arrays", "render_scene"
 
 BACKENDS = ("auto", "numpy", "open3d")
 DEFAULT_COLOR = (0.8, 0.8, 0.8)
-_warned_fallback = False
 
 
 def resolve_backend(backend: str, camera: Camera | None = None) -> str:
     """'auto' | 'numpy' | 'open3d' -> the backend that will draw ('numpy' or 'open3d').
 
-    An explicit 'open3d' without a working EGL context raises RuntimeError; 'auto' then
-    warns once per process and gives 'numpy'.  open3d's view control keeps only the
-    vertical focal length, so a ``camera`` with fx != fy, skew or an off-centre principal
-    point is drawn by numpy under 'auto' and refused (ValueError) under 'open3d'.
+    'auto' gives 'numpy'.  An explicit 'open3d' without a working EGL context raises
+    RuntimeError; open3d's view control keeps only the vertical focal length, so a
+    ``camera`` with fx != fy, skew or an off-centre principal point is refused (ValueError).
     """
-    global _warned_fallback
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r} (have: {', '.join(BACKENDS)})")
-    if backend == "numpy":
+    if backend in ("auto", "numpy"):
         return "numpy"
     if camera is not None and not open3d_can_draw(camera):
-        if backend == "open3d":
-            raise ValueError("open3d draws only cameras with fx == fy, no skew and the principal "
-                             "point at the image centre; use backend='numpy'")
-        return "numpy"
+        raise ValueError("open3d draws only cameras with fx == fy, no skew and the principal "
+                         "point at the image centre; use backend='numpy'")
     from headmodel import _render_o3d
 
-    if _render_o3d.available():
-        return "open3d"
-    if backend == "open3d":
+    if not _render_o3d.available():
         raise RuntimeError(f"open3d rendering is unavailable: {_render_o3d.probe_error()}")
-    if not _warned_fallback:
-        warnings.warn(f"open3d/EGL rendering unavailable ({_render_o3d.probe_error()}); "
-                      "using the numpy renderer", RuntimeWarning, stacklevel=3)
-        _warned_fallback = True
-    return "numpy"
+    return "open3d"
 
 
 def open3d_can_draw(camera: Camera) -> bool:

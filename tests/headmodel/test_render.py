@@ -384,15 +384,12 @@ def test_save_png_round_trip_and_atomic(tmp_path):
 
 
 # -- backend choice ----------------------------------------------------------------------
-def test_auto_backend_falls_back_with_one_warning(monkeypatch):
+def test_auto_is_numpy_and_open3d_without_egl_is_refused(monkeypatch):
     from headmodel import _render_o3d
 
     monkeypatch.setattr(_render_o3d, "_probe", {"ok": False, "error": "no EGL"})
-    monkeypatch.setattr(render, "_warned_fallback", False)
-    with warnings.catch_warnings(record=True) as w:
-        warnings.simplefilter("always")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                 # no probe, no warning
         assert render.resolve_backend("auto") == "numpy"
-        assert render.resolve_backend("auto") == "numpy"
-    assert len([x for x in w if "no EGL" in str(x.message)]) == 1
     with pytest.raises(RuntimeError, match="no EGL"):
         render.resolve_backend("open3d")
