@@ -7,16 +7,21 @@ stopped command runs on to the end (seen in ``tests/reliability/test_temporaries
 While a kernel is built in the calling thread, the two signals are held back; they arrive
 as soon as it is built.
 
-Compiled code is cached between processes next to the module or in the user's cache; where
-neither is writable (a read-only install, a home folder that is not one's own) numba refuses
-to make a cached kernel at all, so :func:`njit` then compiles it for this process only.
+Compiled code is cached between processes in the user's cache folder (platformdirs:
+``~/.cache/headforge/numba`` on Linux; ``NUMBA_CACHE_DIR`` wins), not next to the modules:
+an installed package is not written into.  Where no cache folder is writable (a home that is
+not one's own) numba refuses to make a cached kernel at all, so :func:`njit` then compiles it
+for this process only.
 """
 
 from __future__ import annotations
 
 import signal
 import threading
+from pathlib import Path
 from typing import Callable
+
+import platformdirs
 
 __all__ = ["build_once", "njit"]
 
@@ -44,6 +49,9 @@ def njit(signature, **options):
     """``numba.njit(signature, cache=True, nogil=True, **options)``, uncached where no cache
     folder can be written.  Called inside a kernel's build: numba is imported there."""
     import numba
+
+    if not numba.config.CACHE_DIR:
+        numba.config.CACHE_DIR = str(Path(platformdirs.user_cache_dir("headforge")) / "numba")
 
     def decorate(fn):
         try:

@@ -73,28 +73,38 @@ print(int((img.min(axis=2) < 200).sum()))
 """
 
 
-def test_kernels_work_from_a_read_only_install_with_no_cache_folder(tmp_path):
-    """numba refuses to make a cached kernel where no cache folder is writable; the kernels
-    are then compiled for the process only, and a picture is still drawn."""
+def _draw_from(copy: Path, home: Path, tmp_path: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(copy), "HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache"),
+           "COPY": str(copy)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    code = "import os, sys\nCHILD = " + repr("import os\n" + _CHILD) + "\n" + _DRAW + _CHILD
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env,
+                          cwd=tmp_path)
+
+
+def test_kernels_cache_in_the_users_folder_never_in_a_read_only_install(tmp_path):
+    """An installed package is not written into: the compiled kernels are cached in the user's
+    cache folder, and where none is writable they are compiled for the process only (numba
+    itself refuses to make a cached kernel then) and a picture is still drawn."""
     import headmodel
 
     copy = tmp_path / "site"
     shutil.copytree(Path(headmodel.__file__).parent, copy / "headmodel",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    home = tmp_path / "home"
+    locked, home = tmp_path / "locked-home", tmp_path / "home"
+    locked.mkdir()
     home.mkdir()
-    for p in [copy, home, *copy.rglob("*")]:
+    frozen = [copy, locked, *copy.rglob("*")]
+    for p in frozen:
         p.chmod(0o555 if p.is_dir() else 0o444)
-    env = {**os.environ, "PYTHONPATH": str(copy), "HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache"),
-           "COPY": str(copy)}
-    env.pop("NUMBA_CACHE_DIR", None)
-    code = "import os, sys\nCHILD = " + repr("import os\n" + _CHILD) + "\n" + _DRAW + _CHILD
     try:
-        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env,
-                           cwd=tmp_path)
+        no_cache = _draw_from(copy, locked, tmp_path)
+        cached = _draw_from(copy, home, tmp_path)
     finally:
-        for q in [copy, home, *copy.rglob("*")]:
+        for q in frozen:
             q.chmod(0o755 if q.is_dir() else 0o644)
-    assert p.returncode == 0, p.stderr[-2000:]
-    assert int(p.stdout.split()[-1]) > 500                   # the head is drawn
-    assert not list(copy.rglob("*.nbi"))                     # and nothing was cached
+    for p in (no_cache, cached):
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert int(p.stdout.split()[-1]) > 500                   # the head is drawn
+    assert not list(copy.rglob("*.nbi"))                         # the install is never written
+    assert list((home / ".cache" / "headforge" / "numba").rglob("*.nbi"))
