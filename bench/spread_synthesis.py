@@ -148,3 +148,29 @@ def capture_rest(seed: int) -> dict:
             "blend: error / the wrong one's": float(np.linalg.norm(Y - Vt, axis=1).mean()
                                                     / np.linalg.norm(Yw - Vt, axis=1).mean())}
 
+
+
+def frontal_capture(seed: int) -> dict:
+    """test_registration_accuracy's frontal capture, lower_t_midlip -300 [person 3; seed s is
+    person s + 2], its captures drawn in the test subject's order."""
+    import tempfile
+
+    import measure_adt_accuracy as measure
+
+    from pipeline.build_fit import fit_neutral
+    from subject.manifest import read_manifest
+    from synth.subject import SynthSettings, make_subject
+
+    s = SynthSettings(photos=None, keys=("open_jaw", "lower_t_midlip"), negative_keys=("lower_t_midlip",),
+                      dense=4, capture_files="scan")
+    with tempfile.TemporaryDirectory() as d:
+        path, _ = make_subject(Path(d), "s3", seed + 2, s)
+        subject = read_manifest(path / "subject.toml")
+        fit = fit_neutral(subject, log=lambda *_: None)
+        truth, z, caps = measure._truth(path)
+        r = measure.scan_accuracy(subject, fit, truth, z, caps, 0, only={"lower_t_midlip_m300_scan"})
+    r = r["lower_t_midlip_m300_scan.ply"]
+    out = {"scan_to_fit median": r["scan_to_fit_mm"]["median"], "mean error": r["mean_error_mm"]}
+    if r.get("prior_floor"):
+        out["floor along surface"] = r["prior_floor"]["floor_along_surface_mm"]
+    return out

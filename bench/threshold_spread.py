@@ -28,18 +28,37 @@ brackets):
 - ``profile``: tests/fitting/scan/test_profile.py, the head-like surface's sampling jitter in
   the four poses, the rolled whole head, the missed rows, the stray points [0 (strays 3);
   s - 1 (strays s + 2)];
+- ``profile_rest``: the same file's frontal plane, reference profile (and a reference
+  marked 5 mm off, the failure) and the missed rows' curve depth [0; s - 1];
+- ``stray_returns``: tests/fitting/scan/test_cleaning.py, the strays before a dome [1; s];
+- ``clutter_bare``: tests/fitting/scan/test_clutter.py, the bare head's samples [4; s + 3];
+- ``photo_fit``: tests/fitting/photo/test_fit_photos.py's cameras, front junctions and
+  texture, synthetic person s made and fitted as its fixtures do [1; s]; ~16 CPU-s a seed;
+- ``cameras_pair``: tests/fitting/photo/test_cameras.py's pair [1, 2; 2s - 1, 2s];
+- ``synth_photos``: tests/synth/test_photos.py, the person and the photos [21, 22;
+  19 + 2s, 20 + 2s], and the crossings read with the stated camera 1 px off (the failure);
+- ``scan_metrics``: tests/pipeline/test_evaluate.py's scan [3; s + 2];
+- ``scanner_normals``: tests/synth/test_scanner.py's estimated normals [0; s - 1];
+- ``subject_colours``: tests/synth/test_subject.py's scan and capture colours [persons 4
+  and 3; s + 3 and s + 2];
+- ``speech_marks``: tests/pipeline/speech/test_speech_timing.py's mark [its sentence; seed
+  s > 1 is CORPUS[s - 2] with a mark before each word but the first];
 - ``prior``: tests/adt_synthesis/test_registration_prior.py, the scan's depth noise [1; s];
 - ``prior_widen``: tests/adt_synthesis/test_prior_widen.py, the scan's depth noise [1; s];
 - ``capture_rest``: tests/adt_synthesis/test_capture_rest.py, the random hinge [7; s + 5];
 - ``color``: tests/adt_synthesis/test_registration_color.py, the skin samples and noise
   [0, 1, 2 for its three tests; s - 1 for all three];
 - ``registration``: tests/adt_synthesis/test_registration_accuracy.py's small subject (five
-  motions, one scan capture each) drawn as synthetic person s [5]; about 80 s a seed.
+  motions, one scan capture each) drawn as synthetic person s [5]; about 80 s a seed;
+- ``frontal_capture``: the same file's frontal lower_t_midlip -300 capture [person 3; s + 2];
+  about 20 CPU-s a seed.
 
-The cases live in bench/spread_fitting.py and bench/spread_synthesis.py.  The photo fit's own
+Seed 1 of each case added with ``profile_rest`` and after is the test's own draw.  The cases
+live in bench/spread_fitting.py, bench/spread_scan.py, bench/spread_photo.py,
+bench/spread_pipeline.py and bench/spread_synthesis.py.  The photo fit's own
 spread is bench/photo_study.py's (seeds) and bench/photo_kernel_spread.py's (CPU kernels).
-All cases but ``registration`` take about 3 CPU-minutes over five seeds, most of it the scan
-fits (``profile`` about 2.5 s a seed).
+All cases but ``registration`` take about 6 CPU-minutes over five seeds, most of it the scan
+and photo fits (``photo_fit`` about 16 s a seed, ``frontal_capture`` 20, ``profile`` 2.5).
 """
 
 from __future__ import annotations
@@ -59,13 +78,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 
 import spread_fitting as fitting  # noqa: E402
+import spread_photo as photo  # noqa: E402
+import spread_pipeline as pipeline  # noqa: E402
+import spread_scan as scan  # noqa: E402
 import spread_synthesis as synthesis  # noqa: E402
 
 CASES = {f.__name__: f for f in (fitting.scan_cheek, fitting.scan_top, fitting.scan_mesh, fitting.nricp_hole,
                                   fitting.nricp_landmarks, fitting.nricp_large, fitting.nricp_reverse, fitting.icp,
                                   fitting.triangulate, fitting.cameras, fitting.color_match, fitting.profile,
+                                  scan.profile_rest, scan.stray_returns, scan.clutter_bare, photo.photo_fit,
+                                  photo.cameras_pair, photo.synth_photos, pipeline.scan_metrics,
+                                  pipeline.scanner_normals, pipeline.subject_colours, pipeline.speech_marks,
                                   synthesis.prior, synthesis.prior_widen, synthesis.color, synthesis.capture_rest,
-                                  synthesis.registration)}
+                                  synthesis.registration, synthesis.frontal_capture)}
 
 
 def _seeds(text: str) -> list[int]:

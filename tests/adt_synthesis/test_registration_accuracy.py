@@ -93,6 +93,8 @@ def frontal_capture(tmp_path_factory):
 
 def test_rigid_pose_is_chosen_by_the_face_not_only_the_still_regions(frontal_capture):
     r = frontal_capture["lower_t_midlip_m300_scan.ply"]
-    # with the ears put on the cheeks the scan sat 15 mm (median) off the fit, 1.50 mm error
+    # with the ears put on the cheeks the scan sat 15 mm (median) off the fit, 1.50 mm error;
+    # this capture drawn on persons 3-6: 0.18-0.21 mm, mean error 0.536-0.577 (the floor
+    # along the surface 0.44-0.49) (docs/thresholds_synthesis.md, frontal capture)
     assert r["scan_to_fit_mm"]["median"] < 0.5
-    assert r["mean_error_mm"] <= 0.7, r["mean_error_mm"]       # 0.565 now (its floor: 0.49 along the surface)
+    assert r["mean_error_mm"] <= 0.7, r["mean_error_mm"]

@@ -98,7 +98,11 @@ def test_grid_crossings_project_onto_the_painted_lines(shot):
             yy, xx = np.mgrid[y - 3:y + 4, x - 3:x + 4]
             errs.append(np.hypot((w * xx).sum() / w.sum() - u[0], (w * yy).sum() / w.sum() - u[1]))
         errs = np.array(errs)
-        assert len(errs) > 30 and np.median(errs) < 0.5 and errs.max() < 1.0, (view, np.percentile(errs, [50, 100]))
+        # median 0.31-0.39 px over 10 drawn people and photos, 1.01-1.11 with the stated camera
+        # 1 px off: the median is what finds a wrong camera.  The max, the window's tail, is
+        # 0.75-1.65 px (1.0 failed 8 of 10 draws), 1.54-2.64 with the camera 1 px off; it
+        # bounds one crossing far from its paint (docs/thresholds_pipeline.md, test_photos)
+        assert len(errs) > 30 and np.median(errs) < 0.5 and errs.max() < 2.0, (view, np.percentile(errs, [50, 100]))
 
 
 def test_paint_shows_in_the_photo(shot):
@@ -107,4 +111,6 @@ def test_paint_shows_in_the_photo(shot):
         lum = ph.images[view].astype(np.float64).mean(axis=2)
         on = ph.paint[view] > 0.9
         around = (ph.paint[view] == 0) & np.isfinite(ph.depth[view])
-        assert on.sum() > 1000 and lum[on].mean() < 0.6 * lum[around].mean(), view
+        # 0.37-0.56 over 10 draws (0.6 sat 0.04 above the worst draw); paint that did
+        # not darken its skin would be 1.0 (docs/thresholds_pipeline.md, test_photos)
+        assert on.sum() > 1000 and lum[on].mean() < 0.7 * lum[around].mean(), view

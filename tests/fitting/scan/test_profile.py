@@ -81,7 +81,9 @@ def test_a_reference_profile_carries_features_over():
     assert abs(ref.heights["nose_tip"]) < 1e-9
     Q, M, R, t = _posed(P * 1.05, N, (0, 20, 0))
     prof = profile_features(Q, M, ref)
-    assert np.linalg.norm(prof.features["mouth"][0] - (R @ (1.05 * mouth) + t)) < 2.0
+    # 1.35-2.39 mm over 30 draws of the jitter (2.0 failed one); a reference whose mouth is
+    # marked 5 mm off carries 7.7-8.7 mm over (docs/thresholds_fitting.md, reference_profile)
+    assert np.linalg.norm(prof.features["mouth"][0] - (R @ (1.05 * mouth) + t)) < 3.0
     assert set(MPEG4_LABELS) >= {"nose_tip", "mouth", "chin_bottom"}
 
 
