@@ -67,13 +67,14 @@ def range_scan(V, F, *, n_points=200_000, yaw_spread_deg=(-70, 0, 70), noise_mm=
     return P, N, pose, C
 
 
-def smooth_deformation(V, *, amplitude_mm=4.0, scale=(1.05, 0.95, 1.03), seed=1):
+def smooth_deformation(V, *, amplitude_mm=4.0, scale=(1.05, 0.95, 1.03), seed=1, centre=None):
     """A smooth, non-affine change of shape: anisotropic scale plus low-frequency bumps.
 
-    V (n, 3) -> (n, 3); the same function applies to any points (eyes, landmarks).
+    V (n, 3) -> (n, 3); the same function applies to any points (eyes, landmarks, hair) when
+    they are given the centre (3,) of the points it was first applied to (default V's mean).
     """
     rng = np.random.default_rng(seed)
-    c = V.mean(axis=0)
+    c = V.mean(axis=0) if centre is None else np.asarray(centre, float)
     X = (V - c) * np.asarray(scale)
     k = rng.normal(size=(6, 3)) / 60.0
     ph = rng.uniform(0, 2 * np.pi, 6)

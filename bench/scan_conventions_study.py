@@ -1,23 +1,26 @@
-"""Corpus study of the scan frame search (issue 16): scans in many conventions, found or not.
+"""Corpus study of the scan path (issue 16): scans in many conventions, found and fitted or not.
 
-    .venv/bin/python bench/scan_conventions_study.py [--count 40] [--ict 20] [--fit] [--out docs]
+    .venv/bin/python bench/scan_conventions_study.py [--count 40] [--ict 20] [--busts 10] [--fit] [--out docs]
     .venv/bin/python bench/scan_conventions_study.py --rows-from run.log    (tabulate a log)
 
-Corpus: (a) synthetic heads (the generic head smoothly deformed, tests/helpers/fit_subjects's
-recipe, seeds 0..), (b) ICT-FaceKit identities 0..19 (CORPORA/ict-facekit: the
-neutral plus identity mode k at +-2 sigma, head and neck), each range-scanned
-(bench/_synthetic_scan: 1-4 orthographic views - front only, ear to ear, around -
-noise 0.2 mm), in 30 % of them with a floor disc and floaters added, and then written in a
-random convention: one of the 24 axis frames turned by up to 20 degrees more, a unit drawn
-from mm / cm / m / in, a shift, a point cloud with or without normals; (c) the real scans in CORPORA/real-scans (no truth: frame checked
-against the README's stated convention).  For each scan ``fitting.scan.frame.upright_scan``
-runs with units "auto"; success: rotation within 20 degrees of the truth and the unit
-right.  With --fit each scan is also fitted to the end (fit_neutral_to_scan, then
-fitting.scan.confidence): accepted or refused, face scan-to-fit median and, against the
-truth mesh taken through the fit's scan_to_model, the face's fit -> truth median.
+Corpus (bench/_scan_corpus): (a) synthetic heads (the generic head smoothly deformed, seeds 0..),
+(b) ICT-FaceKit identities (CORPORA/ict-facekit), (c) synthetic busts (the generic head on
+MakeHuman's shoulders and chest), (d) the real scans in CORPORA/real-scans (no truth: frame
+checked against the README's stated convention).  Heads and busts wear, at random, the generic
+head's Hair mesh, a fuller hair shell or a cap, busts a shirt with a collar.  Each is captured
+(bench/_scan_capture) as a point cloud from a set of orthographic views - around, ear to ear,
+front only, with the back, or partial: the front at +-30..60 degrees, one side - with a floor
+disc and floaters in 30 % of them, or as a triangle mesh (synth.scanner's range grid: a
+cylindrical turn or one structured-light view) written to PLY or OBJ, and then put in a random
+convention (one of the 24 axis frames turned by up to 20 degrees more, mm / cm / m / in, a
+shift, normals or none).  For each scan ``fitting.scan.frame.upright_scan`` runs with units
+"auto"; success: rotation within 20 degrees of the truth and the unit right.  With --fit each
+scan is fitted to the end (fit_neutral_to_scan, then fitting.scan.confidence's limits): accepted
+or refused, face coverage, face scan-to-fit median, frame margin and, against the truth mesh
+taken through the fit's scan_to_model, the face's fit -> truth median - for refused fits too,
+so the coverage of right and wrong fits can be compared (bench/_scan_tables).
 Writes OUT/scan_conventions.json and OUT/scan_conventions_table.md.  CORPORA: --corpora, else
-$HEADFORGE_CORPORA (the optional corpora's folder, see tests/helpers/corpora.py); without it (b) and
-(c) are left out.
+$HEADFORGE_CORPORA (see tests/helpers/corpora.py); without it (b) and (d) are left out.
 """
 
 from __future__ import annotations
@@ -25,8 +28,9 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import os
+import re
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -36,95 +40,61 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
 sys.path.insert(0, str(ROOT))
 
-CORPORA = Path(os.environ.get("HEADFORGE_CORPORA", ROOT / "no-corpora"))
-UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
+import _scan_corpus as corpus  # noqa: E402
+from fitting.scan import fit_scan  # noqa: E402
+from _scan_capture import MESH_VIEWS, PARTIAL_VIEWS, POINT_VIEWS, mesh_capture, point_capture  # noqa: E402
+from _scan_tables import write  # noqa: E402
+
+# shares of the corpus: meshes among captures, partial view sets among point clouds, something
+# worn on generic-based heads, a shirt on busts, clutter on point clouds
+MESH_SHARE, PARTIAL_SHARE, HEADWEAR_SHARE, CLOTHING_SHARE, EXTRAS_SHARE = 0.3, 0.4, 0.6, 0.5, 0.3
+# cropped scans (--cropped): the cut's offset from the points' median, from a third of the face
+# kept to nearly all of it, so their coverage spans the limit on both sides
+CROP_MM = (-40.0, 70.0)
+# fit_scan refuses a scan covering under MIN_FACE_COVERAGE of the face before the non-rigid fit;
+# --open-gate lets such fits run to the end (and refuses them afterwards, as the gate would) so
+# the study sees whether they would have been wrong
+GATE = {"min_face_coverage": fit_scan.MIN_FACE_COVERAGE}
 
 
 def _angle(R1, R2) -> float:
     return float(np.degrees(np.arccos(np.clip((np.trace(R1.T @ R2) - 1) / 2, -1, 1))))
 
 
-def _random_frame(rng):
-    from scipy.spatial.transform import Rotation
-
-    from fitting.scan.orientation import axis_frames
-
-    R = axis_frames()[rng.integers(24)]
-    tilt = Rotation.from_rotvec(rng.normal(size=3) / np.sqrt(3) * np.radians(rng.uniform(0, 20))).as_matrix()
-    return R @ tilt
-
-
-def _ict_meshes(n):
-    if not (CORPORA / "ict-facekit" / "ict_skin.npz").is_file():
-        print(f"no {CORPORA / 'ict-facekit'}: the ICT-FaceKit identities are left out", file=sys.stderr)
-        return
-    data = np.load(CORPORA / "ict-facekit" / "ict_skin.npz")
-    V0 = data["neutral"].astype(float) * 10.0
-    Q = data["polygons"]
-    tri = np.vstack([Q[:, [0, 1, 2]], Q[Q[:, 3] >= 0][:, [0, 2, 3]]]).astype(np.int64)
-    for k in range(n):
-        sign = 2.0 if k % 2 == 0 else -2.0
-        yield f"ict{k:02d}", V0 + sign * data["identity_modes"][k].astype(float) * 10.0, tri
+def _frame_row(up, R_true, unit) -> dict:
+    """The frame search's result against the truth (R_true: model -> file rotation)."""
+    o = up.orientation
+    err = _angle(o.rotation, R_true)
+    return {"frame": o.frame, "unit": o.unit, "rotation_error_deg": round(err, 1), "score": round(o.score, 3),
+            "margin": round(o.margin, 3), "head_size": round(up.head_size, 3),
+            "found": bool(err < 20.0 and (unit is None or o.unit == unit))}
 
 
-def _synthetic_meshes(n):
-    from _synthetic_scan import smooth_deformation
-
-    from headmodel.generic import load_generic_head
-
-    scene, _ = load_generic_head()
-    V0, F = scene.world_points("Face"), scene.node("Face").triangles()
-    for k in range(n):
-        yield f"synth{k:02d}", smooth_deformation(V0, seed=k, amplitude_mm=3.0), F
+def _coverage_in(reason: str):
+    """The face coverage a refusal before the non-rigid fit names ('covers only 35 % of the face')."""
+    m = re.search(r"covers only (\d+)%", reason)
+    return int(m.group(1)) / 100.0 if m else None
 
 
-def _body_below_the_head():
-    """(V (n, 3) mm, F (m, 3)): MakeHuman's body (the vendored CC0 base mesh) below the generic
-    head's neck cut, in the generic head's frame, down to mid-chest and without the arms: a bust."""
-    from headmodel.generic_build.head_cut import cut_head, neck_loop
-    from headmodel.generic_build.mhobj import joint_position, read_base_obj
-    from headmodel.resources import makehuman_dir
+def _search_row(scan, R_true, unit, scene, fps) -> dict:
+    from fitting.scan.frame import upright_scan
+    from headmodel.errors import InputError
 
-    base = read_base_obj(makehuman_dir() / "3dobjs" / "base.obj")
-    V = 100.0 * (base.vertices - joint_position(base, "head"))   # dm -> mm, 7.1 at the origin
-    body = np.setdiff1d(base.group_faces("body"), cut_head(base, neck_loop(base)))
-    Q = base.faces[body]
-    keep = (V[Q][:, :, 1].min(axis=1) > -300.0) & (np.abs(V[Q][:, :, 0]).max(axis=1) < 230.0)
-    Q = Q[keep]
-    T = np.vstack([Q[:, [0, 1, 2]], Q[:, [0, 2, 3]]])
-    used, T = np.unique(T, return_inverse=True)
-    return V[used], T.reshape(-1, 3).astype(np.int64)
+    t = time.perf_counter()
+    try:
+        row = _frame_row(upright_scan(scan, scene, fps), R_true, unit)
+    except InputError as e:
+        row = {"refused": str(e)}
+    return {**row, "seconds": round(time.perf_counter() - t, 2)}
 
 
-def _bust_meshes(n):
-    """Synthetic busts: the generic head's Face on MakeHuman's shoulders and chest, deformed
-    together (seeds 100.. so they are other people than the synth heads)."""
-    from _synthetic_scan import smooth_deformation
-
-    from headmodel.generic import load_generic_head
-
-    scene, _ = load_generic_head()
-    Vf, Ff = scene.world_points("Face"), scene.node("Face").triangles()
-    Vb, Fb = _body_below_the_head()
-    V0, F = np.vstack([Vf, Vb]), np.vstack([Ff, Fb + len(Vf)])
-    for k in range(n):
-        yield f"bust{k:02d}", smooth_deformation(V0, seed=100 + k, amplitude_mm=3.0), F
-
-
-def _scan_of(V, F, rng):
-    from _synthetic_scan import range_scan
-
-    views = [(-70, 0, 70), (-90, -30, 30, 90), (0,), (-60, 0, 60, 180)][rng.integers(4)]
-    P, N, _, _ = range_scan(V, F, n_points=60000, yaw_spread_deg=views, seed=int(rng.integers(1 << 30)))
-    return P, N, views
-
-
-def _fit_row(scan, truth, scene, fps) -> dict:
-    """Fit to the end: accepted or refused (fitting.scan.confidence), face scan-to-fit median and,
-    with truth (V (n, 3) mm, F, model -> file (4, 4)), the face's fit -> truth median (mm)."""
-    from fitting.scan.confidence import check_confidence
-    from fitting.scan.fit_scan import fit_neutral_to_scan
+def _fit_row(scan, truth, R_true, unit, scene, fps) -> dict:
+    """Fit to the end and judge by fitting.scan.confidence: accepted or refused, the numbers the
+    limits read and, with truth (V (n, 3) mm, F, model -> file (4, 4)), the face's fit -> truth
+    median (mm), whether the fit was accepted or not."""
     from fitting.rigid import transform_points
+    from fitting.scan.confidence import FitRefused, fit_confidence
+    from fitting.scan.fit_scan import fit_neutral_to_scan
     from headmodel.errors import InputError
     from headmodel.generic import generic_regions
     from headmodel.surface_distance import point_to_surface
@@ -133,12 +103,28 @@ def _fit_row(scan, truth, scene, fps) -> dict:
     t = time.perf_counter()
     try:
         res = fit_neutral_to_scan(scene, fps, scan, face_mask=face)
-        conf = check_confidence(res.metrics)
     except InputError as e:
-        return {"fit": "refused", "fit_reason": str(e)[:200], "fit_seconds": round(time.perf_counter() - t, 1)}
-    row = {"fit": "accepted", "confidence": conf["confidence"],
-           "scan_to_fit_median_mm": round(res.metrics["scan_to_fit_mm"]["median"], 3),
+        up = e.upright if isinstance(e, FitRefused) else None
+        row = {} if up is None else _frame_row(up, R_true, unit)
+        if up is None:
+            row["refused"] = str(e)
+        return {**row, "fit": "refused", "fit_reason": str(e)[:200], "face_coverage_share": _coverage_in(str(e)),
+                "fit_seconds": round(time.perf_counter() - t, 1), "seconds": round(time.perf_counter() - t, 1)}
+    m = res.metrics
+    conf = fit_confidence(m)
+    row = {**_frame_row(res.upright, R_true, unit), "seconds": m["stage_seconds"]["orient_s"],
+           "fit": "refused" if conf["reasons"] else "accepted", "confidence": conf["confidence"],
+           "face_coverage_share": round(m["face_coverage_share"], 3),
+           "scan_to_fit_median_mm": round(m["scan_to_fit_mm"]["median"], 3),
+           "frame_margin": m["scan_frame"].get("margin"), "frame_score": m["scan_frame"].get("score"),
            "fit_seconds": round(time.perf_counter() - t, 1)}
+    reasons = conf["reasons"]
+    if m["face_coverage_share"] < GATE["min_face_coverage"]:   # what fit_scan's gate would have said
+        reasons = [f"the scan covers only {m['face_coverage_share']:.0%} of the face (need "
+                   f"{GATE['min_face_coverage']:.0%}; fitted with the gate open)"] + reasons
+        row["fit"] = "refused"
+    if reasons:
+        row["fit_reason"] = "; ".join(reasons)[:200]
     if truth is not None:
         V, F, model_to_file = truth
         Vt = transform_points(res.scan_to_model @ model_to_file, V)
@@ -148,129 +134,64 @@ def _fit_row(scan, truth, scene, fps) -> dict:
     return row
 
 
-def _extras(P, N, rng):
-    """A floor or turntable disc under the neck (r 300 mm, 30 mm below) and 40 floaters up
-    to 400 mm from the head, added to a scan P, N (model mm); returns P, N, what was added."""
-    lo = P.min(axis=0)
-    c = P.mean(axis=0)
-    m = 6000
-    r, a = 300.0 * np.sqrt(rng.random(m)), rng.uniform(0, 2 * np.pi, m)
-    floor = np.c_[c[0] + r * np.cos(a), np.full(m, lo[1] - 30.0), c[2] + r * np.sin(a)]
-    floaters = c + rng.uniform(-400, 400, (40, 3))
-    Nf = np.r_[np.tile([0.0, 1.0, 0.0], (m, 1)), rng.normal(size=(40, 3))]
-    Nf /= np.linalg.norm(Nf, axis=1, keepdims=True)
-    return np.vstack([P, floor, floaters]), np.vstack([N, Nf]), "floor + floaters"
+def _draw_capture(subject, rng, folder):
+    """The subject dressed and captured in a random way; returns (Capture, what it wears)."""
+    if subject.kind == "cropped":
+        return point_capture(subject.V, subject.F, (-45, 0, 45), rng, extras=False, normals=bool(rng.random() < 0.5),
+                             crop=(rng.uniform(0, 360), rng.uniform(*CROP_MM))), {"headwear": "none", "clothing": "none"}
+    generic_based = subject.deform is not None
+    wear = "none"
+    if generic_based and rng.random() < HEADWEAR_SHARE:
+        wear = corpus.HEADWEAR[1 + rng.integers(len(corpus.HEADWEAR) - 1)]
+    clothing = subject.kind == "bust" and rng.random() < CLOTHING_SHARE
+    V, F = corpus.dress(subject, wear, clothing)
+    normals = bool(rng.random() < 0.5)
+    if rng.random() < MESH_SHARE:
+        view = MESH_VIEWS[rng.integers(len(MESH_VIEWS))]
+        cap = mesh_capture(V, F, view, rng, folder, suffix=(".ply", ".obj")[rng.integers(2)], normals=normals)
+    else:
+        sets = PARTIAL_VIEWS if rng.random() < PARTIAL_SHARE else POINT_VIEWS
+        cap = point_capture(V, F, sets[rng.integers(len(sets))], rng, extras=bool(rng.random() < EXTRAS_SHARE),
+                            normals=normals)
+    return cap, {"headwear": wear, "clothing": "shirt + collar" if clothing else "none"}
 
 
-def study(count: int, ict: int, seed: int = 0, fit: bool = False, busts: int = 0) -> list[dict]:
-    from fitting.scan.cleaning import ScanCloud, load_scan
-    from fitting.scan.frame import upright_scan
-    from headmodel.errors import InputError
+def study(count: int, ict: int, seed: int = 0, fit: bool = False, busts: int = 0, cropped: int = 0,
+          first_cropped: int = 200) -> list[dict]:
+    from fitting.scan.cleaning import load_scan
     from headmodel.generic import load_generic_head
 
     scene, fps = load_generic_head()
     rng = np.random.default_rng(seed)
     rows = []
-    synth, icts = list(_synthetic_meshes(count)), list(_ict_meshes(ict))
-    # interleaved, so a study stopped early (--rows-from) still holds both kinds
-    meshes = [m for group in itertools.zip_longest(synth, icts, _bust_meshes(busts)) for m in group if m is not None]
-    for name, V, F in meshes:
-        P, N, views = _scan_of(V, F, rng)
-        extra = "none"
-        if rng.random() < 0.3:
-            P, N, extra = _extras(P, N, rng)
-        R = _random_frame(rng)
-        unit = list(UNITS)[rng.integers(len(UNITS))]
-        normals = bool(rng.random() < 0.5)
-        shift = rng.uniform(-300, 300, 3)
-        Pf = (P @ R.T + shift) / UNITS[unit]
-        scan = ScanCloud(Pf, (N @ R.T) if normals else None, None, None, None, 1.0, "auto")
-        rows.append(_run(name, scan, R, unit, scene, fps, upright_scan, InputError,
-                         {"views_deg": list(views), "normals": normals, "kind": name.rstrip("0123456789"),
-                          "extras": extra}))
-        if fit:
-            M = np.eye(4)
-            M[:3, :3], M[:3, 3] = R / UNITS[unit], shift / UNITS[unit]
-            rows[-1].update(_fit_row(scan, (V, F, M), scene, fps))
-        print(json.dumps(rows[-1]), flush=True)
-    real = CORPORA / "real-scans"
+    groups = (corpus.synthetic_subjects(count), corpus.ict_subjects(ict), corpus.bust_subjects(busts),
+              corpus.synthetic_subjects(cropped, first=first_cropped, kind="cropped"))
+    # interleaved, so a study stopped early (--rows-from) still holds every kind
+    subjects = [s for group in itertools.zip_longest(*groups) for s in group if s is not None]
+    with tempfile.TemporaryDirectory() as tmp:
+        for s in subjects:
+            cap, worn = _draw_capture(s, rng, Path(tmp))
+            M = cap.model_to_file
+            R = M[:3, :3] / np.cbrt(np.linalg.det(M[:3, :3]))
+            unit = cap.info["true_unit"]
+            row = {"scan": s.name, "kind": s.kind, **cap.info, **worn}
+            if fit:
+                row.update(_fit_row(cap.scan, (s.V, s.F, M), R, unit, scene, fps))
+            else:
+                row.update(_search_row(cap.scan, R, unit, scene, fps))
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    real = corpus.CORPORA / "real-scans"
     for f, unit in (("lee_perry_smith_head.obj", "m"), ("demosthenes_bust.obj", None)):
         if (real / f).is_file():
             scan = load_scan(real / f, "auto")
-            rows.append(_run(f, scan, np.eye(3), unit, scene, fps, upright_scan, InputError,
-                             {"kind": "real", "views_deg": [], "normals": False}))
-            if fit:
-                rows[-1].update(_fit_row(scan, None, scene, fps))
-            print(json.dumps(rows[-1]), flush=True)
+            row = {"scan": f, "kind": "real", "true_unit": unit, "views_deg": [], "normals": False,
+                   "output": "OBJ mesh", "headwear": "real scan", "clothing": "real scan", "extras": "none"}
+            row.update(_fit_row(scan, None, np.eye(3), unit, scene, fps) if fit
+                       else _search_row(scan, np.eye(3), unit, scene, fps))
+            rows.append(row)
+            print(json.dumps(row), flush=True)
     return rows
-
-
-def _run(name, scan, R_true, unit, scene, fps, upright_scan, InputError, extra) -> dict:
-    t = time.perf_counter()
-    row = {"scan": name, "true_unit": unit, **extra}
-    try:
-        up = upright_scan(scan, scene, fps)
-    except InputError as e:
-        return {**row, "refused": str(e), "seconds": round(time.perf_counter() - t, 2)}
-    o = up.orientation
-    err = _angle(o.rotation, R_true)
-    ok_unit = unit is None or o.unit == unit
-    return {**row, "frame": o.frame, "unit": o.unit, "rotation_error_deg": round(err, 1),
-            "score": round(o.score, 3), "margin": round(o.margin, 3), "head_size": round(up.head_size, 3),
-            "found": bool(err < 20.0 and ok_unit), "seconds": round(time.perf_counter() - t, 2)}
-
-
-def _by_convention(rows) -> str:
-    """Success per convention: the unit written, normals or not, the view set, the up axis."""
-    def up_axis(r):
-        return r["frame"].split(",")[0] if "frame" in r and r.get("found") else "not found"
-
-    keys = (("unit written", lambda r: r.get("true_unit") or "none"),
-            ("normals in file", lambda r: "yes" if r.get("normals") else "no"),
-            ("views (deg)", lambda r: " ".join(map(str, r.get("views_deg") or [])) or "real scan"),
-            ("up axis found", up_axis), ("extras", lambda r: r.get("extras", "none")))
-    out = ["| convention | value | scans | frame and unit found | fits accepted | face fit-to-truth median (mm) |",
-           "|---|---|---|---|---|---|"]
-    for title, key in keys:
-        for v in sorted({key(r) for r in rows}):
-            rs = [r for r in rows if key(r) == v]
-            e = [r["face_fit_to_truth_median_mm"] for r in rs if "face_fit_to_truth_median_mm" in r]
-            acc = sum(r.get("fit") == "accepted" for r in rs) if any("fit" in r for r in rs) else "-"
-            out.append(f"| {title} | {v} | {len(rs)} | {sum(bool(r.get('found')) for r in rs)} | {acc} | "
-                       f"{np.median(e) if e else float('nan'):.3f} |")
-    return "\n".join(out)
-
-
-def write(rows, out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "scan_conventions.json").write_text(json.dumps(rows, indent=1))
-    lines = ["| corpus | scans | frame and unit found | refused | wrong (accepted) | median rotation error (deg) | median s |",
-             "|---|---|---|---|---|---|---|"]
-    fits = ["", "| corpus | scans | fits accepted | refused | accepted with face error > 2 mm | face scan-to-fit median (mm) | "
-            "face fit-to-truth median (mm) | worst accepted fit-to-truth median (mm) | median seconds |",
-            "|---|---|---|---|---|---|---|---|---|"]
-    for kind in sorted({r["kind"] for r in rows}):
-        rs = [r for r in rows if r["kind"] == kind]
-        found = [r for r in rs if r.get("found")]
-        refused = [r for r in rs if "refused" in r]
-        wrong = [r for r in rs if "refused" not in r and not r.get("found")]
-        errs = [r["rotation_error_deg"] for r in found]
-        secs = [r["seconds"] for r in rs]
-        lines.append(f"| {kind} | {len(rs)} | {len(found)} | {len(refused)} | {len(wrong)} | "
-                     f"{np.median(errs) if errs else float('nan'):.1f} | {np.median(secs):.1f} |")
-        if any("fit" in r for r in rs):
-            acc = [r for r in rs if r.get("fit") == "accepted"]
-            e = [r["face_fit_to_truth_median_mm"] for r in acc if "face_fit_to_truth_median_mm" in r]
-            s2f = [r["scan_to_fit_median_mm"] for r in acc]
-            fits.append(f"| {kind} | {len(rs)} | {len(acc)} | {len(rs) - len(acc)} | "
-                        f"{sum(x > 2.0 for x in e)} | {np.median(s2f) if s2f else float('nan'):.3f} | "
-                        f"{np.median(e) if e else float('nan'):.3f} | {max(e) if e else float('nan'):.3f} | "
-                        f"{np.median([r['fit_seconds'] for r in rs]):.0f} |")
-    if len(fits) > 3:
-        lines += fits
-    lines += ["", _by_convention(rows)]
-    (out / "scan_conventions_table.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
 
 
 if __name__ == "__main__":
@@ -278,14 +199,24 @@ if __name__ == "__main__":
     ap.add_argument("--count", type=int, default=40)
     ap.add_argument("--ict", type=int, default=20)
     ap.add_argument("--busts", type=int, default=10, help="synthetic busts (MakeHuman shoulders and chest)")
+    ap.add_argument("--cropped", type=int, default=0,
+                    help="synthetic heads (seeds 200..) scanned in front and cut across the face at random")
+    ap.add_argument("--first-cropped", type=int, default=200, help="the cropped heads' first seed")
+    ap.add_argument("--open-gate", action="store_true",
+                    help="fit scans below fit_scan.MIN_FACE_COVERAGE to the end too (then refused)")
+    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--fit", action="store_true", help="also fit each scan to the end (slow)")
     ap.add_argument("--corpora", type=Path, help="the optional corpora folder (real-scans/, ict-facekit/)")
     ap.add_argument("--rows-from", type=Path, help="tabulate the JSON rows of an earlier run's log instead")
     a = ap.parse_args()
-    CORPORA = a.corpora or CORPORA
+    if a.corpora:
+        corpus.CORPORA = a.corpora
+    if a.open_gate:
+        fit_scan.MIN_FACE_COVERAGE = 0.0
     if a.rows_from:
         rows = [json.loads(x) for x in a.rows_from.read_text().splitlines() if x.startswith("{")]
     else:
-        rows = study(a.count, a.ict, fit=a.fit, busts=a.busts)
+        rows = study(a.count, a.ict, seed=a.seed, fit=a.fit, busts=a.busts, cropped=a.cropped,
+                     first_cropped=a.first_cropped)
     write(rows, a.out)

@@ -18,9 +18,16 @@ from headmodel.errors import InputError
 __all__ = ["FitRefused", "LIMITS", "fit_confidence", "check_confidence", "write_refusal_picture"]
 
 # good fits of the robustness study: scan-to-fit median <= 0.9 mm; the Lee Perry-Smith bust
-# 0.5; wrong-but-smooth fits 2-6 mm.  Face coverage of real face scans (front-only, eyes
-# closed, hair over the forehead): >= 0.55 on the corpus.
-LIMITS = {"scan_to_fit_median_mm": 1.5, "face_coverage_share": 0.5, "frame_score": 0.15}
+# 0.5; wrong-but-smooth fits 2-6 mm.  Face coverage (share of the face region with scan within
+# 6 mm; bench/scan_conventions_study.py, its cropped scans fitted past fit_scan's gate too):
+# the two fits off the truth by > 0.5 mm (face median) covered 0.19 (4.8 mm) and 0.27 (1.0 mm);
+# all 88 fits covering >= 0.4 were within 0.28 mm (11 cropped ones at 0.41-0.54); the
+# uncropped scans - partial ones (front only, +-30-60 degrees, one side, one structured-light
+# view) and hair or a cap over the forehead included - covered >= 0.59.  So 0.4: 0.13 above
+# the highest poor fit and below every uncropped scan, yet well above the lowest right fit
+# (0.23), since the unseen rest of a partial face is the generic's guess, which a smooth
+# synthetic identity flatters (docs/scan_conventions.md).
+LIMITS = {"scan_to_fit_median_mm": 1.5, "face_coverage_share": 0.4, "frame_score": 0.15}
 
 
 class FitRefused(InputError):

@@ -23,13 +23,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from fitting.neutral_fit import FitResult, fapu_metrics, move_all_but, working_skin
+from fitting.scan.confidence import LIMITS
 from fitting.scan.profile_points import generic_profile_positions, surface_samples, with_lateral
 from headmodel.errors import InputError
 from headmodel.options import with_changes
 
 __all__ = ["ScanFitOptions", "ScanFitResult", "FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE", "COLOR_WEIGHT_MM", "COLOR_STAGES"]
 
-MIN_FACE_COVERAGE = 0.4
+# too little face to fit is refused before the non-rigid stage, at the confidence check's limit
+MIN_FACE_COVERAGE = LIMITS["face_coverage_share"]
 # colour matching (fitting.scan.color_match): mm per colour unit, last stages of the schedule
 COLOR_WEIGHT_MM, COLOR_STAGES = 80.0, 4
 # scan-to-template claims (fitting.nonrigid.reverse): weight on the face (last stages only: in
