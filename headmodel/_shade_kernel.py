@@ -123,11 +123,11 @@ class ShadeInputs:
     light: np.ndarray
 
 
-def shade_pixels(tri: np.ndarray, bary: np.ndarray, inputs: ShadeInputs, out: np.ndarray) -> None:
+def shade_pixels(tri: np.ndarray, b12: np.ndarray, inputs: ShadeInputs, out: np.ndarray) -> None:
     """Write the shaded colour of every covered pixel into ``out`` (H*W, 3) uint8, in place.
 
-    tri (H*W,) int64 triangle per pixel (-1: left as it is); bary (H*W, 3) float64 the
-    rasterizer's screen-space weights.
+    tri (H*W,) int64 triangle per pixel (-1: left as it is); b12 (H*W, 2) float64 the
+    rasterizer's screen-space weights of the triangle's corners 1 and 2.
     """
     kernel = build_once("shade", _compile)
     f8 = np.float64
@@ -136,7 +136,7 @@ def shade_pixels(tri: np.ndarray, bary: np.ndarray, inputs: ShadeInputs, out: np
     tex_id = inputs.tex_id if textured else np.full(len(inputs.F), -1, dtype=np.int64)
     verts = np.column_stack([inputs.V, inputs.normals, inputs.albedo, inputs.inv_z]).astype(f8)
     params = np.concatenate([inputs.eye, inputs.key, inputs.light]).astype(f8)
-    args = (np.ascontiguousarray(tri, dtype=np.int64), np.ascontiguousarray(bary[:, 1:], dtype=f8), verts,
+    args = (np.ascontiguousarray(tri, dtype=np.int64), np.ascontiguousarray(b12, dtype=f8), verts,
             np.ascontiguousarray(inputs.F, dtype=np.int64), np.ascontiguousarray(corner_uv, dtype=f8),
             np.ascontiguousarray(tex_id, dtype=np.int64))
     # one pass per texture (and one for the untextured parts): no texture is copied

@@ -42,13 +42,13 @@ def rasterize(xy: np.ndarray, inv_z: np.ndarray, F: np.ndarray, width: int, heig
     returns tri (H*W,) int64 (-1 where empty) and bary (H*W, 3) float64 screen-space
     barycentrics of the pixel centre in that triangle.
     """
+    if compiled:
+        tri_buf, bary = _zbuffer(xy, inv_z, F, width, height)
+        return tri_buf, np.column_stack([1.0 - bary[:, 0] - bary[:, 1], bary])
     n_pix = width * height
     best = np.full(n_pix, -np.inf)
     tri_buf = np.full(n_pix, -1, dtype=np.int64)
     bary = np.zeros((n_pix, 2))
-    if compiled:
-        raster_loop(xy, inv_z, F, width, height, _INSIDE_EPS, best, tri_buf, bary)
-        return tri_buf, np.column_stack([1.0 - bary[:, 0] - bary[:, 1], bary])
     setup = _triangle_setup(xy, inv_z, F, width, height)
     ids, box, coef, counts = setup if setup is not None else (np.zeros(0, np.int64),) * 4
     ends = np.cumsum(counts)
@@ -60,6 +60,15 @@ def rasterize(xy: np.ndarray, inv_z: np.ndarray, F: np.ndarray, width: int, heig
         lo = hi
     b0 = 1.0 - bary[:, 0] - bary[:, 1]
     return tri_buf, np.column_stack([b0, bary])
+
+
+def _zbuffer(xy, inv_z, F, width, height) -> tuple[np.ndarray, np.ndarray]:
+    """The compiled loop's (tri (H*W,), (b1, b2) (H*W, 2)) buffers."""
+    n_pix = width * height
+    tri_buf = np.full(n_pix, -1, dtype=np.int64)
+    b12 = np.zeros((n_pix, 2))
+    raster_loop(xy, inv_z, F, width, height, _INSIDE_EPS, np.full(n_pix, -np.inf), tri_buf, b12)
+    return tri_buf, b12
 
 
 def _triangle_setup(xy, inv_z, F, width, height):
@@ -199,14 +208,15 @@ def render(V, F, camera, vertex_albedo, corner_uv, tex_id, textures, background,
     W, H = camera.width, camera.height
     xy, depth = camera.project(V)
     inv_z = np.divide(1.0, depth, out=np.zeros_like(depth), where=depth > camera.near)
-    tri, bary = rasterize(xy, inv_z, F, W, H, compiled=compiled)
     if compiled:
+        tri, b12 = _zbuffer(xy, inv_z, F, W, H)
         out = np.empty((H * W, 3), dtype=np.uint8)
         out[:] = _to_uint8(np.asarray(background, dtype=np.float64))
         light = np.array([_AMBIENT, _KEY, _FILL, _SPECULAR, _SHININESS])
-        shade_pixels(tri, bary, ShadeInputs(V, F, inv_z, normals, vertex_albedo, corner_uv, tex_id, textures,
+        shade_pixels(tri, b12, ShadeInputs(V, F, inv_z, normals, vertex_albedo, corner_uv, tex_id, textures,
                                             camera.center, camera.R.T @ _KEY_CAM, light), out)
         return out.reshape(H, W, 3)
+    tri, bary = rasterize(xy, inv_z, F, W, H, compiled=False)
     img = np.empty((H * W, 3))
     img[:] = np.asarray(background, dtype=np.float64)
     hit, t, corners, bp = surface_weights(tri, bary, inv_z, F)
