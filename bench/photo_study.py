@@ -8,7 +8,9 @@ resolution (camera distance) and a side camera off 90 degrees.  Writes docs/phot
 ``--formats`` instead photographs each seed once and fits the same photos written as PNG,
 JPEG quality 90 and JPEG quality 75 (the synthetic subject's own writer, 4:2:0 chroma, as
 ``headforge synth --photo-format jpg``); it replaces the "File formats" section of
-docs/photo_study.md and leaves the rest.
+docs/photo_study.md and leaves the rest.  Its rows carry the fit's confidence figures
+(fitting.photo.evidence) and whether checks.check_confidence accepts them; a fit it refuses
+is still measured against the truth.
 
 Every variant is the same synthetic person (seed 1) photographed under one change from the
 defaults of ``synth.photos.PhotoSettings``; then other people (seeds 2..6, on which
@@ -170,8 +172,25 @@ FORMATS = (("PNG", "png", 0), ("JPEG q90 4:2:0", "jpg", 90), ("JPEG q75 4:2:0", 
 _SECTION = "## File formats"
 
 
-def _fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict) -> dict:
-    """One fit of ``imgs`` {'front', 'side'} (H, W, 3) uint8 of ``subject``: a study row."""
+@contextlib.contextmanager
+def _refusal_lifted():
+    """The fit's last check (checks.check_confidence) with its bounds lifted, so a fit it
+    would refuse is measured too; the choice of start still uses the bounds."""
+    from fitting.photo import checks
+
+    old = checks.check_confidence
+    checks.check_confidence = lambda off, sq, names: old(off, sq, names, {v: np.inf for v in off}, np.inf)
+    try:
+        yield
+    finally:
+        checks.check_confidence = old
+
+
+def _fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: str = "png") -> dict:
+    """One fit of ``imgs`` {'front', 'side'} (H, W, 3) uint8 of ``subject``: a study row.
+    The fit's last check runs with its bounds lifted and the fit is then judged by them
+    (MAX_OFF_PAINT, MAX_SQUEEZED), so a refused fit's truth errors are in the row too."""
+    from fitting.photo import checks
     from fitting.photo.fit_photos import fit_neutral_to_photos
     from headmodel.errors import InputError
     from headmodel.generic import load_generic_head
@@ -180,12 +199,22 @@ def _fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict) -> di
     scene, fps = load_generic_head()
     t = time.perf_counter()
     try:
-        res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
-                                    subject / "photos" / "cameras.json", texture=False)
+        with _refusal_lifted():
+            res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                        subject / "photos" / "cameras.json", texture=False)
     except InputError as e:
         return {"variant": name, "seed": seed, "error": str(e)}
-    return {"variant": name, "seed": seed, "seconds": time.perf_counter() - t,
-            **shape_errors(res, truth, subject / "truth")}
+    row = {"variant": name, "seed": seed, "seconds": time.perf_counter() - t,
+           **shape_errors(res, truth, subject / "truth")}
+    c = res.metrics["confidence"]
+    row.update({f"off_paint_{v}": d["share"] for v, d in c["off_paint"].items()})
+    row["squeezed"] = c["squeezed"]["share"]
+    try:
+        row["headroom"] = checks.check_confidence(c["off_paint"], c["squeezed"],
+                                                  {v: f"{v}.{ext}" for v in imgs})["headroom"]
+    except InputError as e:
+        row["refused"] = str(e)
+    return row
 
 
 def _chroma_subsampled(path: Path) -> bool:
@@ -220,7 +249,7 @@ def format_study(seeds) -> list[dict]:
                     if not all(_chroma_subsampled(p) for p in paths.values()):
                         raise RuntimeError("the JPEG writer no longer subsamples chroma (4:2:0)")
                     imgs = {v: iio.imread(p) for v, p in paths.items()}
-                row = _fit_row(name, seed, subject, imgs, truth)
+                row = _fit_row(name, seed, subject, imgs, truth, fmt)
                 # 0 light .. 1 dark (synth.photos draws it per person)
                 row["skin_tone"] = json.loads((subject / "truth" / "cameras.json").read_text())["appearance"]["skin_tone"]
                 rows.append(row)
@@ -230,26 +259,35 @@ def format_study(seeds) -> list[dict]:
 
 
 def _format_summary(rows) -> str:
-    head = ("| photos | fitted | face fit->truth median mm: median / worst over seeds | "
-            "face p95 mm: median / worst | refusals |\n|---|---|---|---|---|\n")
+    head = ("| photos | accepted | face fit->truth median mm: median / worst over accepted | "
+            "face p95 mm: median / worst | feature points median mm: worst accepted | refusals |\n"
+            "|---|---|---|---|---|---|\n")
     lines = []
     for name, _, _ in FORMATS:
         rs = [r for r in rows if r["variant"] == name]
-        ok = [r for r in rs if "error" not in r]
+        ok = [r for r in rs if "error" not in r and "refused" not in r]
         med = np.array([r["face_fit_to_truth_mm_median"] for r in ok])
         p95 = np.array([r["face_fit_to_truth_mm_p95"] for r in ok])
-        fails = "; ".join(f"seed {r['seed']}: {r['error']}" for r in rs if "error" in r) or "-"
+        fp = max((r["feature_point_error_mm_median"] for r in ok), default=None)
+        fails = "; ".join(f"seed {r['seed']}: {r.get('error') or r['refused']}" for r in rs if r not in ok) or "-"
         stat = (lambda a: f"{np.median(a):.2f} / {a.max():.2f}" if len(a) else "-")
-        lines.append(f"| {name} | {len(ok)} / {len(rs)} | {stat(med)} | {stat(p95)} | {fails} |")
+        lines.append(f"| {name} | {len(ok)} / {len(rs)} | {stat(med)} | {stat(p95)} | {_px(fp)} | {fails} |")
     return head + "\n".join(lines) + "\n"
+
+
+def _verdict(r) -> str:
+    return "refused" if "refused" in r else f"accepted (headroom {r['headroom']:.2f})"
 
 
 def _format_table(rows) -> str:
     head = ("| photos | seed | skin tone (0 light, 1 dark) | face fit->truth median / p95 mm | "
-            "feature points median mm | s |\n|---|---|---|---|---|---|\n")
-    lines = [f"| {r['variant']} | {r['seed']} | {r['skin_tone']:.2f} | refused: {r['error']} | | |" if "error" in r else
-             f"| {r['variant']} | {r['seed']} | {r['skin_tone']:.2f} | {r['face_fit_to_truth_mm_median']:.2f} / "
-             f"{r['face_fit_to_truth_mm_p95']:.2f} | {r['feature_point_error_mm_median']:.2f} | {r['seconds']:.1f} |"
+            "feature points median mm | lines off paint front / side | lines squeezed | judged | s |\n"
+            "|---|---|---|---|---|---|---|---|---|\n")
+    lines = [f"| {r['variant']} | {r['seed']} | {r['skin_tone']:.2f} | refused: {r['error']} | | | | | |"
+             if "error" in r else f"| {r['variant']} | {r['seed']} | {r['skin_tone']:.2f} | {r['face_fit_to_truth_mm_median']:.2f} / "
+             f"{r['face_fit_to_truth_mm_p95']:.2f} | {r['feature_point_error_mm_median']:.2f} | "
+             f"{r['off_paint_front']:.3f} / {r['off_paint_side']:.3f} | {r['squeezed']:.4f} | {_verdict(r)} | "
+             f"{r['seconds']:.1f} |"
              for r in sorted(rows, key=lambda r: ([n for n, _, _ in FORMATS].index(r["variant"]), r["seed"]))]
     return head + "\n".join(lines) + "\n"
 
@@ -272,7 +310,12 @@ def write_format_section(rows, seeds, doc: Path) -> None:
                f"--seeds {seeds[0]}-{seeds[-1]}`: each synthetic person (default photo settings) is photographed "
                "once, and the same photos are fitted as PNG and as JPEG written by the subject's own writer "
                "(`synth.files.write_image`, what `headforge synth --photo-format jpg` writes; the study checks "
-               "that the files store chroma at half resolution both ways, 4:2:0).\n\n"
+               "that the files store chroma at half resolution both ways, 4:2:0).  Lines off paint: share of the "
+               "fitted grid's lines next to labels whose projection lies over 3 px off the photo's painted lines; "
+               "lines squeezed: share of the fitted grid's chains under 0.6 of the generic head's "
+               "(`fitting.photo.evidence`); judged: by `fitting.photo.checks.check_confidence` (bounds "
+               "MAX_OFF_PAINT, MAX_SQUEEZED; the study lifts the refusal, not the choice of start, so a refused "
+               "fit's errors show).\n\n"
                + _format_summary(rows) + "\n" + _format_table(rows))
     doc.write_text(before + section + after)
 

@@ -9,10 +9,12 @@ Data flow, one module each::
     pose           the generic grid as a graph, and the generic head's start pose
                    (pose_steps: its moment and chamfer steps; projection: what a camera sees)
     starts         the choice between start poses by how much of the grid they label
+                   and whether their own evidence accepts them
     grid_label     junction labelling against the current shape (grid_islands: islands)
     triangulate    labelled junctions -> 3D constraints -> the deformed Face
     rounds         the label-and-deform rounds, coarse to fine, then with the outline
-    checks         the fit's refusals: too little grid, labelling or outline
+    evidence       what the photos say of a finished fit: grid lines off paint, squeezed
+    checks         the fit's refusals: too little grid, labelling or outline, or evidence
     texture        the photos' texture on the fitted head (texture_bake: texel filling)
     fit_photos     the whole fit (fit_steps: its stages)
 

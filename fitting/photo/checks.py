@@ -8,12 +8,22 @@ and a side photo whose labels take up few of its own junctions (0.27; right fits
 where the prediction is a row off, seeds fail the graph check and growth stops.  The fit
 first tries its other starts (fitting.photo.starts.best_start); if the best of them still
 looks like that, it refuses rather than return a face shaped by wrong labels.
+
+A labelling that covers well can still hold a patch a row off (seeds 13 and 14: their
+forehead and upper lip; feature points 3-4 mm off against 0.6-2 mm), which the fit meets
+as closely as the right labels.  What the patch leaves where it meets the rest shows it
+(fitting.photo.evidence: grid lines off the paint, or squeezed): a start it shows is
+treated like one that covers poorly (the other starts run, seed 14's next is right), and
+check_confidence refuses the start kept when none passes (seed 13).
 """
 
 from __future__ import annotations
 
-__all__ = ["MIN_LABELLED", "MIN_COVER", "MIN_VIEW_COVER", "MAX_OUTLINE_PX", "check_junctions", "check_grid",
-           "labelling_shares", "check_labelling", "check_outline"]
+from fitting.photo.evidence import SQUEEZE_RATIO
+
+__all__ = ["MIN_LABELLED", "MIN_COVER", "MIN_VIEW_COVER", "MAX_OUTLINE_PX", "MAX_OFF_PAINT", "MAX_SQUEEZED",
+           "check_junctions", "check_grid", "labelling_shares", "check_labelling", "check_outline",
+           "confidence_headroom", "check_confidence"]
 
 MIN_LABELLED = 30
 """Fewest labelled junctions a photo must give: fewer means no grid (or not this one)."""
@@ -31,6 +41,21 @@ MAX_OUTLINE_PX = 12.0
 outline.  With the outline term (the default) every fit ends 0.1-0.3 px off; without it
 (outline_weight=0) right fits end 2-7 px off and seed 6, its grid matched a column off
 (front labels 65 % right), 16.6 px."""
+
+MAX_OFF_PAINT = {"front": 0.07, "side": 0.20}
+"""Largest share of a photo's judged fitted grid lines that may lie off its paint
+(fitting.photo.evidence.off_paint_shares), per view (docs/photo_study.md, "File formats").
+The 26 right fits of seeds 1-14 (all but 13, PNG and JPEG q90): front 0.004-0.055, side
+0.005-0.144 (the side photo sees much of its grid at a slant, where lines crowd and
+merge); seed 13, its forehead labelled a row up, front 0.087 (PNG) / 0.114 (q90), so the
+front bound sits between.  JPEG q75 blurs lines off their skeleton: right fits reach front
+0.029-0.085 there and 3 of 12 (seeds 3, 10, 12) are refused with seed 13 (0.130)."""
+
+MAX_SQUEEZED = 0.005
+"""Largest share of the fitted grid's 2066 chains squeezed under SQUEEZE_RATIO of the
+generic head's (fitting.photo.evidence.squeezed_chains).  Right fits of seeds 1-14 (PNG and
+JPEG q90, and q75): 0-0.0019 (0-4 chains); seed 14's first start, its upper lip labelled a
+row off, 0.012 (PNG) / 0.009 (q90), 19-25 chains (its next start squeezes none)."""
 
 
 def _name(names: dict | None, view: str) -> str:
@@ -105,3 +130,40 @@ def check_outline(outline_px: dict, names: dict | None, max_px: float | None = N
             raise InputError(f"the fitted face lies {med:.1f} px (median) off the head's outline in this photo "
                              f"(at most {max_px:g}); the grid was matched a row or column off (fitting with the "
                              "outline, outline_weight > 0, places the head by it)", path=_name(names, v))
+
+
+def confidence_headroom(off_paint: dict, squeezed: dict, max_off_paint: dict | None = None,
+                        max_squeezed: float | None = None) -> tuple[str, float]:
+    """(the figure nearest its bound: a view or 'squeezed', the share of that bound left:
+    1 nothing off, 0 at the bound, negative past it) of off_paint {view: {'share', 'chains'}}
+    (fitting.photo.evidence.off_paint_shares) and squeezed {'share', ...}
+    (fitting.photo.evidence.squeezed); bounds default MAX_OFF_PAINT, MAX_SQUEEZED."""
+    max_off_paint = MAX_OFF_PAINT if max_off_paint is None else max_off_paint
+    max_squeezed = MAX_SQUEEZED if max_squeezed is None else max_squeezed
+    room = {v: 1.0 - d["share"] / max_off_paint[v] for v, d in off_paint.items()}
+    room["squeezed"] = 1.0 - squeezed["share"] / max_squeezed
+    worst = min(room, key=room.get)
+    return worst, room[worst]
+
+
+def check_confidence(off_paint: dict, squeezed: dict, names: dict | None, max_off_paint: dict | None = None,
+                     max_squeezed: float | None = None) -> dict:
+    """Refuse a fit whose own evidence shows part of its grid matched wrongly: InputError
+    naming the photo, the figure and its bound.  off_paint, squeezed, bounds: as
+    confidence_headroom; squeezed['view'] the view whose labels touch the squeezed chains
+    most.  returns the figures and 'headroom' (confidence_headroom's, for metrics)."""
+    from headmodel.errors import InputError
+
+    max_off_paint = MAX_OFF_PAINT if max_off_paint is None else max_off_paint
+    max_squeezed = MAX_SQUEEZED if max_squeezed is None else max_squeezed
+    worst, room = confidence_headroom(off_paint, squeezed, max_off_paint, max_squeezed)
+    if room < 0:
+        if worst == "squeezed":
+            raise InputError(f"{squeezed['share']:.1%} of the fitted grid's lines are squeezed under "
+                             f"{SQUEEZE_RATIO:.0%} of the generic head's (at most {max_squeezed:.1%}): the grid was "
+                             "matched a row off in part of this photo", path=_name(names, squeezed["view"]))
+        d = off_paint[worst]
+        raise InputError(f"{d['share']:.1%} of the fitted grid's {d['chains']} lines next to labels lie off the paint "
+                         f"in this photo (at most {max_off_paint[worst]:.0%}): part of the grid was matched a row "
+                         "or column off", path=_name(names, worst))
+    return {"off_paint": off_paint, "squeezed": squeezed, "headroom": round(room, 3)}

@@ -1,16 +1,18 @@
 """The neutral fit from a front and a side photo of a head with the generic head's grid painted on.
 
-``fit_neutral_to_photos`` composes the stages, each in its own module:
-cameras from the ChArUco board in both photos (photo_cameras) -> painted grid junctions and
-graph (grid_detect) -> the head's outline in each photo (photo_outline) -> the generic head
-placed in the board frame (photo_pose; redone from the outline when the grid's pose is off
-it; the outline's starts are the fallbacks when a start labels poorly, photo_starts) ->
-iterate: label the junctions from the current model's projection (grid_label), triangulate
-nodes seen twice and hold nodes seen once to their ray (photo_triangulate), hold the
-occluding contour to the outline's rays (photo_outline), deform the generic Face smoothly
-onto them -> the labelling checked (photo_checks: too few junctions labelled is refused)
--> eyes, teeth, tongue, hair and Transform centres carried along (carry_along) -> texture
-from both photos (photo_texture) -> metrics.
+``fit_neutral_to_photos`` composes the stages, each in its own module: cameras from the
+ChArUco board in both photos (photo_cameras) -> painted grid junctions and graph
+(grid_detect) -> the head's outline in each photo (photo_outline) -> the generic head placed
+in the board frame (photo_pose; redone from the outline when the grid's pose is off it; the
+outline's starts are the fallbacks when a start labels poorly or its evidence refuses it,
+photo_starts) -> iterate: label the junctions from the current model's projection
+(grid_label), triangulate nodes seen twice and hold nodes seen once to their ray
+(photo_triangulate), hold the occluding contour to the outline's rays (photo_outline),
+deform the generic Face smoothly onto them -> the labelling checked (photo_checks: too few
+junctions labelled is refused, and so is a fit whose grid lines next to labels lie off the
+paint or are squeezed from every start: photo_evidence) -> eyes, teeth, tongue, hair and
+Transform centres carried along (carry_along) -> texture from both photos (photo_texture) ->
+metrics.
 
 The model frame is the generic head's, as for a scan: the rigid motion that best aligns the
 fitted Face with the generic Face takes the board frame to model coordinates
@@ -100,15 +102,16 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     photo's head outline (fitting.photo.outline; 0 leaves the outline out), in every round
     and in outline_rounds more deformations after the last labelling (the contour moves as
     the shape does).
-    InputError naming the photo when its board is unusable, its grid is not found, or the
-    best start's labels take up too few junctions (fitting.photo.checks)."""
+    InputError naming the photo when its board is unusable, its grid is not found, the
+    best start's labels take up too few junctions, or the fitted grid contradicts the paint
+    (fitting.photo.checks); metrics['confidence'] holds those figures and their headroom."""
     o = with_changes(PhotoFitOptions, options, changes)
     paths, grid_edges, skin, spacing_px = o.paths, o.grid_edges, o.skin, o.spacing_px
     single_view_weight, stiffness, texture = o.single_view_weight, o.stiffness, o.texture
     texture_size, unlabelled, deformation = o.texture_size, o.unlabelled, o.deformation
     seed_spacing_px, island_views, outline_weight = o.seed_spacing_px, o.island_views, o.outline_weight
     outline_rounds = o.outline_rounds
-    from fitting.photo.checks import check_grid, check_labelling, check_outline
+    from fitting.photo.checks import check_confidence, check_grid, check_labelling, check_outline
     from fitting.photo.pose import grid_model
     from headmodel.grid import generic_grid
 
@@ -139,6 +142,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     check_grid(labels, dets, names)
     report["labelling"] = check_labelling(labels, n_j, names, tried)
     check_outline(report["outline_px"], names)
+    report["confidence"] = check_confidence(*report.pop("evidence"), names)
     A, how = to_model_frame(scene, ifs, skin, Mskin, M0, V0, Vcur, sec)
     tex, colors = bake_texture(ifs, Vcur, cams, images, dets, texture_size, sec) if texture else (None, None)
 

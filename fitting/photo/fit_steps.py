@@ -10,8 +10,8 @@ import numpy as np
 from fitting.photo.rounds import fit_rounds, grow_mask, occluder, rim_mask, unlabelled_mask
 from fitting.neutral_fit import move_all_but
 
-__all__ = ["read_photos", "labels_allowed", "outline_vertices", "place_generic", "best_start_rounds", "to_model_frame",
-           "bake_texture"]
+__all__ = ["read_photos", "labels_allowed", "outline_vertices", "place_generic", "best_start_rounds", "fit_evidence",
+           "to_model_frame", "bake_texture"]
 
 
 def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
@@ -73,23 +73,48 @@ def place_generic(scene, cams, dets, outlines, V0: np.ndarray, F: np.ndarray, ed
 
 def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec: dict):
     """The label/deform rounds (fit_photos._rounds, shared state ctx) from the start M0 (4, 4)
-    and, only when its labels cover poorly, from pose_info's alternatives
-    (photo_starts.best_start).  n_j {view: junction count}.  returns ((M0, rest (n, 3),
-    Vcur (n, 3), labels {view: (J,)}, report) of the start kept, number of starts tried);
-    report['initial_pose'] holds pose_info, the starts tried and each one's cover."""
+    and, only when its labels cover poorly or its evidence refuses it (fit_evidence), from
+    pose_info's alternatives (photo_starts.best_start).  n_j {view: junction count}.
+    returns ((M0, rest (n, 3), Vcur (n, 3), labels {view: (J,)}, report) of the start kept,
+    number of starts tried); report['initial_pose'] holds pose_info, the starts tried and
+    each one's cover; report['evidence'] the kept start's (off_paint, squeezed)."""
     from fitting.photo import starts as photo_starts
+    from fitting.photo.checks import confidence_headroom
 
     runs, covers = [], []
 
     def run(M):
         runs.append(M)
         # every start but the grid's own is first deformed onto the outline alone
-        return fit_rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False) or len(runs) > 1})
+        rest, Vcur, labels, report = fit_rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False)
+                                                    or len(runs) > 1})
+        report["evidence"] = fit_evidence(ctx, M, rest, Vcur, labels)
+        return rest, Vcur, labels, report
+
+    def passes(result) -> bool:
+        return confidence_headroom(*result[3]["evidence"])[1] >= 0
 
     (M0, rest, Vcur, labels, report), tried = photo_starts.best_start(
-        [M0] + pose_info.pop("alternatives", []), run, n_j, photo_starts.GOOD_COVER, sec=sec, covers=covers)
+        [M0] + pose_info.pop("alternatives", []), run, n_j, photo_starts.GOOD_COVER, sec=sec, covers=covers,
+        passes=passes)
     report["initial_pose"] = {**pose_info, "starts_tried": tried, "start_covers": covers}
     return (M0, rest, Vcur, labels, report), tried
+
+
+def fit_evidence(ctx: dict, M0: np.ndarray, rest: np.ndarray, Vcur: np.ndarray, labels: dict):
+    """(off_paint, squeezed) of fitting.photo.evidence for the fit Vcur (n, 3) of the start
+    M0 (4, 4), the placed generic rest (n, 3) and labels {view: (J,)}; ctx the fit's shared
+    state (its seconds go to sec['evidence_s'])."""
+    from fitting.photo import evidence
+
+    t = time.perf_counter()
+    occ_V, occ_F, face_rows = occluder(ctx["scene"], ctx["skin"], M0)
+    occ_V[face_rows] = Vcur
+    off = evidence.off_paint_shares(ctx["cams"], {v: d.skel for v, d in ctx["dets"].items()}, labels, Vcur,
+                                    ctx["F"], (occ_V, occ_F), ctx["gm"], ctx["allowed"])
+    sq = evidence.squeezed(rest, Vcur, ctx["gm"], ctx["allowed"], labels)
+    ctx["sec"]["evidence_s"] = ctx["sec"].get("evidence_s", 0.0) + time.perf_counter() - t
+    return off, sq
 
 
 def to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0: np.ndarray,

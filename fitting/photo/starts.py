@@ -5,8 +5,11 @@ when that is off the head's outline, the outline's; then the outline's with each
 weight of its chamfer fit; each costs a chamfer fit and a full label/deform run.  The first
 is kept unless its labels take up clearly few of the photos' junctions (a cheek one column
 off leaves it unlabelled, or wrongly labelled and then dropped; a start a row off stops the
-growth); only then do the others run, and the one whose labels take up most junctions is
-kept (fitting.photo.checks then refuses it if that is still too few).
+growth) or its own evidence refuses it (fitting.photo.evidence: a patch labelled a row off
+leaves grid lines off the paint or squeezed; seed 14's first start squeezed its upper lip,
+its later ones did not); only then do the others run, and of those the evidence accepts,
+the one whose labels take up most junctions is kept (fitting.photo.checks then refuses it
+if that is still too few, or if no start was accepted).
 """
 
 from __future__ import annotations
@@ -29,15 +32,18 @@ def covered(labels: dict, n_junctions: dict) -> float:
 
 
 def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_COVER, sec: dict | None = None,
-               covers: list | None = None):
+               covers: list | None = None, passes=None):
     """Run starts until one covers well.
 
     starts : [(4, 4) pose, or a function of no arguments giving one (computed only when
     reached; its seconds go to sec['initial_pose_s'])]; run(M) -> (rest, Vcur, labels,
     report) with labels {view: (J,)}; n_junctions {view: int}.
     covers: filled with each tried start's cover (share of junctions labelled).
+    passes(result of run) -> bool: whether its own evidence accepts the start (default all
+    do); a start that covers well but does not pass makes the others run too, and of the
+    starts that pass the one covering most is kept (of all, when none passes).
     returns ((M, rest, Vcur, labels, report) of the start kept, number of starts tried)."""
-    runs, shares = [], []
+    runs, shares, passed = [], [], []
     for start in starts:
         if callable(start):
             t = time.perf_counter()
@@ -49,6 +55,8 @@ def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_CO
         shares.append(share)
         if covers is not None:
             covers.append(round(share, 3))
-        if share >= good_cover:
+        passed.append(passes is None or bool(passes(runs[-1][1:])))
+        if share >= good_cover and passed[-1]:
             return runs[-1], len(runs)
-    return runs[int(np.argmax(shares))], len(runs)
+    pool = [k for k in range(len(runs)) if passed[k]] or list(range(len(runs)))
+    return runs[max(pool, key=lambda k: shares[k])], len(runs)

@@ -78,6 +78,15 @@ def test_shape_meets_the_targets(fitted, subject):
     assert {"LeftEye", "RightEye", "Tongue"} <= set(res.scene.names())
 
 
+def test_a_right_fit_is_accepted_and_reports_its_confidence(fitted):
+    """Seed 1 (PNG): its grid lines next to labels lie on the paint (front 1.8 %, side 0.5 %
+    off) and one chain of 2066 is squeezed: accepted with most of the bounds left (headroom
+    0.75; right fits of seeds 1-14: 0.37-0.92 on PNG, docs/photo_study.md)."""
+    c = fitted[0].metrics["confidence"]
+    assert c["headroom"] >= 0.5, c
+    assert c["squeezed"]["chains"] <= 2 and c["off_paint"]["front"]["chains"] >= 300, c
+
+
 def test_texture_shows_skin_not_paint(fitted):
     from fitting.photo.grid_detect import paint_mask
     from fitting.photo.texture import texel_surface

@@ -51,3 +51,27 @@ def test_a_start_that_covers_poorly_makes_the_others_run_and_the_best_is_kept():
     # the default: a start is kept unless it covers clearly poorly (right fits: >= 0.51)
     _, tried = best_start([_pose(0), lambda: _pose(1)], _run_with({0: 0.5, 1: 0.9}), {"front": 100, "side": 100})
     assert tried == 1
+
+
+def test_a_start_its_evidence_refuses_makes_the_others_run_and_one_it_accepts_is_kept():
+    # seed 14: its first start covers well but squeezes the upper lip; the next ones do not
+    refused = {0.0}
+    passes = (lambda result: float(result[2]["front"][0]) not in refused)
+
+    def run_with(cover):
+        plain = _run_with(cover)
+
+        def run(M):
+            rest, V, labels, report = plain(M)
+            # the start's own number in its first label, for passes to read
+            return rest, V, {v: np.where(lab >= 0, M[0, 3], -1) for v, lab in labels.items()}, report
+        return run
+
+    (M, *_), tried = best_start([_pose(0), lambda: _pose(1), lambda: _pose(2)], run_with({0: 0.9, 1: 0.6, 2: 0.5}),
+                                {"front": 100, "side": 100}, 0.55, passes=passes)
+    assert tried == 2 and M[0, 3] == 1
+    # none accepted: the one covering most is kept (and the fit's last check refuses it)
+    refused |= {1.0, 2.0}
+    (M, *_), tried = best_start([_pose(0), lambda: _pose(1), lambda: _pose(2)], run_with({0: 0.6, 1: 0.9, 2: 0.5}),
+                                {"front": 100, "side": 100}, 0.55, passes=passes)
+    assert tried == 3 and M[0, 3] == 1
