@@ -150,6 +150,11 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     res = fit_neutral_to_photos(generic, fps, front, side, subject.board, cams,
                                 paths=(subject.neutral_photos.front, subject.neutral_photos.side))
     metrics = dict(res.metrics)
+    conf = metrics.get("confidence") or {}
+    if "headroom" in conf:
+        off = ", ".join(f"{v} {d['share']:.1%}" for v, d in sorted(conf.get("off_paint", {}).items()))
+        log(f"photo fit confidence: headroom {conf['headroom']:.2f} (1 nothing off, 0 at the refusal bound); "
+            f"grid lines off the paint {off}; squeezed {conf.get('squeezed', {}).get('share', 0.0):.2%}")
     metrics["fit_total_s"] = time.perf_counter() - t
     fapu = metrics.get("fapu_mm") or scene_fapu(res.scene, fps)
     return NeutralFit(res.scene, fps, fapu, None, metrics, getattr(res, "residual_mm", None),
