@@ -19,7 +19,9 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+# the project before tests/: tests/pipeline (no __init__.py) would otherwise be found first, as a
+# namespace package, by a process whose `pipeline` comes from an editable install
+sys.path[:0] = [str(Path(__file__).resolve().parent.parent), str(Path(__file__).resolve().parent.parent / "tests")]
 
 TARGET_S = 20.0
 

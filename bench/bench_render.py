@@ -50,12 +50,10 @@ def _cases():
 
 
 def main() -> None:
-    from headmodel import render
+    from headmodel import _render_o3d
 
-    have_o3d = render.resolve_backend("auto") == "open3d"
+    have_o3d = _render_o3d.available()          # "auto" is numpy now: ask open3d itself
     if not have_o3d:
-        from headmodel import _render_o3d
-
         print(f"  open3d unavailable: {_render_o3d.probe_error()}")
     if not GENERIC_HEAD.exists():
         print(f"  ({GENERIC_HEAD} not built yet: sphere only)")

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path[:0] = [str(ROOT), str(ROOT / "tests")]     # the project first: tests/pipeline is no package
 
 POSES = ("open_jaw=1000", "open_jaw=500,raise_l_cornerlip=300", "head_yaw=20000", "expression=joy",
          "viseme=aa", "open_jaw=1000,head_pitch=-15000", "stretch_l_cornerlip=400,stretch_r_cornerlip=400")

@@ -14,6 +14,9 @@ from pathlib import Path
 
 def main(argv: list[str]) -> int:
     here = Path(__file__).parent
+    # the project's packages first: a bench that puts tests/ on the path would otherwise make
+    # tests/pipeline (no __init__.py) a namespace package shadowing an editable install's
+    sys.path.insert(0, str(here.parent))
     only = set(argv)
     failed = 0
     for path in sorted(here.glob("bench_*.py")):
