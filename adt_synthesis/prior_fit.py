@@ -207,13 +207,13 @@ def _score(Y, target) -> float:
 # larger step is the family trading pose for motion it cannot otherwise explain
 POSE_MAX_MM = 5.0
 POSE_MAX_DEG = 3.0
-# ... and is kept only when it lowers the robust loss over the face by this fraction.  On
-# synth_0005 the cheek lifts gained 1.5-11 % and the brows, lids and lip corners 1-5 %, and
-# 19 of the 20 kept got better (by 0.02-0.23 mm; lift_r_cheek 150 moved by -0.02 / +0.08 mm
-# in two runs, the colour step after it varies); the jaw, viseme aa and joy gained 0.1-0.7 %
-# and got 0.01-0.11 mm worse when the pose was kept anyway (their motion is the least
-# explained by the family, and what is left of it pulls the pose)
-POSE_MIN_GAIN = 0.01
+# ... and is kept when it lowers the robust loss over the face by this fraction: any drop.
+# Over five synthetic subjects (docs/tuning_constants_studies.md, POSE_MIN_GAIN) the gains run
+# continuously from -2.3 % to 13.6 %, with no gap for a threshold to sit in; the poses a 1 %
+# threshold refused, kept instead, got better on 38 captures, stayed within 0.005 mm on 11 and
+# got worse on 7 (worst: the wide jaw of one subject, +0.096 mm), and refusing the kept ones
+# made 9 of 13 worse
+POSE_MIN_GAIN = 0.0
 # Cauchy scale of the pose fit: at 1 mm (fit_prior's) the skin the family leaves unexplained
 # still pulled the pose (lift_r_cheek 150 1.12 -> 1.24 mm, open_jaw 1080 1.56 -> 1.60); at
 # 0.3 mm, a few times the scanner's noise, it counts as outlier (1.10, 1.61 and refused)
