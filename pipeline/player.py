@@ -10,12 +10,16 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
+import tempfile
+import time
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
 from headmodel.errors import InputError
+from headmodel.temp_names import temp_prefix
 
 __all__ = ["Player", "parse_size", "output_kind", "write_mp4", "write_png_dir", "FRAME_PATTERN"]
 
@@ -107,8 +111,14 @@ def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float, *, audio: Pa
 
     n = 0
     with atomic_path(path, suffix=".mp4") as tmp:
+        # ffmpeg writes into a folder of its own: stopped while ffmpeg still starts (Ctrl-C,
+        # SIGTERM), the command removes the folder, and an ffmpeg that opens its output only
+        # then finds no folder to leave a file in (seen: a hidden .out.mp4 after Ctrl-C)
+        work = None
         try:
-            writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
+            work = Path(tempfile.mkdtemp(prefix=temp_prefix(path), dir=path.parent))
+            video = work / f"video{path.suffix or '.mp4'}"
+            writer = imageio.get_writer(video, format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
                                         pixelformat="yuv420p", macro_block_size=2,
                                         ffmpeg_log_level="quiet", output_params=["-crf", "18"],
                                         **({"audio_path": str(audio), "audio_codec": "aac"} if audio else {}))
@@ -118,16 +128,28 @@ def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float, *, audio: Pa
                     n += 1
             finally:
                 writer.close()
+            os.replace(video, tmp)
         except (OSError, RuntimeError) as e:
             raise _ffmpeg_error(e, tmp) from None
+        finally:
+            if work is not None:
+                _remove_folder(work)
     return n
+
+
+def _remove_folder(folder: Path) -> None:
+    """Remove ``folder`` and what is in it, again if a process still writing there refills it."""
+    for _ in range(5):
+        shutil.rmtree(folder, ignore_errors=True)
+        if not folder.exists():
+            return
+        time.sleep(0.1)
 
 
 def _ffmpeg_error(e: Exception, tmp: Path) -> OSError:
     """What stopped ffmpeg writing ``tmp``: a full file system (what a broken pipe to ffmpeg
     almost always is), or ffmpeg's first line of complaint."""
     import errno
-    import shutil
 
     try:
         full = shutil.disk_usage(tmp.parent).free < 1 << 20
