@@ -8,7 +8,6 @@ import os
 import re
 import subprocess
 import sys
-import uuid
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +17,7 @@ from headmodel.formats import fap
 from headmodel.formats.fap import FAPStream
 
 from helpers.play_cases import tiny_model
+from helpers.tmpfs import mounted_tmpfs
 from headmodel.resources import package_data_dir
 
 EXAMPLE = package_data_dir("pipeline", "data", "examples") / "example"
@@ -26,31 +26,23 @@ EXAMPLE = package_data_dir("pipeline", "data", "examples") / "example"
 @pytest.fixture
 def full_disk(tmp_path):
     """(mount point, leave(n_bytes)): a 2 MB tmpfs; ``leave(n)`` fills it up to n free bytes."""
-    mnt = tmp_path / f"fs-{uuid.uuid4().hex[:6]}"
-    mnt.mkdir()
-    p = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True, text=True)
-    if p.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs to fill (needs root): {p.stderr.strip()}")
+    with mounted_tmpfs(tmp_path, "2m", "to fill") as mnt:
+        def leave(n_bytes: int) -> None:
+            filler = mnt / "filler"
+            fd = os.open(filler, os.O_WRONLY | os.O_CREAT | os.O_APPEND)
+            try:
+                for chunk in (65536, 4096, 1):
+                    while True:
+                        try:
+                            os.write(fd, b"\0" * chunk)
+                        except OSError:
+                            break
+            finally:
+                os.close(fd)
+            size = filler.stat().st_size
+            os.truncate(filler, max(0, size - n_bytes))
 
-    def leave(n_bytes: int) -> None:
-        filler = mnt / "filler"
-        fd = os.open(filler, os.O_WRONLY | os.O_CREAT | os.O_APPEND)
-        try:
-            for chunk in (65536, 4096, 1):
-                while True:
-                    try:
-                        os.write(fd, b"\0" * chunk)
-                    except OSError:
-                        break
-        finally:
-            os.close(fd)
-        size = filler.stat().st_size
-        os.truncate(filler, max(0, size - n_bytes))
-
-    try:
         yield mnt, leave
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], check=False)
 
 
 def _headforge(*args, timeout=300) -> subprocess.CompletedProcess:

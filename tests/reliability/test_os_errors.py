@@ -17,12 +17,12 @@ import os
 import re
 import subprocess
 import sys
-import uuid
 from pathlib import Path
 
 import pytest
 
 from helpers.play_cases import tiny_model
+from helpers.tmpfs import mounted_tmpfs
 from headmodel.resources import package_data_dir
 
 EXAMPLE = package_data_dir("pipeline", "data", "examples", "example")
@@ -99,19 +99,8 @@ def test_an_unreadable_input_names_itself(tmp_path, can_drop_caps):
 @pytest.fixture
 def read_only_fs(tmp_path):
     """(mount point, freeze()): a small tmpfs; ``freeze()`` remounts it read-only."""
-    mnt = tmp_path / f"ro-{uuid.uuid4().hex[:6]}"
-    mnt.mkdir()
-    p = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=16m", "tmpfs", str(mnt)], capture_output=True, text=True)
-    if p.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs to make read-only (needs root): {p.stderr.strip()}")
-
-    def freeze() -> None:
-        subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True, capture_output=True)
-
-    try:
-        yield mnt, freeze
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], check=False)
+    with mounted_tmpfs(tmp_path, "16m", "to make read-only") as mnt:
+        yield mnt, lambda: subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True, capture_output=True)
 
 
 def test_pose_and_show_into_a_read_only_folder(tmp_path, read_only_fs):
