@@ -27,14 +27,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+from _seeds import seed_list  # noqa: E402
 from helpers.capture_families import between_captures, hinge_case, register_family_case  # noqa: E402
-
-
-def _seeds(text: str) -> list[int]:
-    if "-" in text:
-        a, b = text.split("-")
-        return list(range(int(a), int(b) + 1))
-    return [int(s) for s in text.split(",")]
 
 
 def main(argv=None) -> int:
@@ -49,7 +43,7 @@ def main(argv=None) -> int:
     amps = tuple(float(x) for x in a.amplitudes.split(","))
     options = {} if a.rest is None else {"rest_on_capture": a.rest}
     rep, between_rep = {}, {}
-    for seed in _seeds(a.seeds):
+    for seed in seed_list(a.seeds):
         case = hinge_case(seed, amps)
         rows = register_family_case(case, **options)
         between = between_captures(case, rows)

@@ -38,6 +38,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
+from _seeds import seed_list  # noqa: E402
 
 ISLAND_SIZES = (1, 2, 3, 4, 5)
 LOG: dict = {}
@@ -218,7 +219,7 @@ def main(argv) -> int:
     if "--tables" in argv:
         print(tables(json.loads(Path(argv[argv.index("--tables") + 1]).read_text())))
         return 0
-    lo, _, hi = (argv[argv.index("--seeds") + 1] if "--seeds" in argv else "1-14").partition("-")
+    seeds = seed_list(argv[argv.index("--seeds") + 1] if "--seeds" in argv else "1-14")
     out = Path(argv[argv.index("-o") + 1]) if "-o" in argv else None
     if "--pre-rounds" in argv:             # the study at another PRE_ROUNDS (this run only)
         from fitting.photo import rounds
@@ -226,7 +227,7 @@ def main(argv) -> int:
     rows = json.loads(out.read_text()) if out and out.exists() else []
     done = {r["seed"] for r in rows}
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in range(int(lo), int(hi or lo) + 1):
+        for seed in seeds:
             if seed in done:
                 continue
             rows.append(seed_row(Path(tmp), seed))

@@ -33,6 +33,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]     # the project first: tests/pipeline is no package
+from _seeds import seed_list  # noqa: E402
 
 
 @contextlib.contextmanager
@@ -292,13 +293,6 @@ def _format_table(rows) -> str:
     return head + "\n".join(lines) + "\n"
 
 
-def _seeds(argv) -> list[int]:
-    if "--seeds" not in argv:
-        return list(range(1, 13))
-    lo, _, hi = argv[argv.index("--seeds") + 1].partition("-")
-    return list(range(int(lo), int(hi or lo) + 1))
-
-
 def write_format_section(rows, seeds, doc: Path) -> None:
     """Replace (or append) the file-format section of ``doc``, keeping the sections after it."""
     text = doc.read_text() if doc.exists() else "# Photo fit: robustness study\n"
@@ -322,7 +316,7 @@ def write_format_section(rows, seeds, doc: Path) -> None:
 
 def main(argv) -> int:
     if "--formats" in argv:
-        seeds = _seeds(argv)
+        seeds = seed_list(argv[argv.index("--seeds") + 1]) if "--seeds" in argv else list(range(1, 13))
         rows = format_study(seeds)
         write_format_section(rows, seeds, ROOT / "docs" / "photo_study.md")
         return 0

@@ -77,6 +77,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 
+from _seeds import seed_list  # noqa: E402
 import spread_fitting as fitting  # noqa: E402
 import spread_photo as photo  # noqa: E402
 import spread_pipeline as pipeline  # noqa: E402
@@ -93,19 +94,12 @@ CASES = {f.__name__: f for f in (fitting.scan_cheek, fitting.scan_top, fitting.s
                                   synthesis.registration, synthesis.frontal_capture)}
 
 
-def _seeds(text: str) -> list[int]:
-    if "-" in text:
-        a, b = text.split("-")
-        return list(range(int(a), int(b) + 1))
-    return [int(s) for s in text.split(",")]
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1-5", help="a range (1-5) or a list (1,3,4)")
     ap.add_argument("cases", nargs="*", help="default: all of " + ", ".join(CASES))
     a = ap.parse_args(argv)
-    seeds = _seeds(a.seeds)
+    seeds = seed_list(a.seeds)
     for name in a.cases or CASES:
         rows = [CASES[name](s) for s in seeds]
         print(f"## {name} (seeds {a.seeds})")
