@@ -187,7 +187,7 @@ def _refusal_lifted():
         checks.check_confidence = old
 
 
-def _fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: str = "png") -> dict:
+def fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: str = "png") -> dict:
     """One fit of ``imgs`` {'front', 'side'} (H, W, 3) uint8 of ``subject``: a study row.
     The fit's last check runs with its bounds lifted and the fit is then judged by them
     (MAX_OFF_PAINT, MAX_SQUEEZED), so a refused fit's truth errors are in the row too."""
@@ -250,7 +250,7 @@ def format_study(seeds) -> list[dict]:
                     if not all(_chroma_subsampled(p) for p in paths.values()):
                         raise RuntimeError("the JPEG writer no longer subsamples chroma (4:2:0)")
                     imgs = {v: iio.imread(p) for v, p in paths.items()}
-                row = _fit_row(name, seed, subject, imgs, truth, fmt)
+                row = fit_row(name, seed, subject, imgs, truth, fmt)
                 # 0 light .. 1 dark (synth.photos draws it per person)
                 row["skin_tone"] = json.loads((subject / "truth" / "cameras.json").read_text())["appearance"]["skin_tone"]
                 rows.append(row)

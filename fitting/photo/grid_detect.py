@@ -20,6 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fitting.photo.checks import MIN_LABELLED
+from fitting.photo.paint_colour import direction_cores, find_paint_direction
+from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask
+
 __all__ = ["GridDetection", "paint_mask", "skeleton", "junctions", "junction_graph", "detect_grid"]
 
 _NB = np.array([(-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1)])  # ring order
@@ -213,15 +217,24 @@ def junction_graph(zones: np.ndarray, branches: np.ndarray, n: int):
 
 
 def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: bool = True,
-                **mask_options) -> GridDetection:
+                paint_region: np.ndarray | None = None, **mask_options) -> GridDetection:
     """The grid of a photo (H, W, 3) uint8 RGB: junctions, graph, mask and skeleton.
 
     region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`
     learn  : grow the strict mask by the paint's colour learned from this photo
-             (:mod:`fitting.photo.paint_model`), and weigh the line fits by its ridge"""
-    from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask
+             (:mod:`fitting.photo.paint_model`), and weigh the line fits by its ridge
+    paint_region : optional (H, W) bool the head (no board): when the default dark-blue
+             paint gives fewer junctions than a fit needs, the paint's colour is looked for
+             there (:mod:`fitting.photo.paint_colour`) and the grid taken along it"""
+    det = _detect(image, paint_mask(image, region=region, **mask_options), region, learn)
+    if paint_region is None or len(det.points) >= MIN_LABELLED:
+        return det
+    found = find_paint_direction(image, paint_region)
+    other = _detect(image, direction_cores(image, found.u, paint_region), region, learn)
+    return other if len(other.points) > len(det.points) else det
 
-    m = paint_mask(image, region=region, **mask_options)
+
+def _detect(image: np.ndarray, m: np.ndarray, region, learn: bool) -> GridDetection:
     ridge = None
     if learn:
         m, ridge = learned_paint_mask(image, m, region=region)
