@@ -5,6 +5,8 @@ Data flow, one module each::
 
     cameras        ChArUco board detection and the two cameras' calibration
     grid_detect    the painted lines: paint mask, skeleton, junctions and their graph
+                   (paint_model: the paint's colour learned from the photo; paint_colour:
+                   a paint other than dark blue found by its colour)
     outline        the head's outline in each photo, and the contour terms of the fit
     pose           the generic grid as a graph, and the generic head's start pose
                    (pose_steps: its moment and chamfer steps; projection: what a camera sees)

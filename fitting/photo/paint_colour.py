@@ -51,12 +51,11 @@ class PaintSearchOptions:
 @dataclass(frozen=True)
 class PaintDirection:
     """u (3,) float64 unit RGB direction from skin to paint; crossings: branch points of its
-    ridges' skeleton; runner_up: the same count for the best direction over 45 deg away
-    (a photo whose paint stands out has far more crossings in one direction)."""
+    ridges' skeleton; clarity: its lines' median ridge over the ridge noise."""
 
     u: np.ndarray
     crossings: int
-    runner_up: int
+    clarity: float
 
 
 def _sphere(n: int) -> np.ndarray:
@@ -117,7 +116,17 @@ def find_paint_direction(image: np.ndarray, region: np.ndarray | None = None, *,
         raise ValueError(f"need an (H, W, 3) image, got {image.shape}")
     if region is not None and region.shape != image.shape[:2]:
         raise ValueError(f"region {region.shape} does not match the image {image.shape[:2]}")
-    return _search(image, region, options)
+    box = _box(region, image.shape[:2])
+    return _search(image[box], None if region is None else region[box], options)
+
+
+def _box(region: np.ndarray | None, shape) -> tuple[slice, slice]:
+    """The region's bounding box (all of ``shape`` without one): the head is a sixth of a
+    photo, and the search's cost is per pixel."""
+    if region is None or not region.any():
+        return slice(0, shape[0]), slice(0, shape[1])
+    ys, xs = np.nonzero(region)
+    return slice(ys.min(), ys.max() + 1), slice(xs.min(), xs.max() + 1)
 
 
 def _search(image, region, o: PaintSearchOptions) -> PaintDirection:
@@ -139,8 +148,7 @@ def _search(image, region, o: PaintSearchOptions) -> PaintDirection:
     # lines stand out along most clearly from the ridge noise
     seen = counts >= o.seen * counts.max()
     best = int(np.flatnonzero(seen)[np.argmax(clarity[seen])])
-    far = dirs @ dirs[best] < np.cos(np.radians(45.0))
-    return PaintDirection(dirs[best], int(counts[best]), int(counts[far].max()) if far.any() else 0)
+    return PaintDirection(dirs[best], int(counts[best]), float(clarity[best]))
 
 
 def direction_cores(image: np.ndarray, u: np.ndarray, region: np.ndarray | None = None, *,
@@ -150,6 +158,9 @@ def direction_cores(image: np.ndarray, u: np.ndarray, region: np.ndarray | None 
     grows from."""
     image = np.asarray(image)
     u = np.asarray(u, np.float64).reshape(3)
-    score = image.astype(np.float32) @ (u / np.linalg.norm(u)).astype(np.float32)
+    box = _box(region, image.shape[:2])
+    score = image[box].astype(np.float32) @ (u / np.linalg.norm(u)).astype(np.float32)
     ridge = _ridges(score, max(int(options.tophat_px), 1))
-    return _line_mask(ridge, region, options)
+    out = np.zeros(image.shape[:2], bool)
+    out[box] = _line_mask(ridge, None if region is None else region[box], options)
+    return out
