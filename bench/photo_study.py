@@ -37,8 +37,8 @@ from _seeds import seed_list  # noqa: E402
 
 
 @contextlib.contextmanager
-def _patched(light_dir=None, side_yaw_deg=0.0):
-    """Force the key light's direction, or turn the side camera about the vertical."""
+def _patched(light_dir=None, side_yaw_deg=0.0, front_yaw_deg=0.0):
+    """Force the key light's direction, or turn the side or front camera about the vertical."""
     from synth import photos
 
     old_light, old_views = photos.Light, dict(photos.VIEWS)
@@ -48,6 +48,9 @@ def _patched(light_dir=None, side_yaw_deg=0.0):
     if side_yaw_deg:
         a = np.radians(side_yaw_deg)
         photos.VIEWS["side"] = np.array([np.cos(a), 0.0, np.sin(a)])      # + towards the front
+    if front_yaw_deg:
+        a = np.radians(front_yaw_deg)
+        photos.VIEWS["front"] = np.array([np.sin(a), 0.0, np.cos(a)])     # + towards the side camera
     try:
         yield
     finally:
@@ -72,7 +75,7 @@ VARIANTS = [
 ]
 
 
-def _run(tmp: Path, name: str, seed: int, photo_kw: dict, patch_kw: dict, fit_kw: dict | None = None):
+def photo_row(tmp: Path, name: str, seed: int, photo_kw: dict, patch_kw: dict, fit_kw: dict | None = None):
     import imageio.v3 as iio
 
     from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
@@ -326,7 +329,7 @@ def main(argv) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         variants = VARIANTS[:3] if quick else VARIANTS
         for name, pk, xk in variants:
-            row, res, extra = _run(Path(tmp), name, 1, pk, xk)
+            row, res, extra = photo_row(Path(tmp), name, 1, pk, xk)
             rows.append(row)
             print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
             if name == "defaults" and res is not None:
@@ -335,7 +338,7 @@ def main(argv) -> int:
         runs += [("defaults (out of sample)", seed, None) for seed in (7, 8, 9, 10, 11, 12)]
         runs += [("defaults, no outline", seed, {"outline_weight": 0.0}) for seed in (1, 2, 3, 4, 5, 6)]
         for name, seed, fit_kw in ([] if quick else runs):
-            row, _, _ = _run(Path(tmp), name, seed, {}, {}, fit_kw)
+            row, _, _ = photo_row(Path(tmp), name, seed, {}, {}, fit_kw)
             rows.append(row)
             print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
     doc = docs / "photo_study.md"

@@ -7,6 +7,7 @@ gives, per view, the true pixel position and visibility of every grid node.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -122,16 +123,19 @@ def shape_errors(res, truth: dict, truth_dir) -> dict:
             "feature_point_error_mm_median": float(np.median(e)), "feature_points": int(len(e))}
 
 
-def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None):
+def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None, paint_color=None):
     """(subject, scene, fps, truth, imgs, res, acc): synthetic person ``seed`` photographed,
     fitted from its photos, and the share of right labels per view (ears left out).
-    jpeg_quality: fit the photos as the subject's own writer stores them in JPEG (4:2:0)."""
+    jpeg_quality: fit the photos as the subject's own writer stores them in JPEG (4:2:0);
+    paint_color: the grid's paint (linear RGB albedo), else synth.photos' dark blue."""
     from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
     from headmodel.generic import load_generic_head
+    from synth.photos import PhotoSettings
     from synth.subject import SynthSettings, make_subject
 
+    photos = PhotoSettings() if paint_color is None else replace(PhotoSettings(), paint_color=tuple(paint_color))
     s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
-                      export_formats=("obj",))
+                      export_formats=("obj",), photos=photos)
     subject, _ = make_subject(tmp_path, f"synth_{seed:04d}", seed, s)
     scene, fps = load_generic_head()
     truth = load_truth(subject)
