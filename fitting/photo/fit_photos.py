@@ -188,6 +188,10 @@ def _metrics(boards, cams_model, dets, labels, report, gm, A, how) -> dict:
         "cameras": cams,
         "board_reprojection_rms_px": float(max(rms)),
         "grid_junctions": {v: int(len(d.points)) for v, d in dets.items()},
+        # which paint the grid was found by: the default test, or a colour found in the photo
+        "grid_paint": {v: "dark blue (default)" if d.paint_direction is None else
+                       "found: RGB direction " + " ".join(f"{x:+.2f}" for x in d.paint_direction)
+                       for v, d in dets.items()},
         "grid_junctions_labelled": labelled,
         "grid_junctions_labelled_share": {v: labelled[v] / max(1, len(dets[v].points)) for v in dets},
         "grid_nodes": int(len(gm.nodes)),

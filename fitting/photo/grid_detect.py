@@ -34,7 +34,9 @@ class GridDetection:
     """A photo's grid: points (J, 2) float64 sub-pixel junctions (x, y) px; edges (E, 2)
     int64 junction pairs linked by a painted line; edge_px (E,) float64 line length;
     mask (H, W) bool paint; skel (H, W) bool centre lines; refined (J,) bool junctions
-    placed by their branch lines (see :func:`junctions`)."""
+    placed by their branch lines (see :func:`junctions`); paint_direction (3,) float64 unit
+    RGB direction of a paint found by its colour (:func:`detect_grid`), None for the default
+    dark blue."""
 
     points: np.ndarray
     edges: np.ndarray
@@ -42,6 +44,7 @@ class GridDetection:
     mask: np.ndarray
     skel: np.ndarray
     refined: np.ndarray | None = None
+    paint_direction: np.ndarray | None = None
 
 
 def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 0.2, floor: float = -25.0,
@@ -231,7 +234,10 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: b
         return det
     found = find_paint_direction(image, paint_region)
     other = _detect(image, direction_cores(image, found.u, paint_region), region, learn)
-    return other if len(other.points) > len(det.points) else det
+    if len(other.points) <= len(det.points):
+        return det
+    other.paint_direction = found.u
+    return other
 
 
 def _detect(image: np.ndarray, m: np.ndarray, region, learn: bool) -> GridDetection:

@@ -159,6 +159,20 @@ def test_jpeg_photos_fit_like_png(tmp_path):
     assert acc["front"] >= 0.95 and acc["side"] >= 0.95, acc
 
 
+def test_a_grid_in_black_eyeliner_fits_like_blue(tmp_path):
+    """Seed 2 with its grid painted black, as JPEG q90 4:2:0: the fixed dark-blue test finds
+    no junction in such photos (it refused every non-bluish paint); the paint is found by its
+    colour instead.  Over the paint study's 36 non-blue fits (6 paints x seeds 1-3 x PNG and
+    JPEG; docs/photo_study.md, "Paint colours") face median 0.22-0.49 mm, p95 1.11-1.88; the
+    bounds are the JPEG test's above (1.0 and 3.5 mm), which hold those with a margin."""
+    subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 2, jpeg_quality=90,
+                                                                      paint_color=(0.04, 0.04, 0.05))
+    assert all(p.startswith("found") for p in res.metrics["grid_paint"].values()), res.metrics["grid_paint"]
+    e = shape_errors(res, truth, subject / "truth")
+    assert e["face_fit_to_truth_mm_median"] <= 1.0 and e["face_fit_to_truth_mm_p95"] <= 3.5, e
+    assert acc["front"] >= 0.95 and acc["side"] >= 0.95, acc
+
+
 def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path, monkeypatch):
     """Seed 6 with the paint found by the fixed colour test alone (``learn=False``; the
     learned paint finds more of its lines and needs no outline refit): the grid's chamfer
