@@ -1,5 +1,6 @@
 """The photo fit under the framing a person gets without a studio: a wide or a long lens,
-cameras turned up to 20 degrees off the nominal front and side views, a tilted camera.
+cameras turned up to 20 degrees off the nominal front and side views, a tilted camera, a
+shirt on the shoulders (synth.clothing) reaching the image's bottom edge.
 Writes the "Framing" section of docs/photo_study.md.
 
     PYTHONPATH=. .venv/bin/python bench/photo_framing_study.py [--seeds 1-3]
@@ -34,6 +35,8 @@ VARIANTS = [
     ("side camera at 110 deg (20 off)", {}, {"side_yaw_deg": -20.0}),
     ("front camera 20 deg to the side", {}, {"front_yaw_deg": 20.0}),
     ("cameras tilted up to 8 deg", {"jitter_deg": 8.0}, {}),
+    ("a shirt, shoulders to the bottom edge", {"clothing": True}, {}),
+    ("a shirt, 24 mm lens", {"clothing": True, "fov_deg": (53.0, 53.0)}, {}),
 ]
 SECTION = "## Framing"
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from subject.manifest import Board
 from synth.board import MARGIN_SQUARES, board_pose, board_quad, board_texture
+from synth.clothing import pressed_behind, shirt_colour, shirt_mesh
 from synth.shading import Light, PhotoPart, finish, rasterize_parts, shade_frame
 
 __all__ = ["PhotoSettings", "PhotoSet", "make_photos", "paint_mask", "photo_rig", "VIEWS",
@@ -47,6 +48,8 @@ class PhotoSettings:
     blur_sigma: tuple[float, float] = (0.5, 0.9)
     noise_sigma: tuple[float, float] = (1.0, 3.0)
     """Gaussian sensor noise, 8-bit levels."""
+    clothing: bool = False
+    """A shirt on the shoulders (synth.clothing), its colour and cut drawn per person."""
 
 
 @dataclass
@@ -204,6 +207,15 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
     parts.append(PhotoPart(Vb, Fb, uvb[Fb], board_texture(s.board), (1, 1, 1), plane=(pose, extent),
                            shine=0.0))
     wall = np.array([rng.uniform(0.35, 0.8)] * 3) * rng.uniform(0.9, 1.1, 3)
+    shirt = None
+    if s.clothing:
+        # its own generator, seeded by a draw already made, so that the photos without a
+        # shirt stay exactly what they were
+        crng = np.random.default_rng(int(tone * 2 ** 32))
+        Vs, Fs = shirt_mesh(parts[names.index(face)].V, crng)
+        Vs = pressed_behind(Vs, pose, extent)
+        shirt = shirt_colour(crng)
+        parts.append(PhotoPart(Vs, Fs, None, None, shirt, shine=0.3))
     images, paint, depth, face_px = {}, {}, {}, {}
     for view, cam in cams.items():
         bg = ((wall ** 2.2) * np.linspace(1.1, 0.8, cam.height)[:, None, None]).astype(np.float32)
@@ -216,7 +228,7 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
         face_px[view] = fmask.reshape(cam.height, cam.width)
     info = {"skin_tone": tone, "skin_rgb": skin.tolist(), "hair_rgb": hair.tolist(),
             "light": {k: (list(v) if isinstance(v, tuple) else v) for k, v in light.__dict__.items()},
-            "paint_texture_size": size, "grid_edges": int(len(grid))}
+            "paint_texture_size": size, "grid_edges": int(len(grid)), **({"shirt_rgb": shirt} if shirt else {})}
     return PhotoSet(images, cams, pose, paint, depth, info, face_px)
 
 

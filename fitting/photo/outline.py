@@ -87,6 +87,9 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     # sensor noise raises the wall's own scatter: stay well above it
     ring = np.concatenate([dist[:border_px].ravel(), dist[-border_px:].ravel(), dist[:, :border_px].ravel(),
                            dist[:, -border_px:].ravel()])
+    # what sticks out of the wall at the border (a shirt, a shoulder) is no noise: the
+    # same rule as background()'s refit
+    ring = ring[ring < max(6.0, 3.0 * float(np.median(ring)))]
     threshold = max(threshold, 3.0 * float(np.percentile(ring, 90)))
     fg = _half_contrast((dist > threshold).astype(np.uint8), dist)
     if board_quad is not None:
@@ -149,12 +152,14 @@ def background(im: np.ndarray, border_px: int = 12) -> np.ndarray:
     import cv2
 
     A, y = basis(xs.astype(float), ys.astype(float)), im[ys, xs]
-    keep = np.ones(len(y), bool)
-    for _ in range(3):
+    # started from the upper half: shoulders and a shirt may fill the bottom edge and the
+    # lower sides, but above them a head photo shows wall
+    keep = ys < H / 2
+    for _ in range(4):
         # refitted without what sticks out (a board or a shoulder at the edge)
         c, *_ = np.linalg.lstsq(A[keep], y[keep], rcond=None)
         r = np.linalg.norm(A @ c - y, axis=1)
-        keep = r < max(6.0, 3.0 * float(np.median(r)))
+        keep = r < max(6.0, 3.0 * float(np.median(r[keep])))
     # smooth: evaluated on an 8x coarser grid and enlarged
     gy, gx = np.mgrid[0:H:8, 0:W:8].astype(np.float64)
     small = (basis(gx + 3.5, gy + 3.5) @ c).astype(np.float32)

@@ -29,12 +29,20 @@ class PaintModelOptions:
     half: the ridge a pixel needs, in units of the paint-skin difference (a half-maximum:
     the width a line is measured at);
     min_core_px: fewer core pixels than this learn nothing (the cores are returned);
-    samples: at most this many pixels per class for the statistics."""
+    samples: at most this many pixels per class for the statistics;
+    core_ridge: a core must itself reach this ridge: the strict test compares a pixel with
+    its neighbourhood's mean, which a step edge (a shirt against the wall) passes too, while
+    its top-hat is near 0 (shirt edges 0.03-0.15 at their 5th-75th percentile, line cores
+    0.2-0.56 at their 1st: docs/photo_study.md, "Clothing");
+    relearn: when over this share of the cores were such edges, the paint is learned again
+    without them."""
 
     ring_px: tuple[int, int] = (3, 8)
     half: float = 0.5
     min_core_px: int = 200
     samples: int = 40000
+    core_ridge: float = 0.25
+    relearn: float = 0.05
 
 
 def line_width_px(core: np.ndarray) -> float:
@@ -77,7 +85,11 @@ def learned_paint_mask(image: np.ndarray, core: np.ndarray, *, region: np.ndarra
         core = core & region
     if core.sum() < options.min_core_px:
         return core, core.astype(np.float32)
-    return _learned(image, core, region, options)
+    mask, ridge = _learned(image, core, region, options)
+    lines = core & (ridge > options.core_ridge)
+    if core.sum() - lines.sum() > options.relearn * core.sum() and lines.sum() >= options.min_core_px:
+        mask, ridge = _learned(image, lines, region, options)
+    return mask, ridge
 
 
 def _learned(image, core, region, o: PaintModelOptions):

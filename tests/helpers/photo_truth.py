@@ -123,17 +123,17 @@ def shape_errors(res, truth: dict, truth_dir) -> dict:
             "feature_point_error_mm_median": float(np.median(e)), "feature_points": int(len(e))}
 
 
-def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None, paint_color=None):
+def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None, **photo_changes):
     """(subject, scene, fps, truth, imgs, res, acc): synthetic person ``seed`` photographed,
     fitted from its photos, and the share of right labels per view (ears left out).
     jpeg_quality: fit the photos as the subject's own writer stores them in JPEG (4:2:0);
-    paint_color: the grid's paint (linear RGB albedo), else synth.photos' dark blue."""
+    photo_changes: synth.photos.PhotoSettings fields to change (paint_color, clothing, ...)."""
     from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
     from headmodel.generic import load_generic_head
     from synth.photos import PhotoSettings
     from synth.subject import SynthSettings, make_subject
 
-    photos = PhotoSettings() if paint_color is None else replace(PhotoSettings(), paint_color=tuple(paint_color))
+    photos = replace(PhotoSettings(), **photo_changes)
     s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
                       export_formats=("obj",), photos=photos)
     subject, _ = make_subject(tmp_path, f"synth_{seed:04d}", seed, s)

@@ -173,6 +173,20 @@ def test_a_grid_in_black_eyeliner_fits_like_blue(tmp_path):
     assert acc["front"] >= 0.95 and acc["side"] >= 0.95, acc
 
 
+def test_a_shirt_and_shoulders_in_view_fit_like_bare(tmp_path):
+    """Seed 2 in a purple shirt (synth.clothing), shoulders to the bottom edge: before, the
+    shirt's edge gave 38 extra junctions (the strict blue test takes a step edge for a line)
+    and the wall model bent towards the shirt, which emptied the head mask; the side photo was
+    refused.  With clothing over seeds 1-6 (docs/photo_study.md, "Framing"): all fitted, face
+    median 0.21-0.37 mm, p95 1.06-2.20; the bounds are the JPEG test's (1.0 and 3.5 mm)."""
+    subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 2, clothing=True)
+    e = shape_errors(res, truth, subject / "truth")
+    assert e["face_fit_to_truth_mm_median"] <= 1.0 and e["face_fit_to_truth_mm_p95"] <= 3.5, e
+    assert acc["front"] >= 0.95 and acc["side"] >= 0.95, acc
+    for v in ("front", "side"):
+        assert res.metrics["outline_px"][v]["median"] < 0.5, res.metrics["outline_px"]
+
+
 def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path, monkeypatch):
     """Seed 6 with the paint found by the fixed colour test alone (``learn=False``; the
     learned paint finds more of its lines and needs no outline refit): the grid's chamfer

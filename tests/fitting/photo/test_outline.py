@@ -53,6 +53,24 @@ def test_the_wall_model_follows_uneven_light_and_ignores_what_reaches_the_border
     assert np.abs(bg - _wall()).max() < 1.0
 
 
+def test_a_shirt_along_the_bottom_and_the_sides_is_not_taken_for_the_wall():
+    """Shoulders in a shirt fill the bottom edge and the lower sides (here 60 % of the border
+    below the middle): the wall model starts from the upper half and stays the wall's, and
+    the head stands out of it (before, the shirt bent the wall model and raised the noise
+    estimate until nothing was foreground)."""
+    img = _wall()
+    head = _ellipse(*img.shape[:2], c=(400, 230), ax=(120, 160))
+    img[head] = (190, 140, 120)
+    img[380:600, 0:800] = (40, 60, 25)                          # a dark green shirt, edge to edge
+    img[380:420, 330:470] = (185, 135, 118)                     # the neck above the collar
+    rng = np.random.default_rng(2)
+    noisy = np.clip(img + rng.normal(0, 2.0, img.shape), 0, 255).astype(np.uint8)
+    bg = background(noisy.astype(np.float32))
+    assert np.abs(bg[:380] - _wall()[:380]).max() < 3.0
+    m = head_mask(noisy)
+    assert m[head].mean() > 0.99
+
+
 def test_outline_offsets_find_the_edge_at_sub_pixel_precision():
     disc = _ellipse(600, 800, (400.0, 300.0), (100.0, 100.0))
     sm = smooth_mask(disc)

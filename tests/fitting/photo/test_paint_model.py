@@ -65,3 +65,24 @@ def test_detect_grid_finds_jpeg_junctions():
     d, _ = cKDTree(det.points).query(crossings)
     assert (d < 1.5).mean() >= 0.95
     assert np.median(d) <= 0.5
+
+
+def test_the_edge_of_a_blue_shirt_is_no_line():
+    """A purple shirt's edge against the skin passes the strict colour test (it compares a
+    pixel with its neighbourhood's mean) but is a step, not a ridge: the cores there are
+    dropped and the paint learned again without them (seed 2 with a shirt, the issue's case,
+    had 38 extra junctions on its shirt's edge and was refused)."""
+    lines, k = _lattice()
+    img = paint_lines(lines, (290, 290), width=2.0).astype(np.float64)
+    img[232:, :] = (95.0, 55.0, 165.0)                           # the shirt, lines hidden under it
+    img = jpeg_420(np.clip(img, 0, 255).astype(np.uint8), 90)
+    mask, _ = learned_paint_mask(img, paint_mask(img))
+    edge = mask[226:240]
+    between = np.ones(290, bool)
+    for x in np.round(k).astype(int):
+        between[max(0, x - 4):x + 5] = False                      # away from the lattice's columns
+    assert edge[:, between].mean() <= 0.02, edge[:, between].mean()
+    # the lines above the shirt are still found whole
+    ki = np.round(k).astype(int)
+    above = np.concatenate([mask[30:200, ki].ravel(), mask[ki[ki < 200], 30:260].ravel()])
+    assert above.mean() >= 0.98, above.mean()
