@@ -25,7 +25,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 from _seeds import seed_list  # noqa: E402
 from photo_study import fit_row  # noqa: E402
 
-# linear-light albedos as synth.photos takes them; names as a person buys them
+# sRGB colours (0-1) as synth.photos takes them; names as a person buys them
 PAINTS = {"dark blue (default)": (0.06, 0.08, 0.28), "black": (0.04, 0.04, 0.05),
           "green": (0.05, 0.22, 0.08), "maroon": (0.30, 0.04, 0.08), "purple": (0.22, 0.05, 0.30),
           "white": (0.92, 0.92, 0.90), "yellow": (0.85, 0.75, 0.10)}
@@ -83,7 +83,7 @@ def write_section(rows, seeds, paints, doc: Path) -> None:
     after = rest[nxt:] if nxt >= 0 else ""
     body = (f"{SECTION}\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_paint_study.py --seeds "
             f"{seeds[0]}-{seeds[-1]}` (see its docstring): each person photographed once per paint, fitted as "
-            "PNG and as JPEG q90 4:2:0.  Paint albedos (linear): "
+            "PNG and as JPEG q90 4:2:0.  Paint colours (sRGB, 0-1, as synth.photos takes them): "
             + ", ".join(f"{p} {PAINTS[p]}" for p in paints) + ".  Skin tones of the seeds: "
             + ", ".join(sorted({f"{r['seed']}: {r['skin_tone']:.2f}" for r in rows})) + " (0 light, 1 dark).\n\n"
             + _summary(rows, paints))

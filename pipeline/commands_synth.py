@@ -7,6 +7,7 @@ reported and the batch goes on; the exit status is 1 when any failed.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import typer
@@ -25,15 +26,44 @@ def _amplitudes(text: str) -> tuple[float, ...]:
     return vals
 
 
+@dataclass(frozen=True)
+class PhotoOptions:
+    """The photo options of ``headforge synth``: size 'WIDTHxHEIGHT' or None (2000x1500);
+    paint '#RRGGBB' or None (dark blue); clothing: a shirt on the shoulders."""
+
+    size: str | None = None
+    paint: str | None = None
+    clothing: bool = False
+
+
+def _photo_settings(o: PhotoOptions):
+    """synth.photos.PhotoSettings from PhotoOptions (InputError on a bad one)."""
+    from synth.photos import PhotoSettings
+
+    s = replace(PhotoSettings(), clothing=o.clothing)
+    if o.size:
+        try:
+            w, h = (int(x) for x in o.size.lower().split("x"))
+        except ValueError:
+            raise InputError(f"--photo-size must be WIDTHxHEIGHT, got {o.size!r}") from None
+        if not (64 <= w <= 8000 and 64 <= h <= 8000):
+            raise InputError(f"--photo-size must be 64..8000 pixels per side, got {o.size!r}")
+        s = replace(s, size=(w, h))
+    if o.paint:
+        hexa = o.paint.lstrip("#")
+        if len(hexa) != 6 or any(c not in "0123456789abcdefABCDEF" for c in hexa):
+            raise InputError(f"--paint must be a colour #RRGGBB, got {o.paint!r}")
+        s = replace(s, paint_color=tuple(int(hexa[i:i + 2], 16) / 255.0 for i in (0, 2, 4)))
+    return s
+
+
 def settings_from_options(scanner: str, photos: bool, amplitudes: str, keys: str | None, photo_format: str,
                           neutral: str, capture_files: str, capture_scans: bool, landmarks: bool,
-                          scan_step_deg: float | None, photo_size: str | None, export_digits: int | None = None,
-                          export_formats: str = "obj,wrl", dense: int = 12):
+                          scan_step_deg: float | None, photo: PhotoOptions = PhotoOptions(),
+                          export_digits: int | None = None, export_formats: str = "obj,wrl", dense: int = 12):
     """SynthSettings from the command-line options (InputError on a bad one)."""
-    from dataclasses import replace
 
     from headmodel.makehuman.expressions import CAPTURE_RANGES
-    from synth.photos import PhotoSettings
     from synth.scanner import KINDS, ScannerSettings
     from synth.subject import SynthSettings
 
@@ -63,14 +93,8 @@ def settings_from_options(scanner: str, photos: bool, amplitudes: str, keys: str
         if neutral == "photos":
             raise InputError("--neutral photos needs photos (drop --no-photos)")
         s = replace(s, photos=None)
-    elif photo_size:
-        try:
-            w, h = (int(x) for x in photo_size.lower().split("x"))
-        except ValueError:
-            raise InputError(f"--photo-size must be WIDTHxHEIGHT, got {photo_size!r}") from None
-        if not (64 <= w <= 8000 and 64 <= h <= 8000):
-            raise InputError(f"--photo-size must be 64..8000 pixels per side, got {photo_size!r}")
-        s = replace(s, photos=replace(PhotoSettings(), size=(w, h)))
+    elif photo != PhotoOptions():
+        s = replace(s, photos=_photo_settings(photo))
     if keys:
         ks = tuple(k.strip() for k in keys.split(",") if k.strip())
         known = set(CAPTURE_RANGES) | {"expression:joy", "viseme:aa"}
@@ -92,6 +116,8 @@ def synth(
     keys: str = typer.Option(None, "--keys", help="motions to capture, comma-separated (default: all)"),
     photo_format: str = typer.Option("png", "--photo-format", help="png | jpg"),
     photo_size: str = typer.Option(None, "--photo-size", help="WIDTHxHEIGHT (default 2000x1500)"),
+    paint: str = typer.Option(None, "--paint", help="the grid's paint in the photos, #RRGGBB (default dark blue)"),
+    clothing: bool = typer.Option(False, "--clothing", help="a shirt on the shoulders in the photos"),
     neutral: str = typer.Option("scan", "--neutral", help="what subject.toml uses as neutral: scan | photos"),
     capture_files: str = typer.Option("export", "--capture-files", help="captures listed in subject.toml: export | scan"),
     capture_scans: bool = typer.Option(True, "--capture-scans/--no-capture-scans", help="scan every capture"),
@@ -120,8 +146,8 @@ def synth(
     if name is not None and n != 1:
         raise InputError("--name needs -n 1")
     s = settings_from_options(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,
-                              capture_scans, landmarks, scan_step_deg, photo_size, export_digits, export_formats,
-                              dense)
+                              capture_scans, landmarks, scan_step_deg, PhotoOptions(photo_size, paint, clothing),
+                              export_digits, export_formats, dense)
     failed = []
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                   TimeElapsedColumn(), transient=False) as progress:

@@ -124,6 +124,20 @@ def test_cli_refuses_bad_options(tmp_path):
     assert r.exit_code != 0
     r = CliRunner().invoke(app, ["synth", "-o", str(tmp_path), "--keys", "open_yaw"])
     assert r.exit_code != 0
+    for bad in ("blue", "#12345", "#12345g"):
+        r = CliRunner().invoke(app, ["synth", "-o", str(tmp_path), "--paint", bad])
+        assert r.exit_code != 0 and "--paint must be a colour #RRGGBB" in str(r.exception), r.exception
+
+
+def test_photo_options_reach_the_photo_settings():
+    from pipeline.commands_synth import PhotoOptions, settings_from_options
+
+    s = settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None,
+                              PhotoOptions(size="800x600", paint="#ff8000", clothing=True))
+    assert s.photos.size == (800, 600) and s.photos.clothing
+    assert s.photos.paint_color == pytest.approx((1.0, 128 / 255, 0.0))
+    plain = settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None)
+    assert not plain.photos.clothing and plain.photos.size == (2000, 1500)
 
 
 def test_photo_subject_manifest_and_coloured_scan(tmp_path):
