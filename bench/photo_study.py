@@ -172,7 +172,8 @@ def _table(rows) -> str:
     return head + "\n".join(lines) + "\n"
 
 
-FORMATS = (("PNG", "png", 0), ("JPEG q90 4:2:0", "jpg", 90), ("JPEG q75 4:2:0", "jpg", 75))
+FORMATS = (("PNG", "png", 0), ("JPEG q90 4:2:0", "jpg", 90), ("JPEG q75 4:2:0", "jpg", 75),
+           ("JPEG q90 4:2:2", "jpg422", 90))
 _SECTION = "## File formats"
 
 
@@ -221,13 +222,24 @@ def fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: s
     return row
 
 
-def _chroma_subsampled(path: Path) -> bool:
-    """True when the JPEG at ``path`` stores its chroma at half resolution both ways (4:2:0)."""
+def _chroma_factors(path: Path) -> tuple[int, int]:
+    """(horizontal, vertical) factor by which the JPEG at ``path`` stores its chroma at lower
+    resolution: (2, 2) is 4:2:0, (2, 1) is 4:2:2."""
     from PIL import Image
 
     with Image.open(path) as im:
         (h0, v0), (h1, v1) = im.layer[0][1:3], im.layer[1][1:3]
-    return (h0, v0) == (2 * h1, 2 * v1)
+    return h0 // h1, v0 // v1
+
+
+def _write_422(path: Path, img: np.ndarray, quality: int) -> Path:
+    """``img`` (H, W, 3) uint8 as a JPEG with 4:2:2 chroma (half resolution across only, as
+    many video cameras and some phones store it)."""
+    from PIL import Image
+
+    path = path.with_suffix(".jpg")
+    Image.fromarray(img).save(path, format="JPEG", quality=quality, subsampling=1)
+    return path
 
 
 def format_study(seeds) -> list[dict]:
@@ -248,12 +260,15 @@ def format_study(seeds) -> list[dict]:
             png = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
             for name, fmt, q in FORMATS:
                 imgs = png
-                if fmt == "jpg":
-                    paths = {v: write_image(Path(tmp) / f"{v}_q{q}", png[v], fmt, q) for v in png}
-                    if not all(_chroma_subsampled(p) for p in paths.values()):
-                        raise RuntimeError("the JPEG writer no longer subsamples chroma (4:2:0)")
+                if fmt in ("jpg", "jpg422"):
+                    write = (lambda p, im: write_image(p, im, "jpg", q)) if fmt == "jpg" else \
+                        (lambda p, im: _write_422(p, im, q))
+                    paths = {v: write(Path(tmp) / f"{v}_{fmt}_q{q}", png[v]) for v in png}
+                    want = (2, 2) if fmt == "jpg" else (2, 1)
+                    if not all(_chroma_factors(p) == want for p in paths.values()):
+                        raise RuntimeError(f"the JPEG files do not store chroma as {name} says")
                     imgs = {v: iio.imread(p) for v, p in paths.items()}
-                row = fit_row(name, seed, subject, imgs, truth, fmt)
+                row = fit_row(name, seed, subject, imgs, truth, fmt[:3])
                 # 0 light .. 1 dark (synth.photos draws it per person)
                 row["skin_tone"] = json.loads((subject / "truth" / "cameras.json").read_text())["appearance"]["skin_tone"]
                 rows.append(row)
