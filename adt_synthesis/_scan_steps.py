@@ -86,9 +86,10 @@ def rested(V0, F, res, P, N, border, still, smooth):
     REST_MIN_GAIN: the
     part res moves furthest from the neutral V0 (V, 3) put on the scan rigidly
     (:func:`adt_synthesis.capture_rest.rigid_part_on_scan`), the face following it
-    (:func:`adt_synthesis.capture_rest.blended_part`), ``still`` (V,) bool where res has
-    them, then corrected along the normals (``smooth``) like res itself."""
-    from adt_synthesis.capture_rest import blended_part, rigid_part_on_scan
+    by a blend weight fitted to the scan (:func:`adt_synthesis.capture_rest.fitted_blend`),
+    ``still`` (V,) bool where res has them, then corrected along the normals (``smooth``)
+    like res itself."""
+    from adt_synthesis.capture_rest import fitted_blend, rigid_part_on_scan
 
     def loss(d):
         # clipped: scan the skin has no counterpart for (hair, shoulders) weighs the same
@@ -98,10 +99,11 @@ def rested(V0, F, res, P, N, border, still, smooth):
     part = rigid_part_on_scan(V0, res.points, P, N)
     if part is None:
         return res, info
-    Y = blended_part(V0, F, res.points, part)
+    Y, fit = fitted_blend(V0, F, res.points, part, P, N, border=border)
     Y[still] = res.points[still]
     rest = normal_correction(Y, F, P, N, border, smooth, None)
-    info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual))
+    info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual),
+                blend_seen=fit["seen"], blend_rms_mm=fit["rms_mm"], blend_vertices=fit["free"])
     if info["loss_rested_mm"] < (1.0 - REST_MIN_GAIN) * info["loss_family_mm"]:
         info["kept"] = "rested"
         return rest, info

@@ -7,11 +7,14 @@ docs/capture_registration.md, and neither the normal correction nor closest poin
 that far.  But a jaw is a bone: the part the family moves furthest, taken as one rigid body
 in its neutral shape and put on the capture scan by robust ICP from several fractions of
 the family's own motion, lands within a few millimetres of the truth.  The rest of the face
-follows it with a harmonic weight (1 on the part, 0 where the family barely moves, smooth
-in between); the registration's normal correction then takes it onto the scan.
+follows it by a fraction of its screw motion per vertex, fitted to the scan from a harmonic
+weight (1 on the part, 0 where the family barely moves, smooth in between;
+:mod:`adt_synthesis._blend_weights`); the registration's normal correction then takes it
+onto the scan.
 
-    rigid_part_on_scan(V0, Y, P, N)   ->  (ids, positions, rmse, M) or None
-    blended_part(V0, F, Y, part)      ->  (V, 3) the start that follows the part
+    rigid_part_on_scan(V0, Y, P, N)          ->  (ids, positions, rmse, M) or None
+    blended_part(V0, F, Y, part)             ->  (V, 3) the harmonic blend (the weight fit's start)
+    fitted_blend(V0, F, Y, part, P, N)       ->  ((V, 3), info) the blend fitted to the scan
 
 An as-rigid-as-possible refinement (ARAP against the neutral, point-to-plane data) was
 measured after the blend and made it worse (docs/capture_registration.md): with data that
@@ -22,10 +25,14 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
 
+from adt_synthesis._blend_weights import WeightFit, fitted_weights, incidence, screw_fraction
+from fitting.rigid import transform_points
 from headmodel.errors import InputError
+from headmodel.geometry import mesh_edges
 
-__all__ = ["rigid_part_on_scan", "blended_part"]
+__all__ = ["rigid_part_on_scan", "blended_part", "fitted_blend", "WeightFit"]
 
 
 def rigid_part_on_scan(V0: np.ndarray, Y: np.ndarray, P: np.ndarray, N: np.ndarray, *,
@@ -69,37 +76,58 @@ def rigid_part_on_scan(V0: np.ndarray, Y: np.ndarray, P: np.ndarray, N: np.ndarr
     return best
 
 
+def _harmonic(L, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(V,) or (V, k): ``values`` kept where ``fixed`` (V,) bool, harmonic over the graph
+    Laplacian L (V, V) elsewhere (the smoothest field with those borders)."""
+    out = np.array(values, dtype=np.float64)
+    free, fx = np.flatnonzero(~fixed), np.flatnonzero(fixed)
+    if len(free):
+        A = (L[free][:, free] + 1e-9 * sp.identity(len(free))).tocsc()
+        out[free] = spsolve(A, -(L[free][:, fx] @ out[fx])).reshape(out[free].shape)
+    return out
+
+
+def _part_and_quiet(V0, F, Y, part, quiet_share):
+    """(L (V, V) graph Laplacian of F, on_part (V,) bool, quiet (V,) bool): where Y (V, 3)
+    barely moves from V0 (V, 3): under ``quiet_share`` of its 99th-percentile motion."""
+    m = np.linalg.norm(Y - V0, axis=1)
+    on_part = np.zeros(len(V0), bool)
+    on_part[part[0]] = True
+    D = incidence(np.asarray(mesh_edges(F), dtype=np.int64), len(V0))
+    return (D.T @ D).tocsr(), on_part, (m < quiet_share * np.percentile(m, 99)) & ~on_part
+
+
 def blended_part(V0: np.ndarray, F: np.ndarray, Y: np.ndarray, part, *, quiet_share: float = 0.05) -> np.ndarray:
     """(V, 3): the registration Y (V, 3) drawn towards the neutral V0 (V, 3) moved by the rigid
     part's motion (:func:`rigid_part_on_scan`) with a harmonic weight over the mesh F (m, 3):
     1 on the part, 0 where Y barely moves (under ``quiet_share`` of its 99th-percentile
     motion: the still face and what the family leaves alone, the upper lip beside a jaw),
-    smooth in between, so what the family does away from the part is kept."""
-    from fitting.rigid import transform_points
-    from headmodel.geometry import mesh_edges
-
+    smooth in between, so what the family does away from the part is kept.  The start of
+    :func:`fitted_blend`, which rests the weight on the scan."""
     V0, Y = np.asarray(V0, dtype=np.float64), np.asarray(Y, dtype=np.float64)
-    m = np.linalg.norm(Y - V0, axis=1)
-    fixed = np.zeros(len(V0), bool)
-    fixed[part[0]] = True
-    quiet = m < quiet_share * np.percentile(m, 99)
-    fixed |= quiet
-    w = np.zeros(len(V0))
-    w[part[0]] = 1.0
-    D = _incidence(np.asarray(mesh_edges(F), dtype=np.int64), len(V0))
-    L = (D.T @ D).tocsr()
-    free = np.flatnonzero(~fixed)
-    if len(free):
-        from scipy.sparse.linalg import spsolve
-
-        A = L[free][:, free] + 1e-9 * sp.identity(len(free))
-        w[free] = np.clip(spsolve(A.tocsc(), -(L[free][:, np.flatnonzero(fixed)] @ w[fixed])), 0.0, 1.0)
+    L, on_part, quiet = _part_and_quiet(V0, F, Y, part, quiet_share)
+    w = np.clip(_harmonic(L, on_part | quiet, on_part.astype(np.float64)), 0.0, 1.0)
     return Y + w[:, None] * (transform_points(part[3], V0) - Y)
 
 
-def _incidence(E, n):
-    """(E, n) csr: +1 at each edge's first vertex, -1 at its second."""
-    ne = len(E)
-    rows = np.r_[np.arange(ne), np.arange(ne)]
-    return sp.coo_matrix((np.r_[np.ones(ne), -np.ones(ne)], (rows, np.r_[E[:, 0], E[:, 1]])),
-                         shape=(ne, n)).tocsr()
+def fitted_blend(V0: np.ndarray, F: np.ndarray, Y: np.ndarray, part, P: np.ndarray, N: np.ndarray, *,
+                 border=None, quiet_share: float = 0.05, fit: WeightFit = WeightFit()):
+    """((V, 3), info): the face following the rigid part (:func:`rigid_part_on_scan`) by a
+    weight fitted to the scan P, N (S, 3) (``border`` (S,) bool its edge points, or None):
+    each vertex of V0 (V, 3) (mesh F (m, 3)) turned by w_i of the part's screw motion
+    (:func:`adt_synthesis._blend_weights.fitted_weights`, from the harmonic weight of
+    :func:`blended_part`), fitted wherever Y (V, 3) moves (over ``quiet_share`` of its
+    99th-percentile motion) -- the part itself included, whose border may be skin the bone
+    only pulls along.  Where Y barely moves it is kept; what it moves there is carried
+    harmonically into the fitted zone (0 on the part), so the result has no seam.  The
+    family's own motion inside the zone is not used: where it put the jaw elsewhere it is
+    wrong there too (seed 0 at 1080 of docs/capture_registration.md: 0.66 -> 0.69 mm with
+    it blended in, 0.33 without).  info: the fit's seen share, rms_mm, iterations."""
+    V0, Y = np.asarray(V0, dtype=np.float64), np.asarray(Y, dtype=np.float64)
+    L, on_part, quiet = _part_and_quiet(V0, F, Y, part, quiet_share)
+    w0 = np.clip(_harmonic(L, on_part | quiet, on_part.astype(np.float64)), 0.0, 1.0)
+    offset = _harmonic(L, on_part | quiet, np.where(quiet[:, None], Y - V0, 0.0))
+    w, info = fitted_weights(V0, F, part[3], w0, ~quiet, P, N, fit, offset=offset, border=border)
+    out = screw_fraction(part[3], V0, w) + offset
+    out[quiet] = Y[quiet]
+    return out, info
