@@ -5,7 +5,8 @@ rigid body, the face blended after it."""
 import numpy as np
 import pytest
 
-from adt_synthesis.capture_rest import blended_part, rigid_part_on_scan
+from adt_synthesis._blend_weights import fitted_weights, screw_fraction
+from adt_synthesis.capture_rest import blended_part, fitted_blend, rigid_part_on_scan
 from headmodel.errors import InputError
 from helpers.capture_families import OPEN_JAW_MAX, HingeJaw, hinge_displacement, jaw_weight, random_hinge
 
@@ -60,6 +61,69 @@ def test_the_face_follows_the_part_and_keeps_what_barely_moves(hinge):
     # 1.20 -> 0.44 mm over the Face (0.33-0.37 of it on the 15 landing hinges of 20): the
     # harmonic weight is not the hinge's own
     assert np.linalg.norm(Y - Vt, axis=1).mean() < 0.5 * np.linalg.norm(Yw - Vt, axis=1).mean()
+
+
+def _hinge_motion(h):
+    """(4, 4): the hinge h turned by its whole angle at the family's widest opening."""
+    from scipy.spatial.transform import Rotation
+
+    M = np.eye(4)
+    R = Rotation.from_rotvec(h.axis * h.angle(OPEN_JAW_MAX)).as_matrix()
+    M[:3, :3], M[:3, 3] = R, h.pivot - R @ h.pivot
+    return M
+
+
+def test_a_fraction_of_a_screw_motion_turns_by_that_fraction_of_its_angle():
+    from fitting.rigid import transform_points
+    from headmodel.generic import load_generic_head
+
+    scene, fps = load_generic_head()
+    V0 = scene.world_points("Face")
+    h = random_hinge(np.random.default_rng(3), V0, fps)
+    M = _hinge_motion(h)
+    M[:3, 3] += 2.0 * h.axis                  # and a slide along the axis: a screw, not a hinge
+    X = V0[:50]
+    assert np.allclose(screw_fraction(M, X, np.ones(50)), transform_points(M, X), atol=1e-9)
+    assert np.allclose(screw_fraction(M, X, np.zeros(50)), X, atol=1e-12)
+    half = screw_fraction(M, X, np.full(50, 0.5))
+    assert np.allclose(screw_fraction(M, half, np.full(50, 0.5)), transform_points(M, X), atol=1e-9)
+
+
+def test_the_blend_weight_fitted_to_a_noise_free_hinge_is_the_hinge_s_own():
+    from headmodel.generic import load_generic_head
+
+    scene, fps = load_generic_head()
+    V0, F = scene.world_points("Face"), scene.node("Face").triangles()
+    wt = jaw_weight(V0, F, fps)
+    h = random_hinge(np.random.default_rng(7), V0, fps)
+    Vt = V0 + hinge_displacement(V0, wt, h, OPEN_JAW_MAX)
+    moving = np.linalg.norm(Vt - V0, axis=1) > 0.5
+    start = (wt > 0.5).astype(np.float64)     # the part alone, no blend: 0.14 off on the moving skin
+    w, info = fitted_weights(V0, F, _hinge_motion(h), start, moving | (wt > 0), *_scan(Vt, F))
+    # with the hinge's own motion the fitted weight is 0.023-0.029 off on the moving skin over
+    # 20 random hinges (this one 0.025), the scan seeing 98-100 % of it; bounds: the worst
+    # plus 20 %, and the seen share's lowest less 0.05
+    assert np.abs(start - wt)[moving].mean() > 0.1
+    assert np.abs(w - wt)[moving].mean() < 0.035
+    assert info["seen"] > 0.93
+
+
+def test_the_blend_fitted_to_the_capture_beats_the_harmonic_one(hinge):
+    V0, F, Vt, Yw = hinge
+    P, N = _scan(Vt, F)
+    part = rigid_part_on_scan(V0, Yw, P, N)
+    harmonic = np.linalg.norm(blended_part(V0, F, Yw, part) - Vt, axis=1).mean()
+    Y, info = fitted_blend(V0, F, Yw, part, P, N)
+    moved = np.linalg.norm(Yw - V0, axis=1)
+    quiet = moved < 0.05 * np.percentile(moved, 99)
+    assert np.array_equal(Y[quiet], Yw[quiet])
+    # over the 15 of 20 random hinges whose part lands (ICP rmse 0.72-0.84 mm) the fitted blend
+    # leaves 0.37-0.53 of the harmonic blend's error over the Face (this one 0.40: 0.44 ->
+    # 0.18 mm), the scan seeing 89-97 % of the fitted zone; on the 5 that miss (rmse 1.9-2.1)
+    # it sees 26-43 % and can be worse (up to 1.6x).  Bounds: the worst landing plus 20 %, and
+    # the seen share between the two groups
+    assert np.linalg.norm(Y - Vt, axis=1).mean() < 0.64 * harmonic
+    assert info["seen"] > 0.6
 
 
 def test_a_capture_without_motion_has_no_part_to_move(hinge):
