@@ -6,11 +6,13 @@ neutral's scene.  Plain functions on arrays, in the model's frame."""
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from adt_synthesis.prior_fit import fit_prior, fit_prior_pose
 from adt_synthesis.prior_widen import fit_wide
+from headmodel.geometry import vertex_normals
 
-__all__ = ["fitted_prior", "normal_correction", "rested", "carried_points", "REST_MIN_GAIN"]
+__all__ = ["fitted_prior", "normal_correction", "rested", "carried_points", "capture_coverage", "REST_MIN_GAIN"]
 
 # the rigid-part result replaces the family's only when it lowers the clipped scan loss by
 # this fraction (prior_fit.MIN_GAIN's rule, measured again here, docs/capture_registration.md):
@@ -108,6 +110,29 @@ def rested(V0, F, res, P, N, border, still, smooth):
         info["kept"] = "rested"
         return rest, info
     return res, info
+
+
+def capture_coverage(V0, Y, F, P, N, border=None, *, moving_mm: float = 0.5, seen_mm: float = 2.0) -> dict:
+    """How much of what the registration Y (V, 3) moves from the neutral V0 (V, 3) (mesh F
+    (m, 3)) the scan P, N (S, 3) shows (``border`` (S,) bool its edge points): the moving
+    vertices (over ``moving_mm``), the share of them with no scan point within ``seen_mm``
+    facing their way (the inside of the mouth, holes: there the registration is the
+    smoothness's guess, not the capture's), the mean motion of those unseen ones, the mean
+    point-to-plane distance of the seen ones, and the moved share of the whole face motion
+    the scan does not see (unseen vertices' motion over all moving vertices' motion)."""
+    m = np.linalg.norm(Y - V0, axis=1)
+    ids = np.flatnonzero(m > moving_mm)
+    out = {"moving_vertices": int(len(ids)), "unseen_share": None, "unseen_motion_mm": None,
+           "seen_plane_mm": None, "unseen_motion_share": None}
+    if len(ids) == 0:
+        return out
+    dist, j = cKDTree(P).query(Y[ids])
+    ok = np.ones(len(P), bool) if border is None else ~np.asarray(border, bool)
+    seen = (dist < seen_mm) & ok[j] & (np.sum(vertex_normals(Y, F)[ids] * N[j], axis=1) > 0.5)
+    out.update(unseen_share=float(1.0 - seen.mean()), unseen_motion_share=float(m[ids][~seen].sum() / m[ids].sum()),
+               unseen_motion_mm=float(m[ids][~seen].mean()) if (~seen).any() else 0.0,
+               seen_plane_mm=float(np.abs(np.sum(N[j] * (Y[ids] - P[j]), axis=1))[seen].mean()) if seen.any() else None)
+    return out
 
 
 def carried_points(neutral, skin, Mskin, V0, Y) -> dict:

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adt_synthesis._scan_steps import carried_points, fitted_prior, normal_correction, rested
+from adt_synthesis._scan_steps import capture_coverage, carried_points, fitted_prior, normal_correction, rested
 from adt_synthesis.prior_fit import MotionPrior
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
@@ -218,6 +218,9 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         metrics["color_slide"] = color_info
     if rest_info is not None:
         metrics["rest_on_capture"] = rest_info
+    # what of the registered motion the scan shows: unseen moving skin is where the result is
+    # a guess (docs/capture_registration.md measures how it predicts the error)
+    metrics["coverage"] = capture_coverage(V0, res.points, F, P, N, work.boundary)
     return Registered(pts, metrics)
 
 

@@ -1,12 +1,14 @@
 """Capture registration on a motion family the generic ADT does not contain (issue 17).
 
-    PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--seeds 0-4]
-        [--amplitudes 360,720,1080] [--rest | --no-rest] [-o report.json]
+    PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip]
+        [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [-o report.json]
 
-Per seed a hinge-jaw subject (tests/helpers/capture_families.py: the generic head reshaped,
-the lower face turned about a random pivot and axis by a power law of the amplitude; posed,
+Per seed a subject of the family (tests/helpers/capture_families.py: the generic head
+reshaped; ``hinge``: the lower face turned about a random pivot and axis by a power law of
+the open_jaw amplitude; ``lip``: the skin round the left lip corner moved along a curved path
+by a power law of the stretch_l_cornerlip amplitude, default amplitudes 60,120,180; posed,
 noisy range scans).  Each capture scan is registered as the pipeline does it
-(adt_synthesis.registration.register_scan from the open_jaw motion family, measured against
+(adt_synthesis.registration.register_scan from its FAP's motion family, measured against
 the neutral scan registered the same way, adt_synthesis.personalize); reported per capture:
 the mean |registered - true| displacement over the face region (the neutral is exact, so
 vertices correspond), over the vertices that truly move more than 0.5 mm, and the capture
@@ -28,35 +30,47 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from _seeds import seed_list  # noqa: E402
-from helpers.capture_families import between_captures, hinge_case, register_family_case  # noqa: E402
+from helpers.capture_families import between_captures, hinge_case, lip_corner_case, register_family_case  # noqa: E402
+
+FAMILIES = {"hinge": (hinge_case, "360,720,1080"), "lip": (lip_corner_case, "60,120,180")}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--family", choices=sorted(FAMILIES), default="hinge")
     ap.add_argument("--seeds", default="0-4")
-    ap.add_argument("--amplitudes", default="360,720,1080")
+    ap.add_argument("--amplitudes", help="FAP amplitudes of the captures (the family's own by default)")
     ap.add_argument("--rest", dest="rest", action="store_true", default=None,
                     help="force the final stage that rests the registration on the capture")
     ap.add_argument("--no-rest", dest="rest", action="store_false", help="the registration without it")
     ap.add_argument("-o", "--output", type=Path)
     a = ap.parse_args(argv)
-    amps = tuple(float(x) for x in a.amplitudes.split(","))
+    make, default_amps = FAMILIES[a.family]
+    amps = tuple(float(x) for x in (a.amplitudes or default_amps).split(","))
     options = {} if a.rest is None else {"rest_on_capture": a.rest}
     rep, between_rep = {}, {}
     for seed in seed_list(a.seeds):
-        case = hinge_case(seed, amps)
+        case = make(seed, amps)
         rows = register_family_case(case, **options)
         between = between_captures(case, rows)
         rows = [{k: v for k, v in r.items() if k != "displacement"} for r in rows]
         rep[seed] = rows
         between_rep[seed] = between
-        h = case.hinge
-        print(f"seed {seed}: pivot {np.round(h.pivot, 1)}, axis {np.round(h.axis, 2)}, "
-              f"{h.max_angle:.3f} rad, power {h.power:.2f}")
+        h = case.motion
+        if a.family == "hinge":
+            print(f"seed {seed}: pivot {np.round(h.pivot, 1)}, axis {np.round(h.axis, 2)}, "
+                  f"{h.max_angle:.3f} rad, power {h.power:.2f}")
+        else:
+            print(f"seed {seed}: along {np.round(h.along, 1)}, bend {np.round(h.bend, 1)}, radius {h.radius:.1f} mm, "
+                  f"power {h.power:.2f}")
         for r in rows:
-            print(f"  open_jaw {r['amplitude']:6.0f}: mean {r['mean_error_mm']:.3f} mm, moving "
+            rest = r["rest"] or {}
+            gain = (1.0 - rest["loss_rested_mm"] / rest["loss_family_mm"]) if "loss_rested_mm" in rest else None
+            print(f"  {case.key} {r['amplitude']:6.0f}: mean {r['mean_error_mm']:.3f} mm, moving "
                   f"{r['moving_mean_error_mm']:.3f} mm (true max {r['true_motion_max_mm']:.1f}), scan-to-fit "
-                  f"median {r['scan_to_fit_median_mm']:.3f} mm, {r['registration']}, {r['seconds']:.1f} s")
+                  f"median {r['scan_to_fit_median_mm']:.3f} mm, {r['registration']}, {r['seconds']:.1f} s, rest "
+                  f"{rest.get('kept')} (gain {'-' if gain is None else f'{gain:.0%}'}, blend seen "
+                  f"{rest.get('blend_seen', float('nan')):.2f})")
         print(f"  table through the captures (borders {between['borders']}): {between['table_mm']:.3f} mm "
               f"from the truth every 30 units, the best table {between['best_mm']:.3f} mm: "
               f"{between['ratio']:.2f}x")

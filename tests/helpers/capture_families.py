@@ -1,8 +1,11 @@
-"""Expression captures from a motion family the generic ADT does not contain (issue 17).
+"""Expression captures from motion families the generic ADT does not contain (issue 17).
 
-A rigid hinge jaw: the lower face (a smooth weight built from the head's geometry, not from
-any ADT table) turns about a random pivot behind the cheek and a random, slightly tilted
-axis, by an angle that is a nonlinear function of the open_jaw amplitude (a power law).
+A rigid hinge jaw (``hinge_case``): the lower face (a smooth weight built from the head's
+geometry, not from any ADT table) turns about a random pivot behind the cheek and a random,
+slightly tilted axis, by an angle that is a nonlinear function of the open_jaw amplitude (a
+power law).  A lip corner pulled along a curved path (``lip_corner_case``): the skin round
+the left mouth corner (a weight from the distance to it) moves along a quadratic path whose
+progress is a power law of the stretch_l_cornerlip amplitude: no rigid part at all.
 The neutral is the generic head smoothly reshaped per seed and is taken as perfectly fitted,
 so what is measured is the registration of the captures alone.  Captures are posed, noisy
 range scans (bench/_synthetic_scan.range_scan), the neutral scan too.
@@ -24,10 +27,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
 from _synthetic_scan import range_scan, smooth_deformation  # noqa: E402
 
-__all__ = ["HingeJaw", "CaptureCase", "FamilyCapture", "jaw_weight", "random_hinge", "hinge_displacement",
-           "hinge_case", "register_family_case", "OPEN_JAW_MAX"]
+__all__ = ["HingeJaw", "LipCorner", "CaptureCase", "FamilyCapture", "jaw_weight", "random_hinge",
+           "hinge_displacement", "corner_weight", "random_lip_corner", "lip_corner_displacement", "hinge_case",
+           "lip_corner_case", "register_family_case", "OPEN_JAW_MAX", "STRETCH_MAX"]
 
 OPEN_JAW_MAX = 1080.0          # the synthetic subjects' open_jaw capture range (FAP units)
+STRETCH_MAX = 180.0            # the accuracy subject's stretch_l_cornerlip capture (FAP units)
 
 
 @dataclass(frozen=True)
@@ -43,6 +48,23 @@ class HingeJaw:
         return self.max_angle * (max(amplitude, 0.0) / OPEN_JAW_MAX) ** self.power
 
 
+@dataclass(frozen=True)
+class LipCorner:
+    """The left lip corner's path: at amplitude a its progress is s = (a / STRETCH_MAX) ** power
+    and it moves by s * along + s**2 * bend (mm, (3,) each); the skin within ``radius`` mm of
+    ``corner`` (3,) follows by a weight falling to 0 there (``corner_weight``)."""
+
+    corner: np.ndarray
+    radius: float
+    along: np.ndarray
+    bend: np.ndarray
+    power: float
+
+    def path(self, amplitude: float) -> np.ndarray:
+        s = (max(amplitude, 0.0) / STRETCH_MAX) ** self.power
+        return s * self.along + s * s * self.bend
+
+
 @dataclass
 class FamilyCapture:
     """amplitude (FAP units); scan: a ScanCloud (mm, posed); true_displacement (V, 3) mm of
@@ -56,7 +78,9 @@ class FamilyCapture:
 @dataclass
 class CaptureCase:
     """scene: the neutral (its Face exact); feature_points; fapu (mm); neutral_scan: a ScanCloud;
-    scan_to_model (4, 4): the neutral scan's pose; captures: [FamilyCapture]; hinge: HingeJaw."""
+    scan_to_model (4, 4): the neutral scan's pose; captures: [FamilyCapture]; motion: HingeJaw
+    or LipCorner; key: the FAP the captures are of; truth: amplitude -> (V, 3) the Face's true
+    displacement in the world (mm)."""
 
     scene: object
     feature_points: dict
@@ -64,7 +88,9 @@ class CaptureCase:
     neutral_scan: object
     scan_to_model: np.ndarray
     captures: list
-    hinge: HingeJaw
+    motion: object
+    key: str
+    truth: object
 
 
 def _smooth(t):
@@ -127,6 +153,31 @@ def hinge_displacement(V: np.ndarray, weight: np.ndarray, hinge: HingeJaw, ampli
     return np.einsum("nij,nj->ni", R, rel) - rel
 
 
+def corner_weight(V: np.ndarray, F: np.ndarray, lip: LipCorner) -> np.ndarray:
+    """(V,) in [0, 1]: 1 at the lip corner, falling smoothly to 0 at ``lip.radius`` mm from
+    it (half as far behind it, where the cheek turns back), a border a few rings wide."""
+    rel = V - lip.corner
+    rel[:, 2] = np.where(rel[:, 2] < 0.0, 2.0 * rel[:, 2], rel[:, 2])
+    return np.clip(_diffuse(_smooth(1.0 - np.linalg.norm(rel, axis=1) / lip.radius), F, 2), 0.0, 1.0)
+
+
+def random_lip_corner(rng: np.random.Generator, V: np.ndarray, feature_points: dict) -> LipCorner:
+    """The left corner (feature point 8.3) pulled out, up and back by 7-11 mm at STRETCH_MAX,
+    its path bent by 2-5 mm up or down and back (a quadratic in the progress), the skin
+    following within 22-32 mm, the progress a power law of the amplitude (0.6-1.6)."""
+    corner = V[feature_points["8.3"].vertex]
+    d = np.array([1.0, rng.uniform(0.1, 0.6), -rng.uniform(0.2, 0.5)])
+    bend = np.array([0.0, rng.choice([-1.0, 1.0]), -rng.uniform(0.3, 1.0)])
+    return LipCorner(corner, float(rng.uniform(22.0, 32.0)), d / np.linalg.norm(d) * rng.uniform(7.0, 11.0),
+                     bend / np.linalg.norm(bend) * rng.uniform(2.0, 5.0), float(rng.uniform(0.6, 1.6)))
+
+
+def lip_corner_displacement(V: np.ndarray, weight: np.ndarray, lip: LipCorner, amplitude: float) -> np.ndarray:
+    """(V, 3) mm: each point of V (V, 3) moved by weight (V,) times the corner's path at
+    ``amplitude``."""
+    return weight[:, None] * lip.path(amplitude)[None]
+
+
 def _scan_cloud(V, F, *, seed, pose_deg, n_points, noise_mm):
     from fitting.scan.cleaning import ScanCloud
 
@@ -134,45 +185,74 @@ def _scan_cloud(V, F, *, seed, pose_deg, n_points, noise_mm):
     return ScanCloud(P, N), pose
 
 
-def hinge_case(seed: int, amplitudes=(360.0, 720.0, 1080.0), *, n_points: int = 120_000,
-               noise_mm: float = 0.2, capture_pose_deg: float = 10.0) -> CaptureCase:
-    """One subject of the hinge family: the generic head reshaped by ``seed``, its neutral
-    scan (pose up to 3 degrees) and one capture scan per amplitude (pose up to
-    ``capture_pose_deg`` from the neutral's), noise ``noise_mm`` along the rays."""
-    from headmodel.feature_points import scene_fapu
+def _reshaped_generic(rng):
+    """(scene, feature points): the generic head smoothly reshaped (3 mm), every mesh alike."""
     from headmodel.generic import load_generic_head
 
-    rng = np.random.default_rng(seed)
     scene, fps = load_generic_head()
     scene = scene.copy()
-    meshes = scene.meshes()
     shape_seed = int(rng.integers(1 << 30))
-    for name, ifs in meshes.items():
+    for name, ifs in scene.meshes().items():
         M = scene.world_matrix(name)
         W = ifs.points @ M[:3, :3].T + M[:3, 3]
         W = smooth_deformation(W, seed=shape_seed, amplitude_mm=3.0)
         Mi = np.linalg.inv(M)
         ifs.points = W @ Mi[:3, :3].T + Mi[:3, 3]
+    return scene, fps
+
+
+def _case(seed, rng, scene, fps, motion, key, truth, amplitudes, scan):
+    """CaptureCase: the neutral scan (pose up to 3 degrees) and one capture scan per amplitude
+    (pose up to scan["capture_pose_deg"] from the neutral's), ``truth`` a -> (V, 3) world mm."""
+    from headmodel.feature_points import scene_fapu
+
     V = scene.world_points("Face")
     F = scene.node("Face").triangles()
-    hinge = random_hinge(rng, V, fps)
-    w = jaw_weight(V, F, fps)
+    n_points, noise_mm = scan["n_points"], scan["noise_mm"]
     pose0 = rng.uniform(-3.0, 3.0, 3)
     neutral_scan, pose = _scan_cloud(V, F, seed=seed * 101, pose_deg=pose0, n_points=n_points, noise_mm=noise_mm)
     captures = []
+    Mi = np.linalg.inv(scene.world_matrix("Face"))
     for k, a in enumerate(amplitudes):
-        D = hinge_displacement(V, w, hinge, a)
-        pose_k = pose0 + rng.uniform(-1.0, 1.0, 3) * capture_pose_deg / np.sqrt(3.0)
+        D = truth(a)
+        pose_k = pose0 + rng.uniform(-1.0, 1.0, 3) * scan["capture_pose_deg"] / np.sqrt(3.0)
         cloud, _ = _scan_cloud(V + D, F, seed=seed * 101 + k + 1, pose_deg=pose_k, n_points=n_points,
                                noise_mm=noise_mm)
-        Mi = np.linalg.inv(scene.world_matrix("Face"))
         captures.append(FamilyCapture(float(a), cloud, D @ Mi[:3, :3].T))
-    return CaptureCase(scene, fps, scene_fapu(scene, fps), neutral_scan, np.linalg.inv(pose), captures, hinge)
+    return CaptureCase(scene, fps, scene_fapu(scene, fps), neutral_scan, np.linalg.inv(pose), captures, motion,
+                       key, truth)
+
+
+def hinge_case(seed: int, amplitudes=(360.0, 720.0, 1080.0), *, n_points: int = 120_000,
+               noise_mm: float = 0.2, capture_pose_deg: float = 10.0) -> CaptureCase:
+    """One subject of the hinge family: the generic head reshaped by ``seed``, its neutral
+    scan (pose up to 3 degrees) and one open_jaw capture scan per amplitude (pose up to
+    ``capture_pose_deg`` from the neutral's), noise ``noise_mm`` along the rays."""
+    rng = np.random.default_rng(seed)
+    scene, fps = _reshaped_generic(rng)
+    V = scene.world_points("Face")
+    hinge = random_hinge(rng, V, fps)
+    w = jaw_weight(V, scene.node("Face").triangles(), fps)
+    return _case(seed, rng, scene, fps, hinge, "open_jaw", lambda a: hinge_displacement(V, w, hinge, a), amplitudes,
+                 {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg})
+
+
+def lip_corner_case(seed: int, amplitudes=(60.0, 120.0, 180.0), *, n_points: int = 120_000,
+                    noise_mm: float = 0.2, capture_pose_deg: float = 10.0) -> CaptureCase:
+    """One subject of the lip-corner family (:class:`LipCorner`), scanned as ``hinge_case``;
+    the captures are of stretch_l_cornerlip."""
+    rng = np.random.default_rng(seed)
+    scene, fps = _reshaped_generic(rng)
+    V = scene.world_points("Face")
+    lip = random_lip_corner(rng, V, fps)
+    w = corner_weight(V, scene.node("Face").triangles(), lip)
+    return _case(seed, rng, scene, fps, lip, "stretch_l_cornerlip", lambda a: lip_corner_displacement(V, w, lip, a),
+                 amplitudes, {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg})
 
 
 def register_family_case(case, **options) -> list[dict]:
     """Per capture of a :class:`CaptureCase`, registered as the pipeline does it (from the
-    open_jaw motion family, against the neutral scan registered the same way): amplitude, the
+    motion family of its FAP, against the neutral scan registered the same way): amplitude, the
     registered displacement (V, 3) of the Face (its local frame), errors (mm),
     scan-to-fit median (mm), registration used, seconds.  ``options``: RegistrationOptions
     changes for every registration (the neutral scan's included)."""
@@ -194,7 +274,7 @@ def register_family_case(case, **options) -> list[dict]:
     base, out = {}, []
     for cap in case.captures:
         t = time.perf_counter()
-        prior = motion_prior(generic, fap_number("open_jaw"), "open_jaw", cap.amplitude, V0, case.fapu)
+        prior = motion_prior(generic, fap_number(case.key), case.key, cap.amplitude, V0, case.fapu)
         r = reg(cap.scan, prior)
         mode = r.metrics["registration"]
         if mode not in base:
@@ -206,13 +286,13 @@ def register_family_case(case, **options) -> list[dict]:
                     "moving_mean_error_mm": float(err[moving].mean()),
                     "true_motion_max_mm": float(np.linalg.norm(cap.true_displacement, axis=1).max()),
                     "scan_to_fit_median_mm": float(r.metrics["scan_to_fit_mm"]["median"]),
-                    "registration": mode, "rest": r.metrics.get("rest_on_capture"),
+                    "registration": mode, "rest": r.metrics.get("rest_on_capture"), "coverage": r.metrics.get("coverage"),
                     "seconds": time.perf_counter() - t})
     return out
 
 
 def between_captures(case, rows: list[dict], *, step: float = 30.0) -> dict:
-    """How the piecewise-linear table through the registered captures follows the true hinge
+    """How the piecewise-linear table through the registered captures follows the true motion
     between and at the captures, against the best table with the same borders.
 
     The table is what the synthesizer fits (adt_synthesis.intervals: borders placed from the
@@ -230,10 +310,8 @@ def between_captures(case, rows: list[dict], *, step: float = 30.0) -> dict:
     borders = choose_borders(amps, bidirectional=False, motion=motion)
     table = fit_displacements(amps, motion, borders, 1.0)       # the FAPU cancels out of fit and use
     dense = np.arange(step, amps.max() + step / 2, step)
-    V = case.scene.world_points("Face")
-    w = jaw_weight(V, case.scene.node("Face").triangles(), case.feature_points)
     Mi = np.linalg.inv(case.scene.world_matrix("Face"))
-    truth = np.stack([hinge_displacement(V, w, case.hinge, a) @ Mi[:3, :3].T for a in dense])[:, face]
+    truth = np.stack([case.truth(a) @ Mi[:3, :3].T for a in dense])[:, face]
     got = np.linalg.norm(evaluate_piecewise(dense, borders, table, 1.0) - truth, axis=2).mean(axis=1)
     best = best_piecewise_error(dense, truth, borders, 1.0)
     return {"borders": borders.tolist(), "table_mm": float(got.mean()), "best_mm": float(best.mean()),
