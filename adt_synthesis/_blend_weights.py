@@ -40,6 +40,14 @@ class WeightFit:
     max_dist_mm   : a vertex farther from its nearest scan point is unseen this round
     min_cos       : ... or when the scan normal there turns from the vertex's by more than this
     iterations    : Gauss-Newton rounds (closest points found again each round)
+    min_seen      : the fit is used only when the scan sees this share of the fitted vertices
+                    at the end (:func:`adt_synthesis.capture_rest.fitted_blend`; else the
+                    harmonic weight): the smoothness carries a weight from the seen skin to the
+                    unseen, which is right round a mouth (pulling unseen vertices to the harmonic
+                    value instead took the hinge family at 1080 from 0.28-0.37 to 0.41-0.47 mm)
+                    but invents motion where most of the zone is unseen (synth_0005's
+                    raise_b_midlip -400: 16 % seen, 0.46 -> 0.81 mm; every capture that gained
+                    saw 37-68 %, docs/capture_registration.md)
     """
 
     smooth: float = 0.05
@@ -47,6 +55,7 @@ class WeightFit:
     max_dist_mm: float = 3.0
     min_cos: float = 0.5
     iterations: int = 8
+    min_seen: float = 0.3
 
 
 def incidence(E: np.ndarray, n: int):

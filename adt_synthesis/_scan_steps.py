@@ -105,7 +105,7 @@ def rested(V0, F, res, P, N, border, still, smooth):
     Y[still] = res.points[still]
     rest = normal_correction(Y, F, P, N, border, smooth, None)
     info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual),
-                blend_seen=fit["seen"], blend_rms_mm=fit["rms_mm"], blend_vertices=fit["free"])
+                blend_seen=fit["seen"], blend_rms_mm=fit["rms_mm"], blend_vertices=fit["free"], blend=fit["blend"])
     if info["loss_rested_mm"] < (1.0 - REST_MIN_GAIN) * info["loss_family_mm"]:
         info["kept"] = "rested"
         return rest, info

@@ -122,12 +122,18 @@ def fitted_blend(V0: np.ndarray, F: np.ndarray, Y: np.ndarray, part, P: np.ndarr
     harmonically into the fitted zone (0 on the part), so the result has no seam.  The
     family's own motion inside the zone is not used: where it put the jaw elsewhere it is
     wrong there too (seed 0 at 1080 of docs/capture_registration.md: 0.66 -> 0.69 mm with
-    it blended in, 0.33 without).  info: the fit's seen share, rms_mm, iterations."""
+    it blended in, 0.33 without).  When the scan sees under ``fit.min_seen`` of the zone the
+    harmonic blend is returned instead.  info: the fit's seen share, rms_mm, iterations,
+    blend ("fitted" or "harmonic")."""
     V0, Y = np.asarray(V0, dtype=np.float64), np.asarray(Y, dtype=np.float64)
     L, on_part, quiet = _part_and_quiet(V0, F, Y, part, quiet_share)
     w0 = np.clip(_harmonic(L, on_part | quiet, on_part.astype(np.float64)), 0.0, 1.0)
     offset = _harmonic(L, on_part | quiet, np.where(quiet[:, None], Y - V0, 0.0))
     w, info = fitted_weights(V0, F, part[3], w0, ~quiet, P, N, fit, offset=offset, border=border)
+    info["blend"] = "fitted" if info["seen"] >= fit.min_seen else "harmonic"
+    if info["blend"] == "harmonic":
+        # the scan shows too little of the zone for the fit to rest on it: the smooth guess
+        return Y + w0[:, None] * (transform_points(part[3], V0) - Y), info
     out = screw_fraction(part[3], V0, w) + offset
     out[quiet] = Y[quiet]
     return out, info
