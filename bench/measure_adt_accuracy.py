@@ -226,6 +226,7 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
                                      "color_slide": r.metrics.get("color_slide"),
                                      "scan_to_fit_mm": r.metrics.get("scan_to_fit_mm"),
                                      "rest_on_capture": r.metrics.get("rest_on_capture"),
+                                     "coverage": r.metrics.get("coverage"),
                                      "prior_floor": prior_floor(prior, true, face, normals, Mrot, colour_gradient)}
     return out
 

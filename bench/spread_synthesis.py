@@ -125,7 +125,8 @@ def prior_widen(seed: int) -> dict:
 
 
 def capture_rest(seed: int) -> dict:
-    from adt_synthesis.capture_rest import blended_part, rigid_part_on_scan
+    from adt_synthesis._blend_weights import fitted_weights
+    from adt_synthesis.capture_rest import blended_part, fitted_blend, rigid_part_on_scan
     from headmodel.generic import load_generic_head
     from helpers.capture_families import OPEN_JAW_MAX, HingeJaw, hinge_displacement, jaw_weight, random_hinge
 
@@ -142,11 +143,18 @@ def capture_rest(seed: int) -> dict:
     ids, pos, rmse, _ = part
     before = np.linalg.norm(Yw[ids] - Vt[ids], axis=1).mean()
     Y = blended_part(V0, F, Yw, part)
+    Yf, fit = fitted_blend(V0, F, Yw, part, P, N)
+    # the weight fit alone, with the hinge's own motion from the part alone (test_capture_rest)
+    moving = np.linalg.norm(Vt - V0, axis=1) > 0.5
+    wf, wfit = fitted_weights(V0, F, t._hinge_motion(h), (w > 0.5).astype(float), moving | (w > 0), P, N)
+    harmonic = np.linalg.norm(Y - Vt, axis=1).mean()
     return {"part: before mm": float(before), "part: after / before": float(np.linalg.norm(pos - Vt[ids], axis=1).mean()
                                                                          / before),
             "part: rmse mm": float(rmse),
-            "blend: error / the wrong one's": float(np.linalg.norm(Y - Vt, axis=1).mean()
-                                                    / np.linalg.norm(Yw - Vt, axis=1).mean())}
+            "blend: error / the wrong one's": float(harmonic / np.linalg.norm(Yw - Vt, axis=1).mean()),
+            "fitted blend: error / harmonic's": float(np.linalg.norm(Yf - Vt, axis=1).mean() / harmonic),
+            "fitted blend: seen": float(fit["seen"]),
+            "weights: |w - true| moving": float(np.abs(wf - w)[moving].mean()), "weights: seen": float(wfit["seen"])}
 
 
 
