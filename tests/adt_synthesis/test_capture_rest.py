@@ -101,8 +101,8 @@ def test_the_blend_weight_fitted_to_a_noise_free_hinge_is_the_hinge_s_own():
     start = (wt > 0.5).astype(np.float64)     # the part alone, no blend: 0.14 off on the moving skin
     w, info = fitted_weights(V0, F, _hinge_motion(h), start, moving | (wt > 0), *_scan(Vt, F))
     # with the hinge's own motion the fitted weight is 0.023-0.029 off on the moving skin over
-    # 20 random hinges (this one 0.025), the scan seeing 98-100 % of it; bounds: the worst
-    # plus 20 %, and the seen share's lowest less 0.05
+    # 20 random hinges (this one 0.025), the scan seeing 97.5-100 % of it (bench/threshold_spread.py
+    # --seeds 1-20 capture_rest); bounds: the worst plus 20 %, the seen share's lowest less 0.05
     assert np.abs(start - wt)[moving].mean() > 0.1
     assert np.abs(w - wt)[moving].mean() < 0.035
     assert info["seen"] > 0.93
@@ -117,12 +117,14 @@ def test_the_blend_fitted_to_the_capture_beats_the_harmonic_one(hinge):
     moved = np.linalg.norm(Yw - V0, axis=1)
     quiet = moved < 0.05 * np.percentile(moved, 99)
     assert np.array_equal(Y[quiet], Yw[quiet])
-    # over the 15 of 20 random hinges whose part lands (ICP rmse 0.72-0.84 mm) the fitted blend
-    # leaves 0.37-0.53 of the harmonic blend's error over the Face (this one 0.40: 0.44 ->
+    # over the 15 of 20 random hinges whose part lands (ICP rmse 0.69-0.83 mm) the fitted blend
+    # leaves 0.37-0.51 of the harmonic blend's error over the Face (this one 0.40: 0.44 ->
     # 0.18 mm), the scan seeing 89-97 % of the fitted zone; on the 5 that miss (rmse 1.9-2.1)
-    # it sees 26-43 % and can be worse (up to 1.6x).  Bounds: the worst landing plus 20 %, and
-    # the seen share between the two groups
-    assert np.linalg.norm(Y - Vt, axis=1).mean() < 0.64 * harmonic
+    # it sees 26-44 % and is worse (1.16-1.40x) or, under 30 % seen, falls back to the harmonic
+    # blend (bench/threshold_spread.py --seeds 1-20 capture_rest).  Bounds: the worst landing
+    # plus 20 %, and the seen share between the two groups
+    assert info["blend"] == "fitted"
+    assert np.linalg.norm(Y - Vt, axis=1).mean() < 0.61 * harmonic
     assert info["seen"] > 0.6
 
 
