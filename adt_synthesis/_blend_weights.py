@@ -44,7 +44,7 @@ class WeightFit:
                     at the end (:func:`adt_synthesis.capture_rest.fitted_blend`; else the
                     harmonic weight): the smoothness carries a weight from the seen skin to the
                     unseen, which is right round a mouth (pulling unseen vertices to the harmonic
-                    value instead took the hinge family at 1080 from 0.28-0.37 to 0.41-0.47 mm)
+                    value instead took the hinge family at 1080 from 0.28-0.37 to 0.41-0.46 mm)
                     but invents motion where most of the zone is unseen (synth_0005's
                     raise_b_midlip -400: 16 % seen, 0.46 -> 0.81 mm; every capture that gained
                     saw 37-68 %, docs/capture_registration.md)
