@@ -38,7 +38,8 @@ class WeightFit:
                     per unit weight), so it does not depend on how far the part moved
     stay          : pull towards the harmonic start, relative the same way (unseen vertices)
     max_dist_mm   : a vertex farther from its nearest scan point is unseen this round
-    min_cos       : ... or when the scan normal there turns from the vertex's by more than this
+    min_cos       : ... or when the cosine between the scan normal there and the vertex's is
+                    under this (0.5: over 60 degrees apart, the other lip seen from inside the mouth)
     iterations    : Gauss-Newton rounds (closest points found again each round)
     min_seen      : the fit is used only when the scan sees this share of the fitted vertices
                     at the end (:func:`adt_synthesis.capture_rest.fitted_blend`; else the
