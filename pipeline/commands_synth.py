@@ -29,18 +29,22 @@ def _amplitudes(text: str) -> tuple[float, ...]:
 @dataclass(frozen=True)
 class PhotoOptions:
     """The photo options of ``headforge synth``: size 'WIDTHxHEIGHT' or None (2000x1500);
-    paint '#RRGGBB' or None (dark blue); clothing: a shirt on the shoulders."""
+    paint '#RRGGBB' or None (dark blue); clothing: a shirt on the shoulders; lens_k1: the
+    lenses' radial distortion (OpenCV k1, stated in photos/cameras.json)."""
 
     size: str | None = None
     paint: str | None = None
     clothing: bool = False
+    lens_k1: float = 0.0
 
 
 def _photo_settings(o: PhotoOptions):
     """synth.photos.PhotoSettings from PhotoOptions (InputError on a bad one)."""
     from synth.photos import PhotoSettings
 
-    s = replace(PhotoSettings(), clothing=o.clothing)
+    if not -0.5 <= o.lens_k1 <= 0.5:
+        raise InputError(f"--lens-k1 must be in -0.5..0.5, got {o.lens_k1}")
+    s = replace(PhotoSettings(), clothing=o.clothing, lens_k1=o.lens_k1)
     if o.size:
         try:
             w, h = (int(x) for x in o.size.lower().split("x"))
@@ -118,6 +122,7 @@ def synth(
     photo_size: str = typer.Option(None, "--photo-size", help="WIDTHxHEIGHT (default 2000x1500)"),
     paint: str = typer.Option(None, "--paint", help="the grid's paint in the photos, #RRGGBB (default dark blue)"),
     clothing: bool = typer.Option(False, "--clothing", help="a shirt on the shoulders in the photos"),
+    lens_k1: float = typer.Option(0.0, "--lens-k1", help="the photos' radial lens distortion, OpenCV k1 (< 0 barrel)"),
     neutral: str = typer.Option("scan", "--neutral", help="what subject.toml uses as neutral: scan | photos"),
     capture_files: str = typer.Option("export", "--capture-files", help="captures listed in subject.toml: export | scan"),
     capture_scans: bool = typer.Option(True, "--capture-scans/--no-capture-scans", help="scan every capture"),
@@ -146,7 +151,7 @@ def synth(
     if name is not None and n != 1:
         raise InputError("--name needs -n 1")
     s = settings_from_options(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,
-                              capture_scans, landmarks, scan_step_deg, PhotoOptions(photo_size, paint, clothing),
+                              capture_scans, landmarks, scan_step_deg, PhotoOptions(photo_size, paint, clothing, lens_k1),
                               export_digits, export_formats, dense)
     failed = []
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),

@@ -21,6 +21,7 @@ import numpy as np
 from subject.manifest import Board
 from synth.board import MARGIN_SQUARES, board_pose, board_quad, board_texture
 from synth.clothing import pressed_behind, shirt_colour, shirt_mesh
+from synth.lens import distorted
 from synth.shading import Light, PhotoPart, finish, rasterize_parts, shade_frame
 
 __all__ = ["PhotoSettings", "PhotoSet", "make_photos", "paint_mask", "photo_rig", "VIEWS",
@@ -50,6 +51,8 @@ class PhotoSettings:
     """Gaussian sensor noise, 8-bit levels."""
     clothing: bool = False
     """A shirt on the shoulders (synth.clothing), its colour and cut drawn per person."""
+    lens_k1: float = 0.0
+    """Radial distortion of both lenses (OpenCV's k1; < 0 barrel), stated in cameras.json."""
 
 
 @dataclass
@@ -221,6 +224,8 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
         bg = ((wall ** 2.2) * np.linspace(1.1, 0.8, cam.height)[:, None, None]).astype(np.float32)
         frame = rasterize_parts(parts, cam)
         img, cover = shade_frame(frame, parts, cam, light, bg, np.asarray(s.paint_color))
+        if s.lens_k1:
+            img = distorted(img, cam.K, s.lens_k1)
         images[view] = finish(img, rng, rng.uniform(*s.blur_sigma), rng.uniform(*s.noise_sigma))
         paint[view], depth[view] = cover, frame.depth
         fmask = np.zeros(cam.width * cam.height, bool)
@@ -274,14 +279,16 @@ def _scene_parts(scene, base_dir) -> tuple[list[PhotoPart], list[str]]:
     return parts, names
 
 
-def cameras_json(cams: dict, pose: np.ndarray | None = None, extrinsics: bool = True) -> dict:
-    """JSON-ready camera description: per view K, size, and (optionally) R, t."""
+def cameras_json(cams: dict, pose: np.ndarray | None = None, extrinsics: bool = True, k1: float = 0.0) -> dict:
+    """JSON-ready camera description: per view K, size, OpenCV distortion (k1 only) and
+    (optionally) R, t."""
     out = {"convention": "OpenCV pinhole: x_cam = R @ X_world + t (mm), pixel = K @ x_cam / z, "
-                         "pixel centres at integer coordinates, no distortion",
+                         "pixel centres at integer coordinates, "
+                         + ("OpenCV radial distortion dist = [k1, k2, p1, p2, k3]" if k1 else "no distortion"),
            "cameras": {}}
     for view, c in cams.items():
         d = {"K": c.K.tolist(), "width": c.width, "height": c.height,
-             "fx": c.K[0, 0], "fy": c.K[1, 1], "cx": c.K[0, 2], "cy": c.K[1, 2], "dist": [0.0] * 5}
+             "fx": c.K[0, 0], "fy": c.K[1, 1], "cx": c.K[0, 2], "cy": c.K[1, 2], "dist": [float(k1), 0.0, 0.0, 0.0, 0.0]}
         if extrinsics:
             d.update({"R": c.R.tolist(), "t": c.t.tolist()})
         out["cameras"][view] = d

@@ -84,7 +84,7 @@ def photos(root: Path, rng, scene, g, s):
     ph = make_photos(scene, grid, rng, s.photos, face=g.face, base_dir=g.base_dir, chin_y=chin)
     paths = {v: write_image(root / "photos" / v, img, s.photo_format, s.jpeg_quality)
              for v, img in ph.images.items()}
-    write_json(root / "photos" / "cameras.json", cameras_json(ph.cameras, extrinsics=False))
+    write_json(root / "photos" / "cameras.json", cameras_json(ph.cameras, extrinsics=False, k1=s.photos.lens_k1))
     return ph, grid, paths
 
 
@@ -173,7 +173,7 @@ def truth(root: Path, scene, g, info, model, scan_res, photo_out, entries, seed:
                                   "fapu_mm": model.fapu, "identity": info, "settings": settings})
     if photo_out is not None:
         ph, grid, _ = photo_out
-        cams = cameras_json(ph.cameras, ph.board_pose)
+        cams = cameras_json(ph.cameras, ph.board_pose, k1=s.photos.lens_k1)
         cams["board"] = asdict(s.photos.board)
         cams["appearance"] = ph.info
         write_json(tdir / "cameras.json", cams)

@@ -30,6 +30,7 @@ import numpy as np
 from fitting.photo.fit_steps import (bake_texture, best_start_rounds, labels_allowed, outline_vertices,
                                      place_generic, read_photos, to_model_frame)
 from fitting.photo.rounds import default_unlabelled
+from fitting.photo.lens import undistorted_photos
 from fitting.neutral_fit import FitResult, fapu_metrics, working_skin
 from headmodel.options import with_changes
 
@@ -118,6 +119,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     sec: dict[str, float] = {}
     images = {"front": _rgb(front_img), "side": _rgb(side_img)}
     names = {v: Path(p).name for v, p in zip(images, paths)} if paths else None
+    images, cameras_json, lens = undistorted_photos(images, cameras_json, board_settings)
     boards, cams, dets, outlines = read_photos(images, board_settings, cameras_json, names, sec)
 
     t = time.perf_counter()
@@ -149,6 +151,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     cams_model = {v: _camera_in(c, A) for v, c in cams.items()}
     metrics = _metrics(boards, cams_model, dets, labels, report, gm, A, how)
     metrics.update(fapu_metrics(scene, feature_points))
+    metrics["lens_distortion_removed"] = lens
     metrics["stage_seconds"] = {k: round(v, 3) for k, v in sec.items()}
     metrics["total_seconds"] = round(sum(sec.values()), 3)
     return PhotoFitResult(scene, A, metrics, None, colors, tex, cams_model, labels,

@@ -123,10 +123,12 @@ def shape_errors(res, truth: dict, truth_dir) -> dict:
             "feature_point_error_mm_median": float(np.median(e)), "feature_points": int(len(e))}
 
 
-def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None, **photo_changes):
+def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None, cameras: bool = True,
+                         **photo_changes):
     """(subject, scene, fps, truth, imgs, res, acc): synthetic person ``seed`` photographed,
     fitted from its photos, and the share of right labels per view (ears left out).
     jpeg_quality: fit the photos as the subject's own writer stores them in JPEG (4:2:0);
+    cameras: give the fit the subject's photos/cameras.json (else the board calibrates);
     photo_changes: synth.photos.PhotoSettings fields to change (paint_color, clothing, ...)."""
     from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
     from headmodel.generic import load_generic_head
@@ -146,7 +148,7 @@ def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None, *
         imgs = {v: iio.imread(write_image(Path(tmp_path) / f"{v}_q{jpeg_quality}", im, "jpg", jpeg_quality))
                 for v, im in imgs.items()}
     res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
-                                subject / "photos" / "cameras.json", texture=False)
+                                subject / "photos" / "cameras.json" if cameras else None, texture=False)
     F = truth["scene"].node("Face").triangles()
     ears = default_unlabelled(F, len(truth["scene"].node("Face").points))[truth["nodes"]]
     acc = {v: label_accuracy(res.labels[v], res.junctions[v], truth, v, exclude=ears)["correct_share"]
