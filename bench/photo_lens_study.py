@@ -28,6 +28,9 @@ WAYS = ("stated", "board", "ignored")
 
 
 def main(argv) -> int:
+    if len(argv) != 4 or argv[1] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if len(argv) > 1 and argv[1] in ("-h", "--help") else 2
     seeds = [int(s) for s in argv[1].split(",")]
     k1, fov = float(argv[2]), float(argv[3])
     real = fit_photos.undistorted_photos
