@@ -208,7 +208,7 @@ def _score(Y, target) -> float:
 POSE_MAX_MM = 5.0
 POSE_MAX_DEG = 3.0
 # ... and is kept when it lowers the robust loss over the face by this fraction: any drop.
-# Over five synthetic subjects (docs/tuning_constants_studies.md, POSE_MIN_GAIN) the gains run
+# Over five synthetic subjects (docs/tuning_constants_adt.md, POSE_MIN_GAIN) the gains run
 # continuously from -2.3 % to 13.6 %, with no gap for a threshold to sit in; the poses a 1 %
 # threshold refused, kept instead, got better on 38 captures, stayed within 0.005 mm on 11 and
 # got worse on 7 (worst: the wide jaw of one subject, +0.096 mm), and refusing the kept ones

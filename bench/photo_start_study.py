@@ -1,7 +1,7 @@
 """Multi-seed evidence for the photo fit's start and labelling constants, from one fit per seed:
 OUTLINE_REFIT_PX and OUTLINE_WEIGHTS (fitting.photo.pose), MIN_ISLAND and PRE_ROUNDS
 (fitting.photo.rounds).  Prints one JSON line per seed and the Markdown tables of
-docs/tuning_constants_studies.md.
+docs/tuning_constants_photo.md.
 
     PYTHONPATH=. .venv/bin/python bench/photo_start_study.py [--seeds 1-14] [-o rows.json]
     PYTHONPATH=. .venv/bin/python bench/photo_start_study.py --tables rows.json
