@@ -14,15 +14,18 @@ value is changed.
     # a gate opened or shut (run --set ...): the captures it decided differently
     PYTHONPATH=. .venv/bin/python bench/adt_gate_study.py flips 1=/tmp/gates_1.json:/tmp/gates_1_famopen.json
 
-``--set adt_synthesis.prior_fit.MIN_GAIN=0`` (repeatable) runs with a module attribute
-changed (the modules read them at call time), for the counterfactual of a gate: the same
-captures with the gate open or shut, compared per capture with ``compare BASE.json
-OTHER.json ...``.
+``--set adt_synthesis.prior_fit.MIN_GAIN=0`` (repeatable; the value a Python literal, so
+``COLOR_SCHEDULE=((6,3,3),(3,2,3))`` is a tuple) runs with a module attribute changed (the
+modules read them at call time; a name imported by value must be set where it is used:
+BANDS in adt_synthesis.prior_family), for the counterfactual of a gate: the same captures
+with the gate open or shut, compared per capture with ``compare BASE.json OTHER.json ...``
+or ``flips --all`` (every capture, not only those whose gates flipped).
 
 ``run`` is bench/measure_adt_accuracy.py (``--no-exports``) with two module attributes
 wrapped to log what its report does not hold: whether a family is a composite (its gate is
 COMPOSITE_MIN_GAIN, else MIN_GAIN) and the shares of the low-level parts the decomposition
-found (prior_components.components).  About 5-10 CPU-s a capture plus the neutral fit.
+found (prior_components.components), and the candidates' overlap fractions that INSIDE
+thresholds (the same on every subject: generic tables).  About 5-10 CPU-s a capture plus the neutral fit.
 """
 
 from __future__ import annotations
@@ -35,7 +38,19 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
 
 _PARTS: dict = {}
+_INSIDE: dict = {}
 _CURRENT: list = [None]
+
+
+def _value(text: str):
+    """A ``--set`` value as a Python literal (``3`` an int, ``0.03`` a float, ``((6,3,1.5),)``
+    a tuple: COLOR_SCHEDULE), else the text itself."""
+    import ast
+
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
 
 
 def _overrides(argv) -> tuple[list, list]:
@@ -48,10 +63,29 @@ def _overrides(argv) -> tuple[list, list]:
         if a == "--set":
             name, _, value = next(it).partition("=")
             mod, _, attr = name.rpartition(".")
-            sets.append((importlib.import_module(mod), attr, float(value)))
+            sets.append((importlib.import_module(mod), attr, _value(value)))
         else:
             rest.append(a)
     return rest, sets
+
+
+def _overlaps(generic, own, n) -> dict:
+    """{low-level table: the fraction of its motion on the composite's vertices}, the quantity
+    prior_components.INSIDE thresholds (recomputed as components() does; 5 % and over only)."""
+    import numpy as np
+
+    from adt_synthesis.prior_patterns import face_mesh, fits, pattern
+
+    on = np.zeros(n, bool)
+    on[own.vertices] = True
+    out = {}
+    for t in generic.tables:
+        m = face_mesh(t)
+        if t.fap >= 3 and m is not None and len(m.vertices) and fits(m, n):
+            e = (pattern(m, n) ** 2).sum(axis=1)
+            if e.sum() > 0 and e[on].sum() >= 0.05 * e.sum():
+                out[f"{t.fap} {t.name}"] = round(float(e[on].sum() / e.sum()), 4)
+    return out
 
 
 def run(argv) -> int:
@@ -66,8 +100,10 @@ def run(argv) -> int:
         _PARTS[_CURRENT[0]] = []
         return chosen0(capture, fit)
 
-    def components(*a, **kw):
-        found = comp0(*a, **kw)
+    def components(generic, table, own, n, *a, **kw):
+        found = comp0(generic, table, own, n, *a, **kw)
+        if table.name not in _INSIDE:
+            _INSIDE[table.name] = _overlaps(generic, own, n)
         _PARTS.setdefault(_CURRENT[0], []).append(sorted((float(p[4]) for p in found), reverse=True))
         return found
 
@@ -91,6 +127,7 @@ def run(argv) -> int:
     rep = json.loads(out.read_text())
     for name, r in rep.get("scans", {}).items():
         r["part_shares"] = _PARTS.get(name)
+    rep["inside_overlaps"] = _INSIDE
     out.write_text(json.dumps(rep, indent=1) + "\n")
     return rc
 
@@ -183,19 +220,27 @@ def compare(base: str, others: list[str]) -> str:
     """Per capture: the error of the baseline and of each variant run, and what its gates kept."""
     b = {r["capture"]: r for r in rows({"base": base})}
     vs = [{r["capture"]: r for r in rows({o: o})} for o in others]
-    k = lambda r: ("F" if r["kept"] else "f") + ("P" if r["pose_kept"] else "p") + ("C" if r["color_kept"] else "c")
+    k = _gates
     lines = ["| capture | base mm (gates) | " + " | ".join(Path(o).stem for o in others) + " |",
              "|---|---|" + "---|" * len(others)]
     for c in sorted(b):
         cells = [f"{v[c]['error_mm']:.3f} ({k(v[c])})" if c in v else "-" for v in vs]
         lines.append(f"| {c} | {b[c]['error_mm']:.3f} ({k(b[c])}) | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n(F/f family fit kept/refused, P/p pose kept/refused, C/c colour step kept/refused)\n"
+    return "\n".join(lines) + "\n(F/f family fit kept/refused, W/w wide copy, P/p pose kept/refused, C/c colour step kept/refused)\n"
+
+
+def _gates(r) -> str:
+    """F/f family fit kept/refused, W/w its wide copy (cheek lifts only), P/p pose, C/c colour."""
+    return (("F" if r["kept"] else "f") + ("" if r["wide_share"] is None else "W" if r["wide_kept"] else "w")
+            + ("P" if r["pose_kept"] else "p") + ("C" if r["color_kept"] else "c"))
 
 
 def flips(pairs: list[str]) -> str:
     """The captures whose gates decided differently in a variant run (``SEED=BASE.json:VARIANT.json``
-    pairs), with the error of each: what opening or shutting a gate did against the truth."""
-    k = lambda r: ("F" if r["kept"] else "f") + ("P" if r["pose_kept"] else "p") + ("C" if r["color_kept"] else "c")
+    pairs), with the error of each: what opening or shutting a gate did against the truth.
+    ``--all`` first: every capture, for a change that moves no gate (BANDS, SMOOTH)."""
+    every = bool(pairs) and pairs[0] == "--all"
+    pairs, k = pairs[every:], _gates
     lines = ["| variant | seed | capture | base mm (gates, gain) | variant mm (gates) | change mm |", "|---|---|---|---|---|---|"]
     count: dict = {}
     for pair in pairs:
@@ -203,7 +248,7 @@ def flips(pairs: list[str]) -> str:
         base, _, other = files.partition(":")
         b = {r["capture"]: r for r in rows({seed: base})}
         for c, v in sorted({r["capture"]: r for r in rows({seed: other})}.items()):
-            if c not in b or k(b[c]) == k(v):
+            if c not in b or (k(b[c]) == k(v) and not every):
                 continue
             d = v["error_mm"] - b[c]["error_mm"]
             tag = Path(other).stem.rsplit('_', 1)[-1]
@@ -229,6 +274,10 @@ def main(argv) -> int:
     if argv and argv[0] == "tables":
         reports = dict(a.split("=", 1) for a in argv[1:])
         print(tables(rows(reports)))
+        for seed, path in reports.items():   # a property of the generic head: the same on every seed
+            for comp, fr in (json.loads(Path(path).read_text()).get("inside_overlaps") or {}).items():
+                print(f"seed {seed}, {comp}: share of each low-level table's motion on its vertices (INSIDE): "
+                      + ", ".join(f"{t} {f:.3f}" for t, f in sorted(fr.items(), key=lambda x: -x[1])))
         return 0
     print(__doc__)
     return 2
