@@ -102,7 +102,7 @@ def run(argv) -> int:
 
     def components(generic, table, own, n, *a, **kw):
         found = comp0(generic, table, own, n, *a, **kw)
-        if table.name not in _INSIDE:
+        if table.fap in (1, 2) and own is not None and table.name not in _INSIDE:
             _INSIDE[table.name] = _overlaps(generic, own, n)
         _PARTS.setdefault(_CURRENT[0], []).append(sorted((float(p[4]) for p in found), reverse=True))
         return found
