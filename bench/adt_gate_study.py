@@ -274,10 +274,13 @@ def main(argv) -> int:
     if argv and argv[0] == "tables":
         reports = dict(a.split("=", 1) for a in argv[1:])
         print(tables(rows(reports)))
-        for seed, path in reports.items():   # a property of the generic head: the same on every seed
+        seen: dict = {}                      # a property of the generic head: the same on every seed
+        for seed, path in reports.items():
             for comp, fr in (json.loads(Path(path).read_text()).get("inside_overlaps") or {}).items():
-                print(f"seed {seed}, {comp}: share of each low-level table's motion on its vertices (INSIDE): "
-                      + ", ".join(f"{t} {f:.3f}" for t, f in sorted(fr.items(), key=lambda x: -x[1])))
+                seen.setdefault((comp, json.dumps(fr, sort_keys=True)), []).append(seed)
+        for (comp, fr), seeds in seen.items():
+            print(f"{comp} (seeds {', '.join(seeds)}): share of each candidate's motion on its vertices (INSIDE): "
+                  + ", ".join(f"{t} {f:.3f}" for t, f in sorted(json.loads(fr).items(), key=lambda x: -x[1])))
         return 0
     print(__doc__)
     return 2
