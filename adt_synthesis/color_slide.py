@@ -35,7 +35,12 @@ SMOOTH = 10.0                 # edge weight of the tangential smoothing (50: a q
 # (pitch_l_eyeball_30000 with the step forced: 0.128 mm mean error unshrunk, 0.070 at 0.15)
 SHRINK_MM = 0.15
 PIN_WEIGHT = 3.0              # NRICP landmark weight holding the still regions
-MIN_GAIN = 0.05               # relative colour-loss drop a step must bring (still captures: <= 0.03)
+# relative colour-loss drop a step (and each further pass) must bring.  Over five synthetic
+# subjects (docs/tuning_constants_adt.md, color_slide MIN_GAIN) a step gaining under 2 % was
+# worse kept on 25 of 30 captures (lids, brows, corner stretches), one gaining 3-5 % better on
+# 11 of 17 and worse on 2 by <= 0.04 mm; 2-3 % is mixed, so the threshold is the top of that
+# band, not a gap.  A still capture's slide is SHRINK_MM's to remove, whatever its gain
+MIN_GAIN = 0.03
 MAX_GEOMETRY_LOSS = 1.05      # the geometric loss may not rise more than this factor
 PASSES = 3                    # steps from the last accepted one (joy 63: 2.32 / 2.14 / 2.05 mm after 1 / 2 / 3)
 

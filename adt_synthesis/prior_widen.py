@@ -46,10 +46,13 @@ def widened(borders: np.ndarray, vertices: np.ndarray, D: np.ndarray, base: np.n
 
 
 # the wider copy is kept only when the fit gives it at least this share of the captured
-# amplitude (on the captured side) and lowers the loss at all.  On synth_0005 the cheek
-# lifts put 0.7-3.4 x the captured amplitude there with the narrow table at its lower bound
-# (0.3-0.55 mm more accurate); on lids and brows the fit left it under 0.15 x, or reversed
-WIDE_SHARE = 0.5
+# amplitude (on the captured side) and lowers the loss at all.  On 34 cheek lifts of eight
+# synthetic subjects (docs/tuning_constants_adt.md, WIDE_SHARE) every copy a share of 0.5
+# refused (0.00-0.45 x, 9) was 0.11-0.65 mm better kept and none was worse, while the generic
+# lift itself (the widen test's scan, ten noise draws) gives it 0.000-0.026 x and must not keep
+# it: 0.08 is the middle of the gap up to the smallest share that paid (0.13 x).  Lids and
+# brows get no copy (add_wide: one-way tables only)
+WIDE_SHARE = 0.08
 
 
 def add_wide(prior, own, scale) -> None:
