@@ -39,7 +39,8 @@ PIN_WEIGHT = 3.0              # NRICP landmark weight holding the still regions
 # subjects (docs/tuning_constants_adt.md, color_slide MIN_GAIN) a step gaining under 2 % was
 # worse kept on 25 of 30 captures (lids, brows, corner stretches), one gaining 3-5 % better on
 # 11 of 17 and worse on 2 by <= 0.04 mm; 2-3 % is mixed, so the threshold is the top of that
-# band, not a gap.  A still capture's slide is SHRINK_MM's to remove, whatever its gain
+# band, not a gap.  Still captures (eyeball turns, three subjects) gain 0.0-2.7 %: refused,
+# 0.3 points under it
 MIN_GAIN = 0.03
 MAX_GEOMETRY_LOSS = 1.05      # the geometric loss may not rise more than this factor
 PASSES = 3                    # steps from the last accepted one (joy 63: 2.32 / 2.14 / 2.05 mm after 1 / 2 / 3)
