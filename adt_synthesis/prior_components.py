@@ -28,16 +28,20 @@ __all__ = ["decompose", "components", "add_parts", "MIN_SHARE", "CORRECTION_MIN_
 
 # a low-level table is a candidate when this fraction of its motion (squared, at its top
 # border) lies on the composite table's vertices: the parts of joy are lip, cheek and lid
-# tables, not the brows that only touch its rim
+# tables, not the brows that only touch its rim.  The generic tables' fractions: joy's parts
+# 0.962-1, the brows 0.134 and under; aa's 0.914-1, then 0.814.  Over five synthetic subjects
+# (docs/tuning_constants_adt.md) 0.8 changed nothing and 1.0, which drops the largest parts
+# too, made 17 of 20 joy and aa captures worse
 INSIDE = 0.9
 # ... and a part when its motion in the decomposition is at least this fraction of the
 # composite's (squared norms).  Parts that replace the composite (joy's) must be its main
-# ones: the small ones (lower_t_midlip and thrust_jaw in joy, 0.1-0.4 %) mostly patch the
-# generic tables' interpolation, and in the fit they trade against the large ones (on
-# synth_0005 with them joy 21/42 ended 1.3-1.6 % worse than the generic start, refused;
-# without, 0.2-1 % better and 0.07-0.1 mm more accurate).  Parts that only correct a
-# composite which stays in the family (aa's lips, its jaw being aa itself) may be small:
-# aa's lip parts are 0.03-0.05 % of it
+# ones: the small ones (lower_t_midlip and thrust_jaw in joy, 0.02-0.38 %, the large ones
+# from 0.85 %) mostly patch the generic tables' interpolation, and in the fit they trade
+# against the large ones (over five synthetic subjects, docs/tuning_constants_adt.md, with
+# them joy's fit ended 1.0-6.1 % worse than its start, refused, and 9 of 10 joy captures
+# 0.11-1.13 mm less accurate).  Parts that only correct a composite which stays in the
+# family (aa's lips, its jaw being aa itself) may be small: aa's lip parts are 0.031-0.034 %
+# of it (dropped, at 0.0004: within +-0.023 mm either way, so the value rests on keeping them)
 MIN_SHARE = 0.005
 CORRECTION_MIN_SHARE = 0.0002
 # each part's amplitude may go from none of its generic share to this multiple of it
