@@ -21,9 +21,10 @@ from adt_synthesis.intervals import evaluate_piecewise
 RELATED_OVERLAP = 0.9
 
 
-# every member split into this many bands by its share of its largest motion (:func:`band_weights`);
-# on synth_0005, 3 bands against 1: open_jaw 0.52 / 0.97 / 1.78 mm against 0.58 / 1.15 / 1.85,
-# viseme aa 0.84 against 0.90 at full intensity, every other capture within 0.01 mm
+# every member split into this many bands by its share of its largest motion (:func:`band_weights`):
+# the jaw and viseme aa need them to bend.  Over five synthetic subjects (docs/tuning_constants_adt.md,
+# BANDS) one band made 21 of 90 captures worse (the jaw 540 and aa on every subject, one wide jaw
+# by 3 mm) and 11 better; two split 16 better / 16 worse
 BANDS = 3
 
 
