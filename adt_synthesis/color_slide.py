@@ -23,10 +23,11 @@ from headmodel.options import with_changes
 __all__ = ["ColorSlideOptions", "color_slide", "color_slides", "color_loss", "informative", "smooth_tangential", "COLOR_SCHEDULE"]
 
 # (stiffness, correspondence distance mm, iterations): soft, short reach (the prior has put
-# the skin within a few mm), all of them colour-matched.  Measured on synth_0005: stiffer
-# (6, 3, 1.5) lost about half the gain on joy and the right cheek lift; two stages (2, 0.8)
-# were 0-0.04 mm worse there; a coarser node graph (800 nodes) found too little on joy 63
-# and lift_r_cheek 150 (refused)
+# the skin within a few mm), all of them colour-matched.  Over five synthetic subjects
+# (docs/tuning_constants_adt.md) twice as stiff was worse on 17 of 51 captures and better on
+# 3 (joy 63 lost a pass, +0.37 mm); half as stiff was mixed (18 better, 11 worse, a lid's step
+# let through).  On synth_0005 alone: two stages (2, 0.8) 0-0.04 mm worse, a coarser node
+# graph (800 nodes) found too little on joy 63 and lift_r_cheek 150 (refused)
 COLOR_SCHEDULE = ((3.0, 5.0, 3), (1.5, 4.0, 3), (0.8, 3.0, 2))
 GRAD_MIN = 0.02               # colour change per mm (0-1 units) that makes a vertex's match trusted
 SMOOTH = 10.0                 # edge weight of the tangential smoothing (50: a quarter to half the gain lost)
