@@ -30,7 +30,10 @@ __all__ = ["ColorSlideOptions", "color_slide", "color_slides", "color_loss", "in
 # graph (800 nodes) found too little on joy 63 and lift_r_cheek 150 (refused)
 COLOR_SCHEDULE = ((3.0, 5.0, 3), (1.5, 4.0, 3), (0.8, 3.0, 2))
 GRAD_MIN = 0.02               # colour change per mm (0-1 units) that makes a vertex's match trusted
-SMOOTH = 10.0                 # edge weight of the tangential smoothing (50: a quarter to half the gain lost)
+# edge weight of the tangential smoothing.  Over five synthetic subjects (docs/tuning_constants_adt.md)
+# 20 was worse on 18 of 51 captures; 5 better on 27 of 90 by up to 0.1 mm but let lids, a brow
+# and an eyeball turn (its gain 2.7 -> 4.2 %) through MIN_GAIN, worse by up to 0.05 mm
+SMOOTH = 10.0
 # a still capture (an eyeball turn) gets a slide of ~0.1 mm from the step, the two scanners
 # sampling the colour edges differently; shrinking every slide by this much takes it away
 # (pitch_l_eyeball_30000 with the step forced: 0.128 mm mean error unshrunk, 0.070 at 0.15)
