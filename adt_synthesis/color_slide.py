@@ -23,19 +23,29 @@ from headmodel.options import with_changes
 __all__ = ["ColorSlideOptions", "color_slide", "color_slides", "color_loss", "informative", "smooth_tangential", "COLOR_SCHEDULE"]
 
 # (stiffness, correspondence distance mm, iterations): soft, short reach (the prior has put
-# the skin within a few mm), all of them colour-matched.  Measured on synth_0005: stiffer
-# (6, 3, 1.5) lost about half the gain on joy and the right cheek lift; two stages (2, 0.8)
-# were 0-0.04 mm worse there; a coarser node graph (800 nodes) found too little on joy 63
-# and lift_r_cheek 150 (refused)
+# the skin within a few mm), all of them colour-matched.  Over five synthetic subjects
+# (docs/tuning_constants_adt.md) twice as stiff was worse on 17 of 51 captures and better on
+# 3 (joy 63 lost a pass, +0.37 mm); half as stiff was mixed (18 better, 11 worse, a lid's step
+# let through).  On synth_0005 alone: two stages (2, 0.8) 0-0.04 mm worse, a coarser node
+# graph (800 nodes) found too little on joy 63 and lift_r_cheek 150 (refused)
 COLOR_SCHEDULE = ((3.0, 5.0, 3), (1.5, 4.0, 3), (0.8, 3.0, 2))
 GRAD_MIN = 0.02               # colour change per mm (0-1 units) that makes a vertex's match trusted
-SMOOTH = 10.0                 # edge weight of the tangential smoothing (50: a quarter to half the gain lost)
+# edge weight of the tangential smoothing.  Over five synthetic subjects (docs/tuning_constants_adt.md)
+# 20 was worse on 18 of 51 captures; 5 better on 27 of 90 by up to 0.1 mm but let lids, a brow
+# and an eyeball turn (its gain 2.7 -> 4.2 %) through MIN_GAIN, worse by up to 0.05 mm
+SMOOTH = 10.0
 # a still capture (an eyeball turn) gets a slide of ~0.1 mm from the step, the two scanners
 # sampling the colour edges differently; shrinking every slide by this much takes it away
 # (pitch_l_eyeball_30000 with the step forced: 0.128 mm mean error unshrunk, 0.070 at 0.15)
 SHRINK_MM = 0.15
 PIN_WEIGHT = 3.0              # NRICP landmark weight holding the still regions
-MIN_GAIN = 0.05               # relative colour-loss drop a step must bring (still captures: <= 0.03)
+# relative colour-loss drop a step (and each further pass) must bring.  Over five synthetic
+# subjects (docs/tuning_constants_adt.md, color_slide MIN_GAIN) a step gaining under 2 % was
+# worse kept on 25 of 30 captures (lids, brows, corner stretches), one gaining 3-5 % better on
+# 11 of 17 and worse on 2 by <= 0.04 mm; 2-3 % is mixed, so the threshold is the top of that
+# band, not a gap.  Still captures (eyeball turns, three subjects) gain 0.0-2.7 %: refused,
+# 0.3 points under it
+MIN_GAIN = 0.03
 MAX_GEOMETRY_LOSS = 1.05      # the geometric loss may not rise more than this factor
 PASSES = 3                    # steps from the last accepted one (joy 63: 2.32 / 2.14 / 2.05 mm after 1 / 2 / 3)
 
