@@ -41,11 +41,12 @@ VARIANTS = [
 SECTION = "## Framing"
 
 
-def framing_study(seeds) -> list[dict]:
+def framing_study(seeds, variants=None) -> list[dict]:
+    """Rows of ``variants`` [(name, PhotoSettings changes, camera turns)] (VARIANTS by default) per seed."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
-            for name, photo_kw, patch_kw in VARIANTS:
+            for name, photo_kw, patch_kw in (variants or VARIANTS):
                 row, _, _ = photo_row(Path(tmp), name, seed, photo_kw, patch_kw)
                 rows.append(row)
                 print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}),
@@ -53,10 +54,11 @@ def framing_study(seeds) -> list[dict]:
     return rows
 
 
-def _table(rows) -> str:
+def table(rows, variants=None) -> str:
+    """The markdown table of ``rows``, a line per variant."""
     lines = ["| variant | fitted | face fit->truth median mm: median / worst | face p95 mm: median / worst | "
              "labels right front / side: worst | refusals |", "|---|---|---|---|---|---|"]
-    for name, _, _ in VARIANTS:
+    for name, _, _ in (variants or VARIANTS):
         rs = [r for r in rows if r["variant"] == name]
         ok = [r for r in rs if "error" not in r]
         med = np.array([r["face_fit_to_truth_mm_median"] for r in ok])
@@ -77,7 +79,7 @@ def write_section(rows, seeds, doc: Path) -> None:
     after = rest[nxt:] if nxt >= 0 else ""
     body = (f"{SECTION}\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_framing_study.py --seeds "
             f"{seeds[0]}-{seeds[-1]}` (see its docstring): each seed photographed per variant, PNG, fitted as "
-            "the product fits (refusals with their reason).\n\n" + _table(rows))
+            "the product fits (refusals with their reason).\n\n" + table(rows))
     doc.write_text(before.rstrip() + "\n\n" + body + after)
 
 
