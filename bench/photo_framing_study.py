@@ -22,6 +22,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+from _doc_sections import replace_section  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from photo_study import photo_row  # noqa: E402
 
@@ -73,14 +74,9 @@ def table(rows, variants=None) -> str:
 
 def write_section(rows, seeds, doc: Path) -> None:
     """Replace (or append) the framing section of ``doc``, keeping every other section."""
-    text = doc.read_text()
-    before, _, rest = text.partition(SECTION)
-    nxt = rest.find("\n## ")
-    after = rest[nxt:] if nxt >= 0 else ""
-    body = (f"{SECTION}\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_framing_study.py --seeds "
-            f"{seeds[0]}-{seeds[-1]}` (see its docstring): each seed photographed per variant, PNG, fitted as "
-            "the product fits (refusals with their reason).\n\n" + table(rows))
-    doc.write_text(before.rstrip() + "\n\n" + body + after)
+    replace_section(doc, SECTION, f"\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_framing_study.py --seeds "
+                    f"{seeds[0]}-{seeds[-1]}` (see its docstring): each seed photographed per variant, PNG, fitted "
+                    "as the product fits (refusals with their reason).\n\n" + table(rows))
 
 
 def main(argv) -> int:

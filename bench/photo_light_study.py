@@ -13,6 +13,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+from _doc_sections import replace_section  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from photo_framing_study import framing_study, table  # noqa: E402
 
@@ -28,15 +29,10 @@ SECTION = "## Light"
 def main(argv) -> int:
     seeds = seed_list(argv[argv.index("--seeds") + 1]) if "--seeds" in argv else [1, 2, 3, 4, 5, 6]
     rows = framing_study(seeds, VARIANTS)
-    doc = ROOT / "docs" / "photo_study.md"
-    text = doc.read_text()
-    before, _, rest = text.partition(SECTION)
-    nxt = rest.find("\n## ")
-    after = rest[nxt:] if nxt >= 0 else ""
-    body = (f"{SECTION}\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_light_study.py --seeds "
-            f"{seeds[0]}-{seeds[-1]}`: each seed photographed under one hard key light, PNG, fitted as the "
-            "product fits (refusals with their reason).\n\n" + table(rows, VARIANTS))
-    doc.write_text(before.rstrip() + "\n\n" + body + after)
+    replace_section(ROOT / "docs" / "photo_study.md", SECTION,
+                    f"\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_light_study.py --seeds "
+                    f"{seeds[0]}-{seeds[-1]}`: each seed photographed under one hard key light, PNG, fitted as the "
+                    "product fits (refusals with their reason).\n\n" + table(rows, VARIANTS))
     return 0
 
 

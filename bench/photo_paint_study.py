@@ -22,6 +22,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+from _doc_sections import replace_section  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from photo_study import fit_row  # noqa: E402
 
@@ -77,17 +78,13 @@ def _summary(rows, paints) -> str:
 
 def write_section(rows, seeds, paints, doc: Path) -> None:
     """Replace (or append) the paint section of ``doc``, keeping every other section."""
-    text = doc.read_text()
-    before, _, rest = text.partition(SECTION)
-    nxt = rest.find("\n## ")
-    after = rest[nxt:] if nxt >= 0 else ""
-    body = (f"{SECTION}\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_paint_study.py --seeds "
+    body = (f"\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_paint_study.py --seeds "
             f"{seeds[0]}-{seeds[-1]}` (see its docstring): each person photographed once per paint, fitted as "
             "PNG and as JPEG q90 4:2:0.  Paint colours (sRGB, 0-1, as synth.photos takes them): "
             + ", ".join(f"{p} {PAINTS[p]}" for p in paints) + ".  Skin tones of the seeds: "
             + ", ".join(sorted({f"{r['seed']}: {r['skin_tone']:.2f}" for r in rows})) + " (0 light, 1 dark).\n\n"
             + _summary(rows, paints))
-    doc.write_text(before.rstrip() + "\n\n" + body + after)
+    replace_section(doc, SECTION, body)
 
 
 def main(argv) -> int:

@@ -25,7 +25,7 @@ from fitting.photo.sizes import calibrated_sizes, check_photo_size
 from headmodel.errors import InputError
 
 __all__ = ["BoardSpec", "BoardView", "board_spec", "charuco_board", "detect_board",
-           "read_intrinsics", "calibrate_view", "calibrate_pair", "MIN_CORNERS"]
+           "cameras_data", "read_intrinsics", "calibrate_view", "calibrate_pair", "MIN_CORNERS"]
 
 MIN_CORNERS = 8
 """Fewest ChArUco corners a usable view must show (a pose needs 4; 8 keeps it stable)."""
@@ -127,18 +127,24 @@ def _detect(gray: np.ndarray, board) -> BoardView:
                      img.reshape(-1, 2).astype(np.float64), markers)
 
 
-def read_intrinsics(cameras_json) -> dict:
-    """{view: (K (3, 3), dist (k,))} from a cameras.json path or its parsed dict.
+def cameras_data(cameras_json) -> dict:
+    """The parsed cameras.json (a path, or the dict itself); InputError naming an unreadable file."""
+    if isinstance(cameras_json, dict):
+        return cameras_json
+    where = Path(cameras_json)
+    try:
+        return json.loads(where.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InputError(f"not readable JSON ({e})", path=where) from None
+
+
+def read_intrinsics(cameras_json, *, path=None) -> dict:
+    """{view: (K (3, 3), dist (k,))} from a cameras.json path or its parsed dict (path: the
+    file it was read from, for the errors).
 
     InputError naming the file when a camera lacks a valid K."""
-    where = None
-    data = cameras_json
-    if not isinstance(cameras_json, dict):
-        where = Path(cameras_json)
-        try:
-            data = json.loads(where.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise InputError(f"not readable JSON ({e})", path=where) from None
+    where = path if isinstance(cameras_json, dict) else Path(cameras_json)
+    data = cameras_data(cameras_json)
     cams = data.get("cameras") if isinstance(data, dict) else None
     if not isinstance(cams, dict):
         raise InputError('expected {"cameras": {"front": {"K": ...}, "side": {...}}}', path=where)

@@ -21,7 +21,7 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     {view: file name} or None) when its board is unusable or its grid has too few junctions."""
     from fitting.photo.grid_detect import detect_grid
     from fitting.photo.cameras import board_spec, calibrate_pair
-    from fitting.photo.checks import check_junctions
+    from fitting.photo.checks import MIN_LABELLED, check_junctions
     from fitting.photo.outline import board_quad_px, head_mask, photo_outlines
 
     t = time.perf_counter()
@@ -30,11 +30,13 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     sec["calibration_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    dets = {v: detect_grid(img) for v, img in images.items()}
     square_mm = board_spec(board_settings).square_mm
-    # the head without the board: where a paint other than the default blue is looked for
-    heads = {v: head_mask(img, board_quad_px(boards[v].camera, boards[v].obj, square_mm))
-             for v, img in images.items()}
-    dets = {v: detect_grid(img, paint_region=heads[v]) for v, img in images.items()}
+    for v in [v for v, d in dets.items() if len(d.points) < MIN_LABELLED]:
+        # too few for the default dark blue: the paint's colour is looked for within the
+        # head without the board
+        head = head_mask(images[v], board_quad_px(boards[v].camera, boards[v].obj, square_mm))
+        dets[v] = detect_grid(images[v], paint_region=head)
     check_junctions(dets, names)
     sec["grid_detect_s"] = time.perf_counter() - t
     t = time.perf_counter()

@@ -19,13 +19,11 @@ pinholes from then on.  The distortion is known
 from __future__ import annotations
 
 import copy
-import json
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from fitting.photo.cameras import MIN_CORNERS, detect_board, read_intrinsics
+from fitting.photo.cameras import MIN_CORNERS, cameras_data, detect_board, read_intrinsics
 
 __all__ = ["undistorted_photos", "board_distortion", "K1_SIGNIFICANT"]
 
@@ -37,6 +35,8 @@ def board_distortion(image: np.ndarray, board):
     """(K (3, 3), dist (5,)) of the photo (H, W, 3) uint8 from its ChArUco ``board`` with the
     radial k1 free (principal point at the centre, square pixels), or None when the board
     is too small to detect or k1 is not significant (K1_SIGNIFICANT)."""
+    import cv2
+
     view = detect_board(image, board)
     if len(view.ids) < MIN_CORNERS:
         return None                      # calibrate_pair names the photo and what it found
@@ -60,7 +60,11 @@ def undistorted_photos(images: dict, cameras_json, board=None):
     the board shows one (:func:`board_distortion`); the cameras.json as a dict with the
     stated distortions zeroed (or the input itself when it did not change); and {view:
     {"dist": list, "from": "cameras.json" | "board"}} for what was removed."""
-    intr = read_intrinsics(cameras_json) if cameras_json is not None else {}   # names a bad file
+    import cv2
+
+    data = cameras_data(cameras_json) if cameras_json is not None else None     # read once
+    where = None if cameras_json is None or isinstance(cameras_json, dict) else Path(cameras_json)
+    intr = read_intrinsics(data, path=where) if data is not None else {}
     bent = {v: (K, d, "cameras.json") for v, (K, d) in intr.items() if v in images and np.any(d != 0)}
     if board is not None:
         for v in images:
@@ -75,8 +79,7 @@ def undistorted_photos(images: dict, cameras_json, board=None):
         out[v] = cv2.undistort(np.ascontiguousarray(images[v]), K, d, None, K)
     stated = [v for v, b in bent.items() if b[2] == "cameras.json"]
     if stated:
-        cameras_json = copy.deepcopy(cameras_json) if isinstance(cameras_json, dict) else \
-            json.loads(Path(cameras_json).read_text(encoding="utf-8"))
+        cameras_json = copy.deepcopy(data)
         for v in stated:
             cameras_json["cameras"][v]["dist"] = [0.0] * len(bent[v][1])
     return out, cameras_json, {v: {"dist": d.tolist(), "from": src} for v, (K, d, src) in bent.items()}

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 __all__ = ["PaintSearchOptions", "PaintDirection", "find_paint_direction", "direction_cores"]
@@ -68,19 +67,26 @@ def _sphere(n: int) -> np.ndarray:
 
 
 def _ridges(score: np.ndarray, radius: int) -> np.ndarray:
+    import cv2
+
     disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
     return score - cv2.morphologyEx(score, cv2.MORPH_OPEN, disc)
 
 
-def _threshold(ridge: np.ndarray, region: np.ndarray | None, o: PaintSearchOptions) -> float:
+def _noise(ridge: np.ndarray, region: np.ndarray | None) -> tuple[float, float]:
+    """(median, robust standard deviation) of the ridge over the region: its noise level."""
     r = ridge[region] if region is not None else ridge.ravel()
     med = float(np.median(r))
-    sigma = 1.4826 * float(np.median(np.abs(r - med)))
-    return max(o.keep * float(np.percentile(r, 99.5)), med + o.noise * sigma)
+    return med, 1.4826 * float(np.median(np.abs(r - med)))
 
 
-def _line_mask(ridge: np.ndarray, region: np.ndarray | None, o: PaintSearchOptions) -> np.ndarray:
-    m = ridge > _threshold(ridge, region, o)
+def _line_mask(ridge: np.ndarray, region: np.ndarray | None, o: PaintSearchOptions,
+               noise: tuple[float, float]) -> np.ndarray:
+    import cv2
+
+    med, sigma = noise
+    r = ridge[region] if region is not None else ridge.ravel()
+    m = ridge > max(o.keep * float(np.percentile(r, 99.5)), med + o.noise * sigma)
     if region is not None:
         m &= region
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m.astype(np.uint8), connectivity=8)
@@ -89,17 +95,18 @@ def _line_mask(ridge: np.ndarray, region: np.ndarray | None, o: PaintSearchOptio
     return big[lab]
 
 
-def _clarity(ridge: np.ndarray, mask: np.ndarray, region: np.ndarray | None) -> float:
-    """The lines' median ridge over the ridge's robust noise (median absolute deviation)."""
+def _clarity(ridge: np.ndarray, mask: np.ndarray, noise: tuple[float, float]) -> float:
+    """The lines' median ridge over the ridge's robust noise."""
     if not mask.any():
         return 0.0
-    r = ridge[region] if region is not None else ridge.ravel()
-    med = float(np.median(r))
-    return (float(np.median(ridge[mask])) - med) / max(1.4826 * float(np.median(np.abs(r - med))), 1e-6)
+    med, sigma = noise
+    return (float(np.median(ridge[mask])) - med) / max(sigma, 1e-6)
 
 
 def _crossings(mask: np.ndarray) -> int:
     """Branch points of the mask's one-pixel skeleton, those within 2 px counted once."""
+    import cv2
+
     skel = cv2.ximgproc.thinning(mask.astype(np.uint8) * 255, thinningType=cv2.ximgproc.THINNING_GUOHALL) > 0
     nb = cv2.filter2D(skel.astype(np.uint8), -1, np.ones((3, 3), np.float32), borderType=cv2.BORDER_CONSTANT)
     branch = skel & (nb >= 4)                     # itself and three or more neighbours
@@ -130,6 +137,8 @@ def _box(region: np.ndarray | None, shape) -> tuple[slice, slice]:
 
 
 def _search(image, region, o: PaintSearchOptions) -> PaintDirection:
+    import cv2
+
     s = max(int(o.scale), 1)
     H, W = image.shape[:2]
     small = cv2.resize(image, (W // s, H // s), interpolation=cv2.INTER_AREA).astype(np.float32)
@@ -140,9 +149,10 @@ def _search(image, region, o: PaintSearchOptions) -> PaintDirection:
     counts, clarity = np.zeros(len(dirs), int), np.zeros(len(dirs))
     for k, u in enumerate(dirs):
         ridge = _ridges(small @ u.astype(np.float32), radius)
-        m = _line_mask(ridge, reg, o)
+        noise = _noise(ridge, reg)
+        m = _line_mask(ridge, reg, o, noise)
         counts[k] = _crossings(m)
-        clarity[k] = _clarity(ridge, m, reg)
+        clarity[k] = _clarity(ridge, m, noise)
     # every direction with a share of darkening sees dark paint's network, so the count
     # alone only says which directions see it; of those, the paint's colour is the one its
     # lines stand out along most clearly from the ridge noise
@@ -161,6 +171,7 @@ def direction_cores(image: np.ndarray, u: np.ndarray, region: np.ndarray | None 
     box = _box(region, image.shape[:2])
     score = image[box].astype(np.float32) @ (u / np.linalg.norm(u)).astype(np.float32)
     ridge = _ridges(score, max(int(options.tophat_px), 1))
+    reg = None if region is None else region[box]
     out = np.zeros(image.shape[:2], bool)
-    out[box] = _line_mask(ridge, None if region is None else region[box], options)
+    out[box] = _line_mask(ridge, reg, options, _noise(ridge, reg))
     return out
