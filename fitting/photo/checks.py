@@ -19,11 +19,23 @@ check_confidence refuses the start kept when none passes (seed 13).
 
 from __future__ import annotations
 
+import numpy as np
+
 from fitting.photo.evidence import SQUEEZE_RATIO
 
-__all__ = ["MIN_LABELLED", "MIN_COVER", "MIN_VIEW_COVER", "MAX_OUTLINE_PX", "MAX_OFF_PAINT", "MAX_SQUEEZED",
+__all__ = ["MAX_BOARD_RMS_PX", "check_board", "MIN_LABELLED", "MIN_COVER", "MIN_VIEW_COVER", "MAX_OUTLINE_PX", "MAX_OFF_PAINT", "MAX_SQUEEZED",
            "check_junctions", "check_grid", "labelling_shares", "check_labelling", "check_outline",
            "confidence_headroom", "check_confidence"]
+
+MAX_BOARD_RMS_PX = 0.5
+"""Largest RMS (px) by which a photo's ChArUco corners may sit off its camera model (the
+board's pose, and its K and distortion from cameras.json or the board).  Every later step
+trusts that model, and nothing else in the fit sees it wrong: a lens whose distortion the
+model lacks makes the board's focal length absorb it and the whole head mis-scaled, with a
+grid that still agrees with its paint (docs/photo_study.md, "Camera model").  Over 406
+synthetic views (seeds 1-10; 20-85 mm lenses, k1 -0.2 to +0.05 stated or found from the
+board, JPEG q75, a shirt) right models give 0.09-0.23 px; a k1 of -0.2 left out 0.75-1.00
+px (face fits 1.8-2.2 mm median), a focal length stated 10 % long 0.23-0.72 px."""
 
 MIN_LABELLED = 30
 """Fewest labelled junctions a photo must give: fewer means no grid (or not this one)."""
@@ -60,6 +72,26 @@ row off, 0.012 (PNG) / 0.009 (q90), 19-25 chains (its next start squeezes none).
 
 def _name(names: dict | None, view: str) -> str:
     return (names or {}).get(view, f"{view} photo")
+
+
+def check_board(boards: dict, names: dict | None, max_rms_px: float | None = None) -> None:
+    """Refuse (InputError naming the photo) a photo whose board corners sit more than
+    max_rms_px (default MAX_BOARD_RMS_PX) RMS off its camera model: boards {view: BoardView
+    with reprojection_px (n,) px and intrinsics_from}."""
+    from headmodel.errors import InputError
+
+    max_rms_px = MAX_BOARD_RMS_PX if max_rms_px is None else max_rms_px
+    for v, b in boards.items():
+        e = np.asarray(b.reprojection_px if b.reprojection_px is not None else (), np.float64)
+        rms = float(np.sqrt(np.mean(e ** 2))) if len(e) else 0.0
+        if rms > max_rms_px:
+            fix = ("the K or dist stated in cameras.json is not this photo's (a zoom or another lens?): correct "
+                   "it, or leave cameras.json out to have the camera measured from the board"
+                   if b.intrinsics_from == "cameras.json" else
+                   "the lens bends more than a radial k1 describes: state its distortion (dist) in cameras.json")
+            raise InputError(f"the board's {len(e)} corners sit {rms:.2f} px (RMS) off the camera model (at most "
+                             f"{max_rms_px:g}), so the head would be measured at a wrong scale; {fix}, and "
+                             "check that the board is flat", path=_name(names, v))
 
 
 def check_junctions(dets: dict, names: dict | None) -> None:

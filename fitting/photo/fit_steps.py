@@ -18,14 +18,16 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     """boards {view: calibrated board}, cams {view: Camera (board frame)}, dets {view: grid
     detection (junctions, paint mask, centre lines)} and outlines {view: photo_outline.Outline}
     of the photos images {view: (H, W, 3) uint8}.  InputError naming the photo (names
-    {view: file name} or None) when its board is unusable or its grid has too few junctions."""
+    {view: file name} or None) when its board is unusable, its camera model does not fit the
+    board (checks.check_board) or its grid has too few junctions."""
     from fitting.photo.grid_detect import detect_grid
     from fitting.photo.cameras import board_spec, calibrate_pair
-    from fitting.photo.checks import MIN_LABELLED, check_junctions
+    from fitting.photo.checks import MIN_LABELLED, check_board, check_junctions
     from fitting.photo.outline import board_quad_px, head_mask, photo_outlines
 
     t = time.perf_counter()
     boards = calibrate_pair(images, board_settings, cameras_json, names)
+    check_board(boards, names)
     cams = {v: b.camera for v, b in boards.items()}
     sec["calibration_s"] = time.perf_counter() - t
 
