@@ -1,13 +1,15 @@
 """Capture registration on a motion family the generic ADT does not contain (issue 17).
 
-    PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip]
+    PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip|ict]
         [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [-o report.json]
 
 Per seed a subject of the family (tests/helpers/capture_families.py: the generic head
 reshaped; ``hinge``: the lower face turned about a random pivot and axis by a power law of
 the open_jaw amplitude; ``lip``: the skin round the left lip corner moved along a curved path
 by a power law of the stretch_l_cornerlip amplitude, default amplitudes 60,120,180; posed,
-noisy range scans).  Each capture scan is registered as the pipeline does it
+noisy range scans; ``ict``: an ICT-FaceKit identity, its neutral scan fitted by the pipeline, its
+expressions combined nonlinearly for open_jaw and stretch_l_cornerlip, tests/helpers/ict_family.py
+and bench/_ict_study.py; needs the corpus, see tests/helpers/corpora.py).  Each capture scan is registered as the pipeline does it
 (adt_synthesis.registration.register_scan from its FAP's motion family, measured against
 the neutral scan registered the same way, adt_synthesis.personalize); reported per capture:
 the mean |registered - true| displacement over the face region (the neutral is exact, so
@@ -31,13 +33,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from _seeds import seed_list  # noqa: E402
 from helpers.capture_families import between_captures, hinge_case, lip_corner_case, register_family_case  # noqa: E402
+from _ict_study import ict_study  # noqa: E402
 
 FAMILIES = {"hinge": (hinge_case, "360,720,1080"), "lip": (lip_corner_case, "60,120,180")}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--family", choices=sorted(FAMILIES), default="hinge")
+    ap.add_argument("--family", choices=sorted(FAMILIES) + ["ict"], default="hinge")
     ap.add_argument("--seeds", default="0-4")
     ap.add_argument("--amplitudes", help="FAP amplitudes of the captures (the family's own by default)")
     ap.add_argument("--rest", dest="rest", action="store_true", default=None,
@@ -45,9 +48,11 @@ def main(argv=None) -> int:
     ap.add_argument("--no-rest", dest="rest", action="store_false", help="the registration without it")
     ap.add_argument("-o", "--output", type=Path)
     a = ap.parse_args(argv)
+    options = {} if a.rest is None else {"rest_on_capture": a.rest}
+    if a.family == "ict":
+        return ict_study(seed_list(a.seeds), options=options, output=a.output)
     make, default_amps = FAMILIES[a.family]
     amps = tuple(float(x) for x in (a.amplitudes or default_amps).split(","))
-    options = {} if a.rest is None else {"rest_on_capture": a.rest}
     rep, between_rep = {}, {}
     for seed in seed_list(a.seeds):
         case = make(seed, amps)
