@@ -20,6 +20,8 @@ __all__ = ["fitted_prior", "normal_correction", "rested", "carried_points", "cap
 # lifts 4 of 4 at 16-21 %), while of synth_0005's 10 below it (0.1-5 %) 7 got worse (eyelids
 # 0.23 -> 0.40 mm: a lid sliding over the eyeball is no rigid part)
 REST_MIN_GAIN = 0.10
+# the gate's scan loss is clipped here (mm): farther scan has no counterpart on the skin
+REST_CLIP_MM = 3.0
 
 
 def fitted_prior(prior, Mskin, F, P, N, border, pose_region, to_model):
@@ -93,9 +95,10 @@ def rested(V0, F, res, P, N, border, still, smooth):
     like res itself."""
     from adt_synthesis.capture_rest import fitted_blend, rigid_part_on_scan
 
-    def loss(d):
+    def loss(d, within=None):
         # clipped: scan the skin has no counterpart for (hair, shoulders) weighs the same
-        return float(np.mean(np.minimum(d[np.isfinite(d)], 3.0)))
+        ok = np.isfinite(d) if within is None else within
+        return float(np.mean(np.minimum(d[ok], REST_CLIP_MM)))
 
     info = {"loss_family_mm": loss(res.residual), "kept": "family"}
     part = rigid_part_on_scan(V0, res.points, P, N)
@@ -104,7 +107,15 @@ def rested(V0, F, res, P, N, border, still, smooth):
     Y, fit = fitted_blend(V0, F, res.points, part, P, N, border=border)
     Y[still] = res.points[still]
     rest = normal_correction(Y, F, P, N, border, smooth, None)
-    info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual),
+    # the gain is judged on the scan either result reaches: points both leave beyond the clip
+    # (a neck below the model's cut, hair, shoulders) add the same to both losses and only
+    # shrink the relative gain, by the share of such scan (an ICT-FaceKit head's neck: ~35 %
+    # of the scan, which took the gains of 10-50 % down to 0-10 %)
+    near = np.isfinite(res.residual) & np.isfinite(rest.residual) & (
+        np.minimum(res.residual, rest.residual) < REST_CLIP_MM)
+    info["loss_family_mm"] = loss(res.residual, near)
+    info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual, near),
+                gate_scan_share=float(near.mean()),
                 blend_seen=fit["seen"], blend_rms_mm=fit["rms_mm"], blend_vertices=fit["free"], blend=fit["blend"])
     if info["loss_rested_mm"] < (1.0 - REST_MIN_GAIN) * info["loss_family_mm"]:
         info["kept"] = "rested"
