@@ -31,6 +31,7 @@ from fitting.photo.fit_steps import (bake_texture, best_start_rounds, labels_all
                                      place_generic, read_photos, to_model_frame)
 from fitting.photo.rounds import default_unlabelled
 from fitting.photo.lens import undistorted_photos
+from fitting.photo.symmetry import mirror_nodes
 from fitting.neutral_fit import FitResult, fapu_metrics, working_skin
 from headmodel.options import with_changes
 
@@ -72,6 +73,7 @@ class PhotoFitOptions:
     island_views: object = ("front",)
     outline_weight: float = 0.1
     outline_rounds: int = 2
+    mirror_weight: float = 0.0
 
 
 def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.ndarray, side_img: np.ndarray,
@@ -102,7 +104,11 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     outline_weight : weight of each occluding-contour vertex held to the ray through the
     photo's head outline (fitting.photo.outline; 0 leaves the outline out), in every round
     and in outline_rounds more deformations after the last labelling (the contour moves as
-    the shape does).
+    the shape does);
+    mirror_weight : weight of the depth target each node seen by one photo only gets from
+    its triangulated mirror twin (fitting.photo.symmetry; 0, the default, leaves it out: at
+    0.25 it lowers the face's p95 on 8 of 13 synthetic seeds and raises it on 5, one to 3 mm;
+    docs/photo_study.md, "Mirror prior").
     InputError naming the photo when its board is unusable, its grid is not found, the
     best start's labels take up too few junctions, or the fitted grid contradicts the paint
     (fitting.photo.checks); metrics['confidence'] holds those figures and their headroom."""
@@ -134,7 +140,8 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     ctx = dict(scene=scene, skin=skin, V0=V0, F=F, cams=cams, dets=dets, outlines=outlines, gm=gm, allowed=allowed,
                on_outline=on_outline, spacing_px=spacing_px, seed_px=seed_spacing_px, island_views=island_views,
                w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
-               outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec)
+               outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec,
+               twin=mirror_nodes(V0, gm.nodes), mirror_weight=o.mirror_weight)
     sec["label_s"] = sec["deform_s"] = 0.0
     # the grid's own pose first, or the outline's when the grid's is off the outline; the
     # others (outline starts) run only when the first's labels cover poorly (a start one

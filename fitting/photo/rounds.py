@@ -9,6 +9,8 @@ import time
 
 import numpy as np
 
+from fitting.photo.symmetry import mirror_targets
+
 __all__ = ["OUTLINE_REACH_PX", "PRE_ROUNDS", "PRE_ANCHOR", "MIN_ISLAND", "LABEL_MIN_COS", "occluder", "default_unlabelled",
            "unlabelled_mask", "rim_mask", "grow_mask", "fit_rounds"]
 
@@ -93,6 +95,8 @@ def fit_rounds(M0: np.ndarray, c: dict):
 
     cams, dets, outlines, gm, F, sec = c["cams"], c["dets"], c["outlines"], c["gm"], c["F"], c["sec"]
     rest = transform_points(M0, c["V0"])
+    x_axis = M0[:3, :3] @ np.array([1.0, 0.0, 0.0])
+    c = {**c, "mirror_normal": x_axis / np.linalg.norm(x_axis)}
     occ_V, occ_F, face_rows = occluder(c["scene"], c["skin"], M0)
     Vcur = rest.copy()
     px0 = outline_distance(cams, outlines, rest, vertex_normals(rest, F), (occ_V, occ_F), c["on_outline"])
@@ -168,6 +172,14 @@ def _solve(cams, dets, labels, rest, Vcur, F, gm, c: dict, outline=None):
     if deformation == "rbf":
         return deform_rbf(rest, gm.nodes[idx], tgt), report
     h = gm.nodes[idx]
+    n_tri = len(idx)
+    if c.get("mirror_weight", 0.0) > 0 and c.get("twin") is not None:
+        # the far half's depth along its rays from the near half's mirror image (fitting.photo.symmetry)
+        k_m, t_m = mirror_targets(idx, tgt, ray, c["twin"], c["mirror_normal"])
+        report["mirror_targets"] = int(len(k_m))
+        h, tgt = np.concatenate([h, gm.nodes[k_m]]), np.concatenate([tgt, t_m])
+        ray, w = np.concatenate([ray, np.zeros((len(k_m), 3))]), np.concatenate([w, np.full(len(k_m),
+                                                                                      c["mirror_weight"])])
     if outline is not None and len(outline[0]):
         h, tgt = np.concatenate([h, outline[0]]), np.concatenate([tgt, outline[1]])
         ray, w = np.concatenate([ray, outline[2]]), np.concatenate([w, outline[3]])
@@ -175,5 +187,5 @@ def _solve(cams, dets, labels, rest, Vcur, F, gm, c: dict, outline=None):
     if deformation == "rbf+biharmonic":
         # the RBF carries the motion through space (inner lips, eyelids: far along the mesh,
         # near in space); the soft biharmonic then meets the rays and points exactly
-        return deform(deform_rbf(rest, gm.nodes[idx], tgt[:len(idx)]), F, h, tgt, ray, w, stiffness), report
+        return deform(deform_rbf(rest, gm.nodes[idx], tgt[:n_tri]), F, h, tgt, ray, w, stiffness), report
     return deform(rest, F, h, tgt, ray, w, stiffness), report
