@@ -30,12 +30,15 @@ def _amplitudes(text: str) -> tuple[float, ...]:
 class PhotoOptions:
     """The photo options of ``headforge synth``: size 'WIDTHxHEIGHT' or None (2000x1500);
     paint '#RRGGBB' or None (dark blue); clothing: a shirt on the shoulders; lens_k1: the
-    lenses' radial distortion (OpenCV k1, stated in photos/cameras.json)."""
+    lenses' radial distortion (OpenCV k1, stated in photos/cameras.json); shadows: the key
+    light casts shadows, soft over light_radius_deg (0: hard)."""
 
     size: str | None = None
     paint: str | None = None
     clothing: bool = False
     lens_k1: float = 0.0
+    shadows: bool = False
+    light_radius_deg: float = 0.0
 
 
 def _photo_settings(o: PhotoOptions):
@@ -44,7 +47,12 @@ def _photo_settings(o: PhotoOptions):
 
     if not -0.5 <= o.lens_k1 <= 0.5:
         raise InputError(f"--lens-k1 must be in -0.5..0.5, got {o.lens_k1}")
-    s = replace(PhotoSettings(), clothing=o.clothing, lens_k1=o.lens_k1)
+    if not 0.0 <= o.light_radius_deg <= 30.0:
+        raise InputError(f"--light-radius-deg must be in 0..30, got {o.light_radius_deg}")
+    if o.light_radius_deg and not o.shadows:
+        raise InputError("--light-radius-deg softens the shadows: it needs --shadows")
+    s = replace(PhotoSettings(), clothing=o.clothing, lens_k1=o.lens_k1, shadows=o.shadows,
+                light_radius_deg=o.light_radius_deg)
     if o.size:
         try:
             w, h = (int(x) for x in o.size.lower().split("x"))
@@ -123,6 +131,8 @@ def synth(
     paint: str = typer.Option(None, "--paint", help="the grid's paint in the photos, #RRGGBB (default dark blue)"),
     clothing: bool = typer.Option(False, "--clothing", help="a shirt on the shoulders in the photos"),
     lens_k1: float = typer.Option(0.0, "--lens-k1", help="the photos' radial lens distortion, OpenCV k1 (< 0 barrel)"),
+    shadows: bool = typer.Option(False, "--shadows", help="the photos' key light casts shadows (nose, brow, jaw)"),
+    light_radius_deg: float = typer.Option(0.0, "--light-radius-deg", help="with --shadows: the key light's angular radius, soft edges (default 0: hard)"),
     neutral: str = typer.Option("scan", "--neutral", help="what subject.toml uses as neutral: scan | photos"),
     capture_files: str = typer.Option("export", "--capture-files", help="captures listed in subject.toml: export | scan"),
     capture_scans: bool = typer.Option(True, "--capture-scans/--no-capture-scans", help="scan every capture"),
@@ -151,7 +161,7 @@ def synth(
     if name is not None and n != 1:
         raise InputError("--name needs -n 1")
     s = settings_from_options(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,
-                              capture_scans, landmarks, scan_step_deg, PhotoOptions(photo_size, paint, clothing, lens_k1),
+                              capture_scans, landmarks, scan_step_deg, PhotoOptions(photo_size, paint, clothing, lens_k1, shadows, light_radius_deg),
                               export_digits, export_formats, dense)
     failed = []
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),

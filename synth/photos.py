@@ -9,7 +9,7 @@ face's left); each is framed on the head and the board, then turned by a random 
 and its principal point shifted by a few pixels, so extrinsics and intrinsics are not round
 numbers.  Pixels follow OpenCV (:class:`headmodel.camera.Camera`): no lens distortion.
 Per subject: skin tone, hair colour, key-light direction and colour, background; per photo:
-blur and noise.
+blur and noise.  The key light casts shadows only with ``PhotoSettings.shadows``.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from synth.board import MARGIN_SQUARES, board_pose, board_quad, board_texture
 from synth.clothing import pressed_behind, shirt_colour, shirt_mesh
 from synth.lens import distorted
 from synth.shading import Light, PhotoPart, finish, rasterize_parts, shade_frame
+from synth.shadows import Shadows
 
 __all__ = ["PhotoSettings", "PhotoSet", "make_photos", "paint_mask", "photo_rig", "VIEWS",
            "cameras_json"]
@@ -53,6 +54,12 @@ class PhotoSettings:
     """A shirt on the shoulders (synth.clothing), its colour and cut drawn per person."""
     lens_k1: float = 0.0
     """Radial distortion of both lenses (OpenCV's k1; < 0 barrel), stated in cameras.json."""
+    shadows: bool = False
+    """The key light casts shadows (synth.shadows: nose, brow, jaw, hair, board); off, each
+    point is lit by its normal alone, as before."""
+    light_radius_deg: float = 0.0
+    """The key light's angular radius with shadows, deg: 0 a point light (hard edges), a few
+    degrees a soft penumbra."""
 
 
 @dataclass
@@ -219,11 +226,13 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
         Vs = pressed_behind(Vs, pose, extent)
         shirt = shirt_colour(crng)
         parts.append(PhotoPart(Vs, Fs, None, None, shirt, shine=0.3))
+    # no random draw here: the photos with shadows are the same person, light and noise
+    shadows = Shadows(tuple((p.V, p.F) for p in parts), s.light_radius_deg) if s.shadows else None
     images, paint, depth, face_px = {}, {}, {}, {}
     for view, cam in cams.items():
         bg = ((wall ** 2.2) * np.linspace(1.1, 0.8, cam.height)[:, None, None]).astype(np.float32)
         frame = rasterize_parts(parts, cam)
-        img, cover = shade_frame(frame, parts, cam, light, bg, np.asarray(s.paint_color))
+        img, cover = shade_frame(frame, parts, cam, light, bg, np.asarray(s.paint_color), shadows=shadows)
         if s.lens_k1:
             img = distorted(img, cam.K, s.lens_k1)
         images[view] = finish(img, rng, rng.uniform(*s.blur_sigma), rng.uniform(*s.noise_sigma))
@@ -233,7 +242,8 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
         face_px[view] = fmask.reshape(cam.height, cam.width)
     info = {"skin_tone": tone, "skin_rgb": skin.tolist(), "hair_rgb": hair.tolist(),
             "light": {k: (list(v) if isinstance(v, tuple) else v) for k, v in light.__dict__.items()},
-            "paint_texture_size": size, "grid_edges": int(len(grid)), **({"shirt_rgb": shirt} if shirt else {})}
+            "paint_texture_size": size, "grid_edges": int(len(grid)), **({"shirt_rgb": shirt} if shirt else {}),
+            **({"shadows": {"light_radius_deg": s.light_radius_deg}} if s.shadows else {})}
     return PhotoSet(images, cams, pose, paint, depth, info, face_px)
 
 

@@ -4,7 +4,9 @@ The head renderer (:mod:`headmodel.render`) has one fixed studio light; a photo 
 light that changes from subject to subject and stays put between the front and the side
 view, so this module reuses only the rasterizer (:func:`headmodel.raster.rasterize`) and
 shades by itself: Lambert from one coloured key light fixed in the world, an ambient term,
-a weak fill from the camera (on-camera flash) and a little specular.
+a weak fill from the camera (on-camera flash) and a little specular.  With ``shadows``
+(:mod:`synth.shadows`) the key light's Lambert and specular terms are scaled by the share of
+the light each point sees past the meshes; ambient and fill cast none.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from synth.shadows import Shadows, key_light_visibility
 
 __all__ = ["Light", "PhotoPart", "Frame", "rasterize_parts", "shade_frame", "sample_bilinear",
            "finish"]
@@ -179,11 +183,12 @@ def sample_bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 
 def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, background: np.ndarray,
-                paint_color: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                paint_color: np.ndarray, *, shadows: Shadows | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Linear-light picture and paint coverage.
 
     background : linear colour in [0, 1] broadcastable to (H, W, 3) (e.g. (H, 1, 3) rows)
     paint_color (3,) sRGB float
+    shadows    : the key light's cast shadows (None: none, shading by the normal alone)
     returns image (H, W, 3) float32 linear in [0, 1] and paint (H, W) float32 coverage
     """
     M = len(frame.pixel)
@@ -210,6 +215,10 @@ def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, back
     ndl = np.clip(n @ key, 0.0, None)
     h = _unit(v + key)
     spec = np.clip(np.einsum("ij,ij->i", n, h), 0.0, None) ** 30 * (ndl > 0)
+    if shadows is not None:
+        seen = key_light_visibility(shadows.meshes, frame.P, n, key, radius_deg=shadows.radius_deg,
+                                    rays=shadows.rays, pixel=frame.pixel)
+        ndl, spec = ndl * seen, spec * seen
     col = np.asarray(light.color)
     shine = np.array([p.shine for p in parts])[frame.part] if parts else np.zeros(0)
     rgb = albedo * (light.ambient + light.key * ndl[:, None] * col + light.fill * ndv[:, None])

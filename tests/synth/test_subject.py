@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from headmodel.errors import InputError
 from subject.manifest import read_manifest
 from synth.photos import PhotoSettings
 from synth.scanner import ScannerSettings
@@ -137,7 +138,13 @@ def test_photo_options_reach_the_photo_settings():
     assert s.photos.size == (800, 600) and s.photos.clothing
     assert s.photos.paint_color == pytest.approx((1.0, 128 / 255, 0.0))
     plain = settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None)
-    assert not plain.photos.clothing and plain.photos.size == (2000, 1500)
+    assert not plain.photos.clothing and plain.photos.size == (2000, 1500) and not plain.photos.shadows
+    lit = settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None,
+                                PhotoOptions(shadows=True, light_radius_deg=3.0))
+    assert lit.photos.shadows and lit.photos.light_radius_deg == 3.0
+    for bad in (PhotoOptions(light_radius_deg=3.0), PhotoOptions(shadows=True, light_radius_deg=45.0)):
+        with pytest.raises(InputError, match="--light-radius-deg"):
+            settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None, bad)
 
 
 def test_photo_subject_manifest_and_coloured_scan(tmp_path):
