@@ -28,6 +28,7 @@ SIDE, OTHER, ABOVE = (0.996, 0.26, 0.087), (-0.996, 0.26, 0.087), (0.0, 0.94, 0.
 # 60 deg to the side, 20 up: the nose's shadow falls across the far cheek while the cheek
 # still faces the light (at 85 deg the far cheek turns away from it and is dark anyway)
 SLANT = (0.814, 0.342, 0.470)
+DARK_ROOM = {"ambient": 0.06, "fill": 0.02, "key": 1.0}
 HARD, SOFT = {"shadows": True}, {"shadows": True, "light_radius_deg": 5.0}   # 5 deg: a 30 cm softbox at 1.7 m
 VARIANTS = [
     ("key light from the side (az 85, el 15)", {}, {"light_dir": SIDE}),
@@ -37,6 +38,11 @@ VARIANTS = [
     ("other side (az -85, el 15), hard cast shadows", HARD, {"light_dir": OTHER}),
     ("above (el 70), hard cast shadows", HARD, {"light_dir": ABOVE}),
     ("az 60, el 20, soft cast shadows (light radius 5 deg)", SOFT, {"light_dir": SLANT}),
+    # the shadows above are lit by the shader's ambient 0.18-0.32 and fill 0.05-0.2; a room
+    # with dark walls and no flash leaves them near black
+    ("az 60, el 20, hard cast shadows, dark room (ambient 0.06, fill 0.02)", HARD,
+     {"light_dir": SLANT, "light_kw": DARK_ROOM}),
+    ("above (el 70), hard cast shadows, dark room", HARD, {"light_dir": ABOVE, "light_kw": DARK_ROOM}),
 ]
 SECTION = "## Light"
 

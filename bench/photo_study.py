@@ -37,14 +37,17 @@ from _seeds import seed_list  # noqa: E402
 
 
 @contextlib.contextmanager
-def _patched(light_dir=None, side_yaw_deg=0.0, front_yaw_deg=0.0):
-    """Force the key light's direction, or turn the side or front camera about the vertical."""
+def _patched(light_dir=None, side_yaw_deg=0.0, front_yaw_deg=0.0, light_kw=None):
+    """Force the key light's direction (and any other field of synth.shading.Light named in
+    ``light_kw``, e.g. ambient), or turn the side or front camera about the vertical."""
     from synth import photos
 
     old_light, old_views = photos.Light, dict(photos.VIEWS)
-    if light_dir is not None:
-        d = np.asarray(light_dir, float) / np.linalg.norm(light_dir)
-        photos.Light = lambda **kw: old_light(**{**kw, "direction": tuple(d)})
+    if light_dir is not None or light_kw:
+        force = dict(light_kw or {})
+        if light_dir is not None:
+            force["direction"] = tuple(np.asarray(light_dir, float) / np.linalg.norm(light_dir))
+        photos.Light = lambda **kw: old_light(**{**kw, **force})
     if side_yaw_deg:
         a = np.radians(side_yaw_deg)
         photos.VIEWS["side"] = np.array([np.cos(a), 0.0, np.sin(a)])      # + towards the front

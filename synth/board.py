@@ -14,7 +14,7 @@ import numpy as np
 from fitting.photo.cameras import charuco_board
 from subject.manifest import Board
 
-__all__ = ["MARGIN_SQUARES", "board_texture", "board_quad", "board_pose"]
+__all__ = ["MARGIN_SQUARES", "board_texture", "board_quad", "board_pose", "board_cover_box"]
 
 MARGIN_SQUARES = 0.5
 _PX_PER_SQUARE = 120
@@ -66,3 +66,26 @@ def board_quad(board: Board, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     uv = np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
     F = np.array([[0, 2, 1], [0, 3, 2]], dtype=np.int64)
     return V, F, uv
+
+
+def board_cover_box(board: Board, pose: np.ndarray, share: float, *, gap_mm: float = 5.0, depth_mm: float = 30.0,
+                    reach_mm: float = 250.0) -> tuple[np.ndarray, np.ndarray]:
+    """A forearm holding the board: a box just in front of its printed side, over the share
+    ``share`` (0-1) of its width on its x = 0 side (the side nearer the person), a hand's
+    thickness off it (a camera 45 deg off the board sees the box hide more: its side), from its top
+    edge down past its bottom edge by ``reach_mm`` (the arm comes up from below).
+
+    pose : (4, 4) board frame -> world (mm); gap_mm: between the board and the box,
+    depth_mm: the box's thickness towards the cameras
+    returns V (8, 3) world points (mm), F (12, 3) int64 triangles wound outwards
+    """
+    m = MARGIN_SQUARES * board.square_mm
+    w, h = board.squares_x * board.square_mm, board.squares_y * board.square_mm
+    x0, x1 = -m - 15.0, -m + share * (w + 2 * m)
+    y0, y1 = -m - 10.0, h + m + reach_mm
+    z0, z1 = -gap_mm - depth_mm, -gap_mm          # -z: towards the cameras
+    corners = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)])
+    # corner k = 4 ix + 2 iy + iz; each face's two triangles wound outwards of the box
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    F = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))], dtype=np.int64)
+    return corners @ pose[:3, :3].T + pose[:3, 3], F

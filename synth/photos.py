@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from subject.manifest import Board
-from synth.board import MARGIN_SQUARES, board_pose, board_quad, board_texture
+from synth.board import MARGIN_SQUARES, board_cover_box, board_pose, board_quad, board_texture
 from synth.clothing import pressed_behind, shirt_colour, shirt_mesh
 from synth.lens import distorted
 from synth.shading import Light, PhotoPart, finish, rasterize_parts, shade_frame
@@ -60,6 +60,13 @@ class PhotoSettings:
     light_radius_deg: float = 0.0
     """The key light's angular radius with shadows, deg: 0 a point light (hard edges), a few
     degrees a soft penumbra."""
+    aim_offset_mm: tuple[float, float] = (0.0, 0.0)
+    """Both cameras aimed this far (mm) to the right of and above the middle of the head and
+    the board, in each camera's picture; each stands back until both are in its frame, so the
+    head sits off-centre (and smaller)."""
+    board_cover: float = 0.0
+    """Share of the board's width hidden by a forearm (synth.board.board_cover_box: a
+    skin-coloured box just in front of the board, up from below along its one side)."""
 
 
 @dataclass
@@ -109,15 +116,19 @@ def photo_rig(rng: np.random.Generator, head_points: np.ndarray, settings: Photo
     for view, d in VIEWS.items():
         fov = rng.uniform(*settings.fov_deg)
         f = h / (2 * np.tan(np.radians(fov) / 2))
-        for _ in range(20):
+        aim = c
+        if any(settings.aim_offset_mm):
             R0 = Camera.look_at(c + d, c, size=(w, h), fov_y_deg=fov).R
+            aim = c + settings.aim_offset_mm[0] * R0[0] - settings.aim_offset_mm[1] * R0[1]   # R's rows: right, down
+        for _ in range(20):
+            R0 = Camera.look_at(aim + d, aim, size=(w, h), fov_y_deg=fov).R
             ang = np.radians(settings.jitter_deg) * rng.uniform(-1, 1, 3)
             Rj = axis_angle_matrix(ang, float(np.linalg.norm(ang)))
             R = Rj @ R0
             pp = np.array([(w - 1) / 2, (h - 1) / 2]) + rng.uniform(-15, 15, 2)
             K = np.array([[f, 0, pp[0]], [0, f, pp[1]], [0, 0, 1.0]])
-            dist = _fit_distance(frame_pts - c, R, K, w, h)
-            eye = c - R.T @ np.array([0, 0, dist])
+            dist = _fit_distance(frame_pts - aim, R, K, w, h)
+            eye = aim - R.T @ np.array([0, 0, dist])
             cam = Camera(K, R, -R @ eye, w, h, near=dist * 0.3, far=dist * 3)
             uv, _ = cam.project(frame_pts)
             if (uv >= 0).all() and (uv[:, 0] <= w - 1).all() and (uv[:, 1] <= h - 1).all():
@@ -216,6 +227,9 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
     extent = (-m, s.board.squares_x * s.board.square_mm + m, -m, s.board.squares_y * s.board.square_mm + m)
     parts.append(PhotoPart(Vb, Fb, uvb[Fb], board_texture(s.board), (1, 1, 1), plane=(pose, extent),
                            shine=0.0))
+    if s.board_cover > 0:
+        Va, Fa = board_cover_box(s.board, pose, s.board_cover)
+        parts.append(PhotoPart(Va, Fa, None, None, tuple(skin), shine=0.5))
     wall = np.array([rng.uniform(0.35, 0.8)] * 3) * rng.uniform(0.9, 1.1, 3)
     shirt = None
     if s.clothing:
