@@ -5,7 +5,10 @@ the head off-centre in the frame and a forearm over part of the board.
 Writes the "Framing" section of docs/photo_study.md (``--more``: its subsection
 "Head off-centre, board partly hidden"; a plain run keeps the subsections).
 
-    PYTHONPATH=. .venv/bin/python bench/photo_framing_study.py [--seeds 1-3] [--more]
+    PYTHONPATH=. .venv/bin/python bench/photo_framing_study.py [--seeds 1-3] [--more] [> log]
+    PYTHONPATH=. .venv/bin/python bench/photo_framing_study.py [--more] --from-log log
+
+``--from-log`` writes the section from the rows a run printed (a JSON object a line).
 
 Each variant photographs the synthetic person (its seed) under one change from
 ``synth.photos.PhotoSettings``' defaults (fov 20-28 deg vertical: a 48-66 mm lens on full
@@ -75,6 +78,11 @@ def framing_study(seeds, variants=None) -> list[dict]:
     return rows
 
 
+def logged_rows(path: Path) -> list[dict]:
+    """The study rows a run printed to ``path`` (its JSON lines; other lines are skipped)."""
+    return [json.loads(ln) for ln in path.read_text().splitlines() if ln.startswith("{")]
+
+
 def table(rows, variants=None) -> str:
     """The markdown table of ``rows``, a line per variant."""
     lines = ["| variant | fitted | face fit->truth median mm: median / worst | face p95 mm: median / worst | "
@@ -114,9 +122,13 @@ def write_more(rows, seeds, doc: Path) -> None:
 
 
 def main(argv) -> int:
-    seeds = seed_list(argv[argv.index("--seeds") + 1]) if "--seeds" in argv else [1, 2, 3]
     more = "--more" in argv
-    rows = framing_study(seeds, MORE if more else None)
+    if "--from-log" in argv:
+        rows = logged_rows(Path(argv[argv.index("--from-log") + 1]))
+        seeds = sorted({r["seed"] for r in rows})
+    else:
+        seeds = seed_list(argv[argv.index("--seeds") + 1]) if "--seeds" in argv else [1, 2, 3]
+        rows = framing_study(seeds, MORE if more else None)
     (write_more if more else write_section)(rows, seeds, ROOT / "docs" / "photo_study.md")
     return 0
 

@@ -13,7 +13,6 @@ of a run stopped after some seeds.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -21,7 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 from _doc_sections import replace_section  # noqa: E402
 from _seeds import seed_list  # noqa: E402
-from photo_framing_study import framing_study, table  # noqa: E402
+from photo_framing_study import framing_study, logged_rows, table  # noqa: E402
 
 # the light's direction in the head's frame (x: the face's left, y: up, z: out of the face)
 SIDE, OTHER, ABOVE = (0.996, 0.26, 0.087), (-0.996, 0.26, 0.087), (0.0, 0.94, 0.34)
@@ -47,11 +46,6 @@ VARIANTS = [
 SECTION = "## Light"
 
 
-def logged_rows(path: Path) -> list[dict]:
-    """The study rows a run printed to ``path`` (its JSON lines; other lines are skipped)."""
-    return [json.loads(ln) for ln in path.read_text().splitlines() if ln.startswith("{")]
-
-
 def main(argv) -> int:
     if "--from-log" in argv:
         rows = logged_rows(Path(argv[argv.index("--from-log") + 1]))
@@ -61,10 +55,12 @@ def main(argv) -> int:
         rows = framing_study(seeds, VARIANTS)
     replace_section(ROOT / "docs" / "photo_study.md", SECTION,
                     f"\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_light_study.py --seeds "
-                    f"{seeds[0]}-{seeds[-1]}`: each seed photographed under one hard key light, PNG, fitted as the "
-                    "product fits (refusals with their reason); 'cast shadows': `PhotoSettings.shadows` "
-                    "(synth.shadows), the key light's shadows of the nose, the brow, the jaw and the hair; soft: "
-                    "the light a disc of 5 deg radius (sampled by 8 rays a pixel).\n\n" + table(rows, VARIANTS))
+                    f"{seeds[0]}-{seeds[-1]}`: each seed photographed under one key light from a fixed direction, PNG, "
+                    "fitted as the product fits (refusals with their reason); 'cast shadows': "
+                    "`PhotoSettings.shadows` (synth.shadows), the key light's shadows of the nose, the brow, the "
+                    "jaw, the ears and the hair; soft: the light a disc of 5 deg radius (8 rays a pixel); dark "
+                    "room: the shader's ambient and camera fill (drawn 0.18-0.32 and 0.05-0.2 per person) set to "
+                    "0.06 and 0.02, the key to 1.\n\n" + table(rows, VARIANTS))
     return 0
 
 
