@@ -9,7 +9,7 @@ face's left); each is framed on the head and the board, then turned by a random 
 and its principal point shifted by a few pixels, so extrinsics and intrinsics are not round
 numbers.  Pixels follow OpenCV (:class:`headmodel.camera.Camera`): no lens distortion.
 Per subject: skin tone, hair colour, key-light direction and colour, background; per photo:
-blur and noise.
+blur and noise.  The key light casts shadows only with ``PhotoSettings.shadows``.
 """
 
 from __future__ import annotations
@@ -19,10 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from subject.manifest import Board
-from synth.board import MARGIN_SQUARES, board_pose, board_quad, board_texture
+from synth.board import MARGIN_SQUARES, board_cover_box, board_pose, board_quad, board_texture
 from synth.clothing import pressed_behind, shirt_colour, shirt_mesh
 from synth.lens import distorted
 from synth.shading import Light, PhotoPart, finish, rasterize_parts, shade_frame
+from synth.shadows import Shadows
 
 __all__ = ["PhotoSettings", "PhotoSet", "make_photos", "paint_mask", "photo_rig", "VIEWS",
            "cameras_json"]
@@ -53,6 +54,19 @@ class PhotoSettings:
     """A shirt on the shoulders (synth.clothing), its colour and cut drawn per person."""
     lens_k1: float = 0.0
     """Radial distortion of both lenses (OpenCV's k1; < 0 barrel), stated in cameras.json."""
+    shadows: bool = False
+    """The key light casts shadows (synth.shadows: nose, brow, jaw, hair, board); off, each
+    point is lit by its normal alone, as before."""
+    light_radius_deg: float = 0.0
+    """The key light's angular radius with shadows, deg: 0 a point light (hard edges), a few
+    degrees a soft penumbra."""
+    aim_offset_mm: tuple[float, float] = (0.0, 0.0)
+    """Both cameras aimed this far (mm) to the right of and above the middle of the head and
+    the board, in each camera's picture; each stands back until both are in its frame, so the
+    head sits off-centre (and smaller)."""
+    board_cover: float = 0.0
+    """Share of the board's width hidden by a forearm (synth.board.board_cover_box: a
+    skin-coloured box just in front of the board, up from below along its one side)."""
 
 
 @dataclass
@@ -102,15 +116,19 @@ def photo_rig(rng: np.random.Generator, head_points: np.ndarray, settings: Photo
     for view, d in VIEWS.items():
         fov = rng.uniform(*settings.fov_deg)
         f = h / (2 * np.tan(np.radians(fov) / 2))
-        for _ in range(20):
+        aim = c
+        if any(settings.aim_offset_mm):
             R0 = Camera.look_at(c + d, c, size=(w, h), fov_y_deg=fov).R
+            aim = c + settings.aim_offset_mm[0] * R0[0] - settings.aim_offset_mm[1] * R0[1]   # R's rows: right, down
+        for _ in range(20):
+            R0 = Camera.look_at(aim + d, aim, size=(w, h), fov_y_deg=fov).R
             ang = np.radians(settings.jitter_deg) * rng.uniform(-1, 1, 3)
             Rj = axis_angle_matrix(ang, float(np.linalg.norm(ang)))
             R = Rj @ R0
             pp = np.array([(w - 1) / 2, (h - 1) / 2]) + rng.uniform(-15, 15, 2)
             K = np.array([[f, 0, pp[0]], [0, f, pp[1]], [0, 0, 1.0]])
-            dist = _fit_distance(frame_pts - c, R, K, w, h)
-            eye = c - R.T @ np.array([0, 0, dist])
+            dist = _fit_distance(frame_pts - aim, R, K, w, h)
+            eye = aim - R.T @ np.array([0, 0, dist])
             cam = Camera(K, R, -R @ eye, w, h, near=dist * 0.3, far=dist * 3)
             uv, _ = cam.project(frame_pts)
             if (uv >= 0).all() and (uv[:, 0] <= w - 1).all() and (uv[:, 1] <= h - 1).all():
@@ -209,6 +227,9 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
     extent = (-m, s.board.squares_x * s.board.square_mm + m, -m, s.board.squares_y * s.board.square_mm + m)
     parts.append(PhotoPart(Vb, Fb, uvb[Fb], board_texture(s.board), (1, 1, 1), plane=(pose, extent),
                            shine=0.0))
+    if s.board_cover > 0:
+        Va, Fa = board_cover_box(s.board, pose, s.board_cover)
+        parts.append(PhotoPart(Va, Fa, None, None, tuple(skin), shine=0.5))
     wall = np.array([rng.uniform(0.35, 0.8)] * 3) * rng.uniform(0.9, 1.1, 3)
     shirt = None
     if s.clothing:
@@ -219,11 +240,13 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
         Vs = pressed_behind(Vs, pose, extent)
         shirt = shirt_colour(crng)
         parts.append(PhotoPart(Vs, Fs, None, None, shirt, shine=0.3))
+    # no random draw here: the photos with shadows are the same person, light and noise
+    shadows = Shadows(tuple((p.V, p.F) for p in parts), s.light_radius_deg) if s.shadows else None
     images, paint, depth, face_px = {}, {}, {}, {}
     for view, cam in cams.items():
         bg = ((wall ** 2.2) * np.linspace(1.1, 0.8, cam.height)[:, None, None]).astype(np.float32)
         frame = rasterize_parts(parts, cam)
-        img, cover = shade_frame(frame, parts, cam, light, bg, np.asarray(s.paint_color))
+        img, cover = shade_frame(frame, parts, cam, light, bg, np.asarray(s.paint_color), shadows=shadows)
         if s.lens_k1:
             img = distorted(img, cam.K, s.lens_k1)
         images[view] = finish(img, rng, rng.uniform(*s.blur_sigma), rng.uniform(*s.noise_sigma))
@@ -233,7 +256,8 @@ def make_photos(scene, grid: np.ndarray, rng: np.random.Generator, settings: Pho
         face_px[view] = fmask.reshape(cam.height, cam.width)
     info = {"skin_tone": tone, "skin_rgb": skin.tolist(), "hair_rgb": hair.tolist(),
             "light": {k: (list(v) if isinstance(v, tuple) else v) for k, v in light.__dict__.items()},
-            "paint_texture_size": size, "grid_edges": int(len(grid)), **({"shirt_rgb": shirt} if shirt else {})}
+            "paint_texture_size": size, "grid_edges": int(len(grid)), **({"shirt_rgb": shirt} if shirt else {}),
+            **({"shadows": {"light_radius_deg": s.light_radius_deg}} if s.shadows else {})}
     return PhotoSet(images, cams, pose, paint, depth, info, face_px)
 
 
