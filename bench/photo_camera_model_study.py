@@ -2,7 +2,7 @@
 behind fitting.photo.checks.MAX_BOARD_RMS_PX.
 
 Each seed is photographed through several lenses (20-85 mm equivalents, radial k1 -0.2 to
-+0.05, a shirt) and its board calibrated the product's way (``undistorted_photos`` then
++0.05) and framings (a shirt, a forearm over the board, the head off-centre, cast shadows) and its board calibrated the product's way (``undistorted_photos`` then
 ``calibrate_pair``): with the subject's own cameras.json, with none (the board calibrates,
 k1 from the board when it shows), and as JPEG q75 4:2:0 with none.  Then the camera models a
 user gets wrong: cameras.json's focal lengths 10 % long, its distortion left out, or no
@@ -36,6 +36,7 @@ from _seeds import seed_list  # noqa: E402
 from fitting.photo.cameras import calibrate_pair  # noqa: E402
 from fitting.photo.checks import MAX_BOARD_RMS_PX  # noqa: E402
 from fitting.photo.lens import undistorted_photos  # noqa: E402
+from headmodel.errors import InputError  # noqa: E402
 from helpers.photo_truth import load_truth  # noqa: E402
 from synth.photos import PhotoSettings  # noqa: E402
 from synth.subject import SynthSettings, make_subject  # noqa: E402
@@ -49,6 +50,10 @@ LENSES = {
     "28 deg, k1 -0.05": {"lens_k1": -0.05, "fov_deg": (28.0, 28.0)},
     "16 deg, k1 +0.05": {"lens_k1": 0.05, "fov_deg": (16.0, 16.0)},
     "default, a shirt": {"clothing": True},
+    "default, a forearm over 25 % of the board": {"board_cover": 0.25},
+    "default, a forearm over 40 % of the board": {"board_cover": 0.4},
+    "default, head off-centre": {"aim_offset_mm": (120.0, -80.0)},
+    "default, hard cast shadows from the side": {"shadows": True},
 }
 RIGHT = ("cameras.json", "no cameras.json", "JPEG q75, no cameras.json")
 HEADING = "## Camera model"
@@ -70,9 +75,13 @@ def _changed(data: dict, *, focal: float = 1.0, no_dist: bool = False) -> dict:
 
 
 def _rms(images: dict, cameras, board, *, undistort: bool = True) -> list[float]:
-    if undistort:
-        images, cameras, _ = undistorted_photos(images, cameras, board)
-    return [b.summary()["reprojection_rms_px"] for b in calibrate_pair(images, board, cameras).values()]
+    """RMS px per view; NaN for both when a board is unusable (too few corners: refused before this check)."""
+    try:
+        if undistort:
+            images, cameras, _ = undistorted_photos(images, cameras, board)
+        return [b.summary()["reprojection_rms_px"] for b in calibrate_pair(images, board, cameras).values()]
+    except InputError:
+        return [float("nan")] * len(images)
 
 
 def measure(lens: str, seed: int) -> dict:
@@ -95,15 +104,18 @@ def measure(lens: str, seed: int) -> dict:
 
 def table(rows: dict, seeds: list[int]) -> str:
     """The doc section's body from rows {(lens, model): [RMS px]}."""
-    right = [x for (_, m), xs in rows.items() if m in RIGHT for x in xs]
+    right = [x for (_, m), xs in rows.items() if m in RIGHT for x in xs if np.isfinite(x)]
     lines = [f"\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_camera_model_study.py --seeds "
              f"{seeds[0]}-{seeds[-1]}` (see its docstring): the board's corners, RMS px off each photo's camera "
              f"model, front and side photos of seeds {seeds[0]}-{seeds[-1]}; `fitting.photo.checks.check_board` "
              f"refuses a photo over {MAX_BOARD_RMS_PX:g} px.\n",
-             "| lens | camera model | views | RMS px: min / median / max | refused |", "|---|---|---|---|---|"]
+             "| photos | camera model | views | RMS px: min / median / max | refused |", "|---|---|---|---|---|"]
     for (lens, model), xs in rows.items():
         a = np.asarray(xs)
-        lines.append(f"| {lens} | {model} | {len(a)} | {a.min():.2f} / {np.median(a):.2f} / {a.max():.2f} | "
+        gone = int((~np.isfinite(a)).sum())
+        a = a[np.isfinite(a)]
+        cut = f" (+{gone} with too few corners)" if gone else ""
+        lines.append(f"| {lens} | {model} | {len(a)}{cut} | {a.min():.2f} / {np.median(a):.2f} / {a.max():.2f} | "
                      f"{int((a > MAX_BOARD_RMS_PX).sum())} |")
     a = np.asarray(right)
     lines.append(f"\nRight camera models: {len(a)} views, {a.min():.2f}-{a.max():.2f} px, none refused "

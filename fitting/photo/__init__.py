@@ -3,6 +3,7 @@
 
 Data flow, one module each::
 
+    lens           the photos made pinhole: cameras.json's distortion, or the board's k1
     cameras        ChArUco board detection and the two cameras' calibration
     grid_detect    the painted lines: paint mask, skeleton, junctions and their graph
                    (paint_model: the paint's colour learned from the photo; paint_colour:
@@ -14,9 +15,11 @@ Data flow, one module each::
                    and whether their own evidence accepts them
     grid_label     junction labelling against the current shape (grid_islands: islands)
     triangulate    labelled junctions -> 3D constraints -> the deformed Face
+                   (symmetry: the opt-in mirror prior on what one photo alone sees)
     rounds         the label-and-deform rounds, coarse to fine, then with the outline
     evidence       what the photos say of a finished fit: grid lines off paint, squeezed
-    checks         the fit's refusals: too little grid, labelling or outline, or evidence
+    checks         the fit's refusals: a camera model the board contradicts, too little
+                   grid, labelling or outline, or evidence
     texture        the photos' texture on the fitted head (texture_bake: texel filling)
     fit_photos     the whole fit (fit_steps: its stages)
 
