@@ -31,7 +31,7 @@ import cv2  # noqa: E402
 import imageio.v3 as iio  # noqa: E402
 import numpy as np  # noqa: E402
 
-from _doc_sections import replace_section  # noqa: E402
+from _doc_sections import replace_section, subsections  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from fitting.photo.cameras import calibrate_pair  # noqa: E402
 from fitting.photo.checks import MAX_BOARD_RMS_PX  # noqa: E402
@@ -138,7 +138,8 @@ def main(argv=None) -> int:
     body = table(rows, seeds)
     print(body)
     if a.doc:
-        replace_section(a.doc, HEADING, body)
+        # the hand-written subsections (the wrong models' fits) stay
+        replace_section(a.doc, HEADING, body + subsections(a.doc, HEADING))
     return 0
 
 

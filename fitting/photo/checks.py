@@ -32,10 +32,11 @@ MAX_BOARD_RMS_PX = 0.5
 board's pose, and its K and distortion from cameras.json or the board).  Every later step
 trusts that model, and nothing else in the fit sees it wrong: a lens whose distortion the
 model lacks makes the board's focal length absorb it and the whole head mis-scaled, with a
-grid that still agrees with its paint (docs/photo_study.md, "Camera model").  Over 406
+grid that still agrees with its paint (docs/photo_study.md, "Camera model").  Over 708
 synthetic views (seeds 1-10; 20-85 mm lenses, k1 -0.2 to +0.05 stated or found from the
-board, JPEG q75, a shirt) right models give 0.09-0.23 px; a k1 of -0.2 left out 0.75-1.00
-px (face fits 1.8-2.2 mm median), a focal length stated 10 % long 0.23-0.72 px."""
+board, JPEG q75, a shirt, a forearm over the board, the head off-centre, cast shadows) right
+models give 0.09-0.25 px; a k1 of -0.2 left out 0.75-1.00 px (face fits 1.8-2.2 mm median),
+a focal length stated 10 % off 0.12-0.80 px (refused where its fit is 1.1-1.3 mm off)."""
 
 MIN_LABELLED = 30
 """Fewest labelled junctions a photo must give: fewer means no grid (or not this one)."""
