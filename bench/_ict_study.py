@@ -43,8 +43,9 @@ def _summary(key, rows_by_seed):
         print(f"  {amp:6.0f}     " + "      ".join(parts))
 
 
-def ict_study(seeds, *, options: dict, output: Path | None = None) -> int:
-    """Run the ICT family on ``seeds`` (RegistrationOptions changes ``options``), print per
+def ict_study(seeds, *, options: dict, output: Path | None = None, n_points: int = 120_000) -> int:
+    """Run the ICT family on ``seeds`` (RegistrationOptions changes ``options``; scans of
+    ``n_points`` points before the scanner's occlusion), print per
     capture and per motion, write the rows as JSON to ``output``; 1 when the corpus is absent."""
     path = corpora_root().joinpath(*ICT_FILE)
     if not path.exists():
@@ -55,7 +56,7 @@ def ict_study(seeds, *, options: dict, output: Path | None = None) -> int:
     rep, between_rep, fits = {}, {}, {}
     for seed in seeds:
         t = time.perf_counter()
-        cases, fit = ict_cases(seed, ict)
+        cases, fit = ict_cases(seed, ict, n_points=n_points)
         d = fit["neutral_fit_to_truth_mm"][face]
         fits[seed] = {"fit_seconds": fit["fit_seconds"], "case_seconds": time.perf_counter() - t,
                       "neutral_scan_to_fit_median_mm": fit["neutral_scan_to_fit_median_mm"],
