@@ -9,6 +9,7 @@ expressions (headmodel.makehuman).
     scanner      the simulated range scanner (_scan_core: its vectorized inner loop)
     scan_output  a scan's range mesh, normals and colours as a PLY
     photos, shading, board, grid   the painted-grid photos with a ChArUco board
+                 (shadows: the key light's cast shadows; clothing: a shirt; lens: distortion)
     captures     expression captures as same-topology exports and trajectories
     truth        the truth folder: write_truth, read_truth
     files        images and JSON, atomically
