@@ -1,8 +1,8 @@
 """The ICT-FaceKit family of bench/capture_registration_study.py (``--family ict``, issue 17).
 
 Per seed an ICT identity (tests/helpers/ict_family.py), its neutral scan fitted by the
-pipeline's neutral fit, and two motions (open_jaw 360 / 720 / 1080, stretch_l_cornerlip
-60 / 120 / 180), each capture registered as the pipeline does it
+pipeline's neutral fit, and its motions (by default open_jaw 360 / 720 / 1080 and
+stretch_l_cornerlip 60 / 120 / 180; also raise_l_i_eyebrow, close_t_l_eyelid), each capture registered as the pipeline does it
 (helpers.capture_families.register_family_case).  Per capture: the mean |registered - true|
 displacement over the generic face region (the truth read at each fitted vertex's closest
 point on the ICT neutral), over the vertices truly moving more than 0.5 mm, the registration's
@@ -43,7 +43,8 @@ def _summary(key, rows_by_seed):
         print(f"  {amp:6.0f}     " + "      ".join(parts))
 
 
-def ict_study(seeds, *, options: dict, output: Path | None = None, n_points: int = 120_000) -> int:
+def ict_study(seeds, *, options: dict, output: Path | None = None, n_points: int = 120_000,
+              motions=("open_jaw", "stretch_l_cornerlip")) -> int:
     """Run the ICT family on ``seeds`` (RegistrationOptions changes ``options``; scans of
     ``n_points`` points before the scanner's occlusion), print per
     capture and per motion, write the rows as JSON to ``output``; 1 when the corpus is absent."""
@@ -56,7 +57,7 @@ def ict_study(seeds, *, options: dict, output: Path | None = None, n_points: int
     rep, between_rep, fits = {}, {}, {}
     for seed in seeds:
         t = time.perf_counter()
-        cases, fit = ict_cases(seed, ict, n_points=n_points)
+        cases, fit = ict_cases(seed, ict, n_points=n_points, motions=tuple(motions))
         d = fit["neutral_fit_to_truth_mm"][face]
         fits[seed] = {"fit_seconds": fit["fit_seconds"], "case_seconds": time.perf_counter() - t,
                       "neutral_scan_to_fit_median_mm": fit["neutral_scan_to_fit_median_mm"],

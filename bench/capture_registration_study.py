@@ -1,7 +1,7 @@
 """Capture registration on a motion family the generic ADT does not contain (issue 17).
 
     PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip|ict]
-        [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [--points 120000] [-o report.json]
+        [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [--points 120000] [--motions K,..] [-o report.json]
 
 Per seed a subject of the family (tests/helpers/capture_families.py: the generic head
 reshaped; ``hinge``: the lower face turned about a random pivot and axis by a power law of
@@ -46,12 +46,15 @@ def main(argv=None) -> int:
     ap.add_argument("--rest", dest="rest", action="store_true", default=None,
                     help="force the final stage that rests the registration on the capture")
     ap.add_argument("--no-rest", dest="rest", action="store_false", help="the registration without it")
+    ap.add_argument("--motions", default="open_jaw,stretch_l_cornerlip",
+                    help="ict: the FAPs captured (also raise_l_i_eyebrow, close_t_l_eyelid)")
     ap.add_argument("--points", type=int, default=120_000, help="points per scan (before occlusion; default 120000)")
     ap.add_argument("-o", "--output", type=Path)
     a = ap.parse_args(argv)
     options = {} if a.rest is None else {"rest_on_capture": a.rest}
     if a.family == "ict":
-        return ict_study(seed_list(a.seeds), options=options, output=a.output, n_points=a.points)
+        return ict_study(seed_list(a.seeds), options=options, output=a.output, n_points=a.points,
+                         motions=a.motions.split(","))
     make, default_amps = FAMILIES[a.family]
     amps = tuple(float(x) for x in (a.amplitudes or default_amps).split(","))
     rep, between_rep = {}, {}

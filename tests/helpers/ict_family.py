@@ -12,7 +12,9 @@ another topology.  The motions combine ICT expressions nonlinearly in the FAP am
 - open_jaw (360 / 720 / 1080): jawOpen at c_j (a / 1080) ** p plus mouthLowerDown_L and _R at
   c_l (a / 1080) ** q;
 - stretch_l_cornerlip (60 / 120 / 180): mouthSmile_L saturating, c_s (1 - e^(-k t)) / (1 - e^(-k)),
-  t = a / 180, plus mouthStretch_L at c_t t ** 2.
+  t = a / 180, plus mouthStretch_L at c_t t ** 2;
+- raise_l_i_eyebrow (70 / 140 / 200): browInnerUp_L at c_i t ** p plus browOuterUp_L at c_o t ** 2;
+- close_t_l_eyelid (350 / 700 / 1024): eyeBlink_L saturating plus eyeSquint_L at c_q t ** 2.
 
 Each capture is the posed ICT mesh scanned like the other families' (bench/_synthetic_scan.range_scan,
 3 views, 0.2 mm noise, up to 10 degrees further than the neutral's pose).  The truth at a
@@ -46,11 +48,15 @@ from headmodel.surface_distance import point_to_surface  # noqa: E402
 from helpers.capture_families import OPEN_JAW_MAX, STRETCH_MAX, CaptureCase, FamilyCapture  # noqa: E402
 
 __all__ = ["ICT_FILE", "IctHead", "IctMotion", "load_ict", "ict_identity", "random_open_jaw", "random_smile_l",
+           "random_brow_l", "random_blink_l",
            "ict_cases", "face_to_true_surface", "ICT_AMPLITUDES"]
 
 ICT_FILE = ("ict-facekit", "ict_skin.npz")          # under the corpora folder (tests/helpers/corpora.py)
 CM_TO_MM = 10.0
-ICT_AMPLITUDES = {"open_jaw": (360.0, 720.0, 1080.0), "stretch_l_cornerlip": (60.0, 120.0, 180.0)}
+ICT_AMPLITUDES = {"open_jaw": (360.0, 720.0, 1080.0), "stretch_l_cornerlip": (60.0, 120.0, 180.0),
+                  "raise_l_i_eyebrow": (70.0, 140.0, 200.0), "close_t_l_eyelid": (350.0, 700.0, 1024.0)}
+BROW_MAX = 200.0        # the synthetic subjects' raise_l_i_eyebrow range (headmodel.makehuman.expressions)
+LID_MAX = 1024.0        # close_t_l_eyelid at 1024: the lid shut
 
 
 @dataclass(frozen=True)
@@ -125,6 +131,22 @@ def random_smile_l(rng: np.random.Generator) -> IctMotion:
     return IctMotion("stretch_l_cornerlip", STRETCH_MAX, (("mouthSmile_L", cs, 1.0, k), ("mouthStretch_L", ct, 2.0, 0.0)))
 
 
+def random_brow_l(rng: np.random.Generator) -> IctMotion:
+    """raise_l_i_eyebrow: the left inner brow up (browInnerUp_L 0.6-1.0 at 200, power 0.8-1.5)
+    and its outer part following late (browOuterUp_L 0.2-0.5, quadratic)."""
+    ci, p = rng.uniform(0.6, 1.0), rng.uniform(0.8, 1.5)
+    co = rng.uniform(0.2, 0.5)
+    return IctMotion("raise_l_i_eyebrow", BROW_MAX, (("browInnerUp_L", ci, p, 0.0), ("browOuterUp_L", co, 2.0, 0.0)))
+
+
+def random_blink_l(rng: np.random.Generator) -> IctMotion:
+    """close_t_l_eyelid: the left lid closing, saturating (eyeBlink_L 0.8-1.0 at 1024, rate
+    1-2.5), with a squint late (eyeSquint_L 0.1-0.4, quadratic): a lid sliding over the eye."""
+    cb, k = rng.uniform(0.8, 1.0), rng.uniform(1.0, 2.5)
+    cq = rng.uniform(0.1, 0.4)
+    return IctMotion("close_t_l_eyelid", LID_MAX, (("eyeBlink_L", cb, 1.0, k), ("eyeSquint_L", cq, 2.0, 0.0)))
+
+
 def ict_displacement(head: IctHead, motion: IctMotion, amplitude: float) -> np.ndarray:
     """(n, 3) mm: the ICT skin's displacement for ``motion`` at ``amplitude`` (a weighted sum of
     its expression deltas, the weights nonlinear in the amplitude)."""
@@ -150,6 +172,10 @@ def ict_cases(seed: int, ict: dict, *, motions=("open_jaw", "stretch_l_cornerlip
     rng = np.random.default_rng(seed)
     makers = {"open_jaw": random_open_jaw, "stretch_l_cornerlip": random_smile_l}
     drawn = {key: makers[key](rng) for key in ("open_jaw", "stretch_l_cornerlip")}  # every seed draws both
+    # the brow and the lid from a generator of their own: the first two families' people,
+    # motions and scans stay what they were before these were added
+    more = np.random.default_rng([seed, 17])
+    drawn.update(raise_l_i_eyebrow=random_brow_l(more), close_t_l_eyelid=random_blink_l(more))
     head = ict_identity(ict, rng, names=sorted({t[0] for m in drawn.values() for t in m.terms}))
     pose0 = rng.uniform(-3.0, 3.0, 3)
     neutral_scan, pose = _scan(head.V, head.F, seed=seed * 101, pose_deg=pose0, n_points=n_points, noise_mm=noise_mm)
