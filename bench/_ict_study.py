@@ -24,6 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+from _capture_rows import capture_line  # noqa: E402
 from headmodel.generic import generic_regions  # noqa: E402
 from helpers.capture_families import between_captures, register_family_case  # noqa: E402
 from helpers.corpora import corpora_root  # noqa: E402
@@ -80,13 +81,7 @@ def ict_study(seeds, *, options: dict, output: Path | None = None, n_points: int
             rep.setdefault(case.key, {})[seed] = rows
             between_rep.setdefault(case.key, {})[seed] = between
             for r in rows:
-                rest = r["rest"] or {}
-                gain = (1.0 - rest["loss_rested_mm"] / rest["loss_family_mm"]) if "loss_rested_mm" in rest else None
-                print(f"    {r['amplitude']:6.0f}: mean {r['mean_error_mm']:.3f} mm, moving "
-                      f"{r['moving_mean_error_mm']:.3f} mm (true max {r['true_motion_max_mm']:.1f}), scan-to-fit "
-                      f"median {r['scan_to_fit_median_mm']:.3f} mm, face to the true surface "
-                      f"{r['face_to_true_surface_mm']:.3f} mm, {r['registration']}, {r['seconds']:.1f} s, rest "
-                      f"{rest.get('kept')} (gain {'-' if gain is None else f'{gain:.0%}'})")
+                print(capture_line(r, "    "))
             print(f"    table through the captures (borders {between['borders']}): {between['table_mm']:.3f} mm, "
                   f"the best {between['best_mm']:.3f} mm: {between['ratio']:.2f}x")
     for key, rows_by_seed in rep.items():

@@ -31,6 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+from _capture_rows import capture_line  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from helpers.capture_families import between_captures, hinge_case, lip_corner_case, register_family_case  # noqa: E402
 from _ict_study import ict_study  # noqa: E402
@@ -73,13 +74,7 @@ def main(argv=None) -> int:
             print(f"seed {seed}: along {np.round(h.along, 1)}, bend {np.round(h.bend, 1)}, radius {h.radius:.1f} mm, "
                   f"power {h.power:.2f}")
         for r in rows:
-            rest = r["rest"] or {}
-            gain = (1.0 - rest["loss_rested_mm"] / rest["loss_family_mm"]) if "loss_rested_mm" in rest else None
-            print(f"  {case.key} {r['amplitude']:6.0f}: mean {r['mean_error_mm']:.3f} mm, moving "
-                  f"{r['moving_mean_error_mm']:.3f} mm (true max {r['true_motion_max_mm']:.1f}), scan-to-fit "
-                  f"median {r['scan_to_fit_median_mm']:.3f} mm, {r['registration']}, {r['seconds']:.1f} s, rest "
-                  f"{rest.get('kept')} (gain {'-' if gain is None else f'{gain:.0%}'}, blend seen "
-                  f"{rest.get('blend_seen', float('nan')):.2f})")
+            print(capture_line(r, f"  {case.key} "))
         print(f"  table through the captures (borders {between['borders']}): {between['table_mm']:.3f} mm "
               f"from the truth every 30 units, the best table {between['best_mm']:.3f} mm: "
               f"{between['ratio']:.2f}x")

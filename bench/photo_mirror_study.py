@@ -26,6 +26,7 @@ from _doc_sections import replace_section  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from fitting.photo.fit_photos import fit_neutral_to_photos  # noqa: E402
 from fitting.photo.symmetry import mirror_nodes  # noqa: E402
+from fitting.rigid import transform_points, umeyama  # noqa: E402
 from headmodel.errors import InputError  # noqa: E402
 from headmodel.generic import generic_regions, load_generic_head  # noqa: E402
 from helpers.photo_truth import load_truth, shape_errors  # noqa: E402
@@ -37,13 +38,9 @@ HEADING = "## Mirror prior"
 
 def asymmetry(V: np.ndarray, twin: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """(k,) mm: each vertex idx of V (n, 3) against its twin's (twin (n,)) reflection, the
-    mirrored face rigidly fitted to the face first (Kabsch)."""
+    mirrored face rigidly fitted to the face first (fitting.rigid.umeyama)."""
     A, B = V[idx], (V[twin] * [-1.0, 1.0, 1.0])[idx]
-    ca, cb = A.mean(axis=0), B.mean(axis=0)
-    U, _, Wt = np.linalg.svd((B - cb).T @ (A - ca))
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Wt.T @ U.T))])
-    R = Wt.T @ D @ U.T
-    return np.linalg.norm(A - ((B - cb) @ R.T + ca), axis=1)
+    return np.linalg.norm(A - transform_points(umeyama(B, A, with_scale=False), B), axis=1)
 
 
 def main(argv=None) -> int:

@@ -19,8 +19,6 @@ check_confidence refuses the start kept when none passes (seed 13).
 
 from __future__ import annotations
 
-import numpy as np
-
 from fitting.photo.evidence import SQUEEZE_RATIO
 
 __all__ = ["MAX_BOARD_RMS_PX", "check_board", "MIN_LABELLED", "MIN_COVER", "MIN_VIEW_COVER", "MAX_OUTLINE_PX", "MAX_OFF_PAINT", "MAX_SQUEEZED",
@@ -83,14 +81,13 @@ def check_board(boards: dict, names: dict | None, max_rms_px: float | None = Non
 
     max_rms_px = MAX_BOARD_RMS_PX if max_rms_px is None else max_rms_px
     for v, b in boards.items():
-        e = np.asarray(b.reprojection_px if b.reprojection_px is not None else (), np.float64)
-        rms = float(np.sqrt(np.mean(e ** 2))) if len(e) else 0.0
+        rms = b.summary()["reprojection_rms_px"] or 0.0
         if rms > max_rms_px:
             fix = ("the K or dist stated in cameras.json is not this photo's (a zoom or another lens?): correct "
                    "it, or leave cameras.json out to have the camera measured from the board"
                    if b.intrinsics_from == "cameras.json" else
                    "the lens bends more than a radial k1 describes: state its distortion (dist) in cameras.json")
-            raise InputError(f"the board's {len(e)} corners sit {rms:.2f} px (RMS) off the camera model (at most "
+            raise InputError(f"the board's {len(b.ids)} corners sit {rms:.2f} px (RMS) off the camera model (at most "
                              f"{max_rms_px:g}), so the head would be measured at a wrong scale; {fix}, and "
                              "check that the board is flat", path=_name(names, v))
 

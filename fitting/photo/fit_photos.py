@@ -141,7 +141,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                on_outline=on_outline, spacing_px=spacing_px, seed_px=seed_spacing_px, island_views=island_views,
                w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
                outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec,
-               twin=mirror_nodes(V0, gm.nodes), mirror_weight=o.mirror_weight)
+               twin=mirror_nodes(V0, gm.nodes) if o.mirror_weight > 0 else None, mirror_weight=o.mirror_weight)
     sec["label_s"] = sec["deform_s"] = 0.0
     # the grid's own pose first, or the outline's when the grid's is off the outline; the
     # others (outline starts) run only when the first's labels cover poorly (a start one

@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from fitting.rigid import reflection_matrix, transform_points
+from headmodel.generic_build.anatomy import mirror_map
+
 __all__ = ["mirror_nodes", "symmetry_plane", "mirror_targets"]
 
 MAX_ACROSS_MM = 3.0
@@ -29,15 +32,11 @@ def mirror_nodes(V0: np.ndarray, nodes: np.ndarray, *, tol_mm: float = MIRROR_TO
     """(N,) int64: for each grid node (``nodes`` (N,) int64 vertices of the generic Face V0
     (n, 3) mm, x = 0 its symmetry plane) the index into ``nodes`` of its mirror twin, itself
     for a node on the centre line, -1 where none lies within tol_mm."""
-    from scipy.spatial import cKDTree
-
-    P = np.asarray(V0, np.float64)[np.asarray(nodes, np.int64)]
-    d, j = cKDTree(P).query(P * [-1.0, 1.0, 1.0])
-    return np.where(d < tol_mm, j, -1).astype(np.int64)
+    return mirror_map(np.asarray(V0, np.float64)[np.asarray(nodes, np.int64)], tol=tol_mm)
 
 
 def _reflect(X: np.ndarray, n: np.ndarray, off: float) -> np.ndarray:
-    return X - 2.0 * (X @ n - off)[:, None] * n
+    return transform_points(reflection_matrix(n, off * n), X)
 
 
 def _across(d: np.ndarray, ray: np.ndarray) -> np.ndarray:

@@ -9,22 +9,15 @@ import numpy as np
 import pytest
 
 from fitting.photo.cameras import detect_board
-from headmodel.makehuman.generic import load_generic
-from headmodel.makehuman.identity import make_identity
 from subject.manifest import Board
 from synth.board import board_cover_box, board_pose, board_quad
-from synth.grid import grid_edges
 from synth.photos import PhotoSettings, make_photos, photo_rig
+from helpers.synth_people import painted_person
 
 
 @pytest.fixture(scope="module")
 def person():
-    g = load_generic()
-    truth, _ = make_identity(np.random.default_rng(21), g)
-    face = truth.node(g.face)
-    fp = g.feature_points.get("9.3")
-    grid = grid_edges(face.face_sizes, face.face_index, seed_vertex=getattr(fp, "vertex", None))
-    return g, truth, grid
+    return painted_person()[:3]
 
 
 def _head_in_frame(cams, P):

@@ -8,21 +8,15 @@ import pytest
 from subject.manifest import Board
 from fitting.photo.cameras import detect_board
 from synth.board import board_pose, board_quad
-from headmodel.makehuman.generic import load_generic
-from synth.grid import grid_edges
-from headmodel.makehuman.identity import make_identity
 from synth.photos import PhotoSettings, make_photos
+from helpers.synth_people import painted_person
 
 SIZE = PhotoSettings().size      # the real size: the board's markers need it
 
 
 @pytest.fixture(scope="module")
 def shot():
-    g = load_generic()
-    truth, _ = make_identity(np.random.default_rng(21), g)
-    face = truth.node(g.face)
-    fp = g.feature_points.get("9.3")
-    grid = grid_edges(face.face_sizes, face.face_index, seed_vertex=getattr(fp, "vertex", None))
+    g, truth, grid, _ = painted_person()
     ph = make_photos(truth, grid, np.random.default_rng(22), PhotoSettings(size=SIZE), face=g.face,
                      base_dir=g.base_dir)
     return g, truth, grid, ph

@@ -7,12 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from headmodel.makehuman.generic import load_generic
-from headmodel.makehuman.identity import make_identity
 from synth import photos
-from synth.grid import grid_edges
 from synth.photos import PhotoSettings, make_photos
 from synth.shadows import key_light_visibility, light_disc_directions
+from helpers.synth_people import painted_person
 
 SIZE = (1000, 750)           # the shadow is what is measured, not the board
 
@@ -47,12 +45,7 @@ def test_a_square_shades_the_floor_below_it():
 
 @pytest.fixture(scope="module")
 def person():
-    g = load_generic()
-    truth, _ = make_identity(np.random.default_rng(21), g)
-    face = truth.node(g.face)
-    fp = g.feature_points.get("9.3")
-    grid = grid_edges(face.face_sizes, face.face_index, seed_vertex=getattr(fp, "vertex", None))
-    return g, truth, grid, truth.world_points(g.face)[fp.vertex]
+    return painted_person()
 
 
 def _shot(person, monkeypatch, **kw):
