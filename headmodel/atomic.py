@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Iterator
 
+from headmodel.stop_request import raise_if_stop_requested
 from headmodel.temp_names import old_prefix, remove_stale, temp_prefix
 
 __all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_path", "atomic_dir", "swap_in_dir",
@@ -40,6 +42,7 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
         os.umask(umask)
         if tmp_path.exists():
             os.chmod(tmp_path, 0o666 & ~umask)
+        raise_if_stop_requested()               # a stop whose exception Python swallowed
         os.replace(tmp_path, path)
     except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
@@ -66,8 +69,6 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
     An existing ``path`` is moved aside first and removed only after the new folder is in
     place, so an interrupted or failed run leaves the last good folder untouched.
     """
-    import shutil
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_stale(path)
@@ -103,8 +104,7 @@ def named_os_error(e: OSError, tmp: Path, path: Path) -> OSError:
 
 def swap_in_dir(new: Path, path: Path) -> None:
     """Rename folder ``new`` onto ``path``, keeping the old one until the new one is in place."""
-    import shutil
-
+    raise_if_stop_requested()                   # a stop whose exception Python swallowed
     if not path.exists():
         os.replace(new, path)
         return

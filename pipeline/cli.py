@@ -8,6 +8,7 @@ User errors (:class:`headmodel.errors.InputError`) end in one line on stderr and
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 
 import typer
@@ -85,6 +86,7 @@ def main() -> None:
     import warnings
 
     from headmodel.errors import InputError
+    from headmodel.stop_request import stop_requested
     from pipeline.failure_lines import Terminated, install_signal_handlers, os_error_line, signal_exit_status
 
     click_errors = _click_exceptions()
@@ -124,5 +126,8 @@ def main() -> None:
         sys.exit(1)
     if code == 130:                           # typer's answer to Ctrl-C (KeyboardInterrupt)
         print("headforge: interrupted", file=sys.stderr)
+    elif (signum := stop_requested()) is not None:  # a stop whose exception Python swallowed
+        print(f"headforge: {Terminated(signum) if signum != signal.SIGINT else 'interrupted'}", file=sys.stderr)
+        sys.exit(signal_exit_status(signum))
     sys.exit(code if isinstance(code, int) else 0)
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import typer
 
 from headmodel.errors import InputError
+from headmodel.stop_request import raise_if_stop_requested
 from pipeline.cli import app, log, warn
 from pipeline.output_check import check_backend, check_output_dir, check_output_file
 
@@ -200,6 +201,7 @@ def _bar(items, total: int, description: str, clock=lambda i: ""):
     with Progress(*columns, console=Console(stderr=True)) as progress:
         task = progress.add_task(description, total=total, clock="")
         for i, item in enumerate(items):
+            raise_if_stop_requested()           # a stop whose exception Python swallowed
             yield item
             progress.update(task, advance=1, clock=clock(i))
 

@@ -9,7 +9,9 @@ temporaries are gone and the previous output is in place.
 
 SIGTERM (``kill``, a batch system's time limit) and SIGINT (Ctrl-C) become exceptions in
 the main thread, so every ``with atomic_...`` block on the way out removes its temporary
-before the process ends with the signal's usual status (143, 130).
+before the process ends with the signal's usual status (143, 130).  Where Python would
+print and drop that exception (a finaliser, a fork callback) it is raised a moment later
+instead, and :mod:`headmodel.stop_request` keeps any output from being committed after it.
 """
 
 from __future__ import annotations
@@ -18,16 +20,8 @@ import errno
 import os
 import signal
 
+from headmodel.stop_request import Terminated, raise_if_stop_requested, request_stop, stop_requested
 __all__ = ["Terminated", "os_error_line", "os_error_hint", "install_signal_handlers", "signal_exit_status"]
-
-
-class Terminated(BaseException):
-    """SIGTERM arrived.  A BaseException like KeyboardInterrupt, so ``except Exception``
-    in a worker loop does not swallow it."""
-
-    def __init__(self, signum: int):
-        super().__init__(f"terminated by {signal.Signals(signum).name}")
-        self.signum = signum
 
 
 _HINTS = {
@@ -60,16 +54,43 @@ def os_error_line(e: OSError) -> str:
     return f"{where}: {cause}{tail}"
 
 
-def _raise_terminated(signum, frame) -> None:
-    raise Terminated(signum)
+# Python prints and drops an exception raised in these (a finaliser; the os.fork callbacks
+# logging registers, which run when imageio-ffmpeg starts ffmpeg with a preexec_fn)
+_SWALLOWING = frozenset({"__del__", "_acquireLock", "_releaseLock", "_after_at_fork_child_reinit_locks"})
+_RETRY_S = 0.05
+
+
+def _swallows(frame) -> bool:
+    while frame is not None:
+        if frame.f_code.co_name in _SWALLOWING:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _stop(signum, frame) -> None:
+    """Remember the stop, then raise it here, or a moment later (SIGALRM) when raising here
+    would only be printed and dropped."""
+    request_stop(signum)
+    if _swallows(frame):
+        signal.setitimer(signal.ITIMER_REAL, _RETRY_S)
+        return
+    raise_if_stop_requested()
+
+
+def _retry_stop(signum, frame) -> None:
+    if stop_requested() is not None:
+        _stop(stop_requested(), frame)
 
 
 def install_signal_handlers() -> None:
-    """SIGTERM raises :class:`Terminated` and SIGINT KeyboardInterrupt in the main thread
-    (SIGINT's handler is Python's default unless a parent set it to ignore; it is put back)."""
-    signal.signal(signal.SIGTERM, _raise_terminated)
-    if signal.getsignal(signal.SIGINT) in (signal.SIG_DFL, None):
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    """SIGTERM raises :class:`Terminated` and SIGINT KeyboardInterrupt in the main thread,
+    both remembered first so no atomic write commits after them (SIGINT is left ignored
+    when a parent set it so)."""
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGALRM, _retry_stop)
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, _stop)
 
 
 def signal_exit_status(signum: int) -> int:
