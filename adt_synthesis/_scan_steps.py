@@ -10,9 +10,12 @@ from scipy.spatial import cKDTree
 
 from adt_synthesis.prior_fit import fit_prior, fit_prior_pose
 from adt_synthesis.prior_widen import fit_wide
+from adt_synthesis.texture_flow import attach_texture, luminance, texture_slide
+from fitting.rigid import transform_points
 from headmodel.geometry import vertex_normals
 
-__all__ = ["fitted_prior", "normal_correction", "rested", "carried_points", "capture_coverage", "REST_MIN_GAIN"]
+__all__ = ["fitted_prior", "normal_correction", "rested", "textured", "carried_points", "capture_coverage",
+           "REST_MIN_GAIN"]
 
 # the rigid-part result replaces the family's only when it lowers the clipped scan loss by
 # this fraction (prior_fit.MIN_GAIN's rule, measured again here, docs/capture_registration.md):
@@ -120,6 +123,37 @@ def rested(V0, F, res, P, N, border, still, smooth):
     if info["loss_rested_mm"] < (1.0 - REST_MIN_GAIN) * info["loss_family_mm"]:
         info["kept"] = "rested"
         return rest, info
+    return res, info
+
+
+def textured(res, V0, F, capture, neutral_texture, frame, still, smooth, options):
+    """(NricpResult, info or None): res (points (V, 3), residual (S,)) slid along the surface
+    where the capture's texture says the skin went (:mod:`adt_synthesis.texture_flow`), then
+    put back onto the scan by the normal correction.
+
+    V0 (V, 3) the neutral skin; F (m, 3); capture: the cleaned capture ScanCloud (scan
+    coordinates); neutral_texture: (neutral scan ScanCloud, (4, 4) its scan -> model pose);
+    frame: (to_model (4, 4), P (S, 3), N (S, 3), border (S,) or None), the working cloud in
+    the model's frame; still (V,) bool held; smooth: the normal correction's; options:
+    TextureFlowOptions.  None (res unchanged) when either scan has no colours.
+    """
+    from fitting.nonrigid.nricp import NricpResult, normal_refine
+    from headmodel.surface_distance import point_to_surface
+
+    neutral, scan_to_model = neutral_texture
+    if capture.colors is None or neutral.colors is None:
+        return res, None
+    to_model, P, N, border = frame
+    tex = attach_texture(V0, F, transform_points(scan_to_model, neutral.points), neutral.colors,
+                         max_mm=options.attach_mm)
+    region = np.zeros(len(V0), bool)
+    region[np.unique(F)] = True
+    region &= ~still
+    Y, info = texture_slide(res.points, F, tex, transform_points(to_model, capture.points),
+                            luminance(capture.colors), region, still,
+                            lambda X: normal_refine(X, F, P, N, border, smooth=smooth), options)
+    if info["rounds_kept"]:
+        res = NricpResult(Y, point_to_surface(P, Y, F)[0], np.ones(len(Y), bool))
     return res, info
 
 

@@ -76,12 +76,13 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
     still = still_masks(generic_regions(), fit.scene)
     captures, per_capture = [], {}
     baseline = {}        # the neutral scan registered like a capture, per registration mode
+    texture = _neutral_texture(subject, fit)
     for k, c in enumerate(subject.captures):
         t = time.perf_counter()
         if reference is not None and Path(c.file).resolve() == Path(subject.neutral_export).resolve():
             continue
         kind, data = read[str(c.file)]
-        reg, how = _register((kind, data), c, fit, unit, reference, rigid, _prior(c, fit))
+        reg, how = _register((kind, data), c, fit, unit, reference, rigid, _prior(c, fit), texture)
         same = (export_difference(fit.scene if reference is None else reference, data, still)
                 if how == "export" else scan_difference(reg.metrics))
         other = identity_verdict(same, identity)
@@ -91,7 +92,7 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
             warn_left_out(Path(c.file).name, other)
         off = other or (_misaligned(reg) if how == "scan" else None)
         if how == "scan" and subject.neutral_scan is not None and off is None:
-            reg = _against_baseline(reg, fit, subject, rigid, baseline)
+            reg = _against_baseline(reg, fit, subject, rigid, baseline, texture)
         if off is None:
             captures.append(Capture(c.fap, c.name, float(c.value), reg.points))
         per_capture[Path(c.file).name] = {"kind": how, "fap": c.fap, "name": c.name, "value": c.value,
@@ -154,8 +155,20 @@ def _generic_adt(path):
     return _GENERIC_CACHE[key]
 
 
-def _register(capture, c, fit, unit, reference, rigid, prior=None):
-    """(Registered, "export" | "scan") of one capture as :func:`read_captures` read it."""
+def _neutral_texture(subject, fit):
+    """The neutral scan when it is coloured and the fit knows its pose (the texture-flow
+    step of the capture registration compares each capture's texture with it), else None."""
+    from fitting.scan.cleaning import load_scan
+
+    if subject.neutral_scan is None or fit.scan_to_model is None:
+        return None
+    scan = load_scan(subject.neutral_scan, subject.units)
+    return scan if scan.colors is not None else None
+
+
+def _register(capture, c, fit, unit, reference, rigid, prior=None, texture=None):
+    """(Registered, "export" | "scan") of one capture as :func:`read_captures` read it;
+    ``texture``: the coloured neutral scan or None (:func:`_neutral_texture`)."""
     kind, data = capture
     if kind == "export":
         return register_export(fit.scene, data, c.file, reference), "export"
@@ -165,10 +178,10 @@ def _register(capture, c, fit, unit, reference, rigid, prior=None):
         guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
     return register_scan(fit.scene, data, rigid_mask=rigid, scan_to_model_guess=guess,
                          feature_points=fit.feature_points, prior=prior,
-                         vertex_colors=fit.vertex_colors), "scan"
+                         vertex_colors=fit.vertex_colors, neutral_texture=texture), "scan"
 
 
-def _against_baseline(reg, fit, subject, rigid, baseline: dict):
+def _against_baseline(reg, fit, subject, rigid, baseline: dict, texture=None):
     """Scan motion measured against the neutral scan registered the same way, so what the
     registration does to a still face (pulling the fit onto the scan, sliding) cancels
     instead of being taken for expression."""
@@ -178,10 +191,10 @@ def _against_baseline(reg, fit, subject, rigid, baseline: dict):
     if mode not in baseline:
         unit = _UNIT_MM[subject.units]
         guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
-        baseline[mode] = register_scan(fit.scene, load_scan(subject.neutral_scan, subject.units),
-                                       rigid_mask=rigid, scan_to_model_guess=guess,
+        scan = texture if texture is not None else load_scan(subject.neutral_scan, subject.units)
+        baseline[mode] = register_scan(fit.scene, scan, rigid_mask=rigid, scan_to_model_guess=guess,
                                        feature_points=fit.feature_points, mode=mode,
-                                       vertex_colors=fit.vertex_colors)
+                                       vertex_colors=fit.vertex_colors, neutral_texture=texture)
     base = baseline[mode]
     meshes = fit.scene.meshes()
     pts = {n: meshes[n].points + (p - base.points[n]) for n, p in reg.points.items()}

@@ -28,8 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from adt_synthesis._scan_steps import capture_coverage, carried_points, fitted_prior, normal_correction, rested
+from adt_synthesis._scan_steps import capture_coverage, carried_points, fitted_prior, normal_correction, rested, textured
+from adt_synthesis.capture_pose import still_region_pose
 from adt_synthesis.prior_fit import MotionPrior
+from adt_synthesis.texture_flow import TextureFlowOptions
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 from headmodel.options import with_changes
@@ -138,6 +140,8 @@ class RegistrationOptions:
     auto_p95_mm: float = 1.2
     vertex_colors: np.ndarray | None = None
     rest_on_capture: bool = True
+    neutral_texture: object | None = None
+    texture_flow: TextureFlowOptions | None = TextureFlowOptions()
 
 
 def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model_guess: np.ndarray,
@@ -175,6 +179,13 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           after it, kept when it leaves the scan nearer (a jaw turning about
                           another pivot than the family's).  ``metrics["rest_on_capture"]``
                           says what it found and which was kept
+    neutral_texture     : the neutral scan (a coloured ScanCloud in the capture's units and
+                          the session's coordinates: ``scan_to_model_guess`` is its pose) or
+                          None; with a coloured capture the registration ends with the
+                          texture-flow step (:mod:`adt_synthesis.texture_flow`), which slides
+                          the skin along the surface where the texture shows it moved.
+                          ``metrics["texture_flow"]`` says how far and whether it was kept
+    texture_flow        : that step's TextureFlowOptions, or None to leave it out
     """
     o = with_changes(RegistrationOptions, options, changes)
     landmarks, feature_points, skin, prior = o.landmarks, o.feature_points, o.skin, o.prior
@@ -184,13 +195,14 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
 
     sec = {}
     t = time.perf_counter()
-    work = working_cloud(clean_scan(scan, outliers_and_normals=False), 1.5)
+    cleaned = clean_scan(scan, outliers_and_normals=False)
+    work = working_cloud(cleaned, 1.5)
     sec["clean_s"] = time.perf_counter() - t
     t = time.perf_counter()
     ifs, Mskin = neutral.node(skin), neutral.world_matrix(skin)
     V0, F = transform_points(Mskin, ifs.points), ifs.triangles()
     to_model, P, N, rmse = _scan_in_model_frame(V0, F, rigid_mask, work, scan_to_model_guess, neutral,
-                                                feature_points, skin)
+                                                feature_points)
     sec["rigid_s"] = time.perf_counter() - t
     t = time.perf_counter()
     prior_info = None
@@ -208,6 +220,13 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         t = time.perf_counter()
         res, rest_info = rested(V0, F, res, P, N, work.boundary, rigid_mask, REFINE_SMOOTH)
         sec["rest_s"] = time.perf_counter() - t
+    flow_info = None
+    # the neutral scan registered as its own capture (the baseline) has no flow by definition
+    if o.neutral_texture is not None and o.texture_flow is not None and o.neutral_texture is not scan:
+        t = time.perf_counter()
+        res, flow_info = textured(res, V0, F, cleaned, (o.neutral_texture, scan_to_model_guess),
+                                  (to_model, P, N, work.boundary), rigid_mask, REFINE_SMOOTH, o.texture_flow)
+        sec["texture_s"] = time.perf_counter() - t
     pts = carried_points(neutral, skin, Mskin, V0, res.points)
     metrics = {"rigid_rmse_mm": rmse, "scan_to_fit_mm": distance_stats(res.residual[np.isfinite(res.residual)]),
                "seconds": sec, "landmarks_used": sorted(landmarks) if landmarks else [],
@@ -218,13 +237,15 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         metrics["color_slide"] = color_info
     if rest_info is not None:
         metrics["rest_on_capture"] = rest_info
+    if flow_info is not None:
+        metrics["texture_flow"] = flow_info
     # what of the registered motion the scan shows: unseen moving skin is where the result is
     # a guess (docs/capture_registration.md measures how it predicts the error)
     metrics["coverage"] = capture_coverage(V0, res.points, F, P, N, work.boundary)
     return Registered(pts, metrics)
 
 
-def _scan_in_model_frame(V0, F, rigid_mask, work, scan_to_model_guess, neutral, feature_points, skin):
+def _scan_in_model_frame(V0, F, rigid_mask, work, scan_to_model_guess, neutral, feature_points):
     """The working cloud in the model's frame by the rigid pose on the still regions.
 
     V0 : (V, 3) float64 world skin points; F : (m, 3) int64; rigid_mask : (V,) bool;
@@ -235,7 +256,8 @@ def _scan_in_model_frame(V0, F, rigid_mask, work, scan_to_model_guess, neutral, 
 
     # model -> scan on the still regions; start from the session's pose and from the
     # profile features (a capture may be taken in another head pose), keep the better
-    M, rmse = _rigid_pose(V0, F, rigid_mask, work, invert(scan_to_model_guess), neutral, feature_points, skin)
+    M, rmse = still_region_pose(V0, F, rigid_mask, work, invert(scan_to_model_guess), neutral, feature_points,
+                                _face_region(len(V0)))
     to_model = invert(M)
     return to_model, transform_points(to_model, work.points), transform_normals(to_model, work.normals), rmse
 
@@ -337,51 +359,6 @@ def _color_options(vertex_colors, work) -> dict:
 
     return {"colors": (normalise_colors(filled[0]), normalise_colors(work.colors)),
             "color_weight": COLOR_WEIGHT_MM, "color_stages": 2}
-
-
-def _rigid_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, skin):
-    """(4, 4) model -> scan and its inlier RMSE (mm): robust ICP on the still regions from
-    each starting pose; the one that leaves the most still vertices on the scan wins, among
-    those that leave at least half as much of the face on it as the best (:func:`_on_scan`)."""
-    from scipy.spatial import cKDTree
-
-    from fitting.scan.profile_points import generic_profile_positions
-    from fitting.scan.profile_align import profile_pose
-    from fitting.rigid import icp
-
-    starts = [guess]
-    if feature_points:
-        p = profile_pose(V0, F, generic_profile_positions(neutral, feature_points), work.points, work.normals)
-        if p is not None:
-            starts.append(p)
-    tree = cKDTree(work.points)
-    face = _face_region(len(V0))
-    found = []
-    for init in starts:
-        M, _ = icp(V0[rigid_mask], work.points, work.normals, init=init, max_dist=10.0)
-        M, rmse = icp(V0[rigid_mask], work.points, work.normals, init=M, max_dist=3.0)
-        found.append((_on_scan(M, V0, F, rigid_mask, tree), _on_scan(M, V0, F, face, tree, work.normals), M, rmse))
-    # the still regions alone can be fooled: a frontal capture that sees no ears let an ICP
-    # from a start 70 mm off put the ears on the cheeks (synth seed 3, lower_t_midlip -300:
-    # 22 % of the still vertices on the scan and none of the face, against 17 % and 70 %
-    # for the right pose); the face, expression and all, tells such a pose at once
-    top_face = max(f[1] for f in found)
-    best = max((f for f in found if f[1] >= 0.5 * top_face), key=lambda f: f[0])
-    return best[2], best[3]
-
-
-def _on_scan(M, V0, F, mask, tree, scan_normals=None, max_mm: float = 1.5, min_cos: float = 0.5) -> float:
-    """Share of the masked vertices of V0 (n, 3), F (m, 3) moved by M (4, 4) with a scan
-    point within max_mm (whose normal agrees with theirs, given the scan's normals (S, 3))."""
-    from fitting.rigid import transform_points
-    from headmodel.geometry import vertex_normals
-
-    Y = transform_points(M, V0)
-    d, j = tree.query(Y[mask])
-    near = d < max_mm
-    if scan_normals is not None:
-        near &= np.einsum("ij,ij->i", vertex_normals(Y, F)[mask], scan_normals[j]) > min_cos
-    return float(np.mean(near))
 
 
 def _landmark_constraints(landmarks, feature_points, to_model, skin):

@@ -17,4 +17,13 @@ def capture_line(row: dict, prefix: str = "") -> str:
     return (f"{prefix}{row['amplitude']:6.0f}: mean {row['mean_error_mm']:.3f} mm, moving "
             f"{row['moving_mean_error_mm']:.3f} mm (true max {row['true_motion_max_mm']:.1f}), scan-to-fit "
             f"median {row['scan_to_fit_median_mm']:.3f} mm{surface}, {row['registration']}, {row['seconds']:.1f} s, "
-            f"rest {rest.get('kept')} (gain {'-' if gain is None else f'{gain:.0%}'}{blend})")
+            f"rest {rest.get('kept')} (gain {'-' if gain is None else f'{gain:.0%}'}{blend}){_flow(row)}")
+
+
+def _flow(row: dict) -> str:
+    """What the texture-flow step did, when it ran."""
+    f = row.get("texture_flow")
+    if not f:
+        return ""
+    return (f", texture flow {f['rounds_kept']} rounds (grey difference {f['loss_before']:.4f} -> {f['loss_after']:.4f}, "
+            f"slide mean {f['slide_mean_mm']:.2f} / max {f['slide_max_mm']:.1f} mm, trusted {f['trusted_share']:.2f})")

@@ -45,9 +45,10 @@ def _summary(key, rows_by_seed):
 
 
 def ict_study(seeds, *, options: dict, output: Path | None = None, n_points: int = 120_000,
-              motions=("open_jaw", "stretch_l_cornerlip")) -> int:
+              motions=("open_jaw", "stretch_l_cornerlip"), texture: str | None = None) -> int:
     """Run the ICT family on ``seeds`` (RegistrationOptions changes ``options``; scans of
-    ``n_points`` points before the scanner's occlusion), print per
+    ``n_points`` points before the scanner's occlusion; coloured by a skin ``texture`` and
+    registered with the neutral's texture when given), print per
     capture and per motion, write the rows as JSON to ``output``; 1 when the corpus is absent."""
     path = corpora_root().joinpath(*ICT_FILE)
     if not path.exists():
@@ -58,7 +59,7 @@ def ict_study(seeds, *, options: dict, output: Path | None = None, n_points: int
     rep, between_rep, fits = {}, {}, {}
     for seed in seeds:
         t = time.perf_counter()
-        cases, fit = ict_cases(seed, ict, n_points=n_points, motions=tuple(motions))
+        cases, fit = ict_cases(seed, ict, n_points=n_points, motions=tuple(motions), texture=texture)
         d = fit["neutral_fit_to_truth_mm"][face]
         fits[seed] = {"fit_seconds": fit["fit_seconds"], "case_seconds": time.perf_counter() - t,
                       "neutral_scan_to_fit_median_mm": fit["neutral_scan_to_fit_median_mm"],
@@ -73,7 +74,7 @@ def ict_study(seeds, *, options: dict, output: Path | None = None, n_points: int
         for case in cases:
             print(f"  {case.key}: " + ", ".join(f"{n} {s:.2f} (power {p:.2f}, saturation {k:.2f})"
                                               for n, s, p, k in case.motion.terms))
-            rows = register_family_case(case, **options)
+            rows = register_family_case(case, **options, **({"neutral_texture": case.neutral_scan} if texture else {}))
             between = between_captures(case, rows)
             for r in rows:
                 r["face_to_true_surface_mm"] = face_to_true_surface(case, fit, r)

@@ -16,11 +16,14 @@ def _rot(axis, deg):
 
 
 def range_scan(V, F, *, n_points=200_000, yaw_spread_deg=(-70, 0, 70), noise_mm=0.2,
-               holes=(), pose_deg=(0.0, 0.0, 0.0), seed=0, with_colors=False):
+               holes=(), pose_deg=(0.0, 0.0, 0.0), seed=0, with_colors=False, texture=None):
     """Sample ~n_points from orthographic views of mesh V (n, 3) mm, F (m, 3).
 
     holes : iterable of (centre (3,), radius mm) removed from the scan.
     pose_deg : (pitch, yaw, roll) applied to the scan about the mesh centroid.
+    texture : None, or texture(tri (K,), bary (K, 3)) -> (K, 3) RGB in [0, 1], the colour of
+              the skin at each hit (triangle and barycentric coordinates: the colour moves
+              with the skin when V is a deformed copy of the mesh texture was made on)
     returns points (N, 3), normals (N, 3), pose (4, 4) mesh -> scan, colors (N, 3) or None
     """
     import open3d as o3d
@@ -31,7 +34,7 @@ def range_scan(V, F, *, n_points=200_000, yaw_spread_deg=(-70, 0, 70), noise_mm=
     c = V.mean(axis=0)
     ext = np.ptp(V, axis=0).max()
     per_view = int(n_points / len(yaw_spread_deg) * 2.6)
-    P, N = [], []
+    P, N, T, B = [], [], [], []
     for yaw in yaw_spread_deg:
         R = _rot((0, 1, 0), yaw)
         d = R @ np.array([0, 0, -1.0])
@@ -48,13 +51,16 @@ def range_scan(V, F, *, n_points=200_000, yaw_spread_deg=(-70, 0, 70), noise_mm=
         p = o[ok][keep] + d * (t[ok][keep, None] + rng.normal(0, noise_mm, (keep.sum(), 1)))
         P.append(p)
         N.append(nrm[keep])
-    P, N = np.vstack(P), np.vstack(N)
+        T.append(hit["primitive_ids"].numpy()[ok][keep].astype(np.int64))
+        uv = hit["primitive_uvs"].numpy()[ok][keep].astype(np.float64)
+        B.append(np.column_stack([1.0 - uv.sum(axis=1), uv]))
+    P, N, T, B = np.vstack(P), np.vstack(N), np.concatenate(T), np.vstack(B)
     for centre, radius in holes:
         keep = np.linalg.norm(P - centre, axis=1) > radius
-        P, N = P[keep], N[keep]
+        P, N, T, B = P[keep], N[keep], T[keep], B[keep]
     if len(P) > n_points:
         idx = rng.choice(len(P), n_points, replace=False)
-        P, N = P[idx], N[idx]
+        P, N, T, B = P[idx], N[idx], T[idx], B[idx]
     pose = np.eye(4)
     R = _rot((0, 1, 0), pose_deg[1]) @ _rot((1, 0, 0), pose_deg[0]) @ _rot((0, 0, 1), pose_deg[2])
     pose[:3, :3] = R
@@ -62,7 +68,9 @@ def range_scan(V, F, *, n_points=200_000, yaw_spread_deg=(-70, 0, 70), noise_mm=
     P = P @ R.T + pose[:3, 3]
     N = N @ R.T
     C = None
-    if with_colors:
+    if texture is not None:
+        C = np.asarray(texture(T, B), np.float64)
+    elif with_colors:
         C = np.clip(0.5 + 0.3 * np.sin(P / 7.0), 0, 1)
     return P, N, pose, C
 

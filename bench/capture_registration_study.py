@@ -1,7 +1,8 @@
 """Capture registration on a motion family the generic ADT does not contain (issue 17).
 
     PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip|ict]
-        [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [--points 120000] [--motions K,..] [-o report.json]
+        [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [--points 120000] [--motions K,..]
+        [--texture plain|freckled [--no-flow]] [-o report.json]
 
 Per seed a subject of the family (tests/helpers/capture_families.py: the generic head
 reshaped; ``hinge``: the lower face turned about a random pivot and axis by a power law of
@@ -34,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from _capture_rows import capture_line  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from helpers.capture_families import between_captures, hinge_case, lip_corner_case, register_family_case  # noqa: E402
+from helpers.skin_textures import TEXTURES  # noqa: E402
 from _ict_study import ict_study  # noqa: E402
 
 FAMILIES = {"hinge": (hinge_case, "360,720,1080"), "lip": (lip_corner_case, "60,120,180")}
@@ -50,18 +52,23 @@ def main(argv=None) -> int:
     ap.add_argument("--motions", default="open_jaw,stretch_l_cornerlip",
                     help="ict: the FAPs captured (also raise_l_i_eyebrow, close_t_l_eyelid)")
     ap.add_argument("--points", type=int, default=120_000, help="points per scan (before occlusion; default 120000)")
+    ap.add_argument("--texture", choices=TEXTURES, help="coloured scans: a skin texture moving with the skin")
+    ap.add_argument("--no-flow", dest="flow", action="store_false",
+                    help="with --texture: leave the texture-flow step out (the registration without it)")
     ap.add_argument("-o", "--output", type=Path)
     a = ap.parse_args(argv)
     options = {} if a.rest is None else {"rest_on_capture": a.rest}
+    if not a.flow:
+        options["texture_flow"] = None
     if a.family == "ict":
         return ict_study(seed_list(a.seeds), options=options, output=a.output, n_points=a.points,
-                         motions=a.motions.split(","))
+                         motions=a.motions.split(","), texture=a.texture)
     make, default_amps = FAMILIES[a.family]
     amps = tuple(float(x) for x in (a.amplitudes or default_amps).split(","))
     rep, between_rep = {}, {}
     for seed in seed_list(a.seeds):
-        case = make(seed, amps, n_points=a.points)
-        rows = register_family_case(case, **options)
+        case = make(seed, amps, n_points=a.points, texture=a.texture)
+        rows = register_family_case(case, **options, **({"neutral_texture": case.neutral_scan} if a.texture else {}))
         between = between_captures(case, rows)
         rows = [{k: v for k, v in r.items() if k != "displacement"} for r in rows]
         rep[seed] = rows

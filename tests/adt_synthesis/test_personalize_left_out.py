@@ -22,7 +22,7 @@ def test_misaligned_scan_capture_is_left_out_and_reported(monkeypatch):
     subject = SimpleNamespace(units="mm", captures=caps, neutral_export=None, neutral_scan=None, temporal=None)
     face = scene.node("Face").points
 
-    def fake_register(capture, c, fit, unit, reference, rigid, prior=None):
+    def fake_register(capture, c, fit, unit, reference, rigid, prior=None, texture=None):
         moved = face.copy()
         moved[:50] += [0.0, 2.0, 0.0]                 # some motion, so a table would be made
         median = 14.9 if c.name == "open_jaw" else 0.2

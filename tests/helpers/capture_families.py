@@ -26,6 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
 from _synthetic_scan import range_scan, smooth_deformation  # noqa: E402
+from helpers.skin_textures import skin_texture  # noqa: E402
 
 __all__ = ["HingeJaw", "LipCorner", "CaptureCase", "FamilyCapture", "jaw_weight", "random_hinge",
            "hinge_displacement", "corner_weight", "random_lip_corner", "lip_corner_displacement", "hinge_case",
@@ -178,11 +179,12 @@ def lip_corner_displacement(V: np.ndarray, weight: np.ndarray, lip: LipCorner, a
     return weight[:, None] * lip.path(amplitude)[None]
 
 
-def _scan_cloud(V, F, *, seed, pose_deg, n_points, noise_mm):
+def _scan_cloud(V, F, *, seed, pose_deg, n_points, noise_mm, texture=None):
     from fitting.scan.cleaning import ScanCloud
 
-    P, N, pose, _ = range_scan(V, F, n_points=n_points, noise_mm=noise_mm, pose_deg=pose_deg, seed=seed)
-    return ScanCloud(P, N), pose
+    P, N, pose, C = range_scan(V, F, n_points=n_points, noise_mm=noise_mm, pose_deg=pose_deg, seed=seed,
+                               texture=texture)
+    return ScanCloud(P, N, colors=C), pose
 
 
 def _reshaped_generic(rng):
@@ -210,35 +212,41 @@ def _case(seed, rng, scene, fps, motion, key, truth, amplitudes, scan):
     F = scene.node("Face").triangles()
     n_points, noise_mm = scan["n_points"], scan["noise_mm"]
     pose0 = rng.uniform(-3.0, 3.0, 3)
-    neutral_scan, pose = _scan_cloud(V, F, seed=seed * 101, pose_deg=pose0, n_points=n_points, noise_mm=noise_mm)
+    # its own generator, so the untextured cases stay what they were
+    tex = skin_texture(V, F, scan["texture"], seed + 7919) if scan.get("texture") else None
+    neutral_scan, pose = _scan_cloud(V, F, seed=seed * 101, pose_deg=pose0, n_points=n_points, noise_mm=noise_mm,
+                                     texture=tex)
     captures = []
     Mi = np.linalg.inv(scene.world_matrix("Face"))
     for k, a in enumerate(amplitudes):
         D = truth(a)
         pose_k = pose0 + rng.uniform(-1.0, 1.0, 3) * scan["capture_pose_deg"] / np.sqrt(3.0)
         cloud, _ = _scan_cloud(V + D, F, seed=seed * 101 + k + 1, pose_deg=pose_k, n_points=n_points,
-                               noise_mm=noise_mm)
+                               noise_mm=noise_mm, texture=tex)
         captures.append(FamilyCapture(float(a), cloud, D @ Mi[:3, :3].T))
     return CaptureCase(scene, fps, scene_fapu(scene, fps), neutral_scan, np.linalg.inv(pose), captures, motion,
                        key, truth)
 
 
 def hinge_case(seed: int, amplitudes=(360.0, 720.0, 1080.0), *, n_points: int = 120_000,
-               noise_mm: float = 0.2, capture_pose_deg: float = 10.0) -> CaptureCase:
+               noise_mm: float = 0.2, capture_pose_deg: float = 10.0, texture: str | None = None) -> CaptureCase:
     """One subject of the hinge family: the generic head reshaped by ``seed``, its neutral
     scan (pose up to 3 degrees) and one open_jaw capture scan per amplitude (pose up to
-    ``capture_pose_deg`` from the neutral's), noise ``noise_mm`` along the rays."""
+    ``capture_pose_deg`` from the neutral's), noise ``noise_mm`` along the rays; with
+    ``texture`` (helpers.skin_textures.TEXTURES) the scans are coloured by a skin texture
+    that moves with the skin."""
     rng = np.random.default_rng(seed)
     scene, fps = _reshaped_generic(rng)
     V = scene.world_points("Face")
     hinge = random_hinge(rng, V, fps)
     w = jaw_weight(V, scene.node("Face").triangles(), fps)
     return _case(seed, rng, scene, fps, hinge, "open_jaw", lambda a: hinge_displacement(V, w, hinge, a), amplitudes,
-                 {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg})
+                 {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg,
+                  "texture": texture})
 
 
 def lip_corner_case(seed: int, amplitudes=(60.0, 120.0, 180.0), *, n_points: int = 120_000,
-                    noise_mm: float = 0.2, capture_pose_deg: float = 10.0) -> CaptureCase:
+                    noise_mm: float = 0.2, capture_pose_deg: float = 10.0, texture: str | None = None) -> CaptureCase:
     """One subject of the lip-corner family (:class:`LipCorner`), scanned as ``hinge_case``;
     the captures are of stretch_l_cornerlip."""
     rng = np.random.default_rng(seed)
@@ -247,7 +255,8 @@ def lip_corner_case(seed: int, amplitudes=(60.0, 120.0, 180.0), *, n_points: int
     lip = random_lip_corner(rng, V, fps)
     w = corner_weight(V, scene.node("Face").triangles(), lip)
     return _case(seed, rng, scene, fps, lip, "stretch_l_cornerlip", lambda a: lip_corner_displacement(V, w, lip, a),
-                 amplitudes, {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg})
+                 amplitudes, {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg,
+                              "texture": texture})
 
 
 def register_family_case(case, **options) -> list[dict]:
@@ -287,6 +296,7 @@ def register_family_case(case, **options) -> list[dict]:
                     "true_motion_max_mm": float(np.linalg.norm(cap.true_displacement, axis=1).max()),
                     "scan_to_fit_median_mm": float(r.metrics["scan_to_fit_mm"]["median"]),
                     "registration": mode, "rest": r.metrics.get("rest_on_capture"), "coverage": r.metrics.get("coverage"),
+                    "texture_flow": r.metrics.get("texture_flow"),
                     "seconds": time.perf_counter() - t})
     return out
 

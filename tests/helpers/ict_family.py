@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +46,7 @@ from headmodel.generic import generic_regions, load_generic_head  # noqa: E402
 from headmodel.surface_distance import point_to_surface  # noqa: E402
 
 from helpers.capture_families import OPEN_JAW_MAX, STRETCH_MAX, CaptureCase, FamilyCapture  # noqa: E402
+from helpers.skin_textures import skin_texture  # noqa: E402
 
 __all__ = ["ICT_FILE", "IctHead", "IctMotion", "load_ict", "ict_identity", "random_open_jaw", "random_smile_l",
            "random_brow_l", "random_blink_l",
@@ -156,13 +157,15 @@ def ict_displacement(head: IctHead, motion: IctMotion, amplitude: float) -> np.n
     return D
 
 
-def _scan(V, F, *, seed, pose_deg, n_points, noise_mm):
-    P, N, pose, _ = range_scan(V, F, n_points=n_points, noise_mm=noise_mm, pose_deg=pose_deg, seed=seed)
-    return ScanCloud(P, N), pose
+def _scan(V, F, *, seed, pose_deg, n_points, noise_mm, texture=None):
+    P, N, pose, C = range_scan(V, F, n_points=n_points, noise_mm=noise_mm, pose_deg=pose_deg, seed=seed,
+                               texture=texture)
+    return ScanCloud(P, N, colors=C), pose
 
 
 def ict_cases(seed: int, ict: dict, *, motions=("open_jaw", "stretch_l_cornerlip"), amplitudes=None,
-              n_points: int = 120_000, noise_mm: float = 0.2, capture_pose_deg: float = 10.0) -> tuple[list, dict]:
+              n_points: int = 120_000, noise_mm: float = 0.2, capture_pose_deg: float = 10.0,
+              texture: str | None = None) -> tuple[list, dict]:
     """[CaptureCase], one per motion of ``motions``, all on one ICT identity of ``seed`` and its
     fitted neutral (the neutral scan posed up to 3 degrees, fitted once; every capture scan up
     to ``capture_pose_deg`` further).  ict: :func:`load_ict`; amplitudes: key -> FAP amplitudes
@@ -178,10 +181,12 @@ def ict_cases(seed: int, ict: dict, *, motions=("open_jaw", "stretch_l_cornerlip
     drawn.update(raise_l_i_eyebrow=random_brow_l(more), close_t_l_eyelid=random_blink_l(more))
     head = ict_identity(ict, rng, names=sorted({t[0] for m in drawn.values() for t in m.terms}))
     pose0 = rng.uniform(-3.0, 3.0, 3)
-    neutral_scan, pose = _scan(head.V, head.F, seed=seed * 101, pose_deg=pose0, n_points=n_points, noise_mm=noise_mm)
+    tex = skin_texture(head.V, head.F, texture, seed + 7919) if texture else None
+    neutral_scan, pose = _scan(head.V, head.F, seed=seed * 101, pose_deg=pose0, n_points=n_points, noise_mm=noise_mm,
+                               texture=tex)
     generic, fps = load_generic_head()
     t = time.perf_counter()
-    fit = fit_neutral_to_scan(generic, fps, neutral_scan, face_mask=generic_regions()["face"])
+    fit = fit_neutral_to_scan(generic, fps, replace(neutral_scan, colors=None), face_mask=generic_regions()["face"])
     fit_seconds = time.perf_counter() - t
     scene = fit.scene
     # the ICT skin where the fit put the neutral scan: ICT frame -> scan -> model
@@ -209,7 +214,7 @@ def ict_cases(seed: int, ict: dict, *, motions=("open_jaw", "stretch_l_cornerlip
             pose_k = pose0 + rng.uniform(-1.0, 1.0, 3) * capture_pose_deg / np.sqrt(3.0)
             cloud, _ = _scan(head.V + ict_displacement(head, motion, a), head.F,
                              seed=seed * 101 + 10 * m_index + k + 1, pose_deg=pose_k, n_points=n_points,
-                             noise_mm=noise_mm)
+                             noise_mm=noise_mm, texture=tex)
             captures.append(FamilyCapture(float(a), cloud, truth(a) @ Mi[:3, :3].T))
         cases.append(CaptureCase(scene, fps, fapu, neutral_scan, fit.scan_to_model, captures, motion, key, truth))
     def surface(motion, a):

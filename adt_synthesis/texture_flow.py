@@ -1,0 +1,375 @@
+"""Skin sliding along the surface, read from the texture: optical flow between the neutral
+scan's texture carried by the registration and the capture scan's.
+
+Geometry cannot see skin slide along itself (a lip drawn back over the teeth, a cheek
+lifting up its own slope); the capture's texture can, wherever the skin has any (pores,
+freckles, moles, the lip border, brows).  Each round:
+
+1. the neutral scan's coloured points, attached to the fitted neutral (triangle and
+   barycentric coordinates), are carried by the current registration: what the capture
+   should look like if the registration were right;
+2. that prediction and the capture scan are rendered as orthographic texture and depth
+   images from a few views round the face (pixels as fine as the capture's point spacing);
+3. OpenCV's DIS optical flow from prediction to capture, checked forward against backward,
+   says where each visible vertex's skin really is; the capture's depth image lifts that
+   pixel back to 3D;
+4. the tangential part of those offsets, weighted by how much texture the vertex sees,
+   becomes a smooth displacement field (membrane energy on the mesh, the still regions held);
+   the caller's normal correction then puts the skin back onto the scan.
+
+A round is kept only when it lowers the photometric mismatch between the two renders, so a
+capture the registration already explains, or skin with no texture, is left as it was.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import factorized
+from scipy.spatial import cKDTree
+
+from headmodel.geometry import mesh_edges, vertex_normals
+from headmodel.surface_distance import point_to_surface
+
+# the renders must differ by more than one 8-bit grey level where a round moves the skin:
+# below that the capture's colour cannot say where the skin went (plain skin measured
+# 0.0002-0.0007 there, freckled skin 0.0066-0.02; docs/capture_registration.md)
+MIN_GREY_DIFFERENCE = 1.0 / 255.0
+
+__all__ = ["TextureFlowOptions", "MIN_GREY_DIFFERENCE", "AttachedTexture", "attach_texture", "texture_slide", "capture_renders", "texture_targets",
+           "smooth_field", "luminance", "median_spacing"]
+
+
+@dataclass(frozen=True)
+class TextureFlowOptions:
+    """Settings of the texture-flow step (defaults studied in docs/capture_registration.md,
+    "Textured captures").
+
+    views_deg      : yaws (degrees about the model's up axis) of the orthographic views
+    pixel_spacings : the render's pixel in median nearest-neighbour spacings of the capture
+                     (a random cloud's NN spacing is about half its points' mean spacing)
+    max_side_px    : but no finer than the face's height or width over this many pixels
+                     (a denser scan would only make the flow slower)
+    attach_mm      : neutral scan points further than this from the fitted neutral (hair,
+                     neck below the cut) carry no texture
+    depth_tol_mm   : a vertex is visible in a view when it lies this close to the view's
+                     front surface
+    min_facing     : cosine between a vertex normal and the view direction below which the
+                     view's flow is not used (grazing skin is foreshortened)
+    consistency_px : forward-backward flow disagreement that rejects a pixel
+    texture_scale  : local contrast (grey levels 0-1 per pixel, the structure tensor's
+                     smaller eigenvalue's square root) at which a vertex is half trusted
+    smooth         : membrane weight of the displacement field (per edge, against vertex
+                     weights of at most 1)
+    max_offset_mm  : offsets longer than this are taken as mismatches
+    shrink_mm      : every slide of the smoothed field is shortened by this much (the flow's
+                     noise on still skin, two scans sampling one texture differently)
+    rounds         : render-flow-correct rounds at most
+    min_gain       : relative drop of the photometric loss a round must bring to be kept
+    """
+
+    views_deg: tuple[float, ...] = (-45.0, 0.0, 45.0)
+    pixel_spacings: float = 1.5
+    max_side_px: int = 360
+    attach_mm: float = 1.5
+    depth_tol_mm: float = 2.0
+    min_facing: float = 0.5
+    consistency_px: float = 0.75
+    texture_scale: float = 0.005
+    smooth: float = 1.0
+    max_offset_mm: float = 10.0
+    shrink_mm: float = 0.1
+    rounds: int = 5
+    min_gain: float = 0.02
+
+
+@dataclass(frozen=True)
+class AttachedTexture:
+    """Texture points fixed to a mesh: each on triangle ``tri`` (S,) at barycentric
+    ``bary`` (S, 3), with grey level ``gray`` (S,) in [0, 1]."""
+
+    tri: np.ndarray
+    bary: np.ndarray
+    gray: np.ndarray
+
+    def carried(self, Y: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """(S, 3) the points where mesh Y (n, 3), F (m, 3) puts them."""
+        return np.einsum("sk,skd->sd", self.bary, Y[F[self.tri]])
+
+
+def luminance(colors: np.ndarray) -> np.ndarray:
+    """(S,) grey level of (S, 3) RGB colours in [0, 1] (Rec. 601 weights)."""
+    return np.asarray(colors, np.float64) @ np.array([0.299, 0.587, 0.114])
+
+
+def attach_texture(V0: np.ndarray, F: np.ndarray, points: np.ndarray, colors: np.ndarray, *,
+                   max_mm: float = 1.5) -> AttachedTexture:
+    """The neutral scan's coloured points (S, 3) mm, (S, 3) RGB in [0, 1], both in the
+    model's frame, attached to the fitted neutral V0 (n, 3), F (m, 3): those within
+    ``max_mm`` of it, at their closest points."""
+    d, _, tri, bary = point_to_surface(np.asarray(points, np.float64), V0, F)
+    keep = d <= max_mm
+    return AttachedTexture(tri[keep], bary[keep], luminance(colors)[keep])
+
+
+@dataclass(frozen=True)
+class _View:
+    u: np.ndarray            # (3,) image right
+    v: np.ndarray            # (3,) image up
+    d: np.ndarray            # (3,) viewing direction (into the scene)
+    origin: np.ndarray       # (3,) the model point at pixel (0, 0), depth 0
+    pixel_mm: float
+    shape: tuple[int, int]   # (rows, columns)
+
+    def project(self, X: np.ndarray):
+        """(cols (S,), rows (S,), depth (S,) mm, larger nearer) of points X (S, 3)."""
+        R = X - self.origin
+        return R @ self.u / self.pixel_mm, -(R @ self.v) / self.pixel_mm, -(R @ self.d)
+
+    def lift(self, cols, rows, depth) -> np.ndarray:
+        """(S, 3) model points at image positions and depths (the inverse of project)."""
+        return (self.origin + np.outer(cols * self.pixel_mm, self.u) - np.outer(rows * self.pixel_mm, self.v)
+                - np.outer(depth, self.d))
+
+
+def _views(Y: np.ndarray, region: np.ndarray, yaws_deg, pixel_mm: float, normals: np.ndarray, min_facing: float,
+           margin_mm: float = 8.0):
+    """One :class:`_View` per yaw, framing the region's vertices of Y (n, 3) that face it
+    (normals (n, 3) within ``min_facing``): a side view holds its own half of the face."""
+    out = []
+    for yaw in yaws_deg:
+        a = np.radians(yaw)
+        d = np.array([-np.sin(a), 0.0, -np.cos(a)])      # the face looks along +z
+        u = np.array([np.cos(a), 0.0, -np.sin(a)])
+        v = np.array([0.0, 1.0, 0.0])
+        facing = region & (normals @ -d >= min_facing)
+        X = Y[facing if facing.sum() >= 3 else region]
+        lo = np.array([(X @ u).min(), (X @ v).min()]) - margin_mm
+        hi = np.array([(X @ u).max(), (X @ v).max()]) + margin_mm
+        depth0 = (X @ -d).max() + margin_mm
+        origin = lo[0] * u + hi[1] * v - depth0 * -d
+        shape = (int(np.ceil((hi[1] - lo[1]) / pixel_mm)) + 1, int(np.ceil((hi[0] - lo[0]) / pixel_mm)) + 1)
+        out.append(_View(u, v, d, origin, pixel_mm, shape))
+    return out
+
+
+def _render(view: _View, X: np.ndarray, gray: np.ndarray, depth_tol_mm: float):
+    """(grey (H, W), depth (H, W) mm, valid (H, W) bool) of points X (S, 3) with grey (S,):
+    the front surface per pixel (points within ``depth_tol_mm`` of the nearest in a 3x3
+    neighbourhood), averaged and filled across the gaps between points by normalised
+    convolution."""
+    H, W = view.shape
+    c, r, z = view.project(X)
+    ci, ri = np.rint(c).astype(np.int64), np.rint(r).astype(np.int64)
+    inside = (ci >= 0) & (ci < W) & (ri >= 0) & (ri < H)
+    pix, z, g = (ri * W + ci)[inside], z[inside], gray[inside]
+    order = np.argsort(z, kind="stable")                 # nearest last: it wins the assignment
+    near = np.full(H * W, -1e9, np.float32)
+    near[pix[order]] = z[order]
+    near = cv2.dilate(near.reshape(H, W), np.ones((3, 3), np.uint8)).ravel()
+    front = z >= near[pix] - depth_tol_mm
+    pix, z, g = pix[front], z[front], g[front]
+    sums = [np.bincount(pix, weights=w, minlength=H * W).reshape(H, W).astype(np.float32)
+            for w in (None, g, z)]
+    blurred = [cv2.GaussianBlur(x, (0, 0), 1.0) for x in sums]
+    valid = blurred[0] > 0.05
+    weight = np.where(valid, blurred[0], 1.0)
+    return blurred[1] / weight, blurred[2] / weight, valid
+
+
+def _bilinear(img: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """img (H, W[, k]) sampled at (S,) positions (clamped to the image)."""
+    H, W = img.shape[:2]
+    c = np.clip(cols, 0, W - 1.001)
+    r = np.clip(rows, 0, H - 1.001)
+    c0, r0 = np.floor(c).astype(np.int64), np.floor(r).astype(np.int64)
+    fc, fr = c - c0, r - r0
+    if img.ndim == 3:
+        fc, fr = fc[:, None], fr[:, None]
+    return ((1 - fr) * ((1 - fc) * img[r0, c0] + fc * img[r0, c0 + 1])
+            + fr * ((1 - fc) * img[r0 + 1, c0] + fc * img[r0 + 1, c0 + 1]))
+
+
+def _to_uint8(a: np.ndarray, b: np.ndarray, valid: np.ndarray):
+    """Both grey images (H, W) on one 8-bit scale: a's 1st-99th percentile over ``valid``."""
+    lo, hi = np.percentile(a[valid], [1, 99]) if valid.any() else (0.0, 1.0)
+    scale = 255.0 / max(hi - lo, 1e-6)
+    return [np.clip((img - lo) * scale, 0, 255).astype(np.uint8) for img in (a, b)]
+
+
+def _texture_strength(img: np.ndarray) -> np.ndarray:
+    """(H, W) the square root of the structure tensor's smaller eigenvalue over 5x5 pixels:
+    how well a patch's position is fixed by its texture (grey levels per pixel)."""
+    gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+    gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    a, b, c = (cv2.boxFilter(x, -1, (5, 5)) for x in (gx * gx, gx * gy, gy * gy))
+    lam = 0.5 * (a + c) - np.sqrt(0.25 * (a - c) ** 2 + b * b)
+    return np.sqrt(np.maximum(lam, 0.0))
+
+
+def _flows(pred8: np.ndarray, capt8: np.ndarray):
+    """(forward, backward) DIS flows (H, W, 2) in pixels, prediction -> capture and back."""
+    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+    dis.setFinestScale(0)                       # sub-pixel offsets matter here, not speed
+    return dis.calc(pred8, capt8, None), dis.calc(capt8, pred8, None)
+
+
+def capture_renders(views, P: np.ndarray, gray_P: np.ndarray, options: TextureFlowOptions = TextureFlowOptions()):
+    """Per view the capture's (grey, depth, valid) renders (:func:`_render`) of P (S, 3) in
+    the model's frame with grey levels gray_P (S,): made once, every round compares with them."""
+    return [_render(view, P, gray_P, options.depth_tol_mm) for view in views]
+
+
+def texture_targets(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, captured, region: np.ndarray, views,
+                    options: TextureFlowOptions = TextureFlowOptions()):
+    """Where the texture says each vertex's skin is, from the flow between the carried
+    neutral texture and the capture.
+
+    Y (n, 3) the current registration; F (m, 3); texture: the neutral's, attached; captured:
+    :func:`capture_renders` of the capture in ``views`` (the renders' framing, ``_views``,
+    fixed over the rounds so their pixels compare); region (n,) bool the vertices to match
+    returns (offsets (n, 3) tangential mm, weights (n,) in [0, 1], per view the absolute grey
+    difference of the two renders (H, W), NaN where either has no data)
+    """
+    o = options
+    Nv = vertex_normals(Y, F)
+    X = texture.carried(Y, F)
+    best = np.zeros(len(Y))
+    offsets = np.zeros_like(Y)
+    diffs = []
+    for view, (gc, zc, vc) in zip(views, captured):
+        gp, zp, vp = _render(view, X, texture.gray, o.depth_tol_mm)
+        both = vp & vc
+        diffs.append(np.where(both, np.abs(gp - gc), np.nan))
+        if both.sum() < 100:
+            continue
+        p8, c8 = _to_uint8(np.where(vp, gp, np.median(gp[vp])), np.where(vc, gc, np.median(gp[vp])), both)
+        fwd, bwd = _flows(p8, c8)
+        cols, rows, z = view.project(Y)
+        facing = Nv @ -view.d
+        seen = region & (facing >= o.min_facing)
+        H, W = view.shape
+        seen &= (cols >= 1) & (cols < W - 2) & (rows >= 1) & (rows < H - 2)
+        seen[seen] &= _bilinear(vp.astype(np.float32), cols[seen], rows[seen]) > 0.99
+        seen[seen] &= np.abs(_bilinear(zp, cols[seen], rows[seen]) - z[seen]) < o.depth_tol_mm
+        i = np.flatnonzero(seen)
+        f = _bilinear(fwd, cols[i], rows[i])
+        tc, tr = cols[i] + f[:, 0], rows[i] + f[:, 1]
+        back = _bilinear(bwd, tc, tr)
+        ok = (np.linalg.norm(f + back, axis=1) < o.consistency_px) & (tc >= 0) & (tc < W - 1) & (tr >= 0) & (tr < H - 1)
+        ok[ok] &= _bilinear(vc.astype(np.float32), tc[ok], tr[ok]) > 0.99
+        i, tc, tr = i[ok], tc[ok], tr[ok]
+        T = view.lift(tc, tr, _bilinear(zc, tc, tr))
+        D = T - Y[i]
+        D -= np.sum(D * Nv[i], axis=1, keepdims=True) * Nv[i]         # along the surface only
+        strength = _bilinear(_texture_strength(gp.astype(np.float32)), cols[i], rows[i])
+        w = facing[i] * strength ** 2 / (strength ** 2 + o.texture_scale ** 2)
+        w[np.linalg.norm(D, axis=1) > o.max_offset_mm] = 0.0
+        better = w > best[i]
+        best[i[better]] = w[better]
+        offsets[i[better]] = D[better]
+    return offsets, best, diffs
+
+
+def _mask_of(view: _View, X: np.ndarray) -> np.ndarray:
+    """(H, W) uint8: 1 at and round (9x9 pixels) the pixels of points X (S, 3)."""
+    H, W = view.shape
+    c, r, _ = view.project(X)
+    ci, ri = np.rint(c).astype(np.int64), np.rint(r).astype(np.int64)
+    ok = (ci >= 0) & (ci < W) & (ri >= 0) & (ri < H)
+    m = np.zeros((H, W), np.uint8)
+    m[ri[ok], ci[ok]] = 1
+    return cv2.dilate(m, np.ones((9, 9), np.uint8))
+
+
+def smooth_field(F: np.ndarray, offsets: np.ndarray, weights: np.ndarray, still: np.ndarray, *,
+                 smooth: float = 2.0, rounds: int = 2) -> np.ndarray:
+    """(n, 3) displacements near ``offsets`` (n, 3) where ``weights`` (n,) trust them, smooth
+    over the mesh's edges F (m, 3), zero on ``still`` (n,) bool: the minimiser of
+    sum_i w_i |d_i - o_i|^2 + smooth sum_edges |d_i - d_j|^2, the still vertices pinned;
+    then ``rounds`` - 1 reweightings that halve the trust of vertices the field
+    disagrees with by over 1 mm (a flow mismatch)."""
+    n = len(offsets)
+    E = mesh_edges(F)
+    A = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n))
+    A = A + A.T
+    L = sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A
+    w = np.asarray(weights, np.float64).copy()
+    pin = np.where(still, 1e3, 0.0)
+    d = np.zeros_like(offsets)
+    for _ in range(max(rounds, 1)):
+        solve = factorized(sp.csc_matrix(sp.diags(w + pin) + smooth * L + 1e-9 * sp.eye(n)))
+        d = np.column_stack([solve(w * offsets[:, k]) for k in range(3)])
+        off = np.linalg.norm(d - offsets, axis=1) > 1.0
+        w = np.where(off, 0.5 * w, w)
+    return d
+
+
+def median_spacing(P: np.ndarray, sample: int = 4000, seed: int = 0) -> float:
+    """Median distance (mm) from a point of P (S, 3) to its nearest neighbour (a sample)."""
+    rng = np.random.default_rng(seed)
+    idx = rng.choice(len(P), min(sample, len(P)), replace=False)
+    d, _ = cKDTree(P).query(P[idx], k=2)
+    return float(np.median(d[:, 1]))
+
+
+def _loss(diffs, mask_views) -> tuple[float, float]:
+    """(sum, pixels) of the grey differences (per view (H, W), NaN: no data) under the masks."""
+    total, count = 0.0, 0
+    for d, m in zip(diffs, mask_views):
+        sel = (m > 0) & np.isfinite(d)
+        total, count = total + float(d[sel].sum()), count + int(sel.sum())
+    return total, count
+
+
+def _compared(diffs_a, diffs_b, masks) -> tuple[float, float]:
+    """Mean grey differences (a, b) over the pixels under ``masks`` where both have data."""
+    both = [m * (np.isfinite(a) & np.isfinite(b)) for a, b, m in zip(diffs_a, diffs_b, masks)]
+    sa, na = _loss(diffs_a, both)
+    sb, nb = _loss(diffs_b, both)
+    return sa / max(na, 1), sb / max(nb, 1)
+
+
+def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.ndarray, gray_P: np.ndarray,
+                  region: np.ndarray, still: np.ndarray, onto_scan, options: TextureFlowOptions = TextureFlowOptions()):
+    """(points (n, 3), info): Y (n, 3) moved along the surface where the capture's texture
+    (P (S, 3) in the model's frame, grey gray_P (S,)) says the skin went, round by round;
+    ``onto_scan(Y) -> (n, 3)`` puts a proposal back onto the scan (the registration's normal
+    correction).  A round is kept when, over the pixels round the vertices it moves (by more
+    than ``shrink_mm``), it lowers the two renders' grey difference by ``min_gain``, from
+    more than MIN_GREY_DIFFERENCE: judged where the change is, so a local slide is not lost
+    in the whole face's sampling noise.
+
+    info: rounds kept, the grey difference before and after over the last round's pixels,
+    the pixel (mm), the mean and largest slide (mm) over the region, the share of region
+    vertices whose texture was trusted (weight over 0.5)
+    """
+    o = options
+    extent = float(np.ptp(Y[region], axis=0)[:2].max())
+    pixel = float(np.clip(max(o.pixel_spacings * median_spacing(P), extent / o.max_side_px), 0.3, 2.0))
+    views = _views(Y, region, o.views_deg, pixel, vertex_normals(Y, F), o.min_facing)
+    captured = capture_renders(views, P, gray_P, o)
+    offsets, w, diffs = texture_targets(Y, F, texture, captured, region, views, o)
+    Y0, kept, before, after = Y, 0, np.nan, np.nan
+    trusted = float((w[region] > 0.5).mean())
+    for _ in range(o.rounds):
+        d = smooth_field(F, offsets, w, still, smooth=o.smooth)
+        length = np.linalg.norm(d, axis=1, keepdims=True)
+        d *= np.maximum(length - o.shrink_mm, 0.0) / np.maximum(length, 1e-12)
+        proposal = onto_scan(Y + d)
+        moved = region & (np.linalg.norm(proposal - Y, axis=1) > o.shrink_mm)
+        if not moved.any():
+            break
+        offsets2, w2, diffs2 = texture_targets(proposal, F, texture, captured, region, views, o)
+        masks = [np.maximum(_mask_of(v, Y[moved]), _mask_of(v, proposal[moved])) for v in views]
+        a, b = _compared(diffs, diffs2, masks)
+        if not (a > MIN_GREY_DIFFERENCE and b < a * (1.0 - o.min_gain)):
+            break
+        Y, offsets, w, diffs, kept, before, after = proposal, offsets2, w2, diffs2, kept + 1, a, b
+    slide = np.linalg.norm(Y - Y0, axis=1)[region]
+    return Y, {"rounds_kept": kept, "loss_before": before, "loss_after": after, "pixel_mm": pixel,
+               "slide_mean_mm": float(slide.mean()), "slide_max_mm": float(slide.max()),
+               "trusted_share": trusted}

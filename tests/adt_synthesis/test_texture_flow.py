@@ -1,0 +1,127 @@
+"""The texture-flow step finds skin that slid along the surface from the texture alone, and
+leaves skin with no texture, or none that moved, where it was.
+
+A gently curved 120 x 120 mm sheet facing the views (+z); the capture is the same surface
+with its skin slid sideways by a smooth bump (so the geometry says nothing) and sampled by
+other random points than the neutral scan, as two scans of one texture are.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adt_synthesis.texture_flow import (AttachedTexture, TextureFlowOptions, attach_texture, luminance,
+                                        smooth_field, texture_slide)
+from headmodel.surface_distance import point_to_surface
+from helpers.skin_textures import skin_texture
+
+SLIDE_MM = 2.0
+
+
+def _height(x, y):
+    return 15.0 * np.exp(-(x ** 2 + y ** 2) / (2 * 70.0 ** 2))
+
+
+def _sheet(step: float = 3.0):
+    g = np.arange(-60.0, 60.0 + step / 2, step)
+    X, Y = np.meshgrid(g, g)
+    V = np.column_stack([X.ravel(), Y.ravel(), _height(X.ravel(), Y.ravel())])
+    n = len(g)
+    i = np.arange(n - 1)
+    a = (i[:, None] * n + i[None, :]).ravel()
+    F = np.vstack([np.column_stack([a, a + 1, a + n]), np.column_stack([a + 1, a + n + 1, a + n])])
+    return V, F
+
+
+def _slide(X: np.ndarray) -> np.ndarray:
+    """(S, 3) the skin's slide at rest points X: SLIDE_MM along x at the bump's centre."""
+    r2 = (X[:, 0] - 10.0) ** 2 + (X[:, 1] + 5.0) ** 2
+    s = np.zeros_like(X)
+    s[:, 0] = SLIDE_MM * np.exp(-r2 / (2 * 18.0 ** 2))
+    return s
+
+
+def _scan_of(V, F, texture, seed: int, n: int = 60_000, moved: bool = False):
+    """(points (n, 3), colours (n, 3)): random skin points, slid if ``moved``, back on the surface."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-58.0, 58.0, (n, 2))
+    X = np.column_stack([xy, _height(xy[:, 0], xy[:, 1])])
+    _, _, tri, bary = point_to_surface(X, V, F)
+    C = texture(tri, bary)
+    if moved:
+        X = X + _slide(X)
+        X[:, 2] = _height(X[:, 0], X[:, 1])
+    X[:, 2] += rng.normal(0.0, 0.1, n)                          # depth noise
+    return X, C
+
+
+def _onto_sheet(Y: np.ndarray) -> np.ndarray:
+    Y = Y.copy()
+    Y[:, 2] = _height(Y[:, 0], Y[:, 1])
+    return Y
+
+
+def _run(kind: str, moved: bool = True):
+    V, F = _sheet()
+    tex = skin_texture(V, F, kind, seed=3, per_cm2=3.0)
+    neutral_points, neutral_colors = _scan_of(V, F, tex, seed=1)
+    P, C = _scan_of(V, F, tex, seed=2, moved=moved)
+    attached = attach_texture(V, F, neutral_points, neutral_colors)
+    region = np.ones(len(V), bool)
+    still = np.zeros(len(V), bool)
+    still[(np.abs(V[:, 0]) > 57) | (np.abs(V[:, 1]) > 57)] = True    # the sheet's rim held
+    Y, info = texture_slide(V, F, attached, P, luminance(C), region, still, _onto_sheet,
+                            TextureFlowOptions(views_deg=(0.0,)))
+    return V, Y, info
+
+
+def test_a_slide_the_geometry_cannot_see_is_found_in_a_freckled_texture():
+    V, Y, info = _run("freckled")
+    truth = _slide(V)
+    centre = np.linalg.norm(truth, axis=1) > 0.75 * SLIDE_MM
+    far = np.linalg.norm(truth, axis=1) < 0.05
+    assert info["rounds_kept"] >= 1
+    # at the bump's centre most of the 2 mm is recovered, and the still skin stays still
+    assert np.linalg.norm(Y[centre] - V[centre] - truth[centre], axis=1).mean() < 0.5
+    assert np.linalg.norm(Y[far] - V[far], axis=1).mean() < 0.15
+
+
+def test_skin_without_texture_is_left_where_it_was():
+    V, Y, info = _run("plain")
+    assert np.linalg.norm(Y - V, axis=1).max() < 0.3
+    assert info["trusted_share"] < 0.05
+
+
+def test_a_capture_that_did_not_move_is_left_where_it_was():
+    V, Y, info = _run("freckled", moved=False)
+    assert np.linalg.norm(Y - V, axis=1).mean() < 0.1
+
+
+def test_the_smooth_field_follows_trusted_offsets_and_holds_the_still_vertices():
+    V, F = _sheet(step=4.0)
+    offsets = np.tile([1.0, 0.0, 0.0], (len(V), 1))
+    weights = np.where(V[:, 0] < 0, 1.0, 0.0)                  # only the left half trusted
+    still = V[:, 0] > 55
+    d = smooth_field(F, offsets, weights, still, smooth=1.0)
+    assert np.allclose(d[still], 0.0, atol=1e-3)
+    left = V[:, 0] < -20
+    assert np.abs(d[left, 0] - 1.0).max() < 0.05 and np.abs(d[:, 1:]).max() < 1e-9
+    middle = (V[:, 0] > 10) & (V[:, 0] < 45)                    # untrusted: between the two
+    assert np.all((d[middle, 0] > 0.0) & (d[middle, 0] < 1.0))
+
+
+def test_attached_texture_is_carried_with_the_mesh():
+    V, F = _sheet()
+    pts = np.array([[1.0, 2.0, _height(1.0, 2.0)], [-30.0, 40.0, _height(-30.0, 40.0)]])
+    att = attach_texture(V, F, pts, np.full((2, 3), 0.5))
+    assert isinstance(att, AttachedTexture) and len(att.gray) == 2
+    shift = np.array([3.0, -1.0, 2.0])
+    assert np.allclose(att.carried(V + shift, F), pts + shift, atol=0.05)
+    assert len(attach_texture(V, F, pts + [0, 0, 5.0], np.full((2, 3), 0.5)).gray) == 0   # off the skin
+
+
+@pytest.mark.parametrize("bad", [np.zeros((0, 3))])
+def test_no_neutral_points_attach_nothing(bad):
+    V, F = _sheet()
+    assert len(attach_texture(V, F, bad, bad).tri) == 0
