@@ -198,10 +198,16 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
     # HEADFORGE_REST=0: without the last stage that rests the registration on the capture
     rest = os.environ.get("HEADFORGE_REST", "1") != "0"
 
+    # the pipeline's texture-flow step with a coloured neutral scan (HEADFORGE_TEXTURE_FLOW=0: without)
+    neutral = load_scan(subject.neutral_scan, subject.units)
+    texture = neutral if neutral.colors is not None and os.environ.get("HEADFORGE_TEXTURE_FLOW", "1") != "0" else None
+
     def reg(path, prior=None, mode="auto"):
-        return register_scan(fit.scene, load_scan(path, subject.units), rigid_mask=regions["rigid"],
+        scan = neutral if Path(path) == Path(subject.neutral_scan) else load_scan(path, subject.units)
+        return register_scan(fit.scene, scan, rigid_mask=regions["rigid"],
                              scan_to_model_guess=guess, feature_points=fit.feature_points,
-                             prior=prior, mode=mode, vertex_colors=fit.vertex_colors, rest_on_capture=rest)
+                             prior=prior, mode=mode, vertex_colors=fit.vertex_colors, rest_on_capture=rest,
+                             neutral_texture=texture)
 
     base = {}                               # as the pipeline does (adt_synthesis.personalize)
     for c in picked:
@@ -226,6 +232,7 @@ def scan_accuracy(subject, fit, truth_scene, z, caps, n_scans: int, only=None) -
                                      "color_slide": r.metrics.get("color_slide"),
                                      "scan_to_fit_mm": r.metrics.get("scan_to_fit_mm"),
                                      "rest_on_capture": r.metrics.get("rest_on_capture"),
+                                     "texture_flow": r.metrics.get("texture_flow"),
                                      "coverage": r.metrics.get("coverage"),
                                      "prior_floor": prior_floor(prior, true, face, normals, Mrot, colour_gradient)}
     return out

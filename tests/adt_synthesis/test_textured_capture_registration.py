@@ -21,9 +21,16 @@ MARGIN = 1.2
 SEED = 2
 
 
+def _at_180(texture: str):
+    """The study's seed-2 case (its three captures drawn as there), registered at 180 only."""
+    case = lip_corner_case(SEED, (60.0, 120.0, 180.0), texture=texture)
+    case.captures = case.captures[-1:]
+    return case
+
+
 @pytest.fixture(scope="module")
 def freckled():
-    case = lip_corner_case(SEED, (180.0,), texture="freckled")
+    case = _at_180("freckled")
     with_flow = register_family_case(case, neutral_texture=case.neutral_scan)[0]
     without = register_family_case(case, neutral_texture=case.neutral_scan, texture_flow=None)[0]
     return with_flow, without
@@ -42,7 +49,7 @@ def test_the_slid_skin_still_lies_on_its_scan(freckled):
 
 
 def test_a_plain_skin_is_left_to_the_geometry():
-    case = lip_corner_case(SEED, (180.0,), texture="plain")
+    case = _at_180("plain")
     r = register_family_case(case, neutral_texture=case.neutral_scan)[0]
     assert r["texture_flow"]["rounds_kept"] == 0
     assert r["texture_flow"]["trusted_share"] < 0.1           # measured 0.02 on every capture
