@@ -98,7 +98,7 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
         per_capture[Path(c.file).name] = {"kind": how, "fap": c.fap, "name": c.name, "value": c.value,
                                           **reg.metrics, "identity": same, "seconds": time.perf_counter() - t,
                                           **({"left_out": off} if off else {})}
-        log(f"  [{k + 1}/{len(subject.captures)}] {Path(c.file).name}: {how}"
+        log(f"  [{k + 1}/{len(subject.captures)}] {Path(c.file).name}: {how}{_flow_words(reg.metrics)}"
             + (f" - LEFT OUT: {off}" if off else ""))
     t = time.perf_counter()
     own = synthesize_adt(fit.scene, captures, fit.fapu, settings) if captures else ADT(dict(fit.fapu))
@@ -114,6 +114,18 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
                "tables_from_captures": sorted(f"{t.fap}:{t.name}" for t in own.tables),
                "tables_from_generic": sources, "threshold_mm": settings.threshold_mm}
     return adt, metrics
+
+
+def _flow_words(metrics: dict) -> str:
+    """What the texture-flow step did to a capture, for its progress line ('' without it)."""
+    f = metrics.get("texture_flow")
+    if not f:
+        return ""
+    if f.get("skipped"):
+        return ", texture flow skipped (too sparse)"
+    if not f["rounds_kept"]:
+        return ", texture flow: nothing to follow"
+    return f", texture flow {f['rounds_kept']} rounds (slide up to {f['slide_max_mm']:.1f} mm)"
 
 
 def _misaligned(reg) -> str | None:

@@ -53,6 +53,11 @@ class TextureFlowOptions:
                      (a random cloud's NN spacing is about half its points' mean spacing)
     max_side_px    : but no finer than the face's height or width over this many pixels
                      (a denser scan would only make the flow slower)
+    max_pixel_mm   : a capture whose pixel would be coarser than this is too sparse to
+                     resolve skin texture (the flow's 0.14 px noise is then as large as the
+                     slides it should find) and skips the step: measured, a 0.72 mm pixel
+                     (120k-200k-point scans) finds the slides, a 1.8-1.9 mm one (16k-point
+                     captures) made most of its captures worse
     attach_mm      : neutral scan points further than this from the fitted neutral (hair,
                      neck below the cut) carry no texture
     depth_tol_mm   : a vertex is visible in a view when it lies this close to the view's
@@ -65,8 +70,9 @@ class TextureFlowOptions:
     smooth         : membrane weight of the displacement field (per edge, against vertex
                      weights of at most 1)
     max_offset_mm  : offsets longer than this are taken as mismatches
-    shrink_mm      : every slide of the smoothed field is shortened by this much (the flow's
-                     noise on still skin, two scans sampling one texture differently)
+    shrink_px      : every slide of the smoothed field is shortened by this many pixels (the
+                     flow's noise on still skin, two scans sampling one texture differently:
+                     0.1 mm at the families' 0.72 mm pixel)
     rounds         : render-flow-correct rounds at most
     min_gain       : relative drop of the photometric loss a round must bring to be kept
     """
@@ -74,6 +80,7 @@ class TextureFlowOptions:
     views_deg: tuple[float, ...] = (-45.0, 0.0, 45.0)
     pixel_spacings: float = 1.5
     max_side_px: int = 360
+    max_pixel_mm: float = 1.2
     attach_mm: float = 1.5
     depth_tol_mm: float = 2.0
     min_facing: float = 0.5
@@ -81,7 +88,7 @@ class TextureFlowOptions:
     texture_scale: float = 0.005
     smooth: float = 1.0
     max_offset_mm: float = 10.0
-    shrink_mm: float = 0.1
+    shrink_px: float = 0.14
     rounds: int = 5
     min_gain: float = 0.02
 
@@ -265,7 +272,10 @@ def texture_targets(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, capt
         T = view.lift(tc, tr, _bilinear(zc, tc, tr))
         D = T - Y[i]
         D -= np.sum(D * Nv[i], axis=1, keepdims=True) * Nv[i]         # along the surface only
-        strength = _bilinear(_texture_strength(gp.astype(np.float32)), cols[i], rows[i])
+        # texture both renders show: a capture too sparse or blurred to resolve the neutral's
+        # texture cannot say where it went
+        strength = np.minimum(_bilinear(_texture_strength(gp.astype(np.float32)), cols[i], rows[i]),
+                              _bilinear(_texture_strength(gc.astype(np.float32)), tc, tr))
         w = facing[i] * strength ** 2 / (strength ** 2 + o.texture_scale ** 2)
         w[np.linalg.norm(D, axis=1) > o.max_offset_mm] = 0.0
         better = w > best[i]
@@ -339,17 +349,23 @@ def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.
     (P (S, 3) in the model's frame, grey gray_P (S,)) says the skin went, round by round;
     ``onto_scan(Y) -> (n, 3)`` puts a proposal back onto the scan (the registration's normal
     correction).  A round is kept when, over the pixels round the vertices it moves (by more
-    than ``shrink_mm``), it lowers the two renders' grey difference by ``min_gain``, from
+    than ``shrink_px`` pixels), it lowers the two renders' grey difference by ``min_gain``, from
     more than MIN_GREY_DIFFERENCE: judged where the change is, so a local slide is not lost
     in the whole face's sampling noise.
 
-    info: rounds kept, the grey difference before and after over the last round's pixels,
+    info: rounds kept (and ``skipped``: why, when the capture is too sparse, ``max_pixel_mm``),
+    the grey difference before and after over the last round's pixels,
     the pixel (mm), the mean and largest slide (mm) over the region, the share of region
     vertices whose texture was trusted (weight over 0.5)
     """
     o = options
     extent = float(np.ptp(Y[region], axis=0)[:2].max())
     pixel = float(np.clip(max(o.pixel_spacings * median_spacing(P), extent / o.max_side_px), 0.3, 2.0))
+    shrink = o.shrink_px * pixel
+    if pixel > o.max_pixel_mm:
+        return Y, {"rounds_kept": 0, "skipped": f"the capture is too sparse for its texture (pixel {pixel:.2f} mm, "
+                   f"over {o.max_pixel_mm:g})", "loss_before": np.nan, "loss_after": np.nan, "pixel_mm": pixel,
+                   "slide_mean_mm": 0.0, "slide_max_mm": 0.0, "trusted_share": 0.0}
     views = _views(Y, region, o.views_deg, pixel, vertex_normals(Y, F), o.min_facing)
     captured = capture_renders(views, P, gray_P, o)
     offsets, w, diffs = texture_targets(Y, F, texture, captured, region, views, o)
@@ -358,9 +374,9 @@ def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.
     for _ in range(o.rounds):
         d = smooth_field(F, offsets, w, still, smooth=o.smooth)
         length = np.linalg.norm(d, axis=1, keepdims=True)
-        d *= np.maximum(length - o.shrink_mm, 0.0) / np.maximum(length, 1e-12)
+        d *= np.maximum(length - shrink, 0.0) / np.maximum(length, 1e-12)
         proposal = onto_scan(Y + d)
-        moved = region & (np.linalg.norm(proposal - Y, axis=1) > o.shrink_mm)
+        moved = region & (np.linalg.norm(proposal - Y, axis=1) > shrink)
         if not moved.any():
             break
         offsets2, w2, diffs2 = texture_targets(proposal, F, texture, captured, region, views, o)

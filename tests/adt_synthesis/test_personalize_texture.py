@@ -35,3 +35,11 @@ def test_no_texture_without_colour_a_pose_or_a_neutral_scan(tmp_path):
     assert personalize._neutral_texture(plain, SimpleNamespace(scan_to_model=np.eye(4))) is None
     assert personalize._neutral_texture(coloured, SimpleNamespace(scan_to_model=None)) is None
     assert personalize._neutral_texture(_subject(None), SimpleNamespace(scan_to_model=np.eye(4))) is None
+
+
+def test_the_progress_line_says_what_the_texture_did():
+    assert personalize._flow_words({}) == ""
+    assert "skipped" in personalize._flow_words({"texture_flow": {"rounds_kept": 0, "skipped": "sparse"}})
+    assert "nothing" in personalize._flow_words({"texture_flow": {"rounds_kept": 0}})
+    assert "3 rounds (slide up to 2.5 mm)" in personalize._flow_words(
+        {"texture_flow": {"rounds_kept": 3, "slide_max_mm": 2.46}})

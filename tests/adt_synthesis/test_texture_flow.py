@@ -125,3 +125,16 @@ def test_attached_texture_is_carried_with_the_mesh():
 def test_no_neutral_points_attach_nothing(bad):
     V, F = _sheet()
     assert len(attach_texture(V, F, bad, bad).tri) == 0
+
+
+def test_a_capture_too_sparse_for_its_texture_skips_the_step():
+    V, F = _sheet()
+    tex = skin_texture(V, F, "freckled", seed=3, per_cm2=3.0)
+    neutral_points, neutral_colors = _scan_of(V, F, tex, seed=1)
+    P, C = _scan_of(V, F, tex, seed=2, n=3000, moved=True)      # a point every ~2 mm
+    Y, info = texture_slide(V, F, attach_texture(V, F, neutral_points, neutral_colors), P, luminance(C),
+                            np.ones(len(V), bool), np.zeros(len(V), bool), _onto_sheet,
+                            TextureFlowOptions(views_deg=(0.0,)))
+    assert info["rounds_kept"] == 0 and "too sparse" in info["skipped"]
+    assert info["pixel_mm"] > TextureFlowOptions().max_pixel_mm
+    assert np.array_equal(Y, V)

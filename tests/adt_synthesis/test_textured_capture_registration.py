@@ -15,8 +15,8 @@ import pytest
 
 from helpers.capture_families import lip_corner_case, register_family_case
 
-RATIO_WORST = 0.446
-WORST_MM = 0.239
+RATIO_WORST = 0.463
+WORST_MM = 0.245
 MARGIN = 1.2
 SEED = 2
 
