@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import signal
 
-__all__ = ["Terminated", "request_stop", "stop_requested", "raise_if_stop_requested", "clear_stop_request"]
+__all__ = ["Terminated", "request_stop", "stop_requested", "stop_raised", "raise_if_stop_requested",
+           "clear_stop_request"]
 
 
 class Terminated(BaseException):
@@ -25,6 +26,7 @@ class Terminated(BaseException):
 
 
 _requested: int | None = None
+_raised = False
 
 
 def request_stop(signum: int) -> None:
@@ -39,17 +41,24 @@ def stop_requested() -> int | None:
     return _requested
 
 
+def stop_raised() -> bool:
+    """Whether the stop request's exception has been raised (it is on its way out)."""
+    return _raised
+
+
 def clear_stop_request() -> None:
     """Forget a stop request (tests; a command line that handled it)."""
-    global _requested
-    _requested = None
+    global _requested, _raised
+    _requested, _raised = None, False
 
 
 def raise_if_stop_requested() -> None:
     """Raise the stop request's exception again (KeyboardInterrupt for SIGINT,
     :class:`Terminated` otherwise) if one was made."""
+    global _raised
     if _requested is None:
         return
+    _raised = True
     if _requested == signal.SIGINT:
         raise KeyboardInterrupt
     raise Terminated(_requested)

@@ -85,14 +85,23 @@ def _click_exceptions():
 def main() -> None:
     import warnings
 
-    from headmodel.errors import InputError
-    from headmodel.stop_request import stop_requested
-    from pipeline.failure_lines import Terminated, install_signal_handlers, os_error_line, signal_exit_status
-
-    click_errors = _click_exceptions()
+    from pipeline.failure_lines import install_signal_handlers, stop_retrying
 
     warnings.showwarning = _one_line_warning
     install_signal_handlers()
+    try:
+        _run_app()
+    finally:
+        stop_retrying()
+
+
+def _run_app() -> None:
+    """The app with every way out turned into one line and its exit status."""
+    from headmodel.errors import InputError
+    from headmodel.stop_request import stop_requested
+    from pipeline.failure_lines import Terminated, os_error_line, signal_exit_status
+
+    click_errors = _click_exceptions()
     try:
         code = app(standalone_mode=False)
     except InputError as e:

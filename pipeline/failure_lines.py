@@ -20,8 +20,9 @@ import errno
 import os
 import signal
 
-from headmodel.stop_request import Terminated, raise_if_stop_requested, request_stop, stop_requested
-__all__ = ["Terminated", "os_error_line", "os_error_hint", "install_signal_handlers", "signal_exit_status"]
+from headmodel.stop_request import Terminated, raise_if_stop_requested, request_stop, stop_raised, stop_requested
+__all__ = ["Terminated", "os_error_line", "os_error_hint", "install_signal_handlers", "cancel_retry",
+           "stop_retrying", "signal_exit_status"]
 
 
 _HINTS = {
@@ -57,7 +58,17 @@ def os_error_line(e: OSError) -> str:
 # Python prints and drops an exception raised in these (a finaliser; the os.fork callbacks
 # logging registers, which run when imageio-ffmpeg starts ffmpeg with a preexec_fn)
 _SWALLOWING = frozenset({"__del__", "_acquireLock", "_releaseLock", "_after_at_fork_child_reinit_locks"})
+# the packages whose code is written to be stopped anywhere (``with atomic_...`` blocks)
+_OURS = frozenset({"headmodel", "fitting", "adt_synthesis", "subject", "synth", "pipeline", "__main__"})
+# compilers an exception leaves broken: a stop raised while numba compiles a kernel made the
+# next call fail ("no compiled object yet") and llvmlite's finalisers raise at exit; a stop
+# waits for them however long they take (seconds)
+_UNINTERRUPTIBLE = frozenset({"numba", "llvmlite"})
 _RETRY_S = 0.05
+# how long a stop waits for the program to come back to our code before it is raised
+# wherever it is (a library blocked waiting must not keep a Ctrl-C from working)
+_PATIENCE_S = 1.0
+_waited = 0.0
 
 
 def _swallows(frame) -> bool:
@@ -68,19 +79,53 @@ def _swallows(frame) -> bool:
     return False
 
 
+def _compiling(frame) -> bool:
+    while frame is not None:
+        if str(frame.f_globals.get("__name__", "")).split(".")[0] in _UNINTERRUPTIBLE:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _ours(frame) -> bool:
+    """Whether the interrupted code is the product's own: another library's Python code may
+    be a callback from C (llvmlite's object cache while numba compiles: raising there was
+    dropped and the process then crashed with SIGSEGV, seen in CI)."""
+    return frame is not None and str(frame.f_globals.get("__name__", "")).split(".")[0] in _OURS
+
+
 def _stop(signum, frame) -> None:
-    """Remember the stop, then raise it here, or a moment later (SIGALRM) when raising here
-    would only be printed and dropped."""
+    """Remember the stop, then raise it here when the product's own code was interrupted,
+    else a moment later (SIGALRM): where raising would only be printed and dropped, or would
+    break a compiler, it waits as long as it takes, in another library's code up to
+    _PATIENCE_S."""
+    global _waited
     request_stop(signum)
-    if _swallows(frame):
+    if _swallows(frame) or _compiling(frame) or (not _ours(frame) and _waited < _PATIENCE_S):
+        _waited += _RETRY_S
         signal.setitimer(signal.ITIMER_REAL, _RETRY_S)
         return
+    cancel_retry()
     raise_if_stop_requested()
 
 
 def _retry_stop(signum, frame) -> None:
-    if stop_requested() is not None:
+    # nothing once the stop's exception is on its way out (a second one would land in the
+    # clean-up it runs)
+    if stop_requested() is not None and not stop_raised():
         _stop(stop_requested(), frame)
+
+
+def cancel_retry() -> None:
+    """Cancel a pending retry of the stop."""
+    signal.setitimer(signal.ITIMER_REAL, 0)
+
+
+def stop_retrying() -> None:
+    """Cancel a pending retry and ignore any still to come (the command line on its way out:
+    at the interpreter's shutdown SIGALRM's default action would end the process)."""
+    cancel_retry()
+    signal.signal(signal.SIGALRM, signal.SIG_IGN)
 
 
 def install_signal_handlers() -> None:

@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
@@ -122,3 +123,45 @@ def test_a_signal_in_a_finaliser_is_raised_a_moment_later(sig, exc):
     assert "Exception ignored" not in r.stderr, r.stderr
     assert "went on" not in r.stdout and r.returncode != 0, r.stderr
     assert exc in r.stderr.splitlines()[-1] and "_retry_stop" in r.stderr, r.stderr   # the retry raised it
+
+
+_IN_A_LIBRARY = """
+    import os, signal, sys, time
+    sys.path.insert(0, {folder!r})
+    from pipeline.failure_lines import install_signal_handlers
+    import thirdparty
+
+    install_signal_handlers()
+    thirdparty.busy({seconds})
+    print("back in our code", flush=True)
+    t = time.monotonic()
+    while time.monotonic() - t < 5:
+        pass
+"""
+
+_LIBRARY = """
+import os, signal, time
+
+def busy(seconds):
+    os.kill(os.getpid(), signal.SIGTERM)
+    t = time.monotonic()
+    while time.monotonic() - t < seconds:   # its own Python code, perhaps a callback from C
+        pass
+    print("library finished", flush=True)
+"""
+
+
+def test_a_signal_in_another_library_is_raised_back_in_our_code(tmp_path):
+    (tmp_path / "thirdparty.py").write_text(_LIBRARY)
+    r = _run(_IN_A_LIBRARY, folder=str(tmp_path), seconds=0.3)
+    assert "library finished" in r.stdout and "back in our code" in r.stdout, r.stderr
+    assert r.returncode != 0 and "Terminated" in r.stderr.splitlines()[-1]
+    assert "thirdparty.py" not in r.stderr.split("_retry_stop")[0], r.stderr    # not raised in it
+
+
+def test_a_library_that_does_not_return_is_stopped_after_a_second(tmp_path):
+    (tmp_path / "thirdparty.py").write_text(_LIBRARY)
+    t = time.monotonic()
+    r = _run(_IN_A_LIBRARY, folder=str(tmp_path), seconds=30)
+    assert time.monotonic() - t < 15 and r.returncode != 0, r.stderr
+    assert "library finished" not in r.stdout and "Terminated" in r.stderr.splitlines()[-1]
