@@ -39,8 +39,8 @@ from headmodel.surface_distance import point_to_surface
 # 0.0002-0.0007 there, freckled skin 0.0066-0.02; docs/capture_registration.md)
 MIN_GREY_DIFFERENCE = 1.0 / 255.0
 
-__all__ = ["TextureFlowOptions", "MIN_GREY_DIFFERENCE", "AttachedTexture", "attach_texture", "texture_slide", "capture_renders", "texture_targets",
-           "smooth_field", "luminance", "median_spacing"]
+__all__ = ["TextureFlowOptions", "MIN_GREY_DIFFERENCE", "AttachedTexture", "attach_texture", "texture_slide",
+           "capture_renders", "texture_targets", "smooth_field", "luminance", "median_spacing"]
 
 
 @dataclass(frozen=True)
