@@ -11,8 +11,10 @@ from scipy.spatial import cKDTree
 from adt_synthesis.prior_fit import fit_prior, fit_prior_pose
 from adt_synthesis.prior_widen import fit_wide
 from adt_synthesis.texture_flow import attach_texture, luminance, texture_slide
-from fitting.rigid import transform_points
+from fitting.nonrigid.nricp import NricpResult, normal_refine
+from fitting.rigid import invert, transform_normals, transform_points
 from headmodel.geometry import vertex_normals
+from headmodel.surface_distance import point_to_surface
 
 __all__ = ["fitted_prior", "normal_correction", "rested", "textured", "carried_points", "capture_coverage",
            "REST_MIN_GAIN"]
@@ -39,7 +41,6 @@ def fitted_prior(prior, Mskin, F, P, N, border, pose_region, to_model):
     returns (points (V, 3) local skin points at the fitted amplitudes, info, to_model, P, N),
     the last three moved by the refined pose when it is accepted
     """
-    from fitting.rigid import invert, transform_normals, transform_points
 
     # the generic motion family fitted to this scan first: its amplitudes absorb what
     # the person does differently along the surface (a jaw glide), which neither the
@@ -77,8 +78,6 @@ def normal_correction(init, F, P, N, border, smooth, p95_limit):
     returns NricpResult (points (V, 3), residual (S,) scan-to-fit mm), or None when the
     scan's p95 distance to the corrected skin is not within ``p95_limit``
     """
-    from fitting.nonrigid.nricp import NricpResult, normal_refine
-    from headmodel.surface_distance import point_to_surface
 
     Y = normal_refine(init, F, P, N, border, smooth=smooth)
     d = point_to_surface(P, Y, F)[0]
@@ -137,8 +136,6 @@ def textured(res, V0, F, capture, neutral_texture, frame, still, smooth, options
     the model's frame; still (V,) bool held; smooth: the normal correction's; options:
     TextureFlowOptions.  None (res unchanged) when either scan has no colours.
     """
-    from fitting.nonrigid.nricp import NricpResult, normal_refine
-    from headmodel.surface_distance import point_to_surface
 
     neutral, scan_to_model = neutral_texture
     if capture.colors is None or neutral.colors is None:

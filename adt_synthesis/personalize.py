@@ -76,7 +76,7 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
     still = still_masks(generic_regions(), fit.scene)
     captures, per_capture = [], {}
     baseline = {}        # the neutral scan registered like a capture, per registration mode
-    texture = _neutral_texture(subject, fit)
+    texture = _neutral_texture(subject, fit) if any(kind == "scan" for kind, _ in read.values()) else None
     for k, c in enumerate(subject.captures):
         t = time.perf_counter()
         if reference is not None and Path(c.file).resolve() == Path(subject.neutral_export).resolve():

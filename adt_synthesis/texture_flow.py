@@ -29,8 +29,7 @@ import cv2
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import factorized
-from scipy.spatial import cKDTree
-
+from fitting.scan.cleaning import median_spacing
 from headmodel.geometry import mesh_edges, vertex_normals
 from headmodel.surface_distance import point_to_surface
 
@@ -40,7 +39,7 @@ from headmodel.surface_distance import point_to_surface
 MIN_GREY_DIFFERENCE = 1.0 / 255.0
 
 __all__ = ["TextureFlowOptions", "MIN_GREY_DIFFERENCE", "AttachedTexture", "attach_texture", "texture_slide",
-           "capture_renders", "texture_targets", "smooth_field", "luminance", "median_spacing"]
+           "capture_renders", "texture_targets", "smooth_field", "luminance"]
 
 
 @dataclass(frozen=True)
@@ -226,8 +225,13 @@ def _flows(pred8: np.ndarray, capt8: np.ndarray):
 
 def capture_renders(views, P: np.ndarray, gray_P: np.ndarray, options: TextureFlowOptions = TextureFlowOptions()):
     """Per view the capture's (grey, depth, valid) renders (:func:`_render`) of P (S, 3) in
-    the model's frame with grey levels gray_P (S,): made once, every round compares with them."""
-    return [_render(view, P, gray_P, options.depth_tol_mm) for view in views]
+    the model's frame with grey levels gray_P (S,), and the grey render's texture strength:
+    made once, every round compares with them."""
+    out = []
+    for view in views:
+        g, z, valid = _render(view, P, gray_P, options.depth_tol_mm)
+        out.append((g, z, valid, _texture_strength(g.astype(np.float32))))
+    return out
 
 
 def texture_targets(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, captured, region: np.ndarray, views,
@@ -247,7 +251,7 @@ def texture_targets(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, capt
     best = np.zeros(len(Y))
     offsets = np.zeros_like(Y)
     diffs = []
-    for view, (gc, zc, vc) in zip(views, captured):
+    for view, (gc, zc, vc, strength_c) in zip(views, captured):
         gp, zp, vp = _render(view, X, texture.gray, o.depth_tol_mm)
         both = vp & vc
         diffs.append(np.where(both, np.abs(gp - gc), np.nan))
@@ -275,7 +279,7 @@ def texture_targets(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, capt
         # texture both renders show: a capture too sparse or blurred to resolve the neutral's
         # texture cannot say where it went
         strength = np.minimum(_bilinear(_texture_strength(gp.astype(np.float32)), cols[i], rows[i]),
-                              _bilinear(_texture_strength(gc.astype(np.float32)), tc, tr))
+                              _bilinear(strength_c, tc, tr))
         w = facing[i] * strength ** 2 / (strength ** 2 + o.texture_scale ** 2)
         w[np.linalg.norm(D, axis=1) > o.max_offset_mm] = 0.0
         better = w > best[i]
@@ -318,14 +322,6 @@ def smooth_field(F: np.ndarray, offsets: np.ndarray, weights: np.ndarray, still:
     return d
 
 
-def median_spacing(P: np.ndarray, sample: int = 4000, seed: int = 0) -> float:
-    """Median distance (mm) from a point of P (S, 3) to its nearest neighbour (a sample)."""
-    rng = np.random.default_rng(seed)
-    idx = rng.choice(len(P), min(sample, len(P)), replace=False)
-    d, _ = cKDTree(P).query(P[idx], k=2)
-    return float(np.median(d[:, 1]))
-
-
 def _loss(diffs, mask_views) -> tuple[float, float]:
     """(sum, pixels) of the grey differences (per view (H, W), NaN: no data) under the masks."""
     total, count = 0.0, 0
@@ -360,7 +356,7 @@ def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.
     """
     o = options
     extent = float(np.ptp(Y[region], axis=0)[:2].max())
-    pixel = float(np.clip(max(o.pixel_spacings * median_spacing(P), extent / o.max_side_px), 0.3, 2.0))
+    pixel = float(np.clip(max(o.pixel_spacings * median_spacing(P, sample=4000), extent / o.max_side_px), 0.3, 2.0))
     shrink = o.shrink_px * pixel
     if pixel > o.max_pixel_mm:
         return Y, {"rounds_kept": 0, "skipped": f"the capture is too sparse for its texture (pixel {pixel:.2f} mm, "

@@ -117,8 +117,10 @@ def _retry_stop(signum, frame) -> None:
 
 
 def cancel_retry() -> None:
-    """Cancel a pending retry of the stop."""
+    """Cancel a pending retry of the stop (a later stop gets its full patience again)."""
+    global _waited
     signal.setitimer(signal.ITIMER_REAL, 0)
+    _waited = 0.0
 
 
 def stop_retrying() -> None:

@@ -19,7 +19,7 @@ import numpy as np
 from headmodel.errors import InputError
 
 __all__ = ["ScanCloud", "UNITS_MM", "HEAD_SIZE_MM", "load_scan", "check_head_size",
-           "clean_scan", "working_cloud", "boundary_points", "face_coverage", "cell_ids"]
+           "clean_scan", "working_cloud", "boundary_points", "face_coverage", "cell_ids", "median_spacing"]
 
 UNITS_MM = {"mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "in": 25.4}
 # largest extent of a head scan, from a face-only capture to a head with neck and shoulders
@@ -277,7 +277,7 @@ def _estimate_normals(P, F) -> np.ndarray:
     else:
         import open3d as o3d
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(P))
-        spacing = _spacing(P)
+        spacing = median_spacing(P)
         pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=6 * spacing, max_nn=30))
         N = np.asarray(pcd.normals).copy()
     out = np.einsum("ij,ij->i", N, P - P.mean(axis=0)) < 0
@@ -287,8 +287,8 @@ def _estimate_normals(P, F) -> np.ndarray:
     return N
 
 
-def _spacing(P: np.ndarray, sample: int = 2000) -> float:
-    """Median nearest-neighbour distance (mm) from a sample of points."""
+def median_spacing(P: np.ndarray, sample: int = 2000) -> float:
+    """Median nearest-neighbour distance (mm) from a sample of ``sample`` points of P (S, 3)."""
     from scipy.spatial import cKDTree
 
     rng = np.random.default_rng(0)

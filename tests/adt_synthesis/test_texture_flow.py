@@ -9,7 +9,6 @@ other random points than the neutral scan, as two scans of one texture are.
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from adt_synthesis.texture_flow import (AttachedTexture, TextureFlowOptions, attach_texture, luminance,
                                         smooth_field, texture_slide)
@@ -121,10 +120,10 @@ def test_attached_texture_is_carried_with_the_mesh():
     assert len(attach_texture(V, F, pts + [0, 0, 5.0], np.full((2, 3), 0.5)).gray) == 0   # off the skin
 
 
-@pytest.mark.parametrize("bad", [np.zeros((0, 3))])
-def test_no_neutral_points_attach_nothing(bad):
+def test_no_neutral_points_attach_nothing():
     V, F = _sheet()
-    assert len(attach_texture(V, F, bad, bad).tri) == 0
+    none = np.zeros((0, 3))
+    assert len(attach_texture(V, F, none, none).tri) == 0
 
 
 def test_a_capture_too_sparse_for_its_texture_skips_the_step():
