@@ -22,7 +22,7 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     board (checks.check_board) or its grid has too few junctions."""
     from fitting.photo.grid_detect import detect_grid
     from fitting.photo.cameras import board_spec, calibrate_pair
-    from fitting.photo.checks import MIN_LABELLED, check_board, check_junctions
+    from fitting.photo.checks import check_board, check_junctions
     from fitting.photo.outline import board_quad_px, head_mask, photo_outlines
 
     t = time.perf_counter()
@@ -32,13 +32,11 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     sec["calibration_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    dets = {v: detect_grid(img) for v, img in images.items()}
     square_mm = board_spec(board_settings).square_mm
-    for v in [v for v, d in dets.items() if len(d.points) < MIN_LABELLED]:
-        # too few for the default dark blue: the paint's colour is looked for within the
-        # head without the board
-        head = head_mask(images[v], board_quad_px(boards[v].camera, boards[v].obj, square_mm))
-        dets[v] = detect_grid(images[v], paint_region=head)
+    # the paint's colour is looked for within the head without the board, and taken instead
+    # of the default dark blue when that finds too few junctions or clearly fewer
+    dets = {v: detect_grid(img, paint_region=head_mask(img, board_quad_px(boards[v].camera, boards[v].obj, square_mm)))
+            for v, img in images.items()}
     check_junctions(dets, names)
     sec["grid_detect_s"] = time.perf_counter() - t
     t = time.perf_counter()

@@ -219,6 +219,13 @@ def junction_graph(zones: np.ndarray, branches: np.ndarray, n: int):
     return e.astype(np.int64), L[idx]
 
 
+SWITCH_RATIO = 1.5
+"""The colour found replaces the default dark blue when its grid has this many times the
+junctions: white paint on dark skin leaves dark skin between its lines that the blue test
+takes for lines (issue 18's second renderer: 109 such junctions against 300-odd along the
+white), while on blue paint the colour found is the blue, within a few junctions of it."""
+
+
 def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: bool = True,
                 paint_region: np.ndarray | None = None, **mask_options) -> GridDetection:
     """The grid of a photo (H, W, 3) uint8 RGB: junctions, graph, mask and skeleton.
@@ -226,15 +233,17 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: b
     region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`
     learn  : grow the strict mask by the paint's colour learned from this photo
              (:mod:`fitting.photo.paint_model`), and weigh the line fits by its ridge
-    paint_region : optional (H, W) bool the head (no board): when the default dark-blue
-             paint gives fewer junctions than a fit needs, the paint's colour is looked for
-             there (:mod:`fitting.photo.paint_colour`) and the grid taken along it"""
+    paint_region : optional (H, W) bool the head (no board): the paint's colour is also
+             looked for there (:mod:`fitting.photo.paint_colour`), and the grid taken along
+             it when the default dark-blue paint gives fewer junctions than a fit needs, or
+             SWITCH_RATIO times fewer than the colour found"""
     det = _detect(image, paint_mask(image, region=region, **mask_options), region, learn)
-    if paint_region is None or len(det.points) >= MIN_LABELLED:
+    if paint_region is None:
         return det
     found = find_paint_direction(image, paint_region)
     other = _detect(image, direction_cores(image, found.u, paint_region), region, learn)
-    if len(other.points) <= len(det.points):
+    if len(other.points) <= len(det.points) or (len(det.points) >= MIN_LABELLED
+                                                and len(other.points) < SWITCH_RATIO * len(det.points)):
         return det
     other.paint_direction = found.u
     return other

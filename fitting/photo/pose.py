@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fitting.photo.pose_search import paint_points, search_start
 from fitting.photo.pose_steps import (chamfer, head_placement, match_moments, outline_offset_px, outline_starts,
                                       paint_distances, paint_moments)
 
@@ -85,6 +86,7 @@ def initial_pose(cams: dict, skeletons: dict, V: np.ndarray, normals: np.ndarray
     head = head_placement(cams, V, normals, edges, occluder, outline)
     start = match_moments(head, paint_moments(skeletons), iterations)
     dts = paint_distances(skeletons)
+    start = search_start(head, dts, paint_points(skeletons), start, info)
     s, Rm, T = chamfer(head, dts, *start, 0.0)
     off = outline_offset_px(head, s, Rm, T)
     refit = bool(off and off > OUTLINE_REFIT_PX)

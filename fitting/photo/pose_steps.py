@@ -73,7 +73,7 @@ def head_placement(cams, V, normals, edges, occluder, outline) -> _HeadPlacement
 
 
 def paint_moments(skeletons: dict) -> dict:
-    """{view: (centroid (2,), RMS radius)} of the painted centre lines (H, W) bool."""
+    """{view: (centre (2,), radius)} (projection.moments) of the painted centre lines (H, W) bool."""
     img = {v: np.stack(np.nonzero(sk)[::-1], axis=1).astype(np.float64) for v, sk in skeletons.items()}
     return {v: moments(p) for v, p in img.items()}
 

@@ -58,9 +58,12 @@ def head_rotation(cams: dict) -> np.ndarray:
 
 
 def moments(p: np.ndarray) -> tuple[np.ndarray, float]:
-    """Centroid (2,) and RMS radius of image points (n, 2)."""
-    c = p.mean(axis=0)
-    return c, float(np.sqrt(((p - c) ** 2).sum(axis=1).mean()))
+    """Centre (2,) and radius of image points (n, 2): the coordinate-wise median and the
+    median distance from it.  Robust, because paint found off the head (a patterned shirt,
+    a board's edge: a few hundred pixels far out) moved the mean and inflated an RMS radius
+    by half (issue 18's second renderer), and the start's size with it."""
+    c = np.median(p, axis=0)
+    return c, float(np.median(np.linalg.norm(p - c, axis=1)))
 
 
 def outline_fit(cams, pairs, place, s, Rm, T, axis, rounds: int = 3):

@@ -187,35 +187,39 @@ def test_a_shirt_and_shoulders_in_view_fit_like_bare(tmp_path):
         assert res.metrics["outline_px"][v]["median"] < 0.5, res.metrics["outline_px"]
 
 
-def test_a_face_wider_than_the_paint_suggests_is_placed_by_its_outline(tmp_path, monkeypatch):
-    """Seed 6 with the paint found by the fixed colour test alone (``learn=False``; the
-    learned paint finds more of its lines and needs no outline refit): the grid's chamfer
-    pose is 8 % too small and locks one column off (front labels 0.57 right, face p95 7.3 mm
-    without the outline); its outline sends the pose back.  Its first start covers well, so
-    the other starts are not tried.  Measured: front 0.995 (before the second labelling
-    pass, 0.959: an island by the left eye's outer corner was a node off), side 1.000, face
-    0.28-0.29 / 1.42-1.45 mm, feature points 0.78-0.86 mm under the three kernel sets
-    (bench/photo_kernel_spread.py 6 --fixed-paint; docs/thresholds_fitting.md)."""
+def test_a_face_wider_than_the_paint_suggests_is_placed_by_the_start_search(tmp_path, monkeypatch):
+    """Seed 6 with the paint found by the fixed colour test alone (``learn=False``): the
+    moments place the head 8 % too small and too far back, and before the start search
+    (fitting.photo.pose_search) its chamfer pose locked one column off (front labels 0.57
+    right, face p95 7.3 mm) and needed the outline to send it back; without the outline it was
+    refused.  The search moves the start 17 mm (cost 19.5 -> 15.1), the grid's own pose then
+    lies 4.5 px off the outline (no refit), and the fit is right with the outline and without
+    it.  Measured: front 0.982 / 0.982 right, side 1.000, face 0.26 / 1.28 mm (without the
+    outline 0.29 / 1.63), feature points 0.86 / 0.82 mm."""
     import functools
 
     import fitting.photo.grid_detect as grid_detect
-    from fitting.photo.fit_photos import fit_neutral_to_photos
+    from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
 
     monkeypatch.setattr(grid_detect, "detect_grid", functools.partial(grid_detect.detect_grid, learn=False))
 
     subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 6)
-    assert res.metrics["initial_pose"]["outline_refit"] is True
-    assert res.metrics["initial_pose"]["starts_tried"] == 1
-    assert acc["front"] >= 0.98 and acc["side"] >= 0.98, acc
+    pose = res.metrics["initial_pose"]
+    assert pose["search_cost"] < pose["search_cost_start"] and np.linalg.norm(pose["search_shift_mm"]) > 5.0
+    assert pose["starts_tried"] == 1
+    assert acc["front"] >= 0.96 and acc["side"] >= 0.98, acc
     e = shape_errors(res, truth, subject / "truth")
     assert e["face_fit_to_truth_mm_median"] <= 1.0, e
     assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.0, e
-    # without the outline the grid locks a column off (front labels 0.65 right) and the face
-    # ends 16.6 px off the front outline: refused, not returned
-    with pytest.raises(InputError, match=r"front\.png: the fitted face lies .* px \(median\) off the head's outline"):
-        fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
-                              subject / "photos" / "cameras.json", texture=False, outline_weight=0.0,
-                              paths=("front.png", "side.png"))
+    # without the outline the grid alone now places it right too
+    res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                subject / "photos" / "cameras.json", texture=False, outline_weight=0.0,
+                                paths=("front.png", "side.png"))
+    ears = default_unlabelled(truth["scene"].node("Face").triangles(),
+                              len(truth["scene"].node("Face").points))[truth["nodes"]]
+    assert label_accuracy(res.labels["front"], res.junctions["front"], truth, "front",
+                          exclude=ears)["correct_share"] >= 0.96
+    assert shape_errors(res, truth, subject / "truth")["face_fit_to_truth_mm_median"] <= 1.0
 
 
 def test_a_fit_whose_labels_cover_too_little_is_refused_not_returned(subject, monkeypatch):

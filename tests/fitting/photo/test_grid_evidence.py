@@ -86,15 +86,18 @@ def test_seed_13_whose_forehead_is_labelled_a_row_up_is_refused_naming_the_front
                               subject / "photos" / "cameras.json", texture=False, paths=("front.png", "side.png"))
 
 
-def test_seed_14_whose_first_start_squeezes_its_upper_lip_is_fitted_from_another_start(tmp_path):
-    """Seed 14's first start labels its upper lip a row off (19-25 grid chains squeezed,
-    feature points 3.1 mm off); its evidence refuses that start, the next start squeezes
-    none and is kept: feature points 1.6 mm, as right fits (0.6-2.0 mm)."""
+def test_seed_14_whose_upper_lip_a_start_labelled_a_row_off_is_fitted_right(tmp_path):
+    """Seed 14's grid start (before the start search, fitting.photo.pose_search) labelled its
+    upper lip a row off (19-25 grid chains squeezed, feature points 3.1 mm off); its evidence
+    refused that start and the next one was kept (feature points 1.6 mm).  The searched start
+    labels the lip right itself (one start; feature points 1.5 mm, squeezing none); either
+    way what is kept must squeeze under MAX_SQUEEZED with its feature points as right fits'
+    (0.6-2.0 mm).  That a refused start makes the others run is tests/fitting/photo/
+    test_starts.py's."""
     from helpers.photo_truth import fit_synthetic_photos, shape_errors
 
     subject, _, _, truth, _, res, acc = fit_synthetic_photos(tmp_path, 14)
     m = res.metrics
-    assert m["initial_pose"]["starts_tried"] >= 2, m["initial_pose"]
     assert m["confidence"]["squeezed"]["share"] < MAX_SQUEEZED and m["confidence"]["headroom"] > 0, m["confidence"]
     e = shape_errors(res, truth, subject / "truth")
     assert e["feature_point_error_mm_median"] <= 2.0, e
