@@ -26,8 +26,17 @@ TRUNCATE_PX = 8.0
 """Distances in the two-sided cost are cut here: about half a grid spacing on a face 300-400
 px wide (every second loop, ~10 mm apart), so a line a row off costs as much as none."""
 
+STEPS = (8.0, 8.0, 8.0, 4.0, 4.0, 0.04)
+"""First steps of the compass search: shifts (mm), pitch and yaw (deg), log size: a third of
+the 30 mm funnel the cost shows around the right pose."""
+
+MIN_STEPS = (0.7, 0.7, 0.7, 0.4, 0.4, 0.004)
+"""The search stops when every step is under these: below what the labels reach (a few px)."""
+
+MAX_EVALS = 400
+"""A bound on the cost's evaluations (~20 ms each): seed 0 of the second renderer took 135."""
+
 _MAX_PAINT = 2500
-_SAMPLE_STEP = 1
 
 
 def paint_points(skeletons: dict, rng_seed: int = 0) -> dict:
@@ -47,16 +56,17 @@ def two_sided_cost(head, dts: dict, paint: dict, vis: dict, s, Rm, T) -> float:
     the projected samples, summed over the views."""
     from scipy.spatial import cKDTree
 
-    X = head.place(head.samples[::_SAMPLE_STEP], s, Rm, T)
+    X = head.place(head.samples, s, Rm, T)
     total = 0.0
     for v, cam in head.cams.items():
-        uv, depth = cam.project(X[vis[v][::_SAMPLE_STEP]])
+        uv, depth = cam.project(X[vis[v]])
         uv = uv[depth > 0]
         if len(uv) < 3 or len(paint[v]) == 0:
             total += 2 * TRUNCATE_PX
             continue
         total += float(np.minimum(sample_image(dts[v], uv), TRUNCATE_PX).mean())
-        total += float(np.minimum(cKDTree(uv, balanced_tree=False, compact_nodes=False).query(paint[v])[0], TRUNCATE_PX).mean())
+        back = cKDTree(uv, balanced_tree=False, compact_nodes=False).query(paint[v])[0]
+        total += float(np.minimum(back, TRUNCATE_PX).mean())
     return total
 
 
@@ -115,10 +125,3 @@ def search_start(head, dts: dict, paint: dict, start, info: dict | None = None):
                      "search_shift_mm": p[:3].tolist(), "search_turn_deg": p[3:5].tolist(),
                      "search_size": float(np.exp(p[5]))})
     return _pose_at(head, start, p)
-
-
-STEPS = (8.0, 8.0, 8.0, 4.0, 4.0, 0.04)
-"""First steps of the compass search: shifts (mm), pitch and yaw (deg), log size."""
-
-MIN_STEPS = (0.7, 0.7, 0.7, 0.4, 0.4, 0.004)
-MAX_EVALS = 400
