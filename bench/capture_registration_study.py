@@ -1,6 +1,6 @@
 """Capture registration on a motion family the generic ADT does not contain (issue 17).
 
-    PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip|ict]
+    PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip|ict|ict-jaw|ict-smile]
         [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [--points 120000] [--motions K,..]
         [--texture plain|freckled [--no-flow]] [-o report.json]
 
@@ -10,7 +10,10 @@ the open_jaw amplitude; ``lip``: the skin round the left lip corner moved along 
 by a power law of the stretch_l_cornerlip amplitude, default amplitudes 60,120,180; posed,
 noisy range scans; ``ict``: an ICT-FaceKit identity, its neutral scan fitted by the pipeline, its
 expressions combined nonlinearly for open_jaw and stretch_l_cornerlip, tests/helpers/ict_family.py
-and bench/_ict_study.py; needs the corpus, see tests/helpers/corpora.py).  Each capture scan is registered as the pipeline does it
+and bench/_ict_study.py; ``ict-jaw`` / ``ict-smile``: an ICT identity's open_jaw /
+stretch_l_cornerlip motion transferred onto a reshaped generic head by the closest points of
+the generic head fitted to the identity, helpers.ict_family.ict_transfer_case, so the
+neutral is exact as in hinge and lip; the ICT ones need the corpus, see tests/helpers/corpora.py).  Each capture scan is registered as the pipeline does it
 (adt_synthesis.registration.register_scan from its FAP's motion family, measured against
 the neutral scan registered the same way, adt_synthesis.personalize); reported per capture:
 the mean |registered - true| displacement over the face region (the neutral is exact, so
@@ -38,7 +41,22 @@ from helpers.capture_families import between_captures, hinge_case, lip_corner_ca
 from helpers.skin_textures import TEXTURES  # noqa: E402
 from _ict_study import ict_study  # noqa: E402
 
-FAMILIES = {"hinge": (hinge_case, "360,720,1080"), "lip": (lip_corner_case, "60,120,180")}
+
+
+def _transferred(key):
+    """make(seed, amplitudes, n_points=, texture=) of the ICT motion ``key`` on a synthetic head."""
+    def make(seed, amplitudes, *, n_points, texture):
+        from helpers.corpora import corpora_root
+        from helpers.ict_family import ICT_FILE, ict_transfer_case, load_ict
+
+        return ict_transfer_case(seed, load_ict(corpora_root().joinpath(*ICT_FILE)), amplitudes, key=key,
+                                 n_points=n_points, texture=texture)
+    return make
+
+
+FAMILIES = {"hinge": (hinge_case, "360,720,1080"), "lip": (lip_corner_case, "60,120,180"),
+            "ict-jaw": (_transferred("open_jaw"), "360,720,1080"),
+            "ict-smile": (_transferred("stretch_l_cornerlip"), "60,120,180")}
 
 
 def main(argv=None) -> int:
@@ -77,6 +95,8 @@ def main(argv=None) -> int:
         if a.family == "hinge":
             print(f"seed {seed}: pivot {np.round(h.pivot, 1)}, axis {np.round(h.axis, 2)}, "
                   f"{h.max_angle:.3f} rad, power {h.power:.2f}")
+        elif a.family.startswith("ict-"):
+            print(f"seed {seed}: ICT terms {h.terms}")
         else:
             print(f"seed {seed}: along {np.round(h.along, 1)}, bend {np.round(h.bend, 1)}, radius {h.radius:.1f} mm, "
                   f"power {h.power:.2f}")

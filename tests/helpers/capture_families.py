@@ -30,7 +30,8 @@ from helpers.skin_textures import skin_texture  # noqa: E402
 
 __all__ = ["HingeJaw", "LipCorner", "CaptureCase", "FamilyCapture", "jaw_weight", "random_hinge",
            "hinge_displacement", "corner_weight", "random_lip_corner", "lip_corner_displacement", "hinge_case",
-           "lip_corner_case", "register_family_case", "OPEN_JAW_MAX", "STRETCH_MAX"]
+           "lip_corner_case", "register_family_case", "OPEN_JAW_MAX", "STRETCH_MAX", "reshaped_generic",
+           "family_case"]
 
 OPEN_JAW_MAX = 1080.0          # the synthetic subjects' open_jaw capture range (FAP units)
 STRETCH_MAX = 180.0            # the accuracy subject's stretch_l_cornerlip capture (FAP units)
@@ -187,7 +188,7 @@ def _scan_cloud(V, F, *, seed, pose_deg, n_points, noise_mm, texture=None):
     return ScanCloud(P, N, colors=C), pose
 
 
-def _reshaped_generic(rng):
+def reshaped_generic(rng):
     """(scene, feature points): the generic head smoothly reshaped (3 mm), every mesh alike."""
     from headmodel.generic import load_generic_head
 
@@ -203,7 +204,7 @@ def _reshaped_generic(rng):
     return scene, fps
 
 
-def _case(seed, rng, scene, fps, motion, key, truth, amplitudes, scan):
+def family_case(seed, rng, scene, fps, motion, key, truth, amplitudes, scan):
     """CaptureCase: the neutral scan (pose up to 3 degrees) and one capture scan per amplitude
     (pose up to scan["capture_pose_deg"] from the neutral's), ``truth`` a -> (V, 3) world mm."""
     from headmodel.feature_points import scene_fapu
@@ -236,11 +237,11 @@ def hinge_case(seed: int, amplitudes=(360.0, 720.0, 1080.0), *, n_points: int = 
     ``texture`` (helpers.skin_textures.TEXTURES) the scans are coloured by a skin texture
     that moves with the skin."""
     rng = np.random.default_rng(seed)
-    scene, fps = _reshaped_generic(rng)
+    scene, fps = reshaped_generic(rng)
     V = scene.world_points("Face")
     hinge = random_hinge(rng, V, fps)
     w = jaw_weight(V, scene.node("Face").triangles(), fps)
-    return _case(seed, rng, scene, fps, hinge, "open_jaw", lambda a: hinge_displacement(V, w, hinge, a), amplitudes,
+    return family_case(seed, rng, scene, fps, hinge, "open_jaw", lambda a: hinge_displacement(V, w, hinge, a), amplitudes,
                  {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg,
                   "texture": texture})
 
@@ -250,11 +251,11 @@ def lip_corner_case(seed: int, amplitudes=(60.0, 120.0, 180.0), *, n_points: int
     """One subject of the lip-corner family (:class:`LipCorner`), scanned as ``hinge_case``;
     the captures are of stretch_l_cornerlip."""
     rng = np.random.default_rng(seed)
-    scene, fps = _reshaped_generic(rng)
+    scene, fps = reshaped_generic(rng)
     V = scene.world_points("Face")
     lip = random_lip_corner(rng, V, fps)
     w = corner_weight(V, scene.node("Face").triangles(), lip)
-    return _case(seed, rng, scene, fps, lip, "stretch_l_cornerlip", lambda a: lip_corner_displacement(V, w, lip, a),
+    return family_case(seed, rng, scene, fps, lip, "stretch_l_cornerlip", lambda a: lip_corner_displacement(V, w, lip, a),
                  amplitudes, {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg,
                               "texture": texture})
 

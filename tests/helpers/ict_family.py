@@ -45,12 +45,13 @@ from headmodel.feature_points import scene_fapu  # noqa: E402
 from headmodel.generic import generic_regions, load_generic_head  # noqa: E402
 from headmodel.surface_distance import point_to_surface  # noqa: E402
 
-from helpers.capture_families import OPEN_JAW_MAX, STRETCH_MAX, CaptureCase, FamilyCapture  # noqa: E402
+from helpers.capture_families import (OPEN_JAW_MAX, STRETCH_MAX, CaptureCase, FamilyCapture, family_case,  # noqa: E402
+                                      reshaped_generic)
 from helpers.skin_textures import skin_texture  # noqa: E402
 
 __all__ = ["ICT_FILE", "IctHead", "IctMotion", "load_ict", "ict_identity", "random_open_jaw", "random_smile_l",
            "random_brow_l", "random_blink_l",
-           "ict_cases", "face_to_true_surface", "ICT_AMPLITUDES"]
+           "ict_cases", "face_to_true_surface", "ICT_AMPLITUDES", "ict_transfer_case"]
 
 ICT_FILE = ("ict-facekit", "ict_skin.npz")          # under the corpora folder (tests/helpers/corpora.py)
 CM_TO_MM = 10.0
@@ -237,3 +238,31 @@ def face_to_true_surface(case, fit: dict, row: dict) -> float:
     Y = case.scene.world_points("Face") + row["displacement"] @ M[:3, :3].T
     V, F = fit["true_surface"](case.motion, row["amplitude"])
     return float(np.median(point_to_surface(Y[face], V, F)[0]))
+
+
+def ict_transfer_case(seed: int, ict: dict, amplitudes=None, *, key: str = "open_jaw", n_points: int = 120_000,
+                      noise_mm: float = 0.2, capture_pose_deg: float = 10.0, texture: str | None = None):
+    """CaptureCase: an ICT identity's motion (``key``: open_jaw or stretch_l_cornerlip, drawn
+    as in :func:`ict_cases`) transferred onto a synthetic head of the generic topology (the
+    generic head smoothly reshaped, as the hinge and lip families' heads).  The generic head
+    is fitted to the identity's clean scan; each of its Face vertices takes the ICT
+    displacement at its closest point on the identity (turned into the model frame), and that
+    field moves the synthetic head.  Scanned as the other families' (neutral posed up to 3
+    degrees, captures up to ``capture_pose_deg`` further, ``noise_mm`` along the rays)."""
+    rng = np.random.default_rng([seed, 1717])
+    motion = {"open_jaw": random_open_jaw, "stretch_l_cornerlip": random_smile_l}[key](rng)
+    head = ict_identity(ict, rng, names=sorted({t[0] for t in motion.terms}))
+    P, N, pose, _ = range_scan(head.V, head.F, n_points=n_points, noise_mm=0.0, pose_deg=(0.0, 0.0, 0.0), seed=seed)
+    generic, fps = load_generic_head()
+    fit = fit_neutral_to_scan(generic, fps, ScanCloud(P, N), face_mask=generic_regions()["face"])
+    to_model = fit.scan_to_model @ pose
+    _, _, tri, bary = point_to_surface(fit.scene.world_points("Face"), transform_points(to_model, head.V), head.F)
+    corners, R = head.F[tri], to_model[:3, :3]
+
+    def truth(a):
+        return np.einsum("nk,nkj->nj", bary, ict_displacement(head, motion, a)[corners]) @ R.T
+
+    scene, fps = reshaped_generic(rng)
+    return family_case(seed, rng, scene, fps, motion, key, truth, amplitudes or ICT_AMPLITUDES[key],
+                       {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg,
+                        "texture": texture})
