@@ -12,8 +12,8 @@ most, 4:2:2, 4:4:4 or PNG on every fourth, no shirt on every third, a paint othe
 blue on every fifth; on dark skin a light paint, as a painter would choose).  A row: fitted or the refusal, and the face's fit -> truth distance
 (the fitted Face mapped by the true board pose against the identity's skin), also for a
 refused fit with the refusals lifted (so a refusal can be told right or wrong).  --doc
-replaces the section "Another renderer" of docs/photo_study.md.  Needs ../shared/data
-(HEADFORGE_CORPORA); ~1.5 min a seed.
+replaces the section "Another renderer" of docs/photo_study.md.  Needs the ICT corpus
+(HEADFORGE_CORPORA, tests/helpers/corpora.py); ~1.5 min a seed.
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 They are not part of the product and not in the repository: a clone has none of them, and
 the tests that use them skip with the reason.  They are looked for in ``HEADFORGE_CORPORA``
-if set, else in ``../shared/data`` beside the repository (where the team's machines keep
-them).  This is the only place in the repository that names that folder.
+if set, else in the ``data`` folder of a sibling folder ``shared`` beside the repository
+(where the team's machines keep them).  This is the only place in the repository that names that folder.
 
     python tests/helpers/corpora.py     prints the folder looked in (for CI, which runs the
                                         suite in a clone with nothing beside it)

@@ -16,7 +16,9 @@ import io
 
 import numpy as np
 
-from helpers.foreign_scene import ForeignLook, ForeignScene, vertex_normals
+from fitting.photo.projection import sample_image
+from headmodel.geometry import vertex_normals
+from helpers.foreign_scene import ForeignLook, ForeignScene
 
 __all__ = ["render_view", "encode"]
 
@@ -126,11 +128,8 @@ class _Tracer:
             return np.broadcast_to(a, (n, 3)).copy(), np.full(n, 1.0), np.full(n, 200.0), np.zeros(n)
         if m.material == "board":
             q = P @ self.board_inv[:3, :3].T + self.board_inv[:3, 3]
-            img = self.board_img
-            x = np.clip(q[:, 0] * self.board_px_mm - 0.5, 0, img.shape[1] - 1)
-            y = np.clip(q[:, 1] * self.board_px_mm - 0.5, 0, img.shape[0] - 1)
-            inside = (q[:, 0] >= 0) & (q[:, 1] >= 0) & (q[:, 0] < img.shape[1] / 8) & (q[:, 1] < img.shape[0] / 8)
-            v = np.where(inside, _bilinear(img, x, y), 1.0)
+            # the quiet zone round the printed area is white
+            v = sample_image(self.board_img, q[:, :2] * self.board_px_mm - 0.5, outside=1.0)
             a = (0.03 + 0.80 * v)[:, None] * np.ones(3)
             return a, np.full(n, 0.05), np.full(n, 10.0), np.zeros(n)
         if m.material == "cloth":
@@ -176,13 +175,6 @@ def _paint(paint, tone: float, r: np.random.Generator):
         return r.uniform(0.03, 0.12), r.uniform(0.05, 0.16), r.uniform(0.24, 0.45)
     pool = _DARK_PAINTS if paint == "other" and tone <= 0.5 else _LIGHT_PAINTS
     return pool[r.integers(len(pool))]
-
-
-def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
-    x1, y1 = np.minimum(x0 + 1, img.shape[1] - 1), np.minimum(y0 + 1, img.shape[0] - 1)
-    fx, fy = x - x0, y - y0
-    return ((1 - fy) * ((1 - fx) * img[y0, x0] + fx * img[y0, x1]) + fy * ((1 - fx) * img[y1, x0] + fx * img[y1, x1]))
 
 
 def render_view(scene: ForeignScene, view: str, look: ForeignLook, seed: int) -> np.ndarray:

@@ -4,7 +4,7 @@ stand in front of the chest, two walls, and two cameras with 50 mm lenses (issue
 
 Nothing here comes from ``synth.photos`` or ``synth.shading``: the point is a second look
 (another head, geometry, paint, light and camera model) to try the photo fit on.  The head
-is an ICT-FaceKit identity (light-stage scans of real people, ``../shared/data``), placed in
+is an ICT-FaceKit identity (light-stage scans of real people, an optional corpus: tests/helpers/corpora.py), placed in
 the generic head's frame (y up, looking along +z, mm).  "Painted by hand": the generic head
 is fitted to the identity by the scan path; each grid edge's segment on that fit is sampled
 every 0.3 mm, moved by a smooth random wobble along the skin and projected onto the identity's
@@ -21,8 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ForeignHead", "ForeignLook", "ForeignScene", "Mesh", "painted_head", "foreign_scene", "longer_neck",
-           "vertex_normals"]
+from headmodel.generic_build.topology import boundary_loops
+from headmodel.geometry import vertex_normals
+
+__all__ = ["ForeignHead", "ForeignLook", "ForeignScene", "Mesh", "painted_head", "foreign_scene", "longer_neck"]
 
 
 @dataclass(frozen=True)
@@ -114,39 +116,6 @@ def _smooth_field(P: np.ndarray, rng: np.random.Generator, *, wavelength_mm: flo
     return out / np.sqrt(terms)
 
 
-def _boundary_loops(F: np.ndarray) -> list:
-    """Lists of vertex indices, one per boundary loop of the triangle mesh F."""
-    e = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    u, c = np.unique(e, axis=0, return_counts=True)
-    nxt: dict = {}
-    for i, j in u[c == 1]:
-        nxt.setdefault(int(i), []).append(int(j))
-        nxt.setdefault(int(j), []).append(int(i))
-    loops, seen = [], set()
-    for start in nxt:
-        if start in seen:
-            continue
-        loop, prev, cur = [start], None, start
-        seen.add(start)
-        while True:
-            cand = [v for v in nxt[cur] if v != prev and v not in seen]
-            if not cand:
-                break
-            prev, cur = cur, cand[0]
-            seen.add(cur)
-            loop.append(cur)
-        loops.append(np.array(loop))
-    return loops
-
-
-def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    out = np.zeros_like(V)
-    for k in range(3):
-        np.add.at(out, F[:, k], n)
-    return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-12)
-
-
 def _sphere(centre, radius, n=24):
     u, v = np.meshgrid(np.linspace(0, np.pi, n), np.linspace(0, 2 * np.pi, 2 * n), indexing="ij")
     P = np.stack([np.sin(u) * np.cos(v), np.cos(u), np.sin(u) * np.sin(v)], -1).reshape(-1, 3)
@@ -182,7 +151,7 @@ def _eyes_and_mouth(head: ForeignHead) -> list:
     V = head.V
     nose = V[np.argmax(V[:, 2])]
     out = []
-    for loop in _boundary_loops(head.F):
+    for loop in boundary_loops(head.F):
         c = V[loop].mean(axis=0) - nose
         extent = np.ptp(V[loop], axis=0)
         if extent.max() > 80:                     # the neck's cut
@@ -201,7 +170,7 @@ def _torso(head: ForeignHead, rng: np.random.Generator) -> tuple[Mesh, float]:
     above it, so the cut is hidden) and widens to the shoulders; returns the mesh and the
     chest's front z."""
     V = head.V
-    cut = V[max(_boundary_loops(head.F), key=len)]
+    cut = V[max(boundary_loops(head.F), key=len)]
     c = cut.mean(axis=0)
     theta = np.arctan2(cut[:, 2] - c[2], cut[:, 0] - c[0])
     order = np.argsort(theta)
@@ -225,23 +194,16 @@ def _torso(head: ForeignHead, rng: np.random.Generator) -> tuple[Mesh, float]:
                 {"albedo": colour, "folds": rng.standard_normal(3)}), float(c[2] - 10.0 + half_d)
 
 
-def _board(board, centre, facing) -> tuple[Mesh, np.ndarray]:
-    """The printed board (white margin of half a square) and its pose, OpenCV's board frame:
-    origin at the chessboard's top-left corner, x along its columns, y down its rows,
-    z into the board."""
-    n = facing / np.linalg.norm(facing)
-    ez = -n
-    ey = np.array([0.0, -1.0, 0.0]) - np.dot([0.0, -1.0, 0.0], ez) * ez
-    ey /= np.linalg.norm(ey)
-    ex = np.cross(ey, ez)
-    w, h = board["squares_x"] * board["square_mm"], board["squares_y"] * board["square_mm"]
-    M = np.eye(4)
-    M[:3, 0], M[:3, 1], M[:3, 2] = ex, ey, ez
-    M[:3, 3] = centre - 0.5 * w * ex - 0.5 * h * ey
-    m = 0.5 * board["square_mm"]
-    corners = np.array([[-m, -m, 0], [w + m, -m, 0], [w + m, h + m, 0], [-m, h + m, 0]])
-    Vb = corners @ M[:3, :3].T + M[:3, 3]
-    return Mesh(Vb, np.array([[0, 1, 2], [0, 2, 3]]), "board", {"frame": M, "margin": m, "size": (w, h)}), M
+def _board(board: dict, centre, facing) -> tuple[Mesh, np.ndarray]:
+    """The printed board (its white quiet zone) and its pose in OpenCV's board frame."""
+    from subject.manifest import Board
+    from synth.board import MARGIN_SQUARES, board_pose, board_quad
+
+    spec = Board(**board)
+    M = board_pose(centre, facing, spec)
+    Vb, Fb, _ = board_quad(spec, M)
+    size = (spec.squares_x * spec.square_mm, spec.squares_y * spec.square_mm)
+    return Mesh(Vb, Fb, "board", {"frame": M, "margin": MARGIN_SQUARES * spec.square_mm, "size": size}), M
 
 
 def _box(lo, hi):
@@ -280,7 +242,7 @@ def _in_frame(cam: dict, P: np.ndarray, margin: float = 0.05) -> bool:
 def longer_neck(head: ForeignHead, drop_mm: float = 70.0) -> ForeignHead:
     """``head`` with its neck's cut extruded ``drop_mm`` further down (widening a little): the
     ICT skin ends just under the chin at the front, where a collar would hide the jaw."""
-    cut = max(_boundary_loops(head.F), key=len)
+    cut = max(boundary_loops(head.F), key=len)
     c = head.V[cut].mean(axis=0)
     radial = head.V[cut] - c
     radial[:, 1] = 0.0

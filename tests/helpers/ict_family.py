@@ -164,6 +164,20 @@ def _scan(V, F, *, seed, pose_deg, n_points, noise_mm, texture=None):
     return ScanCloud(P, N, colors=C), pose
 
 
+def _read_at_fit(head: IctHead, fit, to_model: np.ndarray):
+    """(dist (n,) mm, truth_for): each fitted Face vertex's distance to the ICT skin placed by
+    ``to_model`` (4, 4) (ICT frame -> model), and truth_for(motion) -> (a -> (n, 3) the ICT
+    displacement at those closest points, in the model frame)."""
+    dist, _, tri, bary = point_to_surface(fit.scene.world_points("Face"), transform_points(to_model, head.V), head.F)
+    corners, R = head.F[tri], to_model[:3, :3]
+
+    def truth_for(motion):
+        def truth(a):
+            return np.einsum("nk,nkj->nj", bary, ict_displacement(head, motion, a)[corners]) @ R.T
+        return truth
+    return dist, truth_for
+
+
 def ict_cases(seed: int, ict: dict, *, motions=("open_jaw", "stretch_l_cornerlip"), amplitudes=None,
               n_points: int = 120_000, noise_mm: float = 0.2, capture_pose_deg: float = 10.0,
               texture: str | None = None) -> tuple[list, dict]:
@@ -192,17 +206,7 @@ def ict_cases(seed: int, ict: dict, *, motions=("open_jaw", "stretch_l_cornerlip
     scene = fit.scene
     # the ICT skin where the fit put the neutral scan: ICT frame -> scan -> model
     to_model = fit.scan_to_model @ pose
-    Vm = transform_points(to_model, head.V)
-    Vf = scene.world_points("Face")
-    dist, _, tri, bary = point_to_surface(Vf, Vm, head.F)
-    corners = head.F[tri]
-    R = to_model[:3, :3]
-
-    def truth_for(motion):
-        def truth(a):
-            D = ict_displacement(head, motion, a)
-            return np.einsum("nk,nkj->nj", bary, D[corners]) @ R.T
-        return truth
+    dist, truth_for = _read_at_fit(head, fit, to_model)
 
     Mi = np.linalg.inv(scene.world_matrix("Face"))
     fapu = scene_fapu(scene, fps)
@@ -255,14 +259,8 @@ def ict_transfer_case(seed: int, ict: dict, amplitudes=None, *, key: str = "open
     P, N, pose, _ = range_scan(head.V, head.F, n_points=n_points, noise_mm=0.0, pose_deg=(0.0, 0.0, 0.0), seed=seed)
     generic, fps = load_generic_head()
     fit = fit_neutral_to_scan(generic, fps, ScanCloud(P, N), face_mask=generic_regions()["face"])
-    to_model = fit.scan_to_model @ pose
-    _, _, tri, bary = point_to_surface(fit.scene.world_points("Face"), transform_points(to_model, head.V), head.F)
-    corners, R = head.F[tri], to_model[:3, :3]
-
-    def truth(a):
-        return np.einsum("nk,nkj->nj", bary, ict_displacement(head, motion, a)[corners]) @ R.T
-
+    _, truth_for = _read_at_fit(head, fit, fit.scan_to_model @ pose)
     scene, fps = reshaped_generic(rng)
-    return family_case(seed, rng, scene, fps, motion, key, truth, amplitudes or ICT_AMPLITUDES[key],
+    return family_case(seed, rng, scene, fps, motion, key, truth_for(motion), amplitudes or ICT_AMPLITUDES[key],
                        {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg,
                         "texture": texture})

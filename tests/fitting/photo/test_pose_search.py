@@ -24,6 +24,7 @@ def test_moments_ignore_paint_found_off_the_head():
 def placed(tmp_path_factory):
     """(head placement, distance images, paint points, the truth's pose) of synthetic person 3."""
     from fitting.neutral_fit import working_skin
+    from fitting.rigid import umeyama
     from fitting.photo.fit_steps import read_photos
     from fitting.photo.pose import head_mesh
     from fitting.photo.pose_steps import head_placement, paint_distances
@@ -47,14 +48,7 @@ def placed(tmp_path_factory):
     # the truth's pose: the similarity from the generic Face onto the true one (board frame)
     Wb = np.linalg.inv(truth["board_to_world"])
     Y = truth["scene"].world_points("Face") @ Wb[:3, :3].T + Wb[:3, 3]
-    mx, my = V0.mean(0), Y.mean(0)
-    U, S, Vt = np.linalg.svd((Y - my).T @ (V0 - mx))
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
-    R = U @ D @ Vt
-    M = np.eye(4)
-    M[:3, :3] = (S * np.diag(D)).sum() / ((V0 - mx) ** 2).sum() * R
-    M[:3, 3] = my - M[:3, :3] @ mx
-    return head, paint_distances(sk), paint_points(sk), M, fps["9.3"].vertex
+    return head, paint_distances(sk), paint_points(sk), umeyama(V0, Y), fps["9.3"].vertex
 
 
 def _truth(head, M):
