@@ -20,7 +20,7 @@ export OMP_NUM_THREADS ?= 2
 GENERIC_ADT := headmodel/data/generic_head/generic_head.adt
 LOCK := requirements.lock
 
-setup: sysdeps $(VENV)/.stamp
+setup: sysdeps $(VENV)/.stamp $(GENERIC_ADT)
 
 # apt packages: installed only when missing, and only as root (otherwise we say what is missing).
 sysdeps:
@@ -95,9 +95,13 @@ generic-head: setup
 	$(PY) tools/build_generic_head.py --makehuman $(MAKEHUMAN) -o headmodel/data/generic_head --renders docs
 
 # the generic head's own ADT (reads the generic head, so run it after generic-head; not a prerequisite of it).
-# Tracked and shipped in the wheel (2.2 MB; deterministic, byte-identical on a rebuild, a test checks that):
-# `make generic-adt` remakes it after a change to adt_synthesis/generic_adt or the synthesizer.
-generic-adt: setup
+# Not tracked (2.2 MB): made from the tracked generic head and MakeHuman data by `make setup` when missing
+# or older than its builder (~10 s; deterministic, byte-identical on a rebuild, a test checks that), and
+# shipped in the wheel.  `make generic-adt` remakes it after a change to the synthesizer.
+$(GENERIC_ADT): $(VENV)/.stamp tools/build_generic_adt.py $(wildcard adt_synthesis/generic_adt/*.py)
+	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $@
+
+generic-adt: sysdeps $(VENV)/.stamp
 	$(PY) tools/build_generic_adt.py --makehuman $(MAKEHUMAN) -o $(GENERIC_ADT)
 
 # The small synthetic subject `make demo` builds (docs/synth.md, "Example subject"): coarse scan,
