@@ -39,7 +39,7 @@ from headmodel.surface_distance import point_to_surface
 MIN_GREY_DIFFERENCE = 1.0 / 255.0
 
 __all__ = ["TextureFlowOptions", "MIN_GREY_DIFFERENCE", "AttachedTexture", "attach_texture", "texture_slide",
-           "capture_renders", "texture_targets", "smooth_field", "luminance"]
+           "capture_renders", "predicted_renders", "texture_targets", "smooth_field", "luminance"]
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,7 @@ class TextureFlowOptions:
     min_facing     : cosine between a vertex normal and the view direction below which the
                      view's flow is not used (grazing skin is foreshortened)
     consistency_px : forward-backward flow disagreement that rejects a pixel
+    patch_stride   : pixels between the DIS flow's patches at the finest scale
     texture_scale  : local contrast (grey levels 0-1 per pixel, the structure tensor's
                      smaller eigenvalue's square root) at which a vertex is half trusted
     smooth         : membrane weight of the displacement field (per edge, against vertex
@@ -84,6 +85,7 @@ class TextureFlowOptions:
     depth_tol_mm: float = 2.0
     min_facing: float = 0.5
     consistency_px: float = 0.75
+    patch_stride: int = 3
     texture_scale: float = 0.005
     smooth: float = 1.0
     max_offset_mm: float = 10.0
@@ -172,9 +174,8 @@ def _render(view: _View, X: np.ndarray, gray: np.ndarray, depth_tol_mm: float):
     ci, ri = np.rint(c).astype(np.int64), np.rint(r).astype(np.int64)
     inside = (ci >= 0) & (ci < W) & (ri >= 0) & (ri < H)
     pix, z, g = (ri * W + ci)[inside], z[inside], gray[inside]
-    order = np.argsort(z, kind="stable")                 # nearest last: it wins the assignment
     near = np.full(H * W, -1e9, np.float32)
-    near[pix[order]] = z[order]
+    np.maximum.at(near, pix, z.astype(np.float32))       # the nearest point per pixel
     near = cv2.dilate(near.reshape(H, W), np.ones((3, 3), np.uint8)).ravel()
     front = z >= near[pix] - depth_tol_mm
     pix, z, g = pix[front], z[front], g[front]
@@ -216,10 +217,11 @@ def _texture_strength(img: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(lam, 0.0))
 
 
-def _flows(pred8: np.ndarray, capt8: np.ndarray):
+def _flows(pred8: np.ndarray, capt8: np.ndarray, patch_stride: int):
     """(forward, backward) DIS flows (H, W, 2) in pixels, prediction -> capture and back."""
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
     dis.setFinestScale(0)                       # sub-pixel offsets matter here, not speed
+    dis.setPatchStride(patch_stride)
     return dis.calc(pred8, capt8, None), dis.calc(capt8, pred8, None)
 
 
@@ -234,31 +236,44 @@ def capture_renders(views, P: np.ndarray, gray_P: np.ndarray, options: TextureFl
     return out
 
 
+def predicted_renders(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, captured, views,
+                      options: TextureFlowOptions = TextureFlowOptions()):
+    """(renders, diffs): per view the (grey, depth, valid) render of the neutral texture as
+    the registration Y (n, 3), F (m, 3) carries it, and its absolute grey difference (H, W)
+    from the capture's render (:func:`capture_renders`), NaN where either has no data.  What
+    a round's gate compares; the flow (:func:`texture_targets`) is needed only after it."""
+    X = texture.carried(Y, F)
+    renders, diffs = [], []
+    for view, (gc, _, vc, _) in zip(views, captured):
+        gp, zp, vp = _render(view, X, texture.gray, options.depth_tol_mm)
+        renders.append((gp, zp, vp))
+        diffs.append(np.where(vp & vc, np.abs(gp - gc), np.nan))
+    return renders, diffs
+
+
 def texture_targets(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, captured, region: np.ndarray, views,
-                    options: TextureFlowOptions = TextureFlowOptions()):
+                    options: TextureFlowOptions = TextureFlowOptions(), renders=None):
     """Where the texture says each vertex's skin is, from the flow between the carried
     neutral texture and the capture.
 
     Y (n, 3) the current registration; F (m, 3); texture: the neutral's, attached; captured:
     :func:`capture_renders` of the capture in ``views`` (the renders' framing, ``_views``,
-    fixed over the rounds so their pixels compare); region (n,) bool the vertices to match
+    fixed over the rounds so their pixels compare); region (n,) bool the vertices to match;
+    renders: :func:`predicted_renders` of Y when already made
     returns (offsets (n, 3) tangential mm, weights (n,) in [0, 1], per view the absolute grey
     difference of the two renders (H, W), NaN where either has no data)
     """
     o = options
+    renders, diffs = predicted_renders(Y, F, texture, captured, views, o) if renders is None else renders
     Nv = vertex_normals(Y, F)
-    X = texture.carried(Y, F)
     best = np.zeros(len(Y))
     offsets = np.zeros_like(Y)
-    diffs = []
-    for view, (gc, zc, vc, strength_c) in zip(views, captured):
-        gp, zp, vp = _render(view, X, texture.gray, o.depth_tol_mm)
+    for view, (gc, zc, vc, strength_c), (gp, zp, vp) in zip(views, captured, renders):
         both = vp & vc
-        diffs.append(np.where(both, np.abs(gp - gc), np.nan))
         if both.sum() < 100:
             continue
         p8, c8 = _to_uint8(np.where(vp, gp, np.median(gp[vp])), np.where(vc, gc, np.median(gp[vp])), both)
-        fwd, bwd = _flows(p8, c8)
+        fwd, bwd = _flows(p8, c8, o.patch_stride)
         cols, rows, z = view.project(Y)
         facing = Nv @ -view.d
         seen = region & (facing >= o.min_facing)
@@ -367,7 +382,7 @@ def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.
     offsets, w, diffs = texture_targets(Y, F, texture, captured, region, views, o)
     Y0, kept, before, after = Y, 0, np.nan, np.nan
     trusted = float((w[region] > 0.5).mean())
-    for _ in range(o.rounds):
+    for k in range(o.rounds):
         d = smooth_field(F, offsets, w, still, smooth=o.smooth)
         length = np.linalg.norm(d, axis=1, keepdims=True)
         d *= np.maximum(length - shrink, 0.0) / np.maximum(length, 1e-12)
@@ -375,12 +390,14 @@ def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.
         moved = region & (np.linalg.norm(proposal - Y, axis=1) > shrink)
         if not moved.any():
             break
-        offsets2, w2, diffs2 = texture_targets(proposal, F, texture, captured, region, views, o)
+        renders2, diffs2 = predicted_renders(proposal, F, texture, captured, views, o)
         masks = [np.maximum(_mask_of(v, Y[moved]), _mask_of(v, proposal[moved])) for v in views]
         a, b = _compared(diffs, diffs2, masks)
         if not (a > MIN_GREY_DIFFERENCE and b < a * (1.0 - o.min_gain)):
             break
-        Y, offsets, w, diffs, kept, before, after = proposal, offsets2, w2, diffs2, kept + 1, a, b
+        Y, diffs, kept, before, after = proposal, diffs2, kept + 1, a, b
+        if k + 1 < o.rounds:          # the flow (half the step's time) only for a round to come
+            offsets, w, _ = texture_targets(Y, F, texture, captured, region, views, o, renders=(renders2, diffs2))
     slide = np.linalg.norm(Y - Y0, axis=1)[region]
     return Y, {"rounds_kept": kept, "loss_before": before, "loss_after": after, "pixel_mm": pixel,
                "slide_mean_mm": float(slide.mean()), "slide_max_mm": float(slide.max()),

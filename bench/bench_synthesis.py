@@ -6,7 +6,9 @@ Baselines, in the same run:
   ``np.linalg.lstsq`` (timed on a sample of vertices, scaled to the same work);
 - scan registration: the whole neutral fit of the same scan from the generic head (what a
   capture would cost if it were fitted from scratch).
-Targets: synthesizer <= 5 s, one scan registration <= 5 s.
+- a coloured 200k-point capture registered with the texture-flow step: the same capture
+  registered without the step, timed next to it.
+Targets: synthesizer <= 5 s, one scan registration <= 5 s (with the texture step too).
 """
 
 from __future__ import annotations
@@ -83,6 +85,7 @@ def main() -> None:
     print(f"  {'per-vertex lstsq (baseline)':32s} {base:8.2f}   ratio {base / ours:.1f}x")
     _registration()
     _synthetic_captures()
+    _textured_capture()
 
 
 def _registration() -> None:
@@ -138,6 +141,46 @@ def _synthetic_captures(keys=("open_jaw", "lift_l_cheek", "raise_l_cornerlip")) 
             s = time.perf_counter() - t
             name = f"{Path(c.file).stem} ({reg.metrics.get('registration')})"
             print(f"  {name:44s} {s:8.2f}   target <= 5 s: {'met' if s <= 5 else 'NOT met'}")
+
+
+def _textured_capture(rounds: int = 3) -> None:
+    """A 200k-point freckled capture of the hinge family (docs/capture_registration.md,
+    "Textured captures") registered with and without the texture-flow step, interleaved."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from adt_synthesis.prior_family import motion_prior
+    from adt_synthesis.registration import register_scan
+    from headmodel import adt as adt_mod
+    from headmodel.faps import fap_number
+    from headmodel.generic import generic_dir, generic_regions
+    from helpers.capture_families import hinge_case
+
+    case = hinge_case(0, (1080.0,), n_points=200_000, texture="freckled")
+    cap = case.captures[0]
+    generic = adt_mod.read(generic_dir() / "generic_head.adt")
+    prior = motion_prior(generic, fap_number(case.key), case.key, cap.amplitude, case.scene.node("Face").points,
+                         case.fapu)
+
+    def run(**options):
+        t = time.perf_counter()
+        r = register_scan(case.scene, cap.scan, rigid_mask=generic_regions()["rigid"],
+                          scan_to_model_guess=case.scan_to_model, feature_points=case.feature_points, prior=prior,
+                          neutral_texture=case.neutral_scan, **options)
+        return time.perf_counter() - t, r.metrics["seconds"].get("texture_s", 0.0)
+
+    run()                                              # warm the caches once
+    plain, flow, step = [], [], []
+    for _ in range(rounds):
+        plain.append(run(texture_flow=None)[0])
+        s, st = run()
+        flow.append(s)
+        step.append(st)
+    p, f, st = (float(np.median(x)) for x in (plain, flow, step))
+    print(f"  coloured capture, {len(cap.scan):,} points (hinge seed 0 at open_jaw 1080, freckled), medians of {rounds}")
+    print(f"  {'register_scan with the texture step':40s} {f:8.2f}   target <= 5 s: {'met' if f <= 5 else 'NOT met'}"
+          f"   (the step {st:.2f} s)")
+    print(f"  {'the same without it (baseline)':40s} {p:8.2f}   ratio {f / p:.2f}x")
 
 
 if __name__ == "__main__":

@@ -16,13 +16,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from fitting.photo.checks import MIN_LABELLED
 from fitting.photo.paint_colour import direction_cores, find_paint_direction
-from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask
+from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask, thinned
 
 __all__ = ["GridDetection", "paint_mask", "skeleton", "junctions", "junction_graph", "detect_grid"]
 
@@ -64,8 +64,9 @@ def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 
     r, g, b = im[..., 0], im[..., 1], im[..., 2]
     D = b - np.maximum(r, g)
     bg = cv2.blur(D, (window, window))
-    light = cv2.blur((r + g + b) / 3.0, (window, window))
-    m = ((D - bg > np.maximum(contrast, rel_contrast * light)) & (D > floor) & (b > share * (r + g + b + 1.0))
+    total = r + g + b
+    light = cv2.blur(total / 3.0, (window, window))
+    m = ((D - bg > np.maximum(contrast, rel_contrast * light)) & (D > floor) & (b > share * (total + 1.0))
          & (b > 0.25 * light))
     return m & region if region is not None else m
 
@@ -78,8 +79,7 @@ def skeleton(mask: np.ndarray, min_area: int = 30) -> np.ndarray:
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     keep = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= min_area)
     keep = keep[keep > 0]
-    m = np.isin(lab, keep).astype(np.uint8) * 255
-    return cv2.ximgproc.thinning(m, thinningType=cv2.ximgproc.THINNING_GUOHALL) > 0
+    return thinned(np.isin(lab, keep))
 
 
 def _ring(skel: np.ndarray) -> np.ndarray:
@@ -99,8 +99,11 @@ def _branch_count(skel: np.ndarray) -> np.ndarray:
     return np.where(skel, np.maximum(trans, np.where(count >= 4, 3, 0)), 0)
 
 
-def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = 2.5,
-              fit_px: tuple[float, float] = (3.0, 8.0)):
+_MERGE_PX, _FIT_PX = 2.5, (3.0, 8.0)     # detect_grid's, split between _zones and _placed
+
+
+def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = _MERGE_PX,
+              fit_px: tuple[float, float] = _FIT_PX):
     """Junctions of a skeleton.
 
     skel : (H, W) bool; strength : (H, W) float paint strength (0 off the paint); merge_px : junction pixels closer than this are one junction;
@@ -110,6 +113,13 @@ def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = 2.5,
     refined (J,) bool: two or more straight branches placed the junction (else it is a blob
     or a tight bend, kept for the graph but not trusted as a position)
     """
+    pts, zl, branches = _zones(skel, merge_px)
+    return _placed(pts, zl, branches, strength, fit_px)
+
+
+def _zones(skel: np.ndarray, merge_px: float):
+    """Junction zones of :func:`junctions` before their placement: centroids (J, 2), zone
+    labels and branch labels; J alone is what :func:`detect_grid` compares two paints by."""
     import cv2
 
     jp = _branch_count(skel) >= 3
@@ -125,7 +135,10 @@ def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = 2.5,
     cy = np.bincount(lab, ys, minlength=n - 1) / np.maximum(cnt, 1)
     rest = skel & (zl == 0)
     _, branches = cv2.connectedComponents(rest.astype(np.uint8), connectivity=8)
-    pts = np.stack([cx, cy], axis=1)
+    return np.stack([cx, cy], axis=1), zl, branches
+
+
+def _placed(pts, zl, branches, strength, fit_px):
     for _ in range(2):          # re-centre the annulus on the estimate
         pts, ok = _refine(pts, strength, branches, fit_px)
     return pts, zl.astype(np.int32), branches.astype(np.int32), ok
@@ -237,27 +250,40 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: b
              looked for there (:mod:`fitting.photo.paint_colour`), and the grid taken along
              it when the default dark-blue paint gives fewer junctions than a fit needs, or
              SWITCH_RATIO times fewer than the colour found"""
-    det = _detect(image, paint_mask(image, region=region, **mask_options), region, learn)
-    if paint_region is None:
-        return det
-    found = find_paint_direction(image, paint_region)
-    other = _detect(image, direction_cores(image, found.u, paint_region), region, learn)
-    if len(other.points) <= len(det.points) or (len(det.points) >= MIN_LABELLED
-                                                and len(other.points) < SWITCH_RATIO * len(det.points)):
-        return det
-    other.paint_direction = found.u
-    return other
+    det = _lines(image, paint_mask(image, region=region, **mask_options), region, learn)
+    if paint_region is not None:
+        found = find_paint_direction(image, paint_region)
+        other = _lines(image, direction_cores(image, found.u, paint_region), region, learn)
+        # the two are compared by their junction count; only the paint taken has its
+        # junctions placed, the line fits being the slowest step left
+        if len(other.start) > len(det.start) and (len(det.start) < MIN_LABELLED
+                                                   or len(other.start) >= SWITCH_RATIO * len(det.start)):
+            return _finished(other, found.u)
+    return _finished(det)
 
 
-def _detect(image: np.ndarray, m: np.ndarray, region, learn: bool) -> GridDetection:
+@dataclass
+class _Lines:
+    """A paint's mask (H, W) bool and, within its box (x0, y0, x1, y1), the line fits' weights,
+    centre lines and junction zones (start: the zones' centroids, :func:`_zones`)."""
+
+    mask: np.ndarray
+    box: tuple
+    strength: np.ndarray | None = None
+    skel: np.ndarray | None = None
+    start: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    zones: np.ndarray | None = None
+    branches: np.ndarray | None = None
+
+
+def _lines(image: np.ndarray, m: np.ndarray, region, learn: bool) -> _Lines:
     ridge = None
     if learn:
         m, ridge = learned_paint_mask(image, m, region=region)
     H, W = m.shape
     ys, xs = np.nonzero(m)
     if len(xs) == 0:
-        z = np.zeros((0, 2))
-        return GridDetection(z, np.zeros((0, 2), np.int64), np.zeros(0), m, np.zeros_like(m), np.zeros(0, bool))
+        return _Lines(m, (0, 0, 0, 0))
     # work on the painted area's box only: thinning is the slow part
     pad = 12
     x0, x1 = max(0, xs.min() - pad), min(W, xs.max() + pad + 1)
@@ -271,8 +297,19 @@ def _detect(image: np.ndarray, m: np.ndarray, region, learn: bool) -> GridDetect
     else:
         strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
     skc = skeleton(mc)
-    pts, zones, branches, refined = junctions(skc, strength)
+    return _Lines(m, (x0, y0, x1, y1), strength, skc, *_zones(skc, _MERGE_PX))
+
+
+def _finished(ln: _Lines, paint_direction: np.ndarray | None = None) -> GridDetection:
+    """The detection of a paint's lines: its junctions placed (:func:`junctions`) and linked."""
+    m = ln.mask
+    if ln.skel is None:
+        z = np.zeros((0, 2))
+        return GridDetection(z, np.zeros((0, 2), np.int64), np.zeros(0), m, np.zeros_like(m), np.zeros(0, bool),
+                             paint_direction)
+    x0, y0, x1, y1 = ln.box
+    pts, zones, branches, refined = _placed(ln.start, ln.zones, ln.branches, ln.strength, _FIT_PX)
     e, L = junction_graph(zones, branches, len(pts))
     sk = np.zeros_like(m)
-    sk[y0:y1, x0:x1] = skc
-    return GridDetection(pts + np.array([x0, y0], dtype=np.float64), e, L, m, sk, refined)
+    sk[y0:y1, x0:x1] = ln.skel
+    return GridDetection(pts + np.array([x0, y0], dtype=np.float64), e, L, m, sk, refined, paint_direction)

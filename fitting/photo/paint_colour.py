@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fitting.photo.paint_model import thinned
+
 __all__ = ["PaintSearchOptions", "PaintDirection", "find_paint_direction", "direction_cores"]
 
 
@@ -107,7 +109,7 @@ def _crossings(mask: np.ndarray) -> int:
     """Branch points of the mask's one-pixel skeleton, those within 2 px counted once."""
     import cv2
 
-    skel = cv2.ximgproc.thinning(mask.astype(np.uint8) * 255, thinningType=cv2.ximgproc.THINNING_GUOHALL) > 0
+    skel = thinned(mask)
     nb = cv2.filter2D(skel.astype(np.uint8), -1, np.ones((3, 3), np.float32), borderType=cv2.BORDER_CONSTANT)
     branch = skel & (nb >= 4)                     # itself and three or more neighbours
     grown = cv2.dilate(branch.astype(np.uint8), np.ones((5, 5), np.uint8))

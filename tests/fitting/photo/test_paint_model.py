@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from fitting.photo.grid_detect import detect_grid, paint_mask
-from fitting.photo.paint_model import learned_paint_mask, line_width_px
+from fitting.photo import paint_model
+from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask, line_width_px, thinned
 from helpers.painted_lines import PAINT, SKIN, jpeg_420, paint_lines
 
 
@@ -86,3 +87,42 @@ def test_the_edge_of_a_blue_shirt_is_no_line():
     ki = np.round(k).astype(int)
     above = np.concatenate([mask[30:200, ki].ravel(), mask[ki[ki < 200], 30:260].ravel()])
     assert above.mean() >= 0.98, above.mean()
+
+
+def test_thinned_is_the_whole_images_thinning():
+    """Thinning on the mask's box gives the same centre lines, also for lines on the image's edge."""
+    import cv2
+
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        H, W = (int(v) for v in rng.integers(20, 120, 2))
+        m = np.zeros((H, W), np.uint8)
+        for _ in range(int(rng.integers(1, 6))):
+            a, b = tuple(int(v) for v in rng.integers(0, (W, H))), tuple(int(v) for v in rng.integers(0, (W, H)))
+            cv2.line(m, a, b, 255, int(rng.integers(1, 6)))
+        whole = cv2.ximgproc.thinning(m, thinningType=cv2.ximgproc.THINNING_GUOHALL) > 0
+        np.testing.assert_array_equal(thinned(m > 0), whole)
+    assert not thinned(np.zeros((5, 5), bool)).any()
+
+
+@pytest.mark.parametrize("cores", ["all", "left half"])
+def test_paint_learned_on_the_cores_box_is_the_whole_photos(cores, monkeypatch):
+    """The paint is learned on the cores' box and a margin, with the same mask as on the
+    whole photo; lines leading far from the cores (here the left half's horizontals) are
+    found again on the whole photo."""
+    lines, k = _lattice(off=300.0)
+    img = jpeg_420(paint_lines(lines, (800, 700), width=2.0), 90)
+    core = paint_mask(img)
+    if cores == "left half":
+        core[:, 420:] = False
+    o = PaintModelOptions()
+    r = int(np.ceil(1.5 * line_width_px(core)))
+    whole_mask, whole_ridge = paint_model._learned_on(img, core, None, o, r)
+    shapes = []
+    learned_on = paint_model._learned_on
+    monkeypatch.setattr(paint_model, "_learned_on", lambda im, *a: shapes.append(im.shape[:2]) or learned_on(im, *a))
+    mask, ridge = paint_model._learned(img, core, None, o)
+    np.testing.assert_array_equal(mask, whole_mask)
+    np.testing.assert_array_equal(ridge[mask], whole_ridge[mask])
+    assert np.prod(shapes[0]) < 0.5 * np.prod(img.shape[:2])
+    assert shapes[1:] == ([] if cores == "all" else [img.shape[:2]])
