@@ -15,6 +15,8 @@ import typer
 from headmodel.errors import InputError
 from pipeline.cli import app
 
+__all__ = ["PhotoOptions", "SynthOptions", "settings_from_options", "synth"]
+
 
 def _amplitudes(text: str) -> tuple[float, ...]:
     try:
@@ -69,46 +71,66 @@ def _photo_settings(o: PhotoOptions):
     return s
 
 
-def settings_from_options(scanner: str, photos: bool, amplitudes: str, keys: str | None, photo_format: str,
-                          neutral: str, capture_files: str, capture_scans: bool, landmarks: bool,
-                          scan_step_deg: float | None, photo: PhotoOptions = PhotoOptions(),
-                          export_digits: int | None = None, export_formats: str = "obj,wrl", dense: int = 12):
+@dataclass(frozen=True)
+class SynthOptions:
+    """The options of ``headforge synth`` as typed (checked by settings_from_options): each field
+    is the value of the --option of its name (scanner: --scanner, scan_step_deg: --scan-step-deg,
+    ...); photos False is --no-photos, capture_scans False --no-capture-scans; photo: the photo
+    options."""
+
+    scanner: str
+    photos: bool
+    amplitudes: str
+    keys: str | None
+    photo_format: str
+    neutral: str
+    capture_files: str
+    capture_scans: bool
+    landmarks: bool
+    scan_step_deg: float | None
+    photo: PhotoOptions = PhotoOptions()
+    export_digits: int | None = None
+    export_formats: str = "obj,wrl"
+    dense: int = 12
+
+
+def settings_from_options(o: SynthOptions):
     """SynthSettings from the command-line options (InputError on a bad one)."""
 
     from headmodel.makehuman.expressions import CAPTURE_RANGES
     from synth.scanner import KINDS, ScannerSettings
     from synth.subject import SynthSettings
 
-    if scanner not in KINDS:
-        raise InputError(f"--scanner must be one of {', '.join(KINDS)}, got {scanner!r}")
-    for opt, val, allowed in (("--photo-format", photo_format, ("png", "jpg")), ("--neutral", neutral, ("scan", "photos")),
-                              ("--capture-files", capture_files, ("export", "scan"))):
+    if o.scanner not in KINDS:
+        raise InputError(f"--scanner must be one of {', '.join(KINDS)}, got {o.scanner!r}")
+    for opt, val, allowed in (("--photo-format", o.photo_format, ("png", "jpg")), ("--neutral", o.neutral, ("scan", "photos")),
+                              ("--capture-files", o.capture_files, ("export", "scan"))):
         if val not in allowed:
             raise InputError(f"{opt} must be one of {', '.join(allowed)}, got {val!r}")
-    fmts = tuple(f.strip() for f in export_formats.split(",") if f.strip())
+    fmts = tuple(f.strip() for f in o.export_formats.split(",") if f.strip())
     if not fmts or any(f not in ("obj", "wrl") for f in fmts):
-        raise InputError(f"--export-formats must be obj, wrl or both, got {export_formats!r}")
-    if export_digits is not None and not 4 <= export_digits <= 17:
-        raise InputError(f"--export-digits must be 4..17, got {export_digits}")
-    s = SynthSettings(amplitudes=_amplitudes(amplitudes), photo_format=photo_format, neutral=neutral,
-                      capture_files=capture_files, landmarks=landmarks, export_digits=export_digits,
-                      export_formats=fmts, dense=dense)
-    if not 1 <= dense <= 200:
-        raise InputError(f"--dense must be 1..200, got {dense}")
-    sc = ScannerSettings(kind=scanner)
-    if scan_step_deg is not None:
-        sc = replace(sc, angular_step_deg=scan_step_deg, vertical_step_mm=scan_step_deg * 1.6)
+        raise InputError(f"--export-formats must be obj, wrl or both, got {o.export_formats!r}")
+    if o.export_digits is not None and not 4 <= o.export_digits <= 17:
+        raise InputError(f"--export-digits must be 4..17, got {o.export_digits}")
+    s = SynthSettings(amplitudes=_amplitudes(o.amplitudes), photo_format=o.photo_format, neutral=o.neutral,
+                      capture_files=o.capture_files, landmarks=o.landmarks, export_digits=o.export_digits,
+                      export_formats=fmts, dense=o.dense)
+    if not 1 <= o.dense <= 200:
+        raise InputError(f"--dense must be 1..200, got {o.dense}")
+    sc = ScannerSettings(kind=o.scanner)
+    if o.scan_step_deg is not None:
+        sc = replace(sc, angular_step_deg=o.scan_step_deg, vertical_step_mm=o.scan_step_deg * 1.6)
     s = replace(s, scanner=sc)
-    if not capture_scans:
+    if not o.capture_scans:
         s = replace(s, capture_scanner=None)
-    if not photos:
-        if neutral == "photos":
+    if not o.photos:
+        if o.neutral == "photos":
             raise InputError("--neutral photos needs photos (drop --no-photos)")
         s = replace(s, photos=None)
-    elif photo != PhotoOptions():
-        s = replace(s, photos=_photo_settings(photo))
-    if keys:
-        ks = tuple(k.strip() for k in keys.split(",") if k.strip())
+    elif o.photo != PhotoOptions():
+        s = replace(s, photos=_photo_settings(o.photo))
+    if o.keys:
+        ks = tuple(k.strip() for k in o.keys.split(",") if k.strip())
         known = set(CAPTURE_RANGES) | {"expression:joy", "viseme:aa"}
         bad = [k for k in ks if k not in known]
         if bad:
@@ -160,9 +182,10 @@ def synth(
     check_output_dir(output, replaced=False)
     if name is not None and n != 1:
         raise InputError("--name needs -n 1")
-    s = settings_from_options(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,
-                              capture_scans, landmarks, scan_step_deg, PhotoOptions(photo_size, paint, clothing, lens_k1, shadows, light_radius_deg),
-                              export_digits, export_formats, dense)
+    photo = PhotoOptions(photo_size, paint, clothing, lens_k1, shadows, light_radius_deg)
+    s = settings_from_options(SynthOptions(scanner, photos, amplitudes, keys, photo_format, neutral, capture_files,
+                                           capture_scans, landmarks, scan_step_deg, photo, export_digits,
+                                           export_formats, dense))
     failed = []
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                   TimeElapsedColumn(), transient=False) as progress:

@@ -43,6 +43,16 @@ REVERSE_WEIGHT, EYELID_REVERSE_WEIGHT, REVERSE_STAGES, REFINE_SMOOTH = 1.0, 10.0
 _CONSTRAINED = ("nose_tip", "mouth", "upper_lip", "lower_lip", "chin_boss", "nose_bridge")
 
 
+@dataclass(frozen=True)
+class _LandmarkPairs:
+    """The similarity's correspondences (from _landmark_pairs): label -> generic position,
+    label -> scan position, label -> weight."""
+
+    generic: dict
+    scan: dict
+    weights: dict
+
+
 def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
     """(generic positions, scan positions, weights, report) for the similarity."""
     from fitting.scan.profile import MPEG4_LABELS
@@ -158,7 +168,8 @@ def _fit_upright(scene_generic, feature_points, scan, up, orient_s, o: ScanFitOp
     sec["profile_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    ini = _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling)
+    ini = _initialise(work, full, gen_prof, scan_prof, _LandmarkPairs(g, s, w), V0, Pg, Ng,
+                      face_mask=face_mask, seed_scaling=seed_scaling)
     to_model, Pm, Nm, Vi, scale = ini["to_model"], ini["Pm"], ini["Nm"], ini["Vi"], ini["scale"]
     face_mask = ini["face_mask"]
     sec["initial_scaling_s"] = time.perf_counter() - t
@@ -202,7 +213,7 @@ def _fit_upright(scene_generic, feature_points, scan, up, orient_s, o: ScanFitOp
     return ScanFitResult(scene, scan_to_model, metrics, res.residual, colors, upright=up)
 
 
-def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask, seed_scaling):
+def _initialise(work, full, gen_prof, scan_prof, pairs: _LandmarkPairs, V0, Pg, Ng, *, face_mask, seed_scaling):
     """The seed's stage: similarity on the landmark pairs, piecewise vertical and per-band
     horizontal scaling of the generic, then a robust rigid ICP of the scan onto it.
     Returns a dict: to_model (4, 4) scan mm -> model, Pm, Nm (M, 3) the working scan in model
@@ -211,7 +222,7 @@ def _initialise(work, full, gen_prof, scan_prof, g, s, w, V0, Pg, Ng, face_mask,
     from fitting.scan import initial_scaling as isc
     from fitting.rigid import decompose_similarity, icp, invert, similarity_matrix, transform_points
 
-    scale, R, tr = decompose_similarity(isc.landmark_similarity(g, s, w))
+    scale, R, tr = decompose_similarity(isc.landmark_similarity(pairs.generic, pairs.scan, pairs.weights))
     to_model = invert(similarity_matrix(1.0, R, tr))   # scan mm -> model (generic frame * scale)
     Pm = transform_points(to_model, work.points)
     pg = {k: p for k, (p, c) in gen_prof.features.items()}

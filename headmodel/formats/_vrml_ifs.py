@@ -8,6 +8,8 @@ Normals are read for validity but not kept: the scene graph derives them from th
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from headmodel.scenegraph import IndexedFaceSet
@@ -16,6 +18,19 @@ __all__ = ["build_ifs"]
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 _OWNER = "IndexedFaceSet"
+
+
+@dataclass(frozen=True)
+class _Polygons:
+    """coordIndex split into polygons: term (n,) its -1 terminators, keep (n,) the entries of the
+    polygons kept, good (P,) which polygons are kept (3 or more vertices), face_sizes / face_index
+    the kept polygons' sizes and vertex indices; texCoordIndex and colorIndex follow it."""
+
+    term: np.ndarray
+    keep: np.ndarray
+    good: np.ndarray
+    face_sizes: np.ndarray
+    face_index: np.ndarray
 
 
 def _structure(idx: np.ndarray):
@@ -53,10 +68,10 @@ def build_ifs(get: dict, fields: dict, leaf, lx, pos: int) -> IndexedFaceSet:
                 where["coordIndex"])
     keep = ~term & good[poly]
     face_sizes, face_index = sizes[good], idx[keep]
+    polys = _Polygons(term, keep, good, face_sizes, face_index)
 
-    tex_points, tex_index = _tex(get, fields, leaf, lx, pos, where, term, keep, face_index)
-    colors = _colors(get, fields, leaf, lx, pos, where, len(points), term, keep, good, face_sizes,
-                     face_index)
+    tex_points, tex_index = _tex(get, fields, leaf, lx, pos, where, polys)
+    colors = _colors(get, fields, leaf, lx, pos, where, len(points), polys)
     normal = leaf(fields, "normal", ("Normal",), _OWNER)
     del normal  # type-checked above; normals are derived from the faces downstream
     return IndexedFaceSet(None, points, face_sizes, face_index, tex_points, tex_index, colors,
@@ -72,7 +87,8 @@ def _same_structure(lx, other: np.ndarray, term: np.ndarray, what: str, pos: int
     return oidx
 
 
-def _tex(get, fields, leaf, lx, pos, where, term, keep, face_index):
+def _tex(get, fields, leaf, lx, pos, where, polys: _Polygons):
+    term, keep, face_index = polys.term, polys.keep, polys.face_index
     tnode = leaf(fields, "texCoord", ("TextureCoordinate",), _OWNER)
     if tnode is None:
         return None, None
@@ -90,8 +106,10 @@ def _tex(get, fields, leaf, lx, pos, where, term, keep, face_index):
     return tex_points, tex_index
 
 
-def _colors(get, fields, leaf, lx, pos, where, n_points, term, keep, good, face_sizes, face_index):
+def _colors(get, fields, leaf, lx, pos, where, n_points, polys: _Polygons):
     """(V, 3) per-vertex colours; per-face or indexed colours are scattered onto the vertices."""
+    term, keep, good = polys.term, polys.keep, polys.good
+    face_sizes, face_index = polys.face_sizes, polys.face_index
     cnode = leaf(fields, "color", ("Color",), _OWNER)
     if cnode is None:
         return None

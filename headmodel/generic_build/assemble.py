@@ -92,12 +92,15 @@ def build_head(mh: Path) -> GenericHead:
     cap, cap_faces, cap_of_face = hair_cap(P, Fq, T, height, ears | interior)
     fp.update(skull_points(P, scalp, cap_of_face, 0.0, mirror))
 
-    regions = _regions(p, ctx, fp, P, Fq, n, ears, interior, scalp, nose, lid_d, left_base)
+    regions = _regions(p, ctx, fp, ears=ears, interior=interior, scalp=scalp, nose=nose, lid_d=lid_d,
+                       left_base=left_base)
     return GenericHead(p, (cap, cap_faces, cap_of_face), fp, {"7.1": [float(x) for x in p.joints["head"]]},
                        regions)
 
 
-def _regions(p, ctx, fp, P, Fq, n, ears, interior, scalp, nose, lid_d, left_base):
+def _regions(p, ctx, fp, *, ears, interior, scalp, nose, lid_d, left_base):
+    P, Fq = p.face.points, p.face.faces
+    n = len(P)
     pos = lambda k: ctx.position(fp[k])
     a, b, c = pos("2.1"), pos("2.13"), pos("2.14")
     normal = np.cross(b - a, c - a)

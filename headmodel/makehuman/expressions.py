@@ -111,6 +111,24 @@ class ExpressionModel:
     motions: dict
 
 
+@dataclass(frozen=True)
+class _Subject:
+    """What every motion of one subject is built from (see build_expressions): truth neutral
+    Scene, generic head, its feature points, FAPU, neutral world points, MakeHuman root, identity
+    scale, side(which) -> left/right mask or None, eyeball centres {"l", "r"}, identity info."""
+
+    scene: object
+    generic: object
+    fps: dict
+    fapu: dict
+    world0: dict
+    root: str
+    scale: np.ndarray
+    side: object
+    eye_c: dict
+    info: dict
+
+
 def _fp_ref(fp, scene) -> FPRef:
     if fp.vertex is not None:
         return FPRef(fp.node, np.array([fp.vertex]), np.array([1.0]))
@@ -194,10 +212,11 @@ def build_expressions(truth_scene, generic, info: dict, names=None) -> Expressio
         need = {n for n in wanted if n in MOTION_TABLE}
         for key in wanted - need:
             need |= {p for p, _, _ in COMPOSITES[key.split(":", 1)[1]]}
+    subject = _Subject(truth_scene, generic, fps, fapu, world0, root, scale, side, eye_c, info)
     motions = {}
     for name in sorted(need):
         try:
-            motions[name] = _motion(name, truth_scene, generic, fps, fapu, world0, root, scale, side, eye_c, info)
+            motions[name] = _motion(name, subject)
         except ValueError as e:
             raise ValueError(f"{name}: {e}") from None
     for cname, parts in COMPOSITES.items():
@@ -209,9 +228,11 @@ def build_expressions(truth_scene, generic, info: dict, names=None) -> Expressio
     return ExpressionModel(truth_scene, world0, fapu, motions)
 
 
-def _motion(name, truth_scene, generic, fps, fapu, world0, root, scale, side, eye_c, info):
+def _motion(name, subject: _Subject):
     from headmodel.faps import fap_by_number, fap_number
 
+    truth_scene, generic, fps, fapu, world0 = subject.scene, subject.generic, subject.fps, subject.fapu, subject.world0
+    root, scale, side, eye_c, info = subject.root, subject.scale, subject.side, subject.eye_c, subject.info
     kind, fpl, axis, sign, spec = MOTION_TABLE[name]
     fp = _fp_ref(fps[fpl], truth_scene)
     f = fap_by_number(fap_number(name))

@@ -131,20 +131,21 @@ def test_cli_refuses_bad_options(tmp_path):
 
 
 def test_photo_options_reach_the_photo_settings():
-    from pipeline.commands_synth import PhotoOptions, settings_from_options
+    from pipeline.commands_synth import PhotoOptions, SynthOptions, settings_from_options
 
-    s = settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None,
-                              PhotoOptions(size="800x600", paint="#ff8000", clothing=True))
+    def options(*photo):
+        return SynthOptions("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None, *photo)
+
+    s = settings_from_options(options(PhotoOptions(size="800x600", paint="#ff8000", clothing=True)))
     assert s.photos.size == (800, 600) and s.photos.clothing
     assert s.photos.paint_color == pytest.approx((1.0, 128 / 255, 0.0))
-    plain = settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None)
+    plain = settings_from_options(options())
     assert not plain.photos.clothing and plain.photos.size == (2000, 1500) and not plain.photos.shadows
-    lit = settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None,
-                                PhotoOptions(shadows=True, light_radius_deg=3.0))
+    lit = settings_from_options(options(PhotoOptions(shadows=True, light_radius_deg=3.0)))
     assert lit.photos.shadows and lit.photos.light_radius_deg == 3.0
     for bad in (PhotoOptions(light_radius_deg=3.0), PhotoOptions(shadows=True, light_radius_deg=45.0)):
         with pytest.raises(InputError, match="--light-radius-deg"):
-            settings_from_options("cylindrical", True, "1.0", None, "png", "photos", "export", False, False, None, bad)
+            settings_from_options(options(bad))
 
 
 def test_photo_subject_manifest_and_coloured_scan(tmp_path):
