@@ -31,6 +31,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import factorized
 from fitting.scan.cleaning import median_spacing
 from headmodel.geometry import mesh_edges, vertex_normals
+from headmodel.image_sampling import sample_bilinear
 from headmodel.surface_distance import point_to_surface
 
 # the renders must differ by more than one 8-bit grey level where a round moves the skin:
@@ -190,14 +191,8 @@ def _render(view: _View, X: np.ndarray, gray: np.ndarray, depth_tol_mm: float):
 def _bilinear(img: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """img (H, W[, k]) sampled at (S,) positions (clamped to the image)."""
     H, W = img.shape[:2]
-    c = np.clip(cols, 0, W - 1.001)
-    r = np.clip(rows, 0, H - 1.001)
-    c0, r0 = np.floor(c).astype(np.int64), np.floor(r).astype(np.int64)
-    fc, fr = c - c0, r - r0
-    if img.ndim == 3:
-        fc, fr = fc[:, None], fr[:, None]
-    return ((1 - fr) * ((1 - fc) * img[r0, c0] + fc * img[r0, c0 + 1])
-            + fr * ((1 - fc) * img[r0 + 1, c0] + fc * img[r0 + 1, c0 + 1]))
+    # clamped 0.001 px short of the last row and column, as this step always sampled
+    return sample_bilinear(img, np.clip(cols, 0, W - 1.001), np.clip(rows, 0, H - 1.001))
 
 
 def _to_uint8(a: np.ndarray, b: np.ndarray, valid: np.ndarray):

@@ -11,6 +11,7 @@
     generic_build/ the generic head's builder from the vendored MakeHuman assets
     makehuman/     the MakeHuman face model: identity sliders and expression units
     geometry, surface_distance, surface_correspondence, grid, camera   arrays in, arrays out
+    image_sampling bilinear samples of an image at pixel or texture positions
     render         pictures of a scene (numpy rasterizer or open3d), contact sheets
     atomic, errors write-then-rename outputs; InputError (path and line)
 
@@ -20,5 +21,5 @@ one ``register_format`` line in formats/__init__.py.
 
 __all__ = ["scenegraph", "formats", "adt", "adt_tables", "fdt", "adt_eval", "fap_values", "temporal", "faps",
            "feature_points", "generic", "resources", "generic_build", "makehuman", "geometry",
-           "surface_distance", "surface_correspondence", "grid", "camera", "render", "scene_parts", "options", "atomic",
-           "errors"]
+           "surface_distance", "surface_correspondence", "grid", "camera", "image_sampling", "render", "scene_parts",
+           "options", "atomic", "errors"]

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from headmodel.image_sampling import sample_bilinear, texture_pixels
+
 __all__ = ["sample_colors", "range_mesh", "estimate_normals", "write_scan"]
 
 
@@ -21,20 +23,7 @@ def sample_colors(source, F, tri, bary) -> np.ndarray | None:
         return np.einsum("ik,ikj->ij", bary, source[1][F[tri]])
     _, uv, uv_faces, image = source
     st = np.einsum("ik,ikj->ij", bary, uv[uv_faces[tri]])
-    return _bilinear(image, st[:, 0], st[:, 1])
-
-
-def _bilinear(image, u, v) -> np.ndarray:
-    h, w = image.shape[:2]
-    x = np.clip(u * w - 0.5, 0, w - 1)
-    y = np.clip((1.0 - v) * h - 0.5, 0, h - 1)
-    x0 = np.minimum(np.floor(x).astype(np.int64), w - 2) if w > 1 else np.zeros(len(x), np.int64)
-    y0 = np.minimum(np.floor(y).astype(np.int64), h - 2) if h > 1 else np.zeros(len(y), np.int64)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-    top = image[y0, x0] * (1 - fx) + image[y0, x1] * fx
-    bottom = image[y1, x0] * (1 - fx) + image[y1, x1] * fx
-    return np.clip(top * (1 - fy) + bottom * fy, 0.0, 1.0)
+    return np.clip(sample_bilinear(image, *texture_pixels(st, image.shape)), 0.0, 1.0)
 
 
 def range_mesh(ray, depth, spacing, grid_shape, wrap: bool, ratio: float, P, d) -> np.ndarray:

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from headmodel.image_sampling import sample_bilinear, texture_pixels
 from synth.shadows import Shadows, key_light_visibility
 
-__all__ = ["Light", "PhotoPart", "Frame", "rasterize_parts", "shade_frame", "sample_bilinear",
-           "finish"]
+__all__ = ["Light", "PhotoPart", "Frame", "rasterize_parts", "shade_frame", "finish"]
 
 
 @dataclass(frozen=True)
@@ -162,26 +162,6 @@ def _merge(a: Frame, b: Frame) -> Frame:
                  cat(a.P, b.P), cat(a.N, b.N), cat(a.uv, b.uv), np.minimum(a.depth, b.depth))
 
 
-def sample_bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear lookup, (0, 0) the image's bottom-left (VRML), edges clamped.
-
-    image : (h, w) or (h, w, c), any dtype; uv (M, 2) -> (M,) or (M, c) float64
-    (only the four texels per sample are converted, so big uint8 textures stay cheap)
-    """
-    h, w = image.shape[:2]
-    x = np.clip(uv[:, 0] * w - 0.5, 0, w - 1)
-    y = np.clip((1.0 - uv[:, 1]) * h - 0.5, 0, h - 1)
-    x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
-    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-    fx, fy = x - x0, y - y0
-    if image.ndim == 3:
-        fx, fy = fx[:, None], fy[:, None]
-    g = lambda yy, xx: image[yy, xx].astype(np.float64)  # noqa: E731
-    top = g(y0, x0) * (1 - fx) + g(y0, x1) * fx
-    bot = g(y1, x0) * (1 - fx) + g(y1, x1) * fx
-    return top * (1 - fy) + bot * fy
-
-
 def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, background: np.ndarray,
                 paint_color: np.ndarray, *, shadows: Shadows | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Linear-light picture and paint coverage.
@@ -199,12 +179,12 @@ def shade_frame(frame: Frame, parts: list[PhotoPart], camera, light: Light, back
         if not len(sel):
             continue
         if p.texture is not None:
-            albedo[sel] = sample_bilinear(p.texture, frame.uv[sel]) / 255.0
+            albedo[sel] = sample_bilinear(p.texture, *texture_pixels(frame.uv[sel], p.texture.shape)) / 255.0
         else:
             albedo[sel] = np.asarray(p.color)
         albedo[sel] **= 2.2       # textures and colours are sRGB; light adds up linearly
         if p.paint is not None:
-            paint[sel] = sample_bilinear(p.paint, frame.uv[sel]) / 255.0
+            paint[sel] = sample_bilinear(p.paint, *texture_pixels(frame.uv[sel], p.paint.shape)) / 255.0
     albedo = albedo * (1 - paint[:, None]) + paint[:, None] * np.asarray(paint_color) ** 2.2
     n = _unit(frame.N)
     v = _unit(camera.center - frame.P)

@@ -54,7 +54,7 @@ def _vertex_colors(scene, base_dir) -> np.ndarray:
     """(M, 3) float colours in [0, 1] of every vertex in head_arrays order: textured meshes
     sampled at each vertex's texture coordinate, the others their material colour."""
     from headmodel.scene_parts import load_texture
-    from synth.shading import sample_bilinear
+    from headmodel.image_sampling import sample_bilinear, texture_pixels
 
     out = []
     for shape, _ in scene.shapes():
@@ -64,7 +64,7 @@ def _vertex_colors(scene, base_dir) -> np.ndarray:
         if tex is not None and ifs.tex_points is not None:
             first = np.zeros(ifs.n_points, np.int64)
             first[ifs.face_index] = ifs.tex_index if ifs.tex_index is not None else ifs.face_index
-            col = sample_bilinear(tex[:, :, :3], ifs.tex_points[first]) / 255.0
+            col = sample_bilinear(tex[:, :, :3], *texture_pixels(ifs.tex_points[first], tex.shape)) / 255.0
         out.append(np.clip(col, 0.0, 1.0))
     return np.concatenate(out)
 

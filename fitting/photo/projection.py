@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from headmodel.image_sampling import sample_bilinear
+
 __all__ = ["visible", "chain_samples", "head_rotation", "moments", "sample_image", "silhouette_pairs",
            "outline_residual", "outline_fit"]
 
@@ -119,8 +121,7 @@ def outline_residual(cams, sil, place):
 
 
 def sample_image(img: np.ndarray, uv: np.ndarray, outside: float = 30.0) -> np.ndarray:
-    """Bilinear samples (n,) of a float image (H, W) at pixels uv (n, 2); ``outside`` off it."""
-    from scipy.ndimage import map_coordinates
-
-    v = map_coordinates(img, [uv[:, 1], uv[:, 0]], order=1, mode="constant", cval=outside)
-    return np.minimum(v, outside)
+    """Bilinear samples (n,) of a float image (H, W) at pixels uv (n, 2), in the image's dtype;
+    ``outside`` off it, and no sample above ``outside``."""
+    v = sample_bilinear(img, uv[:, 0], uv[:, 1], outside=outside)
+    return np.minimum(v.astype(img.dtype, copy=False), outside)

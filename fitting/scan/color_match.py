@@ -15,19 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from headmodel.image_sampling import sample_bilinear, texture_pixels
+
 __all__ = ["template_vertex_colors", "normalise_colors", "skin_like"]
-
-
-def _bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """(M, c) float bilinear lookup of image (h, w, c) at uv (M, 2), (0, 0) bottom-left."""
-    h, w = image.shape[:2]
-    x = np.clip(uv[:, 0] * w - 0.5, 0, w - 1)
-    y = np.clip((1.0 - uv[:, 1]) * h - 0.5, 0, h - 1)
-    x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
-    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    g = lambda yy, xx: image[yy, xx].astype(np.float64)  # noqa: E731
-    return (g(y0, x0) * (1 - fx) + g(y0, x1) * fx) * (1 - fy) + (g(y1, x0) * (1 - fx) + g(y1, x1) * fx) * fy
 
 
 def template_vertex_colors(scene, skin: str = "Face", base_dir=None) -> np.ndarray | None:
@@ -55,7 +45,8 @@ def template_vertex_colors(scene, skin: str = "Face", base_dir=None) -> np.ndarr
     img = img[:, :, :3].astype(np.float64) / (255.0 if img.dtype == np.uint8 else 65535.0)
     first = np.zeros(ifs.n_points, np.int64)
     first[ifs.face_index] = ifs.tex_index if ifs.tex_index is not None else ifs.face_index
-    return np.clip(_bilinear(img, np.asarray(ifs.tex_points, float)[first]), 0.0, 1.0)
+    uv = np.asarray(ifs.tex_points, float)[first]
+    return np.clip(sample_bilinear(img, *texture_pixels(uv, img.shape)), 0.0, 1.0)
 
 
 def normalise_colors(C: np.ndarray, region: np.ndarray | None = None) -> np.ndarray:
