@@ -86,7 +86,7 @@ class TextureFlowOptions:
     depth_tol_mm: float = 2.0
     min_facing: float = 0.5
     consistency_px: float = 0.75
-    patch_stride: int = 3
+    patch_stride: int = 4
     texture_scale: float = 0.005
     smooth: float = 1.0
     max_offset_mm: float = 10.0
