@@ -5,30 +5,77 @@ family the neutral is exact (the synthetic head has the generic topology), so th
 registration's own scan-to-fit median is the capture's and is asserted too.
 
 Bounds from ``bench/capture_registration_study.py --family ict-jaw --seeds 0-4`` (24 Dec
-2026, docs/capture_registration.md, "A fourth family"), each the worst seed's figure plus 20 %.
-Seeds 0-4: mean error 0.372-0.866 / 1.127-1.448 / 1.706-2.172 mm at open_jaw 360 / 720 /
-1080 (seed 1: 0.632 / 1.229 / 2.172), scan-to-fit median 0.099-0.156 mm (seed 1: 0.118-0.138).
+2026, each lip read on its own lip, docs/capture_registration.md, "A fourth family"), each
+the worst seed's figure plus 20 %.  Seeds 0-4: mean error 0.375-0.842 / 1.043-1.425 /
+1.590-1.904 mm at open_jaw 360 / 720 / 1080 (seed 1: 0.441 / 1.425 / 1.730), scan-to-fit
+median 0.110-0.152 mm (seed 1: 0.115-0.138).
 The mean error is over the issue's 0.5 mm from 720 on: this records where the registration
 stands on a motion the project did not make, so that it does not get worse.
 """
 
+import numpy as np
 import pytest
 
+from headmodel.generic import load_generic_head
 from helpers.capture_families import register_family_case
 from helpers.corpora import corpus_file
 from helpers.ict_family import ICT_FILE, ict_transfer_case, load_ict
+from helpers.lip_sides import mesh_sides, slit_rims
 
 SEED = 1
 MARGIN = 1.2
-WORST_MEAN_MM = {360.0: 0.866, 720.0: 1.448, 1080.0: 2.172}
-WORST_SCAN_TO_FIT_MM = 0.156
+WORST_MEAN_MM = {360.0: 0.842, 720.0: 1.425, 1080.0: 1.904}
+WORST_SCAN_TO_FIT_MM = 0.152
+OPEN_MOUTH_MM = 5.0     # a third of the 18-22 mm the inner lips part at 1080 on seeds 0 and 1
 
 
 @pytest.fixture(scope="module")
-def registered():
+def case():
     ict = load_ict(corpus_file(*ICT_FILE))      # skips, saying where it looked, without the corpus
-    case = ict_transfer_case(SEED, ict, key="open_jaw")
+    return ict_transfer_case(SEED, ict, key="open_jaw")
+
+
+@pytest.fixture(scope="module")
+def registered(case):
     return {r["amplitude"]: r for r in register_family_case(case)}
+
+
+def _slit_sheet(n: int = 21, gap: float = 0.05):
+    """A 20 x 20 mm sheet cut along y = 0 from x = 5 to 15 (a mouth: its rims gap mm apart,
+    joined at the corners), the lower rim's vertices separate from the upper's."""
+    xs = np.linspace(0.0, 20.0, n)
+    ys = np.concatenate([np.linspace(-10.0, -gap / 2, n // 2 + 1), np.linspace(gap / 2, 10.0, n // 2 + 1)])
+    X, Y = np.meshgrid(xs, ys)
+    V = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
+    rows, cols = len(ys), len(xs)
+    F = []
+    for r in range(rows - 1):
+        for c in range(cols - 1):
+            if r == n // 2 and 5.0 <= xs[c] < 15.0:
+                continue                                  # the slit: no faces across it
+            a, b, d, e = r * cols + c, r * cols + c + 1, (r + 1) * cols + c, (r + 1) * cols + c + 1
+            F += [[a, b, e], [a, e, d]]
+    return V, np.array(F)
+
+
+def test_a_lip_vertex_is_told_from_the_other_lip_by_the_surface():
+    V, F = _slit_sheet()
+    upper, lower = slit_rims(V, F, np.array([10.0, 0.0, 0.0]))
+    assert V[upper, 1] > 0 > V[lower, 1] and abs(V[upper, 0] - 10.0) <= 1.0
+    side = mesh_sides(V, F, upper, lower)
+    mid = (np.abs(V[:, 0] - 10.0) <= 3.0) & (np.abs(V[:, 1]) <= 4.0)     # both rims 0.05 mm apart
+    assert np.all(side[mid & (V[:, 1] > 0)] == 1) and np.all(side[mid & (V[:, 1] < 0)] == -1)
+
+
+def test_a_transferred_jaw_opening_opens_the_mouth(case):
+    # ICT's jawOpen opens the mouth (its midline below the slit moves ~23 mm at 1080, above
+    # it ~1.3): the lower inner lip must leave the upper, as a closest point across the shut
+    # mouth did not (0.0-1.5 mm apart before the lips were read each on its own)
+    _, fps = load_generic_head()
+    top = max(case.captures, key=lambda c: c.amplitude)
+    d = top.true_displacement
+    gap = d[fps["2.2"].vertex, 1] - d[fps["2.3"].vertex, 1]
+    assert gap > OPEN_MOUTH_MM, gap
 
 
 @pytest.mark.parametrize("amplitude", sorted(WORST_MEAN_MM))

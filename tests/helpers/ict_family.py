@@ -47,6 +47,7 @@ from headmodel.surface_distance import point_to_surface  # noqa: E402
 
 from helpers.capture_families import (OPEN_JAW_MAX, STRETCH_MAX, CaptureCase, FamilyCapture, family_case,  # noqa: E402
                                       reshaped_generic)
+from helpers.lip_sides import mesh_sides, slit_rims  # noqa: E402
 from helpers.skin_textures import skin_texture  # noqa: E402
 
 __all__ = ["ICT_FILE", "IctHead", "IctMotion", "load_ict", "ict_identity", "random_open_jaw", "random_smile_l",
@@ -164,11 +165,23 @@ def _scan(V, F, *, seed, pose_deg, n_points, noise_mm, texture=None):
     return ScanCloud(P, N, colors=C), pose
 
 
-def _read_at_fit(head: IctHead, fit, to_model: np.ndarray):
+def _read_at_fit(head: IctHead, fit, to_model: np.ndarray, lips=None):
     """(dist (n,) mm, truth_for): each fitted Face vertex's distance to the ICT skin placed by
     ``to_model`` (4, 4) (ICT frame -> model), and truth_for(motion) -> (a -> (n, 3) the ICT
-    displacement at those closest points, in the model frame)."""
-    dist, _, tri, bary = point_to_surface(fit.scene.world_points("Face"), transform_points(to_model, head.V), head.F)
+    displacement at those closest points, in the model frame).  lips: None, or (zone (n,) bool,
+    side (n,) of the Face, side (V_ict,) of the ICT skin; +1 upper lip, -1 lower,
+    :mod:`helpers.lip_sides`): a zone vertex takes its closest point on its own lip only."""
+    Vi = transform_points(to_model, head.V)
+    Vf = fit.scene.world_points("Face")
+    dist, _, tri, bary = point_to_surface(Vf, Vi, head.F)
+    if lips is not None:
+        zone, side, ict_side = lips
+        tri_side = np.sign(ict_side[head.F].sum(axis=1))
+        for s in (1, -1):
+            ids, faces = np.flatnonzero(zone & (side == s)), np.flatnonzero(tri_side == s)
+            if len(ids) and len(faces):
+                d, _, t, b = point_to_surface(Vf[ids], Vi, head.F[faces])
+                dist[ids], tri[ids], bary[ids] = d, faces[t], b
     corners, R = head.F[tri], to_model[:3, :3]
 
     def truth_for(motion):
@@ -250,8 +263,8 @@ def ict_transfer_case(seed: int, ict: dict, amplitudes=None, *, key: str = "open
     as in :func:`ict_cases`) transferred onto a synthetic head of the generic topology (the
     generic head smoothly reshaped, as the hinge and lip families' heads).  The generic head
     is fitted to the identity's clean scan; each of its Face vertices takes the ICT
-    displacement at its closest point on the identity (turned into the model frame), and that
-    field moves the synthetic head.  Scanned as the other families' (neutral posed up to 3
+    displacement at its closest point on the identity (turned into the model frame; a lip
+    vertex on its own lip, :mod:`helpers.lip_sides`), and that field moves the synthetic head.  Scanned as the other families' (neutral posed up to 3
     degrees, captures up to ``capture_pose_deg`` further, ``noise_mm`` along the rays)."""
     rng = np.random.default_rng([seed, 1717])
     motion = {"open_jaw": random_open_jaw, "stretch_l_cornerlip": random_smile_l}[key](rng)
@@ -259,7 +272,14 @@ def ict_transfer_case(seed: int, ict: dict, amplitudes=None, *, key: str = "open
     P, N, pose, _ = range_scan(head.V, head.F, n_points=n_points, noise_mm=0.0, pose_deg=(0.0, 0.0, 0.0), seed=seed)
     generic, fps = load_generic_head()
     fit = fit_neutral_to_scan(generic, fps, ScanCloud(P, N), face_mask=generic_regions()["face"])
-    _, truth_for = _read_at_fit(head, fit, fit.scan_to_model @ pose)
+    to_model = fit.scan_to_model @ pose
+    Vf, Vi = fit.scene.world_points("Face"), transform_points(to_model, head.V)
+    # each lip carries its own lip's motion: across a shut mouth the closest point may be on
+    # the other lip, and a jaw opening read that way keeps the mouth shut
+    upper, lower = slit_rims(Vi, head.F, Vf[fps["2.2"].vertex])
+    lips = (generic_regions()["lips"], mesh_sides(Vf, fit.scene.node("Face").triangles(), fps["2.2"].vertex,
+                                                  fps["2.3"].vertex), mesh_sides(Vi, head.F, upper, lower))
+    _, truth_for = _read_at_fit(head, fit, to_model, lips)
     scene, fps = reshaped_generic(rng)
     return family_case(seed, rng, scene, fps, motion, key, truth_for(motion), amplitudes or ICT_AMPLITUDES[key],
                        {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg,
