@@ -50,7 +50,8 @@ from helpers.capture_families import (OPEN_JAW_MAX, STRETCH_MAX, CaptureCase, Fa
 from helpers.lip_sides import mesh_sides, slit_rims  # noqa: E402
 from helpers.skin_textures import skin_texture  # noqa: E402
 
-__all__ = ["ICT_FILE", "IctHead", "IctMotion", "load_ict", "ict_identity", "random_open_jaw", "random_smile_l",
+__all__ = ["ICT_FILE", "IctHead", "IctMotion", "load_ict", "ict_identity", "ict_displacement", "random_open_jaw",
+           "random_smile_l",
            "random_brow_l", "random_blink_l",
            "ict_cases", "face_to_true_surface", "ICT_AMPLITUDES", "ict_transfer_case"]
 
