@@ -391,7 +391,7 @@ def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.
         if not (a > MIN_GREY_DIFFERENCE and b < a * (1.0 - o.min_gain)):
             break
         Y, diffs, kept, before, after = proposal, diffs2, kept + 1, a, b
-        if k + 1 < o.rounds:          # the flow (half the step's time) only for a round to come
+        if k + 1 < o.rounds:          # the flow, a round's dearest part, only for a round to come
             offsets, w, _ = texture_targets(Y, F, texture, captured, region, views, o, renders=(renders2, diffs2))
     slide = np.linalg.norm(Y - Y0, axis=1)[region]
     return Y, {"rounds_kept": kept, "loss_before": before, "loss_after": after, "pixel_mm": pixel,

@@ -17,6 +17,8 @@ median, in 135 evaluations, 2.5 s); ``pose_steps.chamfer`` then refines it.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
 from fitting.photo.projection import sample_image
 
@@ -54,8 +56,6 @@ def two_sided_cost(head, dts: dict, paint: dict, vis: dict, s, Rm, T) -> float:
     """Mean truncated px from the grid samples seen (vis {view: (S,) bool}) at (s, Rm, T) to
     the paint (distance images dts) plus from the paint pixels (paint {view: (P, 2)}) to
     the projected samples, summed over the views."""
-    from scipy.spatial import cKDTree
-
     X = head.place(head.samples, s, Rm, T)
     total = 0.0
     for v, cam in head.cams.items():
@@ -71,8 +71,6 @@ def two_sided_cost(head, dts: dict, paint: dict, vis: dict, s, Rm, T) -> float:
 
 
 def _turn(axis: np.ndarray, deg: float) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
     return Rotation.from_rotvec(np.radians(deg) * axis).as_matrix()
 
 

@@ -166,18 +166,21 @@ def _scan(V, F, *, seed, pose_deg, n_points, noise_mm, texture=None):
     return ScanCloud(P, N, colors=C), pose
 
 
-def _read_at_fit(head: IctHead, fit, to_model: np.ndarray, lips=None):
+def _read_at_fit(head: IctHead, fit, to_model: np.ndarray, fps=None):
     """(dist (n,) mm, truth_for): each fitted Face vertex's distance to the ICT skin placed by
     ``to_model`` (4, 4) (ICT frame -> model), and truth_for(motion) -> (a -> (n, 3) the ICT
-    displacement at those closest points, in the model frame).  lips: None, or (zone (n,) bool,
-    side (n,) of the Face, side (V_ict,) of the ICT skin; +1 upper lip, -1 lower,
-    :mod:`helpers.lip_sides`): a zone vertex takes its closest point on its own lip only."""
+    displacement at those closest points, in the model frame).  With the generic head's
+    feature points ``fps``, a lips vertex takes its closest point on its own lip only
+    (:mod:`helpers.lip_sides`): across a shut mouth the closest point may be on the other
+    lip, and a jaw opening read that way keeps the mouth shut."""
     Vi = transform_points(to_model, head.V)
     Vf = fit.scene.world_points("Face")
     dist, _, tri, bary = point_to_surface(Vf, Vi, head.F)
-    if lips is not None:
-        zone, side, ict_side = lips
-        tri_side = np.sign(ict_side[head.F].sum(axis=1))
+    if fps is not None:
+        upper, lower = slit_rims(Vi, head.F, Vf[fps["2.2"].vertex])
+        zone = generic_regions()["lips"]
+        side = mesh_sides(Vf, fit.scene.node("Face").triangles(), fps["2.2"].vertex, fps["2.3"].vertex)
+        tri_side = np.sign(mesh_sides(Vi, head.F, upper, lower)[head.F].sum(axis=1))
         for s in (1, -1):
             ids, faces = np.flatnonzero(zone & (side == s)), np.flatnonzero(tri_side == s)
             if len(ids) and len(faces):
@@ -273,14 +276,7 @@ def ict_transfer_case(seed: int, ict: dict, amplitudes=None, *, key: str = "open
     P, N, pose, _ = range_scan(head.V, head.F, n_points=n_points, noise_mm=0.0, pose_deg=(0.0, 0.0, 0.0), seed=seed)
     generic, fps = load_generic_head()
     fit = fit_neutral_to_scan(generic, fps, ScanCloud(P, N), face_mask=generic_regions()["face"])
-    to_model = fit.scan_to_model @ pose
-    Vf, Vi = fit.scene.world_points("Face"), transform_points(to_model, head.V)
-    # each lip carries its own lip's motion: across a shut mouth the closest point may be on
-    # the other lip, and a jaw opening read that way keeps the mouth shut
-    upper, lower = slit_rims(Vi, head.F, Vf[fps["2.2"].vertex])
-    lips = (generic_regions()["lips"], mesh_sides(Vf, fit.scene.node("Face").triangles(), fps["2.2"].vertex,
-                                                  fps["2.3"].vertex), mesh_sides(Vi, head.F, upper, lower))
-    _, truth_for = _read_at_fit(head, fit, to_model, lips)
+    _, truth_for = _read_at_fit(head, fit, fit.scan_to_model @ pose, fps)
     scene, fps = reshaped_generic(rng)
     return family_case(seed, rng, scene, fps, motion, key, truth_for(motion), amplitudes or ICT_AMPLITUDES[key],
                        {"n_points": n_points, "noise_mm": noise_mm, "capture_pose_deg": capture_pose_deg,
