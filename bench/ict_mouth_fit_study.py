@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     ict = load_ict(corpora_root().joinpath(*ICT_FILE))
     generic, fps = load_generic_head()
-    print("seed  2.2 y  2.3 y  folded mm  slit y  mouth - slit mm  profile constraints")
+    print("seed  2.2 y  2.3 y  folded mm  slit y  mouth - slit mm  2.2 from (confidence)  profile constraints")
     for seed in seed_list(a.seeds):
         rng = np.random.default_rng([seed, 1717])              # ict_transfer_case's draw
         motion = random_open_jaw(rng)
@@ -64,9 +64,12 @@ def main(argv=None) -> int:
         Vf = fit.scene.world_points("Face")
         up, lo = Vf[fps["2.2"].vertex], Vf[fps["2.3"].vertex]
         slit = _slit_height(Vi, np.linalg.norm(ict_displacement(head, motion, 1080.0), axis=1), up)
-        used = sorted(fit.metrics["feature_points_used"])
+        report = fit.metrics["feature_points_used"]
+        used = sorted(report)
+        mouth = report.get("2.2", {})
+        src = f"{mouth.get('source', '-')} ({mouth.get('confidence', 0.0):.2f})"
         print(f"{seed:4d}  {up[1]:6.1f} {lo[1]:6.1f}  {max(lo[1] - up[1], 0.0):8.1f}  {slit:6.1f}  "
-              f"{up[1] - slit:+14.1f}   {' '.join(used)}", flush=True)
+              f"{up[1] - slit:+14.1f}  {src:>20s}  {' '.join(used)}", flush=True)
     return 0
 
 

@@ -161,8 +161,8 @@ def profile_check(cloud, true_tip_mm: np.ndarray, generic) -> dict:
     scene, fps = generic
     if not _REF:
         V0 = transform_points(scene.world_matrix("Face"), scene.node("Face").points)
-        Pg, Ng = fs._surface_samples(V0, scene.node("Face").triangles())
-        _REF.append(reference_profile(Pg, Ng, fs._generic_profile_positions(scene, fps)))
+        Pg, Ng = fs.surface_samples(V0, scene.node("Face").triangles())
+        _REF.append(reference_profile(Pg, Ng, fs.generic_profile_positions(scene, fps)))
     work = working_cloud(clean_scan(cloud, outliers_and_normals=False), 1.5)
     try:
         pos, conf = profile_features(work.points, work.normals, _REF[0]).features["nose_tip"]

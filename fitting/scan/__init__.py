@@ -11,6 +11,7 @@ Data flow, one module each::
     profile           symmetry plane, profile line and nose tip of a head surface
     profile_reference the generic head's profile, matched onto the scan's line
     features          the profile features (nose tip, lips, chin ...) as positions with confidences
+    mouth_slit        the mouth where the lips meet, read on the unsmoothed profile of the dense scan
     profile_points    the generic head's side of that match (its feature positions, surface samples)
     profile_align     the similarity that puts the scan's profile onto the generic head's
     initial_scaling   the seed's similarity, piecewise vertical scaling and horizontal wrap
@@ -30,6 +31,7 @@ from fitting.scan.frame import UprightScan, upright_scan
 from fitting.scan.inspect import inspect_scan, write_inspection
 from fitting.scan.cleaning import UNITS_MM, ScanCloud, clean_scan, load_scan, working_cloud
 from fitting.scan.features import profile_features
+from fitting.scan.mouth_slit import SlitOptions, mouth_slit
 from fitting.scan.fit_scan import MIN_FACE_COVERAGE, FitResult, ScanFitOptions, ScanFitResult, fit_neutral_to_scan
 from fitting.scan.profile import MPEG4_LABELS, Profile
 from fitting.scan.profile_reference import ReferenceProfile, reference_profile
@@ -37,4 +39,4 @@ from fitting.scan.profile_reference import ReferenceProfile, reference_profile
 __all__ = ["fit_neutral_to_scan", "ScanFitOptions", "ScanFitResult", "FitResult", "MIN_FACE_COVERAGE", "load_scan", "clean_scan", "working_cloud",
            "ScanCloud", "UNITS_MM", "profile_features", "Profile", "MPEG4_LABELS", "reference_profile",
            "ReferenceProfile", "upright_scan", "UprightScan", "FitRefused", "check_confidence",
-           "fit_confidence", "inspect_scan", "write_inspection"]
+           "fit_confidence", "inspect_scan", "write_inspection", "mouth_slit", "SlitOptions"]

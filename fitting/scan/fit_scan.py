@@ -24,6 +24,8 @@ import numpy as np
 
 from fitting.neutral_fit import FitResult, fapu_metrics, move_all_but, working_skin
 from fitting.scan.confidence import LIMITS
+from fitting.scan.mouth_slit import mouth_slit
+from fitting.scan.profile import MPEG4_LABELS
 from fitting.scan.profile_points import generic_profile_positions, surface_samples, with_lateral
 from headmodel.errors import InputError
 from headmodel.options import with_changes
@@ -41,6 +43,7 @@ COLOR_WEIGHT_MM, COLOR_STAGES = 80.0, 4
 REVERSE_WEIGHT, EYELID_REVERSE_WEIGHT, REVERSE_STAGES, REFINE_SMOOTH = 1.0, 10.0, 2, 0.3
 # profile features strong enough to hold the fit to the end (others only place the scaling)
 _CONSTRAINED = ("nose_tip", "mouth", "upper_lip", "lower_lip", "chin_boss", "nose_bridge")
+_COINCIDENT_MM = 0.05
 
 
 @dataclass(frozen=True)
@@ -55,7 +58,6 @@ class _LandmarkPairs:
 
 def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
     """(generic positions, scan positions, weights, report) for the similarity."""
-    from fitting.scan.profile import MPEG4_LABELS
     from headmodel.feature_points import feature_point_positions
 
     report = {}
@@ -163,8 +165,11 @@ def _fit_upright(scene_generic, feature_points, scan, up, orient_s, o: ScanFitOp
         scan_prof = profile_features(work.points, work.normals, ref)
     except ValueError as e:
         raise InputError(f"cannot find a face profile on the scan ({e}): is it a head scan?") from None
+    slit = _with_slit(scan_prof, full)
     lm_mm = up.landmarks_mm
     g, s, w, report = _landmark_pairs(gen_prof, scan_prof, scene_generic, feature_points, lm_mm)
+    if slit and report.get(MPEG4_LABELS["mouth"], {}).get("source") == "profile":
+        report[MPEG4_LABELS["mouth"]]["source"] = "profile slit"
     sec["profile_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -258,6 +263,19 @@ def _initialise(work, full, gen_prof, scan_prof, pairs: _LandmarkPairs, V0, Pg, 
             "knots": (kf, kt), "wrap": fac, "T_icp": T, "pg": pg, "ps": ps, "face_mask": face_mask}
 
 
+def _with_slit(profile, full) -> bool:
+    """Whether the profile's mouth was replaced by the slit between the lips on the dense
+    scan ``full`` (:mod:`fitting.scan.mouth_slit`), which it is when that is the surer of the
+    two."""
+    if full.normals is None:
+        return False
+    slit = mouth_slit(full.points, full.normals, profile)
+    if slit is None or slit[1] <= profile.features.get("mouth", (None, 0.0))[1]:
+        return False
+    profile.features["mouth"] = slit
+    return True
+
+
 def _color_options(scene, skin, work, face_mask) -> dict:
     """NRICP colour-matching options when both the scan and the skin's texture have colour."""
     from fitting.scan.color_match import normalise_colors, template_vertex_colors
@@ -318,9 +336,13 @@ def _constraints(report, fps, skin, F, V0, pg, ps, lm_mm, to_model, conf):
     else:
         for k in _CONSTRAINED:
             if k in pg and k in ps and conf.get(k, 0.0) >= 0.5:
-                ids.append([int(np.argmin(np.linalg.norm(V0 - pg[k], axis=1)))] * 3)
-                bary.append([1.0, 0.0, 0.0])
-                pos.append(transform_points(to_model, ps[k][None])[0])
+                d = np.linalg.norm(V0 - pg[k], axis=1)
+                # every vertex at the nearest one's place: the closed lips' contact has an
+                # upper and a lower copy, and holding only one lets the other lip fold over it
+                for v in np.flatnonzero(d <= d.min() + _COINCIDENT_MM):
+                    ids.append([int(v)] * 3)
+                    bary.append([1.0, 0.0, 0.0])
+                    pos.append(transform_points(to_model, ps[k][None])[0])
         weight = 3.0
     if not ids:
         return None, weight
