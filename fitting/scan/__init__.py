@@ -11,7 +11,7 @@ Data flow, one module each::
     profile           symmetry plane, profile line and nose tip of a head surface
     profile_reference the generic head's profile, matched onto the scan's line
     features          the profile features (nose tip, lips, chin ...) as positions with confidences
-    mouth_slit        the mouth where the lips meet, read on the unsmoothed profile of the dense scan
+    mouth             the mouth where the lips meet, read on the unsmoothed profile of the dense scan
     profile_points    the generic head's side of that match (its feature positions, surface samples)
     profile_align     the similarity that puts the scan's profile onto the generic head's
     initial_scaling   the seed's similarity, piecewise vertical scaling and horizontal wrap
@@ -31,7 +31,7 @@ from fitting.scan.frame import UprightScan, upright_scan
 from fitting.scan.inspect import inspect_scan, write_inspection
 from fitting.scan.cleaning import UNITS_MM, ScanCloud, clean_scan, load_scan, working_cloud
 from fitting.scan.features import profile_features
-from fitting.scan.mouth_slit import SlitOptions, mouth_slit
+from fitting.scan.mouth import SlitOptions, mouth_slit
 from fitting.scan.fit_scan import MIN_FACE_COVERAGE, FitResult, ScanFitOptions, ScanFitResult, fit_neutral_to_scan
 from fitting.scan.profile import MPEG4_LABELS, Profile
 from fitting.scan.profile_reference import ReferenceProfile, reference_profile

@@ -24,7 +24,7 @@ import numpy as np
 
 from fitting.neutral_fit import FitResult, fapu_metrics, move_all_but, working_skin
 from fitting.scan.confidence import LIMITS
-from fitting.scan.mouth_slit import mouth_slit
+from fitting.scan.mouth import mouth_slit
 from fitting.scan.profile import MPEG4_LABELS
 from fitting.scan.profile_points import generic_profile_positions, surface_samples, with_lateral
 from headmodel.errors import InputError
@@ -265,7 +265,7 @@ def _initialise(work, full, gen_prof, scan_prof, pairs: _LandmarkPairs, V0, Pg, 
 
 def _with_slit(profile, full) -> bool:
     """Whether the profile's mouth was replaced by the slit between the lips on the dense
-    scan ``full`` (:mod:`fitting.scan.mouth_slit`), which it is when that is the surer of the
+    scan ``full`` (:mod:`fitting.scan.mouth`), which it is when that is the surer of the
     two."""
     if full.normals is None:
         return False
@@ -337,9 +337,15 @@ def _constraints(report, fps, skin, F, V0, pg, ps, lm_mm, to_model, conf):
         for k in _CONSTRAINED:
             if k in pg and k in ps and conf.get(k, 0.0) >= 0.5:
                 d = np.linalg.norm(V0 - pg[k], axis=1)
-                # every vertex at the nearest one's place: the closed lips' contact has an
-                # upper and a lower copy, and holding only one lets the other lip fold over it
-                for v in np.flatnonzero(d <= d.min() + _COINCIDENT_MM):
+                held = [int(np.argmin(d))]
+                if report.get(MPEG4_LABELS.get(k, k), {}).get("source") == "profile slit":
+                    # where the lips meet: the closed lips' contact has an upper and a lower
+                    # copy, and holding only one let the other lip fold over it (ICT-FaceKit
+                    # identities 12 and 13 by 6.0 and 6.5 mm).  A mouth carried over from the
+                    # generic's profile holds only one: holding both there cost the synthetic
+                    # heads 0.03-0.23 mm of lips p95 (docs/capture_registration.md)
+                    held = np.flatnonzero(d <= d.min() + _COINCIDENT_MM)
+                for v in held:
                     ids.append([int(v)] * 3)
                     bary.append([1.0, 0.0, 0.0])
                     pos.append(transform_points(to_model, ps[k][None])[0])

@@ -6,7 +6,7 @@ import pytest
 from fitting.scan.cleaning import ScanCloud
 from fitting.scan.features import profile_features
 from fitting.scan.fit_scan import fit_neutral_to_scan
-from fitting.scan.mouth_slit import SlitOptions, mouth_slit
+from fitting.scan.mouth import SlitOptions, mouth_slit
 from headmodel.generic import generic_regions, load_generic_head
 from helpers.corpora import corpus_file
 from helpers.ict_family import ICT_FILE, ict_identity, load_ict, random_open_jaw
@@ -80,7 +80,7 @@ def test_points_and_normals_must_agree():
 @pytest.mark.parametrize("seed", [1, 12, 13, 16])
 def test_real_faces_that_folded_the_mouth_fit_with_the_lips_in_order(seed):
     # ICT-FaceKit identities whose neutral fit folded the lower lip over the upper by 3.4-4.4 mm
-    # before the slit was read; with it 0.4-0.5 mm on these four (the closed lips' two copies
+    # before the slit was read; with it 0.3-0.6 mm on these four (the closed lips' two copies
     # side by side, 0.0-0.7 mm on all 19 fitted: docs/capture_registration.md, "The mouth from
     # the lips' slit").  Bound: 1.5 mm, under half the smallest fold seen
     ict = load_ict(corpus_file(*ICT_FILE))      # skips, saying where it looked, without the corpus

@@ -8,7 +8,10 @@ lips are flat or whose upper lip overhangs, that placement is weak (confidence u
 no fit constraint) and the fit may fold the lips (docs/capture_registration.md, "The neutral
 fit folds the mouth").  Here the unsmoothed profile of the dense scan is read for the slit
 itself: a run of 1 mm height bins, a few millimetres long at most, that lies behind the lips
-on both sides of it (or holds no scan at all) by at least ``min_deficit_mm``.
+on both sides of it (or holds no scan at all) by at least ``SlitOptions.min_deficit``.  Only
+the face's front counts (points near the smoothed profile, each bin's front its second most
+forward point): a chin's underside, the neck and a scanner's stray points would otherwise
+make slits of their own (the versions measured are in the doc).
 
     mouth_slit(P, N, profile, options)   -> (position (3,), confidence) or None
 """
@@ -34,7 +37,10 @@ class SlitOptions:
     gap_deficit : the depth an empty bin counts as (a hole between two lips)
     max_run     : a longer run is no closed mouth's slit (an open mouth, a hole in the scan)
     full        : the deficit that makes confidence 1
-    front_quantile : the share of a bin's points behind its front (outliers in front ignored)
+    front_rank  : a bin's front is its points' front_rank-th most forward depth (outliers ignored)
+    tube        : points farther than this from the smoothed profile are not the face's front
+    max_step    : the two lips' fronts either side of a slit lie within this of each other (a
+                  chin's underside above the neck, with a gap between, does not)
     """
 
     band: float = 4.0
@@ -44,7 +50,9 @@ class SlitOptions:
     gap_deficit: float = 3.0
     max_run: int = 6
     full: float = 3.0
-    front_quantile: float = 0.75
+    front_rank: int = 2
+    tube: float = 5.0
+    max_step: float = 8.0
 
 
 def mouth_slit(P: np.ndarray, N: np.ndarray, profile, options: SlitOptions = SlitOptions()):
@@ -64,27 +72,29 @@ def mouth_slit(P: np.ndarray, N: np.ndarray, profile, options: SlitOptions = Sli
     lo, hi = a_tip - o.below_tip[1] - o.side[1] - 1, a_tip - o.below_tip[0] + o.side[1] + 1
     a, b = X @ profile.up, X @ profile.facing
     sel = (np.abs(X @ profile.plane_normal) < o.band) & (N @ profile.facing > 0.0) & (a >= lo) & (a < hi)
-    if sel.sum() < 20:
+    ca, cb = np.asarray(profile.curve_a, float), np.asarray(profile.curve_b, float)
+    ok = np.isfinite(cb)
+    if ok.sum() < 2 or sel.sum() < 20:
         return None
+    # only the face's front: the smoothed profile bridges the slit, so a crease's points lie
+    # within a few mm of it, while a chin's underside or the neck in the band lie far behind
+    sel[sel] &= np.abs(b[sel] - np.interp(a[sel], ca[ok], cb[ok])) < o.tube
     return _slit(_front(np.floor(a[sel] - lo).astype(np.int64), b[sel], int(np.ceil(hi - lo)), o), lo, a_tip,
                  profile, o)
 
 
 def _front(k: np.ndarray, b: np.ndarray, n: int, o) -> np.ndarray:
-    """(n,) the lips' front per bin: an upper quantile of the forward depths b (S,) of the
-    points in bin k (S,) int, so stray points in front of the face (a scanner's outliers) do
-    not raise it and make its neighbours look deep; -inf where the bin holds no point.  (A bin
-    with few points is not taken for a gap: on ICT-FaceKit scans the lower lip's underside holds
-    few forward-facing points, and counting bins under a quarter of the usual count as gaps put
-    the mouth 13-16 mm low on 3 of 20 identities.)"""
+    """(n,) the lips' front per bin: the ``o.front_rank``-th most forward depth b (S,) of the
+    points in bin k (S,) int (the least forward when it holds fewer), so a stray point in front
+    of the face (a scanner's outlier) does not raise it and make its neighbours look deep;
+    -inf where the bin holds no point."""
     order = np.lexsort((b, k))
     k, b = k[order], b[order]
     count = np.bincount(k, minlength=n)
     start = np.r_[0, np.cumsum(count)[:-1]]
     front = np.full(n, -np.inf)
     have = count > 0
-    idx = start[have] + np.floor(o.front_quantile * (count[have] - 1)).astype(np.int64)
-    front[have] = b[idx]
+    front[have] = b[start[have] + count[have] - np.minimum(o.front_rank, count[have])]
     return front
 
 
@@ -96,7 +106,7 @@ def _slit(front: np.ndarray, lo: float, a_tip: float, profile, o: SlitOptions):
     lips = np.full(n, np.nan)
     for i in range(s1, n - s1):
         up, dn = front[i + s0:i + s1 + 1], front[i - s1:i - s0 + 1]
-        if not (np.isfinite(up).any() and np.isfinite(dn).any()):
+        if not (np.isfinite(up).any() and np.isfinite(dn).any()) or abs(up.max() - dn.max()) > o.max_step:
             continue
         lips[i] = min(up.max(), dn.max())
         deficit[i] = o.gap_deficit if not np.isfinite(front[i]) else lips[i] - front[i]
