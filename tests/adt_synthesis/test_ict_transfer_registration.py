@@ -5,10 +5,11 @@ family the neutral is exact (the synthetic head has the generic topology), so th
 registration's own scan-to-fit median is the capture's and is asserted too.
 
 Bounds from ``bench/capture_registration_study.py --family ict-jaw --seeds 0-4`` (24 Dec
-2026, each lip read on its own lip, docs/capture_registration.md, "A fourth family"), each
-the worst seed's figure plus 20 %.  Seeds 0-4: mean error 0.375-0.842 / 1.043-1.425 /
-1.590-1.904 mm at open_jaw 360 / 720 / 1080 (seed 1: 0.441 / 1.425 / 1.730), scan-to-fit
-median 0.110-0.152 mm (seed 1: 0.115-0.138).
+2026, each lip read on its own lip and the neutral fit reading the mouth's slit,
+docs/capture_registration.md, "A fourth family"), each the worst seed's figure plus 20 %.
+Seeds 0-4: mean error 0.372-0.832 / 0.957-1.440 / 1.483-1.975 mm at open_jaw 360 / 720 /
+1080 (seed 1: 0.623 / 1.137 / 1.483), scan-to-fit median 0.104-0.153 mm (seed 1:
+0.113-0.139).
 The mean error is over the issue's 0.5 mm from 720 on: this records where the registration
 stands on a motion the project did not make, so that it does not get worse.
 """
@@ -24,8 +25,8 @@ from helpers.lip_sides import mesh_sides, slit_rims
 
 SEED = 1
 MARGIN = 1.2
-WORST_MEAN_MM = {360.0: 0.842, 720.0: 1.425, 1080.0: 1.904}
-WORST_SCAN_TO_FIT_MM = 0.152
+WORST_MEAN_MM = {360.0: 0.832, 720.0: 1.440, 1080.0: 1.975}
+WORST_SCAN_TO_FIT_MM = 0.153
 OPEN_MOUTH_MM = 5.0     # a third of the 18-22 mm the inner lips part at 1080 on seeds 0 and 1
 
 
