@@ -140,7 +140,12 @@ def features_from_reference(ref: ReferenceProfile, a, b):
     # the most prominent bump is not always the nose (a hole's rim, a stray clump, a missed
     # nose tip): of the few most prominent, the one the generic's profile fits best
     best = None
-    for i in nose_tip_candidates(a, b):
+    cands = nose_tip_candidates(a, b)
+    # a pronasale is the nose's most forward point: a bump with the profile further forward 20
+    # mm from it (a dorsal hump above the tip) is not one, however well the generic's curve lays
+    # on it (the choice would be refused with confidence 0; ICT-FaceKit identity 17 was)
+    standing = [i for i in cands if _prominence_conf(a - a[i], b - b[i]) > 0.0]
+    for i in standing or cands:
         match = _match_curves(ref, a - a[i], b - b[i])
         if best is None or match[3] < best[1][3]:
             best = (i, match)
