@@ -43,6 +43,7 @@ COLOR_WEIGHT_MM, COLOR_STAGES = 80.0, 4
 REVERSE_WEIGHT, EYELID_REVERSE_WEIGHT, REVERSE_STAGES, REFINE_SMOOTH = 1.0, 10.0, 2, 0.3
 # profile features strong enough to hold the fit to the end (others only place the scaling)
 _CONSTRAINED = ("nose_tip", "mouth", "upper_lip", "lower_lip", "chin_boss", "nose_bridge")
+# copies of one vertex (the closed lips' upper and lower contact) lie this close (mm)
 _COINCIDENT_MM = 0.05
 
 
