@@ -113,23 +113,12 @@ def _slit(front: np.ndarray, lo: float, a_tip: float, profile, o: SlitOptions):
     heights = lo + np.arange(n) + 0.5
     window = (heights <= a_tip - o.below_tip[0]) & (heights >= a_tip - o.below_tip[1])
     inside = window & (deficit >= o.min_deficit)
-    best = None
-    i = 0
-    while i < n:
-        if not inside[i]:
-            i += 1
-            continue
-        j = i
-        while j + 1 < n and inside[j + 1]:
-            j += 1
-        if j - i + 1 <= o.max_run:
-            score = float(deficit[i:j + 1].max())
-            if best is None or score > best[0]:
-                best = (score, i, j)
-        i = j + 1
-    if best is None:
+    edges = np.diff(np.r_[0, inside.astype(np.int8), 0])
+    runs = [(float(deficit[i:j].max()), i, j - 1)
+            for i, j in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)) if j - i <= o.max_run]
+    if not runs:
         return None
-    score, i, j = best
+    score, i, j = max(runs, key=lambda r: r[0])
     c = (i + j) // 2
     pos = profile.plane_point + heights[c] * profile.up + lips[c] * profile.facing
     return pos, float(np.clip(score / o.full, 0.0, 1.0))

@@ -1,4 +1,4 @@
-"""fitting.scan.mouth_slit: the lips' meeting line read on the unsmoothed profile."""
+"""fitting.scan.mouth: the lips' meeting line read on the unsmoothed profile."""
 
 import numpy as np
 import pytest

@@ -3,7 +3,6 @@ most forward point (ICT-FaceKit identities, skipped without the corpus)."""
 
 import numpy as np
 
-from _synthetic_scan import range_scan  # noqa: E402  (bench/, put on the path by helpers.ict_family)
 from fitting.rigid import transform_points
 from fitting.scan.cleaning import ScanCloud
 from fitting.scan.fit_scan import fit_neutral_to_scan
@@ -11,6 +10,7 @@ from headmodel.generic import generic_regions, load_generic_head
 from headmodel.surface_distance import point_to_surface
 from helpers.corpora import corpus_file
 from helpers.ict_family import ICT_FILE, ict_identity, load_ict, random_open_jaw
+from _synthetic_scan import range_scan  # noqa: E402  (bench/, put on the path by helpers.ict_family)
 
 
 def test_a_nose_with_a_dorsal_hump_is_fitted_at_its_tip():
