@@ -14,10 +14,10 @@ from adt_synthesis.texture_flow import attach_texture, luminance, texture_slide
 from fitting.nonrigid.nricp import NricpResult, normal_refine
 from fitting.rigid import invert, transform_normals, transform_points
 from headmodel.geometry import vertex_normals
-from headmodel.surface_distance import point_to_surface
+from headmodel.surface_distance import distance_stats, on_boundary, point_to_surface
 
 __all__ = ["fitted_prior", "normal_correction", "rested", "textured", "carried_points", "capture_coverage",
-           "REST_MIN_GAIN"]
+           "scan_to_fit", "REST_MIN_GAIN"]
 
 # the rigid-part result replaces the family's only when it lowers the clipped scan loss by
 # this fraction (prior_fit.MIN_GAIN's rule, measured again here, docs/capture_registration.md):
@@ -27,6 +27,11 @@ __all__ = ["fitted_prior", "normal_correction", "rested", "textured", "carried_p
 REST_MIN_GAIN = 0.10
 # the gate's scan loss is clipped here (mm): farther scan has no counterpart on the skin
 REST_CLIP_MM = 3.0
+# scan farther than this (mm) from the registered skin is not the skin's (a torso under the
+# chin finds the chin's underside): the scan fit's metrics draw the same line
+# (fitting.scan.metrics); a rigid misalignment still reads half of it, over
+# personalize.MAX_SCAN_TO_FIT_MM
+COVER_MM = 5.0
 
 
 def fitted_prior(prior, Mskin, F, P, N, border, pose_region, to_model):
@@ -76,12 +81,16 @@ def normal_correction(init, F, P, N, border, smooth, p95_limit):
     smooth    : edge weight of the correction's smoothing
     p95_limit : mm, or None to keep the correction however far the scan stays
     returns NricpResult (points (V, 3), residual (S,) scan-to-fit mm), or None when the
-    scan's p95 distance to the corrected skin is not within ``p95_limit``
+    p95 distance of the scan the skin covers (:func:`scan_to_fit`) to the corrected skin is
+    not within ``p95_limit``
     """
 
     Y = normal_refine(init, F, P, N, border, smooth=smooth)
-    d = point_to_surface(P, Y, F)[0]
-    if p95_limit is not None and not np.percentile(d, 95) <= p95_limit:
+    d, _, tri, bary = point_to_surface(P, Y, F)
+    # judged on the scan the skin covers: a neck below the model's cut or shoulders are far
+    # from any skin however well it fits
+    covered = ~on_boundary(F, tri, bary)
+    if p95_limit is not None and not (covered.any() and np.percentile(d[covered], 95) <= p95_limit):
         return None
     return NricpResult(Y, d, np.ones(len(Y), bool))
 
@@ -102,7 +111,9 @@ def rested(V0, F, res, P, N, border, still, smooth):
         ok = np.isfinite(d) if within is None else within
         return float(np.mean(np.minimum(d[ok], REST_CLIP_MM)))
 
-    info = {"loss_family_mm": loss(res.residual), "kept": "family"}
+    # the NRICP's residual is per vertex; the gate compares distances of the same scan points
+    d_res = res.residual if len(res.residual) == len(P) else point_to_surface(P, res.points, F)[0]
+    info = {"loss_family_mm": loss(d_res), "kept": "family"}
     part = rigid_part_on_scan(V0, res.points, P, N)
     if part is None:
         return res, info
@@ -113,9 +124,8 @@ def rested(V0, F, res, P, N, border, still, smooth):
     # (a neck below the model's cut, hair, shoulders) add the same to both losses and only
     # shrink the relative gain, by the share of such scan (an ICT-FaceKit head's neck: ~35 %
     # of the scan, which took the gains of 10-50 % down to 0-10 %)
-    near = np.isfinite(res.residual) & np.isfinite(rest.residual) & (
-        np.minimum(res.residual, rest.residual) < REST_CLIP_MM)
-    info["loss_family_mm"] = loss(res.residual, near)
+    near = np.isfinite(d_res) & np.isfinite(rest.residual) & (np.minimum(d_res, rest.residual) < REST_CLIP_MM)
+    info["loss_family_mm"] = loss(d_res, near)
     info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual, near),
                 gate_scan_share=float(near.mean()),
                 blend_seen=fit["seen"], blend_rms_mm=fit["rms_mm"], blend_vertices=fit["free"], blend=fit["blend"])
@@ -152,6 +162,24 @@ def textured(res, V0, F, capture, neutral_texture, frame, still, smooth, options
     if info["rounds_kept"]:
         res = NricpResult(Y, point_to_surface(P, Y, F)[0], np.ones(len(Y), bool))
     return res, info
+
+
+def scan_to_fit(P, Y, F, face=None) -> dict:
+    """How far the scan P (S, 3) lies from the registered skin Y (V, 3), F (m, 3): distance
+    statistics (mm) over the scan the skin covers ("scan_to_fit_mm"), over every scan point
+    ("scan_to_fit_all_points_mm"), over the covered scan nearest the face region ``face``
+    (V,) bool ("scan_to_face_mm", when given), and the covered share.  A scan point is
+    covered when its closest skin point is not on the skin's rim and within COVER_MM: a real
+    head's neck below the model's cut, its shoulders and hair (an ICT-FaceKit head's neck:
+    ~35 % of its scan) say how far the model reaches, not whether it lies on the capture.
+    The face is what a capture registers; the rest (skull, ears) keeps the neutral fit's."""
+    d, _, tri, bary = point_to_surface(P, Y, F)
+    covered = ~on_boundary(F, tri, bary) & (d < COVER_MM)
+    out = {"scan_to_fit_mm": distance_stats(d[covered]), "scan_to_fit_all_points_mm": distance_stats(d),
+           "scan_covered_share": float(covered.mean()) if len(d) else 0.0}
+    if face is not None:
+        out["scan_to_face_mm"] = distance_stats(d[covered & np.all(np.asarray(face, bool)[F[tri]], axis=1)])
+    return out
 
 
 def capture_coverage(V0, Y, F, P, N, border=None, *, moving_mm: float = 0.5, seen_mm: float = 2.0) -> dict:

@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from adt_synthesis._scan_steps import capture_coverage, carried_points, fitted_prior, normal_correction, rested, textured
+from adt_synthesis._scan_steps import (capture_coverage, carried_points, fitted_prior, normal_correction, rested,
+                                      scan_to_fit, textured)
 from adt_synthesis.capture_pose import still_region_pose
 from adt_synthesis.prior_fit import MotionPrior
 from adt_synthesis.texture_flow import TextureFlowOptions
@@ -191,7 +192,6 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     landmarks, feature_points, skin, prior = o.landmarks, o.feature_points, o.skin, o.prior
     from fitting.rigid import transform_points
     from fitting.scan.cleaning import clean_scan, working_cloud
-    from headmodel.surface_distance import distance_stats
 
     sec = {}
     t = time.perf_counter()
@@ -228,8 +228,8 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                                   (to_model, P, N, work.boundary), rigid_mask, REFINE_SMOOTH, o.texture_flow)
         sec["texture_s"] = time.perf_counter() - t
     pts = carried_points(neutral, skin, Mskin, V0, res.points)
-    metrics = {"rigid_rmse_mm": rmse, "scan_to_fit_mm": distance_stats(res.residual[np.isfinite(res.residual)]),
-               "seconds": sec, "landmarks_used": sorted(landmarks) if landmarks else [],
+    metrics = {"rigid_rmse_mm": rmse, **scan_to_fit(P, res.points, F, _face_region(len(V0))), "seconds": sec,
+               "landmarks_used": sorted(landmarks) if landmarks else [],
                "registration": used, "prior": prior is not None}
     if prior_info is not None:
         metrics["prior_fit"] = prior_info

@@ -6,8 +6,9 @@ stretch_l_cornerlip 60 / 120 / 180; also raise_l_i_eyebrow, close_t_l_eyelid), e
 (helpers.capture_families.register_family_case).  Per capture: the mean |registered - true|
 displacement over the generic face region (the truth read at each fitted vertex's closest
 point on the ICT neutral), over the vertices truly moving more than 0.5 mm, the registration's
-own capture scan-to-fit median (every scan point, the ICT neck below the generic Face's cut
-included), the face's median distance to the true capture surface (the registered face
+own capture scan-to-fit median (over the scan the skin covers: the ICT neck below the generic
+Face's cut left out; adt_synthesis._scan_steps.scan_to_fit) and over the scan nearest the face
+region, the face's median distance to the true capture surface (the registered face
 vertices against the posed ICT skin in the model frame: does the result lie on the capture
 where the model has skin), seconds; per seed and motion the piecewise-linear table through the
 captures against the best table with the same borders (capture_families.between_captures).
@@ -34,11 +35,13 @@ __all__ = ["ict_study"]
 
 
 def _summary(key, rows_by_seed):
-    print(f"{key}: amplitude  mean error mm (min / median / max)  moving  scan-to-fit median  face to true surface")
+    print(f"{key}: amplitude  mean error mm (min / median / max)  moving  scan-to-fit median  the face's  "
+          "face to true surface")
     amps = [r["amplitude"] for r in next(iter(rows_by_seed.values()))]
     for k, amp in enumerate(amps):
         parts = []
-        for name in ("mean_error_mm", "moving_mean_error_mm", "scan_to_fit_median_mm", "face_to_true_surface_mm"):
+        for name in ("mean_error_mm", "moving_mean_error_mm", "scan_to_fit_median_mm", "scan_to_face_median_mm",
+                     "face_to_true_surface_mm"):
             v = np.array([rows[k][name] for rows in rows_by_seed.values()])
             parts.append(f"{v.min():.3f} / {np.median(v):.3f} / {v.max():.3f}")
         print(f"  {amp:6.0f}     " + "      ".join(parts))

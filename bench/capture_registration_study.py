@@ -105,13 +105,12 @@ def main(argv=None) -> int:
         print(f"  table through the captures (borders {between['borders']}): {between['table_mm']:.3f} mm "
               f"from the truth every 30 units, the best table {between['best_mm']:.3f} mm: "
               f"{between['ratio']:.2f}x")
-    print("amplitude  mean error mm (min / median / max over seeds)  moving  scan-to-fit median")
+    print("amplitude  mean error mm (min / median / max over seeds)  moving  scan-to-fit median  the face's")
     for k, amp in enumerate(amps):
         col = lambda key: np.array([rows[k][key] for rows in rep.values()])  # noqa: E731
-        m, mv, s2f = col("mean_error_mm"), col("moving_mean_error_mm"), col("scan_to_fit_median_mm")
-        print(f"{amp:6.0f}     {m.min():.3f} / {np.median(m):.3f} / {m.max():.3f}"
-              f"      {mv.min():.3f} / {np.median(mv):.3f} / {mv.max():.3f}"
-              f"      {s2f.min():.3f} / {np.median(s2f):.3f} / {s2f.max():.3f}")
+        cols = [col(k) for k in ("mean_error_mm", "moving_mean_error_mm", "scan_to_fit_median_mm",
+                                 "scan_to_face_median_mm")]
+        print(f"{amp:6.0f}     " + "      ".join(f"{c.min():.3f} / {np.median(c):.3f} / {c.max():.3f}" for c in cols))
     ratios = np.array([b["ratio"] for b in between_rep.values()])
     print(f"between captures, table / best: {ratios.min():.2f} / {np.median(ratios):.2f} / {ratios.max():.2f}")
     if a.output:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["point_to_surface", "signed_point_to_surface", "distance_stats",
-           "normal_deviation_deg", "closest_on_triangles"]
+           "normal_deviation_deg", "closest_on_triangles", "on_boundary"]
 
 
 def _check(P, V, F) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -77,6 +77,37 @@ def distance_stats(d) -> dict[str, float]:
     return {"median": float(np.median(d)), "mean": float(d.mean()),
             "p95": float(np.percentile(d, 95)), "max": float(d.max()),
             "rms": float(np.sqrt(np.mean(d * d)))}
+
+
+def on_boundary(F, tri, bary) -> np.ndarray:
+    """(N,) bool: the closest points of :func:`point_to_surface` (triangles tri (N,), barycentrics
+    bary (N, 3) into F (T, 3)) that lie on the mesh's boundary (an edge of one triangle only).
+
+    A point whose closest surface point is on the boundary lies beyond what the mesh covers (a
+    scan's neck below a model's cut, its shoulders, hair): its distance measures the mesh's
+    extent, not how well it fits."""
+    F = np.asarray(F, dtype=np.int64)
+    tri, bary = np.asarray(tri, dtype=np.int64), np.asarray(bary, dtype=np.float64)
+    n = int(F.max()) + 1 if len(F) else 0
+    E = np.sort(F[:, [[1, 2], [2, 0], [0, 1]]].reshape(-1, 2), axis=1)
+    keys, counts = np.unique(E[:, 0] * n + E[:, 1], return_counts=True)
+    rim_keys = keys[counts == 1]
+    rim_vertex = np.zeros(n, bool)
+    rim_vertex[np.unique(np.concatenate([rim_keys // n, rim_keys % n])).astype(np.int64)] = True
+    zero = bary <= 1e-12
+    nz = zero.sum(axis=1)
+    out = np.zeros(len(tri), bool)
+    # on an edge: the one opposite the zero weight
+    e = np.flatnonzero(nz == 1)
+    if len(e):
+        k = np.argmax(zero[e], axis=1)
+        a, b = F[tri[e], (k + 1) % 3], F[tri[e], (k + 2) % 3]
+        out[e] = np.isin(np.minimum(a, b) * n + np.maximum(a, b), rim_keys)
+    # at a corner: the vertex of the one weight left
+    c = np.flatnonzero(nz >= 2)
+    if len(c):
+        out[c] = rim_vertex[F[tri[c], np.argmax(bary[c], axis=1)]]
+    return out
 
 
 def normal_deviation_deg(P, normals, V, F, *, tri=None, bary=None, oriented: bool = False) -> np.ndarray:

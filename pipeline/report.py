@@ -81,7 +81,7 @@ def _fit_rows(metrics: dict):
 
 def _capture_rows(synth: dict):
     rows = [("capture", "kind", "parameter", "value", "largest Face motion (mm)",
-             "scan-to-fit median (mm)", "registration", "seconds")]
+             "scan-to-fit median (mm, scan the skin covers)", "registration", "seconds")]
     for f, c in synth.get("captures", {}).items():
         med = c.get("scan_to_fit_mm", {}).get("median", "") if isinstance(c.get("scan_to_fit_mm"), dict) else ""
         motion = (c.get("max_motion_mm") or {}).get("Face", "")

@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from headmodel.surface_distance import (closest_on_triangles, distance_stats, normal_deviation_deg,
+from headmodel.surface_distance import (closest_on_triangles, distance_stats, normal_deviation_deg, on_boundary,
                                         point_to_surface, signed_point_to_surface)
 
 
@@ -136,3 +136,36 @@ def test_bad_shapes_are_refused():
         point_to_surface(np.zeros((3, 3)), V, F + 10)
     d, c, t, b = point_to_surface(np.zeros((0, 3)), V, F)
     assert d.shape == (0,) and c.shape == (0, 3) and t.shape == (0,) and b.shape == (0, 3)
+
+
+def _sheet(n=10):
+    """A flat n x n vertex sheet over [0, n-1]^2 in z = 0: (V, 3), (F, 3)."""
+    g = np.stack(np.meshgrid(np.arange(float(n)), np.arange(float(n))), -1).reshape(-1, 2)
+    idx = np.arange(n * n).reshape(n, n)
+    F = np.concatenate([np.c_[idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel()],
+                        np.c_[idx[:-1, :-1].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()]])
+    return np.c_[g, np.zeros(len(g))], F
+
+
+def test_on_boundary_is_the_points_beyond_an_open_sheet():
+    V, F = _sheet()
+    rng = np.random.default_rng(3)
+    P = np.c_[rng.uniform(-3.0, 12.0, (4000, 2)), rng.normal(0.0, 0.5, 4000)]
+    _, _, tri, bary = point_to_surface(P, V, F)
+    beyond = (P[:, 0] < 0) | (P[:, 0] > 9) | (P[:, 1] < 0) | (P[:, 1] > 9)
+    assert 0.2 < beyond.mean() < 0.8
+    assert np.array_equal(on_boundary(F, tri, bary), beyond)
+
+
+def test_on_boundary_closed_mesh_has_none_and_a_hole_has_its_rim():
+    V, F = _sphere(resolution=20)
+    rng = np.random.default_rng(4)
+    P = rng.normal(size=(3000, 3)) * 120.0
+    _, _, tri, bary = point_to_surface(P, V, F)
+    assert not on_boundary(F, tri, bary).any()
+    # cut a cap off: points over the hole find its rim, the rest do not
+    cap = V[F].mean(axis=1)[:, 2] > 80.0
+    _, _, tri, bary = point_to_surface(P, V, F[~cap])
+    rim = on_boundary(F[~cap], tri, bary)
+    over_hole = (P[:, 2] > 0) & (np.hypot(P[:, 0], P[:, 1]) / np.abs(P[:, 2]) < 0.3)
+    assert rim[over_hole].mean() > 0.9 and rim[P[:, 2] < -20].sum() == 0

@@ -263,9 +263,10 @@ def lip_corner_case(seed: int, amplitudes=(60.0, 120.0, 180.0), *, n_points: int
 def register_family_case(case, **options) -> list[dict]:
     """Per capture of a :class:`CaptureCase`, registered as the pipeline does it (from the
     motion family of its FAP, against the neutral scan registered the same way): amplitude, the
-    registered displacement (V, 3) of the Face (its local frame), errors (mm),
-    scan-to-fit median (mm), registration used, seconds.  ``options``: RegistrationOptions
-    changes for every registration (the neutral scan's included)."""
+    registered displacement (V, 3) of the Face (its local frame), errors (mm), scan-to-fit
+    median (mm) over the scan the skin covers and over the face's, the covered share,
+    registration used, seconds.  ``options``: RegistrationOptions changes for every
+    registration (the neutral scan's included)."""
     from adt_synthesis.prior_family import motion_prior
     from adt_synthesis.registration import register_scan
     from headmodel import adt as adt_mod
@@ -296,6 +297,8 @@ def register_family_case(case, **options) -> list[dict]:
                     "moving_mean_error_mm": float(err[moving].mean()),
                     "true_motion_max_mm": float(np.linalg.norm(cap.true_displacement, axis=1).max()),
                     "scan_to_fit_median_mm": float(r.metrics["scan_to_fit_mm"]["median"]),
+                    "scan_to_face_median_mm": float(r.metrics["scan_to_face_mm"]["median"]),
+                    "scan_covered_share": float(r.metrics["scan_covered_share"]),
                     "registration": mode, "rest": r.metrics.get("rest_on_capture"), "coverage": r.metrics.get("coverage"),
                     "texture_flow": r.metrics.get("texture_flow"),
                     "seconds": time.perf_counter() - t})
