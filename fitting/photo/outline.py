@@ -78,7 +78,7 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     threshold : least RGB distance (8-bit levels) from the background (:func:`background`),
     raised to 3 times the border's 90th percentile on noisy photos; board_quad (4, 2) px is
     cut out (the board is the other thing on the background); paint (H, W) bool picks the
-    component (the head carries the grid), else the largest one is kept."""
+    component (the head carries the grid), else the one with the most :func:`_thin_lines`."""
     import cv2
 
     im = cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0)
@@ -102,16 +102,32 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     n, lab = cv2.connectedComponents(fg, connectivity=8)
     if n <= 1:
         return np.zeros(fg.shape, bool)
-    if paint is not None and np.any(paint & (lab > 0)):
-        keep = np.bincount(lab[paint & (lab > 0)], minlength=n)[1:].argmax() + 1
-    else:
-        keep = np.bincount(lab.ravel(), minlength=n)[1:].argmax() + 1
+    if paint is None or not np.any(paint & (lab > 0)):
+        # before the paint is known: the part with the most thin lines of any colour.  The
+        # largest part can be a shirt the board cuts off from the head, or the head's soft
+        # shadow on the wall
+        paint = _thin_lines(im)
+    keep = np.bincount(lab[paint & (lab > 0)], minlength=n)[1:].argmax() + 1 if np.any(paint & (lab > 0)) else \
+        np.bincount(lab.ravel(), minlength=n)[1:].argmax() + 1
     m = (lab == keep).astype(np.uint8)
     # holes (eyes, background-coloured hair inside the head) filled: flood the outside
     h, w = m.shape
     flood = np.pad(m, 1).copy()
     cv2.floodFill(flood, np.zeros((h + 4, w + 4), np.uint8), (0, 0), 2)
     return flood[1:-1, 1:-1] != 2
+
+
+def _thin_lines(image: np.ndarray, width_px: int = 9, contrast: float = 12.0) -> np.ndarray:
+    """(H, W) bool pixels on thin lines lighter or darker than what lies about them (white and
+    black top-hats of the luminance over a disc of ``width_px``, over ``contrast`` levels) in
+    a photo (H, W, 3): a painted grid is thousands of them, a wall, a shadow or a plain shirt
+    few."""
+    import cv2
+
+    g = np.asarray(image, np.float32)[..., :3].mean(axis=2)
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (width_px, width_px))
+    top = np.maximum(cv2.morphologyEx(g, cv2.MORPH_TOPHAT, k), cv2.morphologyEx(g, cv2.MORPH_BLACKHAT, k))
+    return top > contrast
 
 
 def _half_contrast(fg: np.ndarray, dist: np.ndarray) -> np.ndarray:

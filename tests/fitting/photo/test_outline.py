@@ -71,6 +71,32 @@ def test_a_shirt_along_the_bottom_and_the_sides_is_not_taken_for_the_wall():
     assert m[head].mean() > 0.99
 
 
+@pytest.mark.parametrize("other", ["shadow", "shirt"])
+def test_before_the_paint_is_known_the_head_is_the_part_with_the_grid(other):
+    """A head smaller than what else stands off the wall: its soft shadow on the wall (seen
+    in a side photo with the key light behind the camera) or a shirt the board cuts off from
+    the neck.  The largest part was taken, and the paint was then looked for on the shadow
+    or the shirt (the second renderer's seeds 8 and 18: 'the painted grid was not found')."""
+    img = _wall()
+    head = _ellipse(*img.shape[:2], c=(250, 250), ax=(90, 120))
+    img[head] = (70, 45, 35)                                    # dark skin
+    yy, xx = np.mgrid[0:600, 0:800]
+    lines = head & ((xx % 22 < 3) | (yy % 22 < 3))
+    img[lines] = (235, 230, 225)                                # a light grid painted on
+    if other == "shadow":
+        r = np.hypot(xx - 580, yy - 380) / 190.0
+        img = img - (60.0 * np.exp(-r ** 2))[..., None] * (r < 1.6)[..., None]
+        part = r < 1.0
+    else:
+        part = (yy > 400) & (xx > 350)
+        img[part] = (50, 60, 160)
+    rng = np.random.default_rng(3)
+    noisy = np.clip(img + rng.normal(0, 2.0, img.shape), 0, 255).astype(np.uint8)
+    assert part.sum() > head.sum()
+    m = head_mask(noisy)
+    assert m[head].mean() > 0.95 and m[part & ~head].mean() < 0.05
+
+
 def test_outline_offsets_find_the_edge_at_sub_pixel_precision():
     disc = _ellipse(600, 800, (400.0, 300.0), (100.0, 100.0))
     sm = smooth_mask(disc)
