@@ -20,10 +20,10 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     of the photos images {view: (H, W, 3) uint8}.  InputError naming the photo (names
     {view: file name} or None) when its board is unusable, its camera model does not fit the
     board (checks.check_board) or its grid has too few junctions."""
-    from fitting.photo.grid_detect import detect_grid
+    from fitting.photo.grid_detect import detect_grid, junctions_outside
     from fitting.photo.cameras import board_spec, calibrate_pair
     from fitting.photo.checks import check_board, check_junctions
-    from fitting.photo.outline import board_quad_px, head_mask, photo_outlines
+    from fitting.photo.outline import board_area, board_quad_px, head_mask, photo_outlines
 
     t = time.perf_counter()
     boards = calibrate_pair(images, board_settings, cameras_json, names)
@@ -35,8 +35,10 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     square_mm = board_spec(board_settings).square_mm
     # the paint's colour is looked for within the head without the board, and taken instead
     # of the default dark blue when that finds too few junctions or clearly fewer
-    dets = {v: detect_grid(img, paint_region=head_mask(img, board_quad_px(boards[v].camera, boards[v].obj, square_mm)))
-            for v, img in images.items()}
+    quads = {v: board_quad_px(boards[v].camera, boards[v].obj, square_mm) for v in images}
+    # and no junction on the board: its markers' edges cross like painted lines
+    dets = {v: junctions_outside(detect_grid(img, paint_region=head_mask(img, quads[v])),
+                                 board_area(img.shape, quads[v])) for v, img in images.items()}
     check_junctions(dets, names)
     sec["grid_detect_s"] = time.perf_counter() - t
     t = time.perf_counter()

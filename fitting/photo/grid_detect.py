@@ -16,7 +16,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from fitting.photo.checks import MIN_LABELLED
 from fitting.photo.paint_colour import direction_cores, find_paint_direction
 from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask, thinned
 
-__all__ = ["GridDetection", "paint_mask", "skeleton", "junctions", "junction_graph", "detect_grid"]
+__all__ = ["GridDetection", "paint_mask", "skeleton", "junctions", "junction_graph", "detect_grid", "junctions_outside"]
 
 _NB = np.array([(-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1)])  # ring order
 
@@ -45,6 +45,22 @@ class GridDetection:
     skel: np.ndarray
     refined: np.ndarray | None = None
     paint_direction: np.ndarray | None = None
+
+
+def junctions_outside(det: GridDetection, area: np.ndarray) -> GridDetection:
+    """det without the junctions (and their lines' links) that fall in area (H, W) bool: the
+    board, whose markers' edges cross like painted lines."""
+    H, W = area.shape
+    xy = np.clip(np.round(det.points).astype(np.int64), 0, [W - 1, H - 1]) if len(det.points) else \
+        np.zeros((0, 2), np.int64)
+    keep = ~area[xy[:, 1], xy[:, 0]] if len(xy) else np.zeros(0, bool)
+    if keep.all():
+        return det
+    new = np.cumsum(keep) - 1
+    e = det.edges[keep[det.edges].all(axis=1)] if len(det.edges) else det.edges
+    lengths = det.edge_px[keep[det.edges].all(axis=1)] if len(det.edges) else det.edge_px
+    return replace(det, points=det.points[keep], edges=new[e], edge_px=lengths,
+                   refined=None if det.refined is None else det.refined[keep])
 
 
 def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 0.2, floor: float = -25.0,

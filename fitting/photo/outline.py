@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Outline", "photo_outline", "photo_outlines", "board_quad_px", "head_mask", "background",
+__all__ = ["Outline", "photo_outline", "photo_outlines", "board_quad_px", "board_area", "head_mask", "background",
            "smooth_mask", "contour_vertices", "outline_offsets", "outline_matches", "outline_constraints",
            "outline_terms", "outline_only_deform", "outline_distance", "away_from_parts"]
 
@@ -71,6 +71,18 @@ def board_quad_px(camera, obj: np.ndarray, square_mm: float, pad_squares: float 
     return camera.project(quad)[0]
 
 
+def board_area(shape, board_quad: np.ndarray | None, margin_px: int = 4) -> np.ndarray:
+    """(H, W) bool the board: its quad (4, 2) px (:func:`board_quad_px`) grown by margin_px
+    (none without a quad).  No paint is there: its markers' edges are lines and crossings too."""
+    import cv2
+
+    cut = np.zeros(shape[:2], np.uint8)
+    if board_quad is not None:
+        cv2.fillConvexPoly(cut, np.round(board_quad).astype(np.int32), 1)
+        cut = cv2.dilate(cut, np.ones((2 * margin_px + 1, 2 * margin_px + 1), np.uint8))
+    return cut > 0
+
+
 def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np.ndarray | None = None,
               threshold: float = 12.0, border_px: int = 12) -> np.ndarray:
     """(H, W) bool the head in a photo (H, W, 3) uint8 on a plain background.
@@ -92,10 +104,8 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     ring = ring[ring < max(6.0, 3.0 * float(np.median(ring)))]
     threshold = max(threshold, 3.0 * float(np.percentile(ring, 90)))
     fg = _half_contrast((dist > threshold).astype(np.uint8), dist)
-    if board_quad is not None:
-        cut = np.zeros_like(fg)
-        cv2.fillConvexPoly(cut, np.round(board_quad).astype(np.int32), 1)
-        fg[cv2.dilate(cut, np.ones((9, 9), np.uint8)) > 0] = 0
+    cut = board_area(fg.shape, board_quad)
+    fg[cut] = 0
     # noise specks out, thin gaps (dark hair against a dark wall) closed
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7)))
@@ -114,7 +124,8 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     h, w = m.shape
     flood = np.pad(m, 1).copy()
     cv2.floodFill(flood, np.zeros((h + 4, w + 4), np.uint8), (0, 0), 2)
-    return flood[1:-1, 1:-1] != 2
+    # a board held in front of the chest is a hole in the head and shirt: it stays out
+    return (flood[1:-1, 1:-1] != 2) & ~cut
 
 
 def _thin_lines(image: np.ndarray, width_px: int = 9, contrast: float = 12.0) -> np.ndarray:

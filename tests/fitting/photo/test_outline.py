@@ -97,6 +97,20 @@ def test_before_the_paint_is_known_the_head_is_the_part_with_the_grid(other):
     assert m[head].mean() > 0.95 and m[part & ~head].mean() < 0.05
 
 
+def test_a_board_held_in_front_of_the_chest_stays_out_of_the_head():
+    """The board inside the shirt is a hole in the head-and-shirt part once it is cut out, and
+    filling the part's holes (eyes, hair the wall's colour) put it back."""
+    img = _wall()
+    head = _ellipse(*img.shape[:2], c=(400, 200), ax=(100, 130))
+    img[head] = (190, 140, 120)
+    img[300:600, 200:600] = (40, 60, 25)                        # the shirt, joined to the head
+    img[400:520, 330:470] = 245                                  # the board on the chest
+    noisy = np.clip(img + np.random.default_rng(4).normal(0, 2.0, img.shape), 0, 255).astype(np.uint8)
+    quad = np.array([[330, 400], [469, 400], [469, 519], [330, 519]], float)
+    m = head_mask(noisy, quad)
+    assert m[head].mean() > 0.99 and not m[400:520, 330:470].any()
+
+
 def test_outline_offsets_find_the_edge_at_sub_pixel_precision():
     disc = _ellipse(600, 800, (400.0, 300.0), (100.0, 100.0))
     sm = smooth_mask(disc)

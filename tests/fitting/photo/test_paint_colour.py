@@ -89,3 +89,23 @@ def test_bad_shapes_are_refused():
         find_paint_direction(np.zeros((20, 20), np.uint8))
     with pytest.raises(ValueError, match="region"):
         find_paint_direction(np.zeros((20, 20, 3), np.uint8), np.ones((10, 10), bool))
+
+
+def test_no_junction_is_kept_on_the_board():
+    """The board's markers are black squares on white: their edges cross like painted lines.
+    What falls in the board's area is dropped, with its links, and the rest keep theirs."""
+    from fitting.photo.grid_detect import junctions_outside
+
+    img, cross = _photo(*CASES["black on light skin"])
+    det = detect_grid(img, paint_region=np.ones(img.shape[:2], bool))
+    area = np.zeros(img.shape[:2], bool)
+    area[:, :150] = True                                         # the board over the left half
+    out = junctions_outside(det, area)
+    left = det.points[:, 0] < 149.5
+    assert left.sum() > 10 and np.array_equal(out.points, det.points[~left])
+    assert len(out.edges) and out.edges.max() < len(out.points) and len(out.edge_px) == len(out.edges)
+    # every link kept joins the same two junctions as before
+    kept = np.flatnonzero(~left)
+    before = {tuple(sorted(e)) for e in det.edges.tolist() if not left[e].any()}
+    assert {tuple(sorted(kept[e])) for e in out.edges.tolist()} == before
+    assert junctions_outside(det, np.zeros_like(area)) is det
