@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Outline", "photo_outline", "photo_outlines", "board_quad_px", "board_area", "head_mask", "background",
-           "smooth_mask", "contour_vertices", "outline_offsets", "outline_matches", "outline_constraints",
+__all__ = ["Outline", "photo_outline", "photo_outlines", "board_quad_px", "board_area", "lined_area", "head_mask",
+           "background", "smooth_mask", "contour_vertices", "outline_offsets", "outline_matches", "outline_constraints",
            "outline_terms", "outline_only_deform", "outline_distance", "away_from_parts"]
 
 
@@ -139,6 +139,17 @@ def _thin_lines(image: np.ndarray, width_px: int = 9, contrast: float = 12.0) ->
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (width_px, width_px))
     top = np.maximum(cv2.morphologyEx(g, cv2.MORPH_TOPHAT, k), cv2.morphologyEx(g, cv2.MORPH_BLACKHAT, k))
     return top > contrast
+
+
+def lined_area(image: np.ndarray, window_px: int = 41, min_share: float = 0.02) -> np.ndarray:
+    """(H, W) bool where a painted junction can be in a photo (H, W, 3): at least min_share of
+    the window_px box about it is on thin lines (:func:`_thin_lines`).  A junction's own
+    crossing lines fill several times that; noise a colour test takes for paint on a plain
+    dark shirt or black hair lies where no line of any colour shows."""
+    import cv2
+
+    t = _thin_lines(cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0)).astype(np.float32)
+    return cv2.blur(t, (window_px, window_px)) >= min_share
 
 
 def _half_contrast(fg: np.ndarray, dist: np.ndarray) -> np.ndarray:

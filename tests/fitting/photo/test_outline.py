@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from fitting.photo.outline import (background, contour_vertices, head_mask, outline_constraints, outline_distance,
-                                   outline_offsets, photo_outline, smooth_mask)
+from fitting.photo.outline import (background, contour_vertices, head_mask, lined_area, outline_constraints,
+                                   outline_distance, outline_offsets, photo_outline, smooth_mask)
 from fitting.photo.triangulate import deform
 from headmodel.camera import Camera
 
@@ -109,6 +109,27 @@ def test_a_board_held_in_front_of_the_chest_stays_out_of_the_head():
     quad = np.array([[330, 400], [469, 400], [469, 519], [330, 519]], float)
     m = head_mask(noisy, quad)
     assert m[head].mean() > 0.99 and not m[400:520, 330:470].any()
+
+
+def test_junctions_can_be_only_where_lines_show():
+    """A dark bluish shirt's sensor noise passes a dark-blue paint test pixel by pixel (the
+    second renderer's seed 21: 934 of a side photo's 1081 junctions there); no line of any
+    colour shows on it, while every crossing of a painted grid, thin or thick, lies on them."""
+    img = _wall()
+    yy, xx = np.mgrid[0:600, 0:800]
+    face = (xx > 100) & (xx < 380) & (yy > 60) & (yy < 400)
+    img[face] = (200, 150, 125)
+    for w, x0 in ((2, 100), (4, 240)):                          # 2 px and 4 px lines
+        part = face & (xx >= x0) & (xx < x0 + 140)
+        img[part & (((xx - x0) % 24 < w) | (yy % 24 < w))] = (30, 35, 90)
+    shirt = (yy > 420) & (xx > 420)
+    rng = np.random.default_rng(5)
+    img[shirt] = (18, 20, 34)
+    noisy = np.clip(img + rng.normal(0, 4.0, img.shape), 0, 255).astype(np.uint8)
+    ok = lined_area(noisy)
+    cross = np.stack(np.meshgrid(np.arange(112, 380, 24), np.arange(72, 400, 24)), -1).reshape(-1, 2)
+    assert ok[cross[:, 1], cross[:, 0]].all()
+    assert ok[shirt].mean() < 0.01 and ok[:40, 450:].mean() < 0.01
 
 
 def test_outline_offsets_find_the_edge_at_sub_pixel_precision():
