@@ -49,7 +49,8 @@ class GridDetection:
 
 def junctions_outside(det: GridDetection, area: np.ndarray) -> GridDetection:
     """det without the junctions (and their lines' links) that fall in area (H, W) bool: the
-    board, whose markers' edges cross like painted lines."""
+    board, whose markers' edges cross like painted lines, or where no line shows
+    (fitting.photo.outline.lined_area)."""
     H, W = area.shape
     xy = np.clip(np.round(det.points).astype(np.int64), 0, [W - 1, H - 1]) if len(det.points) else \
         np.zeros((0, 2), np.int64)
