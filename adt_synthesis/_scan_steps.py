@@ -81,14 +81,14 @@ def normal_correction(init, F, P, N, border, smooth, p95_limit):
     smooth    : edge weight of the correction's smoothing
     p95_limit : mm, or None to keep the correction however far the scan stays
     returns NricpResult (points (V, 3), residual (S,) scan-to-fit mm), or None when the
-    p95 distance of the scan the skin covers (:func:`scan_to_fit`) to the corrected skin is
-    not within ``p95_limit``
+    p95 distance of the scan off the skin's rim (beyond the neck's cut, the eye and mouth
+    openings) to the corrected skin is not within ``p95_limit``
     """
 
     Y = normal_refine(init, F, P, N, border, smooth=smooth)
     d, _, tri, bary = point_to_surface(P, Y, F)
-    # judged on the scan the skin covers: a neck below the model's cut or shoulders are far
-    # from any skin however well it fits
+    # a neck below the model's cut or shoulders are far from any skin however well it fits;
+    # no distance cut-off as in scan_to_fit: the gate is there to see a correction that misses
     covered = ~on_boundary(F, tri, bary)
     if p95_limit is not None and not (covered.any() and np.percentile(d[covered], 95) <= p95_limit):
         return None
@@ -96,7 +96,7 @@ def normal_correction(init, F, P, N, border, smooth, p95_limit):
 
 
 def rested(V0, F, res, P, N, border, still, smooth):
-    """(NricpResult, info): the registration res (points (V, 3), residual (S,)) kept, or
+    """(NricpResult, info): the registration res (points (V, 3), residual (S,) per scan point) kept, or
     replaced by one resting on the capture when that leaves the scan P, N (S, 3) nearer by
     REST_MIN_GAIN: the
     part res moves furthest from the neutral V0 (V, 3) put on the scan rigidly
@@ -111,9 +111,7 @@ def rested(V0, F, res, P, N, border, still, smooth):
         ok = np.isfinite(d) if within is None else within
         return float(np.mean(np.minimum(d[ok], REST_CLIP_MM)))
 
-    # the NRICP's residual is per vertex; the gate compares distances of the same scan points
-    d_res = res.residual if len(res.residual) == len(P) else point_to_surface(P, res.points, F)[0]
-    info = {"loss_family_mm": loss(d_res), "kept": "family"}
+    info = {"loss_family_mm": loss(res.residual), "kept": "family"}
     part = rigid_part_on_scan(V0, res.points, P, N)
     if part is None:
         return res, info
@@ -124,8 +122,9 @@ def rested(V0, F, res, P, N, border, still, smooth):
     # (a neck below the model's cut, hair, shoulders) add the same to both losses and only
     # shrink the relative gain, by the share of such scan (an ICT-FaceKit head's neck: ~35 %
     # of the scan, which took the gains of 10-50 % down to 0-10 %)
-    near = np.isfinite(d_res) & np.isfinite(rest.residual) & (np.minimum(d_res, rest.residual) < REST_CLIP_MM)
-    info["loss_family_mm"] = loss(d_res, near)
+    near = np.isfinite(res.residual) & np.isfinite(rest.residual) & (
+        np.minimum(res.residual, rest.residual) < REST_CLIP_MM)
+    info["loss_family_mm"] = loss(res.residual, near)
     info.update(rigid_part_rmse_mm=part[2], rigid_part_vertices=len(part[0]), loss_rested_mm=loss(rest.residual, near),
                 gate_scan_share=float(near.mean()),
                 blend_seen=fit["seen"], blend_rms_mm=fit["rms_mm"], blend_vertices=fit["free"], blend=fit["blend"])

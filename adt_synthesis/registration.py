@@ -33,8 +33,10 @@ from adt_synthesis._scan_steps import (capture_coverage, carried_points, fitted_
 from adt_synthesis.capture_pose import still_region_pose
 from adt_synthesis.prior_fit import MotionPrior
 from adt_synthesis.texture_flow import TextureFlowOptions
+from fitting.nonrigid.nricp import NricpResult, nricp
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
+from headmodel.surface_distance import point_to_surface
 from headmodel.options import with_changes
 
 __all__ = ["RegistrationOptions", "Registered", "read_export", "check_topology", "register_export", "register_scan", "SCAN_SCHEDULE"]
@@ -273,7 +275,6 @@ def _nonrigid(o: RegistrationOptions, fitted, init, V0, F, P, N, work, lm, still
     returns (NricpResult, registration used, colour step info or None)
     """
     mode, auto_p95_mm, vertex_colors = o.mode, o.auto_p95_mm, o.vertex_colors
-    from fitting.nonrigid.nricp import nricp
 
     res, used, color_info = None, "nricp", None
     if mode in ("normal", "auto", "normal+color"):       # no prior: the still face is its own prior
@@ -294,15 +295,14 @@ def _nonrigid(o: RegistrationOptions, fitted, init, V0, F, P, N, work, lm, still
     if res is None:
         res = nricp(V0, F, P, N, work.boundary, landmarks=lm, schedule=SCAN_SCHEDULE,
                     init_points=init, **_color_options(vertex_colors, work))
+        # its residual is per vertex; every later step here compares the scan's own distances
+        res = NricpResult(res.points, point_to_surface(P, res.points, F)[0], res.valid, res.info)
     return res, used, color_info
 
 
 def _kept_color_step(res, F, P, N, work, vertex_colors, still):
     """(res, info): :func:`_color_step` from res.points (V, 3); res is replaced (residual
     against P (S, 3)) only when the step is accepted; info None without colours."""
-    from fitting.nonrigid.nricp import NricpResult
-    from headmodel.surface_distance import point_to_surface
-
     Y, info = _color_step(res.points, F, P, N, work, vertex_colors, still)
     if info is not None and info["accepted"]:
         res = NricpResult(Y, point_to_surface(P, Y, F)[0], np.ones(len(Y), bool))

@@ -11,7 +11,7 @@ import numpy as np
 
 from headmodel._normals_kernel import normal_sums
 
-__all__ = ["axis_angle_matrix", "matrix_axis_angle", "apply_matrix", "vertex_normals",
+__all__ = ["axis_angle_matrix", "matrix_axis_angle", "apply_matrix", "vertex_normals", "boundary_edges",
            "face_normals", "triangle_areas", "mesh_edges", "vertex_gradient"]
 
 
@@ -74,6 +74,15 @@ def _edges(dtype: str, shape: tuple, data: bytes) -> np.ndarray:
     E = np.unique(E, axis=0)
     E.setflags(write=False)
     return E
+
+
+def boundary_edges(F: np.ndarray) -> np.ndarray:
+    """F (T, 3) triangles -> (B, 2) int64 the edges of one triangle only (a mesh's rim and hole
+    borders), each as (low, high) vertex index, sorted."""
+    F = np.asarray(F, dtype=np.int64)
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    u, c = np.unique(E, axis=0, return_counts=True)
+    return u[c == 1]
 
 
 def triangle_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:

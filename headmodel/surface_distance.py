@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from headmodel.geometry import boundary_edges
+
 __all__ = ["point_to_surface", "signed_point_to_surface", "distance_stats",
            "normal_deviation_deg", "closest_on_triangles", "on_boundary"]
 
@@ -89,11 +91,10 @@ def on_boundary(F, tri, bary) -> np.ndarray:
     F = np.asarray(F, dtype=np.int64)
     tri, bary = np.asarray(tri, dtype=np.int64), np.asarray(bary, dtype=np.float64)
     n = int(F.max()) + 1 if len(F) else 0
-    E = np.sort(F[:, [[1, 2], [2, 0], [0, 1]]].reshape(-1, 2), axis=1)
-    keys, counts = np.unique(E[:, 0] * n + E[:, 1], return_counts=True)
-    rim_keys = keys[counts == 1]
+    rim = boundary_edges(F)
+    rim_keys = rim[:, 0] * n + rim[:, 1]
     rim_vertex = np.zeros(n, bool)
-    rim_vertex[np.unique(np.concatenate([rim_keys // n, rim_keys % n])).astype(np.int64)] = True
+    rim_vertex[rim.ravel()] = True
     zero = bary <= 1e-12
     nz = zero.sum(axis=1)
     out = np.zeros(len(tri), bool)

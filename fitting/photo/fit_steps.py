@@ -23,7 +23,7 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     from fitting.photo.grid_detect import detect_grid, junctions_outside
     from fitting.photo.cameras import board_spec, calibrate_pair
     from fitting.photo.checks import check_board, check_junctions
-    from fitting.photo.outline import board_area, board_quad_px, head_mask, lined_area, photo_outlines
+    from fitting.photo.outline import board_area, board_quad_px, head_mask, lined_area, photo_outlines, thin_lines
 
     t = time.perf_counter()
     boards = calibrate_pair(images, board_settings, cameras_json, names)
@@ -33,13 +33,15 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
 
     t = time.perf_counter()
     square_mm = board_spec(board_settings).square_mm
-    # the paint's colour is looked for within the head without the board, and taken instead
-    # of the default dark blue when that finds too few junctions or clearly fewer
-    quads = {v: board_quad_px(boards[v].camera, boards[v].obj, square_mm) for v in images}
-    # and no junction on the board (its markers' edges cross like painted lines) nor where no
-    # line of any colour shows (a dark shirt's or black hair's noise the colour test took)
-    dets = {v: junctions_outside(detect_grid(img, paint_region=head_mask(img, quads[v])),
-                                 board_area(img.shape, quads[v]) | ~lined_area(img)) for v, img in images.items()}
+    # the paint's colour is looked for within the head (picked out by its thin lines) without
+    # the board, and taken instead of the default dark blue when that finds too few junctions
+    # or clearly fewer; no junction is kept on the board (its markers' edges cross like painted
+    # lines) nor where no line of any colour shows (a dark shirt's or black hair's noise)
+    dets = {}
+    for v, img in images.items():
+        quad, lines = board_quad_px(boards[v].camera, boards[v].obj, square_mm), thin_lines(img)
+        dets[v] = junctions_outside(detect_grid(img, paint_region=head_mask(img, quad, lines)),
+                                    board_area(img.shape, quad) | ~lined_area(lines))
     check_junctions(dets, names)
     sec["grid_detect_s"] = time.perf_counter() - t
     t = time.perf_counter()

@@ -52,16 +52,13 @@ def junctions_outside(det: GridDetection, area: np.ndarray) -> GridDetection:
     board, whose markers' edges cross like painted lines, or where no line shows
     (fitting.photo.outline.lined_area)."""
     H, W = area.shape
-    xy = np.clip(np.round(det.points).astype(np.int64), 0, [W - 1, H - 1]) if len(det.points) else \
-        np.zeros((0, 2), np.int64)
-    keep = ~area[xy[:, 1], xy[:, 0]] if len(xy) else np.zeros(0, bool)
+    xy = np.clip(np.round(det.points).astype(np.int64).reshape(-1, 2), 0, [W - 1, H - 1])
+    keep = ~area[xy[:, 1], xy[:, 0]]
     if keep.all():
         return det
-    new = np.cumsum(keep) - 1
-    e = det.edges[keep[det.edges].all(axis=1)] if len(det.edges) else det.edges
-    lengths = det.edge_px[keep[det.edges].all(axis=1)] if len(det.edges) else det.edge_px
-    return replace(det, points=det.points[keep], edges=new[e], edge_px=lengths,
-                   refined=None if det.refined is None else det.refined[keep])
+    both = keep[det.edges].all(axis=1)
+    return replace(det, points=det.points[keep], edges=(np.cumsum(keep) - 1)[det.edges[both]],
+                   edge_px=det.edge_px[both], refined=None if det.refined is None else det.refined[keep])
 
 
 def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 0.2, floor: float = -25.0,

@@ -30,9 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Outline", "photo_outline", "photo_outlines", "board_quad_px", "board_area", "lined_area", "head_mask",
-           "background", "smooth_mask", "contour_vertices", "outline_offsets", "outline_matches", "outline_constraints",
-           "outline_terms", "outline_only_deform", "outline_distance", "away_from_parts"]
+__all__ = ["Outline", "photo_outline", "photo_outlines", "board_quad_px", "board_area", "thin_lines", "lined_area",
+           "head_mask", "background", "smooth_mask", "contour_vertices", "outline_offsets", "outline_matches",
+           "outline_constraints", "outline_terms", "outline_only_deform", "outline_distance", "away_from_parts"]
 
 
 @dataclass
@@ -90,7 +90,7 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     threshold : least RGB distance (8-bit levels) from the background (:func:`background`),
     raised to 3 times the border's 90th percentile on noisy photos; board_quad (4, 2) px is
     cut out (the board is the other thing on the background); paint (H, W) bool picks the
-    component (the head carries the grid), else the one with the most :func:`_thin_lines`."""
+    component (the head carries the grid), else the one with the most :func:`thin_lines`."""
     import cv2
 
     im = cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0)
@@ -116,9 +116,10 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
         # before the paint is known: the part with the most thin lines of any colour.  The
         # largest part can be a shirt the board cuts off from the head, or the head's soft
         # shadow on the wall
-        paint = _thin_lines(im)
-    keep = np.bincount(lab[paint & (lab > 0)], minlength=n)[1:].argmax() + 1 if np.any(paint & (lab > 0)) else \
-        np.bincount(lab.ravel(), minlength=n)[1:].argmax() + 1
+        paint = thin_lines(image)
+    # the part most of them fall on; the largest when none does
+    votes = lab[paint & (lab > 0)] if np.any(paint & (lab > 0)) else lab[lab > 0]
+    keep = np.bincount(votes, minlength=n)[1:].argmax() + 1
     m = (lab == keep).astype(np.uint8)
     # holes (eyes, background-coloured hair inside the head) filled: flood the outside
     h, w = m.shape
@@ -128,28 +129,27 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     return (flood[1:-1, 1:-1] != 2) & ~cut
 
 
-def _thin_lines(image: np.ndarray, width_px: int = 9, contrast: float = 12.0) -> np.ndarray:
+def thin_lines(image: np.ndarray, width_px: int = 9, contrast: float = 12.0) -> np.ndarray:
     """(H, W) bool pixels on thin lines lighter or darker than what lies about them (white and
-    black top-hats of the luminance over a disc of ``width_px``, over ``contrast`` levels) in
-    a photo (H, W, 3): a painted grid is thousands of them, a wall, a shadow or a plain shirt
-    few."""
+    black top-hats of the lightly blurred luminance over a disc of ``width_px``, over
+    ``contrast`` levels) in a photo (H, W, 3): a painted grid is thousands of them, a wall, a
+    shadow or a plain shirt few."""
     import cv2
 
-    g = np.asarray(image, np.float32)[..., :3].mean(axis=2)
+    g = cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0).mean(axis=2)
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (width_px, width_px))
     top = np.maximum(cv2.morphologyEx(g, cv2.MORPH_TOPHAT, k), cv2.morphologyEx(g, cv2.MORPH_BLACKHAT, k))
     return top > contrast
 
 
-def lined_area(image: np.ndarray, window_px: int = 41, min_share: float = 0.02) -> np.ndarray:
-    """(H, W) bool where a painted junction can be in a photo (H, W, 3): at least min_share of
-    the window_px box about it is on thin lines (:func:`_thin_lines`).  A junction's own
+def lined_area(lines: np.ndarray, window_px: int = 41, min_share: float = 0.02) -> np.ndarray:
+    """(H, W) bool where a painted junction can be, from a photo's :func:`thin_lines` (H, W)
+    bool: at least min_share of the window_px box about it is on them.  A junction's own
     crossing lines fill several times that; noise a colour test takes for paint on a plain
     dark shirt or black hair lies where no line of any colour shows."""
     import cv2
 
-    t = _thin_lines(cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0)).astype(np.float32)
-    return cv2.blur(t, (window_px, window_px)) >= min_share
+    return cv2.blur(np.asarray(lines, np.float32), (window_px, window_px)) >= min_share
 
 
 def _half_contrast(fg: np.ndarray, dist: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from fitting.photo.symmetry import mirror_targets
+from headmodel.geometry import boundary_edges
 
 __all__ = ["OUTLINE_REACH_PX", "PRE_ROUNDS", "PRE_ANCHOR", "MIN_ISLAND", "LABEL_MIN_COS", "occluder", "default_unlabelled",
            "unlabelled_mask", "rim_mask", "grow_mask", "fit_rounds"]
@@ -70,10 +71,8 @@ def rim_mask(F: np.ndarray, n: int) -> np.ndarray:
     """(n,) bool vertices on the boundary of the triangles F (f, 3) (the cut at the neck):
     their lines end at the silhouette, the junction there is a line end against the
     background, and one evenly spaced column looks like the next."""
-    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    u, c = np.unique(e, axis=0, return_counts=True)
     m = np.zeros(n, bool)
-    m[u[c == 1].ravel()] = True
+    m[boundary_edges(F).ravel()] = True
     return m
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.errors import InputError
+from headmodel.geometry import boundary_edges
 
 __all__ = ["ScanCloud", "UNITS_MM", "HEAD_SIZE_MM", "load_scan", "check_head_size",
            "clean_scan", "working_cloud", "boundary_points", "face_coverage", "cell_ids", "median_spacing"]
@@ -341,13 +342,8 @@ def working_cloud(scan: ScanCloud, voxel_mm: float = 1.5) -> ScanCloud:
 
 def _mesh_border(F: np.ndarray, n: int) -> np.ndarray:
     """(n,) float 1.0 on vertices of edges used by exactly one triangle."""
-    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    key = E[:, 0] * n + E[:, 1]
-    u, c = np.unique(key, return_counts=True)
-    b = u[c == 1]
     out = np.zeros(n)
-    out[b // n] = 1.0
-    out[b % n] = 1.0
+    out[boundary_edges(F).ravel()] = 1.0
     return out
 
 

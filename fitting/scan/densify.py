@@ -14,6 +14,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from headmodel.geometry import boundary_edges
+
 __all__ = ["densify_mesh", "median_edge_length"]
 
 MAX_SAMPLES = 400_000
@@ -62,11 +64,6 @@ def densify_mesh(scan, spacing_mm: float = 1.5, *, seed: int = 0):
 
 def _border_vertices(F: np.ndarray, n: int) -> np.ndarray:
     """(n,) bool: vertices on an edge used by one triangle."""
-    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    key = E[:, 0] * n + E[:, 1]
-    u, c = np.unique(key, return_counts=True)
-    b = u[c == 1]
     out = np.zeros(n, bool)
-    out[b // n] = True
-    out[b % n] = True
+    out[boundary_edges(F).ravel()] = True
     return out

@@ -52,3 +52,18 @@ def test_mesh_edges_are_shared_read_only_and_follow_the_triangles():
     F2 = F[:-1]                                # a different mesh: its own edges
     assert len(mesh_edges(F2)) == len(E) - 1 and mesh_edges(F2) is not E
     assert mesh_edges(F.astype(np.int32)).tolist() == E.tolist()
+
+
+def test_boundary_edges_are_the_rim_of_a_sheet_and_its_hole():
+    from headmodel.geometry import boundary_edges
+
+    n = 5                                      # a 5 x 5 vertex sheet, its middle quad cut out
+    idx = np.arange(n * n).reshape(n, n)
+    quads = [(i, j) for i in range(n - 1) for j in range(n - 1) if (i, j) != (2, 2)]
+    F = np.array([t for i, j in quads for t in ([idx[i, j], idx[i, j + 1], idx[i + 1, j + 1]],
+                                                [idx[i, j], idx[i + 1, j + 1], idx[i + 1, j]])])
+    B = boundary_edges(F)
+    assert len(B) == 4 * (n - 1) + 4 and (B[:, 0] < B[:, 1]).all()
+    rim = {tuple(e) for e in B.tolist()}
+    assert (int(idx[2, 2]), int(idx[2, 3])) in rim and (0, 1) in rim and (int(idx[1, 1]), int(idx[1, 2])) not in rim
+    assert len(boundary_edges(np.array([[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]]))) == 0   # closed

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fitting.photo.outline import (background, contour_vertices, head_mask, lined_area, outline_constraints,
-                                   outline_distance, outline_offsets, photo_outline, smooth_mask)
+                                   outline_distance, outline_offsets, photo_outline, smooth_mask, thin_lines)
 from fitting.photo.triangulate import deform
 from headmodel.camera import Camera
 
@@ -126,7 +126,7 @@ def test_junctions_can_be_only_where_lines_show():
     rng = np.random.default_rng(5)
     img[shirt] = (18, 20, 34)
     noisy = np.clip(img + rng.normal(0, 4.0, img.shape), 0, 255).astype(np.uint8)
-    ok = lined_area(noisy)
+    ok = lined_area(thin_lines(noisy))
     cross = np.stack(np.meshgrid(np.arange(112, 380, 24), np.arange(72, 400, 24)), -1).reshape(-1, 2)
     assert ok[cross[:, 1], cross[:, 0]].all()
     assert ok[shirt].mean() < 0.01 and ok[:40, 450:].mean() < 0.01
