@@ -10,14 +10,16 @@ from scipy.spatial import cKDTree
 
 from adt_synthesis.prior_fit import fit_prior, fit_prior_pose
 from adt_synthesis.prior_widen import fit_wide
+from adt_synthesis.skin_marks import attach_marks, find_marks, mark_slide
 from adt_synthesis.texture_flow import attach_texture, luminance, texture_slide
 from fitting.nonrigid.nricp import NricpResult, normal_refine
 from fitting.rigid import invert, transform_normals, transform_points
+from fitting.scan.cleaning import clean_scan, working_cloud
 from headmodel.geometry import vertex_normals
 from headmodel.surface_distance import distance_stats, on_boundary, point_to_surface
 
-__all__ = ["fitted_prior", "normal_correction", "rested", "textured", "carried_points", "capture_coverage",
-           "scan_to_fit", "REST_MIN_GAIN"]
+__all__ = ["fitted_prior", "normal_correction", "rested", "textured", "marked", "carried_points",
+           "capture_coverage", "scan_to_fit", "REST_MIN_GAIN"]
 
 # the rigid-part result replaces the family's only when it lowers the clipped scan loss by
 # this fraction (prior_fit.MIN_GAIN's rule, measured again here, docs/capture_registration.md):
@@ -32,6 +34,8 @@ REST_CLIP_MM = 3.0
 # (fitting.scan.metrics); a rigid misalignment still reads half of it, over
 # personalize.MAX_SCAN_TO_FIT_MM
 COVER_MM = 5.0
+# the working cloud's voxel (mm), as register_scan makes it
+WORK_VOXEL_MM = 1.5
 
 
 def fitted_prior(prior, Mskin, F, P, N, border, pose_region, to_model):
@@ -158,6 +162,27 @@ def textured(res, V0, F, capture, neutral_texture, frame, still, smooth, options
     Y, info = texture_slide(res.points, F, tex, transform_points(to_model, capture.points),
                             luminance(capture.colors), region, still,
                             lambda X: normal_refine(X, F, P, N, border, smooth=smooth), options)
+    if info["rounds_kept"]:
+        res = NricpResult(Y, point_to_surface(P, Y, F)[0], np.ones(len(Y), bool))
+    return res, info
+
+
+def marked(res, V0, F, capture, neutral_texture, frame, still, smooth, options):
+    """(NricpResult, info or None): res slid along the surface so the dark marks of the
+    neutral scan (painted dots, moles) land on the capture's (:mod:`adt_synthesis.skin_marks`),
+    then put back onto the scan by the normal correction.  Arguments as :func:`textured`'s,
+    options: MarkOptions.  None (res unchanged) when either scan has no colours."""
+    neutral, scan_to_model = neutral_texture
+    if capture.colors is None or neutral.colors is None:
+        return res, None
+    to_model, P, N, border = frame
+    seen = working_cloud(clean_scan(neutral, outliers_and_normals=False), WORK_VOXEL_MM)
+    found = find_marks(neutral.points, neutral.colors, seen.points[seen.boundary], options=options)
+    attached = attach_marks(V0, F, transform_points(scan_to_model, found), max_mm=options.attach_mm)
+    marks = find_marks(transform_points(to_model, capture.points), capture.colors,
+                       None if border is None else P[border], options=options)
+    Y, info = mark_slide(res.points, F, attached, marks, still,
+                         lambda X: normal_refine(X, F, P, N, border, smooth=smooth), options)
     if info["rounds_kept"]:
         res = NricpResult(Y, point_to_surface(P, Y, F)[0], np.ones(len(Y), bool))
     return res, info

@@ -20,6 +20,7 @@ import numpy as np
 from adt_synthesis.capture_identity import (IdentityOptions, export_difference, identity_verdict, scan_difference,
                                             still_masks, warn_left_out)
 from adt_synthesis.registration import check_topology, read_export, register_export, register_scan
+from adt_synthesis.skin_marks import MarkOptions
 from adt_synthesis.synthesizer import Capture, SynthesisSettings, synthesize_adt
 from headmodel.adt import ADT, TemporalBlock
 from fitting.scan.cleaning import UNITS_MM as _UNIT_MM
@@ -82,7 +83,8 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
         if reference is not None and Path(c.file).resolve() == Path(subject.neutral_export).resolve():
             continue
         kind, data = read[str(c.file)]
-        reg, how = _register((kind, data), c, fit, unit, reference, rigid, _prior(c, fit), texture)
+        reg, how = _register((kind, data), c, fit, unit, reference, rigid, _prior(c, fit), texture,
+                             marks=MarkOptions() if subject.marks else None)
         same = (export_difference(fit.scene if reference is None else reference, data, still)
                 if how == "export" else scan_difference(reg.metrics))
         other = identity_verdict(same, identity)
@@ -178,9 +180,10 @@ def _neutral_texture(subject, fit):
     return scan if scan.colors is not None else None
 
 
-def _register(capture, c, fit, unit, reference, rigid, prior=None, texture=None):
+def _register(capture, c, fit, unit, reference, rigid, prior=None, texture=None, *, marks=None):
     """(Registered, "export" | "scan") of one capture as :func:`read_captures` read it;
-    ``texture``: the coloured neutral scan or None (:func:`_neutral_texture`)."""
+    ``texture``: the coloured neutral scan or None (:func:`_neutral_texture`); ``marks``:
+    MarkOptions when the subject's skin carries marks (``marks = true``), else None."""
     kind, data = capture
     if kind == "export":
         return register_export(fit.scene, data, c.file, reference), "export"
@@ -190,7 +193,8 @@ def _register(capture, c, fit, unit, reference, rigid, prior=None, texture=None)
         guess = np.asarray(fit.scan_to_model) @ np.diag([1 / unit, 1 / unit, 1 / unit, 1.0])
     return register_scan(fit.scene, data, rigid_mask=rigid, scan_to_model_guess=guess,
                          feature_points=fit.feature_points, prior=prior,
-                         vertex_colors=fit.vertex_colors, neutral_texture=texture), "scan"
+                         vertex_colors=fit.vertex_colors, neutral_texture=texture,
+                         marks=marks), "scan"
 
 
 def _against_baseline(reg, fit, subject, rigid, baseline: dict, texture=None):

@@ -28,10 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from adt_synthesis._scan_steps import (capture_coverage, carried_points, fitted_prior, normal_correction, rested,
-                                      scan_to_fit, textured)
+from adt_synthesis._scan_steps import (WORK_VOXEL_MM, capture_coverage, carried_points, fitted_prior, marked,
+                                      normal_correction, rested, scan_to_fit, textured)
 from adt_synthesis.capture_pose import still_region_pose
 from adt_synthesis.prior_fit import MotionPrior
+from adt_synthesis.skin_marks import MarkOptions
 from adt_synthesis.texture_flow import TextureFlowOptions
 from fitting.nonrigid.nricp import NricpResult, nricp
 from headmodel.errors import InputError
@@ -145,6 +146,7 @@ class RegistrationOptions:
     rest_on_capture: bool = True
     neutral_texture: object | None = None
     texture_flow: TextureFlowOptions | None = TextureFlowOptions()
+    marks: MarkOptions | None = None
 
 
 def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model_guess: np.ndarray,
@@ -189,6 +191,11 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           the skin along the surface where the texture shows it moved.
                           ``metrics["texture_flow"]`` says how far and whether it was kept
     texture_flow        : that step's TextureFlowOptions, or None to leave it out
+    marks               : MarkOptions of the skin-marks step, or None (the default) to leave
+                          it out: with the coloured neutral scan, dark marks (painted dots,
+                          moles) followed from the neutral to the capture
+                          (:mod:`adt_synthesis.skin_marks`; ``metrics["skin_marks"]``); a
+                          subject asks for it with ``marks = true`` in ``[neutral]``
     """
     o = with_changes(RegistrationOptions, options, changes)
     landmarks, feature_points, skin, prior = o.landmarks, o.feature_points, o.skin, o.prior
@@ -198,7 +205,7 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     sec = {}
     t = time.perf_counter()
     cleaned = clean_scan(scan, outliers_and_normals=False)
-    work = working_cloud(cleaned, 1.5)
+    work = working_cloud(cleaned, WORK_VOXEL_MM)
     sec["clean_s"] = time.perf_counter() - t
     t = time.perf_counter()
     ifs, Mskin = neutral.node(skin), neutral.world_matrix(skin)
@@ -229,6 +236,12 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         res, flow_info = textured(res, V0, F, cleaned, (o.neutral_texture, scan_to_model_guess),
                                   (to_model, P, N, work.boundary), rigid_mask, REFINE_SMOOTH, o.texture_flow)
         sec["texture_s"] = time.perf_counter() - t
+    marks_info = None
+    if o.neutral_texture is not None and o.marks is not None and o.neutral_texture is not scan:
+        t = time.perf_counter()
+        res, marks_info = marked(res, V0, F, cleaned, (o.neutral_texture, scan_to_model_guess),
+                                 (to_model, P, N, work.boundary), rigid_mask, REFINE_SMOOTH, o.marks)
+        sec["marks_s"] = time.perf_counter() - t
     pts = carried_points(neutral, skin, Mskin, V0, res.points)
     metrics = {"rigid_rmse_mm": rmse, **scan_to_fit(P, res.points, F, _face_region(len(V0))), "seconds": sec,
                "landmarks_used": sorted(landmarks) if landmarks else [],
@@ -241,6 +254,8 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
         metrics["rest_on_capture"] = rest_info
     if flow_info is not None:
         metrics["texture_flow"] = flow_info
+    if marks_info is not None:
+        metrics["skin_marks"] = marks_info
     # what of the registered motion the scan shows: unseen moving skin is where the result is
     # a guess (docs/capture_registration.md measures how it predicts the error)
     metrics["coverage"] = capture_coverage(V0, res.points, F, P, N, work.boundary)

@@ -18,7 +18,7 @@ def capture_line(row: dict, prefix: str = "") -> str:
             f"{row['moving_mean_error_mm']:.3f} mm (true max {row['true_motion_max_mm']:.1f}), scan-to-fit "
             f"median {row['scan_to_fit_median_mm']:.3f} mm ({row['scan_covered_share']:.0%} of the scan covered; "
             f"the face's {row['scan_to_face_median_mm']:.3f}){surface}, {row['registration']}, {row['seconds']:.1f} s, "
-            f"rest {rest.get('kept')} (gain {'-' if gain is None else f'{gain:.0%}'}{blend}){_flow(row)}")
+            f"rest {rest.get('kept')} (gain {'-' if gain is None else f'{gain:.0%}'}{blend}){_flow(row)}{_marks(row)}")
 
 
 def _flow(row: dict) -> str:
@@ -28,3 +28,13 @@ def _flow(row: dict) -> str:
         return ""
     return (f", texture flow {f['rounds_kept']} rounds (grey difference {f['loss_before']:.4f} -> {f['loss_after']:.4f}, "
             f"slide mean {f['slide_mean_mm']:.2f} / max {f['slide_max_mm']:.1f} mm, trusted {f['trusted_share']:.2f})")
+
+
+def _marks(row: dict) -> str:
+    """What the skin-marks step did, when it ran."""
+    m = row.get("skin_marks")
+    if not m:
+        return ""
+    offsets = " ".join(f"{a:.2f}->{b:.2f}" for a, b in m["median_offset_mm"])
+    return (f", marks {m['neutral_marks']} / {m['capture_marks']}, matched {m['matched']}, "
+            f"{m['rounds_kept']} rounds kept (median offset mm {offsets or '-'})")

@@ -2,7 +2,7 @@
 
     PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip|ict|ict-jaw|ict-smile]
         [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [--points 120000] [--motions K,..]
-        [--texture plain|freckled [--no-flow]] [-o report.json]
+        [--texture plain|freckled|dotted [--no-flow] [--marks]] [-o report.json]
 
 Per seed a subject of the family (tests/helpers/capture_families.py: the generic head
 reshaped; ``hinge``: the lower face turned about a random pivot and axis by a power law of
@@ -38,6 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from _capture_rows import capture_line  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from helpers.capture_families import between_captures, hinge_case, lip_corner_case, register_family_case  # noqa: E402
+from adt_synthesis.skin_marks import MarkOptions  # noqa: E402
 from helpers.skin_textures import TEXTURES  # noqa: E402
 from _ict_study import ict_study  # noqa: E402
 
@@ -73,11 +74,16 @@ def main(argv=None) -> int:
     ap.add_argument("--texture", choices=TEXTURES, help="coloured scans: a skin texture moving with the skin")
     ap.add_argument("--no-flow", dest="flow", action="store_false",
                     help="with --texture: leave the texture-flow step out (the registration without it)")
+    ap.add_argument("--marks", action="store_true",
+                    help="with --texture: the skin-marks step too (adt_synthesis.skin_marks; "
+                         "a subject's marks = true)")
     ap.add_argument("-o", "--output", type=Path)
     a = ap.parse_args(argv)
     options = {} if a.rest is None else {"rest_on_capture": a.rest}
     if not a.flow:
         options["texture_flow"] = None
+    if a.marks:
+        options["marks"] = MarkOptions()
     if a.family == "ict":
         return ict_study(seed_list(a.seeds), options=options, output=a.output, n_points=a.points,
                          motions=a.motions.split(","), texture=a.texture)

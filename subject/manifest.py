@@ -1,9 +1,11 @@
 """The subject manifest ``subject.toml``: read, validate, write.
 
 Schema (DESIGN.md, "Subject directory"): top-level ``name`` and ``units``; a ``[neutral]``
-table with either ``scan`` or ``photos = {front, side}``, optional ``landmarks``, ``board``
-and ``cameras``; any number of ``[[capture]]`` tables with ``file`` and one of ``fap``,
-``expression`` or ``viseme`` plus ``value``.  Everything is checked before any work starts:
+table with either ``scan`` or ``photos = {front, side}``, optional ``landmarks``, ``board``,
+``cameras`` and ``marks`` (true: the skin carries painted dots or moles that the capture
+registration follows from the neutral scan to each capture, adt_synthesis.skin_marks); any
+number of ``[[capture]]`` tables with ``file`` and one of ``fap``, ``expression`` or
+``viseme`` plus ``value``.  Everything is checked before any work starts:
 an unknown key, a missing file or an impossible value is an :class:`InputError` that names
 the manifest, the line of the key where it can be found, and what was expected.
 """
@@ -38,7 +40,7 @@ RANGE_SLACK = 2.0
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 _TOP_KEYS = {"name", "units", "neutral", "capture", "temporal"}
-_NEUTRAL_KEYS = {"scan", "photos", "landmarks", "board", "cameras", "export"}
+_NEUTRAL_KEYS = {"scan", "photos", "landmarks", "board", "cameras", "export", "marks"}
 _BOARD_KEYS = {"squares_x", "squares_y", "square_mm", "marker_mm", "dictionary"}
 _CAPTURE_KEYS = {"file", "fap", "expression", "viseme", "value"}
 
@@ -84,6 +86,8 @@ class Subject:
     neutral_export: Path | None = None
     # TEMPORAL blocks (ADT grammar, headmodel/temporal.py): this person's own timing
     temporal: Path | None = None
+    # the skin carries dark marks (painted dots, moles) the capture registration follows
+    marks: bool = False
 
     @property
     def unit_mm(self) -> float:
@@ -165,6 +169,9 @@ def _subject(data: dict, ctx: _Ctx, root: Path) -> Subject:
     if not isinstance(neutral, dict):
         raise ctx.fail("missing [neutral] table (with scan = ... or photos = {front, side})")
     scan, photos, board, cameras, landmarks, export = _neutral(neutral, ctx, root)
+    marks = neutral.get("marks", False)
+    if not isinstance(marks, bool):
+        raise ctx.fail(f"marks must be true or false (got {marks!r})", "marks", "neutral")
     caps = data.get("capture", [])
     if not isinstance(caps, list) or not all(isinstance(c, dict) for c in caps):
         raise ctx.fail("capture must be an array of tables ([[capture]])", "capture")
@@ -172,7 +179,7 @@ def _subject(data: dict, ctx: _Ctx, root: Path) -> Subject:
     temporal = _file(data["temporal"], "temporal", (".adt", ".txt"), ctx, root, None) if "temporal" in data else None
     return Subject(root=root, name=name, units=units, neutral_scan=scan, neutral_photos=photos,
                    board=board, cameras=cameras, landmarks=landmarks, captures=captures,
-                   neutral_export=export, temporal=temporal)
+                   neutral_export=export, temporal=temporal, marks=marks)
 
 
 def _no_unknown(table: dict, known: set[str], ctx: _Ctx, section: str | None, index: int = 0) -> None:
@@ -339,6 +346,8 @@ def manifest_text(subject: Subject, base: Path | None = None) -> str:
         out.append(f"cameras = {_q(_rel(subject.cameras, base))}")
     if subject.neutral_export is not None:
         out.append(f"export = {_q(_rel(subject.neutral_export, base))}")
+    if subject.marks:
+        out.append("marks = true")
     for c in subject.captures:
         out += ["", "[[capture]]", f"file = {_q(_rel(c.file, base))}",
                 f"{c.kind} = {_q(c.name)}", f"value = {_num(c.value)}"]

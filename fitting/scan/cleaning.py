@@ -156,9 +156,11 @@ def _read_with_open3d(path: Path):
 def cell_ids(P: np.ndarray, size: float) -> np.ndarray:
     """(N,) int64 dense index of each point's grid cell of edge ``size`` (first cell 0).
 
-    Rows are sorted with lexsort (np.unique over rows is ~10x slower, and one scalar key
-    per cell overflows int64 on fine grids)."""
-    k = np.floor((P - P.min(axis=0)) / size).astype(np.int64)
+    The grid is anchored at the coordinate origin, not at the cloud's corner: otherwise scan
+    that reaches further (a torso, a stand) shifts every cell, and the face's voxel averages
+    with them.  Rows are sorted with lexsort (np.unique over rows is ~10x slower, and one
+    scalar key per cell overflows int64 on fine grids)."""
+    k = np.floor(P / size).astype(np.int64)
     order = np.lexsort((k[:, 2], k[:, 1], k[:, 0]))
     ks = k[order]
     new = np.r_[True, np.any(ks[1:] != ks[:-1], axis=1)]

@@ -22,7 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SlitOptions", "mouth_slit"]
+__all__ = ["SlitOptions", "mouth_slit", "BIN_PHASES"]
+
+# the height bins are read at this many phases of their 1 mm grid
+BIN_PHASES = 4
 
 
 @dataclass(frozen=True)
@@ -79,8 +82,13 @@ def mouth_slit(P: np.ndarray, N: np.ndarray, profile, options: SlitOptions = Sli
     # only the face's front: the smoothed profile bridges the slit, so a crease's points lie
     # within a few mm of it, while a chin's underside or the neck in the band lie far behind
     sel[sel] &= np.abs(b[sel] - np.interp(a[sel], ca[ok], cb[ok])) < o.tube
-    return _slit(_front(np.floor(a[sel] - lo).astype(np.int64), b[sel], int(np.ceil(hi - lo)), o), lo, a_tip,
-                 profile, o)
+    # a slit about a bin wide shows as one only when the bins do not split it: read at four
+    # phases of the 1 mm grid, the surest wins (otherwise a tenth of a millimetre of the nose
+    # tip, which anchors the grid, could lose it: an ICT-FaceKit face, 0.74 to nothing)
+    found = [_slit(_front(np.floor(a[sel] - start).astype(np.int64), b[sel], int(np.ceil(hi - start)), o), start,
+                   a_tip, profile, o) for start in lo - np.arange(BIN_PHASES) / BIN_PHASES]
+    found = [f for f in found if f is not None]
+    return max(found, key=lambda f: f[1]) if found else None
 
 
 def _front(k: np.ndarray, b: np.ndarray, n: int, o) -> np.ndarray:

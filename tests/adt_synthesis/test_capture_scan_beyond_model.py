@@ -12,34 +12,18 @@ import pytest
 from adt_synthesis import personalize
 from adt_synthesis.prior_family import motion_prior
 from adt_synthesis.registration import register_scan
-from fitting.rigid import transform_normals, transform_points
-from fitting.scan.cleaning import ScanCloud
 from headmodel import adt as adt_mod
 from headmodel.faps import fap_number
 from headmodel.generic import generic_dir, generic_regions
 from helpers.capture_families import hinge_case
-
-
-def _torso(case, n: int, rng) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) points and normals on the front of an elliptic torso 30-330 mm under the Face's
-    lowest vertex, in the model's (world) frame: nothing of the model is there."""
-    W = case.scene.world_points("Face")
-    centre = W.mean(axis=0)
-    a = rng.uniform(-0.45 * np.pi, 0.45 * np.pi, n)
-    y = W[:, 1].min() - rng.uniform(30.0, 330.0, n)
-    P = np.c_[centre[0] + 170.0 * np.sin(a), y, centre[2] - 40.0 + 110.0 * np.cos(a)]
-    N = np.c_[np.sin(a) / 170.0, np.zeros(n), np.cos(a) / 110.0]
-    return P, N / np.linalg.norm(N, axis=1, keepdims=True)
+from helpers.torso import with_torso
 
 
 @pytest.fixture(scope="module")
 def registered():
     case = hinge_case(2, (720.0,), n_points=60_000)
     cap = case.captures[0].scan
-    Pt, Nt = _torso(case, 6 * len(cap.points), np.random.default_rng(5))
-    to_scan = np.linalg.inv(case.scan_to_model)
-    wide = ScanCloud(np.vstack([cap.points, transform_points(to_scan, Pt)]),
-                     np.vstack([cap.normals, transform_normals(to_scan, Nt)]))
+    wide = with_torso(case, cap)
     regions = generic_regions()
     # as the pipeline registers it: from the open_jaw family of the generic table
     generic = adt_mod.read(generic_dir() / "generic_head.adt")
@@ -63,6 +47,17 @@ def test_a_scan_with_shoulders_is_measured_where_the_skin_covers_it(registered):
     assert m["scan_to_fit_mm"]["median"] <= 0.2 and m["scan_to_face_mm"]["median"] <= 0.2
     assert abs(m["scan_to_fit_mm"]["median"] - m0["scan_to_fit_mm"]["median"]) < 0.02
     assert personalize._misaligned(wide) is None
+
+
+def test_scan_far_from_the_face_leaves_the_face_registered_as_it_was(registered):
+    # the working cloud's voxel grid used to start at the cloud's lowest corner, so the torso
+    # shifted every cell and the face's averages with them: the face's vertices moved 0.47 mm
+    # at p95 (the lips 1.4).  Anchored at the origin: 0.011-0.033 mm over hinge seeds 0-2 and
+    # 4-6; on seed 3 the family fit's 10 % gain gate flipped (9.6 % against 10.6 %) on the
+    # points where neck and torso meet, 0.79 (docs/capture_registration.md)
+    alone, wide, _ = registered
+    d = np.linalg.norm(alone.points["Face"] - wide.points["Face"], axis=1)
+    assert np.percentile(d[generic_regions()["face"]], 95) < 0.1
 
 
 def test_without_a_family_the_nricp_result_goes_through_the_rest_stage(registered):

@@ -8,7 +8,9 @@ deformed mesh shows the same freckle where that skin went (``range_scan(..., tex
 - ``plain``: an even skin tone with a slow blush (no features to track: the texture step
   must leave such a capture alone);
 - ``freckled``: that tone plus dark spots scattered over the surface (area-weighted), of
-  random radius and darkness, ``per_cm2`` of them per square centimetre.
+  random radius and darkness, ``per_cm2`` of them per square centimetre;
+- ``dotted``: that tone plus dark dots painted about ``DOT_SPACING_MM`` apart, as motion
+  capture paints them (any colour: drawn per seed, dark against the skin).
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from scipy.spatial import cKDTree
 
 __all__ = ["SkinTexture", "skin_texture", "TEXTURES"]
 
-TEXTURES = ("plain", "freckled")
+TEXTURES = ("plain", "freckled", "dotted")
+DOT_SPACING_MM = 10.0
 
 
 @dataclass(frozen=True)
@@ -63,5 +66,32 @@ def skin_texture(V: np.ndarray, F: np.ndarray, kind: str, seed: int, *, per_cm2:
         r = np.sqrt(rng.uniform(size=k))
         s = rng.uniform(size=k)
         spots = (1 - r)[:, None] * A[t] + (r * (1 - s))[:, None] * B[t] + (r * s)[:, None] * C[t]
+    if kind == "dotted":
+        spots = _spread(_area_samples(V, F, rng, 20 * int(_area(V, F).sum() / DOT_SPACING_MM ** 2)), DOT_SPACING_MM)
+        k = len(spots)
+        return SkinTexture(V, F, tone, blush, spots, rng.uniform(0.9, 1.3, k), rng.uniform(0.75, 0.9, k))
     k = len(spots)
     return SkinTexture(V, F, tone, blush, spots, rng.uniform(0.8, 2.0, k), rng.uniform(0.25, 0.6, k))
+
+
+def _area(V, F):
+    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+
+
+def _area_samples(V, F, rng, k):
+    """(k, 3) points uniform over the surface's area."""
+    A = _area(V, F)
+    t = rng.choice(len(F), k, p=A / A.sum())
+    r, s = np.sqrt(rng.uniform(size=k)), rng.uniform(size=k)
+    return (1 - r)[:, None] * V[F[t, 0]] + (r * (1 - s))[:, None] * V[F[t, 1]] + (r * s)[:, None] * V[F[t, 2]]
+
+
+def _spread(P, spacing):
+    """The points of P (k, 3), in order, none nearer than ``spacing`` to an earlier kept one
+    (a greedy Poisson-disk thinning, as a painter spaces dots)."""
+    tree, keep = cKDTree(P), np.ones(len(P), bool)
+    for i in range(len(P)):
+        if keep[i]:
+            near = np.asarray(tree.query_ball_point(P[i], spacing), np.int64)
+            keep[near[near > i]] = False
+    return P[keep]

@@ -67,6 +67,8 @@ def test_good_manifest_reads(tmp_path):
     ('fap = "open_jaw"', 'fap = 2', "expression parameter", 8),
     ('value = 63', 'value = "loud"', "value must be a number", 17),
     ('name = "alice"', 'name = "../x"', "name must be a word", 1),
+    ('landmarks = "scan/landmarks.json"', 'landmarks = "scan/landmarks.json"\nmarks = "dots"',
+     "marks must be true or false", 6),
 ])
 def test_bad_manifest_names_file_and_line(tmp_path, old, new, words, line):
     root = _good(tmp_path)
@@ -77,6 +79,14 @@ def test_bad_manifest_names_file_and_line(tmp_path, old, new, words, line):
     msg = str(e.value)
     assert words in msg
     assert msg.startswith(f"{root / 'subject.toml'}:{line}: "), msg
+
+
+def test_skin_marks_are_asked_for_in_the_neutral_table(tmp_path):
+    root = _good(tmp_path)
+    assert read_manifest(root).marks is False
+    (root / "subject.toml").write_text(GOOD.replace("[neutral]\n", "[neutral]\nmarks = true\n"))
+    s = read_manifest(root)
+    assert s.marks is True and "marks = true" in manifest_text(s)
 
 
 def test_scan_and_photos_are_exclusive(tmp_path):
@@ -151,7 +161,8 @@ def _subjects(draw, root: Path):
                    neutral_scan=None if photos else root / f"scan/{draw(_files)}.ply",
                    neutral_photos=Photos(root / "photos/f.png", root / "photos/s.jpg") if photos else None,
                    board=board, cameras=root / "photos/cameras.json" if draw(st.booleans()) else None,
-                   landmarks=root / "scan/lm.json" if draw(st.booleans()) else None, captures=tuple(caps))
+                   landmarks=root / "scan/lm.json" if draw(st.booleans()) else None, captures=tuple(caps),
+                   marks=draw(st.booleans()))
 
 
 @given(data=st.data())

@@ -246,12 +246,13 @@ def test_a_face_tilted_against_the_generic_head_is_placed_by_its_profile(tmp_pat
     passed silently.  The outline fit now turns the head about its left-right axis too.
     The side view has only ~75 labels, so one label is 1.3 % of its share, and which of the
     few near-ties flip depends on the CPU's kernels: measured over three kernel sets (and
-    one other CPU) side 0.921-0.972, feature points 1.43-1.97 mm (docs/thresholds.md).  The
-    bounds sit below that spread with a margin of about two labels and 0.5 mm, and far from
-    the failure they guard (side 0.20, feature points 7.2 mm)."""
+    one other CPU) side 0.921-0.972, feature points 1.43-1.97 mm; since the photo fit's
+    head-mask and junction changes, on an AVX-512 EPYC, front 0.945-0.975 and side 1.0
+    (docs/thresholds.md).  The bounds sit below that spread with a margin of about two labels
+    and 0.5 mm, and far from the failure they guard (front 0.64, side 0.20, feature points 7.2 mm)."""
     subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 8)
     assert res.metrics["initial_pose"]["outline_refit"] is True
-    assert acc["front"] >= 0.98 and acc["side"] >= 0.90, acc
+    assert acc["front"] >= 0.93 and acc["side"] >= 0.90, acc
     e = shape_errors(res, truth, subject / "truth")
     assert e["face_fit_to_truth_mm_median"] <= 1.0, e
     assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.5, e

@@ -141,3 +141,19 @@ def test_working_cloud_drops_stray_returns_even_when_the_scan_has_normals():
     assert np.sum(d > 3.0) < 0.05 * len(S)
     plain = working_cloud(ScanCloud(V, N), 1.5)
     assert len(w) - np.sum(d > 3.0) > 0.99 * len(plain)   # the surface itself stays
+
+
+def test_working_cloud_of_a_head_does_not_depend_on_scan_far_from_it():
+    # the voxel grid used to start at the cloud's lowest corner: a torso under the head (or a
+    # stand, a wall) shifted every cell and moved a capture's lips 1.4 mm at p95
+    # (tests/adt_synthesis/test_capture_scan_beyond_model.py)
+    V, _ = _dome(n=150)
+    N = np.tile([0.0, 0.0, 1.0], (len(V), 1))
+    rng = np.random.default_rng(2)
+    far = np.c_[rng.uniform(-100, 100, (4000, 2)) + [0.3, -317.7], np.full(4000, -50.0)]
+    alone = working_cloud(ScanCloud(V, N), 1.5)
+    wide = working_cloud(ScanCloud(np.vstack([V, far]), np.vstack([N, np.tile([0.0, 0.0, 1.0], (len(far), 1))])),
+                         1.5)
+    near = wide.points[:, 2] > -40.0
+    assert near.sum() == len(alone)
+    assert np.allclose(np.sort(wide.points[near], axis=0), np.sort(alone.points, axis=0))
