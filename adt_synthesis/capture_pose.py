@@ -11,7 +11,15 @@ from fitting.scan.profile_align import profile_pose
 from fitting.scan.profile_points import generic_profile_positions
 from headmodel.geometry import vertex_normals
 
-__all__ = ["still_region_pose"]
+__all__ = ["still_region_pose", "FACE_ON_SCAN"]
+
+# the profile-feature start (0.4-1.0 s a capture) is tried only when the session's pose
+# leaves less of the face than this on the scan.  Measured on 98 registrations (hinge and
+# lip-corner seeds 0-2, ICT seeds 0-1, synth seed 3's 58; docs/capture_registration.md, "Time
+# per capture"): where the session's pose was right it left 0.59-0.93 of the face on the scan
+# and the profile start came within 0.07 mm of it; where it was 20-150 mm off it left
+# 0.00-0.19 (the profile start 0.58-0.75).  The bound sits in that gap
+FACE_ON_SCAN = 0.4
 
 
 def still_region_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, face):
@@ -21,19 +29,21 @@ def still_region_pose(V0, F, rigid_mask, work, guess, neutral, feature_points, f
 
     V0 (n, 3) world skin; F (m, 3); rigid_mask, face (n,) bool; work: the working ScanCloud;
     guess (4, 4) model -> scan; neutral: the Scene; feature_points: label -> FeaturePoint or
-    None (a profile-feature start besides the guess)
+    None (a profile-feature start besides the guess, tried only when the guess's pose leaves
+    under FACE_ON_SCAN of the face on the scan)
     """
-    starts = [guess]
-    if feature_points:
-        p = profile_pose(V0, F, generic_profile_positions(neutral, feature_points), work.points, work.normals)
-        if p is not None:
-            starts.append(p)
     tree = cKDTree(work.points)
-    found = []
-    for init in starts:
+
+    def from_start(init):
         M, _ = icp(V0[rigid_mask], work.points, work.normals, init=init, max_dist=10.0)
         M, rmse = icp(V0[rigid_mask], work.points, work.normals, init=M, max_dist=3.0)
-        found.append((_on_scan(M, V0, F, rigid_mask, tree), _on_scan(M, V0, F, face, tree, work.normals), M, rmse))
+        return _on_scan(M, V0, F, rigid_mask, tree), _on_scan(M, V0, F, face, tree, work.normals), M, rmse
+
+    found = [from_start(guess)]
+    if feature_points and found[0][1] < FACE_ON_SCAN:
+        p = profile_pose(V0, F, generic_profile_positions(neutral, feature_points), work.points, work.normals)
+        if p is not None:
+            found.append(from_start(p))
     # the still regions alone can be fooled: a frontal capture that sees no ears let an ICP
     # from a start 70 mm off put the ears on the cheeks (synth seed 3, lower_t_midlip -300:
     # 22 % of the still vertices on the scan and none of the face, against 17 % and 70 %

@@ -101,6 +101,7 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
                                           **reg.metrics, "identity": same, "seconds": time.perf_counter() - t,
                                           **({"left_out": off} if off else {})}
         log(f"  [{k + 1}/{len(subject.captures)}] {Path(c.file).name}: {how}{_flow_words(reg.metrics)}"
+            f"{_marks_words(reg.metrics)}"
             + (f" - LEFT OUT: {off}" if off else ""))
     t = time.perf_counter()
     own = synthesize_adt(fit.scene, captures, fit.fapu, settings) if captures else ADT(dict(fit.fapu))
@@ -128,6 +129,17 @@ def _flow_words(metrics: dict) -> str:
     if not f["rounds_kept"]:
         return ", texture flow: nothing to follow"
     return f", texture flow {f['rounds_kept']} rounds (slide up to {f['slide_max_mm']:.1f} mm)"
+
+
+def _marks_words(metrics: dict) -> str:
+    """What the skin-marks step did to a capture, for its progress line ('' without it)."""
+    m = metrics.get("skin_marks")
+    if not m:
+        return ""
+    matched = max(m["matched"], default=0)
+    if not m["rounds_kept"]:
+        return f", dots: {matched} of {m['neutral_marks']} matched, none moved"
+    return f", dots: {matched} of {m['neutral_marks']} matched, {m['significant'][0]} moved the skin"
 
 
 def _misaligned(reg) -> str | None:

@@ -10,14 +10,18 @@ went, as long as the next mark is farther than that.
 
 1. :func:`find_marks`: points darker than the median of their ``cell_mm`` grid cell by
    ``contrast``, grouped (connected within twice the scan's point spacing), a group kept
-   when it is mark-sized; its darkness-weighted centroid.
-2. The neutral scan's marks attached to the fitted neutral (triangle, barycentric).
+   when it is mark-sized and away from the scan's border; its centre weighted by darkness.
+2. :func:`attach_marks`: the neutral scan's marks fixed to the fitted neutral (triangle,
+   barycentric).
 3. :func:`mark_slide`, per round: the attached marks carried by the current registration,
    matched one to one to the capture's (mutual nearest within ``match_mm``, the nearest
-   clearly nearer than the second), the tangential part of each offset spread over the mesh
-   as a smooth (bilaplacian) field with the still regions held, the skin put back on the scan
-   by the caller's normal correction.  A round is kept when the matched marks' median offset
-   drops by ``min_gain``.
+   clearly nearer than the second); the marks that moved more than the findings' noise
+   (SIGNIFICANT, judged on the still skin's marks) with their neighbours moving their way
+   give their tangential offsets to a smooth (bilaplacian) field, held at zero on the still
+   regions and beyond the marks' spacing; the caller's normal correction puts the skin back
+   on the scan.  A round is kept when the moved marks' median offset drops by ``min_gain``.
+
+Measured in docs/capture_registration.md, "Painted dots".
 """
 
 from __future__ import annotations

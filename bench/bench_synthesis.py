@@ -149,6 +149,7 @@ def _textured_capture(rounds: int = 3) -> None:
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from adt_synthesis import capture_pose
     from adt_synthesis.prior_family import motion_prior
     from adt_synthesis.registration import register_scan
     from headmodel import adt as adt_mod
@@ -169,18 +170,29 @@ def _textured_capture(rounds: int = 3) -> None:
                           neutral_texture=case.neutral_scan, **options)
         return time.perf_counter() - t, r.metrics["seconds"].get("texture_s", 0.0)
 
+    def searched(**options):
+        # the profile-feature pose search on every capture, as before 24 Dec
+        kept, capture_pose.FACE_ON_SCAN = capture_pose.FACE_ON_SCAN, 2.0
+        try:
+            return run(**options)
+        finally:
+            capture_pose.FACE_ON_SCAN = kept
+
     run()                                              # warm the caches once
-    plain, flow, step = [], [], []
+    plain, flow, step, search = [], [], [], []
     for _ in range(rounds):
         plain.append(run(texture_flow=None)[0])
         s, st = run()
         flow.append(s)
         step.append(st)
-    p, f, st = (float(np.median(x)) for x in (plain, flow, step))
+        search.append(searched()[0])
+    p, f, st, se = (float(np.median(x)) for x in (plain, flow, step, search))
     print(f"  coloured capture, {len(cap.scan):,} points (hinge seed 0 at open_jaw 1080, freckled), medians of {rounds}")
     print(f"  {'register_scan with the texture step':40s} {f:8.2f}   target <= 5 s: {'met' if f <= 5 else 'NOT met'}"
           f"   (the step {st:.2f} s)")
     print(f"  {'the same without it (baseline)':40s} {p:8.2f}   ratio {f / p:.2f}x")
+    print(f"  {'with the profile search every time':40s} {se:8.2f}   ratio {f / se:.2f}x (the search only "
+          "when the session's pose misses the face)")
 
 
 if __name__ == "__main__":

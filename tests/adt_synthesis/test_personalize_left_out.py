@@ -19,10 +19,11 @@ def test_misaligned_scan_capture_is_left_out_and_reported(monkeypatch):
                           vertex_colors=None)
     caps = (Capture(Path("/x/open_jaw_512_scan.ply"), "fap", 3, "open_jaw", 512.0),
             Capture(Path("/x/raise_l_i_eyebrow_100_scan.ply"), "fap", 31, "raise_l_i_eyebrow", 100.0))
-    subject = SimpleNamespace(units="mm", captures=caps, neutral_export=None, neutral_scan=None, temporal=None)
+    subject = SimpleNamespace(units="mm", captures=caps, neutral_export=None, neutral_scan=None, temporal=None,
+                              marks=False)
     face = scene.node("Face").points
 
-    def fake_register(capture, c, fit, unit, reference, rigid, prior=None, texture=None):
+    def fake_register(capture, c, fit, unit, reference, rigid, prior=None, texture=None, *, marks=None):
         moved = face.copy()
         moved[:50] += [0.0, 2.0, 0.0]                 # some motion, so a table would be made
         median = 14.9 if c.name == "open_jaw" else 0.2
