@@ -17,6 +17,8 @@ from fitting.rigid import invert, transform_normals, transform_points
 from fitting.scan.cleaning import clean_scan, working_cloud
 from headmodel.geometry import vertex_normals
 from headmodel.surface_distance import distance_stats, on_boundary, point_to_surface
+from adt_synthesis.capture_rest import fitted_blend, rigid_part_on_scan
+from fitting import carry_along
 
 __all__ = ["fitted_prior", "normal_correction", "rested", "textured", "marked", "carried_points",
            "capture_coverage", "scan_to_fit", "REST_MIN_GAIN"]
@@ -108,7 +110,6 @@ def rested(V0, F, res, P, N, border, still, smooth):
     by a blend weight fitted to the scan (:func:`adt_synthesis.capture_rest.fitted_blend`),
     ``still`` (V,) bool where res has them, then corrected along the normals (``smooth``)
     like res itself."""
-    from adt_synthesis.capture_rest import fitted_blend, rigid_part_on_scan
 
     def loss(d, within=None):
         # clipped: scan the skin has no counterpart for (hair, shoulders) weighs the same
@@ -233,7 +234,6 @@ def carried_points(neutral, skin, Mskin, V0, Y) -> dict:
     """{node: (n, 3) local points}: the neutral with its skin at Y (V, 3) float64 world and
     every other mesh carried along (fitting.carry_along) from the skin's V0 (V, 3) world;
     Mskin (4, 4) skin -> world."""
-    from fitting import carry_along
 
     after = neutral.copy()
     Mi = np.linalg.inv(Mskin)

@@ -31,6 +31,9 @@ from adt_synthesis._blend_weights import WeightFit, fitted_weights, incidence, s
 from fitting.rigid import transform_points
 from headmodel.errors import InputError
 from headmodel.geometry import mesh_edges
+from adt_synthesis.rigid_parts import kabsch
+from fitting.rigid import icp
+from scipy.spatial.transform import Rotation
 
 __all__ = ["rigid_part_on_scan", "blended_part", "fitted_blend", "WeightFit"]
 
@@ -43,10 +46,6 @@ def rigid_part_on_scan(V0: np.ndarray, Y: np.ndarray, P: np.ndarray, N: np.ndarr
     ``fractions`` of it (a family that turns the jaw the wrong way puts it 20-30 mm off, out
     of one ICP's reach), the lowest RMSE kept.  A jaw is a bone: however the person's hinge
     differs from the family's, the part's neutral shape on the scan says where it went."""
-    from scipy.spatial.transform import Rotation
-
-    from adt_synthesis.rigid_parts import kabsch
-    from fitting.rigid import icp, transform_points
 
     V0, Y, P, N = (np.asarray(a, dtype=np.float64) for a in (V0, Y, P, N))
     if V0.ndim != 2 or V0.shape[1] != 3 or Y.shape != V0.shape:

@@ -19,6 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 import numpy as np
 from headmodel.options import with_changes
+import scipy.sparse as sp
+from fitting.nonrigid.nricp import normal_refine, nricp
+from fitting.scan.fit_scan import COLOR_WEIGHT_MM
+from headmodel.geometry import mesh_edges, vertex_normals
+from scipy.sparse.linalg import splu
+from scipy.spatial import cKDTree
 
 __all__ = ["ColorSlideOptions", "color_slide", "color_slides", "color_loss", "informative", "smooth_tangential", "COLOR_SCHEDULE"]
 
@@ -54,7 +60,6 @@ def _normalised(Cv: np.ndarray, Cs: np.ndarray, Y: np.ndarray, P: np.ndarray, re
     """Template (n, 3) and scan (S, 3) colours minus their medians over the same skin (the
     region's vertices and their closest scan points), so the two scanners' framing (a
     frontal capture, a whole-head neutral) does not shift one against the other."""
-    from scipy.spatial import cKDTree
 
     _, j = cKDTree(P).query(Y[region])
     return Cv - np.median(Cv[region], axis=0), Cs - np.median(Cs[j], axis=0)
@@ -64,7 +69,6 @@ def informative(Y: np.ndarray, F: np.ndarray, C: np.ndarray, min_grad: float | N
     """(n,) bool: vertices of Y (n, 3), F (m, 3) where the colour C (n, 3) changes by at
     least ``min_grad`` per mm along some edge: there a colour match can say where the skin
     went along the surface; elsewhere (plain cheek) it only follows noise."""
-    from headmodel.geometry import mesh_edges
 
     E = mesh_edges(F)
     g = np.linalg.norm(C[E[:, 0]] - C[E[:, 1]], axis=1) / np.maximum(np.linalg.norm(Y[E[:, 0]] - Y[E[:, 1]], axis=1), 1e-9)
@@ -81,11 +85,6 @@ def smooth_tangential(Y: np.ndarray, F: np.ndarray, delta: np.ndarray, sure: np.
     colour is informative (``sure`` (n,) bool), 0.05 elsewhere.  A colour match on plain
     skin is mostly noise of the point-to-point correspondences; what is coherent over
     several centimetres (a lift, a lip corner drawn up) survives the smoothing."""
-    import scipy.sparse as sp
-    from scipy.sparse.linalg import splu
-
-    from headmodel.geometry import mesh_edges
-    from headmodel.geometry import vertex_normals
 
     Nv = vertex_normals(Y, F)
     t = delta - np.einsum("ij,ij->i", delta, Nv)[:, None] * Nv
@@ -113,7 +112,6 @@ def color_loss(Y: np.ndarray, P: np.ndarray, N: np.ndarray, Cv: np.ndarray,
     points (inverse distance), not taken from the nearest one: a step that only snaps
     vertices onto scan points must not look like a better match.  Geometry: mean
     Cauchy-robust point-to-plane distance (scale 1 mm) to the nearest point, same vertices."""
-    from scipy.spatial import cKDTree
 
     d, j = cKDTree(P).query(Y[region], k=k, distance_upper_bound=max_dist)
     ok = np.isfinite(d[:, 0])
@@ -153,8 +151,6 @@ def color_slide(Y: np.ndarray, F: np.ndarray, P: np.ndarray, N: np.ndarray, bord
     o = with_changes(ColorSlideOptions, options, changes)
     still, refine_smooth, force = o.still, o.refine_smooth, o.force
     # the neutral fit's mm per colour unit in the correspondence search (40 or 160 here: within 0.03 mm)
-    from fitting.scan.fit_scan import COLOR_WEIGHT_MM
-    from fitting.nonrigid.nricp import nricp, normal_refine
 
     Cv_n, Cs_n = _normalised(np.asarray(Cv, float), np.asarray(Cs, float), Y, P, region)
     before = color_loss(Y, P, N, Cv_n, Cs_n, region)

@@ -25,6 +25,10 @@ from adt_synthesis.synthesizer import Capture, SynthesisSettings, synthesize_adt
 from headmodel.adt import ADT, TemporalBlock
 from fitting.scan.cleaning import UNITS_MM as _UNIT_MM
 from headmodel.errors import InputError
+from adt_synthesis.prior_family import motion_prior
+from fitting.scan.cleaning import load_scan
+from headmodel import adt as adt_mod
+from headmodel.generic import generic_dir, generic_regions
 
 __all__ = ["personalized_adt", "read_captures", "read_capture", "merge_generic", "EXPORT_SUFFIXES"]
 
@@ -48,7 +52,6 @@ def read_capture(path, units: str, neutral):
     """("export", Scene in mm) or ("scan", ScanCloud) of one capture file in the declared
     ``units``; InputError naming the file if it cannot be read or an export's topology is
     not that of ``neutral``."""
-    from fitting.scan.cleaning import load_scan
 
     path = Path(path)
     unit = _UNIT_MM[units]
@@ -68,7 +71,6 @@ def personalized_adt(subject, fit, *, settings: SynthesisSettings = SynthesisSet
     (pipeline.build_fit.NeutralFit); ``read``: its captures as :func:`read_captures` gives
     them (read here when None); ``identity``: the check that each capture is of the
     neutral's person (:mod:`adt_synthesis.capture_identity`)."""
-    from headmodel.generic import generic_dir, generic_regions
 
     read = read_captures(subject, fit.scene) if read is None else read
     unit = _UNIT_MM[subject.units]
@@ -157,8 +159,6 @@ def _prior(c, fit, related: bool = True):
     """The generic motion around capture ``c`` on the fitted neutral: a MotionPrior (the
     parameter's generic Face table at a free amplitude, and with ``related`` the generic
     tables moving the same vertices), or None when the generic head has no such table."""
-    from adt_synthesis.prior_family import motion_prior
-    from headmodel.generic import generic_dir
 
     path = generic_dir() / "generic_head.adt"
     if not path.is_file():
@@ -172,7 +172,6 @@ _GENERIC_CACHE: dict = {}
 
 def _generic_adt(path):
     """The generic ADT, read once per process (every capture asks for it)."""
-    from headmodel import adt as adt_mod
 
     key = (str(path), Path(path).stat().st_mtime_ns)
     if key not in _GENERIC_CACHE:
@@ -184,7 +183,6 @@ def _generic_adt(path):
 def _neutral_texture(subject, fit):
     """The neutral scan when it is coloured and the fit knows its pose (the texture-flow
     step of the capture registration compares each capture's texture with it), else None."""
-    from fitting.scan.cleaning import load_scan
 
     if subject.neutral_scan is None or fit.scan_to_model is None:
         return None
@@ -213,7 +211,6 @@ def _against_baseline(reg, fit, subject, rigid, baseline: dict, texture=None):
     """Scan motion measured against the neutral scan registered the same way, so what the
     registration does to a still face (pulling the fit onto the scan, sliding) cancels
     instead of being taken for expression."""
-    from fitting.scan.cleaning import load_scan
 
     mode = reg.metrics.get("registration", "nricp")
     if mode not in baseline:
@@ -253,7 +250,6 @@ def _reference_export(subject, unit):
 def merge_generic(own: ADT, generic_path: Path, scene) -> tuple[ADT, list[str]]:
     """``own`` plus the generic tables for every parameter it lacks; the generic temporal
     blocks where ``own`` has none.  Returns (ADT, ["fap:name" taken from the generic])."""
-    from headmodel import adt as adt_mod
 
     if not Path(generic_path).is_file():
         # a model without the generic tables would animate only what was captured, silently

@@ -22,6 +22,8 @@ import numpy as np
 from adt_synthesis.intervals import evaluate_piecewise
 from adt_synthesis.prior_patterns import (RELATED_OVERLAP, band_weights, face_mesh, fits, overlap, pattern,
                                          related_members)
+from headmodel.adt import fapu_scale
+from types import SimpleNamespace
 
 __all__ = ["decompose", "components", "add_parts", "MIN_SHARE", "CORRECTION_MIN_SHARE", "INSIDE", "SHARE_REACH",
            "PART_BANDS"]
@@ -57,7 +59,6 @@ def _motion(m, a: float, n: int, scale: float) -> np.ndarray:
 
 def _local(m, sub: np.ndarray):
     """The table mesh m with its vertices renumbered into ``sub`` (sorted, holding them)."""
-    from types import SimpleNamespace
 
     return SimpleNamespace(vertices=np.searchsorted(sub, m.vertices), borders=m.borders,
                            displacements=m.displacements)
@@ -93,7 +94,6 @@ def components(generic, table, own, n: int, amplitude: float, fapu: dict,
     vertices; the parts are those carrying at least ``min_share`` of its motion once the
     composite is decomposed into them (:func:`decompose`).  Bounds: from 0 to SHARE_REACH x
     the part's amplitude, inside its table's borders."""
-    from headmodel.adt import fapu_scale
 
     if table.fap not in (1, 2) or own is None or len(own.vertices) == 0:
         return []
@@ -137,7 +137,6 @@ def add_parts(prior, generic, table, own, amplitude: float, fapu: dict, members:
     parameter's own bands at 0, the other members at their x0), plus the wider copies of
     the one-way parts without related tables.  Tables in ``members`` (already in the
     family) are skipped.  Nothing happens for a low-level table."""
-    from headmodel.adt import fapu_scale
 
     n = len(prior.base)
     # a part moving the family's vertices the way a member does (open_jaw in viseme aa)

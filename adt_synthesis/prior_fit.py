@@ -22,6 +22,9 @@ import numpy as np
 
 from adt_synthesis.intervals import evaluate_piecewise
 from headmodel.options import with_changes
+from headmodel.geometry import vertex_normals
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
 __all__ = ["PriorFitOptions", "PosePriorOptions", "MotionPrior", "fit_prior", "fit_prior_pose", "OWN_RANGE", "RELATED_REACH", "MIN_GAIN", "COMPOSITE_MIN_GAIN"]
 
@@ -145,7 +148,6 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
     o = with_changes(PriorFitOptions, options, changes)
     starts, schedule, min_cos, robust_mm, damping = o.starts, o.schedule, o.min_cos, o.robust_mm, o.damping
     min_gain = o.min_gain
-    from scipy.spatial import cKDTree
 
     R, t = to_world[:3, :3], to_world[:3, 3]
     tree = cKDTree(P)
@@ -189,7 +191,6 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
 def _score(Y, target) -> float:
     """Mean robust point-to-plane loss over the family's moving vertices; a vertex with no
     scan point within 3 mm counts as 3 mm off (so a fit cannot win by leaving the scan)."""
-    from headmodel.geometry import vertex_normals
 
     tree, P, N, border, _, _, F, moving, min_cos, robust_mm = target
     d, j = tree.query(Y[moving], distance_upper_bound=3.0)
@@ -254,8 +255,6 @@ def fit_prior_pose(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: n
     o = with_changes(PosePriorOptions, options, changes)
     amplitudes, schedule, min_cos, robust_mm = o.amplitudes, o.schedule, o.min_cos, o.robust_mm
     damping = o.damping
-    from scipy.spatial import cKDTree
-    from scipy.spatial.transform import Rotation
 
     R, t = to_world[:3, :3], to_world[:3, 3]
     tree = cKDTree(P)
@@ -308,7 +307,6 @@ def _matches(Y, F, tree, N, border, mask, max_mm, min_cos):
     """Closest scan points of the posed vertices Y (V, 3): (ok (V,) bool, index (V,), scan
     normal (V, 3)); ok needs a point within max_mm, compatible normals, not on the scan's
     border, and ``mask``."""
-    from headmodel.geometry import vertex_normals
 
     d, j = tree.query(Y, distance_upper_bound=max_mm)
     ok = np.isfinite(d)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from adt_synthesis.prior_fit import fit_prior
+from dataclasses import replace
+from scipy.spatial import cKDTree
 
 __all__ = ["widened", "add_wide", "fit_wide", "WIDEN_MM", "WIDE_SHARE"]
 
@@ -25,7 +27,6 @@ def widened(borders: np.ndarray, vertices: np.ndarray, D: np.ndarray, base: np.n
     """(vertices (W,), displacements (W, B-1, 3)) of the table (borders (B,), vertices (M,),
     D (M, B-1, 3)) spread over base (V, 3) with a Gaussian of ``sigma_mm``, each interval's
     field rescaled to the original's largest motion; ``sigma_mm`` None: WIDEN_MM."""
-    from scipy.spatial import cKDTree
 
     sigma_mm = WIDEN_MM if sigma_mm is None else float(sigma_mm)
     tree = cKDTree(base)
@@ -63,7 +64,6 @@ def add_wide(prior, own, scale) -> None:
     lids' or brows' copies a share (under 0.15 x, or reversed), and an expression's lid
     parts got worse with theirs.  Nothing for an expression or viseme (``scale`` None)
     or a table without vertices."""
-    from dataclasses import replace
 
     if scale is None or len(own.vertices) == 0 or prior.parts is not None or own.borders[0] < 0:
         return

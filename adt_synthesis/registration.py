@@ -39,6 +39,12 @@ from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
 from headmodel.surface_distance import point_to_surface
 from headmodel.options import with_changes
+from adt_synthesis.color_slide import color_slides
+from fitting.rigid import invert, transform_normals, transform_points
+from fitting.scan.cleaning import clean_scan, working_cloud
+from fitting.scan.color_match import normalise_colors
+from fitting.scan.fit_scan import COLOR_WEIGHT_MM
+from headmodel.formats import read_scene
 
 __all__ = ["RegistrationOptions", "Registered", "read_export", "check_topology", "register_export", "register_scan", "SCAN_SCHEDULE"]
 
@@ -63,7 +69,6 @@ class Registered:
 
 def read_export(path: str | Path) -> Scene:
     """A same-topology export as a Scene (OBJ groups / VRML DEF names = node names)."""
-    from headmodel.formats import read_scene
 
     return read_scene(Path(path))
 
@@ -199,8 +204,6 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     """
     o = with_changes(RegistrationOptions, options, changes)
     landmarks, feature_points, skin, prior = o.landmarks, o.feature_points, o.skin, o.prior
-    from fitting.rigid import transform_points
-    from fitting.scan.cleaning import clean_scan, working_cloud
 
     sec = {}
     t = time.perf_counter()
@@ -269,7 +272,6 @@ def _scan_in_model_frame(V0, F, rigid_mask, work, scan_to_model_guess, neutral, 
     work : the working ScanCloud; scan_to_model_guess : (4, 4) the session's pose
     returns (to_model (4, 4), P (S, 3) points, N (S, 3) normals, rmse mm of the pose)
     """
-    from fitting.rigid import invert, transform_normals, transform_points
 
     # model -> scan on the still regions; start from the session's pose and from the
     # profile features (a capture may be taken in another head pose), keep the better
@@ -330,7 +332,6 @@ def _color_step(Y, F, P, N, work, vertex_colors, still):
     filled = _filled_colors(vertex_colors, work)
     if filled is None:
         return Y, None
-    from adt_synthesis.color_slide import color_slides
 
     t = time.perf_counter()
     C, known = filled
@@ -369,8 +370,6 @@ def _color_options(vertex_colors, work) -> dict:
     filled = _filled_colors(vertex_colors, work)
     if filled is None:
         return {}
-    from fitting.scan.color_match import normalise_colors
-    from fitting.scan.fit_scan import COLOR_WEIGHT_MM
 
     return {"colors": (normalise_colors(filled[0]), normalise_colors(work.colors)),
             "color_weight": COLOR_WEIGHT_MM, "color_stages": 2}
@@ -379,7 +378,6 @@ def _color_options(vertex_colors, work) -> dict:
 def _landmark_constraints(landmarks, feature_points, to_model, skin):
     if not landmarks or not feature_points:
         return None
-    from fitting.rigid import transform_points
 
     ids, pos = [], []
     for label, p in landmarks.items():

@@ -15,6 +15,8 @@ from headmodel.faps import fap_by_number
 
 from .context import AXES, Ctx
 from .eyes import LID_OPENING_MAX
+from headmodel.adt_eval import CompiledADT
+from headmodel.faps import EXPRESSIONS, VISEMES
 
 __all__ = ["REL_TOL", "fp_world", "check_ends", "check_adt", "PROBES"]
 
@@ -32,7 +34,6 @@ def fp_world(ctx: Ctx, scene, label: str) -> np.ndarray:
 
 def check_ends(adt, ctx: Ctx, fap_no: int) -> list[str]:
     """Problems of one low-level table at its range ends ([] when it behaves)."""
-    from headmodel.adt_eval import CompiledADT
 
     fap = fap_by_number(fap_no)
     table = adt.table(fap_no)
@@ -77,7 +78,6 @@ def _rotation_ends(table, comp, ctx, fap, ends) -> list[str]:
 
 def check_adt(adt, ctx: Ctx) -> list[str]:
     """Every problem found: missing tables, feature points that move the wrong way."""
-    from headmodel.faps import EXPRESSIONS, VISEMES
 
     out = []
     for n in range(3, 69):

@@ -13,6 +13,7 @@ from __future__ import annotations
 from headmodel.faps import EXPRESSIONS, VISEMES
 
 from .motions import Rotation, Spec, Sum
+from headmodel.temporal import ExpressionTiming, TemporalParameters
 
 __all__ = ["VISEME_RECIPES", "EXPRESSION_RECIPES", "EXPRESSION_POWER", "composite_specs", "temporal_parameters"]
 
@@ -127,6 +128,5 @@ EXPRESSION_TIMING = {
 def temporal_parameters():
     """headmodel.temporal.TemporalParameters of the generic head (blink, head, mouth
     closure: the defaults; per-expression timings: :data:`EXPRESSION_TIMING`)."""
-    from headmodel.temporal import ExpressionTiming, TemporalParameters
 
     return TemporalParameters(expressions={k: ExpressionTiming(*v) for k, v in EXPRESSION_TIMING.items()})

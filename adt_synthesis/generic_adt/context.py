@@ -14,6 +14,13 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from headmodel.feature_points import fapu_from_points, feature_point_positions
+from headmodel.generic import generic_fixed_positions, generic_regions, load_generic_head
+from headmodel.generic_build.anatomy import rings_through
+from headmodel.generic_build.lips import contact_halves
+from headmodel.geometry import vertex_normals
+from headmodel.makehuman.assets import N_BASE, assets_root, expression_unit
+
 __all__ = ["Ctx", "load_context", "kernel", "smoothstep", "AXES", "INNER_LIP"]
 
 # FAP positive motion -> (axis index, sign) in model axes (+x is the face's own left)
@@ -131,14 +138,11 @@ class Ctx:
 
     @cached_property
     def normals(self) -> np.ndarray:
-        from headmodel.geometry import vertex_normals
-
         return vertex_normals(self.world["Face"], self.scene.node("Face").triangles())
 
     # -- MakeHuman expression units --------------------------------------------------------------
     def unit(self, name: str) -> dict:
         """{mesh: (V, 3) mm} of a MakeHuman expression unit at weight 1 (eyes never move)."""
-        from headmodel.makehuman.assets import N_BASE, assets_root, expression_unit
 
         idx, off = expression_unit(str(assets_root(self.root)), name)
         D = np.zeros((N_BASE, 3))
@@ -155,8 +159,6 @@ class Ctx:
     @cached_property
     def contact(self) -> tuple[list, list, int, int]:
         """(upper half, lower half, left corner, right corner) of the inner lip contour."""
-        from headmodel.generic_build.anatomy import rings_through
-        from headmodel.generic_build.lips import contact_halves
 
         P = self.world["Face"]
         _, v, _ = self._raw_ref("2.2")
@@ -201,8 +203,6 @@ class Ctx:
 
 def load_context(makehuman_root: str | None = None) -> Ctx:
     """The generic head (headmodel.generic) as a :class:`Ctx`."""
-    from headmodel.feature_points import fapu_from_points, feature_point_positions
-    from headmodel.generic import generic_fixed_positions, generic_regions, load_generic_head
     scene, fps = load_generic_head()
     pos = feature_point_positions(scene, fps)
     pos.update(generic_fixed_positions())

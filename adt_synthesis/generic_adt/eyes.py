@@ -26,6 +26,10 @@ from headmodel.faps import fap_by_number
 from .context import Ctx, kernel, smoothstep
 from .motions import Linear, Rotation, Spec, linear
 from .mouth import spread
+from headmodel.generic import generic_dir
+from headmodel.generic_build.anatomy import eye_margin
+from headmodel.generic_build.head_cut import enclosed_vertices
+from headmodel.makehuman.motions import rotate_weighted
 
 __all__ = ["eye_specs", "lid_rotation", "PUPIL_RANGE"]
 
@@ -46,8 +50,6 @@ def lid_weights(ctx: Ctx, sign: float, upper: bool, radius: float = LID_FALLOFF_
     the socket inside it (so the margin strip keeps entering the eyeball), falling off
     with the geodesic distance from the margin over ``radius`` mm, times sqrt|sin phi|
     around the eye (phi in the x-y plane) so the eye corners stay."""
-    from headmodel.generic_build.anatomy import eye_margin
-    from headmodel.generic_build.head_cut import enclosed_vertices
 
     P = ctx.world["Face"]
     c = _centre(ctx, sign)
@@ -77,7 +79,6 @@ def lid_rotation(ctx: Ctx, fap_no: int, sign: float, upper: bool) -> Rotation:
 
 def _pupil_pattern(ctx: Ctx, sign: float, growth: float) -> dict:
     """{eye: (V, 3)} displacement making the pupil diameter ``growth`` mm larger."""
-    from headmodel.generic import generic_dir
 
     mesh = _EYES[sign][0]
     meta = json.loads((generic_dir() / "generic_head.json").read_text())["iris"]
@@ -99,7 +100,6 @@ def _pupil_pattern(ctx: Ctx, sign: float, growth: float) -> dict:
     alpha = np.arccos(np.clip((v @ gaze) / np.linalg.norm(v, axis=1), -1, 1))
     turn = np.where(rho > 1e-6, alpha * (new / np.maximum(rho, 1e-6) - 1.0), 0.0)
     turn *= (rho < 1.0) * smoothstep((1.0 - rho) * 20)            # nothing outside the iris
-    from headmodel.makehuman.motions import rotate_weighted
 
     axes = np.cross(gaze, v)
     n = np.linalg.norm(axes, axis=1)

@@ -19,6 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .context import AXES, Ctx
+from adt_synthesis.synthesizer import Capture
+from headmodel.makehuman.deform import nearest_displacement
+from headmodel.makehuman.motions import root_nearest_zero, rotate_weighted
 
 __all__ = ["Linear", "Rotation", "Sum", "Spec", "linear", "add", "scaled", "with_hair"]
 
@@ -99,8 +102,6 @@ class Rotation:
         return self._cache[a]
 
     def _solve(self, a: float) -> float:
-        from headmodel.makehuman.motions import root_nearest_zero
-
         label, ax, mm = self.solve_on
         want = a * mm
 
@@ -113,8 +114,6 @@ class Rotation:
         return angle
 
     def _disp(self, th: float) -> dict:
-        from headmodel.makehuman.motions import rotate_weighted
-
         out = {}
         for m, w in self.weights.items():
             P = self.ctx.world[m]
@@ -145,7 +144,6 @@ def with_hair(ctx: Ctx, disp: dict) -> dict:
     hair vertex takes the inverse-distance blend of its 8 nearest Face vertices' motion."""
     if "Face" not in disp or "Hair" in disp or "Hair" not in ctx.world:
         return disp
-    from headmodel.makehuman.deform import nearest_displacement
 
     moving = np.linalg.norm(disp["Face"], axis=1) > 0
     if not moving.any():
@@ -165,7 +163,6 @@ class Spec:
 
     def captures(self, ctx: Ctx):
         """Capture objects for the synthesizer (local points of every moved mesh)."""
-        from adt_synthesis.synthesizer import Capture
 
         out = []
         for a in self.amplitudes:

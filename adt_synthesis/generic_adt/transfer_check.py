@@ -24,6 +24,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
+from headmodel.faps import fap_by_number, fap_number
+from headmodel.geometry import vertex_normals
+from headmodel.makehuman.assets import base_vertices, joint_cubes
+from headmodel.makehuman.deform import center_world, world_meshes
+from headmodel.makehuman.expressions import MOTION_TABLE, build_expressions, capture_range, trajectory_points
+from headmodel.makehuman.generic import load_generic
+from headmodel.makehuman.identity import make_identity
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
@@ -32,8 +40,6 @@ __all__ = ["generic_info", "local_frames", "transfer_errors"]
 
 def generic_info(g) -> dict:
     """The identity ``info`` of the generic head itself (scale 1, its own joints)."""
-    from headmodel.makehuman.deform import center_world, world_meshes
-    from headmodel.makehuman.assets import base_vertices, joint_cubes
 
     W = world_meshes(g.scene)
     root = str(g.makehuman_root)
@@ -46,7 +52,6 @@ def generic_info(g) -> dict:
 
 def local_frames(P: np.ndarray, tris: np.ndarray, first_nb: np.ndarray) -> np.ndarray:
     """(V, 3, 3) rows normal, tangent (towards the first neighbour), binormal; P (V, 3)."""
-    from headmodel.geometry import vertex_normals
 
     n = vertex_normals(P, tris)
     t = P[first_nb] - P
@@ -57,12 +62,6 @@ def local_frames(P: np.ndarray, tris: np.ndarray, first_nb: np.ndarray) -> np.nd
 
 def transfer_errors(seed: int, names) -> list[tuple]:
     """[(name, amplitude, rel RMS error (a), rel RMS error (c), RMS truth mm)] for one subject."""
-    import scipy.sparse as sp
-
-    from headmodel.faps import fap_by_number, fap_number
-    from headmodel.makehuman.expressions import build_expressions, capture_range, trajectory_points
-    from headmodel.makehuman.generic import load_generic
-    from headmodel.makehuman.identity import make_identity
 
     g = load_generic()
     subject, info = make_identity(np.random.default_rng(seed), g)
@@ -101,7 +100,6 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     a = ap.parse_args(argv)
-    from headmodel.makehuman.expressions import MOTION_TABLE
 
     names = [n for n, spec in MOTION_TABLE.items() if spec[0] != "eyeball"]
     rows = [r for s in a.seeds for r in transfer_errors(s, names)]
