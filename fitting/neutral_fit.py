@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from headmodel.feature_points import scene_fapu
+from fitting.rigid import invert, transform_points
 
 __all__ = ["FitResult", "working_skin", "move_all_but", "fapu_metrics"]
 
@@ -31,7 +32,6 @@ class FitResult:
 def working_skin(scene_generic, skin: str = "Face"):
     """A deformable copy of the generic head and its skin: (scene, skin IndexedFaceSet,
     skin world matrix (4, 4), skin world points V0 (V, 3), skin triangles F (T, 3))."""
-    from fitting.rigid import transform_points
 
     scene = scene_generic.copy()
     ifs = scene.node(skin)
@@ -41,7 +41,6 @@ def working_skin(scene_generic, skin: str = "Face"):
 
 def move_all_but(scene, skip: str | None, M: np.ndarray) -> None:
     """Apply the world transform M (4, 4) to every mesh but ``skip`` and every Transform centre."""
-    from fitting.rigid import invert, transform_points
 
     for name, mesh in scene.meshes().items():
         if name != skip:

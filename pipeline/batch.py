@@ -15,6 +15,10 @@ import traceback
 from pathlib import Path
 
 from pipeline.dask_connect import DEFAULT_CONNECT_TIMEOUT_S, DaskOptions, lost_scheduler_error, open_client
+from dask.distributed import as_completed
+from headmodel.atomic import atomic_write_text
+from headmodel.errors import InputError
+from pipeline.output_check import check_output_dir
 
 __all__ = ["find_subjects", "process_subject", "run_batch"]
 
@@ -30,7 +34,6 @@ def find_subjects(root: Path) -> list[Path]:
 def process_subject(subject: str, out: str, mode: str = "build", evaluate: bool = True) -> dict:
     """One subject, run inside a worker: never raises, returns a summary row."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from headmodel.errors import InputError
 
     t0 = time.perf_counter()
     row = {"subject": Path(subject).name, "out": out, "ok": False}
@@ -69,12 +72,6 @@ def run_batch(root: Path, outroot: Path, *, mode: str = "build", workers: int | 
 
     ``outroot`` is made only once the Dask client is up, so a scheduler that cannot be
     reached (named within ``connect_timeout_s``) leaves nothing behind."""
-    from dask.distributed import as_completed
-
-    from headmodel.atomic import atomic_write_text
-    from headmodel.errors import InputError
-
-    from pipeline.output_check import check_output_dir
 
     if not Path(root).is_dir():
         raise InputError("no such folder (expected a folder of subject directories)", path=root)

@@ -15,13 +15,23 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.errors import InputError
+import shutil
+from adt_synthesis.capture_identity import IdentityOptions
+from adt_synthesis.personalize import personalized_adt, read_captures
+from headmodel import adt as adt_mod
+from headmodel.atomic import atomic_dir, atomic_write_text
+from headmodel.fdt import write_fdt
+from headmodel.generic import load_generic_head
+from pipeline.build_fit import fit_neutral, write_neutral
+from pipeline.output_check import check_backend, check_model_dir, kept_files
+from pipeline.report import write_report
+from pipeline.subject_units import resolve_auto_units
+from subject.manifest import read_manifest
 
 __all__ = ["fit_subject", "build_subject"]
 
 
 def _subject(subject_dir: Path):
-    from subject.manifest import read_manifest
-
     subject_dir = Path(subject_dir)
     manifest = subject_dir / "subject.toml" if subject_dir.is_dir() else subject_dir
     if not manifest.is_file():
@@ -32,7 +42,6 @@ def _subject(subject_dir: Path):
 def _check_output(out: Path, backend: str) -> None:
     """Before a minute of work: OUT can be written (and is not a folder of the user's own
     that the swap would sweep away), the renderer exists."""
-    from pipeline.output_check import check_backend, check_model_dir
 
     check_model_dir(out)
     check_backend(backend)
@@ -41,9 +50,6 @@ def _check_output(out: Path, backend: str) -> None:
 def _carry_kept(out: Path, tmp: Path, log) -> None:
     """Copy what the old model folder holds besides a build's own files into the new one
     (copied, not moved: until the swap the old folder stays whole)."""
-    import shutil
-
-    from pipeline.output_check import kept_files
 
     kept = [p for p in kept_files(out) if not (tmp / p.name).exists()] if Path(out).is_dir() else []
     for p in kept:
@@ -62,8 +68,6 @@ def _read_captures(subject, log) -> dict:
     unreadable scan is named in seconds, not after a minute of fitting; the registration
     then uses what was read here (:func:`adt_synthesis.personalize.read_captures`, exports
     against the generic head's topology, which the fit keeps)."""
-    from adt_synthesis.personalize import read_captures
-    from headmodel.generic import load_generic_head
 
     read = read_captures(subject, load_generic_head()[0])
     if read:
@@ -73,8 +77,6 @@ def _read_captures(subject, log) -> dict:
 
 def fit_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print) -> dict:
     """Neutral only: OUT/<name>.wrl, its textures, previews and metrics.json."""
-    from headmodel.atomic import atomic_dir
-    from pipeline.build_fit import fit_neutral, write_neutral
 
     subject = _subject(subject_dir)
     _check_output(out, backend)
@@ -92,14 +94,6 @@ def fit_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=prin
 def build_subject(subject_dir: Path, out: Path, *, backend: str = "auto", log=print, strict: bool = False) -> dict:
     """The whole personalized model directory of DESIGN.md.  ``strict``: a capture that is
     not of the neutral's person is refused instead of left out with a warning."""
-    from adt_synthesis.capture_identity import IdentityOptions
-    from adt_synthesis.personalize import personalized_adt
-    from headmodel import adt as adt_mod
-    from headmodel.atomic import atomic_dir
-    from headmodel.fdt import write_fdt
-    from pipeline.build_fit import fit_neutral, write_neutral
-    from pipeline.report import write_report
-    from pipeline.subject_units import resolve_auto_units
 
     subject = resolve_auto_units(_subject(subject_dir), log)
     _check_output(out, backend)
@@ -135,8 +129,6 @@ def _metrics(subject, fit, synth: dict, seconds: float) -> dict:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    from headmodel.atomic import atomic_write_text
-
     atomic_write_text(path, json.dumps(_jsonable(data), indent=1) + "\n")
 
 

@@ -18,6 +18,16 @@ import numpy as np
 
 from headmodel.errors import InputError, about
 from headmodel.feature_points import scene_fapu
+import imageio.v3 as iio
+from fitting.photo.texture_bake import bake_corner_colors, fill_empty_texels
+from fitting.scan.cleaning import load_scan
+from fitting.scan.confidence import FitRefused, check_confidence, write_refusal_picture
+from fitting.scan.fit_scan import fit_neutral_to_scan
+from fitting.scan.inspect import scan_frame_picture
+from headmodel.formats import vrml97
+from headmodel.generic import generic_dir, generic_regions, load_generic_head
+from headmodel.render import add_colorbar, add_title, heat_colors, render_arrays, render_scene, save_png, scene_camera
+from pipeline.landmark_orders import read_landmarks
 
 __all__ = ["NeutralFit", "fit_neutral", "set_world_info", "write_neutral"]
 
@@ -44,8 +54,6 @@ class NeutralFit:
 def fit_neutral(subject, log=print, *, refusal_png: Path | None = None) -> NeutralFit:
     """Fit the generic head to the subject's neutral scan or photos; a scan fit refused as
     likely wrong draws ``refusal_png`` (fit_failed.png: the scan, the frame found) first."""
-    from fitting.scan.confidence import FitRefused, write_refusal_picture
-    from headmodel.generic import generic_regions, load_generic_head
 
     generic, fps = load_generic_head()
     face_mask = generic_regions()["face"]
@@ -104,11 +112,6 @@ def _pivot(scene, name: str):
 
 
 def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
-    from fitting.scan.fit_scan import fit_neutral_to_scan
-    from fitting.scan.confidence import FitRefused, check_confidence
-    from fitting.scan.cleaning import load_scan
-    from pipeline.landmark_orders import read_landmarks
-
     t = time.perf_counter()
     log(f"reading scan {subject.neutral_scan.name} ({subject.units})")
     scan = load_scan(subject.neutral_scan, subject.units)
@@ -143,7 +146,6 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     except ImportError:
         raise InputError("photo subjects are not supported by this build (fitting.photo.fit_photos missing)",
                          path=subject.root / "subject.toml") from None
-    import imageio.v3 as iio
 
     t = time.perf_counter()
     log(f"fitting the generic head to photos {subject.neutral_photos.front.name} + {subject.neutral_photos.side.name}")
@@ -169,8 +171,6 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
 
 def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto") -> None:
     """``<name>.wrl`` with its textures, and the fit previews, into folder ``out``."""
-    from headmodel.formats import vrml97
-    from headmodel.generic import generic_dir
 
     scene = fit.scene
     for shape, _ in scene.shapes():
@@ -193,11 +193,6 @@ def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto
 
 
 def _bake_skin(face, vertex_colors, generic_texture: Path, path: Path) -> None:
-    import imageio.v3 as iio
-
-    from fitting.photo.texture_bake import bake_corner_colors, fill_empty_texels
-    from headmodel.render import save_png
-
     tris, ttris = face.triangles(), face.tex_triangles()
     colors = np.asarray(vertex_colors, dtype=np.float64)
     known = np.all(np.isfinite(colors[tris]), axis=(1, 2))
@@ -214,10 +209,6 @@ def _bake_skin(face, vertex_colors, generic_texture: Path, path: Path) -> None:
 
 
 def _previews(fit: NeutralFit, name: str, out: Path, backend: str) -> None:
-    from fitting.scan.inspect import scan_frame_picture
-    from headmodel.render import add_colorbar, add_title, heat_colors, render_arrays, render_scene
-    from headmodel.render import save_png, scene_camera
-
     if fit.upright is not None:  # what the fit saw in the scan: frame, unit, head cut
         scan_frame_picture(out / "scan_frame.png", fit.upright, title=f"{name}: the scan as the fit saw it")
 

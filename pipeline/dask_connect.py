@@ -13,6 +13,11 @@ import os
 from dataclasses import dataclass
 
 from headmodel.errors import InputError
+import asyncio
+import socket
+from dask.distributed import Client, LocalCluster
+from distributed.comm import connect
+from urllib.parse import urlsplit
 
 __all__ = ["DaskOptions", "DEFAULT_CONNECT_TIMEOUT_S", "open_client", "lost_scheduler_error",
            "SCHEDULER_ENV"]
@@ -48,8 +53,6 @@ def _probe(address: str, timeout_s: float) -> str | None:
     """Why a plain TCP connection to a ``tcp://host:port`` scheduler fails, or None (it
     answers, or the address is of another kind, which Dask itself then tries).  Dask retries a
     refused connection until its timeout; a refusal is final, so it is named at once."""
-    import socket
-    from urllib.parse import urlsplit
 
     if not address.startswith("tcp://"):
         return None
@@ -78,9 +81,6 @@ def _handshake(address: str, timeout_s: float) -> str | None:
     None.  distributed's Client waits forever on a server that accepts the connection but
     never answers (a hung scheduler, a tarpit), whatever its ``timeout``: the handshake is
     tried first under a deadline of our own."""
-    import asyncio
-
-    from distributed.comm import connect
 
     async def shake():
         comm = await asyncio.wait_for(connect(address, timeout=timeout_s), timeout_s)
@@ -100,7 +100,6 @@ def _handshake(address: str, timeout_s: float) -> str | None:
 def open_client(opts: DaskOptions, n_subjects: int, log):
     """(client, cluster or None).  InputError naming the scheduler's address (or the local
     cluster) and the cause when it cannot be used."""
-    from dask.distributed import Client, LocalCluster
 
     if not opts.connect_timeout_s > 0:
         raise InputError(f"the Dask connect timeout must be a positive number of seconds, "

@@ -8,14 +8,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from headmodel.adt_eval import FAPValues
+from headmodel.formats import fap
+from headmodel.temporal import TemporalParameters
+from pipeline.model_dir import load_model
+from pipeline.player import Player, write_mp4
+from pipeline.script import parse_script
+from pipeline.script_stream import script_to_stream
+
 __all__ = ["model_stream", "animate_script"]
 
 
 def model_stream(adt, script_text: str, *, seed: int = 0, name: str = "HeadForge", path=None):
     """FAPStream of a script for the model whose ADT is ``adt``."""
-    from headmodel.temporal import TemporalParameters
-    from pipeline.script import parse_script
-    from pipeline.script_stream import script_to_stream
 
     temporal = TemporalParameters.from_blocks(adt.temporal)
     return script_to_stream(parse_script(script_text, path), temporal, seed=seed, name=name)
@@ -24,10 +29,6 @@ def model_stream(adt, script_text: str, *, seed: int = 0, name: str = "HeadForge
 def animate_script(model: Path, script_text: str, video: Path, *, size: int = 384,
                    backend: str = "auto", seed: int = 0, log=print) -> Path:
     """Render ``script_text`` on ``model`` to ``video`` (.mp4); also writes ``video``.fap."""
-    from headmodel.adt_eval import FAPValues
-    from headmodel.formats import fap
-    from pipeline.model_dir import load_model
-    from pipeline.player import Player, write_mp4
 
     scene, adt, base_dir, name = load_model(model)
     stream = model_stream(adt, script_text, seed=seed, name=name)

@@ -36,6 +36,15 @@ import numpy as np
 
 from headmodel.errors import InputError
 from synth.truth import FACE, Truth, as_mask, as_matrix, head_arrays, read_json, read_truth
+import tomllib
+from headmodel import render, surface_distance as sd
+from headmodel.atomic import atomic_write_text
+from headmodel.feature_points import feature_point_positions, read_feature_points
+from headmodel.formats import read_mesh, vrml97
+from headmodel.geometry import apply_matrix, matrix_axis_angle, vertex_normals
+from headmodel.scenegraph import Transform
+from headmodel.surface_distance import distance_stats
+from pipeline.model_dir import metrics_name, model_wrl
 
 __all__ = ["evaluate", "write_report", "face_region"]
 
@@ -58,10 +67,6 @@ def evaluate(model, truth_dir, *, scan=None, heatmap=None, backend: str = "auto"
                 known, else 'rigid'.  The scan placement numbers do not use it (module docstring).
     returns the report dict (NaN becomes null in :func:`write_report`)
     """
-    from headmodel import surface_distance as sd
-    from headmodel.formats import vrml97
-    from headmodel.geometry import vertex_normals
-    from pipeline.model_dir import model_wrl
 
     wrl = model_wrl(model)
     fitted = vrml97.read(wrl)
@@ -128,8 +133,6 @@ def _fit_scan_to_model(wrl: Path):
 def _align(fitted, M, kind: str):
     """The fitted scene moved by the (4, 4) motion M (rotation + translation; a scan pose's
     unit scale cancels between the two poses), with a report entry."""
-    from headmodel.geometry import matrix_axis_angle
-    from headmodel.scenegraph import Transform
 
     U, _, Vt = np.linalg.svd(M[:3, :3])
     R = U @ Vt
@@ -145,7 +148,6 @@ def _align(fitted, M, kind: str):
 
 def write_report(report: dict, path) -> None:
     """Write the report as JSON (atomically), NaN as null."""
-    from headmodel.atomic import atomic_write_text
 
     atomic_write_text(path, json.dumps(_json_ready(report), indent=1) + "\n")
 
@@ -167,7 +169,6 @@ def face_region(n: int, truth_mask=None) -> tuple[np.ndarray, str]:
 def _feature_point_errors(fitted, wrl: Path, truth: Truth, shared: bool) -> dict:
     """Per-point errors; the fit's points come from its own feature_points.json, else (same
     topology) from the truth's definitions evaluated on the fitted head."""
-    from headmodel.feature_points import feature_point_positions, read_feature_points
 
     own = wrl.parent / "feature_points.json"
     try:
@@ -185,8 +186,6 @@ def _feature_point_errors(fitted, wrl: Path, truth: Truth, shared: bool) -> dict
 def _scan_metrics(fitted, wrl: Path, truth: Truth, scan, true_face, fit_face=None) -> dict:
     """fit_face: the fitted face region as written, vertex for vertex with true_face (shared
     topology), or None."""
-    from headmodel import surface_distance as sd
-    from headmodel.geometry import apply_matrix
 
     out: dict = {}
     s2m = _fit_scan_to_model(wrl)
@@ -203,7 +202,6 @@ def _scan_metrics(fitted, wrl: Path, truth: Truth, scan, true_face, fit_face=Non
     path = Path(scan) if scan is not None else truth.scan_path
     if path is None or (scan is None and not path.is_file()):
         return out
-    from headmodel.formats import read_mesh
 
     P = read_mesh(path).points
     out["scan"] = str(path)
@@ -230,7 +228,6 @@ MISMATCH_FIT_TO_TRUTH_MM = 5.0
 
 def _mismatch_warnings(wrl: Path, truth: Truth, report: dict) -> list[str]:
     """One message when the truth looks like another subject's (empty list otherwise)."""
-    from pipeline.model_dir import metrics_name
 
     reasons = []
     fitted_from, truth_of = metrics_name(wrl.parent), _truth_subject(truth.root)
@@ -248,7 +245,6 @@ def _mismatch_warnings(wrl: Path, truth: Truth, report: dict) -> list[str]:
 
 def _truth_subject(root: Path) -> str | None:
     """The name in subject.toml beside the truth folder (TRUTH.md: SUBJECT/truth), or None."""
-    import tomllib
 
     try:
         name = tomllib.loads((root.parent / "subject.toml").read_text()).get("name")
@@ -259,7 +255,6 @@ def _truth_subject(root: Path) -> str | None:
 
 def _heatmap(V, F, err, mask, path, backend: str) -> None:
     """Front and three-quarter views of the fitted Face coloured by err (V,) mm, 0 .. p95."""
-    from headmodel import render
 
     vmax = max(float(np.percentile(err[mask] if mask.any() else err, 95)), 1e-6)
     colors = render.heat_colors(err, 0.0, vmax)
@@ -282,8 +277,6 @@ def _face(scene, path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _stats(d) -> dict:
-    from headmodel.surface_distance import distance_stats
-
     d = np.asarray(d, dtype=np.float64).reshape(-1)
     return {**distance_stats(d), "n": int(len(d))}
 

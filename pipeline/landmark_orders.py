@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.errors import InputError
+from headmodel.feature_points import fdp_table
 
 __all__ = ["IBUG68_TO_FDP", "FLAME51_OFFSET", "landmarks_from_json", "read_landmarks"]
 
@@ -38,7 +39,6 @@ def _points(rows, n: int, what: str, path) -> np.ndarray:
 
 def landmarks_from_json(data, *, path=None) -> dict[str, np.ndarray]:
     """FDP label -> (3,) from parsed landmarks.json ``data`` in any of the accepted forms."""
-    from headmodel.feature_points import fdp_table
 
     order = None
     if isinstance(data, dict) and set(data) <= {"ibug68", "flame51"} and len(data) == 1:

@@ -15,6 +15,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from headmodel.errors import InputError
+import json
+from headmodel import adt as adt_mod
+from headmodel.formats import vrml97
 
 __all__ = ["load_model", "model_files", "model_wrl", "metrics_name"]
 
@@ -83,7 +86,6 @@ def metrics_name(d: str | Path) -> str | None:
     """The model name a build recorded in folder ``d``'s ``metrics.json`` (``subject``; a
     build names its files after it), or None; an unreadable file is left for whoever reads
     it for its numbers to report."""
-    import json
 
     try:
         name = json.loads((Path(d) / "metrics.json").read_text()).get("subject")
@@ -126,8 +128,6 @@ def load_model(path: str | Path):
     returns (Scene, ADT, base_dir, name): base_dir is the folder texture urls are relative
     to.  InputError for a missing, malformed or inconsistent model.
     """
-    from headmodel import adt as adt_mod
-    from headmodel.formats import vrml97
 
     wrl, adt_path, name = model_files(path)
     scene = vrml97.read(wrl)

@@ -20,6 +20,12 @@ import numpy as np
 
 from headmodel.errors import InputError
 from headmodel.temp_names import temp_prefix
+import errno
+import imageio.v2 as imageio
+import imageio.v3 as iio
+from headmodel.adt_eval import compile_adt
+from headmodel.atomic import atomic_dir, atomic_path
+from headmodel.render import camera_preset, render_scene, scene_camera
 
 __all__ = ["Player", "parse_size", "output_kind", "write_mp4", "write_png_dir", "FRAME_PATTERN"]
 
@@ -38,8 +44,6 @@ class Player:
 
     def __init__(self, scene, adt, camera="front", size=(256, 256), *, backend="auto",
                  base_dir=None, frame_on: str | None = None):
-        from headmodel.adt_eval import compile_adt
-        from headmodel.render import camera_preset, scene_camera
 
         self.compiled = compile_adt(adt, scene)
         self.work = scene.copy()
@@ -64,7 +68,6 @@ class Player:
 
     def render(self, values) -> np.ndarray:
         """(H, W, 3) uint8 picture of the model posed by ``values``."""
-        from headmodel.render import render_scene
 
         overrides = self.pose(values)
         return render_scene(self.work, self.camera, backend=self.backend, base_dir=self.base_dir,
@@ -105,9 +108,6 @@ def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float, *, audio: Pa
     ``audio`` (a wav) muxed in as AAC.  Returns the number of frames written; OSError naming
     ``path`` when ffmpeg cannot write it (its own messages are silenced: the cause is said
     once, in ours)."""
-    import imageio.v2 as imageio
-
-    from headmodel.atomic import atomic_path
 
     n = 0
     with atomic_path(path, suffix=".mp4") as tmp:
@@ -149,7 +149,6 @@ def _remove_folder(folder: Path) -> None:
 def _ffmpeg_error(e: Exception, tmp: Path) -> OSError:
     """What stopped ffmpeg writing ``tmp``: a full file system (what a broken pipe to ffmpeg
     almost always is), or ffmpeg's first line of complaint."""
-    import errno
 
     try:
         full = shutil.disk_usage(tmp.parent).free < 1 << 20
@@ -164,9 +163,6 @@ def _ffmpeg_error(e: Exception, tmp: Path) -> OSError:
 def write_png_dir(frames: Iterable[np.ndarray], path: Path) -> int:
     """frame_00000.png ... into a temporary folder beside ``path``, then swapped in for it
     (a previous frames folder is replaced whole).  Returns the number of frames written."""
-    import imageio.v3 as iio
-
-    from headmodel.atomic import atomic_dir
 
     n = 0
     with atomic_dir(path) as tmp:

@@ -25,6 +25,8 @@ import numpy as np
 
 from headmodel.errors import InputError
 from headmodel.faps import EXPRESSIONS, expression_number, fap_number, viseme_number
+from headmodel.adt_eval import FAPValues
+from headmodel.faps import fap_by_number
 
 __all__ = ["parse_values", "frame_values", "merge_values", "range_warnings", "RANGE_SLACK"]
 
@@ -129,7 +131,6 @@ def _expression(value: str, item: str) -> tuple[int, int, int, int]:
 
 def frame_values(stream, row: int):
     """FAPValues of row ``row`` of a :class:`~headmodel.formats.fap.FAPStream` (NaN -> 0)."""
-    from headmodel.adt_eval import FAPValues
 
     return FAPValues(low=np.nan_to_num(stream.values[row]),
                      viseme=stream.viseme[row, :3].astype(np.float64),
@@ -138,7 +139,6 @@ def frame_values(stream, row: int):
 
 def merge_values(base, parsed: dict):
     """FAPValues ``base`` (or None: neutral) with the parsed ``--values`` items set on top."""
-    from headmodel.adt_eval import FAPValues
 
     low = np.zeros(68) if base is None else np.array(base.low, dtype=np.float64)
     vis = np.zeros(3) if base is None else np.array(base.viseme, dtype=np.float64)
@@ -156,7 +156,6 @@ def merge_values(base, parsed: dict):
 def range_warnings(low) -> list[str]:
     """One line per low-level FAP (3..68) of ``low`` (68 amplitudes, FAP k at index k-1)
     farther from the middle of its usable range than :data:`RANGE_SLACK` half-widths."""
-    from headmodel.faps import fap_by_number
 
     out = []
     for n in range(3, 69):

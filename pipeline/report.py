@@ -12,6 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.viewer.report_embed import report_viewer
+from headmodel.adt_eval import compile_adt, fap_values
+from headmodel.atomic import atomic_write_text
+from headmodel.render import add_title, render_scene, save_png
 
 __all__ = ["write_report"]
 
@@ -21,7 +24,6 @@ _SHOWCASE = (("open_jaw", {"open_jaw": 700}), ("joy", {"joy": 63}), ("surprise",
 
 def write_report(out: Path, name: str, scene, adt, metrics: dict, *, backend: str = "auto") -> None:
     """report.html (+ sheet.png, pose_*.png) in folder ``out``, next to the model files."""
-    from headmodel.atomic import atomic_write_text
 
     pictures = [(f, cap) for f, cap in (("fit_front.png", "fitted neutral, front"),
                                         ("fit_side.png", "fitted neutral, side"),
@@ -92,9 +94,6 @@ def _capture_rows(synth: dict):
 
 
 def _poses(out: Path, scene, adt, backend) -> list[tuple[str, str]]:
-    from headmodel.adt_eval import compile_adt, fap_values
-    from headmodel.render import add_title, render_scene, save_png
-
     compiled = compile_adt(adt, scene)
     shown = []
     for label, values in _SHOWCASE:
@@ -117,7 +116,6 @@ def _sheet(out: Path, scene, adt, backend) -> str | None:
         from pipeline.commands_play import contact_sheet_image
     except ImportError:
         return None
-    from headmodel.render import save_png
 
     # 3 parameters a row: 1440 pixels, about the page's width, so the labels stay readable
     save_png(out / "sheet.png", contact_sheet_image(scene, adt, base_dir=out, backend=backend, per_row=3))

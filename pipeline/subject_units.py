@@ -10,6 +10,9 @@ from __future__ import annotations
 from dataclasses import replace
 
 from headmodel.errors import InputError
+from fitting.scan.cleaning import load_scan
+from fitting.scan.frame import upright_scan
+from headmodel.generic import load_generic_head
 
 __all__ = ["resolve_auto_units"]
 
@@ -22,9 +25,6 @@ def resolve_auto_units(subject, log=print):
     if subject.neutral_scan is None:
         raise InputError("units = \"auto\" needs a neutral scan to read the unit from; declare units "
                          "for photo subjects with captures", path=subject.root / "subject.toml")
-    from fitting.scan.cleaning import load_scan
-    from fitting.scan.frame import upright_scan
-    from headmodel.generic import load_generic_head
 
     scene, fps = load_generic_head()
     up = upright_scan(load_scan(subject.neutral_scan, "auto"), scene, fps)

@@ -21,6 +21,8 @@ from pathlib import Path
 from fitting.photo.cameras import BoardSpec as Board   # the manifest's `board` table
 from headmodel.errors import InputError
 from subject.paths import outside_reason
+from headmodel.atomic import atomic_write_text
+from headmodel.faps import EXPRESSIONS, VISEMES, expression_number, fap_by_number, fap_number, viseme_number
 
 __all__ = ["Subject", "Capture", "Photos", "Board", "UNITS", "UNIT_MM", "read_manifest",
            "write_manifest", "manifest_text"]
@@ -258,8 +260,6 @@ def _number(v) -> bool:
 
 
 def _capture(c: dict, k: int, ctx: _Ctx, root: Path) -> Capture:
-    from headmodel.faps import expression_number, fap_by_number, fap_number, viseme_number, EXPRESSIONS, VISEMES
-
     _no_unknown(c, _CAPTURE_KEYS, ctx, "capture", k)
     kinds = [key for key in ("fap", "expression", "viseme") if key in c]
     if len(kinds) != 1:
@@ -356,7 +356,6 @@ def manifest_text(subject: Subject, base: Path | None = None) -> str:
 
 def write_manifest(subject: Subject, path: str | Path) -> None:
     """Write ``subject`` as TOML to ``path`` (atomically), paths relative to its folder."""
-    from headmodel.atomic import atomic_write_text
 
     path = Path(path)
     atomic_write_text(path, manifest_text(subject, path.parent))

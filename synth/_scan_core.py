@@ -12,6 +12,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from headmodel.geometry import apply_matrix, axis_angle_matrix
+import open3d as o3d
+from headmodel.errors import InputError
+from subject.manifest import UNIT_MM
+from synth import scan_output
 
 __all__ = ["ScanResult", "run", "random_pose", "sensor_rays"]
 
@@ -21,9 +25,6 @@ _SHADOW_EPS = 1e-4
 
 
 def run(V, F, s, rng: np.random.Generator, drop: np.ndarray, color_source):
-    from subject.manifest import UNIT_MM
-    from synth import scan_output
-
     unit = str(s.unit if s.unit is not None else rng.choice(list(s.unit_choices)))
     pose_mm = random_pose(V, s, rng)
     Vs = apply_matrix(V, pose_mm)
@@ -100,8 +101,6 @@ def sensor_rays(Vs, s):
 
 
 def _cylinder_rays(Vs, s):
-    from headmodel.errors import InputError
-
     reach = np.hypot(Vs[:, 0], Vs[:, 2]).max()
     if reach >= s.radius_mm:
         raise InputError(f"scanner settings: the head reaches {reach:.0f} mm from the axis, "
@@ -122,8 +121,6 @@ def _cylinder_rays(Vs, s):
 
 
 def _camera_rays(Vs, s):
-    from headmodel.errors import InputError
-
     if Vs[:, 2].max() >= s.distance_mm:
         raise InputError(f"scanner settings: distance_mm = {s.distance_mm:g} puts the camera inside the head")
     w, h = s.image_size
@@ -143,8 +140,6 @@ def _grid_spacing(s, t) -> np.ndarray:
 
 
 def _raycasting_scene(V, F):
-    import open3d as o3d
-
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(V.astype(np.float32)), o3d.core.Tensor(F.astype(np.uint32)))
     return scene
@@ -153,7 +148,6 @@ def _raycasting_scene(V, F):
 def _cast(scene, origins, dirs, V, F) -> tuple[np.ndarray, np.ndarray]:
     """(R,) int64 hit triangle (-1 for a miss) and (R,) float64 distance, re-solved in float64
     against the hit triangle's plane so noise-free returns lie on the surface."""
-    import open3d as o3d
 
     rays = np.hstack([origins, dirs]).astype(np.float32)
     ans = scene.cast_rays(o3d.core.Tensor(rays))
@@ -191,7 +185,6 @@ def _grazing_keep(cos_inc, s) -> np.ndarray:
 def _seen_from(scene, X, n, centres) -> np.ndarray:
     """(N,) bool: X (N, 3) with facing normals n (N, 3) is in front of and unoccluded from at
     least one of the optical centres (each (N, 3))."""
-    import open3d as o3d
 
     seen = np.zeros(len(X), bool)
     for C in centres:

@@ -26,6 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from headmodel.atomic import atomic_write_bytes
+from headmodel.makehuman.expressions import trajectory_points
+from headmodel.scenegraph import Transform
+
 __all__ = ["capture_stem", "file_key", "dense_amplitudes", "save_npz", "expressions_npz", "export_scene"]
 
 
@@ -51,7 +55,6 @@ def dense_amplitudes(a_min: float, a_max: float, captures: list[float], dense: i
 
 def save_npz(path: Path, arrays: dict) -> None:
     """np.savez_compressed with fixed zip timestamps, so equal arrays give equal bytes (atomic)."""
-    from headmodel.atomic import atomic_write_bytes
 
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
@@ -66,7 +69,6 @@ def save_npz(path: Path, arrays: dict) -> None:
 
 def expressions_npz(model, key: str, amplitudes: np.ndarray, tol: float = 1e-9) -> dict:
     """The ``<key>/...`` arrays of truth/expressions.npz for one motion (module docstring)."""
-    from headmodel.makehuman.expressions import trajectory_points
 
     disp = {m: [] for m in model.world0}
     for a in amplitudes:
@@ -91,7 +93,6 @@ def export_scene(scene, unit_mm: float):
     unit_mm : millimetres per declared unit; the whole head is wrapped in a scaling
               Transform (DEF ``Units``) unless the unit is mm, so VRML keeps node frames.
     """
-    from headmodel.scenegraph import Transform
 
     out = scene.copy()
     for shape, _ in out.shapes():

@@ -24,6 +24,11 @@ from synth.clothing import pressed_behind, shirt_colour, shirt_mesh
 from synth.lens import distorted
 from synth.shading import Light, PhotoPart, finish, rasterize_parts, shade_frame
 from synth.shadows import Shadows
+import cv2
+from headmodel.camera import Camera
+from headmodel.geometry import axis_angle_matrix
+from headmodel.scene_parts import load_texture, tex_corners
+from pathlib import Path
 
 __all__ = ["PhotoSettings", "PhotoSet", "make_photos", "paint_mask", "photo_rig", "VIEWS",
            "cameras_json"]
@@ -92,8 +97,6 @@ def photo_rig(rng: np.random.Generator, head_points: np.ndarray, settings: Photo
     head_points : (N, 3) world points of the whole head (mm)
     chin_y      : height of the chin (feature point 2.1) when known; the board stays below it
     """
-    from headmodel.camera import Camera
-    from headmodel.geometry import axis_angle_matrix
 
     lo, hi = head_points.min(axis=0), head_points.max(axis=0)
     c, ext = (lo + hi) / 2, hi - lo
@@ -154,7 +157,6 @@ def paint_mask(ifs, grid: np.ndarray, size: int, thickness: int) -> np.ndarray:
     ifs  : the Face IndexedFaceSet (tex_points (T, 2) and tex_index, or per-point uv)
     grid : (G, 2) int64 sorted vertex pairs to paint (both sides of a texture seam get paint)
     """
-    import cv2
 
     sizes, index = ifs.face_sizes, ifs.face_index
     tindex = ifs.tex_index if ifs.tex_index is not None else index
@@ -279,8 +281,6 @@ def _tint(texture: np.ndarray, skin: np.ndarray) -> np.ndarray:
 
 def _scene_parts(scene, base_dir) -> tuple[list[PhotoPart], list[str]]:
     """One PhotoPart per Shape (world coordinates) and the mesh names, in file order."""
-    from headmodel.scene_parts import load_texture, tex_corners
-    from pathlib import Path
 
     parts, names, cache = [], [], {}
     for shape, m in scene.shapes():

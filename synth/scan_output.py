@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.image_sampling import sample_bilinear, texture_pixels
+from headmodel.formats import ply
+from headmodel.formats.meshdata import MeshData
 
 __all__ = ["sample_colors", "range_mesh", "estimate_normals", "write_scan"]
 
@@ -79,8 +81,6 @@ def estimate_normals(P, faces, d, knn: int) -> np.ndarray:
 def write_scan(result, path, *, binary: bool = True) -> None:
     """Write a :class:`~synth.scanner.ScanResult` as PLY (atomically): points in the
     scan's unit (double), with colours, normals and range-mesh faces where the result has them."""
-    from headmodel.formats import ply
-    from headmodel.formats.meshdata import MeshData
 
     ply.write(Path(path), MeshData(result.points, faces=result.faces, colors=result.colors,
                                    normals=result.normals), binary=binary)

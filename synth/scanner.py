@@ -31,6 +31,7 @@ import numpy as np
 from headmodel.errors import InputError
 from synth import _scan_core
 from synth._scan_core import ScanResult
+from subject.manifest import UNIT_MM
 
 __all__ = ["ScannerSettings", "ScanResult", "scan", "KINDS", "LABEL_DROPOUT"]
 
@@ -102,8 +103,6 @@ class ScannerSettings:
     """Range mesh: drop triangles whose depth range exceeds this many grid spacings."""
 
     def __post_init__(self) -> None:
-        from subject.manifest import UNIT_MM
-
         def need(ok: bool, what: str) -> None:
             if not ok:
                 raise InputError(f"scanner settings: {what}")

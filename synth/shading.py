@@ -17,6 +17,9 @@ import numpy as np
 
 from headmodel.image_sampling import sample_bilinear, texture_pixels
 from synth.shadows import Shadows, key_light_visibility
+import cv2
+from headmodel.geometry import vertex_normals
+from headmodel.raster import rasterize, surface_weights
 
 __all__ = ["Light", "PhotoPart", "Frame", "rasterize_parts", "shade_frame", "finish"]
 
@@ -90,9 +93,6 @@ def rasterize_parts(parts: list[PhotoPart], camera) -> Frame:
 
 
 def _rasterize_meshes(parts: list[PhotoPart], camera) -> Frame:
-    from headmodel.raster import rasterize, surface_weights
-    from headmodel.geometry import vertex_normals
-
     W, H = camera.width, camera.height
     if not parts:
         e = np.zeros(0, np.int64)
@@ -218,7 +218,6 @@ def finish(image: np.ndarray, rng: np.random.Generator, blur_sigma: float, noise
     image (H, W, 3) float32 linear in [0, 1] -> (H, W, 3) uint8.  The noise comes from
     OpenCV's generator seeded from ``rng``, so it is deterministic and cheap.
     """
-    import cv2
 
     img = np.ascontiguousarray(image, dtype=np.float32)
     if blur_sigma > 0:

@@ -10,33 +10,43 @@ from pathlib import Path
 
 import numpy as np
 
+from headmodel.atomic import atomic_write_text
+from headmodel.faps import fap_number
+from headmodel.feature_points import feature_point_positions
+from headmodel.formats import obj, vrml97
+from headmodel.image_sampling import sample_bilinear, texture_pixels
+from headmodel.makehuman.deform import apply_world_points
+from headmodel.makehuman.expressions import build_expressions, capture_range, trajectory_points
+from headmodel.makehuman.identity import make_identity
+from headmodel.scene_parts import load_texture
+from headmodel.temporal import random_temporal, temporal_text
+from subject.manifest import Board, Capture, Photos, Subject, UNIT_MM, write_manifest
+from synth.captures import capture_stem, dense_amplitudes, export_scene, expressions_npz, save_npz
+from synth.files import GENERATOR_VERSION, write_image, write_json
+from synth.grid import grid_edges
+from synth.photos import cameras_json, make_photos
+from synth.scan_output import write_scan
+from synth.scanner import scan
+from synth.truth import head_arrays, write_truth
+
 __all__ = ["identity", "expressions", "neutral_scan", "photos", "captures", "truth", "manifest"]
 
 
 def identity(rng, g):
-    from headmodel.makehuman.identity import make_identity
-
     return make_identity(rng, g)
 
 
 def expressions(truth_scene, g, info, keys):
-    from headmodel.makehuman.expressions import build_expressions
-
     return build_expressions(truth_scene, g, info, names=list(keys))
 
 
 def _fp_positions(scene, g) -> dict:
-    from headmodel.feature_points import feature_point_positions
-
     return feature_point_positions(scene, g.feature_points)
 
 
 def neutral_scan(root: Path, rng, scene, g, s, colors: np.ndarray):
     """Scan the truth neutral -> scan/neutral.ply (+ landmarks.json); returns the ScanResult.
     colors: (M, 3) the truth's vertex colours (:func:`_vertex_colors`)."""
-    from synth.scan_output import write_scan
-    from synth.scanner import scan
-    from synth.truth import head_arrays
 
     V, F, labels = head_arrays(scene)
     res = scan(V, F, s.scanner, seed=rng, labels=labels, vertex_colors=colors)
@@ -53,8 +63,6 @@ def neutral_scan(root: Path, rng, scene, g, s, colors: np.ndarray):
 def _vertex_colors(scene, base_dir) -> np.ndarray:
     """(M, 3) float colours in [0, 1] of every vertex in head_arrays order: textured meshes
     sampled at each vertex's texture coordinate, the others their material colour."""
-    from headmodel.scene_parts import load_texture
-    from headmodel.image_sampling import sample_bilinear, texture_pixels
 
     out = []
     for shape, _ in scene.shapes():
@@ -71,9 +79,6 @@ def _vertex_colors(scene, base_dir) -> np.ndarray:
 
 def photos(root: Path, rng, scene, g, s):
     """Front and side photos -> photos/; returns (PhotoSet, grid edges (G, 2), {view: path})."""
-    from synth.grid import grid_edges
-    from synth.photos import cameras_json, make_photos
-    from synth.files import write_image, write_json
 
     face = scene.node(g.face)
     seed_v = g.feature_points.get("9.3")
@@ -89,8 +94,6 @@ def photos(root: Path, rng, scene, g, s):
 
 
 def _capture_values(key: str, s) -> list[float]:
-    from headmodel.makehuman.expressions import capture_range
-
     lo, hi = (0.0, 63.0) if ":" in key else capture_range(key)
     vals = [float(round(f * hi)) for f in s.amplitudes if hi > 0]
     if key in s.negative_keys and lo < 0:
@@ -102,14 +105,6 @@ def captures(root: Path, rng, model, g, s, unit: str, colors: np.ndarray) -> lis
     """Every capture's exports and scan -> captures/; returns the entries of captures.json
     (with the dense-truth arrays under the private key '_npz').  colors: (M, 3) the truth
     neutral's vertex colours (:func:`_vertex_colors`)."""
-    from headmodel.formats import obj, vrml97
-    from subject.manifest import UNIT_MM
-    from synth.captures import capture_stem, dense_amplitudes, expressions_npz, export_scene
-    from headmodel.makehuman.deform import apply_world_points
-    from headmodel.makehuman.expressions import capture_range, trajectory_points
-    from synth.scan_output import write_scan
-    from synth.scanner import scan
-    from synth.truth import head_arrays
 
     entries, npz = [], {}
     cap_dir = root / "captures"
@@ -156,10 +151,6 @@ def captures(root: Path, rng, model, g, s, unit: str, colors: np.ndarray) -> lis
 
 def truth(root: Path, scene, g, info, model, scan_res, photo_out, entries, seed: int, s) -> None:
     """truth/: TRUTH.md's files (truth.write_truth) plus this generator's own."""
-    from synth.captures import save_npz
-    from synth.photos import cameras_json
-    from synth.files import GENERATOR_VERSION, write_json
-    from synth.truth import write_truth
 
     tdir = root / "truth"
     write_truth(tdir, scene, feature_points=g.feature_points, scan=scan_res, scan_file="scan/neutral.ply",
@@ -183,8 +174,6 @@ def truth(root: Path, scene, g, info, model, scan_res, photo_out, entries, seed:
 
 
 def manifest(root: Path, name: str, s, unit: str, photo_out, entries) -> None:
-    from subject.manifest import Board, Capture, Photos, Subject, write_manifest
-
     photos = board = cams = None
     if photo_out is not None:
         paths = photo_out[2]
@@ -194,8 +183,6 @@ def manifest(root: Path, name: str, s, unit: str, photo_out, entries) -> None:
     use_photos = s.neutral == "photos" and photos is not None
     caps = tuple(Capture(root / (e["scan"] if s.capture_files == "scan" and "scan" in e else e["export"]),
                          e["kind"], _fap_no(e), e["name"], e["value"]) for e in entries)
-    from headmodel.atomic import atomic_write_text
-    from headmodel.temporal import random_temporal, temporal_text
 
     # each synthetic person gets a timing of their own, so one script plays differently
     trng = np.random.default_rng([ord(c) for c in name])
@@ -211,6 +198,4 @@ def manifest(root: Path, name: str, s, unit: str, photo_out, entries) -> None:
 
 
 def _fap_no(e: dict) -> int:
-    from headmodel.faps import fap_number
-
     return {"expression": 2, "viseme": 1}.get(e["kind"]) or fap_number(e["name"])

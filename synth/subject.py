@@ -31,6 +31,7 @@ from synth import stages
 from synth.files import GENERATOR_VERSION
 from synth.photos import PhotoSettings
 from synth.scanner import ScannerSettings
+from headmodel.makehuman.generic import load_generic
 
 __all__ = ["SynthSettings", "make_subject", "DEFAULT_KEYS", "GENERATOR_VERSION"]
 
@@ -78,7 +79,6 @@ def make_subject(out_dir, name: str, seed: int, settings: SynthSettings | None =
     generic  : headmodel.makehuman.generic.Generic (default: the project's generic head)
     on_stage : called with each stage name as it starts (progress display)
     """
-    from headmodel.makehuman.generic import load_generic
 
     s = settings or SynthSettings()
     g = generic or load_generic()
@@ -105,7 +105,6 @@ def make_subject(out_dir, name: str, seed: int, settings: SynthSettings | None =
 
 
 def _build(root: Path, name: str, seed: int, s: SynthSettings, g, times: dict, stage) -> None:
-
     rngs = [np.random.default_rng(x) for x in np.random.SeedSequence(seed).spawn(5)]
     clock = [time.perf_counter()]
 

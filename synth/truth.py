@@ -14,6 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.errors import InputError
+from headmodel.atomic import atomic_path, atomic_write_text
+from headmodel.feature_points import feature_point_positions, read_feature_points, write_feature_points
+from headmodel.formats import vrml97
 
 __all__ = ["Truth", "write_truth", "read_truth", "head_arrays", "FACE", "NODE_LABELS", "REGION_LABELS"]
 
@@ -103,9 +106,6 @@ def write_truth(truth_dir, scene, *, feature_points=None, positions=None, face_m
                      the subject folder (e.g. 'scan/neutral.ply') and the ScannerSettings and
                      seed that made it -> scan_pose.json and scan_truth.npz
     """
-    from headmodel.atomic import atomic_path, atomic_write_text
-    from headmodel.feature_points import feature_point_positions, write_feature_points
-    from headmodel.formats import vrml97
 
     root = Path(truth_dir)
     root.mkdir(parents=True, exist_ok=True)
@@ -133,8 +133,6 @@ def write_truth(truth_dir, scene, *, feature_points=None, positions=None, face_m
 
 def read_truth(truth_dir) -> Truth:
     """Read a truth folder; InputError naming the file when something is wrong."""
-    from headmodel.feature_points import read_feature_points
-    from headmodel.formats import vrml97
 
     root = Path(truth_dir)
     if not root.is_dir():

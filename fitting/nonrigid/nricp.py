@@ -33,6 +33,9 @@ from fitting.nonrigid import stages
 from fitting.nonrigid.refine import normal_refine, normal_refine_unchecked
 from headmodel.geometry import mesh_edges
 from headmodel.options import with_changes
+import time
+from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 __all__ = ["NricpOptions", "NricpResult", "ControlGraph", "control_graph", "nricp", "normal_refine", "DEFAULT_SCHEDULE"]
 
@@ -71,8 +74,6 @@ def control_graph(V: np.ndarray, F: np.ndarray, max_nodes: int = 2500, k: int = 
     Sumner's weights (1 - d/d_max)^2, restricted to nodes within two links of its own cell
     (so the upper lip is not tied to the lower one).
     """
-    from scipy.sparse.csgraph import dijkstra
-    from scipy.spatial import cKDTree
 
     n = len(V)
     E = mesh_edges(F)
@@ -192,7 +193,6 @@ def nricp(V: np.ndarray, F: np.ndarray, target_points: np.ndarray, target_normal
     border_slack, reverse_weight, reverse_stages = o.border_slack, o.reverse_weight, o.reverse_stages
     reverse_mask, reverse_points, reverse_slide = o.reverse_mask, o.reverse_points, o.reverse_slide
     slide_stages = o.slide_stages
-    import time
 
     t0 = time.perf_counter()
     V = np.asarray(V, dtype=np.float64)

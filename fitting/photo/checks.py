@@ -20,6 +20,8 @@ check_confidence refuses the start kept when none passes (seed 13).
 from __future__ import annotations
 
 from fitting.photo.evidence import SQUEEZE_RATIO
+from fitting.photo.starts import covered
+from headmodel.errors import InputError
 
 __all__ = ["MAX_BOARD_RMS_PX", "check_board", "MIN_LABELLED", "MIN_COVER", "MIN_VIEW_COVER", "MAX_OUTLINE_PX", "MAX_OFF_PAINT", "MAX_SQUEEZED",
            "check_junctions", "check_grid", "labelling_shares", "check_labelling", "check_outline",
@@ -77,7 +79,6 @@ def check_board(boards: dict, names: dict | None, max_rms_px: float | None = Non
     """Refuse (InputError naming the photo) a photo whose board corners sit more than
     max_rms_px (default MAX_BOARD_RMS_PX) RMS off its camera model: boards {view: BoardView
     with reprojection_px (n,) px and intrinsics_from}."""
-    from headmodel.errors import InputError
 
     max_rms_px = MAX_BOARD_RMS_PX if max_rms_px is None else max_rms_px
     for v, b in boards.items():
@@ -96,7 +97,6 @@ def check_junctions(dets: dict, names: dict | None) -> None:
     """Refuse a photo with fewer line junctions than MIN_LABELLED before anything uses it:
     later, the other photo's pose and labels suffer from it too and would be named instead.
     dets {view: GridDetection (points (J, 2))}; names {view: file name} or None."""
-    from headmodel.errors import InputError
 
     for v, d in dets.items():
         if len(d.points) < MIN_LABELLED:
@@ -107,7 +107,6 @@ def check_junctions(dets: dict, names: dict | None) -> None:
 def check_grid(labels: dict, dets: dict, names: dict | None) -> None:
     """Refuse a photo whose labels ({view: (J,) int64, -1 none}) take up fewer than
     MIN_LABELLED junctions: its grid is not the generic head's (or not found)."""
-    from headmodel.errors import InputError
 
     for v, lab in labels.items():
         n = int((lab >= 0).sum())
@@ -120,7 +119,6 @@ def check_grid(labels: dict, dets: dict, names: dict | None) -> None:
 def labelling_shares(labels: dict, n_junctions: dict) -> tuple[float, dict]:
     """(share of all junctions labelled, {view: share of its junctions}) for labels
     {view: (J,) int64} and n_junctions {view: int}."""
-    from fitting.photo.starts import covered
 
     per = {v: covered({v: lab}, {v: n_junctions[v]}) for v, lab in labels.items()}
     return covered(labels, {v: n_junctions[v] for v in labels}), per
@@ -132,7 +130,6 @@ def check_labelling(labels: dict, n_junctions: dict, names: dict | None, starts_
     too few junctions overall or in one photo: the grid was matched from a wrong start.
     labels {view: (J,) int64}; n_junctions {view: int}; min_cover, min_view_cover: default
     MIN_COVER, MIN_VIEW_COVER.  returns the shares (for metrics)."""
-    from headmodel.errors import InputError
 
     min_cover = MIN_COVER if min_cover is None else min_cover
     min_view_cover = MIN_VIEW_COVER if min_view_cover is None else min_view_cover
@@ -151,7 +148,6 @@ def check_outline(outline_px: dict, names: dict | None, max_px: float | None = N
     """Refuse a fit whose Face contour ends far off a photo's head outline: outline_px
     {view: {'median': px or None, 'n': contour points}} (fit_photos' metrics); max_px
     default MAX_OUTLINE_PX.  Views with fewer than 5 contour points are not judged."""
-    from headmodel.errors import InputError
 
     max_px = MAX_OUTLINE_PX if max_px is None else max_px
     for v, d in outline_px.items():
@@ -182,7 +178,6 @@ def check_confidence(off_paint: dict, squeezed: dict, names: dict | None, max_of
     naming the photo, the figure and its bound.  off_paint, squeezed, bounds: as
     confidence_headroom; squeezed['view'] the view whose labels touch the squeezed chains
     most.  returns the figures and 'headroom' (confidence_headroom's, for metrics)."""
-    from headmodel.errors import InputError
 
     max_off_paint = MAX_OFF_PAINT if max_off_paint is None else max_off_paint
     max_squeezed = MAX_SQUEEZED if max_squeezed is None else max_squeezed

@@ -34,6 +34,10 @@ from fitting.photo.lens import undistorted_photos
 from fitting.photo.symmetry import mirror_nodes
 from fitting.neutral_fit import FitResult, fapu_metrics, working_skin
 from headmodel.options import with_changes
+from fitting.photo.checks import check_confidence, check_grid, check_labelling, check_outline
+from fitting.photo.pose import grid_model
+from headmodel.camera import Camera
+from headmodel.grid import generic_grid
 
 __all__ = ["PhotoFitOptions", "PhotoFitResult", "fit_neutral_to_photos", "default_unlabelled"]
 
@@ -118,9 +122,6 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     texture_size, unlabelled, deformation = o.texture_size, o.unlabelled, o.deformation
     seed_spacing_px, island_views, outline_weight = o.seed_spacing_px, o.island_views, o.outline_weight
     outline_rounds = o.outline_rounds
-    from fitting.photo.checks import check_confidence, check_grid, check_labelling, check_outline
-    from fitting.photo.pose import grid_model
-    from headmodel.grid import generic_grid
 
     sec: dict[str, float] = {}
     images = {"front": _rgb(front_img), "side": _rgb(side_img)}
@@ -176,7 +177,6 @@ def _rgb(img: np.ndarray) -> np.ndarray:
 
 def _camera_in(cam, A: np.ndarray):
     """The Camera (board frame) re-expressed for model coordinates X_m = A X_b."""
-    from headmodel.camera import Camera
 
     R = cam.R @ A[:3, :3].T
     return Camera(cam.K, R, cam.t - R @ A[:3, 3], cam.width, cam.height, cam.near, cam.far)

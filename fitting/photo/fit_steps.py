@@ -9,6 +9,17 @@ import numpy as np
 
 from fitting.photo.rounds import fit_rounds, grow_mask, occluder, rim_mask, unlabelled_mask
 from fitting.neutral_fit import move_all_but
+from fitting import carry_along
+from fitting.photo import evidence, starts as photo_starts
+from fitting.photo.cameras import board_spec, calibrate_pair
+from fitting.photo.checks import check_board, check_junctions, confidence_headroom
+from fitting.photo.grid_detect import detect_grid, junctions_outside
+from fitting.photo.outline import (away_from_parts, board_area, board_quad_px, head_mask, lined_area, photo_outlines,
+                                   thin_lines)
+from fitting.photo.pose import head_mesh, initial_pose
+from fitting.photo.texture import photo_texture, texel_colors_at_vertices
+from fitting.rigid import invert, transform_points, umeyama
+from headmodel.geometry import vertex_normals
 
 __all__ = ["read_photos", "labels_allowed", "outline_vertices", "place_generic", "best_start_rounds", "fit_evidence",
            "to_model_frame", "bake_texture"]
@@ -20,10 +31,6 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     of the photos images {view: (H, W, 3) uint8}.  InputError naming the photo (names
     {view: file name} or None) when its board is unusable, its camera model does not fit the
     board (checks.check_board) or its grid has too few junctions."""
-    from fitting.photo.grid_detect import detect_grid, junctions_outside
-    from fitting.photo.cameras import board_spec, calibrate_pair
-    from fitting.photo.checks import check_board, check_junctions
-    from fitting.photo.outline import board_area, board_quad_px, head_mask, lined_area, photo_outlines, thin_lines
 
     t = time.perf_counter()
     boards = calibrate_pair(images, board_settings, cameras_json, names)
@@ -60,7 +67,6 @@ def labels_allowed(gm, unlabelled, F: np.ndarray, n: int) -> np.ndarray:
 
 def outline_vertices(scene, skin: str, V0: np.ndarray, F: np.ndarray, unlabelled) -> np.ndarray:
     """(n,) bool Face vertices V0 (n, 3), F (f, 3) that may meet the photos' outline."""
-    from fitting.photo.outline import away_from_parts
 
     # the outline may use the neck's sides, not the cut at its bottom
     on_outline = ~(grow_mask(unlabelled_mask(unlabelled, len(V0)), F, 2) | grow_mask(rim_mask(F, len(V0)), F, 1))
@@ -73,8 +79,6 @@ def place_generic(scene, cams, dets, outlines, V0: np.ndarray, F: np.ndarray, ed
     """(M0 (4, 4) generic Face -> board frame, pose_info dict) from photo_pose.initial_pose
     of the Face V0 (n, 3), F (f, 3) with its painted edges (G, 2), the whole head of scene
     hiding what it hides, and the outline unless outline_weight is 0."""
-    from fitting.photo.pose import head_mesh, initial_pose
-    from headmodel.geometry import vertex_normals
 
     Vo, Fo, pose_info = *head_mesh(scene), {}
     M0 = initial_pose(cams, {v: d.skel for v, d in dets.items()}, V0, vertex_normals(V0, F), edges, (Vo, Fo),
@@ -89,8 +93,6 @@ def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec
     returns ((M0, rest (n, 3), Vcur (n, 3), labels {view: (J,)}, report) of the start kept,
     number of starts tried); report['initial_pose'] holds pose_info, the starts tried and
     each one's cover; report['evidence'] the kept start's (off_paint, squeezed)."""
-    from fitting.photo import starts as photo_starts
-    from fitting.photo.checks import confidence_headroom
 
     runs, covers = [], []
 
@@ -116,7 +118,6 @@ def fit_evidence(ctx: dict, M0: np.ndarray, rest: np.ndarray, Vcur: np.ndarray, 
     """(off_paint, squeezed) of fitting.photo.evidence for the fit Vcur (n, 3) of the start
     M0 (4, 4), the placed generic rest (n, 3) and labels {view: (J,)}; ctx the fit's shared
     state (its seconds go to sec['evidence_s'])."""
-    from fitting.photo import evidence
 
     t = time.perf_counter()
     occ_V, occ_F, face_rows = occluder(ctx["scene"], ctx["skin"], M0)
@@ -134,8 +135,6 @@ def to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0:
     (n, 3) (board frame) written into ifs (the skin's geometry, Mskin (4, 4) its world
     matrix) in model coordinates, the rest of scene moved and carried along from the generic
     Face V0 (n, 3) placed by M0 (4, 4)."""
-    from fitting import carry_along
-    from fitting.rigid import invert, transform_points, umeyama
 
     t = time.perf_counter()
     A = umeyama(Vcur, V0, with_scale=False)               # board frame -> model frame
@@ -151,7 +150,6 @@ def to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0:
 def bake_texture(ifs, Vcur: np.ndarray, cams: dict, images: dict, dets: dict, size: int, sec: dict):
     """(texture (size, size, 3) uint8 in the skin's texture layout, vertex colours (n, 3)
     float64 in [0, 1]) of the fit Vcur (n, 3) from both photos, the detected paint left out."""
-    from fitting.photo.texture import photo_texture, texel_colors_at_vertices
 
     t = time.perf_counter()
     tex = photo_texture(ifs, Vcur, cams, images, {v: d.mask for v, d in dets.items()}, size=size)

@@ -29,6 +29,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import cv2
+import open3d as o3d
+from fitting.photo.cameras import board_spec
+from fitting.photo.triangulate import deform, ray_constraints
+from headmodel.geometry import vertex_normals
+from headmodel.surface_distance import point_to_surface
+from scipy.ndimage import map_coordinates
 
 __all__ = ["Outline", "photo_outline", "photo_outlines", "board_quad_px", "board_area", "thin_lines", "lined_area",
            "head_mask", "background", "smooth_mask", "contour_vertices", "outline_offsets", "outline_matches",
@@ -51,7 +58,6 @@ def photo_outline(image: np.ndarray, board_quad: np.ndarray | None = None, paint
     """The Outline of the head in a photo (H, W, 3) uint8; board_quad (4, 2) px, paint
     (H, W) bool as for :func:`head_mask`; margin_px: the outline that close to the board's
     cut or the image border is the cut's, not the head's."""
-    import cv2
 
     m = head_mask(image, board_quad, paint)
     bad = np.zeros(m.shape, np.uint8)
@@ -74,7 +80,6 @@ def board_quad_px(camera, obj: np.ndarray, square_mm: float, pad_squares: float 
 def board_area(shape, board_quad: np.ndarray | None, margin_px: int = 4) -> np.ndarray:
     """(H, W) bool the board: its quad (4, 2) px (:func:`board_quad_px`) grown by margin_px
     (none without a quad).  No paint is there: its markers' edges are lines and crossings too."""
-    import cv2
 
     cut = np.zeros(shape[:2], np.uint8)
     if board_quad is not None:
@@ -91,7 +96,6 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     raised to 3 times the border's 90th percentile on noisy photos; board_quad (4, 2) px is
     cut out (the board is the other thing on the background); paint (H, W) bool picks the
     component (the head carries the grid), else the one with the most :func:`thin_lines`."""
-    import cv2
 
     im = cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0)
     bg = background(im, border_px)
@@ -134,7 +138,6 @@ def thin_lines(image: np.ndarray, width_px: int = 9, contrast: float = 12.0) -> 
     black top-hats of the lightly blurred luminance over a disc of ``width_px``, over
     ``contrast`` levels) in a photo (H, W, 3): a painted grid is thousands of them, a wall, a
     shadow or a plain shirt few."""
-    import cv2
 
     g = cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0).mean(axis=2)
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (width_px, width_px))
@@ -147,7 +150,6 @@ def lined_area(lines: np.ndarray, window_px: int = 41, min_share: float = 0.02) 
     bool: at least min_share of the window_px box about it is on them.  A junction's own
     crossing lines fill several times that; noise a colour test takes for paint on a plain
     dark shirt or black hair lies where no line of any colour shows."""
-    import cv2
 
     return cv2.blur(np.asarray(lines, np.float32), (window_px, window_px)) >= min_share
 
@@ -159,7 +161,6 @@ def _half_contrast(fg: np.ndarray, dist: np.ndarray) -> np.ndarray:
     A fixed threshold cuts the blurred edge where it has risen by that many levels, outside
     its middle: with a 50-level step, 12 levels and the photos' blur, ~1 px out, which the
     fit then reads as a fatter head (0.6 mm at 1000 x 750 px)."""
-    import cv2
 
     k = lambda r: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))  # noqa: E731
     band = (cv2.erode(fg, k(1)) & ~cv2.erode(fg, k(4))).astype(np.float32)
@@ -187,8 +188,6 @@ def background(im: np.ndarray, border_px: int = 12) -> np.ndarray:
         x, y = x / W - 0.5, y / H - 0.5
         return np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=-1)
 
-    import cv2
-
     A, y = basis(xs.astype(float), ys.astype(float)), im[ys, xs]
     # started from the upper half: shoulders and a shirt may fill the bottom edge and the
     # lower sides, but above them a head photo shows wall
@@ -207,14 +206,11 @@ def background(im: np.ndarray, border_px: int = 12) -> np.ndarray:
 def smooth_mask(mask: np.ndarray, sigma: float = 1.0) -> np.ndarray:
     """(H, W) float32 the mask blurred by sigma px: its 0.5 level is the outline at sub-pixel
     precision (the binary mask alone would quantise it to whole pixels)."""
-    import cv2
 
     return cv2.GaussianBlur(mask.astype(np.float32), (0, 0), sigma)
 
 
 def _raycaster(V: np.ndarray, F: np.ndarray):
-    import open3d as o3d
-
     rs = o3d.t.geometry.RaycastingScene()
     rs.add_triangles(V.astype(np.float32), F.astype(np.uint32))
     return rs
@@ -238,7 +234,6 @@ def contour_vertices(camera, V: np.ndarray, N: np.ndarray, occluder, allowed: np
     far the model's own silhouette lies beyond the vertex along n2 (the vertices are a band
     along the contour, not on it: moving a vertex by the full image offset would inflate
     the head by that band's width)."""
-    import open3d as o3d
 
     d = camera.center - V
     d /= np.linalg.norm(d, axis=1, keepdims=True)
@@ -272,7 +267,6 @@ def outline_offsets(smooth: np.ndarray, uv: np.ndarray, n2: np.ndarray, max_px: 
     """(k,) signed px from uv (k, 2) along n2 (k, 2) to the outline of the smoothed mask
     (H, W) float (its 0.5 level, crossed from inside to outside); the crossing nearest to uv
     within max_px, NaN where there is none."""
-    from scipy.ndimage import map_coordinates
 
     s = np.arange(-max_px, max_px + step_px / 2, step_px)
     P = uv[:, None, :] + s[None, :, None] * n2[:, None, :]
@@ -295,7 +289,6 @@ def outline_constraints(cams: dict, outlines: dict, V: np.ndarray, N: np.ndarray
     the current Face; occluder (Vo, Fo) the whole current head; allowed (n,) bool.
     returns vertex idx (K,) int64, target (K, 3) (the point on the outline pixel's ray
     nearest the vertex), ray (K, 3) unit, and {view: (k_v,) |offset| px} of the matched ones."""
-    from fitting.photo.triangulate import ray_constraints
 
     idx, tgt, ray, off = [], [], [], {}
     for v, cam in cams.items():
@@ -346,7 +339,6 @@ def photo_outlines(images: dict, boards: dict, board_settings, dets: dict) -> di
     """{view: Outline} of the photos {view: (H, W, 3) uint8}, cutting out each view's board
     (boards {view: BoardView}) and keeping the component with that view's paint (dets
     {view: GridDetection})."""
-    from fitting.photo.cameras import board_spec
 
     sq = board_spec(board_settings).square_mm
     return {v: photo_outline(img, board_quad_px(boards[v].camera, boards[v].obj, sq), dets[v].mask)
@@ -358,7 +350,6 @@ def outline_terms(cams: dict, outlines: dict, V: np.ndarray, F: np.ndarray, occl
     """(idx (k,), target (k, 3), ray (k, 3), weight (k,)) for the deformation, or None when
     weight is 0; V (n, 3), F (f, 3) the current Face, occluder and allowed as for
     :func:`outline_constraints`."""
-    from headmodel.geometry import vertex_normals
 
     if weight <= 0:
         return None
@@ -372,7 +363,6 @@ def away_from_parts(V: np.ndarray, occ_V: np.ndarray, occ_F: np.ndarray, face_ro
     (occ_V (m, 3), occ_F (f, 3) the whole head, face_rows (n,) its Face rows).  Near the
     hair's edge the photo's outline is the subject's hair, whose thickness and reach the
     generic hair does not know: a temple held there is pulled out by the hair's thickness."""
-    from headmodel.surface_distance import point_to_surface
 
     other = ~np.isin(occ_F, face_rows).any(axis=1)
     if not other.any():
@@ -389,8 +379,6 @@ def outline_only_deform(cams: dict, outlines: dict, rest: np.ndarray, V: np.ndar
     (against 1 per outline point): the outline leaves affine motions free (a turn about the
     vertical moves the jaw along the front rays and the profile along the side rays) and the
     biharmonic energy does not see them."""
-    from fitting.photo.triangulate import deform
-    from headmodel.geometry import vertex_normals
 
     idx, tgt, ray, off = outline_constraints(cams, outlines, V, vertex_normals(V, F), occluder, allowed, max_px)
     if len(idx) < 20 or any(len(o) == 0 for o in off.values()):

@@ -9,6 +9,10 @@ from __future__ import annotations
 import numpy as np
 
 from headmodel.image_sampling import sample_bilinear
+import open3d as o3d
+from fitting.photo.outline import outline_matches
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
 
 __all__ = ["visible", "chain_samples", "head_rotation", "moments", "sample_image", "silhouette_pairs",
            "outline_residual", "outline_fit"]
@@ -29,7 +33,6 @@ def visible(camera, V: np.ndarray, F: np.ndarray, query: np.ndarray, normals: np
             min_cos: float = 0.15, tol_mm: float = 1.5) -> np.ndarray:
     """(Q,) bool: query points (Q, 3) on the mesh V (n, 3), F (f, 3) that face the camera
     (normals (Q, 3), cos > min_cos) and are the first surface hit from its centre."""
-    import open3d as o3d
 
     d = camera.center - query
     dist = np.linalg.norm(d, axis=1)
@@ -76,8 +79,6 @@ def outline_fit(cams, pairs, place, s, Rm, T, axis, rounds: int = 3):
     a jaw are too little to turn the head by about the other axes); the pitch is the
     profile's own slope, which the grid's chamfer fit alone got wrong (seed 8: its face
     tilted 7 degrees against the generic head's, the pose ended 13 mm off)."""
-    from scipy.optimize import least_squares
-    from scipy.spatial.transform import Rotation
 
     for _ in range(rounds):
         sil = pairs(s, Rm, T, 60.0)
@@ -98,7 +99,6 @@ def silhouette_pairs(cams, outline, V, normals, occluder, place, R, max_px):
     """{view: (vertex idx (k,), normal n2 (k, 2), target px (k, 2), the vertices (k, 3) in
     V)}: the Face's contour vertices (V placed by place, normals turned by R (3, 3)) and
     where along n2 the photo's outline is; None when no view has 5."""
-    from fitting.photo.outline import outline_matches
 
     outlines, allowed = outline
     X, N, occ = place(V), normals @ R.T, (place(occluder[0]), occluder[1])

@@ -11,6 +11,12 @@ import numpy as np
 
 from fitting.photo.symmetry import mirror_targets
 from headmodel.geometry import boundary_edges
+from fitting.photo.grid_label import label_view
+from fitting.photo.outline import outline_distance, outline_only_deform, outline_terms
+from fitting.photo.projection import visible
+from fitting.photo.triangulate import deform, deform_rbf, node_constraints
+from fitting.rigid import transform_points
+from headmodel.geometry import vertex_normals
 
 __all__ = ["OUTLINE_REACH_PX", "PRE_ROUNDS", "PRE_ANCHOR", "MIN_ISLAND", "LABEL_MIN_COS", "occluder", "default_unlabelled",
            "unlabelled_mask", "rim_mask", "grow_mask", "fit_rounds"]
@@ -88,9 +94,6 @@ def fit_rounds(M0: np.ndarray, c: dict):
     """Label and deform from the start pose M0 (4, 4): the coarse-to-fine rounds, then the
     outline-only rounds.  c: the fit's shared state (see fit_neutral_to_photos).  returns
     rest (n, 3) the placed generic Face, Vcur (n, 3) the fit, labels {view: (J,)}, report."""
-    from fitting.photo.outline import outline_distance, outline_only_deform, outline_terms
-    from fitting.rigid import transform_points
-    from headmodel.geometry import vertex_normals
 
     cams, dets, outlines, gm, F, sec = c["cams"], c["dets"], c["outlines"], c["gm"], c["F"], c["sec"]
     rest = transform_points(M0, c["V0"])
@@ -140,9 +143,6 @@ def _label_views(cams, dets, Vcur, F, gm, occluder, allowed, spacing_px, min_isl
     occ_V, occ_F = occluder
     min_px, seed_px = spacing_px
     min_cos = LABEL_MIN_COS
-    from fitting.photo.grid_label import label_view
-    from fitting.photo.projection import visible
-    from headmodel.geometry import vertex_normals
 
     N = vertex_normals(Vcur, F)[gm.nodes]
     P = Vcur[gm.nodes]
@@ -161,7 +161,6 @@ def _solve(cams, dets, labels, rest, Vcur, F, gm, c: dict, outline=None):
     stiffness and deformation).  outline: (vertex idx (k,), target
     (k, 3), ray (k, 3), weight (k,)) extra ray constraints (the occluding contour)."""
     w_single, stiffness, deformation = c["w_single"], c["stiffness"], c["deformation"]
-    from fitting.photo.triangulate import deform, deform_rbf, node_constraints
 
     idx, tgt, ray, report = node_constraints(cams, labels, {v: d.points for v, d in dets.items()},
                                              Vcur[gm.nodes])

@@ -17,6 +17,10 @@ Texel centres follow the rest of the project: x = u * size - 0.5, row = (1 - v) 
 from __future__ import annotations
 
 import numpy as np
+import cv2
+from fitting.photo.grid_detect import paint_mask
+from fitting.photo.projection import visible
+from headmodel.geometry import vertex_normals
 
 __all__ = ["texel_surface", "remove_paint", "photo_texture", "texel_colors_at_vertices"]
 
@@ -55,7 +59,6 @@ def texel_surface(tex_points: np.ndarray, tex_tris: np.ndarray, size: int) -> tu
 def remove_paint(image: np.ndarray, paint: np.ndarray, grow_px: int = 2) -> np.ndarray:
     """(H, W, 3) uint8 photo with the paint (H, W) bool inpainted (only the painted box is
     processed: inpainting is slow on whole photos)."""
-    import cv2
 
     out = np.ascontiguousarray(image).copy()
     ys, xs = np.nonzero(paint)
@@ -65,7 +68,6 @@ def remove_paint(image: np.ndarray, paint: np.ndarray, grow_px: int = 2) -> np.n
     H, W = paint.shape
     x0, x1 = max(0, xs.min() - pad), min(W, xs.max() + pad + 1)
     y0, y1 = max(0, ys.min() - pad), min(H, ys.max() + pad + 1)
-    from fitting.photo.grid_detect import paint_mask
 
     # the detection's mask is strict (clean centre lines); for removal take also the faint,
     # shaded and anti-aliased paint next to it
@@ -86,8 +88,6 @@ def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | No
     V (n, 3) the fitted Face's vertices in the cameras' frame; cams {view: Camera};
     images {view: (H, W, 3) uint8 RGB}; paint {view: (H, W) bool} painted pixels to remove;
     a texel keeps photo colour when some camera sees it with cos > grazing_cos."""
-    from fitting.photo.projection import visible
-    from headmodel.geometry import vertex_normals
 
     F = ifs.triangles()
     TF = ifs.tex_triangles()
@@ -129,7 +129,6 @@ def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | No
 def _fill(tex: np.ndarray, known: np.ndarray) -> np.ndarray:
     """Fill texels not ``known`` (H, W) bool smoothly: inpainting at a quarter of the size
     for the large unseen areas, then at full size for the rest."""
-    import cv2
 
     if known.all() or not known.any():
         return tex
@@ -156,7 +155,6 @@ def texel_colors_at_vertices(ifs, tex: np.ndarray) -> np.ndarray:
 
 def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(n, 3) float64 bilinear samples of img (H, W, 3) at pixel centres x, y (n,)."""
-    import cv2
 
     n = len(x)
     w = 1024

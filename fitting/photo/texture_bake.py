@@ -10,6 +10,8 @@ do not bleed background into the skin.
 from __future__ import annotations
 
 import numpy as np
+import cv2
+from fitting.photo.texture import texel_surface
 
 __all__ = ["bake_corner_colors", "fill_empty_texels"]
 
@@ -25,7 +27,6 @@ def bake_corner_colors(tex_points: np.ndarray, tex_tris: np.ndarray, corner_colo
     fallback      : (size, size, 3) uint8 image to keep where no triangle lands, or None
     returns       : image (size, size, 3) uint8 and covered (size, size) bool
     """
-    from fitting.photo.texture import texel_surface
 
     col = np.asarray(corner_colors, dtype=np.float64)
     tri, bary = texel_surface(np.asarray(tex_points, dtype=np.float64), np.asarray(tex_tris, dtype=np.int64), size)
@@ -44,7 +45,6 @@ def fill_empty_texels(image: np.ndarray, covered: np.ndarray, margin: int = 8) -
 
     image : (H, W, 3) uint8; covered : (H, W) bool; returns (H, W, 3) uint8
     """
-    import cv2
 
     hole = (~covered).astype(np.uint8)
     band = cv2.dilate(covered.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=margin)

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from headmodel.errors import InputError
+from fitting.rigid import invert, transform_points
+from fitting.scan.picture import scan_picture
 
 __all__ = ["FitRefused", "LIMITS", "fit_confidence", "check_confidence", "write_refusal_picture"]
 
@@ -76,8 +78,6 @@ def check_confidence(metrics: dict, *, upright=None, path=None) -> dict:
 
 def write_refusal_picture(path, refused: FitRefused, raw_points=None) -> bool:
     """fit_failed.png for a refusal that carries its upright scan; False when it has none."""
-    from fitting.rigid import invert, transform_points
-    from fitting.scan.picture import scan_picture
 
     up = refused.upright
     if up is None:

@@ -15,6 +15,7 @@ from dataclasses import replace
 import numpy as np
 
 from headmodel.geometry import boundary_edges
+from headmodel.geometry import face_normals, triangle_areas, vertex_normals
 
 __all__ = ["densify_mesh", "median_edge_length"]
 
@@ -38,7 +39,6 @@ def densify_mesh(scan, spacing_mm: float = 1.5, *, seed: int = 0):
     P = scan.points
     if median_edge_length(P, F) <= 2.0 * spacing_mm:
         return scan
-    from headmodel.geometry import face_normals, triangle_areas, vertex_normals
 
     area = triangle_areas(P, F)
     n = int(min(MAX_SAMPLES, area.sum() / (0.8 * spacing_mm) ** 2))

@@ -29,6 +29,19 @@ from fitting.scan.profile import MPEG4_LABELS
 from fitting.scan.profile_points import generic_profile_positions, surface_samples, with_lateral
 from headmodel.errors import InputError
 from headmodel.options import with_changes
+from fitting import carry_along
+from fitting.nonrigid.nricp import nricp
+from fitting.rigid import decompose_similarity, icp, invert, similarity_matrix, transform_points, umeyama
+from fitting.scan import initial_scaling as isc
+from fitting.scan.cleaning import clean_scan, face_coverage, working_cloud
+from fitting.scan.color_match import normalise_colors, skin_like, template_vertex_colors
+from fitting.scan.confidence import FitRefused, fit_confidence
+from fitting.scan.densify import densify_mesh
+from fitting.scan.features import profile_features
+from fitting.scan.frame import upright_scan
+from fitting.scan.metrics import fit_metrics
+from fitting.scan.profile_reference import reference_profile
+from headmodel.feature_points import feature_point_positions
 
 __all__ = ["ScanFitOptions", "ScanFitResult", "FitResult", "fit_neutral_to_scan", "MIN_FACE_COVERAGE", "COLOR_WEIGHT_MM", "COLOR_STAGES"]
 
@@ -59,7 +72,6 @@ class _LandmarkPairs:
 
 def _landmark_pairs(gen_prof, scan_prof, scene, fps, landmarks_mm):
     """(generic positions, scan positions, weights, report) for the similarity."""
-    from headmodel.feature_points import feature_point_positions
 
     report = {}
     if landmarks_mm and fps:
@@ -119,8 +131,6 @@ def fit_neutral_to_scan(scene_generic, feature_points: dict, scan, landmarks: di
     seed_scaling : False skips the piecewise vertical / horizontal scaling (for comparison);
     eyelid_mask : (V_skin,) bool, default the generic head's 'eyelids' region when it fits.
     """
-    from fitting.scan.confidence import FitRefused
-    from fitting.scan.frame import upright_scan
 
     o = with_changes(ScanFitOptions, options, changes)
     t = time.perf_counter()
@@ -139,15 +149,6 @@ def _fit_upright(scene_generic, feature_points, scan, up, orient_s, o: ScanFitOp
     o: its options)."""
     skin, face_mask, voxel_mm, max_nodes = o.skin, o.face_mask, o.voxel_mm, o.max_nodes
     nricp_options, seed_scaling, eyelid_mask = o.nricp_options, o.seed_scaling, o.eyelid_mask
-    from fitting import carry_along
-    from fitting.scan.confidence import fit_confidence
-    from fitting.scan.metrics import fit_metrics
-    from fitting.nonrigid.nricp import nricp
-    from fitting.scan.features import profile_features
-    from fitting.scan.profile_reference import reference_profile
-    from fitting.rigid import invert, similarity_matrix, transform_points
-    from fitting.scan.cleaning import clean_scan, face_coverage, working_cloud
-    from fitting.scan.densify import densify_mesh
 
     sec = {"orient_s": orient_s}
     pre = up.pre @ similarity_matrix(scan.unit_mm, np.eye(3), np.zeros(3))  # file -> upright mm
@@ -225,8 +226,6 @@ def _initialise(work, full, gen_prof, scan_prof, pairs: _LandmarkPairs, V0, Pg, 
     Returns a dict: to_model (4, 4) scan mm -> model, Pm, Nm (M, 3) the working scan in model
     coordinates, Pfull (N, 3), Vi (V, 3) the initialised skin, scale, knots, wrap factors,
     T_icp (4, 4), pg / ps profile features (generic / scan frame), face_mask (V,)."""
-    from fitting.scan import initial_scaling as isc
-    from fitting.rigid import decompose_similarity, icp, invert, similarity_matrix, transform_points
 
     scale, R, tr = decompose_similarity(isc.landmark_similarity(pairs.generic, pairs.scan, pairs.weights))
     to_model = invert(similarity_matrix(1.0, R, tr))   # scan mm -> model (generic frame * scale)
@@ -279,7 +278,6 @@ def _with_slit(profile, full) -> bool:
 
 def _color_options(scene, skin, work, face_mask) -> dict:
     """NRICP colour-matching options when both the scan and the skin's texture have colour."""
-    from fitting.scan.color_match import normalise_colors, template_vertex_colors
 
     Ct = template_vertex_colors(scene, skin) if work.colors is not None else None
     if Ct is None or len(Ct) != len(face_mask):
@@ -292,7 +290,6 @@ def _reverse_options(work, face_mask, eyelids, voxel_mm) -> dict:
     """NRICP options for border matches within a voxel of the rim, scan-to-template claims
     on the face and, when the scan's colours tell skin from the eyeball seen through the
     eye opening, point-to-point claims on the eyelids (fitting.nonrigid.reverse)."""
-    from fitting.scan.color_match import skin_like
 
     opts = {"border_slack": voxel_mm, "refine_smooth": REFINE_SMOOTH, "reverse_mask": face_mask,
             "reverse_weight": REVERSE_WEIGHT, "reverse_stages": REVERSE_STAGES}
@@ -317,7 +314,6 @@ def _constraints(report, fps, skin, F, V0, pg, ps, lm_mm, to_model, conf):
     """NRICP landmark terms ((ids (L, 3), bary (L, 3), targets (L, 3)) or None, weight):
     the subject's landmarks.json points on the skin when it gave them (strong), otherwise
     the sharpest automatic profile features (weak: found to ~1-2 mm)."""
-    from fitting.rigid import transform_points
 
     ids, bary, pos = [], [], []
     user = [k for k, v in report.items() if v.get("source") == "landmarks.json"]
@@ -366,7 +362,6 @@ def _model_frame(scene, generic, how: dict, V_fit: np.ndarray, V_generic: np.nda
     where the generic, scaled by s about its eyes' midpoint, would be.  So a person's model
     sits where the generic head sits, and a bigger head grows about the eyes.
     """
-    from fitting.rigid import decompose_similarity, umeyama
 
     w = seen.astype(float) if seen.sum() >= 10 else np.ones(len(V_fit))
     s, R, t = decompose_similarity(umeyama(V_generic, V_fit, w + 1e-9, with_scale=True))

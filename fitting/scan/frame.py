@@ -15,6 +15,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from headmodel.errors import InputError
+from fitting.rigid import transform_points
+from fitting.scan.cleaning import clean_scan, working_cloud
+from fitting.scan.clutter import clutter_mask
+from fitting.scan.coarse_head_fit import head_template
+from fitting.scan.densify import densify_mesh
+from fitting.scan.features import profile_features
+from fitting.scan.orientation import head_region, orient_scan, orientation_from_landmarks
+from headmodel.feature_points import feature_point_positions
 
 __all__ = ["UprightScan", "generic_template", "upright_scan", "face_evidence", "MIN_ORIENTATION_SCORE",
            "AMBIGUOUS_MARGIN"]
@@ -47,8 +55,6 @@ class UprightScan:
 
 def generic_template(scene, feature_points: dict, skin: str = "Face", face_mask=None):
     """fitting.scan.orientation.HeadTemplate of the generic head's skin."""
-    from fitting.scan.coarse_head_fit import head_template
-    from headmodel.feature_points import feature_point_positions
 
     V = scene.world_points(skin)
     F = scene.node(skin).triangles()
@@ -76,10 +82,6 @@ def upright_scan(scan, scene, feature_points: dict, landmarks: dict | None = Non
                  skin: str = "Face", template=None) -> UprightScan:
     """Orient, size and cut a loaded ScanCloud (``scan.units`` "auto" or the declared unit,
     points already multiplied by ``scan.unit_mm``); landmarks: label -> (3,) in file units."""
-    from fitting.scan.clutter import clutter_mask
-    from fitting.scan.densify import densify_mesh
-    from fitting.scan.orientation import orient_scan, orientation_from_landmarks
-    from headmodel.feature_points import feature_point_positions
 
     units = getattr(scan, "units", "mm")
     tpl = template if template is not None else generic_template(scene, feature_points, skin)
@@ -128,9 +130,6 @@ def face_evidence(scan) -> float:
     """Face evidence in [0, ~1.2] of an upright ScanCloud (mm, facing +z): its mirror
     symmetry share plus a fifth of the profile's nose-tip confidence (no reference: the
     adult anthropometric windows); 0 when no profile is found."""
-    from fitting.scan.features import profile_features
-    from fitting.scan.cleaning import clean_scan, working_cloud
-    from fitting.scan.densify import densify_mesh
 
     work = working_cloud(densify_mesh(clean_scan(scan, outliers_and_normals=False), 2.0), 2.0)
     try:
@@ -143,8 +142,6 @@ def face_evidence(scan) -> float:
 
 def _apply(scan, orient, tpl, lm) -> UprightScan:
     """The scan in the orientation's upright frame, cut to the head."""
-    from fitting.rigid import transform_points
-    from fitting.scan.orientation import head_region
 
     pre = orient.to_upright
     Q = transform_points(pre, scan.points)

@@ -9,6 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from fitting.rigid import invert, transform_points
+from fitting.scan.cleaning import clean_scan, face_coverage, working_cloud
+from fitting.scan.densify import densify_mesh
+from fitting.scan.features import profile_features
+from fitting.scan.fit_scan import generic_profile_positions, surface_samples, working_skin
+from fitting.scan.frame import upright_scan
+from fitting.scan.picture import scan_picture
+from fitting.scan.profile_reference import reference_profile
+
 __all__ = ["inspect_scan", "write_inspection", "inspection_lines", "scan_frame_picture"]
 
 
@@ -16,12 +25,6 @@ def inspect_scan(scan, scene, feature_points: dict, landmarks: dict | None = Non
                  voxel_mm: float = 1.5) -> tuple[dict, object, dict]:
     """(summary dict, fitting.scan.frame.UprightScan, profile features name -> (3,) upright mm)
     of a loaded ScanCloud.  InputError when no head is found (as the fit would raise)."""
-    from fitting.scan.fit_scan import generic_profile_positions, working_skin, surface_samples
-    from fitting.scan.features import profile_features
-    from fitting.scan.profile_reference import reference_profile
-    from fitting.scan.cleaning import clean_scan, face_coverage, working_cloud
-    from fitting.scan.densify import densify_mesh
-    from fitting.scan.frame import upright_scan
 
     up = upright_scan(scan, scene, feature_points, landmarks)
     work = working_cloud(densify_mesh(clean_scan(up.scan, outliers_and_normals=False), voxel_mm), voxel_mm)
@@ -65,7 +68,6 @@ def inspection_lines(summary: dict) -> tuple[str, ...]:
 def write_inspection(path, scan, scene, feature_points: dict, landmarks: dict | None = None,
                      *, title: str = "") -> dict:
     """inspect_scan, drawn to ``path`` (PNG); returns the summary."""
-    from fitting.scan.picture import scan_picture
 
     summary, up, feats = inspect_scan(scan, scene, feature_points, landmarks)
     tpl = up.template
@@ -77,9 +79,6 @@ def write_inspection(path, scan, scene, feature_points: dict, landmarks: dict | 
 
 def scan_frame_picture(path, up, *, title: str = "", features: dict | None = None) -> None:
     """The picture of a fitting.scan.frame.UprightScan (frame, unit, head cut) to ``path``."""
-    from fitting.scan.picture import scan_picture
-
-    from fitting.rigid import invert, transform_points
 
     o = up.orientation
     raw = transform_points(invert(up.pre), up.all_points)  # the points as loaded

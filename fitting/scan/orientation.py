@@ -33,6 +33,8 @@ import numpy as np
 
 from fitting.scan.coarse_head_fit import CoarseHeadFit, HeadTemplate, similarity_from_pairs
 from headmodel.errors import InputError
+import open3d as o3d
+from fitting.scan.units import check_declared_unit, infer_unit, rough_unit_candidates
 
 __all__ = ["OrientOptions", "Orientation", "axis_frames",
            "orient_scan", "orientation_from_landmarks", "head_region", "frame_label"]
@@ -128,7 +130,6 @@ def _thin(P: np.ndarray, N: np.ndarray | None, n: int, seed: int = 0):
 
 def _normals(P: np.ndarray) -> np.ndarray:
     """(N, 3) PCA normals of a thinned cloud, turned away from the centroid."""
-    import open3d as o3d
 
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(P))
     pcd.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(knn=16))
@@ -166,7 +167,6 @@ def orient_scan(points: np.ndarray, normals: np.ndarray | None, template: HeadTe
     units : "auto" or the declared unit, whose factor ``loaded_unit_mm`` the loaded points
     already carry (then only the frame is searched and the unit is checked).
     """
-    from fitting.scan.units import rough_unit_candidates
 
     P = np.asarray(points, np.float64)
     Ps, Ns = _thin(P, normals, options.n_scan)
@@ -231,7 +231,6 @@ def orient_scan(points: np.ndarray, normals: np.ndarray | None, template: HeadTe
 
 def _make(s, R, t, score, runner, units, loaded_unit_mm, count) -> Orientation:
     """Orientation of the similarity (s, R, t) (generic mm -> loaded units)."""
-    from fitting.scan.units import check_declared_unit, infer_unit
 
     # s: loaded units per generic mm, so a generic-sized head has 1 / s mm per loaded unit
     if units == "auto":
@@ -255,7 +254,6 @@ def orientation_from_landmarks(generic_pos: dict, scan_pos: dict, *, units: str 
                                loaded_unit_mm: float = 1.0) -> Orientation | None:
     """Orientation from >= 4 given landmarks (label -> (3,) generic mm / loaded scan units):
     their similarity fixes frame and size at once.  None with fewer than 4."""
-    from fitting.scan.units import check_declared_unit, infer_unit
 
     keys = [k for k in generic_pos if k in scan_pos]
     if len(keys) < 4:

@@ -27,6 +27,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fitting.rigid import icp, reflection_matrix
+from fitting.scan.cleaning import cell_ids
+from scipy.ndimage import gaussian_filter1d
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
 __all__ = ["Profile", "PROFILE_FEATURES", "MPEG4_LABELS", "facing_direction", "symmetry_plane",
            "profile_curve", "nose_tip_candidates", "nose_tip_index", "features_on_curve", "profile_frame",
            "curve_window"]
@@ -77,8 +83,6 @@ def facing_direction(normals: np.ndarray, guess=(0.0, 0.0, 1.0), *, cone_deg: fl
 
 
 def _subsample(P, N, voxel: float):
-    from fitting.scan.cleaning import cell_ids
-
     _, first = np.unique(cell_ids(P, voxel), return_index=True)
     return P[first], N[first]
 
@@ -86,7 +90,6 @@ def _subsample(P, N, voxel: float):
 def _mirror_round(Ps, Ns, n, m, dist, tree, iterations: int = 20):
     """One mirror-ICP round: the refined plane (n, m) and the fraction of mirrored points
     landing within 2 mm of the scan (how symmetric the scan is about that plane)."""
-    from fitting.rigid import icp, reflection_matrix
 
     Rf = reflection_matrix(n, m)
     Q = Ps @ Rf[:3, :3].T + Rf[:3, 3]
@@ -113,8 +116,6 @@ def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.
     returns (normal (3,) pointing to the face's left, point (3,) on the plane, the
     fraction of mirrored points that land on the scan)
     """
-    from scipy.spatial import cKDTree
-    from scipy.spatial.transform import Rotation
 
     P6, N6 = _subsample(P, N, 6.0)
     best = None
@@ -167,7 +168,6 @@ def profile_curve(P: np.ndarray, origin, up, facing, normal, *, normals: np.ndar
     returns a (B,) heights (mm along up from origin), b (B,) depth along facing, NaN
     where there is no data (gaps up to 4 bins are bridged)
     """
-    from scipy.ndimage import gaussian_filter1d
 
     X = P - origin
     sel = np.abs(X @ normal) < band

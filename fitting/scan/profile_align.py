@@ -10,6 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from fitting.rigid import umeyama
+from fitting.scan.features import profile_features
+from fitting.scan.profile_points import surface_samples, with_lateral
+from fitting.scan.profile_reference import reference_profile
+
 __all__ = ["profile_pose"]
 
 
@@ -21,10 +26,6 @@ def profile_pose(V: np.ndarray, F: np.ndarray, positions: dict, P: np.ndarray, N
     (3,) on the model (fitting.scan.fit_scan._generic_profile_positions of its feature points);
     P, N (M, 3): the scan's points and unit normals in mm.
     """
-    from fitting.scan.profile_points import surface_samples, with_lateral
-    from fitting.scan.features import profile_features
-    from fitting.scan.profile_reference import reference_profile
-    from fitting.rigid import umeyama
 
     Pg, Ng = surface_samples(V, F, n=30000)
     ref = reference_profile(Pg, Ng, positions)

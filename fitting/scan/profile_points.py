@@ -7,13 +7,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from fitting.scan.profile import MPEG4_LABELS
+from headmodel.feature_points import feature_point_positions
+from headmodel.geometry import face_normals, triangle_areas
+
 __all__ = ["surface_samples", "generic_profile_positions", "with_lateral"]
 
 
 
 def surface_samples(V, F, n=60000, seed=0):
     """(n, 3) points uniformly on the mesh V (v, 3), F (f, 3), with their face normals (n, 3)."""
-    from headmodel.geometry import face_normals, triangle_areas
 
     rng = np.random.default_rng(seed)
     area = triangle_areas(V, F)
@@ -27,8 +30,6 @@ def surface_samples(V, F, n=60000, seed=0):
 
 def generic_profile_positions(scene, fps) -> dict:
     """Profile feature name -> generic position (3,) from the generic's feature points."""
-    from fitting.scan.profile import MPEG4_LABELS
-    from headmodel.feature_points import feature_point_positions
 
     pos = feature_point_positions(scene, fps) if fps else {}
     out = {name: pos[lab] for name, lab in MPEG4_LABELS.items() if lab in pos}

@@ -45,11 +45,10 @@ def test_origin_claim_kept_when_it_holds():
 
 def test_fit_neutral_sets_the_world_info(monkeypatch, tmp_path):
     """The build's neutral stage, with the fit itself replaced by a small scene."""
-    import headmodel.generic
     from pipeline import build_fit
 
-    monkeypatch.setattr(headmodel.generic, "load_generic_head", lambda: (_scene([0, 0, 0]), {}))
-    monkeypatch.setattr(headmodel.generic, "generic_regions", lambda: {"face": None})
+    monkeypatch.setattr(build_fit, "load_generic_head", lambda: (_scene([0, 0, 0]), {}))
+    monkeypatch.setattr(build_fit, "generic_regions", lambda: {"face": None})
     fitted = build_fit.NeutralFit(_scene([1.0, 2.0, 3.0]), {}, {}, np.eye(4), {})
     monkeypatch.setattr(build_fit, "_fit_scan", lambda *a: fitted)
     root = tmp_path / "bob_folder"

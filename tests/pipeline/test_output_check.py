@@ -174,12 +174,12 @@ def test_a_warning_is_one_line_without_its_source(capsys):
 def test_a_truncated_capture_is_named_before_the_fit(tmp_path, monkeypatch):
     import shutil
 
-    import pipeline.build_fit
+    import pipeline.build
 
     def no_fit(*a, **k):
         raise AssertionError("the fit started before the captures were checked")
 
-    monkeypatch.setattr(pipeline.build_fit, "fit_neutral", no_fit)
+    monkeypatch.setattr(pipeline.build, "fit_neutral", no_fit)      # where the build looks it up
     subject = tmp_path / "subject"
     shutil.copytree(EXAMPLE, subject, ignore=shutil.ignore_patterns("truth"))
     victim = sorted((subject / "captures").glob("*.obj"))[0]

@@ -27,12 +27,14 @@ def _script(tmp_path, text="duration 0.3 s\nfps 10\nblink at 0.1 s\n") -> Path:
 # -- 1. output checked before any work --------------------------------------------------------
 @pytest.fixture
 def no_work(monkeypatch):
+    import pipeline.demo
     import pipeline.model_dir
 
     def refuse(*a, **k):
         raise AssertionError("the model was loaded before the output was checked")
 
     monkeypatch.setattr(pipeline.model_dir, "load_model", refuse)
+    monkeypatch.setattr(pipeline.demo, "load_model", refuse)      # the script player's own name
 
 
 @pytest.mark.parametrize("cmd, target, what", [
@@ -237,7 +239,7 @@ def test_posed_scene_elsewhere_finds_its_textures(model, tmp_path):
 
 
 def test_the_demo_writes_its_stream_after_the_video(model, tmp_path, monkeypatch):
-    from pipeline import player
+    from pipeline import demo
     from pipeline.demo import animate_script
 
     video = tmp_path / "demo.mp4"
@@ -246,11 +248,11 @@ def test_the_demo_writes_its_stream_after_the_video(model, tmp_path, monkeypatch
     def cut(*a, **k):
         raise KeyboardInterrupt
 
-    real = player.write_mp4
-    monkeypatch.setattr(player, "write_mp4", cut)
+    real = demo.write_mp4
+    monkeypatch.setattr(demo, "write_mp4", cut)         # where the demo looks it up
     with pytest.raises(KeyboardInterrupt):
         animate_script(model, text, video, size=32, backend="numpy", log=lambda *_: None)
     assert not video.exists() and not video.with_suffix(".fap").exists()
-    monkeypatch.setattr(player, "write_mp4", real)
+    monkeypatch.setattr(demo, "write_mp4", real)
     animate_script(model, text, video, size=32, backend="numpy", log=lambda *_: None)
     assert video.is_file() and fap.read(video.with_suffix(".fap")).n_frames == 4

@@ -198,10 +198,11 @@ def test_a_face_wider_than_the_paint_suggests_is_placed_by_the_start_search(tmp_
     outline 0.29 / 1.63), feature points 0.86 / 0.82 mm."""
     import functools
 
+    import fitting.photo.fit_steps as fit_steps
     import fitting.photo.grid_detect as grid_detect
     from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
 
-    monkeypatch.setattr(grid_detect, "detect_grid", functools.partial(grid_detect.detect_grid, learn=False))
+    monkeypatch.setattr(fit_steps, "detect_grid", functools.partial(grid_detect.detect_grid, learn=False))
 
     subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(tmp_path, 6)
     pose = res.metrics["initial_pose"]
