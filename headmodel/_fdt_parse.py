@@ -14,6 +14,7 @@ from headmodel.faps import EXPRESSIONS, N_FAPS, VISEMES
 from headmodel._fdt_names import FIELD_NAMES, INFO_NODE, VRML_HEADER
 from headmodel.formats._vrml_lexer import Lexer
 from headmodel.scenegraph import Scene, Transform
+from headmodel.formats import vrml97
 
 __all__ = ["FDTReader"]
 
@@ -183,8 +184,6 @@ class FDTReader:
 
     # -- meaning ---------------------------------------------------------------------------
     def build(self) -> tuple[Scene, ADT]:
-        from headmodel.formats import vrml97
-
         if self.fdp_pos is None or self.graph is None:
             raise InputError("no FDP node with a faceSceneGraph", path=self.path)
         if self.info is None:

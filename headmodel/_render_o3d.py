@@ -16,6 +16,9 @@ import sys
 import tempfile
 
 import numpy as np
+import json
+from headmodel.geometry import vertex_normals
+from pathlib import Path
 
 __all__ = ["available", "probe_error", "render"]
 
@@ -112,8 +115,6 @@ _LIGHTS = {
 
 def _set_lights(opt) -> None:
     """The light rig is only reachable through RenderOption's JSON form."""
-    import json
-    from pathlib import Path
 
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "render_option.json"
@@ -126,7 +127,6 @@ def _set_lights(opt) -> None:
 
 def render(parts, camera, background: np.ndarray) -> np.ndarray:
     """Draw ``parts`` (list of scene_parts.Part) through ``camera``; returns (H, W, 3) uint8."""
-    from headmodel.geometry import vertex_normals
 
     o3d = _o3d()
     vis = _visualizer(camera.width, camera.height)

@@ -41,6 +41,8 @@ from headmodel.adt_tables import (ADT, FIELDS, HEADER, MeshTable, ParameterTable
                                   fapu_scale, format_number, format_numbers)
 from headmodel._adt_parse import parse_text
 from headmodel.scenegraph import IndexedFaceSet, Scene, Transform
+from headmodel.atomic import atomic_write_text
+from headmodel.geometry import axis_angle_matrix
 
 __all__ = ["HEADER", "FIELDS", "MeshTable", "TransformTable", "ParameterTable", "TemporalBlock",
            "ADT", "AU", "canonical_name", "fapu_scale", "parse", "read", "dumps", "write", "validate"]
@@ -105,7 +107,6 @@ def dumps(adt: ADT) -> str:
 
 def write(adt: ADT, path: str | Path) -> None:
     """Write :func:`dumps` atomically."""
-    from headmodel.atomic import atomic_write_text
     atomic_write_text(path, dumps(adt))
 
 
@@ -114,7 +115,6 @@ def write(adt: ADT, path: str | Path) -> None:
 def _same_neutral(a: TransformTable, b: TransformTable) -> bool:
     if a.field != "rotation":
         return bool(np.allclose(a.neutral, b.neutral, rtol=1e-12, atol=1e-12))
-    from headmodel.geometry import axis_angle_matrix
     return bool(np.allclose(axis_angle_matrix(a.neutral[:3], a.neutral[3]),
                             axis_angle_matrix(b.neutral[:3], b.neutral[3]), atol=1e-12))
 

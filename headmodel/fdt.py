@@ -49,6 +49,8 @@ from headmodel._fdt_names import FIELD_IDS, INFO_NODE, VRML_HEADER
 from headmodel._fdt_parse import FDTReader
 from headmodel.errors import InputError
 from headmodel.scenegraph import Scene
+from headmodel.atomic import atomic_write_text
+from headmodel.formats import vrml97
 
 __all__ = ["dumps_fdt", "write_fdt", "parse_fdt", "read_fdt", "FIELD_IDS", "INFO_NODE"]
 
@@ -120,7 +122,6 @@ def dumps_fdt(adt: ADT, scene: Scene, feature_points: np.ndarray | None = None) 
     feature_points : optional (84, 3) float64 FDP feature point positions in ascending label
                      order (``feature_points.fdp_table()`` order) for ``featurePointsCoord``.
     """
-    from headmodel.formats import vrml97
 
     validate(adt, scene)
     info = [line for line in dumps_adt(ADT(adt.fapu, [], adt.temporal)).splitlines()[1:] if line]
@@ -147,7 +148,6 @@ def dumps_fdt(adt: ADT, scene: Scene, feature_points: np.ndarray | None = None) 
 
 def write_fdt(adt: ADT, scene: Scene, path: str | Path, feature_points: np.ndarray | None = None) -> None:
     """Write :func:`dumps_fdt` atomically to ``path``."""
-    from headmodel.atomic import atomic_write_text
     atomic_write_text(path, dumps_fdt(adt, scene, feature_points))
 
 

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from headmodel.atomic import atomic_write_text
+
 __all__ = ["FeaturePointSpec", "fdp_table", "FeaturePoint", "read_feature_points",
            "write_feature_points", "feature_point_positions", "fapu_from_points",
            "scene_fapu", "FAPU_POINTS", "read_fixed_positions"]
@@ -106,7 +108,6 @@ def read_fixed_positions(path: str | Path) -> dict[str, np.ndarray]:
 
 def write_feature_points(path: str | Path, points: dict[str, FeaturePoint], extra: dict | None = None) -> None:
     """Write ``feature_points.json`` atomically, labels in ascending order."""
-    from headmodel.atomic import atomic_write_text
 
     order = [k for k in fdp_table() if k in points]
     data = {"points": {k: points[k].to_json() for k in order}}

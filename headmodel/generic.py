@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.resources import generic_head_dir
+from headmodel.feature_points import read_feature_points, read_fixed_positions
+from headmodel.formats import vrml97
 
 __all__ = ["GENERIC_DIR", "generic_dir", "load_generic_head", "generic_feature_points",
            "generic_fixed_positions", "generic_regions", "REGION_NAMES"]
@@ -31,8 +33,6 @@ def generic_dir() -> Path:
 
 @lru_cache(maxsize=1)
 def _scene():
-    from headmodel.formats import vrml97
-
     return vrml97.read(GENERIC_DIR / "generic_head.wrl")
 
 
@@ -43,14 +43,11 @@ def generic_feature_points() -> dict:
 
 @lru_cache(maxsize=1)
 def _points():
-    from headmodel.feature_points import read_feature_points
-
     return read_feature_points(GENERIC_DIR / "feature_points.json")
 
 
 def generic_fixed_positions() -> dict[str, np.ndarray]:
     """{label: (3,) mm} feature points with no surface (7.1, the top of the spine)."""
-    from headmodel.feature_points import read_fixed_positions
 
     return read_fixed_positions(GENERIC_DIR / "feature_points.json")
 

@@ -27,6 +27,9 @@ import numpy as np
 from headmodel._annotate import add_colorbar, add_title, annotate, contact_sheet, heat_colors
 from headmodel.camera import PRESETS, Camera, camera_preset
 from headmodel.scene_parts import Part, scene_parts, texture_image
+from headmodel import _render_o3d, raster
+from headmodel.atomic import atomic_path
+from headmodel.geometry import vertex_normals
 
 __all__ = ["Camera", "camera_preset", "PRESETS", "render_arrays", "render_scene", "heat_colors",
            "annotate", "add_title", "add_colorbar", "contact_sheet", "save_png", "BACKENDS",
@@ -50,7 +53,6 @@ def resolve_backend(backend: str, camera: Camera | None = None) -> str:
     if camera is not None and not open3d_can_draw(camera):
         raise ValueError("open3d draws only cameras with fx == fy, no skew and the principal "
                          "point at the image centre; use backend='numpy'")
-    from headmodel import _render_o3d
 
     if not _render_o3d.available():
         raise RuntimeError(f"open3d rendering is unavailable: {_render_o3d.probe_error()}")
@@ -136,9 +138,6 @@ def _draw(parts: list[Part], camera: Camera, background, backend: str) -> np.nda
 
 
 def _draw_numpy(parts: list[Part], camera: Camera, bg: np.ndarray) -> np.ndarray:
-    from headmodel import raster
-    from headmodel.geometry import vertex_normals
-
     offsets = np.cumsum([0] + [len(p.V) for p in parts])
     V = np.concatenate([p.V for p in parts]) if parts else np.zeros((0, 3))
     F = np.concatenate([p.F + o for p, o in zip(parts, offsets)]) if parts else np.zeros((0, 3), np.int64)
@@ -160,8 +159,6 @@ def _draw_numpy(parts: list[Part], camera: Camera, bg: np.ndarray) -> np.ndarray
 def save_png(path, image: np.ndarray) -> None:
     """Write ``image`` (H, W, 3) or (H, W, 4) uint8 as a PNG, atomically."""
     import imageio.v3 as iio
-
-    from headmodel.atomic import atomic_path
 
     image = np.asarray(image)
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] not in (3, 4):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from headmodel.surface_distance import closest_on_triangles, point_to_surface
+from headmodel.geometry import mesh_edges
 
 __all__ = ["point_to_surface_near", "edge_graph"]
 
@@ -24,8 +25,6 @@ _CHUNK = 256
 def edge_graph(V, F):
     """(M, M) scipy CSR matrix of edge lengths of the triangle mesh (V (M, 3), F (T, 3))."""
     from scipy.sparse import coo_matrix
-
-    from headmodel.geometry import mesh_edges
 
     V = np.asarray(V, dtype=np.float64)
     E = mesh_edges(np.asarray(F, dtype=np.int64))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from headmodel.geometry import boundary_edges
+from headmodel.geometry import face_normals, vertex_normals
 
 __all__ = ["point_to_surface", "signed_point_to_surface", "distance_stats",
            "normal_deviation_deg", "closest_on_triangles", "on_boundary"]
@@ -56,7 +57,6 @@ def signed_point_to_surface(P, V, F) -> tuple[np.ndarray, np.ndarray, np.ndarray
     (where the face normal alone can give the wrong side).  Works on open meshes, unlike a
     parity test.  Returns sdist (N,), closest (N, 3), tri (N,) int64, bary (N, 3).
     """
-    from headmodel.geometry import face_normals
 
     dist, closest, tri, bary = point_to_surface(P, V, F)
     P = np.asarray(P, dtype=np.float64)
@@ -134,8 +134,6 @@ def normal_deviation_deg(P, normals, V, F, *, tri=None, bary=None, oriented: boo
 
 
 def _interpolated_normals(V, F, tri, bary) -> np.ndarray:
-    from headmodel.geometry import vertex_normals
-
     vn = vertex_normals(V, F)
     n = np.einsum("ik,ikj->ij", bary, vn[F[tri]])
     ln = np.linalg.norm(n, axis=1, keepdims=True)

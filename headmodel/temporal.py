@@ -30,6 +30,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from headmodel import adt as adt_mod
+from headmodel.errors import InputError
+from pathlib import Path
+
 __all__ = ["ExpressionTiming", "BlinkTiming", "HeadTiming", "MouthClosure", "TemporalParameters",
            "curve", "expression_envelope", "SHAPES", "read_temporal_file",
            "temporal_text", "random_temporal"]
@@ -194,10 +198,6 @@ def expression_envelope(timing: ExpressionTiming, t: np.ndarray, start_s: float,
 def read_temporal_file(path) -> "TemporalParameters":
     """TEMPORAL blocks from a file of their own (the ADT grammar without tables); InputError
     naming the file and line on bad text."""
-    from pathlib import Path
-
-    from headmodel import adt as adt_mod
-    from headmodel.errors import InputError
 
     path = Path(path)
     try:

@@ -17,6 +17,7 @@ import numpy as np
 from headmodel.formats._gltf_buffer import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, UINT, USHORT, GlbBuffer
 from headmodel.geometry import axis_angle_matrix
 from headmodel.scenegraph import Group, IndexedFaceSet, Shape, Transform, triangulate
+import io
 
 MM = 1e-3          # glTF is in metres
 
@@ -241,7 +242,6 @@ def image_bytes(path: Path) -> tuple[bytes | None, str]:
         return None, ""
     if mime in ("image/png", "image/jpeg"):
         return data, mime
-    import io
 
     import imageio.v3 as iio
     try:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .topology import vertex_components
+from headmodel.geometry import axis_angle_matrix
 
 __all__ = ["Proxy", "read_mhclo", "read_proxy_obj", "fit_proxy", "split_eyes"]
 
@@ -154,6 +155,5 @@ def gaze_rotation(centre: np.ndarray, pupil: np.ndarray) -> np.ndarray:
     s, c = np.linalg.norm(axis), float(d @ z)
     if s < 1e-12:
         return np.eye(3)
-    from headmodel.geometry import axis_angle_matrix
 
     return axis_angle_matrix(axis / s, float(np.arctan2(s, c)))

@@ -15,6 +15,7 @@ from headmodel.feature_points import fapu_from_points, feature_point_positions, 
 from .eyes import IRIS_UV, IRIS_UV_RADIUS
 from .regions import ring_distance
 from .texture import paint_skin, vertex_to_tex
+from headmodel.formats import vrml97
 
 __all__ = ["paint_weights", "write_all", "REGION_NAMES"]
 
@@ -64,7 +65,6 @@ def _png_bytes(img):
 
 def write_all(head, scene, out: Path, mh: Path, provenance: dict) -> dict:
     """Write every file of the generic head into ``out``; returns the metadata written."""
-    from headmodel.formats import vrml97
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

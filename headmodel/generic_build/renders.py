@@ -5,6 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import json
+from headmodel.feature_points import feature_point_positions, read_feature_points
+from headmodel.formats import vrml97
+from headmodel.render import add_title, annotate, contact_sheet, render_scene, save_png, scene_camera
 
 __all__ = ["render_all", "visible"]
 
@@ -28,8 +32,6 @@ def visible(scene, camera, points: np.ndarray, tol: float = 1.0) -> np.ndarray:
 
 
 def _labelled(scene, view, size, base_dir, pos):
-    from headmodel.render import annotate, render_scene, scene_camera
-
     cam = scene_camera(scene, view, (size, size))
     img = render_scene(scene, cam, base_dir=base_dir)
     labels = sorted(pos, key=lambda k: tuple(int(x) for x in k.split(".")))
@@ -42,10 +44,6 @@ def _labelled(scene, view, size, base_dir, pos):
 
 def render_all(data_dir: Path, docs_dir: Path, size: int = 900) -> list[Path]:
     """Write generic_head_{front,side,three_quarter,feature_points}.png into ``docs_dir``."""
-    from headmodel.feature_points import feature_point_positions, read_feature_points
-    from headmodel.formats import vrml97
-    from headmodel.render import add_title, contact_sheet, render_scene, save_png
-    import json
 
     data_dir, docs_dir = Path(data_dir), Path(docs_dir)
     docs_dir.mkdir(parents=True, exist_ok=True)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from headmodel.scenegraph import Shape, Transform
+
 __all__ = ["world_meshes", "apply_world_points", "nearest_displacement", "rigid_fit", "center_world"]
 
 
@@ -26,7 +28,6 @@ def apply_world_points(scene, new_world: dict[str, np.ndarray], pivots: dict[str
              center field is set to it (converted to the parent frame) before the child points
              are expressed in the new frame.  Meshes not named keep their points.
     """
-    from headmodel.scenegraph import Shape, Transform
 
     out = scene.copy()
     for tname, p in (pivots or {}).items():

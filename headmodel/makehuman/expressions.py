@@ -28,6 +28,11 @@ import numpy as np
 
 from headmodel.makehuman.assets import base_groups, expression_unit
 from headmodel.makehuman.motions import CompositeMotion, FPRef, RotationMotion, UnitMotion
+from headmodel.faps import fap_by_number, fap_number
+from headmodel.feature_points import fapu_from_points, feature_point_positions
+from headmodel.makehuman.assets import N_BASE
+from headmodel.makehuman.deform import apply_world_points, world_meshes
+from headmodel.makehuman.motions import MAX_SPREAD
 
 __all__ = ["ExpressionModel", "build_expressions", "trajectory", "trajectory_points", "MOTION_TABLE",
            "capture_range", "motion_key"]
@@ -142,7 +147,6 @@ def _pattern(generic, root: str, units: dict, scale: np.ndarray, side_mask, patc
     units: {unit name: weight}; the entry 'patch': direction (3,) adds a Gaussian patch of
     skin moving along direction, ``patch_at`` = (centre (3,), sigma mm, Face world points).
     """
-    from headmodel.makehuman.assets import N_BASE
 
     D = np.zeros((N_BASE, 3))
     for name, w in units.items():
@@ -171,7 +175,6 @@ def _choose(fp: FPRef, axis: int, direction: float, patterns: list) -> dict:
     """The first pattern that moves the feature point the right way along ``axis`` and no
     vertex more than MAX_SPREAD times as far (alternatives guard against a feature point
     sitting on the other side of a lip contact than its label says)."""
-    from headmodel.makehuman.motions import MAX_SPREAD
 
     for pat in patterns:
         if fp.mesh not in pat:
@@ -188,8 +191,6 @@ def build_expressions(truth_scene, generic, info: dict, names=None) -> Expressio
 
     names : FAP names / 'expression:joy' / 'viseme:aa' to build (default: all)
     """
-    from headmodel.feature_points import fapu_from_points, feature_point_positions
-    from headmodel.makehuman.deform import world_meshes
 
     world0 = world_meshes(truth_scene)
     fps = generic.feature_points
@@ -229,8 +230,6 @@ def build_expressions(truth_scene, generic, info: dict, names=None) -> Expressio
 
 
 def _motion(name, subject: _Subject):
-    from headmodel.faps import fap_by_number, fap_number
-
     truth_scene, generic, fps, fapu, world0 = subject.scene, subject.generic, subject.fps, subject.fapu, subject.world0
     root, scale, side, eye_c, info = subject.root, subject.scale, subject.side, subject.eye_c, subject.info
     kind, fpl, axis, sign, spec = MOTION_TABLE[name]
@@ -319,6 +318,5 @@ def trajectory_points(model: ExpressionModel, key: str, amplitude: float) -> dic
 
 def trajectory(model: ExpressionModel, key: str, amplitude: float):
     """The exact truth Scene at ``amplitude`` (FAP units; intensity for 'expression:'/'viseme:')."""
-    from headmodel.makehuman.deform import apply_world_points
 
     return apply_world_points(model.scene, trajectory_points(model, key, amplitude))

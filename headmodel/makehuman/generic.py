@@ -14,6 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from headmodel import generic as gh
+from headmodel.makehuman.assets import assets_root
+from headmodel.scenegraph import Transform
+
 __all__ = ["Generic", "load_generic", "generic_from"]
 
 
@@ -38,7 +42,6 @@ class Generic:
 
 def _eyes(scene, face: str) -> tuple[tuple, dict]:
     """(left eye mesh, right eye mesh) and {eye mesh: its own Transforms (not the Face's)}."""
-    from headmodel.scenegraph import Transform
 
     cands = [n for n in scene.meshes() if "eye" in n.lower() and "lash" not in n.lower()
              and "brow" not in n.lower() and "lid" not in n.lower() and n != face]
@@ -59,7 +62,6 @@ def _eyes(scene, face: str) -> tuple[tuple, dict]:
 def generic_from(scene, makehuman_index: dict, makehuman_to_model, feature_points: dict,
                  makehuman_root=None, face: str = "Face", base_dir=None, regions: dict | None = None) -> Generic:
     """A Generic from its parts (the tables are checked against the scene's meshes)."""
-    from headmodel.makehuman.assets import assets_root
 
     meshes = scene.meshes()
     if face not in meshes:
@@ -78,8 +80,6 @@ def generic_from(scene, makehuman_index: dict, makehuman_to_model, feature_point
 
 @lru_cache(maxsize=2)
 def _load(makehuman_root) -> Generic:
-    from headmodel import generic as gh
-
     scene, fps = gh.load_generic_head()
     regions = gh.generic_regions()
     masks = {k: np.asarray(v) for k, v in regions.items() if isinstance(v, np.ndarray) and v.dtype == bool}

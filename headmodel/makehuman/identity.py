@@ -28,6 +28,8 @@ import numpy as np
 from headmodel.makehuman.deform import apply_world_points, center_world, nearest_displacement, world_meshes
 from headmodel.makehuman.assets import (IDENTITY_REGIONS, N_BASE, base_vertices, identity_sliders, joint_cubes,
                                       read_target)
+from headmodel.geometry import vertex_normals
+from headmodel.scenegraph import Transform
 
 __all__ = ["IdentitySettings", "make_identity", "identity_field", "IDENTITY_REGIONS", "JOINTS"]
 
@@ -116,8 +118,6 @@ def make_identity(rng: np.random.Generator, generic, settings: IdentitySettings 
     order) and a JSON-ready dict: slider weights, bumps, scale, origin (3,), joints
     {name: (3,) mm} moved like the head, eye_centers {mesh: (3,)}.
     """
-    from headmodel.geometry import vertex_normals
-    from headmodel.scenegraph import Transform
 
     s = settings or IdentitySettings()
     root = str(generic.makehuman_root)
