@@ -177,9 +177,8 @@ def marked(res, V0, F, capture, neutral_texture, frame, still, smooth, options):
     if capture.colors is None or neutral.colors is None:
         return res, None
     to_model, P, N, border = frame
-    seen = working_cloud(clean_scan(neutral, outliers_and_normals=False), WORK_VOXEL_MM)
-    found = find_marks(neutral.points, neutral.colors, seen.points[seen.boundary], options=options)
-    attached = attach_marks(V0, F, transform_points(scan_to_model, found), max_mm=options.attach_mm)
+    attached = attach_marks(V0, F, transform_points(scan_to_model, _neutral_marks(neutral, options)),
+                            max_mm=options.attach_mm)
     marks = find_marks(transform_points(to_model, capture.points), capture.colors,
                        None if border is None else P[border], options=options)
     Y, info = mark_slide(res.points, F, attached, marks, still,
@@ -187,6 +186,21 @@ def marked(res, V0, F, capture, neutral_texture, frame, still, smooth, options):
     if info["rounds_kept"]:
         res = NricpResult(Y, point_to_surface(P, Y, F)[0], np.ones(len(Y), bool))
     return res, info
+
+
+# the neutral scan's marks (its own frame) for the last neutral scan and options asked: every
+# capture of a subject is registered against the same neutral, whose marks are found once
+_LAST_NEUTRAL_MARKS: list = [None, None, None]
+
+
+def _neutral_marks(neutral, options):
+    """(K, 3) the marks of the neutral ScanCloud ``neutral``, its working cloud's border
+    keeping cut marks out; found once per neutral scan object and options."""
+    if _LAST_NEUTRAL_MARKS[0] is not neutral or _LAST_NEUTRAL_MARKS[1] != options:
+        seen = working_cloud(clean_scan(neutral, outliers_and_normals=False), WORK_VOXEL_MM)
+        _LAST_NEUTRAL_MARKS[:] = [neutral, options,
+                                  find_marks(neutral.points, neutral.colors, seen.points[seen.boundary], options=options)]
+    return _LAST_NEUTRAL_MARKS[2]
 
 
 def scan_to_fit(P, Y, F, face=None) -> dict:

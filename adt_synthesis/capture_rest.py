@@ -33,7 +33,6 @@ from headmodel.errors import InputError
 from headmodel.geometry import mesh_edges
 from adt_synthesis.rigid_parts import kabsch
 from fitting.rigid import icp
-from scipy.spatial.transform import Rotation
 
 __all__ = ["rigid_part_on_scan", "blended_part", "fitted_blend", "WeightFit"]
 
@@ -46,6 +45,7 @@ def rigid_part_on_scan(V0: np.ndarray, Y: np.ndarray, P: np.ndarray, N: np.ndarr
     ``fractions`` of it (a family that turns the jaw the wrong way puts it 20-30 mm off, out
     of one ICP's reach), the lowest RMSE kept.  A jaw is a bone: however the person's hinge
     differs from the family's, the part's neutral shape on the scan says where it went."""
+    from scipy.spatial.transform import Rotation
 
     V0, Y, P, N = (np.asarray(a, dtype=np.float64) for a in (V0, Y, P, N))
     if V0.ndim != 2 or V0.shape[1] != 3 or Y.shape != V0.shape:

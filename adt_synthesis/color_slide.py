@@ -19,12 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 import numpy as np
 from headmodel.options import with_changes
-import scipy.sparse as sp
 from fitting.nonrigid.nricp import normal_refine, nricp
 from fitting.scan.fit_scan import COLOR_WEIGHT_MM
 from headmodel.geometry import mesh_edges, vertex_normals
-from scipy.sparse.linalg import splu
-from scipy.spatial import cKDTree
 
 __all__ = ["ColorSlideOptions", "color_slide", "color_slides", "color_loss", "informative", "smooth_tangential", "COLOR_SCHEDULE"]
 
@@ -60,6 +57,7 @@ def _normalised(Cv: np.ndarray, Cs: np.ndarray, Y: np.ndarray, P: np.ndarray, re
     """Template (n, 3) and scan (S, 3) colours minus their medians over the same skin (the
     region's vertices and their closest scan points), so the two scanners' framing (a
     frontal capture, a whole-head neutral) does not shift one against the other."""
+    from scipy.spatial import cKDTree
 
     _, j = cKDTree(P).query(Y[region])
     return Cv - np.median(Cv[region], axis=0), Cs - np.median(Cs[j], axis=0)
@@ -85,6 +83,8 @@ def smooth_tangential(Y: np.ndarray, F: np.ndarray, delta: np.ndarray, sure: np.
     colour is informative (``sure`` (n,) bool), 0.05 elsewhere.  A colour match on plain
     skin is mostly noise of the point-to-point correspondences; what is coherent over
     several centimetres (a lift, a lip corner drawn up) survives the smoothing."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
 
     Nv = vertex_normals(Y, F)
     t = delta - np.einsum("ij,ij->i", delta, Nv)[:, None] * Nv
@@ -112,6 +112,7 @@ def color_loss(Y: np.ndarray, P: np.ndarray, N: np.ndarray, Cv: np.ndarray,
     points (inverse distance), not taken from the nearest one: a step that only snaps
     vertices onto scan points must not look like a better match.  Geometry: mean
     Cauchy-robust point-to-plane distance (scale 1 mm) to the nearest point, same vertices."""
+    from scipy.spatial import cKDTree
 
     d, j = cKDTree(P).query(Y[region], k=k, distance_upper_bound=max_dist)
     ok = np.isfinite(d[:, 0])

@@ -23,8 +23,6 @@ import numpy as np
 from adt_synthesis.intervals import evaluate_piecewise
 from headmodel.options import with_changes
 from headmodel.geometry import vertex_normals
-from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
 
 __all__ = ["PriorFitOptions", "PosePriorOptions", "MotionPrior", "fit_prior", "fit_prior_pose", "OWN_RANGE", "RELATED_REACH", "MIN_GAIN", "COMPOSITE_MIN_GAIN"]
 
@@ -148,6 +146,7 @@ def fit_prior(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: np.nda
     o = with_changes(PriorFitOptions, options, changes)
     starts, schedule, min_cos, robust_mm, damping = o.starts, o.schedule, o.min_cos, o.robust_mm, o.damping
     min_gain = o.min_gain
+    from scipy.spatial import cKDTree
 
     R, t = to_world[:3, :3], to_world[:3, 3]
     tree = cKDTree(P)
@@ -255,6 +254,8 @@ def fit_prior_pose(prior: MotionPrior, to_world: np.ndarray, F: np.ndarray, P: n
     o = with_changes(PosePriorOptions, options, changes)
     amplitudes, schedule, min_cos, robust_mm = o.amplitudes, o.schedule, o.min_cos, o.robust_mm
     damping = o.damping
+    from scipy.spatial import cKDTree
+    from scipy.spatial.transform import Rotation
 
     R, t = to_world[:3, :3], to_world[:3, 3]
     tree = cKDTree(P)

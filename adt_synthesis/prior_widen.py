@@ -14,7 +14,6 @@ import numpy as np
 
 from adt_synthesis.prior_fit import fit_prior
 from dataclasses import replace
-from scipy.spatial import cKDTree
 
 __all__ = ["widened", "add_wide", "fit_wide", "WIDEN_MM", "WIDE_SHARE"]
 
@@ -27,6 +26,7 @@ def widened(borders: np.ndarray, vertices: np.ndarray, D: np.ndarray, base: np.n
     """(vertices (W,), displacements (W, B-1, 3)) of the table (borders (B,), vertices (M,),
     D (M, B-1, 3)) spread over base (V, 3) with a Gaussian of ``sigma_mm``, each interval's
     field rescaled to the original's largest motion; ``sigma_mm`` None: WIDEN_MM."""
+    from scipy.spatial import cKDTree
 
     sigma_mm = WIDEN_MM if sigma_mm is None else float(sigma_mm)
     tree = cKDTree(base)

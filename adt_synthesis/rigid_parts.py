@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 __all__ = ["kabsch", "RigidFit", "fit_rigid_motion", "rotation_about_center"]
 
@@ -92,6 +91,7 @@ def fit_rigid_motion(points: np.ndarray, captures: np.ndarray, amplitudes, *, ce
     rate_vec = np.linalg.lstsq(A[:, None], rotvecs, rcond=None)[0][0]
     rate = float(np.linalg.norm(rate_vec))
     axis = rate_vec / rate
+    from scipy.spatial.transform import Rotation
 
     c = P.mean(axis=0) if center is None else np.asarray(center, dtype=np.float64)
     res = 0.0

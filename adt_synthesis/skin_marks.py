@@ -37,9 +37,9 @@ from scipy.spatial import cKDTree
 from adt_synthesis.texture_flow import luminance
 from fitting.scan.cleaning import cell_ids, median_spacing
 from headmodel.geometry import mesh_edges, vertex_normals
-from headmodel.surface_distance import point_to_surface
+from headmodel.surface_distance import SurfacePoints, attach_points
 
-__all__ = ["MarkOptions", "AttachedMarks", "find_marks", "attach_marks", "mark_slide", "SIGNIFICANT"]
+__all__ = ["MarkOptions", "find_marks", "attach_marks", "mark_slide", "SIGNIFICANT"]
 
 # a mark moves the skin when its offset exceeds this many times the median offset of the
 # still skin's marks (the two findings' noise), and the marks round it moved its way by more
@@ -85,18 +85,6 @@ class MarkOptions:
     min_gain: float = 0.05
     attach_mm: float = 1.0
     border_mm: float = 3.0
-
-
-@dataclass(frozen=True)
-class AttachedMarks:
-    """Marks fixed to a mesh: each on triangle ``tri`` (K,) at barycentric ``bary`` (K, 3)."""
-
-    tri: np.ndarray
-    bary: np.ndarray
-
-    def carried(self, Y: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """(K, 3) where mesh Y (n, 3), F (m, 3) puts them."""
-        return np.einsum("sk,skd->sd", self.bary, Y[F[self.tri]])
 
 
 def find_marks(points: np.ndarray, colors: np.ndarray, border: np.ndarray | None = None, *,
@@ -169,14 +157,10 @@ def _cell_medians(P, grey, cell_mm):
     return grey[order][starts + counts // 2][cid]
 
 
-def attach_marks(V0: np.ndarray, F: np.ndarray, marks: np.ndarray, *, max_mm: float = 1.0) -> AttachedMarks:
+def attach_marks(V0: np.ndarray, F: np.ndarray, marks: np.ndarray, *, max_mm: float = 1.0) -> SurfacePoints:
     """The neutral scan's marks (K, 3) in the model's frame attached to the fitted neutral
     V0 (n, 3), F (m, 3) at their closest points (those within ``max_mm`` of it)."""
-    if len(marks) == 0:
-        return AttachedMarks(np.zeros(0, np.int64), np.zeros((0, 3)))
-    d, _, tri, bary = point_to_surface(np.asarray(marks, np.float64), V0, F)
-    keep = d <= max_mm
-    return AttachedMarks(tri[keep], bary[keep])
+    return attach_points(marks, V0, F, max_mm)[0]
 
 
 def _matches(A, B, match_mm, ratio):
@@ -229,7 +213,7 @@ def _field(F, n, tri, bary, offsets, still, smooth):
     return np.column_stack([solve(rhs[:, c]) for c in range(3)])
 
 
-def mark_slide(Y: np.ndarray, F: np.ndarray, attached: AttachedMarks, marks: np.ndarray, still: np.ndarray,
+def mark_slide(Y: np.ndarray, F: np.ndarray, attached: SurfacePoints, marks: np.ndarray, still: np.ndarray,
                refine, options: MarkOptions = MarkOptions()) -> tuple[np.ndarray, dict]:
     """The registered skin Y (n, 3) slid along the surface so the neutral's marks
     ``attached`` land on the capture's ``marks`` (K, 3, the model's frame); F (m, 3);
@@ -255,7 +239,7 @@ def mark_slide(Y: np.ndarray, F: np.ndarray, attached: AttachedMarks, marks: np.
         info["significant"].append(int(moves.sum()))
         if moves.sum() < options.min_moving:
             break
-        nrm = np.einsum("sk,skd->sd", attached.bary[i], vertex_normals(Y, F)[F[attached.tri[i]]])
+        nrm = attached.carried(vertex_normals(Y, F), F)[i]
         nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
         tangential = np.where(moves[:, None], off - np.sum(off * nrm, axis=1, keepdims=True) * nrm, 0.0)
         # the field reaches as far as the marks are spaced: beyond, nothing says how the skin

@@ -32,7 +32,7 @@ from scipy.sparse.linalg import factorized
 from fitting.scan.cleaning import median_spacing
 from headmodel.geometry import mesh_edges, vertex_normals
 from headmodel.image_sampling import sample_bilinear
-from headmodel.surface_distance import point_to_surface
+from headmodel.surface_distance import SurfacePoints, attach_points
 
 # the renders must differ by more than one 8-bit grey level where a round moves the skin:
 # below that the capture's colour cannot say where the skin went (plain skin measured
@@ -96,17 +96,11 @@ class TextureFlowOptions:
 
 
 @dataclass(frozen=True)
-class AttachedTexture:
-    """Texture points fixed to a mesh: each on triangle ``tri`` (S,) at barycentric
-    ``bary`` (S, 3), with grey level ``gray`` (S,) in [0, 1]."""
+class AttachedTexture(SurfacePoints):
+    """Texture points fixed to a mesh (:class:`headmodel.surface_distance.SurfacePoints`),
+    with grey level ``gray`` (S,) in [0, 1]."""
 
-    tri: np.ndarray
-    bary: np.ndarray
     gray: np.ndarray
-
-    def carried(self, Y: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """(S, 3) the points where mesh Y (n, 3), F (m, 3) puts them."""
-        return np.einsum("sk,skd->sd", self.bary, Y[F[self.tri]])
 
 
 def luminance(colors: np.ndarray) -> np.ndarray:
@@ -119,9 +113,8 @@ def attach_texture(V0: np.ndarray, F: np.ndarray, points: np.ndarray, colors: np
     """The neutral scan's coloured points (S, 3) mm, (S, 3) RGB in [0, 1], both in the
     model's frame, attached to the fitted neutral V0 (n, 3), F (m, 3): those within
     ``max_mm`` of it, at their closest points."""
-    d, _, tri, bary = point_to_surface(np.asarray(points, np.float64), V0, F)
-    keep = d <= max_mm
-    return AttachedTexture(tri[keep], bary[keep], luminance(colors)[keep])
+    at, keep = attach_points(points, V0, F, max_mm)
+    return AttachedTexture(at.tri, at.bary, luminance(colors)[keep])
 
 
 @dataclass(frozen=True)

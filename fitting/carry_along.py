@@ -14,7 +14,6 @@ from __future__ import annotations
 import numpy as np
 
 from headmodel.scenegraph import Shape, Transform
-from scipy.spatial import cKDTree
 
 __all__ = ["displacement_field", "socket_similarity", "carry_scene"]
 
@@ -26,6 +25,7 @@ def displacement_field(skin_before: np.ndarray, skin_after: np.ndarray, query: n
     Inverse-square-distance blend of the k nearest skin vertices' displacements: smooth,
     and exact at the skin itself.
     """
+    from scipy.spatial import cKDTree
 
     tree = tree or cKDTree(skin_before)
     k = min(k, len(skin_before))
@@ -67,6 +67,7 @@ def carry_scene(scene, skin: str, skin_before_world: np.ndarray, skin_after_worl
     skin_before_world, skin_after_world : (n, 3) the skin's world points before and after
     the fit (the skin mesh itself is set by the caller).  Returns {mesh name: "rigid" | "field"}.
     """
+    from scipy.spatial import cKDTree
 
     tree = cKDTree(skin_before_world)
     how = {}

@@ -8,8 +8,6 @@ from __future__ import annotations
 from contextlib import contextmanager
 
 import numpy as np
-import open3d as o3d
-from scipy.spatial import cKDTree
 
 __all__ = ["similarity_matrix", "decompose_similarity", "invert", "umeyama", "icp",
            "reflection_matrix", "transform_points", "transform_normals"]
@@ -96,6 +94,7 @@ def open3d_single_thread():
     ICP here (a few thousand points) costs milliseconds more.  ``OMP_NUM_THREADS`` does not
     reach open3d's pool; ``open3d.utility.set_max_threads`` does.  Also a decorator:
     ``@open3d_single_thread()``."""
+    import open3d as o3d
 
     threads = o3d.utility.get_max_threads()
     o3d.utility.set_max_threads(1)
@@ -124,6 +123,8 @@ def icp(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray, *,
 
 @open3d_single_thread()         # a contextmanager decorates too, entering afresh per call
 def _icp_open3d(source, target, normals, init, max_dist, iterations, k):
+    import open3d as o3d
+
     reg = o3d.pipelines.registration
     src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(source, np.float64)))
     tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(target, np.float64)))
@@ -135,6 +136,8 @@ def _icp_open3d(source, target, normals, init, max_dist, iterations, k):
 
 
 def _icp_similarity(source, target, normals, init, max_dist, iterations, k):
+    from scipy.spatial import cKDTree
+
     tree = cKDTree(target)
     M = init.copy()
     rmse = np.inf

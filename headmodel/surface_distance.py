@@ -10,13 +10,39 @@ precision.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from headmodel.geometry import boundary_edges
 from headmodel.geometry import face_normals, vertex_normals
 
 __all__ = ["point_to_surface", "signed_point_to_surface", "distance_stats",
-           "normal_deviation_deg", "closest_on_triangles", "on_boundary"]
+           "normal_deviation_deg", "closest_on_triangles", "on_boundary", "SurfacePoints", "attach_points"]
+
+
+@dataclass(frozen=True)
+class SurfacePoints:
+    """Points fixed to a mesh: each on triangle ``tri`` (K,) at barycentric ``bary`` (K, 3), so
+    they move with the mesh (a scan's texture or marks attached to a fitted neutral)."""
+
+    tri: np.ndarray
+    bary: np.ndarray
+
+    def carried(self, Y: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """(K, d) the mesh's per-vertex values Y (n, d) (positions, normals) at the points."""
+        return np.einsum("sk,skd->sd", self.bary, Y[F[self.tri]])
+
+
+def attach_points(points: np.ndarray, V: np.ndarray, F: np.ndarray, max_mm: float):
+    """(SurfacePoints, keep (S,) bool): the points (S, 3) within ``max_mm`` of mesh V (n, 3),
+    F (m, 3), fixed at their closest points."""
+    P = np.asarray(points, np.float64)
+    if len(P) == 0:
+        return SurfacePoints(np.zeros(0, np.int64), np.zeros((0, 3))), np.zeros(0, bool)
+    d, _, tri, bary = point_to_surface(P, V, F)
+    keep = d <= max_mm
+    return SurfacePoints(tri[keep], bary[keep]), keep
 
 
 def _check(P, V, F) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -15,7 +15,6 @@ import traceback
 from pathlib import Path
 
 from pipeline.dask_connect import DEFAULT_CONNECT_TIMEOUT_S, DaskOptions, lost_scheduler_error, open_client
-from dask.distributed import as_completed
 from headmodel.atomic import atomic_write_text
 from headmodel.errors import InputError
 from pipeline.output_check import check_output_dir
@@ -72,6 +71,7 @@ def run_batch(root: Path, outroot: Path, *, mode: str = "build", workers: int | 
 
     ``outroot`` is made only once the Dask client is up, so a scheduler that cannot be
     reached (named within ``connect_timeout_s``) leaves nothing behind."""
+    from dask.distributed import as_completed
 
     if not Path(root).is_dir():
         raise InputError("no such folder (expected a folder of subject directories)", path=root)

@@ -18,7 +18,6 @@ import numpy as np
 
 from headmodel.errors import InputError, about
 from headmodel.feature_points import scene_fapu
-import imageio.v3 as iio
 from fitting.photo.texture_bake import bake_corner_colors, fill_empty_texels
 from fitting.scan.cleaning import load_scan
 from fitting.scan.confidence import FitRefused, check_confidence, write_refusal_picture
@@ -146,6 +145,7 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     except ImportError:
         raise InputError("photo subjects are not supported by this build (fitting.photo.fit_photos missing)",
                          path=subject.root / "subject.toml") from None
+    import imageio.v3 as iio
 
     t = time.perf_counter()
     log(f"fitting the generic head to photos {subject.neutral_photos.front.name} + {subject.neutral_photos.side.name}")
@@ -193,6 +193,8 @@ def write_neutral(fit: NeutralFit, name: str, out: Path, *, backend: str = "auto
 
 
 def _bake_skin(face, vertex_colors, generic_texture: Path, path: Path) -> None:
+    import imageio.v3 as iio
+
     tris, ttris = face.triangles(), face.tex_triangles()
     colors = np.asarray(vertex_colors, dtype=np.float64)
     known = np.all(np.isfinite(colors[tris]), axis=(1, 2))

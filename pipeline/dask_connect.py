@@ -15,8 +15,6 @@ from dataclasses import dataclass
 from headmodel.errors import InputError
 import asyncio
 import socket
-from dask.distributed import Client, LocalCluster
-from distributed.comm import connect
 from urllib.parse import urlsplit
 
 __all__ = ["DaskOptions", "DEFAULT_CONNECT_TIMEOUT_S", "open_client", "lost_scheduler_error",
@@ -82,6 +80,8 @@ def _handshake(address: str, timeout_s: float) -> str | None:
     never answers (a hung scheduler, a tarpit), whatever its ``timeout``: the handshake is
     tried first under a deadline of our own."""
 
+    from distributed.comm import connect
+
     async def shake():
         comm = await asyncio.wait_for(connect(address, timeout=timeout_s), timeout_s)
         await comm.close()
@@ -100,6 +100,7 @@ def _handshake(address: str, timeout_s: float) -> str | None:
 def open_client(opts: DaskOptions, n_subjects: int, log):
     """(client, cluster or None).  InputError naming the scheduler's address (or the local
     cluster) and the cause when it cannot be used."""
+    from dask.distributed import Client, LocalCluster
 
     if not opts.connect_timeout_s > 0:
         raise InputError(f"the Dask connect timeout must be a positive number of seconds, "

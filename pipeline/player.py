@@ -21,8 +21,6 @@ import numpy as np
 from headmodel.errors import InputError
 from headmodel.temp_names import temp_prefix
 import errno
-import imageio.v2 as imageio
-import imageio.v3 as iio
 from headmodel.adt_eval import compile_adt
 from headmodel.atomic import atomic_dir, atomic_path
 from headmodel.render import camera_preset, render_scene, scene_camera
@@ -108,6 +106,7 @@ def write_mp4(frames: Iterable[np.ndarray], path: Path, fps: float, *, audio: Pa
     ``audio`` (a wav) muxed in as AAC.  Returns the number of frames written; OSError naming
     ``path`` when ffmpeg cannot write it (its own messages are silenced: the cause is said
     once, in ours)."""
+    import imageio.v2 as imageio
 
     n = 0
     with atomic_path(path, suffix=".mp4") as tmp:
@@ -163,6 +162,7 @@ def _ffmpeg_error(e: Exception, tmp: Path) -> OSError:
 def write_png_dir(frames: Iterable[np.ndarray], path: Path) -> int:
     """frame_00000.png ... into a temporary folder beside ``path``, then swapped in for it
     (a previous frames folder is replaced whole).  Returns the number of frames written."""
+    import imageio.v3 as iio
 
     n = 0
     with atomic_dir(path) as tmp:

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from headmodel.geometry import apply_matrix, axis_angle_matrix
-import open3d as o3d
 from headmodel.errors import InputError
 from subject.manifest import UNIT_MM
 from synth import scan_output
@@ -140,6 +139,8 @@ def _grid_spacing(s, t) -> np.ndarray:
 
 
 def _raycasting_scene(V, F):
+    import open3d as o3d
+
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(V.astype(np.float32)), o3d.core.Tensor(F.astype(np.uint32)))
     return scene
@@ -148,6 +149,7 @@ def _raycasting_scene(V, F):
 def _cast(scene, origins, dirs, V, F) -> tuple[np.ndarray, np.ndarray]:
     """(R,) int64 hit triangle (-1 for a miss) and (R,) float64 distance, re-solved in float64
     against the hit triangle's plane so noise-free returns lie on the surface."""
+    import open3d as o3d
 
     rays = np.hstack([origins, dirs]).astype(np.float32)
     ans = scene.cast_rays(o3d.core.Tensor(rays))
@@ -185,6 +187,7 @@ def _grazing_keep(cos_inc, s) -> np.ndarray:
 def _seen_from(scene, X, n, centres) -> np.ndarray:
     """(N,) bool: X (N, 3) with facing normals n (N, 3) is in front of and unoccluded from at
     least one of the optical centres (each (N, 3))."""
+    import open3d as o3d
 
     seen = np.zeros(len(X), bool)
     for C in centres:

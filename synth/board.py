@@ -13,7 +13,6 @@ import numpy as np
 
 from fitting.photo.cameras import charuco_board
 from subject.manifest import Board
-import cv2
 
 __all__ = ["MARGIN_SQUARES", "board_texture", "board_quad", "board_pose", "board_cover_box"]
 
@@ -23,6 +22,7 @@ _PX_PER_SQUARE = 120
 
 def board_texture(board: Board, px_per_square: int = _PX_PER_SQUARE) -> np.ndarray:
     """(h, w, 3) uint8 picture of the board with its white quiet zone, row 0 at the top."""
+    import cv2
 
     m = int(round(MARGIN_SQUARES * px_per_square))
     img = charuco_board(board).generateImage((board.squares_x * px_per_square, board.squares_y * px_per_square),

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-import cv2
+
 from headmodel.atomic import atomic_write_bytes, atomic_write_text
 
 __all__ = ["GENERATOR_VERSION", "write_image", "write_json", "jsonable"]
@@ -23,6 +23,7 @@ def write_image(path: Path, img: np.ndarray, fmt: str, quality: int) -> Path:
     PNG uses zlib's Huffman-only strategy: noisy photos do not compress by matching anyway,
     and it is ten times faster than the default at about the same size.
     """
+    import cv2
 
     path = path.with_suffix(".jpg" if fmt == "jpg" else ".png")
     params = ([cv2.IMWRITE_JPEG_QUALITY, int(quality)] if fmt == "jpg" else

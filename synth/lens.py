@@ -4,7 +4,6 @@ point the pinhole puts at normalised x_u is seen at x_d = x_u (1 + k1 |x_u|^2)."
 from __future__ import annotations
 
 import numpy as np
-import cv2
 
 __all__ = ["distorted"]
 
@@ -14,6 +13,7 @@ def distorted(image: np.ndarray, K: np.ndarray, k1: float, iterations: int = 12)
     radial coefficient ``k1`` shows it: each output pixel samples the pinhole picture where
     its undistorted position lies (fixed-point inversion, exact to ~1e-6 px for |k1| <= 0.3
     within the frame)."""
+    import cv2
 
     H, W = image.shape[:2]
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]

@@ -24,7 +24,6 @@ from synth.clothing import pressed_behind, shirt_colour, shirt_mesh
 from synth.lens import distorted
 from synth.shading import Light, PhotoPart, finish, rasterize_parts, shade_frame
 from synth.shadows import Shadows
-import cv2
 from headmodel.camera import Camera
 from headmodel.geometry import axis_angle_matrix
 from headmodel.scene_parts import load_texture, tex_corners
@@ -157,6 +156,7 @@ def paint_mask(ifs, grid: np.ndarray, size: int, thickness: int) -> np.ndarray:
     ifs  : the Face IndexedFaceSet (tex_points (T, 2) and tex_index, or per-point uv)
     grid : (G, 2) int64 sorted vertex pairs to paint (both sides of a texture seam get paint)
     """
+    import cv2
 
     sizes, index = ifs.face_sizes, ifs.face_index
     tindex = ifs.tex_index if ifs.tex_index is not None else index

@@ -17,7 +17,6 @@ import numpy as np
 
 from headmodel.image_sampling import sample_bilinear, texture_pixels
 from synth.shadows import Shadows, key_light_visibility
-import cv2
 from headmodel.geometry import vertex_normals
 from headmodel.raster import rasterize, surface_weights
 
@@ -218,6 +217,7 @@ def finish(image: np.ndarray, rng: np.random.Generator, blur_sigma: float, noise
     image (H, W, 3) float32 linear in [0, 1] -> (H, W, 3) uint8.  The noise comes from
     OpenCV's generator seeded from ``rng``, so it is deterministic and cheap.
     """
+    import cv2
 
     img = np.ascontiguousarray(image, dtype=np.float32)
     if blur_sigma > 0:

@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import open3d as o3d
 
 __all__ = ["Shadows", "key_light_visibility", "light_disc_directions"]
 
@@ -76,6 +75,7 @@ def key_light_visibility(meshes, P: np.ndarray, n: np.ndarray, direction, *, rad
     Points whose normal faces away from the centre of the light are returned as 1: the
     Lambert term already leaves them dark.
     """
+    import open3d as o3d
 
     M = len(P)
     vis = np.ones(M)

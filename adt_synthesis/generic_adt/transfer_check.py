@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
+
 from headmodel.faps import fap_by_number, fap_number
 from headmodel.geometry import vertex_normals
 from headmodel.makehuman.assets import base_vertices, joint_cubes
@@ -62,6 +62,7 @@ def local_frames(P: np.ndarray, tris: np.ndarray, first_nb: np.ndarray) -> np.nd
 
 def transfer_errors(seed: int, names) -> list[tuple]:
     """[(name, amplitude, rel RMS error (a), rel RMS error (c), RMS truth mm)] for one subject."""
+    import scipy.sparse as sp
 
     g = load_generic()
     subject, info = make_identity(np.random.default_rng(seed), g)

@@ -34,8 +34,6 @@ from fitting.nonrigid.refine import normal_refine, normal_refine_unchecked
 from headmodel.geometry import mesh_edges
 from headmodel.options import with_changes
 import time
-from scipy.sparse.csgraph import dijkstra
-from scipy.spatial import cKDTree
 
 __all__ = ["NricpOptions", "NricpResult", "ControlGraph", "control_graph", "nricp", "normal_refine", "DEFAULT_SCHEDULE"]
 
@@ -74,6 +72,8 @@ def control_graph(V: np.ndarray, F: np.ndarray, max_nodes: int = 2500, k: int = 
     Sumner's weights (1 - d/d_max)^2, restricted to nodes within two links of its own cell
     (so the upper lip is not tied to the lower one).
     """
+    from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
 
     n = len(V)
     E = mesh_edges(F)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 
 __all__ = ["data_matrix", "landmark_rows", "factor", "solve", "pcg", "correspond"]
 
@@ -42,6 +41,7 @@ def landmark_rows(D: sp.csr_matrix, landmarks) -> tuple[sp.csr_matrix, np.ndarra
 
 def factor(A: sp.spmatrix):
     """An LU of the sparse square A (CSC), with its ``solve``."""
+    from scipy.sparse.linalg import splu
 
     # symmetric positive definite: a symmetric ordering and no pivoting make SuperLU act
     # like a sparse Cholesky (3x fewer fill-ins than COLAMD here)

@@ -14,7 +14,6 @@ from fitting.nonrigid.primitives import correspond, solve
 from fitting.nonrigid.reverse import with_claims
 from headmodel.geometry import mesh_edges, vertex_normals
 from headmodel.options import with_changes
-from scipy.spatial import cKDTree
 
 __all__ = ["RefineOptions", "normal_refine", "normal_refine_unchecked"]
 
@@ -88,6 +87,7 @@ def normal_refine(Y: np.ndarray, F: np.ndarray, target_points: np.ndarray, targe
     returns (n, 3).  Only the normal part of a motion is measured: where the tangential
     part is known already (a prior), this corrects the rest without sliding.
     """
+    from scipy.spatial import cKDTree
 
     P = np.asarray(target_points, float)
     target = (P, np.asarray(target_normals, float), target_border, cKDTree(P))

@@ -18,7 +18,6 @@ slide vertices: a fold's rim faces sideways).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 __all__ = ["reverse_targets", "merge_reverse", "with_claims"]
 
@@ -34,6 +33,7 @@ def reverse_targets(Y: np.ndarray, Ny: np.ndarray, target, max_dist: float, min_
     Returns (count (n,) float: claiming points per vertex, U (n, 3): their mean target, Y
     where unclaimed).
     """
+    from scipy.spatial import cKDTree
 
     P, N, border, _ = target
     idx = np.arange(len(P)) if sample is None else np.asarray(sample, np.int64)

@@ -14,7 +14,6 @@ import scipy.sparse as sp
 from fitting.nonrigid.primitives import correspond, data_matrix, factor, landmark_rows, pcg, solve
 from fitting.nonrigid.reverse import with_claims
 from headmodel.geometry import vertex_normals
-from scipy.spatial import cKDTree
 
 __all__ = ["AffineSystem", "scan_target", "colour_match", "affine_system", "reverse_claims",
            "initial_affines", "fitted_points", "run_stage", "step_system", "final_residual"]
@@ -44,6 +43,7 @@ class AffineSystem(NamedTuple):
 def scan_target(points, normals, border):
     """(P (M, 3) float64, N (M, 3) float64, border (M,) bool or None, KD-tree over the given
     points): the scan as the correspondences take it."""
+    from scipy.spatial import cKDTree
 
     return (np.asarray(points, float), np.asarray(normals, float),
             None if border is None else np.asarray(border, bool), cKDTree(points))
@@ -52,6 +52,7 @@ def scan_target(points, normals, border):
 def colour_match(P, colors, color_weight, color_stages):
     """(KD-tree over [P (M, 3), scaled scan colours (M, c)], scaled template colours (n, c))
     for the colour stages, or None when they are off."""
+    from scipy.spatial import cKDTree
 
     if not (colors is not None and color_weight > 0 and color_stages > 0):
         return None

@@ -23,7 +23,6 @@ import numpy as np
 
 from fitting.photo.sizes import calibrated_sizes, check_photo_size
 from headmodel.errors import InputError
-import cv2
 from headmodel.camera import Camera
 
 __all__ = ["BoardSpec", "BoardView", "board_spec", "charuco_board", "detect_board",
@@ -89,6 +88,7 @@ def board_spec(board) -> BoardSpec:
 
 def charuco_board(board):
     """cv2.aruco.CharucoBoard for board settings (see :func:`board_spec`)."""
+    import cv2
 
     b = board_spec(board)
     dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, b.dictionary))
@@ -101,6 +101,7 @@ def detect_board(image: np.ndarray, board) -> BoardView:
     Corners are refined to sub-pixel accuracy on the image (cornerSubPix), not only
     placed by the markers' homography (opencv#23873).  When too few show, the detection is
     tried again on the image enlarged twice (small markers in a low-resolution photo)."""
+    import cv2
 
     gray = image if image.ndim == 2 else cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2GRAY)
     view = _detect(gray, board)
@@ -113,6 +114,8 @@ def detect_board(image: np.ndarray, board) -> BoardView:
 
 
 def _detect(gray: np.ndarray, board) -> BoardView:
+    import cv2
+
     b = charuco_board(board)
     cc, ci, mc, mi = cv2.aruco.CharucoDetector(b).detectBoard(gray)
     markers = 0 if mi is None else len(mi)
@@ -167,6 +170,7 @@ def calibrate_view(view: BoardView, size: tuple[int, int], name: str = "photo",
     size : (width, height) px; intrinsics : (K (3, 3), dist) or None to calibrate from the
     board (principal point at the centre, square pixels, no distortion).
     InputError naming the photo and what was found when the board is unusable."""
+    import cv2
 
     n = len(view.ids)
     if n < MIN_CORNERS:

@@ -23,8 +23,6 @@ import numpy as np
 from fitting.photo.checks import MIN_LABELLED
 from fitting.photo.paint_colour import direction_cores, find_paint_direction
 from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask, thinned
-import cv2
-from scipy.spatial import cKDTree
 
 __all__ = ["GridDetection", "paint_mask", "skeleton", "junctions", "junction_graph", "detect_grid", "junctions_outside"]
 
@@ -74,6 +72,7 @@ def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 
     which keeps grey wall and the whites of the eyes out, and blue above a quarter of the
     local brightness (paint is dark, but not black: board squares and noise are).
     region : optional (H, W) bool where paint may be (e.g. not the board)"""
+    import cv2
 
     im = np.asarray(image, dtype=np.float32)
     r, g, b = im[..., 0], im[..., 1], im[..., 2]
@@ -88,6 +87,7 @@ def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 
 
 def skeleton(mask: np.ndarray, min_area: int = 30) -> np.ndarray:
     """(H, W) bool one-pixel centre lines of ``mask`` (H, W) bool, specks below min_area px dropped."""
+    import cv2
 
     m = mask.astype(np.uint8) * 255
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
@@ -134,6 +134,7 @@ def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = _MERGE_P
 def _zones(skel: np.ndarray, merge_px: float):
     """Junction zones of :func:`junctions` before their placement: centroids (J, 2), zone
     labels and branch labels; J alone is what :func:`detect_grid` compares two paints by."""
+    import cv2
 
     jp = _branch_count(skel) >= 3
     k = int(np.ceil(merge_px))
@@ -164,6 +165,7 @@ def _refine(p0: np.ndarray, strength: np.ndarray, branches: np.ndarray, fit_px) 
     annulus fit_px around the start), not to the skeleton, whose thinning shifts even-width
     lines by half a pixel; each paint pixel belongs to the nearest skeleton branch
     (``branches`` (H, W) int32 labels), so arms that touch near the crossing stay apart."""
+    from scipy.spatial import cKDTree
 
     r0, r1 = fit_px
     R = int(np.ceil(r1)) + 1
@@ -218,6 +220,7 @@ def junction_graph(zones: np.ndarray, branches: np.ndarray, n: int):
     """Junction pairs joined by a skeleton branch: edges (E, 2) int64 (i < j), length (E,) px.
 
     zones (H, W) int32 junction zone labels (k+1), branches (H, W) int32 branch labels"""
+    import cv2
 
     # which zones each branch touches: look at branch pixels next to zone pixels
     zd = cv2.dilate(zones.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int64)

@@ -17,9 +17,6 @@ neighbours (``grid_label._neighbours``).
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import RBFInterpolator
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 __all__ = ["islands", "contradicts", "trusted_junctions", "warp_from_labels", "drop_islands", "drop_lone", "shift_islands"]
 
@@ -27,6 +24,8 @@ __all__ = ["islands", "contradicts", "trusted_junctions", "warp_from_labels", "d
 def islands(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:
     """(J,) int component of each junction in the graph of photo edges whose two labels
     (J,) int64 (-1: none) are grid neighbours."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
 
     a, b = [], []
     for j in np.flatnonzero(labels >= 0).tolist():
@@ -102,6 +101,7 @@ def warp_from_labels(pred: np.ndarray, pred_ok: np.ndarray, labels: np.ndarray, 
     labels[j] to junction j.  Unlike the first warp (nearest junctions, which can be a
     node along), its pairs are labels the graph confirmed; pairs it cannot follow (a wrong
     label in a trusted island) are left out and the warp refitted."""
+    from scipy.interpolate import RBFInterpolator
 
     idx = np.flatnonzero(trust & (labels >= 0))
     src, d = pred[labels[idx]], junctions[idx] - pred[labels[idx]]

@@ -38,8 +38,6 @@ import numpy as np
 from fitting.photo.grid_islands import drop_islands, drop_lone, shift_islands, trusted_junctions, warp_from_labels
 from headmodel.options import with_changes
 from collections import deque
-from scipy.interpolate import RBFInterpolator
-from scipy.spatial import cKDTree
 
 __all__ = ["LabelOptions", "label_view", "warp_prediction", "local_spacing"]
 
@@ -51,6 +49,7 @@ other node that may show."""
 
 def local_spacing(uv: np.ndarray) -> np.ndarray:
     """(N,) distance from each point (N, 2) to its nearest other point."""
+    from scipy.spatial import cKDTree
 
     if len(uv) < 2:
         return np.full(len(uv), np.inf)
@@ -60,6 +59,7 @@ def local_spacing(uv: np.ndarray) -> np.ndarray:
 
 def _mutual(a: np.ndarray, b: np.ndarray, r: np.ndarray | float):
     """Mutual nearest pairs (ia, ib) between points a (n, 2) and b (m, 2) within r (n,) or scalar."""
+    from scipy.spatial import cKDTree
 
     if len(a) == 0 or len(b) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -77,6 +77,7 @@ def warp_prediction(pred: np.ndarray, junctions: np.ndarray,
     closer than 0.7 of the node's predicted spacing (it cannot be its neighbour's junction).
     The warp stays smooth (it never interpolates single pairs) and is refitted without the
     pairs it cannot follow, so a wrong pair neither bends it nor becomes a label."""
+    from scipy.interpolate import RBFInterpolator
 
     cur = _affine_icp(pred.copy(), junctions, schedule[0][0])
     spacing = local_spacing(pred)
@@ -101,6 +102,7 @@ def _affine_icp(cur: np.ndarray, junctions: np.ndarray, radius: float, iteration
     """(N, 2) points cur (N, 2) moved by the 2-D affine map that best lays them on the
     junctions (J, 2): nearest neighbours within radius, the closest share ``keep`` of them
     (trimmed ICP), so a global misfit of scale and shift goes before any local matching."""
+    from scipy.spatial import cKDTree
 
     tree = cKDTree(junctions)
     for _ in range(iterations):
@@ -199,6 +201,7 @@ def _label_pass(uv, junctions, pred_ok, jn, mn, seed_share, prop_share, min_spac
                 pred_near) -> tuple[np.ndarray, np.ndarray]:
     """(J,) labels from the prediction uv (N, 2): seeds, graph check, propagation; and
     (N,) bool the nodes it trusted (predicted visible, not crowded)."""
+    from scipy.spatial import cKDTree
 
     n_j, n = len(junctions), len(uv)
     labels = np.full(n_j, -1, np.int64)
@@ -243,6 +246,8 @@ def _graph_check(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:
 
 def _propagate(labels, junctions, uv, ok, spacing, jn, mn, share, near_uv, near) -> np.ndarray:
     """Breadth-first: label unlabelled photo neighbours from labelled junctions."""
+
+    from scipy.spatial import cKDTree
 
     _, nearest = cKDTree(near_uv).query(junctions)
     nearest = near[nearest]

@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 
 from fitting.photo.cameras import MIN_CORNERS, cameras_data, detect_board, read_intrinsics
-import cv2
 
 __all__ = ["undistorted_photos", "board_distortion", "K1_SIGNIFICANT"]
 
@@ -36,6 +35,7 @@ def board_distortion(image: np.ndarray, board):
     """(K (3, 3), dist (5,)) of the photo (H, W, 3) uint8 from its ChArUco ``board`` with the
     radial k1 free (principal point at the centre, square pixels), or None when the board
     is too small to detect or k1 is not significant (K1_SIGNIFICANT)."""
+    import cv2
 
     view = detect_board(image, board)
     if len(view.ids) < MIN_CORNERS:
@@ -60,6 +60,7 @@ def undistorted_photos(images: dict, cameras_json, board=None):
     the board shows one (:func:`board_distortion`); the cameras.json as a dict with the
     stated distortions zeroed (or the input itself when it did not change); and {view:
     {"dist": list, "from": "cameras.json" | "board"}} for what was removed."""
+    import cv2
 
     data = cameras_data(cameras_json) if cameras_json is not None else None     # read once
     where = None if cameras_json is None or isinstance(cameras_json, dict) else Path(cameras_json)

@@ -29,13 +29,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import cv2
-import open3d as o3d
+
 from fitting.photo.cameras import board_spec
 from fitting.photo.triangulate import deform, ray_constraints
 from headmodel.geometry import vertex_normals
 from headmodel.surface_distance import point_to_surface
-from scipy.ndimage import map_coordinates
 
 __all__ = ["Outline", "photo_outline", "photo_outlines", "board_quad_px", "board_area", "thin_lines", "lined_area",
            "head_mask", "background", "smooth_mask", "contour_vertices", "outline_offsets", "outline_matches",
@@ -58,6 +56,7 @@ def photo_outline(image: np.ndarray, board_quad: np.ndarray | None = None, paint
     """The Outline of the head in a photo (H, W, 3) uint8; board_quad (4, 2) px, paint
     (H, W) bool as for :func:`head_mask`; margin_px: the outline that close to the board's
     cut or the image border is the cut's, not the head's."""
+    import cv2
 
     m = head_mask(image, board_quad, paint)
     bad = np.zeros(m.shape, np.uint8)
@@ -80,6 +79,7 @@ def board_quad_px(camera, obj: np.ndarray, square_mm: float, pad_squares: float 
 def board_area(shape, board_quad: np.ndarray | None, margin_px: int = 4) -> np.ndarray:
     """(H, W) bool the board: its quad (4, 2) px (:func:`board_quad_px`) grown by margin_px
     (none without a quad).  No paint is there: its markers' edges are lines and crossings too."""
+    import cv2
 
     cut = np.zeros(shape[:2], np.uint8)
     if board_quad is not None:
@@ -96,6 +96,7 @@ def head_mask(image: np.ndarray, board_quad: np.ndarray | None = None, paint: np
     raised to 3 times the border's 90th percentile on noisy photos; board_quad (4, 2) px is
     cut out (the board is the other thing on the background); paint (H, W) bool picks the
     component (the head carries the grid), else the one with the most :func:`thin_lines`."""
+    import cv2
 
     im = cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0)
     bg = background(im, border_px)
@@ -138,6 +139,7 @@ def thin_lines(image: np.ndarray, width_px: int = 9, contrast: float = 12.0) -> 
     black top-hats of the lightly blurred luminance over a disc of ``width_px``, over
     ``contrast`` levels) in a photo (H, W, 3): a painted grid is thousands of them, a wall, a
     shadow or a plain shirt few."""
+    import cv2
 
     g = cv2.GaussianBlur(np.asarray(image, np.float32)[..., :3], (0, 0), 1.0).mean(axis=2)
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (width_px, width_px))
@@ -150,6 +152,7 @@ def lined_area(lines: np.ndarray, window_px: int = 41, min_share: float = 0.02) 
     bool: at least min_share of the window_px box about it is on them.  A junction's own
     crossing lines fill several times that; noise a colour test takes for paint on a plain
     dark shirt or black hair lies where no line of any colour shows."""
+    import cv2
 
     return cv2.blur(np.asarray(lines, np.float32), (window_px, window_px)) >= min_share
 
@@ -161,6 +164,7 @@ def _half_contrast(fg: np.ndarray, dist: np.ndarray) -> np.ndarray:
     A fixed threshold cuts the blurred edge where it has risen by that many levels, outside
     its middle: with a 50-level step, 12 levels and the photos' blur, ~1 px out, which the
     fit then reads as a fatter head (0.6 mm at 1000 x 750 px)."""
+    import cv2
 
     k = lambda r: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))  # noqa: E731
     band = (cv2.erode(fg, k(1)) & ~cv2.erode(fg, k(4))).astype(np.float32)
@@ -188,6 +192,8 @@ def background(im: np.ndarray, border_px: int = 12) -> np.ndarray:
         x, y = x / W - 0.5, y / H - 0.5
         return np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=-1)
 
+    import cv2
+
     A, y = basis(xs.astype(float), ys.astype(float)), im[ys, xs]
     # started from the upper half: shoulders and a shirt may fill the bottom edge and the
     # lower sides, but above them a head photo shows wall
@@ -206,11 +212,14 @@ def background(im: np.ndarray, border_px: int = 12) -> np.ndarray:
 def smooth_mask(mask: np.ndarray, sigma: float = 1.0) -> np.ndarray:
     """(H, W) float32 the mask blurred by sigma px: its 0.5 level is the outline at sub-pixel
     precision (the binary mask alone would quantise it to whole pixels)."""
+    import cv2
 
     return cv2.GaussianBlur(mask.astype(np.float32), (0, 0), sigma)
 
 
 def _raycaster(V: np.ndarray, F: np.ndarray):
+    import open3d as o3d
+
     rs = o3d.t.geometry.RaycastingScene()
     rs.add_triangles(V.astype(np.float32), F.astype(np.uint32))
     return rs
@@ -234,6 +243,7 @@ def contour_vertices(camera, V: np.ndarray, N: np.ndarray, occluder, allowed: np
     far the model's own silhouette lies beyond the vertex along n2 (the vertices are a band
     along the contour, not on it: moving a vertex by the full image offset would inflate
     the head by that band's width)."""
+    import open3d as o3d
 
     d = camera.center - V
     d /= np.linalg.norm(d, axis=1, keepdims=True)
@@ -267,6 +277,7 @@ def outline_offsets(smooth: np.ndarray, uv: np.ndarray, n2: np.ndarray, max_px: 
     """(k,) signed px from uv (k, 2) along n2 (k, 2) to the outline of the smoothed mask
     (H, W) float (its 0.5 level, crossed from inside to outside); the crossing nearest to uv
     within max_px, NaN where there is none."""
+    from scipy.ndimage import map_coordinates
 
     s = np.arange(-max_px, max_px + step_px / 2, step_px)
     P = uv[:, None, :] + s[None, :, None] * n2[:, None, :]

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from fitting.photo.paint_model import thinned
-import cv2
 
 __all__ = ["PaintSearchOptions", "PaintDirection", "find_paint_direction", "direction_cores"]
 
@@ -70,6 +69,8 @@ def _sphere(n: int) -> np.ndarray:
 
 
 def _ridges(score: np.ndarray, radius: int) -> np.ndarray:
+    import cv2
+
     disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
     return score - cv2.morphologyEx(score, cv2.MORPH_OPEN, disc)
 
@@ -83,6 +84,7 @@ def _noise(ridge: np.ndarray, region: np.ndarray | None) -> tuple[float, float]:
 
 def _line_mask(ridge: np.ndarray, region: np.ndarray | None, o: PaintSearchOptions,
                noise: tuple[float, float]) -> np.ndarray:
+    import cv2
 
     med, sigma = noise
     r = ridge[region] if region is not None else ridge.ravel()
@@ -105,6 +107,7 @@ def _clarity(ridge: np.ndarray, mask: np.ndarray, noise: tuple[float, float]) ->
 
 def _crossings(mask: np.ndarray) -> int:
     """Branch points of the mask's one-pixel skeleton, those within 2 px counted once."""
+    import cv2
 
     skel = thinned(mask)
     nb = cv2.filter2D(skel.astype(np.uint8), -1, np.ones((3, 3), np.float32), borderType=cv2.BORDER_CONSTANT)
@@ -136,6 +139,8 @@ def _box(region: np.ndarray | None, shape) -> tuple[slice, slice]:
 
 
 def _search(image, region, o: PaintSearchOptions) -> PaintDirection:
+    import cv2
+
     s = max(int(o.scale), 1)
     H, W = image.shape[:2]
     small = cv2.resize(image, (W // s, H // s), interpolation=cv2.INTER_AREA).astype(np.float32)

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import cv2
 
 __all__ = ["PaintModelOptions", "learned_paint_mask", "line_width_px", "thinned"]
 
@@ -51,6 +50,7 @@ def thinned(mask: np.ndarray) -> np.ndarray:
     ``cv2.ximgproc.thinning`` gives them on the whole image.  Its cost is per pixel of the
     image and it leaves the image's edge as it is, so it runs on the mask's box and a pixel of
     blank around it: the lines are the same, a head's grid is a sixth of a photo."""
+    import cv2
 
     out = np.zeros(mask.shape, bool)
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -67,6 +67,8 @@ def line_width_px(core: np.ndarray) -> float:
 
 
 def _ring(core: np.ndarray, inner: int, outer: int) -> np.ndarray:
+    import cv2
+
     def grow(r):
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
         return cv2.dilate(core.astype(np.uint8), k) > 0
@@ -134,6 +136,8 @@ def _learned(image, core, region, o: PaintModelOptions):
 
 
 def _learned_on(image, core, region, o: PaintModelOptions, r: int):
+    import cv2
+
     im = image.astype(np.float32)
     ring = _ring(core, *o.ring_px)
     if region is not None:

@@ -16,9 +16,6 @@ import numpy as np
 
 from fitting.photo.projection import (chain_samples, head_rotation, moments, outline_fit, outline_residual,
                                       sample_image, silhouette_pairs, visible)
-import cv2
-from scipy.optimize import least_squares
-from scipy.spatial.transform import Rotation
 
 __all__ = ["head_placement", "paint_moments", "match_moments", "paint_distances", "chamfer", "outline_offset_px",
            "outline_starts"]
@@ -125,6 +122,7 @@ def match_moments(head: _HeadPlacement, mom: dict, iterations: int):
 
 def paint_distances(skeletons: dict) -> dict:
     """{view: (H, W) float32 px to the nearest painted centre line (H, W) bool}."""
+    import cv2
 
     return {v: cv2.distanceTransform((~sk).astype(np.uint8), cv2.DIST_L2, 5) for v, sk in skeletons.items()}
 
@@ -133,6 +131,7 @@ def _chamfer_residual(p, head: _HeadPlacement, dts: dict, vis: dict, w_outline, 
     """(r,) px: the grid samples seen (vis {view: (S,) bool}) at the pose (s, Rm, T) moved by
     p (7,) (log scale, rotation vector, translation mm) sampled in the distance images dts,
     then, with silhouette pairs sil, the contour's outline offsets times w_outline."""
+    from scipy.spatial.transform import Rotation
 
     Rr = Rotation.from_rotvec(p[1:4]).as_matrix() @ Rm
     Xp = head.place(head.samples, s * np.exp(p[0]), Rr, T + p[4:7])
@@ -151,6 +150,8 @@ def chamfer(head: _HeadPlacement, dts: dict, s, Rm, T, w_outline):
     """Projected grid samples onto the painted centre lines (distance images dts {view:
     (H, W)}; and the contour onto the outline, weighted w_outline, unless 0): (s, Rm, T)
     refined, coarse to fine in the robust loss's scale."""
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
 
     X = head.place(head.samples, s, Rm, T)
     Nx = head.sample_normals @ (Rm @ head.R0).T

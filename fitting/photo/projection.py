@@ -9,10 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from headmodel.image_sampling import sample_bilinear
-import open3d as o3d
 from fitting.photo.outline import outline_matches
-from scipy.optimize import least_squares
-from scipy.spatial.transform import Rotation
 
 __all__ = ["visible", "chain_samples", "head_rotation", "moments", "sample_image", "silhouette_pairs",
            "outline_residual", "outline_fit"]
@@ -33,6 +30,7 @@ def visible(camera, V: np.ndarray, F: np.ndarray, query: np.ndarray, normals: np
             min_cos: float = 0.15, tol_mm: float = 1.5) -> np.ndarray:
     """(Q,) bool: query points (Q, 3) on the mesh V (n, 3), F (f, 3) that face the camera
     (normals (Q, 3), cos > min_cos) and are the first surface hit from its centre."""
+    import open3d as o3d
 
     d = camera.center - query
     dist = np.linalg.norm(d, axis=1)
@@ -79,6 +77,8 @@ def outline_fit(cams, pairs, place, s, Rm, T, axis, rounds: int = 3):
     a jaw are too little to turn the head by about the other axes); the pitch is the
     profile's own slope, which the grid's chamfer fit alone got wrong (seed 8: its face
     tilted 7 degrees against the generic head's, the pose ended 13 mm off)."""
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
 
     for _ in range(rounds):
         sil = pairs(s, Rm, T, 60.0)

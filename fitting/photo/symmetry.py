@@ -16,7 +16,6 @@ import numpy as np
 
 from fitting.rigid import reflection_matrix, transform_points
 from headmodel.generic_build.anatomy import mirror_map
-from scipy.optimize import least_squares
 
 __all__ = ["mirror_nodes", "symmetry_plane", "mirror_targets"]
 
@@ -56,6 +55,7 @@ def symmetry_plane(near: np.ndarray, far_points: np.ndarray, far_rays: np.ndarra
     degree, where the placed generic head's x axis (normal_guess (3,)) is only as good as the
     start pose.  Robust (soft L1 at 1 mm): a mislabelled or asymmetric pair weighs less.
     None with fewer than 6 pairs."""
+    from scipy.optimize import least_squares
 
     if len(near) < 6:
         return None

@@ -17,7 +17,7 @@ Texel centres follow the rest of the project: x = u * size - 0.5, row = (1 - v) 
 from __future__ import annotations
 
 import numpy as np
-import cv2
+
 from fitting.photo.grid_detect import paint_mask
 from fitting.photo.projection import visible
 from headmodel.geometry import vertex_normals
@@ -59,6 +59,7 @@ def texel_surface(tex_points: np.ndarray, tex_tris: np.ndarray, size: int) -> tu
 def remove_paint(image: np.ndarray, paint: np.ndarray, grow_px: int = 2) -> np.ndarray:
     """(H, W, 3) uint8 photo with the paint (H, W) bool inpainted (only the painted box is
     processed: inpainting is slow on whole photos)."""
+    import cv2
 
     out = np.ascontiguousarray(image).copy()
     ys, xs = np.nonzero(paint)
@@ -129,6 +130,7 @@ def photo_texture(ifs, V: np.ndarray, cams: dict, images: dict, paint: dict | No
 def _fill(tex: np.ndarray, known: np.ndarray) -> np.ndarray:
     """Fill texels not ``known`` (H, W) bool smoothly: inpainting at a quarter of the size
     for the large unseen areas, then at full size for the rest."""
+    import cv2
 
     if known.all() or not known.any():
         return tex
@@ -155,6 +157,7 @@ def texel_colors_at_vertices(ifs, tex: np.ndarray) -> np.ndarray:
 
 def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(n, 3) float64 bilinear samples of img (H, W, 3) at pixel centres x, y (n,)."""
+    import cv2
 
     n = len(x)
     w = 1024

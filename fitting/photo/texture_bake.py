@@ -10,7 +10,7 @@ do not bleed background into the skin.
 from __future__ import annotations
 
 import numpy as np
-import cv2
+
 from fitting.photo.texture import texel_surface
 
 __all__ = ["bake_corner_colors", "fill_empty_texels"]
@@ -45,6 +45,7 @@ def fill_empty_texels(image: np.ndarray, covered: np.ndarray, margin: int = 8) -
 
     image : (H, W, 3) uint8; covered : (H, W) bool; returns (H, W, 3) uint8
     """
+    import cv2
 
     hole = (~covered).astype(np.uint8)
     band = cv2.dilate(covered.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=margin)

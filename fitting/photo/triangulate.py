@@ -14,11 +14,6 @@ moves the model's grid nodes there.
 from __future__ import annotations
 
 import numpy as np
-import cv2
-import igl
-import scipy.sparse as sp
-from scipy.interpolate import RBFInterpolator
-from scipy.sparse.linalg import spsolve
 
 __all__ = ["projection_matrix", "triangulate", "ray_constraints", "node_constraints", "deform", "deform_rbf"]
 
@@ -31,6 +26,7 @@ def projection_matrix(camera) -> np.ndarray:
 def triangulate(cam_a, cam_b, uv_a: np.ndarray, uv_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Points (K, 3) from pixels uv_a, uv_b (K, 2) of two cameras, and the larger of the two
     reprojection errors per point (K,) px."""
+    import cv2
 
     if len(uv_a) == 0:
         return np.zeros((0, 3)), np.zeros(0)
@@ -107,6 +103,9 @@ def deform(V: np.ndarray, F: np.ndarray, handles: np.ndarray, targets: np.ndarra
     handles (k,) int64 vertices; targets (k, 3); rays (k, 3): a non-zero unit ray frees the
     handle along it (only its offset across the ray is penalised), zero holds the point;
     weights (k,) per handle (default 1).  stiffness scales the biharmonic energy."""
+    import igl
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
 
     V = np.asarray(V, np.float64)
     n, k = len(V), len(handles)
@@ -135,6 +134,7 @@ def deform_rbf(V: np.ndarray, handles: np.ndarray, targets: np.ndarray, smoothin
     """The comparison deformation: (n, 3) vertices V (n, 3) moved by a thin-plate RBF of the
     handle displacements (handles (k,) int64, targets (k, 3); rays are not modelled, a
     single-view target counts as a point)."""
+    from scipy.interpolate import RBFInterpolator
 
     V = np.asarray(V, np.float64)
     d = np.asarray(targets, np.float64) - V[handles]

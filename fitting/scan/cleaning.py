@@ -18,10 +18,6 @@ import numpy as np
 
 from headmodel.errors import InputError
 from headmodel.geometry import boundary_edges
-import open3d as o3d
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 __all__ = ["ScanCloud", "UNITS_MM", "HEAD_SIZE_MM", "load_scan", "check_head_size",
            "clean_scan", "working_cloud", "boundary_points", "face_coverage", "cell_ids", "median_spacing"]
@@ -131,6 +127,8 @@ def _read_with_headmodel(path: Path):
 
 
 def _read_with_open3d(path: Path):
+    import open3d as o3d
+
     suffix = path.suffix.lower()
     if suffix not in (".ply", ".obj", ".stl", ".off", ".pcd", ".xyz", ".pts"):
         raise InputError(f"cannot read {suffix} scans without headmodel.formats (have PLY, OBJ, "
@@ -215,6 +213,8 @@ def clean_scan(scan: ScanCloud, *, min_component_fraction: float = 0.05,
 
 def _mesh_components(P, F, frac: float) -> np.ndarray:
     """(N,) bool: points of triangle components with >= frac of the largest one's triangles."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
 
     n = len(P)
     E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]]])
@@ -226,6 +226,7 @@ def _mesh_components(P, F, frac: float) -> np.ndarray:
 
 def _cloud_components(P, frac: float) -> np.ndarray:
     """(N,) bool: points of DBSCAN clusters (on a 4 mm voxel grid) with >= frac of the largest."""
+    import open3d as o3d
 
     inv = cell_ids(P, 4.0)
     centres = np.zeros((inv.max() + 1, 3))
@@ -253,6 +254,7 @@ def _radius_inliers(P: np.ndarray, radius: float, share: float = _RADIUS_SHARE) 
     """(M,) bool: points of P (M, 3) with at least ``share`` of the median neighbour count
     within ``radius`` (and at least 1): a surface is dense, stray returns are alone or in
     small clumps off it (of a 5 % outlier rate ~1 in 10 stay, 1 in 100 in front of the face)."""
+    from scipy.spatial import cKDTree
 
     if len(P) < 10:
         return np.ones(len(P), bool)
@@ -261,6 +263,8 @@ def _radius_inliers(P: np.ndarray, radius: float, share: float = _RADIUS_SHARE) 
 
 
 def _statistical_inliers(P) -> np.ndarray:
+    import open3d as o3d
+
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(P))
     _, idx = pcd.remove_statistical_outlier(nb_neighbors=20, std_ratio=3.0)
     keep = np.zeros(len(P), bool)
@@ -288,6 +292,7 @@ def _estimate_normals(P, F) -> np.ndarray:
 
 def median_spacing(P: np.ndarray, sample: int = 2000) -> float:
     """Median nearest-neighbour distance (mm) from a sample of ``sample`` points of P (S, 3)."""
+    from scipy.spatial import cKDTree
 
     rng = np.random.default_rng(0)
     idx = rng.choice(len(P), min(sample, len(P)), replace=False)
@@ -351,6 +356,7 @@ def boundary_points(P: np.ndarray, N: np.ndarray, k: int = 16, ratio: float = 0.
     is off-centre by more than ``ratio`` of their mean distance (about 0.6 on a straight
     rim, 0.1 inside), which catches hole rims in clouds that have no connectivity.
     """
+    from scipy.spatial import cKDTree
 
     d, idx = cKDTree(P).query(P, k=k + 1)
     off = P[idx[:, 1:]].mean(axis=1) - P
@@ -361,6 +367,7 @@ def boundary_points(P: np.ndarray, N: np.ndarray, k: int = 16, ratio: float = 0.
 def face_coverage(scan: ScanCloud, face_points: np.ndarray, *, max_dist_mm: float = 4.0,
                   tree=None) -> float:
     """Fraction of face points (K, 3), in the scan's frame, with an inner scan point nearby."""
+    from scipy.spatial import cKDTree
 
     tree = tree or cKDTree(scan.points)
     d, j = tree.query(np.asarray(face_points, dtype=np.float64), distance_upper_bound=max_dist_mm)

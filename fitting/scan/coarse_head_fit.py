@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from fitting.scan.profile_points import surface_samples
-from scipy.spatial import cKDTree
 
 __all__ = ["HeadTemplate", "head_template", "similarity_from_pairs", "CoarseHeadFit"]
 
@@ -38,6 +37,7 @@ def head_template(V: np.ndarray, F: np.ndarray, face_mask: np.ndarray, nose: np.
                   chin_y: float, *, n: int = 1200, seed: int = 0) -> HeadTemplate:
     """Template from the generic skin V (v, 3) mm, F (f, 3), its face region (v,) bool,
     nose tip (3,) and chin height: n area-uniform samples, face flags by nearest vertex."""
+    from scipy.spatial import cKDTree
 
     G, Gn = surface_samples(V, F, n, seed)
     _, j = cKDTree(V).query(G)
@@ -62,6 +62,8 @@ class CoarseHeadFit:
     in the scan's units, their tree, the template, the options (fitting.scan.orientation)."""
 
     def __init__(self, P, N, tpl: HeadTemplate, opts):
+        from scipy.spatial import cKDTree
+
         self.P, self.N, self.tpl, self.opts = P, N, tpl, opts
         self.tree = cKDTree(P)
         rng = np.random.default_rng(1)
@@ -75,6 +77,7 @@ class CoarseHeadFit:
     def fit(self, s, R, t, iterations, start_dist_mm=40.0, end_dist_mm=8.0, *, two_way=True):
         """Trimmed similarity ICP from (s, R, t) (generic mm -> scan units); the screen
         goes one way (generic -> scan) on a subset, the refinement both ways."""
+        from scipy.spatial import cKDTree
 
         G, Gn = self.tpl.G, self.tpl.Gn
         if not two_way:

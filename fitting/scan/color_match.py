@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from headmodel.image_sampling import sample_bilinear, texture_pixels
-import imageio.v3 as iio
 
 __all__ = ["template_vertex_colors", "normalise_colors", "skin_like"]
 
@@ -24,6 +23,7 @@ __all__ = ["template_vertex_colors", "normalise_colors", "skin_like"]
 def template_vertex_colors(scene, skin: str = "Face", base_dir=None) -> np.ndarray | None:
     """(V_skin, 3) colours in [0, 1] of the skin mesh's vertices from its texture (each
     vertex at its first texture coordinate), or None without a readable texture."""
+    import imageio.v3 as iio
 
     shape = next((s for s, _ in scene.shapes() if s.geometry is scene.node(skin)), None)
     ifs = scene.node(skin)

@@ -17,7 +17,6 @@ from __future__ import annotations
 import numpy as np
 
 from fitting.rigid import umeyama
-from scipy.ndimage import gaussian_filter1d
 
 __all__ = ["landmark_similarity", "vertical_knots", "scale_vertically", "wrap_factors",
            "scale_horizontally"]
@@ -117,6 +116,7 @@ def wrap_factors(generic_surface: np.ndarray, scan_points: np.ndarray, *, z_cut:
     returns (band centres (B,), factors (B,)), factors smoothed and clamped to ``limits``;
     bands the scan does not see get 1.
     """
+    from scipy.ndimage import gaussian_filter1d
 
     edges = np.arange(y_range[0], y_range[1] + band_mm, band_mm)
     hg = _band_half_width(generic_surface, z_cut, edges, q)

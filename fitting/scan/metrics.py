@@ -6,7 +6,6 @@ import numpy as np
 
 from fitting.rigid import transform_points
 from headmodel.surface_distance import distance_stats, point_to_surface
-from scipy.spatial import cKDTree
 
 __all__ = ["fit_metrics"]
 
@@ -16,6 +15,7 @@ def fit_metrics(clouds, ini, res, A, mesh, cover, report, landmarks_arg, how, sc
     whole cleaned scan, the working cloud); mesh: (the fitted skin Vfit (V, 3), its triangles F)."""
     full, work = clouds
     Vfit, F = mesh
+    from scipy.spatial import cKDTree
 
     d, _, _, _ = point_to_surface(transform_points(A, ini["Pfull"]), Vfit, F)
     near = d < 5.0

@@ -33,7 +33,6 @@ import numpy as np
 
 from fitting.scan.coarse_head_fit import CoarseHeadFit, HeadTemplate, similarity_from_pairs
 from headmodel.errors import InputError
-import open3d as o3d
 from fitting.scan.units import check_declared_unit, infer_unit, rough_unit_candidates
 
 __all__ = ["OrientOptions", "Orientation", "axis_frames",
@@ -130,6 +129,7 @@ def _thin(P: np.ndarray, N: np.ndarray | None, n: int, seed: int = 0):
 
 def _normals(P: np.ndarray) -> np.ndarray:
     """(N, 3) PCA normals of a thinned cloud, turned away from the centroid."""
+    import open3d as o3d
 
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(P))
     pcd.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(knn=16))

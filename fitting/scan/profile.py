@@ -29,9 +29,6 @@ import numpy as np
 
 from fitting.rigid import icp, reflection_matrix
 from fitting.scan.cleaning import cell_ids
-from scipy.ndimage import gaussian_filter1d
-from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
 
 __all__ = ["Profile", "PROFILE_FEATURES", "MPEG4_LABELS", "facing_direction", "symmetry_plane",
            "profile_curve", "nose_tip_candidates", "nose_tip_index", "features_on_curve", "profile_frame",
@@ -116,6 +113,8 @@ def symmetry_plane(P: np.ndarray, N: np.ndarray, facing: np.ndarray, up=(0.0, 1.
     returns (normal (3,) pointing to the face's left, point (3,) on the plane, the
     fraction of mirrored points that land on the scan)
     """
+    from scipy.spatial import cKDTree
+    from scipy.spatial.transform import Rotation
 
     P6, N6 = _subsample(P, N, 6.0)
     best = None
@@ -168,6 +167,7 @@ def profile_curve(P: np.ndarray, origin, up, facing, normal, *, normals: np.ndar
     returns a (B,) heights (mm along up from origin), b (B,) depth along facing, NaN
     where there is no data (gaps up to 4 bins are bridged)
     """
+    from scipy.ndimage import gaussian_filter1d
 
     X = P - origin
     sel = np.abs(X @ normal) < band

@@ -17,7 +17,6 @@ import numpy as np
 
 from fitting.scan.profile import (Profile, features_on_curve, profile_frame, curve_window, nose_tip_candidates,
                              nose_tip_index, profile_curve)
-from scipy.spatial import cKDTree
 
 __all__ = ["ReferenceProfile", "reference_profile", "features_from_reference"]
 
@@ -73,6 +72,7 @@ def _procrustes_2d(X, Y, w):
 def _match_curves(ref: ReferenceProfile, A: np.ndarray, B: np.ndarray):
     """Similarity (s, R, t) taking the reference curve (relative to its nose tip) onto the
     scan curve (A, B) (relative to the scan's nose tip), and the mean residual (mm)."""
+    from scipy.spatial import cKDTree
 
     ok = np.isfinite(B)
     S = np.c_[A[ok], B[ok]]

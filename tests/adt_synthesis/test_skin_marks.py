@@ -14,73 +14,30 @@ import pytest
 from scipy.spatial import cKDTree
 
 from adt_synthesis.skin_marks import MarkOptions, attach_marks, find_marks, mark_slide
-from headmodel.surface_distance import point_to_surface
 from helpers.skin_textures import skin_texture
+from helpers.sliding_sheet import onto_sheet, scan_of, sheet, slide
 
 SLIDE_MM = 3.0
 
 
-def _height(x, y):
-    return 15.0 * np.exp(-(x ** 2 + y ** 2) / (2 * 70.0 ** 2))
-
-
-def _sheet(step: float = 3.0):
-    g = np.arange(-60.0, 60.0 + step / 2, step)
-    X, Y = np.meshgrid(g, g)
-    V = np.column_stack([X.ravel(), Y.ravel(), _height(X.ravel(), Y.ravel())])
-    n = len(g)
-    i = np.arange(n - 1)
-    a = (i[:, None] * n + i[None, :]).ravel()
-    F = np.vstack([np.column_stack([a, a + 1, a + n]), np.column_stack([a + 1, a + n + 1, a + n])])
-    return V, F
-
-
-def _slide(X: np.ndarray) -> np.ndarray:
-    """(S, 3) the skin's slide at rest points X: SLIDE_MM along x at the bump's centre."""
-    r2 = (X[:, 0] - 10.0) ** 2 + (X[:, 1] + 5.0) ** 2
-    s = np.zeros_like(X)
-    s[:, 0] = SLIDE_MM * np.exp(-r2 / (2 * 18.0 ** 2))
-    return s
-
-
-def _scan_of(V, F, texture, seed: int, n: int = 60_000, moved: bool = False):
-    """(points (n, 3), colours (n, 3)): random skin points, slid if ``moved``, back on the surface."""
-    rng = np.random.default_rng(seed)
-    xy = rng.uniform(-58.0, 58.0, (n, 2))
-    X = np.column_stack([xy, _height(xy[:, 0], xy[:, 1])])
-    _, _, tri, bary = point_to_surface(X, V, F)
-    C = texture(tri, bary)
-    if moved:
-        X = X + _slide(X)
-        X[:, 2] = _height(X[:, 0], X[:, 1])
-    X[:, 2] += rng.normal(0.0, 0.1, n)                          # depth noise
-    return X, C
-
-
-def _onto_sheet(Y: np.ndarray) -> np.ndarray:
-    Y = Y.copy()
-    Y[:, 2] = _height(Y[:, 0], Y[:, 1])
-    return Y
-
-
 @pytest.fixture(scope="module")
-def sheet():
-    V, F = _sheet()
+def dotted():
+    V, F = sheet()
     return V, F, skin_texture(V, F, "dotted", seed=3)
 
 
-def _run(sheet, moved: bool = True):
-    V, F, tex = sheet
-    neutral_points, neutral_colors = _scan_of(V, F, tex, seed=1)
-    P, C = _scan_of(V, F, tex, seed=2, moved=moved)
+def _run(dotted, moved: bool = True):
+    V, F, tex = dotted
+    neutral_points, neutral_colors = scan_of(V, F, tex, seed=1)
+    P, C = scan_of(V, F, tex, seed=2, slide_mm=SLIDE_MM if moved else 0.0)
     attached = attach_marks(V, F, find_marks(neutral_points, neutral_colors))
     still = (np.abs(V[:, 0]) > 57) | (np.abs(V[:, 1]) > 57)     # the sheet's rim held
-    return mark_slide(V, F, attached, find_marks(P, C), still, _onto_sheet)
+    return mark_slide(V, F, attached, find_marks(P, C), still, onto_sheet)
 
 
-def test_painted_dots_are_found_where_they_are_painted(sheet):
-    V, F, tex = sheet
-    P, C = _scan_of(V, F, tex, seed=1)
+def test_painted_dots_are_found_where_they_are_painted(dotted):
+    V, F, tex = dotted
+    P, C = scan_of(V, F, tex, seed=1)
     found = find_marks(P, C)
     inside = tex.spots[np.all(np.abs(tex.spots[:, :2]) < 55.0, axis=1)]
     d, j = cKDTree(tex.spots).query(found)
@@ -90,15 +47,15 @@ def test_painted_dots_are_found_where_they_are_painted(sheet):
     assert np.median(d) < 0.35 and d.max() < 2.0
 
 
-def test_plain_skin_has_no_marks(sheet):
-    V, F, _ = sheet
-    P, C = _scan_of(V, F, skin_texture(V, F, "plain", seed=3), seed=1)
+def test_plain_skin_has_no_marks(dotted):
+    V, F, _ = dotted
+    P, C = scan_of(V, F, skin_texture(V, F, "plain", seed=3), seed=1)
     assert len(find_marks(P, C)) == 0
 
 
-def test_a_mark_at_the_scan_border_is_left_out(sheet):
-    V, F, tex = sheet
-    P, C = _scan_of(V, F, tex, seed=1)
+def test_a_mark_at_the_scan_border_is_left_out(dotted):
+    V, F, tex = dotted
+    P, C = scan_of(V, F, tex, seed=1)
     rim = P[np.abs(P[:, 0]) > 57.0]            # the border points of the scan's left and right edges
     found = find_marks(P, C, rim)
     _, j = cKDTree(tex.spots).query(found)
@@ -111,10 +68,10 @@ def test_colours_must_match_the_points():
         find_marks(np.zeros((10, 3)), np.zeros((9, 3)))
 
 
-def test_skin_slid_along_the_surface_is_followed_by_its_dots(sheet):
-    V = sheet[0]
-    Y, info = _run(sheet)
-    truth = _slide(V)
+def test_skin_slid_along_the_surface_is_followed_by_its_dots(dotted):
+    V = dotted[0]
+    Y, info = _run(dotted)
+    truth = slide(V, SLIDE_MM)
     moving = np.linalg.norm(truth, axis=1) > 1.0
     before = np.linalg.norm(truth[moving], axis=1).mean()
     after = np.linalg.norm((Y - V - truth)[moving], axis=1).mean()
@@ -126,14 +83,14 @@ def test_skin_slid_along_the_surface_is_followed_by_its_dots(sheet):
     assert np.linalg.norm((Y - V)[np.linalg.norm(truth, axis=1) < 0.05], axis=1).mean() < 0.05
 
 
-def test_dots_that_did_not_move_leave_the_skin_where_it_was(sheet):
-    V = sheet[0]
-    Y, info = _run(sheet, moved=False)
+def test_dots_that_did_not_move_leave_the_skin_where_it_was(dotted):
+    V = dotted[0]
+    Y, info = _run(dotted, moved=False)
     assert info["rounds_kept"] == 0 and np.array_equal(Y, V)
 
 
-def test_the_slide_needs_enough_matched_marks(sheet):
-    V, F, tex = sheet
+def test_the_slide_needs_enough_matched_marks(dotted):
+    V, F, tex = dotted
     Y, info = mark_slide(V, F, attach_marks(V, F, tex.spots[:3]), tex.spots[:3], np.zeros(len(V), bool),
-                         _onto_sheet, MarkOptions())
+                         onto_sheet, MarkOptions())
     assert info["rounds_kept"] == 0 and info["matched"] == [3]

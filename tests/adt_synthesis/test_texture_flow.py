@@ -12,72 +12,29 @@ import numpy as np
 
 from adt_synthesis.texture_flow import (AttachedTexture, TextureFlowOptions, attach_texture, luminance,
                                         smooth_field, texture_slide)
-from headmodel.surface_distance import point_to_surface
 from helpers.skin_textures import skin_texture
+from helpers.sliding_sheet import height, onto_sheet, scan_of, sheet, slide
 
 SLIDE_MM = 2.0
 
 
-def _height(x, y):
-    return 15.0 * np.exp(-(x ** 2 + y ** 2) / (2 * 70.0 ** 2))
-
-
-def _sheet(step: float = 3.0):
-    g = np.arange(-60.0, 60.0 + step / 2, step)
-    X, Y = np.meshgrid(g, g)
-    V = np.column_stack([X.ravel(), Y.ravel(), _height(X.ravel(), Y.ravel())])
-    n = len(g)
-    i = np.arange(n - 1)
-    a = (i[:, None] * n + i[None, :]).ravel()
-    F = np.vstack([np.column_stack([a, a + 1, a + n]), np.column_stack([a + 1, a + n + 1, a + n])])
-    return V, F
-
-
-def _slide(X: np.ndarray) -> np.ndarray:
-    """(S, 3) the skin's slide at rest points X: SLIDE_MM along x at the bump's centre."""
-    r2 = (X[:, 0] - 10.0) ** 2 + (X[:, 1] + 5.0) ** 2
-    s = np.zeros_like(X)
-    s[:, 0] = SLIDE_MM * np.exp(-r2 / (2 * 18.0 ** 2))
-    return s
-
-
-def _scan_of(V, F, texture, seed: int, n: int = 60_000, moved: bool = False):
-    """(points (n, 3), colours (n, 3)): random skin points, slid if ``moved``, back on the surface."""
-    rng = np.random.default_rng(seed)
-    xy = rng.uniform(-58.0, 58.0, (n, 2))
-    X = np.column_stack([xy, _height(xy[:, 0], xy[:, 1])])
-    _, _, tri, bary = point_to_surface(X, V, F)
-    C = texture(tri, bary)
-    if moved:
-        X = X + _slide(X)
-        X[:, 2] = _height(X[:, 0], X[:, 1])
-    X[:, 2] += rng.normal(0.0, 0.1, n)                          # depth noise
-    return X, C
-
-
-def _onto_sheet(Y: np.ndarray) -> np.ndarray:
-    Y = Y.copy()
-    Y[:, 2] = _height(Y[:, 0], Y[:, 1])
-    return Y
-
-
 def _run(kind: str, moved: bool = True):
-    V, F = _sheet()
+    V, F = sheet()
     tex = skin_texture(V, F, kind, seed=3, per_cm2=3.0)
-    neutral_points, neutral_colors = _scan_of(V, F, tex, seed=1)
-    P, C = _scan_of(V, F, tex, seed=2, moved=moved)
+    neutral_points, neutral_colors = scan_of(V, F, tex, seed=1)
+    P, C = scan_of(V, F, tex, seed=2, slide_mm=SLIDE_MM if moved else 0.0)
     attached = attach_texture(V, F, neutral_points, neutral_colors)
     region = np.ones(len(V), bool)
     still = np.zeros(len(V), bool)
     still[(np.abs(V[:, 0]) > 57) | (np.abs(V[:, 1]) > 57)] = True    # the sheet's rim held
-    Y, info = texture_slide(V, F, attached, P, luminance(C), region, still, _onto_sheet,
+    Y, info = texture_slide(V, F, attached, P, luminance(C), region, still, onto_sheet,
                             TextureFlowOptions(views_deg=(0.0,)))
     return V, Y, info
 
 
 def test_a_slide_the_geometry_cannot_see_is_found_in_a_freckled_texture():
     V, Y, info = _run("freckled")
-    truth = _slide(V)
+    truth = slide(V, SLIDE_MM)
     centre = np.linalg.norm(truth, axis=1) > 0.75 * SLIDE_MM
     far = np.linalg.norm(truth, axis=1) < 0.05
     assert info["rounds_kept"] >= 1
@@ -98,7 +55,7 @@ def test_a_capture_that_did_not_move_is_left_where_it_was():
 
 
 def test_the_smooth_field_follows_trusted_offsets_and_holds_the_still_vertices():
-    V, F = _sheet(step=4.0)
+    V, F = sheet(step=4.0)
     offsets = np.tile([1.0, 0.0, 0.0], (len(V), 1))
     weights = np.where(V[:, 0] < 0, 1.0, 0.0)                  # only the left half trusted
     still = V[:, 0] > 55
@@ -111,8 +68,8 @@ def test_the_smooth_field_follows_trusted_offsets_and_holds_the_still_vertices()
 
 
 def test_attached_texture_is_carried_with_the_mesh():
-    V, F = _sheet()
-    pts = np.array([[1.0, 2.0, _height(1.0, 2.0)], [-30.0, 40.0, _height(-30.0, 40.0)]])
+    V, F = sheet()
+    pts = np.array([[1.0, 2.0, height(1.0, 2.0)], [-30.0, 40.0, height(-30.0, 40.0)]])
     att = attach_texture(V, F, pts, np.full((2, 3), 0.5))
     assert isinstance(att, AttachedTexture) and len(att.gray) == 2
     shift = np.array([3.0, -1.0, 2.0])
@@ -121,18 +78,18 @@ def test_attached_texture_is_carried_with_the_mesh():
 
 
 def test_no_neutral_points_attach_nothing():
-    V, F = _sheet()
+    V, F = sheet()
     none = np.zeros((0, 3))
     assert len(attach_texture(V, F, none, none).tri) == 0
 
 
 def test_a_capture_too_sparse_for_its_texture_skips_the_step():
-    V, F = _sheet()
+    V, F = sheet()
     tex = skin_texture(V, F, "freckled", seed=3, per_cm2=3.0)
-    neutral_points, neutral_colors = _scan_of(V, F, tex, seed=1)
-    P, C = _scan_of(V, F, tex, seed=2, n=3000, moved=True)      # a point every ~2 mm
+    neutral_points, neutral_colors = scan_of(V, F, tex, seed=1)
+    P, C = scan_of(V, F, tex, seed=2, n=3000, slide_mm=SLIDE_MM)      # a point every ~2 mm
     Y, info = texture_slide(V, F, attach_texture(V, F, neutral_points, neutral_colors), P, luminance(C),
-                            np.ones(len(V), bool), np.zeros(len(V), bool), _onto_sheet,
+                            np.ones(len(V), bool), np.zeros(len(V), bool), onto_sheet,
                             TextureFlowOptions(views_deg=(0.0,)))
     assert info["rounds_kept"] == 0 and "too sparse" in info["skipped"]
     assert info["pixel_mm"] > TextureFlowOptions().max_pixel_mm
