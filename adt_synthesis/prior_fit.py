@@ -31,10 +31,15 @@ OWN_RANGE = (0.4, 1.25)
 # related tables may reach this multiple of their table's borders
 RELATED_REACH = 2.0
 # a fitted family replaces the generic pose only when it lowers the robust scan loss by this
-# fraction: on synth_0005 the fits that helped (jaw, viseme aa) gained 17-20 %, those that
-# hurt (an eyelid closing onto the eyeball, lower_t_midlip) 3-4 %: geometry that differs for
-# other reasons (teeth, eyeball, fit error) is what such a small gain follows
-MIN_GAIN = 0.10
+# fraction: fits gaining less follow geometry that differs for other reasons (teeth,
+# eyeball, fit error): on synth_0005 those that hurt (an eyelid closing onto the eyeball,
+# lower_t_midlip) gained 3-4 %; kept, the hinge family's flips under 5 % lose 0.27 mm (4 of
+# 4) and the synthetic subjects' lips at 2-6 % lose up to 0.02 mm.  Between 5 and 10 % the
+# gain does not say which, and on motion the project did not make it is mostly right: over
+# the three ICT-FaceKit families (real people's motion) 12 captures gained that much and
+# were refused at 10 %: kept, 8 of them are better, by 2.04 mm in all (the hinge's 4 there
+# +0.06 mm; docs/tuning_constants_adt.md "MIN_GAIN on the capture families")
+MIN_GAIN = 0.05
 # ... but an expression or viseme fitted as its own mix of low-level parts
 # (:mod:`adt_synthesis.prior_components`) whenever the mix lowers the loss at all: the
 # parts move within none to twice their generic share, so the fit cannot wander onto teeth

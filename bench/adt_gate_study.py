@@ -37,33 +37,20 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
 
+from _overrides import applied, parse_set  # noqa: E402
+
 _PARTS: dict = {}
 _INSIDE: dict = {}
 _CURRENT: list = [None]
 
 
-def _value(text: str):
-    """A ``--set`` value as a Python literal (``3`` an int, ``0.03`` a float, ``((6,3,1.5),)``
-    a tuple: COLOR_SCHEDULE), else the text itself."""
-    import ast
-
-    try:
-        return ast.literal_eval(text)
-    except (ValueError, SyntaxError):
-        return text
-
-
 def _overrides(argv) -> tuple[list, list]:
     """argv without its ``--set MODULE.ATTR=VALUE`` pairs, and those as (module, attr, value)."""
-    import importlib
-
     rest, sets = [], []
     it = iter(argv)
     for a in it:
         if a == "--set":
-            name, _, value = next(it).partition("=")
-            mod, _, attr = name.rpartition(".")
-            sets.append((importlib.import_module(mod), attr, _value(value)))
+            sets.append(parse_set(next(it)))
         else:
             rest.append(a)
     return rest, sets
@@ -113,16 +100,12 @@ def run(argv) -> int:
         return x, info
 
     argv, sets = _overrides(argv)
-    old = [(m, a, getattr(m, a)) for m, a, _ in sets]
-    for m, a, v in sets:
-        setattr(m, a, v)
     mea._chosen_prior, _scan_steps.fit_prior, prior_components.components = chosen, fit_prior, components
     try:
-        rc = mea.main(argv + ["--no-exports"])
+        with applied(sets):
+            rc = mea.main(argv + ["--no-exports"])
     finally:
         mea._chosen_prior, _scan_steps.fit_prior, prior_components.components = chosen0, fit0, comp0
-        for m, a, v in old:
-            setattr(m, a, v)
     out = Path(argv[argv.index("-o") + 1])
     rep = json.loads(out.read_text())
     for name, r in rep.get("scans", {}).items():

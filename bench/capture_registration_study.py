@@ -2,7 +2,7 @@
 
     PYTHONPATH=. .venv/bin/python bench/capture_registration_study.py [--family hinge|lip|ict|ict-jaw|ict-smile]
         [--seeds 0-4] [--amplitudes 360,720,1080] [--rest | --no-rest] [--points 120000] [--motions K,..]
-        [--texture plain|freckled|dotted [--no-flow] [--marks]] [-o report.json]
+        [--texture plain|freckled|dotted [--no-flow] [--marks]] [--set MODULE.ATTR=VALUE] [-o report.json]
 
 Per seed a subject of the family (tests/helpers/capture_families.py: the generic head
 reshaped; ``hinge``: the lower face turned about a random pivot and axis by a power law of
@@ -36,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from _capture_rows import capture_line  # noqa: E402
+from _overrides import applied, parse_set  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 from helpers.capture_families import between_captures, hinge_case, lip_corner_case, register_family_case  # noqa: E402
 from adt_synthesis.skin_marks import MarkOptions  # noqa: E402
@@ -77,8 +78,17 @@ def main(argv=None) -> int:
     ap.add_argument("--marks", action="store_true",
                     help="with --texture: the skin-marks step too (adt_synthesis.skin_marks; "
                          "a subject's marks = true)")
+    ap.add_argument("--set", action="append", default=[], metavar="MODULE.ATTR=VALUE",
+                    help="a module constant replaced for this run (a gate opened or shut: "
+                         "adt_synthesis.prior_fit.MIN_GAIN=0); repeatable")
     ap.add_argument("-o", "--output", type=Path)
     a = ap.parse_args(argv)
+    with applied([parse_set(t) for t in a.set]):
+        return _run(a)
+
+
+def _run(a) -> int:
+    """The study of the parsed arguments ``a``."""
     options = {} if a.rest is None else {"rest_on_capture": a.rest}
     if not a.flow:
         options["texture_flow"] = None

@@ -299,7 +299,8 @@ def register_family_case(case, **options) -> list[dict]:
                     "scan_to_fit_median_mm": float(r.metrics["scan_to_fit_mm"]["median"]),
                     "scan_to_face_median_mm": float(r.metrics["scan_to_face_mm"]["median"]),
                     "scan_covered_share": float(r.metrics["scan_covered_share"]),
-                    "registration": mode, "rest": r.metrics.get("rest_on_capture"), "coverage": r.metrics.get("coverage"),
+                    "registration": mode, "rest": r.metrics.get("rest_on_capture"),
+                    "prior_fit": r.metrics.get("prior_fit"), "coverage": r.metrics.get("coverage"),
                     "texture_flow": r.metrics.get("texture_flow"), "skin_marks": r.metrics.get("skin_marks"),
                     "seconds": time.perf_counter() - t})
     return out
