@@ -56,24 +56,24 @@ def look_for(seed: int):
 def _fit(subject: Path, lifted: bool):
     import imageio.v3 as iio
 
-    from fitting.photo import checks
-    from fitting.photo.fit_photos import fit_neutral_to_photos
+    from fitting.photo import fit_photos
     from headmodel.generic import load_generic_head
     from helpers.foreign_subjects import BOARD
 
     files = {v: next((subject / "photos").glob(f"{v}.*")) for v in ("front", "side")}
     imgs = {v: iio.imread(p) for v, p in files.items()}
     scene, fps = load_generic_head()
-    saved = {k: getattr(checks, k) for k in ("check_grid", "check_labelling", "check_outline", "check_confidence")}
+    # the checks replaced where the fit looks them up (fit_photos imports them by name)
+    saved = {k: getattr(fit_photos, k) for k in ("check_grid", "check_labelling", "check_outline", "check_confidence")}
     if lifted:
-        checks.check_grid = checks.check_outline = lambda *a, **k: None
-        checks.check_labelling = checks.check_confidence = lambda *a, **k: {}
+        fit_photos.check_grid = fit_photos.check_outline = lambda *a, **k: None
+        fit_photos.check_labelling = fit_photos.check_confidence = lambda *a, **k: {}
     try:
-        return fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], BOARD, None, texture=False,
-                                     paths=(files["front"].name, files["side"].name))
+        return fit_photos.fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], BOARD, None, texture=False,
+                                                paths=(files["front"].name, files["side"].name))
     finally:
         for k, f in saved.items():
-            setattr(checks, k, f)
+            setattr(fit_photos, k, f)
 
 
 def study_row(seed: int) -> dict:

@@ -30,8 +30,8 @@ from pathlib import Path
 sys.path.insert(0, sys.argv[2])
 from helpers.photo_truth import fit_synthetic_photos, shape_errors
 if sys.argv[4] == "fixed":
-    import fitting.photo.grid_detect as grid_detect
-    grid_detect.detect_grid = functools.partial(grid_detect.detect_grid, learn=False)
+    import fitting.photo.fit_steps as fit_steps  # where the fit looks detect_grid up
+    fit_steps.detect_grid = functools.partial(fit_steps.detect_grid, learn=False)
 with tempfile.TemporaryDirectory() as d:
     q = int(sys.argv[3]) or None
     subject, scene, fps, truth, imgs, res, acc = fit_synthetic_photos(Path(d), int(sys.argv[1]), jpeg_quality=q)

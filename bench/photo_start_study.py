@@ -70,9 +70,10 @@ def _median_px(d: dict) -> float | None:
 @contextlib.contextmanager
 def _instrumented():
     """Force every start and log the compared quantities (module attributes, restored)."""
-    from fitting.photo import grid_label, outline, pose, starts
+    from fitting.photo import outline, pose, rounds, starts
 
-    old = (pose.OUTLINE_REFIT_PX, starts.best_start, grid_label.label_view, outline.outline_only_deform)
+    # replaced where they are looked up: rounds imports label_view and outline_only_deform by name
+    old = (pose.OUTLINE_REFIT_PX, starts.best_start, rounds.label_view, rounds.outline_only_deform)
     best0, label0, pre0 = old[1:]
 
     def best_start(sts, run, n_j, good_cover=starts.GOOD_COVER, sec=None, covers=None, passes=None):
@@ -109,17 +110,17 @@ def _instrumented():
         return V
 
     pose.OUTLINE_REFIT_PX, starts.best_start = np.inf, best_start
-    grid_label.label_view, outline.outline_only_deform = label_view, pre_deform
+    rounds.label_view, rounds.outline_only_deform = label_view, pre_deform
     try:
         yield
     finally:
-        pose.OUTLINE_REFIT_PX, starts.best_start, grid_label.label_view, outline.outline_only_deform = old
+        pose.OUTLINE_REFIT_PX, starts.best_start, rounds.label_view, rounds.outline_only_deform = old
 
 
 def seed_row(tmp: Path, seed: int) -> dict:
     import imageio.v3 as iio
 
-    from fitting.photo import checks
+    from fitting.photo import checks, fit_photos
     from fitting.photo.fit_photos import fit_neutral_to_photos
     from fitting.photo.pose import OUTLINE_WEIGHTS
     from fitting.photo.rounds import MIN_ISLAND
@@ -136,13 +137,14 @@ def seed_row(tmp: Path, seed: int) -> dict:
     scene, fps = load_generic_head()
     LOG["starts"] = []
     old_conf = checks.check_confidence
-    checks.check_confidence = lambda off, sq, names: old_conf(off, sq, names, {v: np.inf for v in off}, np.inf)
+    # replaced where the fit looks it up: fitting.photo.fit_photos imports it by name
+    fit_photos.check_confidence = lambda off, sq, names: old_conf(off, sq, names, {v: np.inf for v in off}, np.inf)
     try:
         with _instrumented():
             res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
                                         subject / "photos" / "cameras.json", texture=False)
     finally:
-        checks.check_confidence = old_conf
+        fit_photos.check_confidence = old_conf
     ip = res.metrics["initial_pose"]
     n_j = {v: len(p) for v, p in res.junctions.items()}
     names = ["grid"] + [f"w{w:g}" for w in OUTLINE_WEIGHTS]

@@ -183,15 +183,16 @@ _SECTION = "## File formats"
 @contextlib.contextmanager
 def _refusal_lifted():
     """The fit's last check (checks.check_confidence) with its bounds lifted, so a fit it
-    would refuse is measured too; the choice of start still uses the bounds."""
-    from fitting.photo import checks
+    would refuse is measured too; the choice of start still uses the bounds.  Replaced where
+    the fit looks it up (fitting.photo.fit_photos imports it by name)."""
+    from fitting.photo import checks, fit_photos
 
     old = checks.check_confidence
-    checks.check_confidence = lambda off, sq, names: old(off, sq, names, {v: np.inf for v in off}, np.inf)
+    fit_photos.check_confidence = lambda off, sq, names: old(off, sq, names, {v: np.inf for v in off}, np.inf)
     try:
         yield
     finally:
-        checks.check_confidence = old
+        fit_photos.check_confidence = old
 
 
 def fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: str = "png") -> dict:
