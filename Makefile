@@ -19,6 +19,11 @@ export OMP_NUM_THREADS ?= 2
 
 GENERIC_ADT := headmodel/data/generic_head/generic_head.adt
 LOCK := requirements.lock
+# The face landmarks of the photo fit's feature start (fitting/photo/face_features.py), installed without
+# its declared dependencies: they pull the non-headless OpenCV, which would shadow the headless one, and
+# jax, which its face mesh does not use; what the face mesh needs (absl-py, flatbuffers, protobuf) is in
+# pyproject.toml and the lock.
+MEDIAPIPE := mediapipe==0.10.14
 
 setup: sysdeps $(VENV)/.stamp $(GENERIC_ADT)
 
@@ -38,6 +43,7 @@ $(VENV)/.stamp: pyproject.toml $(LOCK)
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q -U pip
 	$(PY) -m pip install -q -r $(LOCK)
+	$(PY) -m pip install -q --no-deps $(MEDIAPIPE)
 	$(PY) -m pip install -q --no-deps -e .
 	@touch $@
 
@@ -48,7 +54,8 @@ lock:
 	build/lock-venv/bin/python -m pip install -q -U pip
 	build/lock-venv/bin/python -m pip install -q '.[dev]'
 	{ echo "# pip constraints: the versions make test passed with (make lock regenerates; README: Upgrading)"; \
-	  build/lock-venv/bin/python -m pip freeze --exclude headforge | LC_ALL=C sort -f; } > $(LOCK).tmp
+	  build/lock-venv/bin/python -m pip freeze --exclude headforge --exclude $(firstword $(subst ==, ,$(MEDIAPIPE))) \
+	  | LC_ALL=C sort -f; } > $(LOCK).tmp
 	mv $(LOCK).tmp $(LOCK)
 	rm -rf build/lock-venv
 

@@ -76,6 +76,14 @@ def _fit(subject: Path, lifted: bool):
             setattr(fit_photos, k, f)
 
 
+def _start_and_features(res) -> dict:
+    """The starts a fit tried (their covers) and where it put the face's features against the
+    front photo's landmarks (fitting.photo.face_features.feature_miss)."""
+    ip = res.metrics.get("initial_pose", {})
+    return {"start_covers": ip.get("start_covers"), "feature_start": ip.get("face_features"),
+            "face_features": res.metrics.get("face_features")}
+
+
 def study_row(seed: int) -> dict:
     """Render, fit and measure one seed (see the module docstring)."""
     from headmodel.errors import InputError
@@ -94,12 +102,14 @@ def study_row(seed: int) -> dict:
         t = time.perf_counter()
         try:
             res = _fit(subject, lifted=False)
-            row.update(fitted=True, **foreign_errors(res, truth))
+            row.update(fitted=True, **foreign_errors(res, truth), **_start_and_features(res))
             row["board_rms_px"] = res.metrics["board_reprojection_rms_px"]
         except InputError as e:
             row.update(fitted=False, refusal=str(e))
             try:
-                row.update({f"lifted_{k}": v for k, v in foreign_errors(_fit(subject, lifted=True), truth).items()})
+                res = _fit(subject, lifted=True)
+                lifted = {**foreign_errors(res, truth), **_start_and_features(res)}
+                row.update({f"lifted_{k}": v for k, v in lifted.items()})
             except InputError as e2:
                 row["lifted_refusal"] = str(e2)
         row["fit_s"] = round(time.perf_counter() - t, 1)

@@ -218,6 +218,9 @@ def fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: s
     c = res.metrics["confidence"]
     row.update({f"off_paint_{v}": d["share"] for v, d in c["off_paint"].items()})
     row["squeezed"] = c["squeezed"]["share"]
+    # where the fit put the eyes, mouth and nose against the front photo's landmarks
+    row["face_features"] = res.metrics.get("face_features")
+    row["start_covers"] = res.metrics["initial_pose"].get("start_covers")
     try:
         row["headroom"] = checks.check_confidence(c["off_paint"], c["squeezed"],
                                                   {v: f"{v}.{ext}" for v in imgs})["headroom"]

@@ -11,6 +11,8 @@ Data flow, one module each::
     outline        the head's outline in each photo, and the contour terms of the fit
     pose           the generic grid as a graph, and the generic head's start pose
                    (pose_steps: its moment and chamfer steps; projection: what a camera sees)
+    face_features  the eyes, nose and mouth in the front photo (MediaPipe's face mesh on the
+                   photo with its paint inpainted), and a start pose from them
     starts         the choice between start poses by how much of the grid they label
                    and whether their own evidence accepts them
     grid_label     junction labelling against the current shape (grid_islands: islands)

@@ -4,13 +4,14 @@
 ChArUco board in both photos (photo_cameras) -> painted grid junctions and graph
 (grid_detect) -> the head's outline in each photo (photo_outline) -> the generic head placed
 in the board frame (photo_pose; redone from the outline when the grid's pose is off it; the
-outline's starts are the fallbacks when a start labels poorly or its evidence refuses it,
-photo_starts) -> iterate: label the junctions from the current model's projection
-(grid_label), triangulate nodes seen twice and hold nodes seen once to their ray
-(photo_triangulate), hold the occluding contour to the outline's rays (photo_outline),
-deform the generic Face smoothly onto them -> the labelling checked (photo_checks: too few
-junctions labelled is refused, and so is a fit whose grid lines next to labels lie off the
-paint or are squeezed from every start: photo_evidence) -> eyes, teeth, tongue, hair and
+outline's starts, then one from the face's own features in the front photo (face_features),
+are the fallbacks when a start labels poorly or its evidence refuses it, photo_starts) ->
+iterate: label the junctions from the current model's projection (grid_label), triangulate
+nodes seen twice and hold nodes seen once to their ray (photo_triangulate), hold the
+occluding contour to the outline's rays (photo_outline), deform the generic Face smoothly
+onto them -> the labelling checked (photo_checks: too few junctions labelled is refused, and
+so is a fit whose grid lines next to labels lie off the paint or are squeezed from every
+start: photo_evidence) -> eyes, teeth, tongue, hair and
 Transform centres carried along (carry_along) -> texture from both photos (photo_texture) ->
 metrics.
 
@@ -27,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fitting.photo.fit_steps import (bake_texture, best_start_rounds, labels_allowed, outline_vertices,
-                                     place_generic, read_photos, to_model_frame)
+from fitting.photo.face_features import feature_miss
+from fitting.photo.fit_steps import (bake_texture, best_start_rounds, face_landmarks, feature_start, labels_allowed,
+                                     outline_vertices, place_generic, read_photos, to_model_frame)
 from fitting.photo.rounds import default_unlabelled
 from fitting.photo.lens import undistorted_photos
 from fitting.photo.symmetry import mirror_nodes
@@ -137,6 +139,13 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     on_outline = outline_vertices(scene, skin, V0, F, unlabelled)
     M0, pose_info = place_generic(scene, cams, dets, outlines, V0, F, edges, on_outline, outline_weight)
     sec["initial_pose_s"] = time.perf_counter() - t
+    # the face's own features: the last fallback start (they are not periodic like the grid, but
+    # tried before the outline's starts they replaced better ones: docs/photo_study.md, "The
+    # face's own features"), and afterwards a measure of where the fit put them
+    fp_index = {k: p.vertex for k, p in feature_points.items() if p.node == skin and p.vertex is not None}
+    marks, pose_info["face_features"] = face_landmarks(images["front"], dets["front"], cams["front"], M0, V0, sec)
+    pose_info["alternatives"] = pose_info.get("alternatives", []) + [
+        feature_start(cams["front"], M0, {k: V0[i] for k, i in fp_index.items()}, marks, pose_info["face_features"])]
 
     ctx = dict(scene=scene, skin=skin, V0=V0, F=F, cams=cams, dets=dets, outlines=outlines, gm=gm, allowed=allowed,
                on_outline=on_outline, spacing_px=spacing_px, seed_px=seed_spacing_px, island_views=island_views,
@@ -153,6 +162,8 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     report["labelling"] = check_labelling(labels, n_j, names, tried)
     check_outline(report["outline_px"], names)
     report["confidence"] = check_confidence(*report.pop("evidence"), names)
+    if marks is not None:
+        report["face_features"] = feature_miss(cams["front"], {k: Vcur[i] for k, i in fp_index.items()}, marks)
     A, how = to_model_frame(scene, ifs, skin, Mskin, M0, V0, Vcur, sec)
     tex, colors = bake_texture(ifs, Vcur, cams, images, dets, texture_size, sec) if texture else (None, None)
 

@@ -13,6 +13,7 @@ from fitting import carry_along
 from fitting.photo import evidence, starts as photo_starts
 from fitting.photo.cameras import board_spec, calibrate_pair
 from fitting.photo.checks import check_board, check_junctions, confidence_headroom
+from fitting.photo.face_features import feature_pose, front_landmarks
 from fitting.photo.grid_detect import detect_grid, junctions_outside
 from fitting.photo.outline import (away_from_parts, board_area, board_quad_px, head_mask, lined_area, photo_outlines,
                                    thin_lines)
@@ -21,7 +22,8 @@ from fitting.photo.texture import photo_texture, texel_colors_at_vertices
 from fitting.rigid import invert, transform_points, umeyama
 from headmodel.geometry import vertex_normals
 
-__all__ = ["read_photos", "labels_allowed", "outline_vertices", "place_generic", "best_start_rounds", "fit_evidence",
+__all__ = ["read_photos", "labels_allowed", "outline_vertices", "place_generic", "face_landmarks", "feature_start",
+           "best_start_rounds", "fit_evidence",
            "to_model_frame", "bake_texture"]
 
 
@@ -84,6 +86,38 @@ def place_generic(scene, cams, dets, outlines, V0: np.ndarray, F: np.ndarray, ed
     M0 = initial_pose(cams, {v: d.skel for v, d in dets.items()}, V0, vertex_normals(V0, F), edges, (Vo, Fo),
                       outline=(outlines, on_outline) if outline_weight > 0 else None, info=pose_info)
     return M0, pose_info
+
+
+def face_landmarks(image: np.ndarray, det, cam, M0: np.ndarray, V0: np.ndarray, sec: dict):
+    """(landmarks {FP label: (2,) px} or None, info): the face's own features in the front
+    photo image (H, W, 3) uint8 (fitting.photo.face_features.front_landmarks), looked for
+    where the start pose M0 (4, 4) puts the generic Face V0 (n, 3) in cam's view, with the
+    paint of the grid detection det inpainted away.  info: how many were found, or why none
+    could be looked for (no MediaPipe in this install: make setup adds it)."""
+
+    t = time.perf_counter()
+    uv, depth = cam.project(transform_points(M0, V0))
+    uv = uv[depth > 0]
+    box = (*uv.min(axis=0), *uv.max(axis=0)) if len(uv) else (0, 0, 0, 0)
+    try:
+        marks = front_landmarks(image, det.mask, box)
+    except ImportError as e:
+        return None, {"unavailable": str(e)}
+    sec["face_features_s"] = time.perf_counter() - t
+    return marks, {"landmarks": 0 if marks is None else len(marks)}
+
+
+def feature_start(cam, M0: np.ndarray, points: dict, marks, info: dict):
+    """A function of no arguments giving the start pose (4, 4) from the front photo's
+    landmarks marks ({FP label: (2,) px} or None: then it gives None) and the Face's feature
+    points {FP label: (3,) model mm}, about the grid's start M0 (4, 4) (fitting.photo.
+    face_features.feature_pose); info['start_residual_px'] gets its residual."""
+
+    def start():
+        found = None if marks is None else feature_pose(cam, M0, points, marks)
+        info["start_residual_px"] = None if found is None else round(found[1], 2)
+        return None if found is None else found[0]
+    return start
 
 
 def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec: dict):

@@ -35,9 +35,9 @@ def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_CO
                covers: list | None = None, passes=None):
     """Run starts until one covers well.
 
-    starts : [(4, 4) pose, or a function of no arguments giving one (computed only when
-    reached; its seconds go to sec['initial_pose_s'])]; run(M) -> (rest, Vcur, labels,
-    report) with labels {view: (J,)}; n_junctions {view: int}.
+    starts : [(4, 4) pose, or a function of no arguments giving one or None (computed only
+    when reached; its seconds go to sec['initial_pose_s']; None: no such start, skipped)];
+    run(M) -> (rest, Vcur, labels, report) with labels {view: (J,)}; n_junctions {view: int}.
     covers: filled with each tried start's cover (share of junctions labelled).
     passes(result of run) -> bool: whether its own evidence accepts the start (default all
     do); a start that covers well but does not pass makes the others run too, and of the
@@ -47,9 +47,12 @@ def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_CO
     for start in starts:
         if callable(start):
             t = time.perf_counter()
-            start = np.asarray(start())
+            start = start()
             if sec is not None:
                 sec["initial_pose_s"] = sec.get("initial_pose_s", 0.0) + time.perf_counter() - t
+            if start is None:           # the start found nothing to stand on
+                continue
+            start = np.asarray(start)
         runs.append((start, *run(start)))
         share = covered(runs[-1][3], n_junctions)
         shares.append(share)

@@ -123,6 +123,18 @@ def shape_errors(res, truth: dict, truth_dir) -> dict:
             "feature_point_error_mm_median": float(np.median(e)), "feature_points": int(len(e))}
 
 
+def photo_subject(root, seed: int, **photo_changes):
+    """(subject folder, truth as load_truth) of synthetic person ``seed`` photographed (a neutral
+    from photos, one capture), photo_changes: synth.photos.PhotoSettings fields to change."""
+    from synth.photos import PhotoSettings
+    from synth.subject import SynthSettings, make_subject
+
+    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
+                      export_formats=("obj",), photos=replace(PhotoSettings(), **photo_changes))
+    subject, _ = make_subject(root, f"synth_{seed:04d}", seed, s)
+    return subject, load_truth(subject)
+
+
 def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None, cameras: bool = True,
                          **photo_changes):
     """(subject, scene, fps, truth, imgs, res, acc): synthetic person ``seed`` photographed,
@@ -132,15 +144,9 @@ def fit_synthetic_photos(tmp_path, seed: int, jpeg_quality: int | None = None, c
     photo_changes: synth.photos.PhotoSettings fields to change (paint_color, clothing, ...)."""
     from fitting.photo.fit_photos import default_unlabelled, fit_neutral_to_photos
     from headmodel.generic import load_generic_head
-    from synth.photos import PhotoSettings
-    from synth.subject import SynthSettings, make_subject
 
-    photos = replace(PhotoSettings(), **photo_changes)
-    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
-                      export_formats=("obj",), photos=photos)
-    subject, _ = make_subject(tmp_path, f"synth_{seed:04d}", seed, s)
+    subject, truth = photo_subject(tmp_path, seed, **photo_changes)
     scene, fps = load_generic_head()
-    truth = load_truth(subject)
     imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
     if jpeg_quality is not None:
         from synth.files import write_image

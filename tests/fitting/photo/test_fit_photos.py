@@ -89,6 +89,15 @@ def test_a_right_fit_is_accepted_and_reports_its_confidence(fitted):
     assert c["squeezed"]["chains"] <= 2 and c["off_paint"]["front"]["chains"] >= 300, c
 
 
+
+def test_a_right_fit_puts_the_eyes_mouth_and_nose_on_the_front_photo_s_landmarks(fitted):
+    """The face's own features (MediaPipe's face mesh on the photo with its paint inpainted)
+    against where the fit put feature points 3.7/3.8/3.11/3.12, 8.3/8.4 and 9.3: the largest
+    miss 1.7-6.6 % of the eye span over the 49 accepted fits of docs/photo_study.md's format
+    study (seed 1 PNG 2.7 %); a fit a row (10 mm) off misses by about 11 %."""
+    ff = fitted[0].metrics["face_features"]
+    assert ff["largest_share"] < 0.10, ff
+    assert fitted[0].metrics["initial_pose"]["face_features"]["landmarks"] == 7
 def test_texture_shows_skin_not_paint(fitted):
     from fitting.photo.grid_detect import paint_mask
     from fitting.photo.texture import texel_surface

@@ -75,3 +75,10 @@ def test_a_start_its_evidence_refuses_makes_the_others_run_and_one_it_accepts_is
     (M, *_), tried = best_start([_pose(0), lambda: _pose(1), lambda: _pose(2)], run_with({0: 0.6, 1: 0.9, 2: 0.5}),
                                 {"front": 100, "side": 100}, 0.55, passes=passes)
     assert tried == 3 and M[0, 3] == 1
+
+
+def test_a_start_that_finds_nothing_is_skipped():
+    # the face-feature start gives None when no face is found in the front photo
+    (M, *_), tried = best_start([_pose(0), lambda: None, _pose(2)], _run_with({0: 0.2, 2: 0.6}),
+                                {"front": 100, "side": 100})
+    assert M[0, 3] == 2 and tried == 2
