@@ -319,12 +319,18 @@ def _format_table(rows) -> str:
 
 
 def write_format_section(rows, seeds, doc: Path) -> None:
-    """Replace (or append) the file-format section of ``doc``, keeping the sections after it."""
+    """Replace (or append) the file-format section of ``doc``: its heading, paragraph and tables
+    are made again; the prose after its last table (notes on runs, written by hand) and the
+    sections after it are kept."""
     text = doc.read_text() if doc.exists() else "# Photo fit: robustness study\n"
     before, _, rest = text.partition(_SECTION)
     before = before.rstrip() + "\n\n"
-    nxt = rest.find("\n## ")                  # later sections (notes) are kept
-    after = rest[nxt:] if nxt >= 0 else ""
+    nxt = rest.find("\n## ")
+    old, after = (rest[:nxt], rest[nxt:]) if nxt >= 0 else (rest, "")
+    lines = old.split("\n")
+    last_row = max((i for i, line in enumerate(lines) if line.startswith("|")), default=len(lines) - 1)
+    notes = "\n".join(lines[last_row + 1:]).strip("\n")
+    after = ("\n" + notes + "\n" if notes else "") + after
     section = (f"{_SECTION}\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_study.py --formats "
                f"--seeds {seeds[0]}-{seeds[-1]}`: each synthetic person (default photo settings) is photographed "
                "once, and the same photos are fitted as PNG and as JPEG written by the subject's own writer "
