@@ -99,6 +99,21 @@ def front_landmarks(image: np.ndarray, paint: np.ndarray, box) -> dict | None:
             for fp, i in LANDMARK_OF_FP.items()}
 
 
+_LABELS = [k for g in FEATURE_GROUPS for k in g]
+_GROUP = np.repeat(np.arange(len(FEATURE_GROUPS)), [len(g) for g in FEATURE_GROUPS])
+
+
+def _centres(uv: np.ndarray) -> np.ndarray:
+    """(G, 2): the mean of each of FEATURE_GROUPS's rows of uv (len(_LABELS), 2), in _LABELS order."""
+    out = np.zeros((len(FEATURE_GROUPS), 2))
+    np.add.at(out, _GROUP, uv)
+    return out / np.bincount(_GROUP)[:, None]
+
+
+def _both_have(points: dict, landmarks: dict) -> bool:
+    return all(k in points and k in landmarks for k in _LABELS)
+
+
 def feature_pose(cam, M0: np.ndarray, points: dict, landmarks: dict):
     """((4, 4) pose, median residual px) or None: the start pose M0 (4, 4) generic head ->
     board frame turned about the front camera ``cam``'s axis and moved across its view so
@@ -109,13 +124,10 @@ def feature_pose(cam, M0: np.ndarray, points: dict, landmarks: dict):
     (the second renderer's seed 17: corners 12 px in, lower lip 20 px up, and a fit of all
     the points turned the head 10 degrees).  M0's size, pitch, yaw and depth are kept.
     None when a feature is missing."""
-    if not all(k in points and k in landmarks for g in FEATURE_GROUPS for k in g):
+    if not _both_have(points, landmarks):
         return None
-    labels = [k for g in FEATURE_GROUPS for k in g]
-    group = np.repeat(np.arange(len(FEATURE_GROUPS)), [len(g) for g in FEATURE_GROUPS])
-    count = np.bincount(group)[:, None]
-    X = np.array([points[k] for k in labels], dtype=np.float64) @ M0[:3, :3].T + M0[:3, 3]
-    uv = np.array([np.mean([landmarks[k] for k in g], axis=0) for g in FEATURE_GROUPS])
+    X = np.array([points[k] for k in _LABELS], dtype=np.float64) @ M0[:3, :3].T + M0[:3, 3]
+    uv = _centres(np.array([landmarks[k] for k in _LABELS], dtype=np.float64))
     c = X.mean(axis=0)
     axis, across = cam.R[2], cam.R[:2]      # the camera's axis and image axes in the board frame
 
@@ -124,9 +136,7 @@ def feature_pose(cam, M0: np.ndarray, points: dict, landmarks: dict):
 
     def residual(p):
         # each feature where its points' projections meet on average, as the landmarks are averaged
-        proj = np.zeros((len(FEATURE_GROUPS), 2))
-        np.add.at(proj, group, cam.project(moved(p))[0])
-        return (proj / count - uv).ravel()
+        return (_centres(cam.project(moved(p))[0]) - uv).ravel()
 
     fit = least_squares(residual, np.zeros(3))
     R = Rotation.from_rotvec(fit.x[0] * axis).as_matrix()
@@ -141,11 +151,10 @@ def feature_miss(cam, points: dict, landmarks: dict) -> dict | None:
     front photo's landmarks ({label: (2,) px}) in cam: each of FEATURE_GROUPS's means, px,
     and the largest as a share of the landmarks' eye span (outer corner to outer corner),
     which does not depend on the photo's scale.  None when a feature is missing."""
-    if not all(k in points and k in landmarks for g in FEATURE_GROUPS for k in g):
+    if not _both_have(points, landmarks):
         return None
-    miss = {"+".join(g): float(np.linalg.norm(cam.project(np.array([points[k] for k in g]))[0].mean(axis=0)
-                                              - np.mean([landmarks[k] for k in g], axis=0)))
-            for g in FEATURE_GROUPS}
+    d = np.linalg.norm(_centres(cam.project(np.array([points[k] for k in _LABELS]))[0])
+                       - _centres(np.array([landmarks[k] for k in _LABELS])), axis=1)
     span = float(np.linalg.norm(landmarks["3.12"] - landmarks["3.7"]))
-    return {"miss_px": {k: round(v, 2) for k, v in miss.items()}, "eye_span_px": round(span, 1),
-            "largest_share": round(max(miss.values()) / max(span, 1e-9), 4)}
+    return {"miss_px": {"+".join(g): round(float(v), 2) for g, v in zip(FEATURE_GROUPS, d)},
+            "eye_span_px": round(span, 1), "largest_share": round(float(d.max()) / max(span, 1e-9), 4)}

@@ -15,12 +15,9 @@ from helpers.photo_truth import fit_synthetic_photos, label_accuracy, load_truth
 
 @pytest.fixture(scope="module")
 def subject(tmp_path_factory):
-    from synth.subject import SynthSettings, make_subject
+    from helpers.photo_truth import photo_subject
 
-    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
-                      export_formats=("obj",))
-    path, _ = make_subject(tmp_path_factory.mktemp("synth"), "synth_0001", 1, s)
-    return path
+    return photo_subject(tmp_path_factory.mktemp("synth"), 1)[0]
 
 
 @pytest.fixture(scope="module")

@@ -71,14 +71,10 @@ def test_seed_13_whose_forehead_is_labelled_a_row_up_is_refused_naming_the_front
     off where right fits end 0.6-2.0 mm.  The lines above its eyes lie off the paint."""
     from fitting.photo.fit_photos import fit_neutral_to_photos
     from headmodel.generic import load_generic_head
-    from helpers.photo_truth import load_truth
-    from synth.subject import SynthSettings, make_subject
+    from helpers.photo_truth import photo_subject
 
-    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
-                      export_formats=("obj",))
-    subject, _ = make_subject(tmp_path, "synth_0013", 13, s)
+    subject, truth = photo_subject(tmp_path, 13)
     scene, fps = load_generic_head()
-    truth = load_truth(subject)
     imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
     with pytest.raises(InputError, match=r"^front\.png: \d+\.\d% of the fitted grid's \d+ lines next to labels lie off "
                                          r"the paint in this photo \(at most 7%\)"):

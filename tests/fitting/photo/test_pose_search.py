@@ -31,14 +31,10 @@ def placed(tmp_path_factory):
     from headmodel.generic import load_generic_head
     from headmodel.geometry import vertex_normals
     from headmodel.grid import generic_grid
-    from helpers.photo_truth import load_truth
-    from synth.subject import SynthSettings, make_subject
+    from helpers.photo_truth import photo_subject
     import imageio.v3 as iio
 
-    s = SynthSettings(keys=("open_jaw",), amplitudes=(1.0,), capture_scanner=None, neutral="photos",
-                      export_formats=("obj",))
-    subject, _ = make_subject(tmp_path_factory.mktemp("search"), "synth_0003", 3, s)
-    truth = load_truth(subject)
+    subject, truth = photo_subject(tmp_path_factory.mktemp("search"), 3)
     imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
     _, cams, dets, _ = read_photos(imgs, truth["board"], subject / "photos" / "cameras.json", None, {})
     scene, fps = load_generic_head()
