@@ -5,7 +5,7 @@ shoulders in a shirt, the board on a stand in front of the chest, 45-55 mm lense
 a Bayer sensor's noise, sharpening and JPEG (tests/helpers/foreign_scene.py,
 foreign_render.py: nothing of synth.photos).  No cameras.json: the board calibrates.
 
-    PYTHONPATH=. .venv/bin/python bench/photo_foreign_study.py --seeds 0-11 [--jobs 2] [--doc]
+    PYTHONPATH=. .venv/bin/python bench/photo_foreign_study.py --seeds 0-11 [--jobs 2] [--doc] [--option mirror_weight=0.25]
 
 Each seed is one person and one look (drawn from the seed: JPEG 4:2:0 at quality 85-95 on
 most, 4:2:2, 4:4:4 or PNG on every fourth, no shirt on every third, a paint other than dark
@@ -23,6 +23,7 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from dataclasses import replace
 from pathlib import Path
 
@@ -30,6 +31,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+from _overrides import literal  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 
 _CACHE = Path(tempfile.gettempdir()) / "headforge_foreign_heads"
@@ -53,7 +55,7 @@ def look_for(seed: int):
     return look, ", ".join(words)
 
 
-def _fit(subject: Path, lifted: bool):
+def _fit(subject: Path, lifted: bool, options: dict):
     import imageio.v3 as iio
 
     from fitting.photo import fit_photos
@@ -70,7 +72,7 @@ def _fit(subject: Path, lifted: bool):
         fit_photos.check_labelling = fit_photos.check_confidence = lambda *a, **k: {}
     try:
         return fit_photos.fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], BOARD, None, texture=False,
-                                                paths=(files["front"].name, files["side"].name))
+                                                paths=(files["front"].name, files["side"].name), **options)
     finally:
         for k, f in saved.items():
             setattr(fit_photos, k, f)
@@ -80,12 +82,15 @@ def _start_and_features(res) -> dict:
     """The starts a fit tried (their covers) and where it put the face's features against the
     front photo's landmarks (fitting.photo.face_features.feature_miss)."""
     ip = res.metrics.get("initial_pose", {})
-    return {"start_covers": ip.get("start_covers"), "feature_start": ip.get("face_features"),
+    return {"start_covers": ip.get("start_covers"), "start_face_covers": ip.get("start_face_covers"),
+            "face_cover": res.metrics.get("face_cover"), "feature_start": ip.get("face_features"),
             "face_features": res.metrics.get("face_features")}
 
 
-def study_row(seed: int) -> dict:
-    """Render, fit and measure one seed (see the module docstring)."""
+def study_row(seed: int, options: dict | None = None) -> dict:
+    """Render, fit and measure one seed (see the module docstring); options: the fit's
+    (fitting.photo.fit_photos.PhotoFitOptions) changes from its defaults."""
+    options = dict(options or {})
     from headmodel.errors import InputError
     from helpers.corpora import corpora_root
     from helpers.foreign_subjects import foreign_errors, ict_painted_head, write_foreign_subject
@@ -93,7 +98,7 @@ def study_row(seed: int) -> dict:
 
     look, words = look_for(seed)
     head = ict_painted_head(load_ict(corpora_root().joinpath(*ICT_FILE)), seed, _CACHE)
-    row = {"seed": seed, "look": words}
+    row = {"seed": seed, "look": words, **({"options": options} if options else {})}
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
         subject, truth = write_foreign_subject(Path(tmp) / f"foreign_{seed:03d}", head, seed, look)
@@ -101,13 +106,13 @@ def study_row(seed: int) -> dict:
         row["skin_tone"] = truth["info"]["skin_tone"]
         t = time.perf_counter()
         try:
-            res = _fit(subject, lifted=False)
+            res = _fit(subject, lifted=False, options=options)
             row.update(fitted=True, **foreign_errors(res, truth), **_start_and_features(res))
             row["board_rms_px"] = res.metrics["board_reprojection_rms_px"]
         except InputError as e:
             row.update(fitted=False, refusal=str(e))
             try:
-                res = _fit(subject, lifted=True)
+                res = _fit(subject, lifted=True, options=options)
                 lifted = {**foreign_errors(res, truth), **_start_and_features(res)}
                 row.update({f"lifted_{k}": v for k, v in lifted.items()})
             except InputError as e2:
@@ -145,12 +150,18 @@ def main(argv) -> int:
     ap.add_argument("--seeds", default="0-11")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--doc", action="store_true")
+    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                    help="a photo-fit option (PhotoFitOptions field) changed for this run, e.g. mirror_weight=0.25")
     a = ap.parse_args(argv)
     seeds = seed_list(a.seeds)
+    options = {}
+    for text in a.option:
+        name, _, value = text.partition("=")
+        options[name] = literal(value)
     rows = []
     _LOG.parent.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(a.jobs) as pool, _LOG.open("a") as log:
-        for row in pool.map(study_row, seeds):
+        for row in pool.map(partial(study_row, options=options), seeds):
             rows.append(row)
             log.write(json.dumps(row) + "\n")
             log.flush()

@@ -15,7 +15,8 @@ any value the product uses:
 
 * the grid pose's outline offset (px, the quantity OUTLINE_REFIT_PX thresholds);
 * per start: its cover (share of junctions labelled, what GOOD_COVER and best_start
-  compare), whether its evidence passes, and the share of its labels that are right against
+  compare; also per photo, and counted on the labelable face only:
+  fitting.photo.evidence.face_cover), whether its evidence passes, and the share of its labels that are right against
   the truth (front / side); the start the product keeps is then rebuilt from those figures
   with the real OUTLINE_REFIT_PX and GOOD_COVER (fitting.photo.starts.best_start's rule);
 * per start, the front view's last labelling redone with min_island 1, 2, 3, 4, 5 (the
@@ -153,7 +154,9 @@ def seed_row(tmp: Path, seed: int) -> dict:
         _, _, labels, report = st["result"]
         ok = {v: _right(labels[v], res.junctions[v], truth, v) for v in labels}
         d = {"start": name, "cover": covered(labels, n_j), "passes": st["passes"],
-             "outline_px": _median_px(report["outline_px"]), "pre_outline_px": st["pre"]}
+             "outline_px": _median_px(report["outline_px"]), "pre_outline_px": st["pre"],
+             "face_cover": {v: c["share"] for v, c in report.get("face_cover", {}).items()},
+             "view_cover": {v: float((labels[v] >= 0).sum() / max(1, n_j[v])) for v in labels}}
         for v in labels:
             n = int((labels[v] >= 0).sum())
             d[f"{v}_right"] = float(ok[v].sum() / max(1, n))

@@ -141,7 +141,7 @@ def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
 
 def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     try:
-        from fitting.photo.fit_photos import fit_neutral_to_photos
+        from fitting.photo.fit_photos import PhotoFitOptions, fit_neutral_to_photos
     except ImportError:
         raise InputError("photo subjects are not supported by this build (fitting.photo.fit_photos missing)",
                          path=subject.root / "subject.toml") from None
@@ -152,8 +152,10 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     front = iio.imread(subject.neutral_photos.front)
     side = iio.imread(subject.neutral_photos.side)
     cams = json.loads(Path(subject.cameras).read_text()) if subject.cameras else None
+    # the far half's depth from the near half's mirror image unless the subject says otherwise
+    mirror = PhotoFitOptions.mirror_weight if subject.symmetric else 0.0
     res = fit_neutral_to_photos(generic, fps, front, side, subject.board, cams,
-                                paths=(subject.neutral_photos.front, subject.neutral_photos.side))
+                                paths=(subject.neutral_photos.front, subject.neutral_photos.side), mirror_weight=mirror)
     metrics = dict(res.metrics)
     conf = metrics.get("confidence") or {}
     if "headroom" in conf:

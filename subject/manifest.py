@@ -2,8 +2,11 @@
 
 Schema (DESIGN.md, "Subject directory"): top-level ``name`` and ``units``; a ``[neutral]``
 table with either ``scan`` or ``photos = {front, side}``, optional ``landmarks``, ``board``,
-``cameras`` and ``marks`` (true: the skin carries painted dots or moles that the capture
-registration follows from the neutral scan to each capture, adt_synthesis.skin_marks); any
+``cameras``, ``marks`` (true: the skin carries painted dots or moles that the capture
+registration follows from the neutral scan to each capture, adt_synthesis.skin_marks) and,
+for photos, ``symmetric`` (default true: the far half of the face, which only the front
+photo sees, takes its depth from the near half's mirror image; false for a markedly
+asymmetric face, which then keeps the generic head's depth there; fitting.photo.symmetry); any
 number of ``[[capture]]`` tables with ``file`` and one of ``fap``, ``expression`` or
 ``viseme`` plus ``value``.  Everything is checked before any work starts:
 an unknown key, a missing file or an impossible value is an :class:`InputError` that names
@@ -42,7 +45,7 @@ RANGE_SLACK = 2.0
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 _TOP_KEYS = {"name", "units", "neutral", "capture", "temporal"}
-_NEUTRAL_KEYS = {"scan", "photos", "landmarks", "board", "cameras", "export", "marks"}
+_NEUTRAL_KEYS = {"scan", "photos", "landmarks", "board", "cameras", "export", "marks", "symmetric"}
 _BOARD_KEYS = {"squares_x", "squares_y", "square_mm", "marker_mm", "dictionary"}
 _CAPTURE_KEYS = {"file", "fap", "expression", "viseme", "value"}
 
@@ -90,6 +93,8 @@ class Subject:
     temporal: Path | None = None
     # the skin carries dark marks (painted dots, moles) the capture registration follows
     marks: bool = False
+    # photos: the face's far half given the near half's mirrored depth (fitting.photo.symmetry)
+    symmetric: bool = True
 
     @property
     def unit_mm(self) -> float:
@@ -174,6 +179,12 @@ def _subject(data: dict, ctx: _Ctx, root: Path) -> Subject:
     marks = neutral.get("marks", False)
     if not isinstance(marks, bool):
         raise ctx.fail(f"marks must be true or false (got {marks!r})", "marks", "neutral")
+    symmetric = neutral.get("symmetric", True)
+    if not isinstance(symmetric, bool):
+        raise ctx.fail(f"symmetric must be true or false (got {symmetric!r})", "symmetric", "neutral")
+    if "symmetric" in neutral and scan is not None:
+        raise ctx.fail("symmetric applies to photos only (a scan sees both halves of the face)", "symmetric",
+                       "neutral")
     caps = data.get("capture", [])
     if not isinstance(caps, list) or not all(isinstance(c, dict) for c in caps):
         raise ctx.fail("capture must be an array of tables ([[capture]])", "capture")
@@ -181,7 +192,7 @@ def _subject(data: dict, ctx: _Ctx, root: Path) -> Subject:
     temporal = _file(data["temporal"], "temporal", (".adt", ".txt"), ctx, root, None) if "temporal" in data else None
     return Subject(root=root, name=name, units=units, neutral_scan=scan, neutral_photos=photos,
                    board=board, cameras=cameras, landmarks=landmarks, captures=captures,
-                   neutral_export=export, temporal=temporal, marks=marks)
+                   neutral_export=export, temporal=temporal, marks=marks, symmetric=symmetric)
 
 
 def _no_unknown(table: dict, known: set[str], ctx: _Ctx, section: str | None, index: int = 0) -> None:
@@ -348,6 +359,8 @@ def manifest_text(subject: Subject, base: Path | None = None) -> str:
         out.append(f"export = {_q(_rel(subject.neutral_export, base))}")
     if subject.marks:
         out.append("marks = true")
+    if not subject.symmetric:
+        out.append("symmetric = false")
     for c in subject.captures:
         out += ["", "[[capture]]", f"file = {_q(_rel(c.file, base))}",
                 f"{c.kind} = {_q(c.name)}", f"value = {_num(c.value)}"]

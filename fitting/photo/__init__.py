@@ -17,7 +17,7 @@ Data flow, one module each::
                    and whether their own evidence accepts them
     grid_label     junction labelling against the current shape (grid_islands: islands)
     triangulate    labelled junctions -> 3D constraints -> the deformed Face
-                   (symmetry: the opt-in mirror prior on what one photo alone sees)
+                   (symmetry: the mirror prior on what one photo alone sees)
     rounds         the label-and-deform rounds, coarse to fine, then with the outline
     evidence       what the photos say of a finished fit: grid lines off paint, squeezed
     checks         the fit's refusals: a camera model the board contradicts, too little

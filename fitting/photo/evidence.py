@@ -25,7 +25,8 @@ from scipy.ndimage import distance_transform_edt
 from fitting.photo.projection import visible
 from headmodel.geometry import vertex_normals
 
-__all__ = ["OFF_PAINT_PX", "SEEN_MIN_COS", "SQUEEZE_RATIO", "off_paint_shares", "squeezed_chains", "squeezed"]
+__all__ = ["OFF_PAINT_PX", "SEEN_MIN_COS", "SQUEEZE_RATIO", "FACE_MARGIN_PX", "off_paint_shares", "squeezed_chains",
+           "squeezed", "face_cover"]
 
 OFF_PAINT_PX = 3.0
 """A fitted grid line is off the paint when the median distance (px) of its projection to
@@ -40,6 +41,11 @@ SQUEEZE_RATIO = 0.6
 """A fitted grid chain is squeezed when it is shorter than this share of the generic head's
 (both scaled by their median chain ratio): right fits' shortest chains are 0.40-0.82 of it,
 one or two per fit below 0.6."""
+
+
+FACE_MARGIN_PX = 5.0
+"""How far (px) round the projected labelable face a junction still counts as the face's in
+:func:`face_cover`: a junction sits up to a line's width or two off its node's projection."""
 
 
 def _chain_lengths(V: np.ndarray, gm) -> np.ndarray:
@@ -108,4 +114,40 @@ def off_paint_shares(cams: dict, skeletons: dict, labels: dict, V: np.ndarray, F
         dist = distance_transform_edt(~np.asarray(skeletons[v], bool))
         off = [_median_distance(dist, cam, V, gm.chains[i]) > OFF_PAINT_PX for i in judged.tolist()]
         out[v] = {"share": float(np.mean(off)) if off else 0.0, "chains": int(len(judged))}
+    return out
+
+
+def face_cover(cams: dict, junctions: dict, labels: dict, V: np.ndarray, F: np.ndarray, occluder,
+               allowed_vertices: np.ndarray, *, margin_px: float = FACE_MARGIN_PX) -> dict:
+    """{view: {'share': share of the junctions on the labelable face that are labelled,
+    'junctions': how many lie there}}: a cover whose denominator leaves out the paint the grid
+    does not reach (hair, ear folds, a collar, a shirt's pattern), which the share of all
+    junctions (fitting.photo.checks.labelling_shares) counts against the fit.
+
+    cams {view: Camera}; junctions {view: (J, 2) px}; labels {view: (J,) int64}; V (n, 3),
+    F (f, 3) the fitted Face; occluder (V (m, 3), F (f, 3)) the whole fitted head;
+    allowed_vertices (n,) bool the Face vertices whose grid may be labelled.  The labelable
+    face: the triangles of allowed vertices that face the camera (SEEN_MIN_COS: where its
+    paint is resolved, as for off_paint_shares) and are not hidden, projected, grown by
+    margin_px.  A label at a more grazing angle (the fit labels down to
+    fitting.photo.rounds.LABEL_MIN_COS) may lie outside it and count in neither part."""
+    import cv2
+
+    N = vertex_normals(V, F)
+    out = {}
+    for v, cam in cams.items():
+        seen = visible(cam, occluder[0], occluder[1], V, N, min_cos=SEEN_MIN_COS) & allowed_vertices
+        tri = F[seen[F].all(axis=1)]
+        uv, _ = cam.project(V)
+        mask = np.zeros((cam.height, cam.width), np.uint8)
+        if len(tri):
+            cv2.fillPoly(mask, list(np.round(uv[tri]).astype(np.int32)), 1)
+        r = int(round(margin_px))
+        mask = cv2.dilate(mask, np.ones((2 * r + 1, 2 * r + 1), np.uint8)) if r > 0 else mask
+        J = np.asarray(junctions[v], np.float64).reshape(-1, 2)
+        x = np.clip(np.round(J[:, 0]).astype(np.int64), 0, cam.width - 1)
+        y = np.clip(np.round(J[:, 1]).astype(np.int64), 0, cam.height - 1)
+        inside = mask[y, x] > 0
+        n = int(inside.sum())
+        out[v] = {"share": float((np.asarray(labels[v])[inside] >= 0).sum() / n) if n else 0.0, "junctions": n}
     return out

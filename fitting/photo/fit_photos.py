@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 
 from fitting.photo.face_features import feature_miss
-from fitting.photo.fit_steps import (bake_texture, best_start_rounds, face_landmarks, feature_start, labels_allowed,
-                                     outline_vertices, place_generic, read_photos, to_model_frame)
+from fitting.photo.fit_steps import (bake_texture, best_start_rounds, face_landmarks, feature_start, outline_vertices,
+                                     place_generic, read_photos, to_model_frame, vertices_allowed)
 from fitting.photo.rounds import default_unlabelled
 from fitting.photo.lens import undistorted_photos
-from fitting.photo.symmetry import mirror_nodes
+from fitting.photo.symmetry import MIRROR_WEIGHT, mirror_nodes
 from fitting.neutral_fit import FitResult, fapu_metrics, working_skin
 from headmodel.options import with_changes
 from fitting.photo.checks import check_confidence, check_grid, check_labelling, check_outline
@@ -79,7 +79,7 @@ class PhotoFitOptions:
     island_views: object = ("front",)
     outline_weight: float = 0.1
     outline_rounds: int = 2
-    mirror_weight: float = 0.0
+    mirror_weight: float = MIRROR_WEIGHT
 
 
 def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.ndarray, side_img: np.ndarray,
@@ -112,9 +112,9 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     and in outline_rounds more deformations after the last labelling (the contour moves as
     the shape does);
     mirror_weight : weight of the depth target each node seen by one photo only gets from
-    its triangulated mirror twin (fitting.photo.symmetry; 0, the default, leaves it out: at
-    0.25 it lowers the face's p95 on 8 of 13 synthetic seeds and raises it on 5, one to 3 mm;
-    docs/photo_study.md, "Mirror prior").
+    its triangulated mirror twin (default fitting.photo.symmetry.MIRROR_WEIGHT, where its
+    study is; 0 leaves the far half the generic head's depth, for a markedly asymmetric face:
+    subject.toml's ``symmetric = false``).
     InputError naming the photo when its board is unusable, its grid is not found, the
     best start's labels take up too few junctions, or the fitted grid contradicts the paint
     (fitting.photo.checks); metrics['confidence'] holds those figures and their headroom."""
@@ -135,7 +135,8 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
     edges = generic_grid(ifs, feature_points) if grid_edges is None else np.asarray(grid_edges, np.int64)
     gm = grid_model(edges, len(V0))
-    allowed = labels_allowed(gm, unlabelled, F, len(V0))
+    allowed_vertices = vertices_allowed(unlabelled, F, len(V0))
+    allowed = allowed_vertices[gm.nodes]
     on_outline = outline_vertices(scene, skin, V0, F, unlabelled)
     M0, pose_info = place_generic(scene, cams, dets, outlines, V0, F, edges, on_outline, outline_weight)
     sec["initial_pose_s"] = time.perf_counter() - t
@@ -148,7 +149,8 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
         feature_start(cams["front"], M0, {k: V0[i] for k, i in fp_index.items()}, marks, pose_info["face_features"])]
 
     ctx = dict(scene=scene, skin=skin, V0=V0, F=F, cams=cams, dets=dets, outlines=outlines, gm=gm, allowed=allowed,
-               on_outline=on_outline, spacing_px=spacing_px, seed_px=seed_spacing_px, island_views=island_views,
+               allowed_vertices=allowed_vertices, on_outline=on_outline, spacing_px=spacing_px, seed_px=seed_spacing_px,
+               island_views=island_views,
                w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
                outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec,
                twin=mirror_nodes(V0, gm.nodes) if o.mirror_weight > 0 else None, mirror_weight=o.mirror_weight)

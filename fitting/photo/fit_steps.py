@@ -22,9 +22,8 @@ from fitting.photo.texture import photo_texture, texel_colors_at_vertices
 from fitting.rigid import invert, transform_points, umeyama
 from headmodel.geometry import vertex_normals
 
-__all__ = ["read_photos", "labels_allowed", "outline_vertices", "place_generic", "face_landmarks", "feature_start",
-           "best_start_rounds", "fit_evidence",
-           "to_model_frame", "bake_texture"]
+__all__ = ["read_photos", "vertices_allowed", "face_cover_of", "outline_vertices", "place_generic", "face_landmarks",
+           "feature_start", "best_start_rounds", "fit_evidence", "to_model_frame", "bake_texture"]
 
 
 def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
@@ -59,12 +58,13 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     return boards, cams, dets, outlines
 
 
-def labels_allowed(gm, unlabelled, F: np.ndarray, n: int) -> np.ndarray:
-    """(N,) bool grid nodes (gm.nodes) that may be labelled: not in unlabelled (n,) bool, or
-    by default not in the grown 'ears' region nor on the Face's rim (F (f, 3))."""
+def vertices_allowed(unlabelled, F: np.ndarray, n: int) -> np.ndarray:
+    """(n,) bool Face vertices whose grid may be labelled: not in unlabelled (n,) bool, or by
+    default not in the grown 'ears' region nor on the Face's rim (F (f, 3))."""
     never = grow_mask(unlabelled_mask(unlabelled, n), F, 2) | rim_mask(F, n) if unlabelled is None \
         else unlabelled_mask(unlabelled, n)
-    return ~never[gm.nodes]
+    return ~never
+
 
 
 def outline_vertices(scene, skin: str, V0: np.ndarray, F: np.ndarray, unlabelled) -> np.ndarray:
@@ -128,7 +128,7 @@ def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec
     number of starts tried); report['initial_pose'] holds pose_info, the starts tried and
     each one's cover; report['evidence'] the kept start's (off_paint, squeezed)."""
 
-    runs, covers = [], []
+    runs, covers, face_covers = [], [], []
 
     def run(M):
         runs.append(M)
@@ -136,6 +136,8 @@ def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec
         rest, Vcur, labels, report = fit_rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False)
                                                     or len(runs) > 1})
         report["evidence"] = fit_evidence(ctx, M, rest, Vcur, labels)
+        report["face_cover"] = face_cover_of(ctx, M, Vcur, labels)
+        face_covers.append({v: round(d["share"], 3) for v, d in report["face_cover"].items()})
         return rest, Vcur, labels, report
 
     def passes(result) -> bool:
@@ -144,7 +146,8 @@ def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec
     (M0, rest, Vcur, labels, report), tried = photo_starts.best_start(
         [M0] + pose_info.pop("alternatives", []), run, n_j, photo_starts.GOOD_COVER, sec=sec, covers=covers,
         passes=passes)
-    report["initial_pose"] = {**pose_info, "starts_tried": tried, "start_covers": covers}
+    report["initial_pose"] = {**pose_info, "starts_tried": tried, "start_covers": covers,
+                              "start_face_covers": face_covers}
     return (M0, rest, Vcur, labels, report), tried
 
 
@@ -161,6 +164,19 @@ def fit_evidence(ctx: dict, M0: np.ndarray, rest: np.ndarray, Vcur: np.ndarray, 
     sq = evidence.squeezed(rest, Vcur, ctx["gm"], ctx["allowed"], labels)
     ctx["sec"]["evidence_s"] = ctx["sec"].get("evidence_s", 0.0) + time.perf_counter() - t
     return off, sq
+
+
+def face_cover_of(ctx: dict, M0: np.ndarray, Vcur: np.ndarray, labels: dict) -> dict:
+    """fitting.photo.evidence.face_cover of the fit Vcur (n, 3) of the start M0 (4, 4) with
+    labels {view: (J,)}; ctx the fit's shared state (its seconds go to sec['evidence_s'])."""
+
+    t = time.perf_counter()
+    occ_V, occ_F, face_rows = occluder(ctx["scene"], ctx["skin"], M0)
+    occ_V[face_rows] = Vcur
+    out = evidence.face_cover(ctx["cams"], {v: d.points for v, d in ctx["dets"].items()}, labels, Vcur, ctx["F"],
+                              (occ_V, occ_F), ctx["allowed_vertices"])
+    ctx["sec"]["evidence_s"] = ctx["sec"].get("evidence_s", 0.0) + time.perf_counter() - t
+    return out
 
 
 def to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0: np.ndarray,

@@ -17,7 +17,22 @@ import numpy as np
 from fitting.rigid import reflection_matrix, transform_points
 from headmodel.generic_build.anatomy import mirror_map
 
-__all__ = ["mirror_nodes", "symmetry_plane", "mirror_targets"]
+__all__ = ["MIRROR_WEIGHT", "mirror_nodes", "symmetry_plane", "mirror_targets"]
+
+MIRROR_WEIGHT = 0.25
+"""The photo fit's default weight of a far node's mirrored depth (against a triangulated
+node's 1; fitting.photo.fit_photos.PhotoFitOptions.mirror_weight; 0 leaves the prior out).
+The far half's depth has to come from somewhere: the generic head's, or the person's own near
+half.  Given each person's grid exactly (bench/photo_far_half_study.py, docs/photo_study.md
+"The far half's depth"), the generic head's depth leaves the face's 95th percentile at
+1.6-9.6 mm on 24 ICT-FaceKit identities and 6.8 mm on the real scan of
+``real-scans/lee_perry_smith_head.obj``, the mirror's at 0.9-1.5 mm on all 25 (on the
+project's synthetic people, made from the generic head so its depth is right for them by
+construction, 0.9-3.4 against 0.8-2.7 mm, lower on 9 of 14).  On the second renderer's
+photos (bench/photo_foreign_study.py) it took the fitted pairs from 0.69-1.10 mm median and
+3.1-5.4 mm p95 to 0.51-0.90 and 2.2-4.2.  The weight itself matters little (seed 0's labels deformed
+again with 0.25 and with 1: the face 0.87 / 3.00 and 0.86 / 3.01 mm); 0.25 keeps a mirrored
+depth from outweighing a node that is triangulated."""
 
 MAX_ACROSS_MM = 3.0
 """Farthest (mm) a twin's reflection may pass from the ray of a node seen by one photo for

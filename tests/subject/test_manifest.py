@@ -89,6 +89,24 @@ def test_skin_marks_are_asked_for_in_the_neutral_table(tmp_path):
     assert s.marks is True and "marks = true" in manifest_text(s)
 
 
+def test_a_photo_subject_may_say_its_face_is_not_symmetric(tmp_path):
+    root = _good(tmp_path)
+    _tree(root, "photos/front.png", "photos/side.png")
+    photos = GOOD.replace('scan = "scan/neutral.ply"\n', 'photos = { front = "photos/front.png", side = "photos/side.png" }\n')
+    (root / "subject.toml").write_text(photos)
+    assert read_manifest(root).symmetric is True
+    (root / "subject.toml").write_text(photos.replace("[neutral]\n", "[neutral]\nsymmetric = false\n"))
+    s = read_manifest(root)
+    assert s.symmetric is False and "symmetric = false" in manifest_text(s)
+    (root / "subject.toml").write_text(photos.replace("[neutral]\n", '[neutral]\nsymmetric = "no"\n'))
+    with pytest.raises(InputError, match="symmetric must be true or false"):
+        read_manifest(root)
+    # a scan sees both halves: the key would do nothing there
+    (root / "subject.toml").write_text(GOOD.replace("[neutral]\n", "[neutral]\nsymmetric = false\n"))
+    with pytest.raises(InputError, match="photos only"):
+        read_manifest(root)
+
+
 def test_scan_and_photos_are_exclusive(tmp_path):
     root = _good(tmp_path)
     _tree(root, "photos/front.png", "photos/side.png")

@@ -95,6 +95,18 @@ def test_a_right_fit_puts_the_eyes_mouth_and_nose_on_the_front_photo_s_landmarks
     ff = fitted[0].metrics["face_features"]
     assert ff["largest_share"] < 0.10, ff
     assert fitted[0].metrics["initial_pose"]["face_features"]["landmarks"] == 7
+def test_the_far_half_takes_its_depth_from_the_near_half_s_mirror_image_by_default(fitted):
+    """fitting.photo.symmetry.MIRROR_WEIGHT: nodes only the front photo sees get their
+    triangulated twin's reflected depth (seed 1: 68 such targets in the last round; none with
+    mirror_weight=0, docs/photo_study.md "The far half's depth"), and the labelled cover
+    counted on the labelable face alone is reported (a right fit labels most of it)."""
+    m = fitted[0].metrics
+    assert m["mirror_targets"] >= 20, m.get("mirror_targets")
+    for v, d in m["face_cover"].items():
+        assert 0.5 * m["grid_junctions"][v] <= d["junctions"] <= m["grid_junctions"][v], (v, d)
+        assert d["share"] >= 0.5, (v, d)
+
+
 def test_texture_shows_skin_not_paint(fitted):
     from fitting.photo.grid_detect import paint_mask
     from fitting.photo.texture import texel_surface
