@@ -130,6 +130,9 @@ def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
         f"confidence {res.metrics['confidence']['confidence']:.2f}")
     metrics = dict(res.metrics)
     metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()
+    log("the far half's depth (seen by the front photo alone): "
+        + (f"from the near half's mirror image ({metrics.get('mirror_targets', 0)} grid nodes)" if mirror > 0 else
+           "the generic head's (symmetric = false)"))
     found = {v: how for v, how in (metrics.get("grid_paint") or {}).items() if how.startswith("found")}
     if found:
         log("the grid's paint is not the default dark blue; " + "; ".join(f"{v} photo: {how}" for v, how in found.items()))
@@ -162,6 +165,9 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
         off = ", ".join(f"{v} {d['share']:.1%}" for v, d in sorted(conf.get("off_paint", {}).items()))
         log(f"photo fit confidence: headroom {conf['headroom']:.2f} (1 nothing off, 0 at the refusal bound); "
             f"grid lines off the paint {off}; squeezed {conf.get('squeezed', {}).get('share', 0.0):.2%}")
+    log("the far half's depth (seen by the front photo alone): "
+        + (f"from the near half's mirror image ({metrics.get('mirror_targets', 0)} grid nodes)" if mirror > 0 else
+           "the generic head's (symmetric = false)"))
     found = {v: how for v, how in (metrics.get("grid_paint") or {}).items() if how.startswith("found")}
     if found:
         log("the grid's paint is not the default dark blue; " + "; ".join(f"{v} photo: {how}" for v, how in found.items()))
