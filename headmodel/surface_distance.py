@@ -17,7 +17,7 @@ import numpy as np
 from headmodel.geometry import boundary_edges
 from headmodel.geometry import face_normals, vertex_normals
 
-__all__ = ["point_to_surface", "signed_point_to_surface", "distance_stats",
+__all__ = ["SLIVER_SIN2", "point_to_surface", "signed_point_to_surface", "distance_stats",
            "normal_deviation_deg", "closest_on_triangles", "on_boundary", "SurfacePoints", "attach_points"]
 
 
@@ -183,6 +183,12 @@ def _closest_triangles(P, V, F) -> np.ndarray:
     return ans["primitive_ids"].numpy().astype(np.int64)
 
 
+SLIVER_SIN2 = 1e-10
+"""A triangle whose two edges from A meet at an angle whose sine squared is under this is a
+sliver for :func:`closest_on_triangles` (float64 keeps ~16 digits; the region test's
+determinants lose as many as this ratio has)."""
+
+
 def closest_on_triangles(P, A, B, C) -> tuple[np.ndarray, np.ndarray]:
     """Closest point on triangle (A[i], B[i], C[i]) to P[i], for every i.
 
@@ -213,11 +219,20 @@ def closest_on_triangles(P, A, B, C) -> tuple[np.ndarray, np.ndarray]:
     v = np.select(conditions, [zero, one, v_ab, zero, zero, 1 - w_bc], v_in)
     w = np.select(conditions, [zero, zero, zero, one, w_ac, w_bc], w_in)
     bary = np.stack([1.0 - v - w, v, w], axis=1)
-    # the region test divides by zero on slivers of zero area: use their edges instead
+    # on slivers the region test loses its digits (its determinants cancel to sin^2 of the
+    # sliver's angle: a triangle 1e-6 mm high and 20 mm long put the closest point 4e-4 mm
+    # off) or divides by zero: their edges, which lie on the triangle, are tried too and the
+    # nearer kept
     cr = np.cross(ab, ac)
-    flat = _dot(cr, cr) <= 1e-24 * np.maximum(_dot(ab, ab) * _dot(ac, ac), 1e-300)
-    if flat.any():
-        bary[flat] = _closest_on_edges(P[flat], A[flat], B[flat], C[flat])
+    thin = _dot(cr, cr) <= SLIVER_SIN2 * np.maximum(_dot(ab, ab) * _dot(ac, ac), 1e-300)
+    if thin.any():
+        edge = _closest_on_edges(P[thin], A[thin], B[thin], C[thin])
+        pts = lambda b, k: A[k] + b[:, 1:2] * ab[k] + b[:, 2:3] * ac[k]  # noqa: E731
+        region = bary[thin]
+        ok = np.isfinite(region).all(axis=1)
+        d_region = np.where(ok, np.linalg.norm(pts(np.nan_to_num(region), thin) - P[thin], axis=1), np.inf)
+        d_edge = np.linalg.norm(pts(edge, thin) - P[thin], axis=1)
+        bary[thin] = np.where((d_edge <= d_region)[:, None], edge, region)
         v, w = bary[:, 1], bary[:, 2]
     return A + v[:, None] * ab + w[:, None] * ac, bary
 

@@ -130,9 +130,6 @@ def _fit_scan(subject, generic, fps, face_mask, log) -> NeutralFit:
         f"confidence {res.metrics['confidence']['confidence']:.2f}")
     metrics = dict(res.metrics)
     metrics["scan_to_model"] = np.asarray(res.scan_to_model).tolist()
-    log("the far half's depth (seen by the front photo alone): "
-        + (f"from the near half's mirror image ({metrics.get('mirror_targets', 0)} grid nodes)" if mirror > 0 else
-           "the generic head's (symmetric = false)"))
     found = {v: how for v, how in (metrics.get("grid_paint") or {}).items() if how.startswith("found")}
     if found:
         log("the grid's paint is not the default dark blue; " + "; ".join(f"{v} photo: {how}" for v, how in found.items()))

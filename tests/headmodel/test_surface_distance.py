@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -60,6 +60,8 @@ finite = st.floats(-50, 50, allow_nan=False, allow_infinity=False)
 
 
 @given(arrays(np.float64, (4, 3), elements=finite))
+# a sliver 1e-6 mm high and 20 mm long, the point on its long edge: the region test alone was 4e-4 mm off
+@example(np.array([[0.0, 0, 0], [1.72820882, 0, 0], [3.0, 1e-6, 0], [-17.0, 0, 0]]))
 def test_fuzz_closest_on_one_triangle_is_brute_force(x):
     p, a, b, c = x
     q, bary = closest_on_triangles(p[None], a[None], b[None], c[None])
