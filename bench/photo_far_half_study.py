@@ -169,7 +169,8 @@ def table(rows: list) -> str:
     lines = ["| person | asymmetry | nodes triangulated / one view / mirror targets | generic prior: face | far half | "
              "mirror prior: face | far half |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['person']} | {_cell(r['asymmetry'])} | {r['triangulated']} / {r['single']} / {r['mirror_targets']} | "
+        lines.append(f"| {r['person']} | {_cell(r['asymmetry'])} | "
+                     f"{r['triangulated']} / {r['single']} / {r['mirror_targets']} | "
                      f"{_cell(r['generic_face'])} | {_cell(r['generic_far'])} | {_cell(r['mirror_face'])} | "
                      f"{_cell(r['mirror_far'])} |")
     groups = {}
@@ -203,7 +204,8 @@ def main(argv=None) -> int:
     print(text)
     if a.doc:
         replace_subsection(ROOT / "docs" / "photo_study.md", HEADING, SUBHEADING,
-                           f"\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_far_half_study.py` (see its docstring; "
+                           "\n\nMade by `PYTHONPATH=. .venv/bin/python bench/photo_far_half_study.py` "
+                           "(see its docstring; "
                            f"median / p95 mm; asymmetry: the mirrored face's distance to the face).\n\n{text}\n")
     return 0
 

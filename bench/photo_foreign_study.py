@@ -158,6 +158,8 @@ def main(argv) -> int:
     for text in a.option:
         name, _, value = text.partition("=")
         options[name] = literal(value)
+    if a.doc and options:
+        raise SystemExit("--doc writes the table of the fit's defaults: leave --option out")
     rows = []
     _LOG.parent.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(a.jobs) as pool, _LOG.open("a") as log:

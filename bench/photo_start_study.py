@@ -16,9 +16,10 @@ any value the product uses:
 * the grid pose's outline offset (px, the quantity OUTLINE_REFIT_PX thresholds);
 * per start: its cover (share of junctions labelled, what GOOD_COVER and best_start
   compare; also per photo, and counted on the labelable face only:
-  fitting.photo.evidence.face_cover), whether its evidence passes, and the share of its labels that are right against
-  the truth (front / side); the start the product keeps is then rebuilt from those figures
-  with the real OUTLINE_REFIT_PX and GOOD_COVER (fitting.photo.starts.best_start's rule);
+  fitting.photo.evidence.face_cover), whether its evidence passes, and the share of its
+  labels that are right against the truth (front / side); the start the product keeps is
+  then rebuilt from those figures with the real OUTLINE_REFIT_PX and GOOD_COVER
+  (fitting.photo.starts.best_start's rule);
 * per start, the front view's last labelling redone with min_island 1, 2, 3, 4, 5 (the
   rest of the fit uses MIN_ISLAND): labels kept, and how many of the dropped ones were right;
 * per outline start, the outline distance (median px over both views) before and after

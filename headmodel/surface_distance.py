@@ -226,13 +226,14 @@ def closest_on_triangles(P, A, B, C) -> tuple[np.ndarray, np.ndarray]:
     cr = np.cross(ab, ac)
     thin = _dot(cr, cr) <= SLIVER_SIN2 * np.maximum(_dot(ab, ab) * _dot(ac, ac), 1e-300)
     if thin.any():
-        edge = _closest_on_edges(P[thin], A[thin], B[thin], C[thin])
-        pts = lambda b, k: A[k] + b[:, 1:2] * ab[k] + b[:, 2:3] * ac[k]  # noqa: E731
-        region = bary[thin]
-        ok = np.isfinite(region).all(axis=1)
-        d_region = np.where(ok, np.linalg.norm(pts(np.nan_to_num(region), thin) - P[thin], axis=1), np.inf)
-        d_edge = np.linalg.norm(pts(edge, thin) - P[thin], axis=1)
-        bary[thin] = np.where((d_edge <= d_region)[:, None], edge, region)
+        a, e1, e2, p = A[thin], ab[thin], ac[thin], P[thin]
+
+        def off(b: np.ndarray) -> np.ndarray:
+            return np.linalg.norm(a + b[:, 1:2] * e1 + b[:, 2:3] * e2 - p, axis=1)
+
+        edge, region = _closest_on_edges(p, a, B[thin], C[thin]), bary[thin]
+        d_region = np.where(np.isfinite(region).all(axis=1), off(np.nan_to_num(region)), np.inf)
+        bary[thin] = np.where((off(edge) <= d_region)[:, None], edge, region)
         v, w = bary[:, 1], bary[:, 2]
     return A + v[:, None] * ab + w[:, None] * ac, bary
 

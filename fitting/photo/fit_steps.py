@@ -66,7 +66,6 @@ def vertices_allowed(unlabelled, F: np.ndarray, n: int) -> np.ndarray:
     return ~never
 
 
-
 def outline_vertices(scene, skin: str, V0: np.ndarray, F: np.ndarray, unlabelled) -> np.ndarray:
     """(n,) bool Face vertices V0 (n, 3), F (f, 3) that may meet the photos' outline."""
 

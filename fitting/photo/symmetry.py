@@ -30,9 +30,9 @@ half.  Given each person's grid exactly (bench/photo_far_half_study.py, docs/pho
 project's synthetic people, made from the generic head so its depth is right for them by
 construction, 0.9-3.4 against 0.8-2.7 mm, lower on 9 of 14).  On the second renderer's
 photos (bench/photo_foreign_study.py) it took the fitted pairs from 0.69-1.10 mm median and
-3.1-5.4 mm p95 to 0.51-0.90 and 2.2-4.2.  The weight itself matters little (seed 0's labels deformed
-again with 0.25 and with 1: the face 0.87 / 3.00 and 0.86 / 3.01 mm); 0.25 keeps a mirrored
-depth from outweighing a node that is triangulated."""
+3.1-5.4 mm p95 to 0.51-0.90 and 2.2-4.2.  The weight itself matters little (seed 0's labels
+deformed again with 0.25 and with 1: the face 0.87 / 3.00 and 0.86 / 3.01 mm); 0.25 keeps a
+mirrored depth from outweighing a node that is triangulated."""
 
 MAX_ACROSS_MM = 3.0
 """Farthest (mm) a twin's reflection may pass from the ray of a node seen by one photo for
