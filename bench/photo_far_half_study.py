@@ -65,6 +65,7 @@ class _Generic:
         self.gm = grid_model(generic_grid(node, self.fps), len(self.V0))
         self.face = generic_regions()["face"]
         self.twin = mirror_nodes(self.V0, self.gm.nodes)
+        self.vertex_twin = mirror_nodes(self.V0, np.arange(len(self.V0)))
         self.allowed = ~(default_unlabelled(self.F, len(self.V0)) | rim_mask(self.F, len(self.V0)))[self.gm.nodes]
         self.far = self.face & (self.V0[:, 0] < -10.0)
 
@@ -116,8 +117,8 @@ def _asymmetry(g: _Generic, T: np.ndarray) -> tuple:
     """(median, p95 mm) of the person's mirrored face (T (n, 3) reflected, then rigidly laid on T
     by its vertices' twins) to their face: how far their far half is from their near half's
     mirror image, across the surface."""
+    twin = g.vertex_twin
     idx = np.flatnonzero(g.face)
-    twin = mirror_nodes(g.V0, np.arange(len(g.V0)))
     idx = idx[twin[idx] >= 0]
     mirrored = T * [-1.0, 1.0, 1.0]
     M = umeyama(mirrored[twin[idx]], T[idx], with_scale=False)

@@ -22,7 +22,7 @@ from fitting.photo.texture import photo_texture, texel_colors_at_vertices
 from fitting.rigid import invert, transform_points, umeyama
 from headmodel.geometry import vertex_normals
 
-__all__ = ["read_photos", "vertices_allowed", "face_cover_of", "outline_vertices", "place_generic", "face_landmarks",
+__all__ = ["read_photos", "vertices_allowed", "outline_vertices", "place_generic", "face_landmarks",
            "feature_start", "best_start_rounds", "fit_evidence", "to_model_frame", "bake_texture"]
 
 
@@ -134,8 +134,7 @@ def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec
         # every start but the grid's own is first deformed onto the outline alone
         rest, Vcur, labels, report = fit_rounds(M, {**ctx, "pre_outline": pose_info.get("outline_refit", False)
                                                     or len(runs) > 1})
-        report["evidence"] = fit_evidence(ctx, M, rest, Vcur, labels)
-        report["face_cover"] = face_cover_of(ctx, M, Vcur, labels)
+        report["evidence"], report["face_cover"] = fit_evidence(ctx, M, rest, Vcur, labels)
         face_covers.append({v: round(d["share"], 3) for v, d in report["face_cover"].items()})
         return rest, Vcur, labels, report
 
@@ -151,31 +150,22 @@ def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec
 
 
 def fit_evidence(ctx: dict, M0: np.ndarray, rest: np.ndarray, Vcur: np.ndarray, labels: dict):
-    """(off_paint, squeezed) of fitting.photo.evidence for the fit Vcur (n, 3) of the start
-    M0 (4, 4), the placed generic rest (n, 3) and labels {view: (J,)}; ctx the fit's shared
-    state (its seconds go to sec['evidence_s'])."""
+    """((off_paint, squeezed), face_cover) of fitting.photo.evidence for the fit Vcur (n, 3) of
+    the start M0 (4, 4), the placed generic rest (n, 3) and labels {view: (J,)}, the fitted
+    head's occluder built once for both; ctx the fit's shared state (its seconds go to
+    sec['evidence_s'])."""
 
     t = time.perf_counter()
     occ_V, occ_F, face_rows = occluder(ctx["scene"], ctx["skin"], M0)
     occ_V[face_rows] = Vcur
-    off = evidence.off_paint_shares(ctx["cams"], {v: d.skel for v, d in ctx["dets"].items()}, labels, Vcur,
-                                    ctx["F"], (occ_V, occ_F), ctx["gm"], ctx["allowed"])
-    sq = evidence.squeezed(rest, Vcur, ctx["gm"], ctx["allowed"], labels)
+    dets, cams, gm, allowed = ctx["dets"], ctx["cams"], ctx["gm"], ctx["allowed"]
+    off = evidence.off_paint_shares(cams, {v: d.skel for v, d in dets.items()}, labels, Vcur, ctx["F"],
+                                    (occ_V, occ_F), gm, allowed)
+    sq = evidence.squeezed(rest, Vcur, gm, allowed, labels)
+    cover = evidence.face_cover(cams, {v: d.points for v, d in dets.items()}, labels, Vcur, ctx["F"], (occ_V, occ_F),
+                                ctx["allowed_vertices"])
     ctx["sec"]["evidence_s"] = ctx["sec"].get("evidence_s", 0.0) + time.perf_counter() - t
-    return off, sq
-
-
-def face_cover_of(ctx: dict, M0: np.ndarray, Vcur: np.ndarray, labels: dict) -> dict:
-    """fitting.photo.evidence.face_cover of the fit Vcur (n, 3) of the start M0 (4, 4) with
-    labels {view: (J,)}; ctx the fit's shared state (its seconds go to sec['evidence_s'])."""
-
-    t = time.perf_counter()
-    occ_V, occ_F, face_rows = occluder(ctx["scene"], ctx["skin"], M0)
-    occ_V[face_rows] = Vcur
-    out = evidence.face_cover(ctx["cams"], {v: d.points for v, d in ctx["dets"].items()}, labels, Vcur, ctx["F"],
-                              (occ_V, occ_F), ctx["allowed_vertices"])
-    ctx["sec"]["evidence_s"] = ctx["sec"].get("evidence_s", 0.0) + time.perf_counter() - t
-    return out
+    return (off, sq), cover
 
 
 def to_model_frame(scene, ifs, skin: str, Mskin: np.ndarray, M0: np.ndarray, V0: np.ndarray,
