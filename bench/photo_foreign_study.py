@@ -6,6 +6,7 @@ a Bayer sensor's noise, sharpening and JPEG (tests/helpers/foreign_scene.py,
 foreign_render.py: nothing of synth.photos).  No cameras.json: the board calibrates.
 
     PYTHONPATH=. .venv/bin/python bench/photo_foreign_study.py --seeds 0-11 [--jobs 2] [--doc] [--option mirror_weight=0.25]
+        [--set fitting.photo.grid_detect.SPUR_WIDTHS=0] [--renders DIR]
 
 Each seed is one person and one look (drawn from the seed: JPEG 4:2:0 at quality 85-95 on
 most, 4:2:2, 4:4:4 or PNG on every fourth, no shirt on every third, a paint other than dark
@@ -13,7 +14,8 @@ blue on every fifth; on dark skin a light paint, as a painter would choose).  A 
 (the fitted Face mapped by the true board pose against the identity's skin), also for a
 refused fit with the refusals lifted (so a refusal can be told right or wrong).  --doc
 replaces the section "Another renderer" of docs/photo_study.md.  Needs the ICT corpus
-(HEADFORGE_CORPORA, tests/helpers/corpora.py); ~1.5 min a seed.
+(HEADFORGE_CORPORA, tests/helpers/corpora.py); ~1.5 min a seed, a few seconds to fit
+when its photos are already under --renders (bench/_foreign_renders.py).
 """
 
 from __future__ import annotations
@@ -31,7 +33,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
-from _overrides import literal  # noqa: E402
+from _foreign_renders import RENDERS, rendered  # noqa: E402
+from _overrides import applied, literal, parse_set  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 
 _CACHE = Path(tempfile.gettempdir()) / "headforge_foreign_heads"
@@ -87,24 +90,27 @@ def _start_and_features(res) -> dict:
             "face_features": res.metrics.get("face_features")}
 
 
-def study_row(seed: int, options: dict | None = None) -> dict:
-    """Render, fit and measure one seed (see the module docstring); options: the fit's
-    (fitting.photo.fit_photos.PhotoFitOptions) changes from its defaults."""
+def study_row(seed: int, options: dict | None = None, sets: tuple = (), renders: Path | None = None) -> dict:
+    """Render (or read from renders: _foreign_renders.rendered), fit and measure one seed (see
+    the module docstring); options: the fit's (fitting.photo.fit_photos.PhotoFitOptions)
+    changes from its defaults; sets: ``MODULE.ATTR=VALUE`` texts (_overrides.parse_set) in
+    place for the fit."""
     options = dict(options or {})
     from headmodel.errors import InputError
     from helpers.corpora import corpora_root
-    from helpers.foreign_subjects import foreign_errors, ict_painted_head, write_foreign_subject
+    from helpers.foreign_subjects import foreign_errors, ict_painted_head
     from helpers.ict_family import ICT_FILE, load_ict
 
     look, words = look_for(seed)
     head = ict_painted_head(load_ict(corpora_root().joinpath(*ICT_FILE)), seed, _CACHE)
-    row = {"seed": seed, "look": words, **({"options": options} if options else {})}
-    with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        subject, truth = write_foreign_subject(Path(tmp) / f"foreign_{seed:03d}", head, seed, look)
-        row["render_s"] = round(time.perf_counter() - t, 1)
-        row["skin_tone"] = truth["info"]["skin_tone"]
-        t = time.perf_counter()
+    row = {"seed": seed, "look": words, **({"options": options} if options else {}), **({"sets": list(sets)} if sets
+                                                                                          else {})}
+    t = time.perf_counter()
+    subject, truth = rendered(seed, head, look, renders)
+    row["render_s"] = round(time.perf_counter() - t, 1)
+    row["skin_tone"] = truth["info"]["skin_tone"]
+    t = time.perf_counter()
+    with applied([parse_set(x) for x in sets]):
         try:
             res = _fit(subject, lifted=False, options=options)
             row.update(fitted=True, **foreign_errors(res, truth), **_start_and_features(res))
@@ -117,7 +123,7 @@ def study_row(seed: int, options: dict | None = None) -> dict:
                 row.update({f"lifted_{k}": v for k, v in lifted.items()})
             except InputError as e2:
                 row["lifted_refusal"] = str(e2)
-        row["fit_s"] = round(time.perf_counter() - t, 1)
+    row["fit_s"] = round(time.perf_counter() - t, 1)
     return row
 
 
@@ -152,18 +158,23 @@ def main(argv) -> int:
     ap.add_argument("--doc", action="store_true")
     ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
                     help="a photo-fit option (PhotoFitOptions field) changed for this run, e.g. mirror_weight=0.25")
+    ap.add_argument("--set", action="append", default=[], metavar="MODULE.ATTR=VALUE",
+                    help="a module constant replaced for this run, e.g. fitting.photo.grid_detect.SPUR_WIDTHS=0")
+    ap.add_argument("--renders", type=Path, default=RENDERS, help="where the renders are kept for the next run")
     a = ap.parse_args(argv)
     seeds = seed_list(a.seeds)
     options = {}
     for text in a.option:
         name, _, value = text.partition("=")
         options[name] = literal(value)
-    if a.doc and options:
-        raise SystemExit("--doc writes the table of the fit's defaults: leave --option out")
+    if a.doc and (options or a.set):
+        raise SystemExit("--doc writes the table of the fit's defaults: leave --option and --set out")
+    for text in a.set:
+        parse_set(text)                   # a wrong name stops here, not in every worker
     rows = []
     _LOG.parent.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(a.jobs) as pool, _LOG.open("a") as log:
-        for row in pool.map(partial(study_row, options=options), seeds):
+        for row in pool.map(partial(study_row, options=options, sets=tuple(a.set), renders=a.renders), seeds):
             rows.append(row)
             log.write(json.dumps(row) + "\n")
             log.flush()

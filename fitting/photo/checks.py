@@ -116,24 +116,29 @@ def check_grid(labels: dict, dets: dict, names: dict | None) -> None:
                              "and in view?", path=_name(names, v))
 
 
-def labelling_shares(labels: dict, n_junctions: dict) -> tuple[float, dict]:
+def labelling_shares(labels: dict, n_junctions: dict, counted: dict | None = None) -> tuple[float, dict]:
     """(share of all junctions labelled, {view: share of its junctions}) for labels
-    {view: (J,) int64} and n_junctions {view: int}."""
+    {view: (J,) int64} and n_junctions {view: int}; counted {view: (J,) bool} the junctions
+    that count (starts.covered), or None for all."""
 
-    per = {v: covered({v: lab}, {v: n_junctions[v]}) for v, lab in labels.items()}
-    return covered(labels, {v: n_junctions[v] for v in labels}), per
+    per = {v: covered({v: lab}, {v: n_junctions[v]}, None if counted is None else {v: counted[v]})
+           for v, lab in labels.items()}
+    return covered(labels, {v: n_junctions[v] for v in labels}, counted), per
 
 
 def check_labelling(labels: dict, n_junctions: dict, names: dict | None, starts_tried: int,
-                    min_cover: float | None = None, min_view_cover: float | None = None) -> dict:
+                    min_cover: float | None = None, min_view_cover: float | None = None, *,
+                    counted: dict | None = None) -> dict:
     """Refuse (InputError naming the photo that labels worst) a labelling that takes up
     too few junctions overall or in one photo: the grid was matched from a wrong start.
     labels {view: (J,) int64}; n_junctions {view: int}; min_cover, min_view_cover: default
-    MIN_COVER, MIN_VIEW_COVER.  returns the shares (for metrics)."""
+    MIN_COVER, MIN_VIEW_COVER; counted {view: (J,) bool}: the junctions that count (a
+    spur's branch point on one line does not: grid_detect.SPUR_WIDTHS), n_junctions
+    counting those.  returns the shares (for metrics)."""
 
     min_cover = MIN_COVER if min_cover is None else min_cover
     min_view_cover = MIN_VIEW_COVER if min_view_cover is None else min_view_cover
-    total, per = labelling_shares(labels, n_junctions)
+    total, per = labelling_shares(labels, n_junctions, counted)
     worst = min(per, key=per.get)
     if total < min_cover or per[worst] < min_view_cover:
         raise InputError(

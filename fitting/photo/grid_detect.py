@@ -24,7 +24,8 @@ from fitting.photo.checks import MIN_LABELLED
 from fitting.photo.paint_colour import direction_cores, find_paint_direction
 from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask, thinned
 
-__all__ = ["GridDetection", "paint_mask", "skeleton", "junctions", "junction_graph", "detect_grid", "junctions_outside"]
+__all__ = ["SPUR_WIDTHS", "GridDetection", "paint_mask", "skeleton", "spurless", "pruned", "junctions", "junction_graph",
+           "detect_grid", "junctions_outside"]
 
 _NB = np.array([(-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1)])  # ring order
 
@@ -36,7 +37,8 @@ class GridDetection:
     mask (H, W) bool paint; skel (H, W) bool centre lines; refined (J,) bool junctions
     placed by their branch lines (see :func:`junctions`); paint_direction (3,) float64 unit
     RGB direction of a paint found by its colour (:func:`detect_grid`), None for the default
-    dark blue."""
+    dark blue; along_line (J,) bool junctions that are a spur's branch point on one line
+    (SPUR_WIDTHS; None: not looked for)."""
 
     points: np.ndarray
     edges: np.ndarray
@@ -45,6 +47,7 @@ class GridDetection:
     skel: np.ndarray
     refined: np.ndarray | None = None
     paint_direction: np.ndarray | None = None
+    along_line: np.ndarray | None = None
 
 
 def junctions_outside(det: GridDetection, area: np.ndarray) -> GridDetection:
@@ -58,7 +61,8 @@ def junctions_outside(det: GridDetection, area: np.ndarray) -> GridDetection:
         return det
     both = keep[det.edges].all(axis=1)
     return replace(det, points=det.points[keep], edges=(np.cumsum(keep) - 1)[det.edges[both]],
-                   edge_px=det.edge_px[both], refined=None if det.refined is None else det.refined[keep])
+                   edge_px=det.edge_px[both], refined=None if det.refined is None else det.refined[keep],
+                   along_line=None if det.along_line is None else det.along_line[keep])
 
 
 def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 0.2, floor: float = -25.0,
@@ -85,6 +89,13 @@ def paint_mask(image: np.ndarray, contrast: float = 20.0, rel_contrast: float = 
     return m & region if region is not None else m
 
 
+SPUR_WIDTHS = 1.0
+"""A skeleton branch that leaves a junction and ends free within this many line widths is a
+spur of the thinning (a bump of a wobbly or blotchy line), not a painted line: its branch
+point is a junction along one line (GridDetection.along_line), which the labelling's cover
+does not count (fitting.photo.starts.covered).  docs/photo_study.md "Spurs" measures it."""
+
+
 def skeleton(mask: np.ndarray, min_area: int = 30) -> np.ndarray:
     """(H, W) bool one-pixel centre lines of ``mask`` (H, W) bool, specks below min_area px dropped."""
     import cv2
@@ -94,6 +105,49 @@ def skeleton(mask: np.ndarray, min_area: int = 30) -> np.ndarray:
     keep = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= min_area)
     keep = keep[keep > 0]
     return thinned(np.isin(lab, keep))
+
+
+def spurless(skel: np.ndarray, mask: np.ndarray, spur_widths: float | None = None) -> np.ndarray:
+    """(H, W) bool the skeleton skel (H, W) bool of mask (H, W) bool with its spurs no longer
+    than spur_widths (None: SPUR_WIDTHS, looked up at the call) times the lines' mean width
+    (the mask's area over its centre lines' length) cut off (:func:`pruned`).  A junction it
+    takes away is along a line (GridDetection.along_line); the junctions and the photo's
+    centre lines stay those of the whole skeleton."""
+    w = SPUR_WIDTHS if spur_widths is None else spur_widths
+    if w <= 0 or not skel.any():
+        return skel
+    return pruned(skel, w * mask.sum() / skel.sum())
+
+
+def pruned(skel: np.ndarray, max_px: float) -> np.ndarray:
+    """(H, W) bool the skeleton skel (H, W) bool without its spurs: its free ends are eaten
+    back max_px pixels (what is shorter from a junction or on its own goes), then the ends
+    left grow back the same length along the eaten pixels (a line that ends free keeps its
+    length; a spur has no end left to grow from)."""
+    import cv2
+
+    n = int(round(max_px))
+    kept = skel.copy()
+    for _ in range(n):
+        end = kept & _free_end(kept)
+        if not end.any():
+            break
+        kept &= ~end
+    # grown through the eaten pixels only: through the kept ones it would reach a spur's root
+    eaten, grown = skel & ~kept, kept & _free_end(kept)
+    for _ in range(n):
+        grown |= (cv2.dilate(grown.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0) & eaten
+    return kept | grown
+
+
+def _free_end(skel: np.ndarray) -> np.ndarray:
+    """(H, W) bool pixels whose skeleton neighbours (at most 3) form one run round them: the
+    end of a line, or a spur's root beside the line it leaves; taking one away keeps the rest
+    connected."""
+    ring = _ring(skel).astype(np.int8)
+    runs = ((ring == 0) & (np.roll(ring, -1, axis=0) == 1)).sum(axis=0)
+    count = ring.sum(axis=0)
+    return skel & (runs == 1) & (count <= 3)
 
 
 def _ring(skel: np.ndarray) -> np.ndarray:
@@ -320,10 +374,23 @@ def _finished(ln: _Lines, paint_direction: np.ndarray | None = None) -> GridDete
     if ln.skel is None:
         z = np.zeros((0, 2))
         return GridDetection(z, np.zeros((0, 2), np.int64), np.zeros(0), m, np.zeros_like(m), np.zeros(0, bool),
-                             paint_direction)
+                             paint_direction, np.zeros(0, bool))
     x0, y0, x1, y1 = ln.box
     pts, zones, branches, refined = _placed(ln.start, ln.zones, ln.branches, ln.strength, _FIT_PX)
     e, L = junction_graph(zones, branches, len(pts))
     sk = np.zeros_like(m)
     sk[y0:y1, x0:x1] = ln.skel
-    return GridDetection(pts + np.array([x0, y0], dtype=np.float64), e, L, m, sk, refined, paint_direction)
+    return GridDetection(pts + np.array([x0, y0], dtype=np.float64), e, L, m, sk, refined, paint_direction,
+                         _along_line(ln))
+
+
+def _along_line(ln: _Lines) -> np.ndarray:
+    """(J,) bool junction zones of ln that the spur cut (:func:`spurless`) takes away: no
+    junction of the cut skeleton within a zone's merging reach of its centre."""
+    from scipy.spatial import cKDTree
+
+    if SPUR_WIDTHS <= 0 or len(ln.start) == 0:
+        return np.zeros(len(ln.start), bool)
+    x0, y0, x1, y1 = ln.box
+    cut = _zones(spurless(ln.skel, ln.mask[y0:y1, x0:x1]), _MERGE_PX)[0]
+    return cKDTree(cut).query(ln.start)[0] > _MERGE_PX + 1.0 if len(cut) else np.ones(len(ln.start), bool)

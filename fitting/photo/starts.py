@@ -26,13 +26,16 @@ without trying the others: seeds 1-6 cover 0.63-0.70 at the defaults; a start lo
 column off covered about half that."""
 
 
-def covered(labels: dict, n_junctions: dict) -> float:
-    """Share of the junctions ({view: count}) labelled ({view: (J,) int64, -1 none})."""
+def covered(labels: dict, n_junctions: dict, counted: dict | None = None) -> float:
+    """Share of the junctions ({view: count}) labelled ({view: (J,) int64, -1 none}); with
+    counted ({view: (J,) bool}) only those junctions count, and n_junctions should count them."""
+    if counted is not None:
+        labels = {v: np.where(counted[v], lab, -1) for v, lab in labels.items()}
     return sum(int((lab >= 0).sum()) for lab in labels.values()) / max(1, sum(n_junctions.values()))
 
 
 def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_COVER, sec: dict | None = None,
-               covers: list | None = None, passes=None):
+               covers: list | None = None, passes=None, counted: dict | None = None):
     """Run starts until one covers well.
 
     starts : [(4, 4) pose, or a function of no arguments giving one or None (computed only
@@ -41,7 +44,8 @@ def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_CO
     covers: filled with each tried start's cover (share of junctions labelled).
     passes(result of run) -> bool: whether its own evidence accepts the start (default all
     do); a start that covers well but does not pass makes the others run too, and of the
-    starts that pass the one covering most is kept (of all, when none passes).
+    starts that pass the one covering most is kept (of all, when none passes).  counted: the
+    junctions the cover counts (see :func:`covered`).
     returns ((M, rest, Vcur, labels, report) of the start kept, number of starts tried)."""
     runs, shares, passed = [], [], []
     for start in starts:
@@ -54,7 +58,7 @@ def best_start(starts: list, run, n_junctions: dict, good_cover: float = GOOD_CO
                 continue
             start = np.asarray(start)
         runs.append((start, *run(start)))
-        share = covered(runs[-1][3], n_junctions)
+        share = covered(runs[-1][3], n_junctions, counted)
         shares.append(share)
         if covers is not None:
             covers.append(round(share, 3))

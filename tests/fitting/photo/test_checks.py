@@ -39,6 +39,24 @@ def test_one_photo_that_labels_too_little_is_named_even_when_the_total_passes():
         check_labelling({"front": _labels(300, k_front), "side": _labels(170, k_side)}, n, None, 1)
 
 
+def test_junctions_along_a_line_do_not_count_in_the_cover():
+    """A spur's branch point (grid_detect.GridDetection.along_line) is no crossing a label
+    could explain: left out of both sides of the share, a labelling refused over all
+    junctions at 40 % passes at 44 %, and a label on such a junction does not count."""
+    n = {"front": 300, "side": 170}
+    labels = {"front": _labels(300, 120), "side": _labels(170, 68)}          # 40 % of 470
+    with pytest.raises(InputError, match="40% of both"):
+        check_labelling(labels, n, None, 1)
+    # 30 unlabelled front junctions and 10 side ones lie along lines
+    counted = {"front": np.arange(300) < 270, "side": np.arange(170) < 160}
+    out = check_labelling(labels, {v: int(c.sum()) for v, c in counted.items()}, None, 1, counted=counted)
+    assert out["labelled_share_all"] == pytest.approx(188 / 430, abs=1e-3)
+    # the labels themselves on along-line junctions: not counted either
+    on_lines = {"front": ~(np.arange(300) < 120), "side": ~(np.arange(170) < 68)}
+    with pytest.raises(InputError, match="0% of this photo"):
+        check_labelling(labels, {"front": 180, "side": 102}, None, 1, counted=on_lines)
+
+
 def test_a_face_far_off_the_outline_is_refused_naming_the_photo():
     from fitting.photo.checks import MAX_OUTLINE_PX, check_outline
 

@@ -95,6 +95,21 @@ def test_a_right_fit_puts_the_eyes_mouth_and_nose_on_the_front_photo_s_landmarks
     ff = fitted[0].metrics["face_features"]
     assert ff["largest_share"] < 0.10, ff
     assert fitted[0].metrics["initial_pose"]["face_features"]["landmarks"] == 7
+
+
+def test_the_cover_leaves_out_the_few_junctions_along_a_line(fitted):
+    """The synthetic photos' lines are clean: of their junctions 1-3 % are a spur's branch
+    point along a line (docs/photo_study.md "Spurs": 6760 -> 6609 over seeds 1-14), which the
+    labelling's shares leave out of both sides."""
+    m = fitted[0].metrics
+    along, n = m["labelling"]["junctions_along_lines"], m["grid_junctions"]
+    for v in ("front", "side"):
+        assert 0 <= along[v] <= 0.05 * n[v], (v, along, n)
+    # the labels on counted junctions over the counted ones: at most all labels over them
+    labelled = sum(m["grid_junctions_labelled"].values())
+    assert m["labelling"]["labelled_share_all"] <= labelled / (sum(n.values()) - sum(along.values())) + 1e-3
+
+
 def test_the_far_half_takes_its_depth_from_the_near_half_s_mirror_image_by_default(fitted):
     """fitting.photo.symmetry.MIRROR_WEIGHT: nodes only the front photo sees get their
     triangulated twin's reflected depth (seed 1: 68 such targets in the last round; none with
@@ -212,8 +227,13 @@ def test_a_face_wider_than_the_paint_suggests_is_placed_by_the_start_search(tmp_
     right, face p95 7.3 mm) and needed the outline to send it back; without the outline it was
     refused.  The search moves the start 17 mm (cost 19.5 -> 15.1), the grid's own pose then
     lies 4.5 px off the outline (no refit), and the fit is right with the outline and without
-    it.  Measured: front 0.982 / 0.982 right, side 1.000, face 0.26 / 1.28 mm (without the
-    outline 0.29 / 1.63), feature points 0.86 / 0.82 mm."""
+    it.  Measured before the mirror prior: front 0.982 / 0.982 right, side 1.000, face 0.26 /
+    1.28 mm (without the outline 0.29 / 1.63), feature points 0.86 / 0.82 mm.  Seed 6 is the
+    most asymmetric of the synthetic people 1-14, whose far half the mirror prior (the default
+    since 25 Dec) costs most (docs/photo_study.md "Mirror prior": 1.17 -> 3.03 mm p95 on its
+    PNG photos): here 0.40 / 2.93 mm, front 0.98 right, and 3.11 / 3.13 mm when the junctions
+    were found on a skeleton with its spurs cut (tried, docs/photo_study.md "Spurs"); so the
+    p95 bound is the JPEG test's 3.5 mm."""
     import functools
 
     import fitting.photo.fit_steps as fit_steps
@@ -229,7 +249,7 @@ def test_a_face_wider_than_the_paint_suggests_is_placed_by_the_start_search(tmp_
     assert acc["front"] >= 0.96 and acc["side"] >= 0.98, acc
     e = shape_errors(res, truth, subject / "truth")
     assert e["face_fit_to_truth_mm_median"] <= 1.0, e
-    assert e["face_fit_to_truth_mm_p95"] <= 3.0 and e["feature_point_error_mm_median"] <= 2.0, e
+    assert e["face_fit_to_truth_mm_p95"] <= 3.5 and e["feature_point_error_mm_median"] <= 2.0, e
     # without the outline the grid alone now places it right too
     res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
                                 subject / "photos" / "cameras.json", texture=False, outline_weight=0.0,
