@@ -98,9 +98,9 @@ def test_a_right_fit_puts_the_eyes_mouth_and_nose_on_the_front_photo_s_landmarks
 
 
 def test_the_cover_leaves_out_the_few_junctions_along_a_line(fitted):
-    """The synthetic photos' lines are clean: of their junctions 1-3 % are a spur's branch
-    point along a line (docs/photo_study.md "Spurs": 6760 -> 6609 over seeds 1-14), which the
-    labelling's shares leave out of both sides."""
+    """The synthetic photos' lines are clean: few of their junctions are a spur's branch point
+    along a line (seed 1: 9 of 310 front, 6 of 187 side; 292 of 6760 over seeds 1-14,
+    docs/photo_study.md "Spurs"), which the labelling's shares leave out of both sides."""
     m = fitted[0].metrics
     along, n = m["labelling"]["junctions_along_lines"], m["grid_junctions"]
     for v in ("front", "side"):
