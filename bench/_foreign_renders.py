@@ -9,9 +9,13 @@ import shutil
 import tempfile
 from pathlib import Path
 
-__all__ = ["RENDERS", "rendered"]
+__all__ = ["HEADS", "RENDERS", "rendered"]
+
+HEADS = Path(tempfile.gettempdir()) / "headforge_foreign_heads"
+"""Where helpers.foreign_subjects.ict_painted_head keeps the painted heads."""
 
 RENDERS = Path(tempfile.gettempdir()) / "headforge_foreign_renders"
+"""Where the photo pairs are kept."""
 
 
 def rendered(seed: int, head, look, renders: Path | None = None) -> tuple[Path, dict]:

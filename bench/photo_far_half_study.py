@@ -141,11 +141,11 @@ def _ict(seeds):
     from helpers.corpora import corpora_root
     from helpers.foreign_subjects import ict_painted_head
     from helpers.ict_family import ICT_FILE, load_ict
-    from photo_foreign_study import _CACHE
+    from _foreign_renders import HEADS
 
     ict = load_ict(corpora_root().joinpath(*ICT_FILE))
     for s in seeds:
-        yield f"ICT {s}", ict_painted_head(ict, s, _CACHE).face
+        yield f"ICT {s}", ict_painted_head(ict, s, HEADS).face
 
 
 def _real(g: _Generic):

@@ -33,11 +33,10 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
-from _foreign_renders import RENDERS, rendered  # noqa: E402
+from _foreign_renders import HEADS, RENDERS, rendered  # noqa: E402
 from _overrides import applied, literal, parse_set  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 
-_CACHE = Path(tempfile.gettempdir()) / "headforge_foreign_heads"
 _LOG = Path(tempfile.gettempdir()) / "photo_foreign_study.jsonl"
 
 
@@ -102,7 +101,7 @@ def study_row(seed: int, options: dict | None = None, sets: tuple = (), renders:
     from helpers.ict_family import ICT_FILE, load_ict
 
     look, words = look_for(seed)
-    head = ict_painted_head(load_ict(corpora_root().joinpath(*ICT_FILE)), seed, _CACHE)
+    head = ict_painted_head(load_ict(corpora_root().joinpath(*ICT_FILE)), seed, HEADS)
     row = {"seed": seed, "look": words, **({"options": options} if options else {}), **({"sets": list(sets)} if sets
                                                                                           else {})}
     t = time.perf_counter()

@@ -30,37 +30,31 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests"), str(ROOT / "bench")]
 from _doc_sections import replace_subsection  # noqa: E402
-from _foreign_renders import RENDERS, rendered  # noqa: E402
+from _foreign_renders import HEADS, RENDERS, rendered  # noqa: E402
 from _seeds import seed_list  # noqa: E402
 
 NEAR_PX = 3.0
 
 
-def _foreign_truth(seed: int, renders: Path):
+def _foreign_truth(seed: int, renders: Path, ict: dict, gm):
     """(subject folder, {view: (true node pixels (N, 2), shown (N,) bool)}) of a second-renderer
-    seed, rendered once into renders."""
+    seed, rendered once into renders; ict the ICT-FaceKit corpus (helpers.ict_family.load_ict),
+    gm the generic grid (fitting.photo.pose.GridModel)."""
     import cv2
     import open3d as o3d
 
-    from helpers.corpora import corpora_root
     from helpers.foreign_scene import foreign_scene
     from helpers.foreign_subjects import BOARD, ict_painted_head
-    from helpers.ict_family import ICT_FILE, load_ict
-    from headmodel.generic import load_generic_head
-    from headmodel.grid import generic_grid
+    from headmodel.geometry import face_normals
     from headmodel.surface_distance import point_to_surface
-    from fitting.photo.pose import grid_model
-    from photo_foreign_study import _CACHE, look_for
+    from photo_foreign_study import look_for
 
-    head = ict_painted_head(load_ict(corpora_root().joinpath(*ICT_FILE)), seed, _CACHE)
+    head = ict_painted_head(ict, seed, HEADS)
     look, _ = look_for(seed)
     subject, _ = rendered(seed, head, look, renders)
     scene = foreign_scene(head, BOARD, np.random.default_rng([seed, 1818]), look)
-    generic, fps = load_generic_head()
-    gm = grid_model(generic_grid(generic.node("Face"), fps), len(head.face))
     d, P, tri, _ = point_to_surface(head.face[gm.nodes], head.V, head.F)
-    n = np.cross(head.V[head.F[tri, 1]] - head.V[head.F[tri, 0]], head.V[head.F[tri, 2]] - head.V[head.F[tri, 0]])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    n = face_normals(head.V, head.F)[tri]
     rs = o3d.t.geometry.RaycastingScene()
     for m in scene.meshes:
         rs.add_triangles(m.V.astype(np.float32), m.F.astype(np.uint32))
@@ -76,6 +70,19 @@ def _foreign_truth(seed: int, renders: Path):
         uv, _ = cv2.projectPoints(P, cv2.Rodrigues(cam["R"])[0], cam["t"], cam["K"], cam["dist"])
         out[view] = (uv[:, 0], facing & first & (d < 4.0))
     return subject, out
+
+
+def _corpus_and_grid():
+    """(the ICT-FaceKit corpus, the generic head's GridModel), read once for every seed."""
+    from fitting.photo.pose import grid_model
+    from headmodel.generic import load_generic_head
+    from headmodel.grid import generic_grid
+    from helpers.corpora import corpora_root
+    from helpers.ict_family import ICT_FILE, load_ict
+
+    generic, fps = load_generic_head()
+    face = generic.node("Face")
+    return load_ict(corpora_root().joinpath(*ICT_FILE)), grid_model(generic_grid(face, fps), len(face.points))
 
 
 def _synth_truth(seed: int, tmp: Path):
@@ -177,16 +184,18 @@ def main(argv=None) -> int:
     widths = [float(w) for w in a.widths.split(",")]
     from helpers.foreign_subjects import BOARD
 
+    foreign = seed_list(a.foreign) if a.foreign else []
+    ict, gm = _corpus_and_grid() if foreign or a.figure else (None, None)
     if a.figure:
-        figure(*_foreign_truth(0, a.renders), ROOT / "docs" / "photo_spurs.png")
+        figure(*_foreign_truth(0, a.renders, ict, gm), ROOT / "docs" / "photo_spurs.png")
     rows = []
     for seed in seed_list(a.synth) if a.synth else []:
         with tempfile.TemporaryDirectory() as tmp:
             subject, nodes, board = _synth_truth(seed, Path(tmp))
             rows += [{"renderer": "synthetic", "seed": seed, **r} for r in _counts(subject, board, nodes, widths)]
         print(rows[-1], flush=True)
-    for seed in seed_list(a.foreign) if a.foreign else []:
-        subject, nodes = _foreign_truth(seed, a.renders)
+    for seed in foreign:
+        subject, nodes = _foreign_truth(seed, a.renders, ict, gm)
         rows += [{"renderer": "second", "seed": seed, **r} for r in _counts(subject, BOARD, nodes, widths)]
         print(rows[-1], flush=True)
     text = table(rows, widths)

@@ -160,10 +160,10 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     # column off leaves a cheek unlabelled or wrongly labelled): photo_starts.best_start
     # the cover counts the junctions that are crossings, not a spur's branch point along a line
     counted = {v: ~d.along_line if d.along_line is not None else np.ones(len(d.points), bool) for v, d in dets.items()}
-    n_j = {v: int(c.sum()) for v, c in counted.items()}
-    (M0, rest, Vcur, labels, report), tried = best_start_rounds(M0, pose_info, {**ctx, "counted": counted}, n_j, sec)
+    (M0, rest, Vcur, labels, report), tried = best_start_rounds(M0, pose_info, ctx, counted, sec)
     check_grid(labels, dets, names)
-    report["labelling"] = check_labelling(labels, n_j, names, tried, counted=counted)
+    report["labelling"] = check_labelling(labels, {v: int(c.sum()) for v, c in counted.items()}, names, tried,
+                                          counted=counted)
     report["labelling"]["junctions_along_lines"] = {v: int((~c).sum()) for v, c in counted.items()}
     check_outline(report["outline_px"], names)
     report["confidence"] = check_confidence(*report.pop("evidence"), names)

@@ -119,11 +119,11 @@ def feature_start(cam, M0: np.ndarray, points: dict, marks, info: dict):
     return start
 
 
-def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec: dict):
+def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, counted: dict, sec: dict):
     """The label/deform rounds (fit_photos._rounds, shared state ctx) from the start M0 (4, 4)
     and, only when its labels cover poorly or its evidence refuses it (fit_evidence), from
-    pose_info's alternatives (photo_starts.best_start).  n_j {view: junction count}; the
-    cover counts ctx['counted'] {view: (J,) bool} junctions when ctx has it.
+    pose_info's alternatives (photo_starts.best_start).  counted {view: (J,) bool}: the
+    junctions the cover counts (not those along a line: grid_detect.GridDetection.along_line).
     returns ((M0, rest (n, 3), Vcur (n, 3), labels {view: (J,)}, report) of the start kept,
     number of starts tried); report['initial_pose'] holds pose_info, the starts tried and
     each one's cover; report['evidence'] the kept start's (off_paint, squeezed)."""
@@ -143,8 +143,8 @@ def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, n_j: dict, sec
         return confidence_headroom(*result[3]["evidence"])[1] >= 0
 
     (M0, rest, Vcur, labels, report), tried = photo_starts.best_start(
-        [M0] + pose_info.pop("alternatives", []), run, n_j, photo_starts.GOOD_COVER, sec=sec, covers=covers,
-        passes=passes, counted=ctx.get("counted"))
+        [M0] + pose_info.pop("alternatives", []), run, {v: int(c.sum()) for v, c in counted.items()},
+        photo_starts.GOOD_COVER, sec=sec, covers=covers, passes=passes, counted=counted)
     report["initial_pose"] = {**pose_info, "starts_tried": tried, "start_covers": covers,
                               "start_face_covers": face_covers}
     return (M0, rest, Vcur, labels, report), tried

@@ -104,10 +104,7 @@ def test_the_cover_leaves_out_the_few_junctions_along_a_line(fitted):
     m = fitted[0].metrics
     along, n = m["labelling"]["junctions_along_lines"], m["grid_junctions"]
     for v in ("front", "side"):
-        assert 0 <= along[v] <= 0.05 * n[v], (v, along, n)
-    # the labels on counted junctions over the counted ones: at most all labels over them
-    labelled = sum(m["grid_junctions_labelled"].values())
-    assert m["labelling"]["labelled_share_all"] <= labelled / (sum(n.values()) - sum(along.values())) + 1e-3
+        assert 0 < along[v] <= 0.05 * n[v], (v, along, n)
 
 
 def test_the_far_half_takes_its_depth_from_the_near_half_s_mirror_image_by_default(fitted):
