@@ -102,9 +102,10 @@ def normal_correction(init, F, P, N, border, smooth, p95_limit):
 
 
 def rested(V0, F, res, P, N, border, still, smooth):
-    """(NricpResult, info): the registration res (points (V, 3), residual (S,) per scan point) kept, or
-    replaced by one resting on the capture when that leaves the scan P, N (S, 3) nearer by
-    REST_MIN_GAIN: the
+    """(NricpResult, info, other NricpResult or None): the registration res (points (V, 3),
+    residual (S,) per scan point) kept, or replaced by one resting on the capture when that
+    leaves the scan P, N (S, 3) nearer by REST_MIN_GAIN (``other``: the candidate not kept,
+    for the texture to judge again, :func:`textured`): the
     part res moves furthest from the neutral V0 (V, 3) put on the scan rigidly
     (:func:`adt_synthesis.capture_rest.rigid_part_on_scan`), the face following it
     by a blend weight fitted to the scan (:func:`adt_synthesis.capture_rest.fitted_blend`),
@@ -119,7 +120,7 @@ def rested(V0, F, res, P, N, border, still, smooth):
     info = {"loss_family_mm": loss(res.residual), "kept": "family"}
     part = rigid_part_on_scan(V0, res.points, P, N)
     if part is None:
-        return res, info
+        return res, info, None
     Y, fit = fitted_blend(V0, F, res.points, part, P, N, border=border)
     Y[still] = res.points[still]
     rest = normal_correction(Y, F, P, N, border, smooth, None)
@@ -135,14 +136,15 @@ def rested(V0, F, res, P, N, border, still, smooth):
                 blend_seen=fit["seen"], blend_rms_mm=fit["rms_mm"], blend_vertices=fit["free"], blend=fit["blend"])
     if info["loss_rested_mm"] < (1.0 - REST_MIN_GAIN) * info["loss_family_mm"]:
         info["kept"] = "rested"
-        return rest, info
-    return res, info
+        return rest, info, res
+    return res, info, rest
 
 
-def textured(res, V0, F, capture, neutral_texture, frame, still, smooth, options):
+def textured(res, V0, F, capture, neutral_texture, frame, still, smooth, options, other=None):
     """(NricpResult, info or None): res (points (V, 3), residual (S,)) slid along the surface
     where the capture's texture says the skin went (:mod:`adt_synthesis.texture_flow`), then
-    put back onto the scan by the normal correction.
+    put back onto the scan by the normal correction.  other: a second candidate (NricpResult,
+    :func:`rested`'s) the texture may prefer (``info["choice"]``), or None.
 
     V0 (V, 3) the neutral skin; F (m, 3); capture: the cleaned capture ScanCloud (scan
     coordinates); neutral_texture: (neutral scan ScanCloud, (4, 4) its scan -> model pose);
@@ -162,7 +164,10 @@ def textured(res, V0, F, capture, neutral_texture, frame, still, smooth, options
     region &= ~still
     Y, info = texture_slide(res.points, F, tex, transform_points(to_model, capture.points),
                             luminance(capture.colors), region, still,
-                            lambda X: normal_refine(X, F, P, N, border, smooth=smooth), options)
+                            lambda X: normal_refine(X, F, P, N, border, smooth=smooth), options,
+                            other=None if other is None else other.points)
+    if info.get("choice", {}).get("switched"):
+        res = other
     if info["rounds_kept"]:
         res = NricpResult(Y, point_to_surface(P, Y, F)[0], np.ones(len(Y), bool))
     return res, info

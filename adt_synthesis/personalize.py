@@ -128,9 +128,10 @@ def _flow_words(metrics: dict) -> str:
         return ""
     if f.get("skipped"):
         return ", texture flow skipped (too sparse)"
+    chose = " from the other candidate (the texture agreed better)" if f.get("choice", {}).get("switched") else ""
     if not f["rounds_kept"]:
-        return ", texture flow: nothing to follow"
-    return f", texture flow {f['rounds_kept']} rounds (slide up to {f['slide_max_mm']:.1f} mm)"
+        return ", texture flow: nothing to follow" + chose
+    return f", texture flow {f['rounds_kept']} rounds (slide up to {f['slide_max_mm']:.1f} mm){chose}"
 
 
 def _marks_words(metrics: dict) -> str:

@@ -188,7 +188,8 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
                           moves furthest put on the scan as one rigid body, the face blended
                           after it, kept when it leaves the scan nearer (a jaw turning about
                           another pivot than the family's).  ``metrics["rest_on_capture"]``
-                          says what it found and which was kept
+                          says what it found and which was kept; with the texture-flow step
+                          the capture's texture may keep the other (``by_texture``)
     neutral_texture     : the neutral scan (a coloured ScanCloud in the capture's units and
                           the session's coordinates: ``scan_to_model_guess`` is its pose) or
                           None; with a coloured capture the registration ends with the
@@ -227,17 +228,20 @@ def register_scan(neutral: Scene, scan, *, rigid_mask: np.ndarray, scan_to_model
     if color_info is not None:
         sec["color_s"] = color_info.pop("seconds")
     sec["nonrigid_s"] = time.perf_counter() - t
-    rest_info = None
+    rest_info, other = None, None
     if o.rest_on_capture:
         t = time.perf_counter()
-        res, rest_info = rested(V0, F, res, P, N, work.boundary, rigid_mask, REFINE_SMOOTH)
+        res, rest_info, other = rested(V0, F, res, P, N, work.boundary, rigid_mask, REFINE_SMOOTH)
         sec["rest_s"] = time.perf_counter() - t
     flow_info = None
     # the neutral scan registered as its own capture (the baseline) has no flow by definition
     if o.neutral_texture is not None and o.texture_flow is not None and o.neutral_texture is not scan:
         t = time.perf_counter()
         res, flow_info = textured(res, V0, F, cleaned, (o.neutral_texture, scan_to_model_guess),
-                                  (to_model, P, N, work.boundary), rigid_mask, REFINE_SMOOTH, o.texture_flow)
+                                  (to_model, P, N, work.boundary), rigid_mask, REFINE_SMOOTH, o.texture_flow, other)
+        if flow_info is not None and flow_info.get("choice", {}).get("switched"):
+            # the capture's texture told the candidates apart where the scan's distance did not
+            rest_info.update(kept={"family": "rested", "rested": "family"}[rest_info["kept"]], by_texture=True)
         sec["texture_s"] = time.perf_counter() - t
     marks_info = None
     if o.neutral_texture is not None and o.marks is not None and o.neutral_texture is not scan:

@@ -19,6 +19,10 @@ freckles, moles, the lip border, brows).  Each round:
 
 A round is kept only when it lowers the photometric mismatch between the two renders, so a
 capture the registration already explains, or skin with no texture, is left as it was.
+Given the registration's other candidate (the rest stage's, :mod:`adt_synthesis.capture_rest`),
+both take a first round and the texture keeps the one whose skin then agrees with the
+capture's (``choice_gain``): the scan's distance cannot tell two candidates that both lie on
+it but put the skin in different places along it.
 """
 
 from __future__ import annotations
@@ -31,8 +35,9 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import factorized
 from fitting.scan.cleaning import median_spacing
 from headmodel.geometry import mesh_edges, vertex_normals
-from headmodel.image_sampling import sample_bilinear
 from headmodel.surface_distance import SurfacePoints, attach_points
+from adt_synthesis.texture_renders import (bilinear, framed_views, near_mask, render, texture_strength,
+                                           to_uint8)
 
 # the renders must differ by more than one 8-bit grey level where a round moves the skin:
 # below that the capture's colour cannot say where the skin went (plain skin measured
@@ -75,6 +80,12 @@ class TextureFlowOptions:
                      flow's noise on still skin, two scans sampling one texture differently:
                      0.1 mm at the families' 0.72 mm pixel)
     rounds         : render-flow-correct rounds at most
+    choice_gain    : relative drop of the mean grey difference round the face, after both
+                     starts' first rounds, that makes :func:`texture_slide` go on from the
+                     registration's other candidate instead (docs/capture_registration.md,
+                     "Which candidate the texture keeps": a round's own bar, min_gain; over
+                     seven families every switch from 2 % up helped, below it half hurt);
+                     None: the other candidate is not judged
     min_gain       : relative drop of the photometric loss a round must bring to be kept
     """
 
@@ -92,6 +103,7 @@ class TextureFlowOptions:
     max_offset_mm: float = 10.0
     shrink_px: float = 0.14
     rounds: int = 5
+    choice_gain: float | None = 0.02
     min_gain: float = 0.02
 
 
@@ -117,94 +129,6 @@ def attach_texture(V0: np.ndarray, F: np.ndarray, points: np.ndarray, colors: np
     return AttachedTexture(at.tri, at.bary, luminance(colors)[keep])
 
 
-@dataclass(frozen=True)
-class _View:
-    u: np.ndarray            # (3,) image right
-    v: np.ndarray            # (3,) image up
-    d: np.ndarray            # (3,) viewing direction (into the scene)
-    origin: np.ndarray       # (3,) the model point at pixel (0, 0), depth 0
-    pixel_mm: float
-    shape: tuple[int, int]   # (rows, columns)
-
-    def project(self, X: np.ndarray):
-        """(cols (S,), rows (S,), depth (S,) mm, larger nearer) of points X (S, 3)."""
-        R = X - self.origin
-        return R @ self.u / self.pixel_mm, -(R @ self.v) / self.pixel_mm, -(R @ self.d)
-
-    def lift(self, cols, rows, depth) -> np.ndarray:
-        """(S, 3) model points at image positions and depths (the inverse of project)."""
-        return (self.origin + np.outer(cols * self.pixel_mm, self.u) - np.outer(rows * self.pixel_mm, self.v)
-                - np.outer(depth, self.d))
-
-
-def _views(Y: np.ndarray, region: np.ndarray, yaws_deg, pixel_mm: float, normals: np.ndarray, min_facing: float,
-           margin_mm: float = 8.0):
-    """One :class:`_View` per yaw, framing the region's vertices of Y (n, 3) that face it
-    (normals (n, 3) within ``min_facing``): a side view holds its own half of the face."""
-    out = []
-    for yaw in yaws_deg:
-        a = np.radians(yaw)
-        d = np.array([-np.sin(a), 0.0, -np.cos(a)])      # the face looks along +z
-        u = np.array([np.cos(a), 0.0, -np.sin(a)])
-        v = np.array([0.0, 1.0, 0.0])
-        facing = region & (normals @ -d >= min_facing)
-        X = Y[facing if facing.sum() >= 3 else region]
-        lo = np.array([(X @ u).min(), (X @ v).min()]) - margin_mm
-        hi = np.array([(X @ u).max(), (X @ v).max()]) + margin_mm
-        depth0 = (X @ -d).max() + margin_mm
-        origin = lo[0] * u + hi[1] * v - depth0 * -d
-        shape = (int(np.ceil((hi[1] - lo[1]) / pixel_mm)) + 1, int(np.ceil((hi[0] - lo[0]) / pixel_mm)) + 1)
-        out.append(_View(u, v, d, origin, pixel_mm, shape))
-    return out
-
-
-def _render(view: _View, X: np.ndarray, gray: np.ndarray, depth_tol_mm: float):
-    """(grey (H, W), depth (H, W) mm, valid (H, W) bool) of points X (S, 3) with grey (S,):
-    the front surface per pixel (points within ``depth_tol_mm`` of the nearest in a 3x3
-    neighbourhood), averaged and filled across the gaps between points by normalised
-    convolution."""
-    H, W = view.shape
-    c, r, z = view.project(X)
-    ci, ri = np.rint(c).astype(np.int64), np.rint(r).astype(np.int64)
-    inside = (ci >= 0) & (ci < W) & (ri >= 0) & (ri < H)
-    pix, z, g = (ri * W + ci)[inside], z[inside], gray[inside]
-    near = np.full(H * W, -1e9, np.float32)
-    np.maximum.at(near, pix, z.astype(np.float32))       # the nearest point per pixel
-    near = cv2.dilate(near.reshape(H, W), np.ones((3, 3), np.uint8)).ravel()
-    front = z >= near[pix] - depth_tol_mm
-    pix, z, g = pix[front], z[front], g[front]
-    sums = [np.bincount(pix, weights=w, minlength=H * W).reshape(H, W).astype(np.float32)
-            for w in (None, g, z)]
-    blurred = [cv2.GaussianBlur(x, (0, 0), 1.0) for x in sums]
-    valid = blurred[0] > 0.05
-    weight = np.where(valid, blurred[0], 1.0)
-    return blurred[1] / weight, blurred[2] / weight, valid
-
-
-def _bilinear(img: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """img (H, W[, k]) sampled at (S,) positions (clamped to the image)."""
-    H, W = img.shape[:2]
-    # clamped 0.001 px short of the last row and column, as this step always sampled
-    return sample_bilinear(img, np.clip(cols, 0, W - 1.001), np.clip(rows, 0, H - 1.001))
-
-
-def _to_uint8(a: np.ndarray, b: np.ndarray, valid: np.ndarray):
-    """Both grey images (H, W) on one 8-bit scale: a's 1st-99th percentile over ``valid``."""
-    lo, hi = np.percentile(a[valid], [1, 99]) if valid.any() else (0.0, 1.0)
-    scale = 255.0 / max(hi - lo, 1e-6)
-    return [np.clip((img - lo) * scale, 0, 255).astype(np.uint8) for img in (a, b)]
-
-
-def _texture_strength(img: np.ndarray) -> np.ndarray:
-    """(H, W) the square root of the structure tensor's smaller eigenvalue over 5x5 pixels:
-    how well a patch's position is fixed by its texture (grey levels per pixel)."""
-    gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3) / 8.0
-    gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3) / 8.0
-    a, b, c = (cv2.boxFilter(x, -1, (5, 5)) for x in (gx * gx, gx * gy, gy * gy))
-    lam = 0.5 * (a + c) - np.sqrt(0.25 * (a - c) ** 2 + b * b)
-    return np.sqrt(np.maximum(lam, 0.0))
-
-
 def _flows(pred8: np.ndarray, capt8: np.ndarray, patch_stride: int):
     """(forward, backward) DIS flows (H, W, 2) in pixels, prediction -> capture and back."""
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
@@ -214,13 +138,13 @@ def _flows(pred8: np.ndarray, capt8: np.ndarray, patch_stride: int):
 
 
 def capture_renders(views, P: np.ndarray, gray_P: np.ndarray, options: TextureFlowOptions = TextureFlowOptions()):
-    """Per view the capture's (grey, depth, valid) renders (:func:`_render`) of P (S, 3) in
+    """Per view the capture's (grey, depth, valid) renders (:func:`render`) of P (S, 3) in
     the model's frame with grey levels gray_P (S,), and the grey render's texture strength:
     made once, every round compares with them."""
     out = []
     for view in views:
-        g, z, valid = _render(view, P, gray_P, options.depth_tol_mm)
-        out.append((g, z, valid, _texture_strength(g.astype(np.float32))))
+        g, z, valid = render(view, P, gray_P, options.depth_tol_mm)
+        out.append((g, z, valid, texture_strength(g.astype(np.float32))))
     return out
 
 
@@ -233,7 +157,7 @@ def predicted_renders(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, ca
     X = texture.carried(Y, F)
     renders, diffs = [], []
     for view, (gc, _, vc, _) in zip(views, captured):
-        gp, zp, vp = _render(view, X, texture.gray, options.depth_tol_mm)
+        gp, zp, vp = render(view, X, texture.gray, options.depth_tol_mm)
         renders.append((gp, zp, vp))
         diffs.append(np.where(vp & vc, np.abs(gp - gc), np.nan))
     return renders, diffs
@@ -245,7 +169,7 @@ def texture_targets(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, capt
     neutral texture and the capture.
 
     Y (n, 3) the current registration; F (m, 3); texture: the neutral's, attached; captured:
-    :func:`capture_renders` of the capture in ``views`` (the renders' framing, ``_views``,
+    :func:`capture_renders` of the capture in ``views`` (the renders' framing, ``framed_views``,
     fixed over the rounds so their pixels compare); region (n,) bool the vertices to match;
     renders: :func:`predicted_renders` of Y when already made
     returns (offsets (n, 3) tangential mm, weights (n,) in [0, 1], per view the absolute grey
@@ -260,46 +184,35 @@ def texture_targets(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, capt
         both = vp & vc
         if both.sum() < 100:
             continue
-        p8, c8 = _to_uint8(np.where(vp, gp, np.median(gp[vp])), np.where(vc, gc, np.median(gp[vp])), both)
+        p8, c8 = to_uint8(np.where(vp, gp, np.median(gp[vp])), np.where(vc, gc, np.median(gp[vp])), both)
         fwd, bwd = _flows(p8, c8, o.patch_stride)
         cols, rows, z = view.project(Y)
         facing = Nv @ -view.d
         seen = region & (facing >= o.min_facing)
         H, W = view.shape
         seen &= (cols >= 1) & (cols < W - 2) & (rows >= 1) & (rows < H - 2)
-        seen[seen] &= _bilinear(vp.astype(np.float32), cols[seen], rows[seen]) > 0.99
-        seen[seen] &= np.abs(_bilinear(zp, cols[seen], rows[seen]) - z[seen]) < o.depth_tol_mm
+        seen[seen] &= bilinear(vp.astype(np.float32), cols[seen], rows[seen]) > 0.99
+        seen[seen] &= np.abs(bilinear(zp, cols[seen], rows[seen]) - z[seen]) < o.depth_tol_mm
         i = np.flatnonzero(seen)
-        f = _bilinear(fwd, cols[i], rows[i])
+        f = bilinear(fwd, cols[i], rows[i])
         tc, tr = cols[i] + f[:, 0], rows[i] + f[:, 1]
-        back = _bilinear(bwd, tc, tr)
+        back = bilinear(bwd, tc, tr)
         ok = (np.linalg.norm(f + back, axis=1) < o.consistency_px) & (tc >= 0) & (tc < W - 1) & (tr >= 0) & (tr < H - 1)
-        ok[ok] &= _bilinear(vc.astype(np.float32), tc[ok], tr[ok]) > 0.99
+        ok[ok] &= bilinear(vc.astype(np.float32), tc[ok], tr[ok]) > 0.99
         i, tc, tr = i[ok], tc[ok], tr[ok]
-        T = view.lift(tc, tr, _bilinear(zc, tc, tr))
+        T = view.lift(tc, tr, bilinear(zc, tc, tr))
         D = T - Y[i]
         D -= np.sum(D * Nv[i], axis=1, keepdims=True) * Nv[i]         # along the surface only
         # texture both renders show: a capture too sparse or blurred to resolve the neutral's
         # texture cannot say where it went
-        strength = np.minimum(_bilinear(_texture_strength(gp.astype(np.float32)), cols[i], rows[i]),
-                              _bilinear(strength_c, tc, tr))
+        strength = np.minimum(bilinear(texture_strength(gp.astype(np.float32)), cols[i], rows[i]),
+                              bilinear(strength_c, tc, tr))
         w = facing[i] * strength ** 2 / (strength ** 2 + o.texture_scale ** 2)
         w[np.linalg.norm(D, axis=1) > o.max_offset_mm] = 0.0
         better = w > best[i]
         best[i[better]] = w[better]
         offsets[i[better]] = D[better]
     return offsets, best, diffs
-
-
-def _mask_of(view: _View, X: np.ndarray) -> np.ndarray:
-    """(H, W) uint8: 1 at and round (9x9 pixels) the pixels of points X (S, 3)."""
-    H, W = view.shape
-    c, r, _ = view.project(X)
-    ci, ri = np.rint(c).astype(np.int64), np.rint(r).astype(np.int64)
-    ok = (ci >= 0) & (ci < W) & (ri >= 0) & (ri < H)
-    m = np.zeros((H, W), np.uint8)
-    m[ri[ok], ci[ok]] = 1
-    return cv2.dilate(m, np.ones((9, 9), np.uint8))
 
 
 def smooth_field(F: np.ndarray, offsets: np.ndarray, weights: np.ndarray, still: np.ndarray, *,
@@ -342,8 +255,48 @@ def _compared(diffs_a, diffs_b, masks) -> tuple[float, float]:
     return sa / max(na, 1), sb / max(nb, 1)
 
 
+def _round(Y, targets, ctx):
+    """(proposal (n, 3), its renders, its grey differences, loss before, loss after) of one
+    round from Y with its flow ``targets`` (offsets, weights, grey differences), or None when
+    the round moves nothing or its gate refuses it (:func:`texture_slide`)."""
+    F, texture, captured, region, views, still, onto_scan, o, shrink = ctx
+    offsets, w, diffs = targets
+    d = smooth_field(F, offsets, w, still, smooth=o.smooth)
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    d *= np.maximum(length - shrink, 0.0) / np.maximum(length, 1e-12)
+    proposal = onto_scan(Y + d)
+    moved = region & (np.linalg.norm(proposal - Y, axis=1) > shrink)
+    if not moved.any():
+        return None
+    renders2, diffs2 = predicted_renders(proposal, F, texture, captured, views, o)
+    masks = [np.maximum(near_mask(v, Y[moved]), near_mask(v, proposal[moved])) for v in views]
+    a, b = _compared(diffs, diffs2, masks)
+    if not (a > MIN_GREY_DIFFERENCE and b < a * (1.0 - o.min_gain)):
+        return None
+    return proposal, renders2, diffs2, a, b
+
+
+def _first_round(Y, ctx) -> dict:
+    """A start Y's state after its first round: start and points, rounds kept (0 or 1), the
+    kept round's losses and renders (``next``, the next flow's start), the trusted share, and
+    the mean grey difference round the region (what two starts are compared by)."""
+    F, texture, captured, region, views, *_ = ctx
+    targets = texture_targets(Y, F, texture, captured, region, views, ctx[7])
+    st = {"Y0": Y, "Y": Y, "kept": 0, "before": np.nan, "after": np.nan, "next": targets,
+          "trusted": float((targets[1][region] > 0.5).mean())}
+    r = _round(Y, targets, ctx)
+    diffs = targets[2]
+    if r is not None:
+        st.update(Y=r[0], kept=1, before=r[3], after=r[4], next=(r[1], r[2]))
+        diffs = r[2]
+    total, count = _loss(diffs, [near_mask(v, st["Y"][region]) for v in views])
+    st["grey"] = total / max(count, 1)
+    return st
+
+
 def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.ndarray, gray_P: np.ndarray,
-                  region: np.ndarray, still: np.ndarray, onto_scan, options: TextureFlowOptions = TextureFlowOptions()):
+                  region: np.ndarray, still: np.ndarray, onto_scan, options: TextureFlowOptions = TextureFlowOptions(),
+                  other: np.ndarray | None = None):
     """(points (n, 3), info): Y (n, 3) moved along the surface where the capture's texture
     (P (S, 3) in the model's frame, grey gray_P (S,)) says the skin went, round by round;
     ``onto_scan(Y) -> (n, 3)`` puts a proposal back onto the scan (the registration's normal
@@ -351,6 +304,10 @@ def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.
     than ``shrink_px`` pixels), it lowers the two renders' grey difference by ``min_gain``, from
     more than MIN_GREY_DIFFERENCE: judged where the change is, so a local slide is not lost
     in the whole face's sampling noise.
+
+    other : (n, 3) a second start (the registration's other candidate), or None.  Both take
+            their first round; the other goes on instead of Y when its mean grey difference
+            round the region is then lower by ``choice_gain`` (``info["choice"]``)
 
     info: rounds kept (and ``skipped``: why, when the capture is too sparse, ``max_pixel_mm``),
     the grey difference before and after over the last round's pixels,
@@ -365,28 +322,27 @@ def texture_slide(Y: np.ndarray, F: np.ndarray, texture: AttachedTexture, P: np.
         return Y, {"rounds_kept": 0, "skipped": f"the capture is too sparse for its texture (pixel {pixel:.2f} mm, "
                    f"over {o.max_pixel_mm:g})", "loss_before": np.nan, "loss_after": np.nan, "pixel_mm": pixel,
                    "slide_mean_mm": 0.0, "slide_max_mm": 0.0, "trusted_share": 0.0}
-    views = _views(Y, region, o.views_deg, pixel, vertex_normals(Y, F), o.min_facing)
+    views = framed_views(Y, region, o.views_deg, pixel, vertex_normals(Y, F), o.min_facing)
     captured = capture_renders(views, P, gray_P, o)
-    offsets, w, diffs = texture_targets(Y, F, texture, captured, region, views, o)
-    Y0, kept, before, after = Y, 0, np.nan, np.nan
-    trusted = float((w[region] > 0.5).mean())
-    for k in range(o.rounds):
-        d = smooth_field(F, offsets, w, still, smooth=o.smooth)
-        length = np.linalg.norm(d, axis=1, keepdims=True)
-        d *= np.maximum(length - shrink, 0.0) / np.maximum(length, 1e-12)
-        proposal = onto_scan(Y + d)
-        moved = region & (np.linalg.norm(proposal - Y, axis=1) > shrink)
-        if not moved.any():
+    ctx = (F, texture, captured, region, views, still, onto_scan, o, shrink)
+    st = _first_round(Y, ctx)
+    choice = None
+    if other is not None and o.choice_gain is not None:
+        alt = _first_round(np.asarray(other, np.float64), ctx)
+        switched = alt["grey"] < (1.0 - o.choice_gain) * st["grey"]
+        choice = {"grey_first": st["grey"], "grey_other": alt["grey"], "switched": bool(switched)}
+        st = alt if switched else st
+    Y, kept, before, after = st["Y"], st["kept"], st["before"], st["after"]
+    for k in range(kept, o.rounds if kept else 0):
+        # after a kept round the next flow starts from that round's renders
+        r = _round(Y, texture_targets(Y, F, texture, captured, region, views, o, renders=st["next"]), ctx)
+        if r is None:
             break
-        renders2, diffs2 = predicted_renders(proposal, F, texture, captured, views, o)
-        masks = [np.maximum(_mask_of(v, Y[moved]), _mask_of(v, proposal[moved])) for v in views]
-        a, b = _compared(diffs, diffs2, masks)
-        if not (a > MIN_GREY_DIFFERENCE and b < a * (1.0 - o.min_gain)):
-            break
-        Y, diffs, kept, before, after = proposal, diffs2, kept + 1, a, b
-        if k + 1 < o.rounds:          # the flow, a round's dearest part, only for a round to come
-            offsets, w, _ = texture_targets(Y, F, texture, captured, region, views, o, renders=(renders2, diffs2))
-    slide = np.linalg.norm(Y - Y0, axis=1)[region]
-    return Y, {"rounds_kept": kept, "loss_before": before, "loss_after": after, "pixel_mm": pixel,
-               "slide_mean_mm": float(slide.mean()), "slide_max_mm": float(slide.max()),
-               "trusted_share": trusted}
+        Y, kept, before, after = r[0], kept + 1, r[3], r[4]
+        st["next"] = (r[1], r[2])
+    slide = np.linalg.norm(Y - st["Y0"], axis=1)[region]
+    info = {"rounds_kept": kept, "loss_before": before, "loss_after": after, "pixel_mm": pixel,
+            "slide_mean_mm": float(slide.mean()), "slide_max_mm": float(slide.max()), "trusted_share": st["trusted"]}
+    if choice is not None:
+        info["choice"] = choice
+    return Y, info

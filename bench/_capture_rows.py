@@ -18,7 +18,7 @@ def capture_line(row: dict, prefix: str = "") -> str:
             f"{row['moving_mean_error_mm']:.3f} mm (true max {row['true_motion_max_mm']:.1f}), scan-to-fit "
             f"median {row['scan_to_fit_median_mm']:.3f} mm ({row['scan_covered_share']:.0%} of the scan covered; "
             f"the face's {row['scan_to_face_median_mm']:.3f}){surface}, {row['registration']}, {row['seconds']:.1f} s, "
-            f"rest {rest.get('kept')} (gain {'-' if gain is None else f'{gain:.0%}'}{blend}){_flow(row)}{_marks(row)}")
+            f"rest {rest.get('kept')}{' by the texture' if rest.get('by_texture') else ''} (gain {'-' if gain is None else f'{gain:.0%}'}{blend}){_flow(row)}{_marks(row)}")
 
 
 def _flow(row: dict) -> str:

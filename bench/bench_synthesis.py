@@ -152,6 +152,7 @@ def _textured_capture(rounds: int = 3) -> None:
     from adt_synthesis import capture_pose
     from adt_synthesis.prior_family import motion_prior
     from adt_synthesis.registration import register_scan
+    from adt_synthesis.texture_flow import TextureFlowOptions
     from headmodel import adt as adt_mod
     from headmodel.faps import fap_number
     from headmodel.generic import generic_dir, generic_regions
@@ -179,18 +180,21 @@ def _textured_capture(rounds: int = 3) -> None:
             capture_pose.FACE_ON_SCAN = kept
 
     run()                                              # warm the caches once
-    plain, flow, step, search = [], [], [], []
+    plain, flow, step, search, unjudged = [], [], [], [], []
     for _ in range(rounds):
         plain.append(run(texture_flow=None)[0])
         s, st = run()
         flow.append(s)
         step.append(st)
         search.append(searched()[0])
-    p, f, st, se = (float(np.median(x)) for x in (plain, flow, step, search))
+        unjudged.append(run(texture_flow=TextureFlowOptions(choice_gain=None))[0])
+    p, f, st, se, u = (float(np.median(x)) for x in (plain, flow, step, search, unjudged))
     print(f"  coloured capture, {len(cap.scan):,} points (hinge seed 0 at open_jaw 1080, freckled), medians of {rounds}")
     print(f"  {'register_scan with the texture step':40s} {f:8.2f}   target <= 5 s: {'met' if f <= 5 else 'NOT met'}"
           f"   (the step {st:.2f} s)")
     print(f"  {'the same without it (baseline)':40s} {p:8.2f}   ratio {f / p:.2f}x")
+    print(f"  {'the same, the other candidate not judged':40s} {u:8.2f}   ratio {f / u:.2f}x (the texture's "
+          "choice between the rest stage's candidates: one more round of flow)")
     print(f"  {'with the profile search every time':40s} {se:8.2f}   ratio {f / se:.2f}x (the search only "
           "when the session's pose misses the face)")
 

@@ -17,6 +17,7 @@ stands on a motion the project did not make, so that it does not get worse.
 import numpy as np
 import pytest
 
+from adt_synthesis.texture_flow import TextureFlowOptions
 from headmodel.generic import load_generic_head
 from helpers.capture_families import register_family_case
 from helpers.corpora import corpus_file
@@ -89,3 +90,31 @@ def test_a_transferred_ict_jaw_opening_is_registered_within_the_measured_spread(
 def test_a_transferred_ict_jaw_opening_lies_on_its_capture(registered, amplitude):
     row = registered[amplitude]
     assert row["scan_to_fit_median_mm"] <= min(0.2, MARGIN * WORST_SCAN_TO_FIT_MM), row["scan_to_fit_median_mm"]
+
+
+# With a freckled skin (tests/helpers/skin_textures.py) the texture-flow step judges the rest
+# stage's two candidates after one round of flow each (adt_synthesis.texture_flow, choice_gain):
+# ``--family ict-jaw --seeds 0-4 --texture freckled`` (25 Dec 2026) at 1080: 0.618-0.734 mm
+# with the choice, 0.738-1.322 with the scan's gate alone; seed 2 the worst with it, 1.322
+# without (docs/capture_registration.md, "Which candidate the texture keeps").
+TEXTURED_SEED = 2
+WORST_TEXTURED_1080_MM = 0.734
+
+
+@pytest.fixture(scope="module")
+def textured_1080():
+    ict = load_ict(corpus_file(*ICT_FILE))
+    case = ict_transfer_case(TEXTURED_SEED, ict, key="open_jaw", texture="freckled")
+    case.captures = [c for c in case.captures if c.amplitude == 1080.0]
+    judged = register_family_case(case, neutral_texture=case.neutral_scan)[0]
+    alone = register_family_case(case, neutral_texture=case.neutral_scan,
+                                 texture_flow=TextureFlowOptions(choice_gain=None))[0]
+    return judged, alone
+
+
+def test_the_texture_keeps_the_candidate_the_capture_shows(textured_1080):
+    judged, alone = textured_1080
+    assert judged["rest"].get("by_texture") and judged["texture_flow"]["choice"]["switched"]
+    assert judged["mean_error_mm"] <= MARGIN * WORST_TEXTURED_1080_MM, judged["mean_error_mm"]
+    # the scan's gate alone keeps the other, which the bound would refuse
+    assert alone["mean_error_mm"] > MARGIN * WORST_TEXTURED_1080_MM, alone["mean_error_mm"]

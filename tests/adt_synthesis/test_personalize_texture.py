@@ -50,6 +50,10 @@ def test_the_progress_line_says_what_the_texture_did():
     assert "nothing" in personalize._flow_words({"texture_flow": {"rounds_kept": 0}})
     assert "3 rounds (slide up to 2.5 mm)" in personalize._flow_words(
         {"texture_flow": {"rounds_kept": 3, "slide_max_mm": 2.46}})
+    assert "other candidate" not in personalize._flow_words(
+        {"texture_flow": {"rounds_kept": 3, "slide_max_mm": 2.46, "choice": {"switched": False}}})
+    assert "other candidate" in personalize._flow_words(
+        {"texture_flow": {"rounds_kept": 3, "slide_max_mm": 2.46, "choice": {"switched": True}}})
 
 
 def test_the_progress_line_says_what_the_dots_did():

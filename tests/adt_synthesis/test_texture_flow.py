@@ -94,3 +94,32 @@ def test_a_capture_too_sparse_for_its_texture_skips_the_step():
     assert info["rounds_kept"] == 0 and "too sparse" in info["skipped"]
     assert info["pixel_mm"] > TextureFlowOptions().max_pixel_mm
     assert np.array_equal(Y, V)
+
+
+def _choice(first_wrong: bool):
+    V, F = sheet()
+    tex = skin_texture(V, F, "freckled", seed=3, per_cm2=3.0)
+    neutral_points, neutral_colors = scan_of(V, F, tex, seed=1)
+    P, C = scan_of(V, F, tex, seed=2, slide_mm=SLIDE_MM)
+    still = np.zeros(len(V), bool)
+    still[(np.abs(V[:, 0]) > 57) | (np.abs(V[:, 1]) > 57)] = True
+    # a candidate whose skin slid 12 mm the wrong way: as near the scan as the neutral, 14 mm
+    # from the truth at the bump's centre; five rounds from it alone leave 0.9 mm there
+    wrong = onto_sheet(V + slide(V, -6.0 * SLIDE_MM))
+    first, other = (wrong, V) if first_wrong else (V, wrong)
+    Y, info = texture_slide(first, F, attach_texture(V, F, neutral_points, neutral_colors), P, luminance(C),
+                            np.ones(len(V), bool), still, onto_sheet, TextureFlowOptions(views_deg=(0.0,)), other=other)
+    centre = np.linalg.norm(slide(V, SLIDE_MM), axis=1) > 0.75 * SLIDE_MM
+    return np.linalg.norm(Y[centre] - V[centre] - slide(V, SLIDE_MM)[centre], axis=1).mean(), info["choice"]
+
+
+def test_the_texture_keeps_the_candidate_its_skin_agrees_with():
+    err, choice = _choice(first_wrong=True)
+    assert choice["switched"] and choice["grey_other"] < choice["grey_first"]
+    assert err < 0.5                      # as from the right start alone (the first test)
+
+
+def test_the_texture_leaves_the_right_candidate_first():
+    err, choice = _choice(first_wrong=False)
+    assert not choice["switched"] and choice["grey_other"] > choice["grey_first"]
+    assert err < 0.5
