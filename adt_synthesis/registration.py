@@ -17,7 +17,10 @@ per IndexedFaceSet of the neutral, in the neutral's vertex order.
   the same non-rigid ICP as the neutral fit (landmarks as constraints when given) when the
   normal correction leaves the scan far off.  Last, where the family put a part elsewhere
   than the capture shows (a jaw about another pivot), that part is put on the scan rigidly
-  and the face follows (:mod:`adt_synthesis.capture_rest`), kept when the scan is nearer.
+  and the face follows (:mod:`adt_synthesis.capture_rest`), kept when the scan is nearer;
+  with the coloured neutral scan the texture then slides the skin along the surface
+  (:mod:`adt_synthesis.texture_flow`) and judges the two candidates again, by where their
+  skin lands on the capture's texture.
 """
 
 from __future__ import annotations
