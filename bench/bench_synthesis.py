@@ -7,7 +7,8 @@ Baselines, in the same run:
 - scan registration: the whole neutral fit of the same scan from the generic head (what a
   capture would cost if it were fitted from scratch).
 - a coloured 200k-point capture registered with the texture-flow step: the same capture
-  registered without the step, timed next to it.
+  registered without the step, and with the step but without its judging the rest stage's
+  other candidate (``choice_gain=None``), timed next to it.
 Targets: synthesizer <= 5 s, one scan registration <= 5 s (with the texture step too).
 """
 
