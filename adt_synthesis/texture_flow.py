@@ -280,8 +280,8 @@ def _first_round(Y, ctx) -> dict:
     """A start Y's state after its first round: start and points, rounds kept (0 or 1), the
     kept round's losses and renders (``next``, the next flow's start), the trusted share, and
     the mean grey difference round the region (what two starts are compared by)."""
-    F, texture, captured, region, views, *_ = ctx
-    targets = texture_targets(Y, F, texture, captured, region, views, ctx[7])
+    F, texture, captured, region, views, _, _, o, _ = ctx
+    targets = texture_targets(Y, F, texture, captured, region, views, o)
     st = {"Y0": Y, "Y": Y, "kept": 0, "before": np.nan, "after": np.nan, "next": targets,
           "trusted": float((targets[1][region] > 0.5).mean())}
     r = _round(Y, targets, ctx)

@@ -28,9 +28,11 @@ column off covered about half that."""
 
 def covered(labels: dict, n_junctions: dict, counted: dict | None = None) -> float:
     """Share of the junctions ({view: count}) labelled ({view: (J,) int64, -1 none}); with
-    counted ({view: (J,) bool}) only those junctions count, and n_junctions should count them."""
+    counted ({view: (J,) bool}) only those junctions count, on both sides of the share
+    (n_junctions is then not used)."""
     if counted is not None:
         labels = {v: np.where(counted[v], lab, -1) for v, lab in labels.items()}
+        n_junctions = {v: int(counted[v].sum()) for v in labels}
     return sum(int((lab >= 0).sum()) for lab in labels.values()) / max(1, sum(n_junctions.values()))
 
 
