@@ -6,8 +6,9 @@ Data flow, one module each::
     lens           the photos made pinhole: cameras.json's distortion, or the board's k1
     cameras        ChArUco board detection and the two cameras' calibration
     grid_detect    the painted lines: paint mask, skeleton, junctions and their graph
-                   (paint_model: the paint's colour learned from the photo; paint_colour:
-                   a paint other than dark blue found by its colour)
+                   (junctions: their placement and links; paint_model: the paint's colour
+                   learned from the photo; paint_colour: a paint other than dark blue
+                   found by its colour)
     outline        the head's outline in each photo, and the contour terms of the fit
     pose           the generic grid as a graph, and the generic head's start pose
                    (pose_steps: its moment and chamfer steps; projection: what a camera sees)
@@ -23,7 +24,8 @@ Data flow, one module each::
     checks         the fit's refusals: a camera model the board contradicts, too little
                    grid, labelling or outline, or evidence
     texture        the photos' texture on the fitted head (texture_bake: texel filling)
-    fit_photos     the whole fit (fit_steps: its stages)
+    fit_photos     the whole fit (fit_steps: its stages), tried along the other paint
+                   when the first is refused
 
 Public API: :func:`fit_neutral_to_photos` (a PhotoFitResult), :class:`BoardSpec`,
 :func:`calibrate_pair`, :func:`detect_grid`.

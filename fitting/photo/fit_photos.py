@@ -29,14 +29,16 @@ from pathlib import Path
 import numpy as np
 
 from fitting.photo.face_features import feature_miss
-from fitting.photo.fit_steps import (bake_texture, best_start_rounds, face_landmarks, feature_start, outline_vertices,
-                                     place_generic, read_photos, to_model_frame, vertices_allowed)
+from fitting.photo.fit_steps import (bake_texture, best_start_rounds, calibrated, detect_photos, face_landmarks,
+                                     feature_start, outline_vertices, place_generic, to_model_frame, vertices_allowed)
+from fitting.photo.grid_detect import other_paint
 from fitting.photo.rounds import default_unlabelled
 from fitting.photo.lens import undistorted_photos
 from fitting.photo.symmetry import MIRROR_WEIGHT, mirror_nodes
 from fitting.neutral_fit import FitResult, fapu_metrics, working_skin
 from headmodel.options import with_changes
-from fitting.photo.checks import check_confidence, check_grid, check_labelling, check_outline
+from fitting.photo.checks import check_confidence, check_grid, check_junctions, check_labelling, check_outline
+from headmodel.errors import InputError
 from fitting.photo.pose import grid_model
 from headmodel.camera import Camera
 from headmodel.grid import generic_grid
@@ -119,17 +121,53 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     best start's labels take up too few junctions, or the fitted grid contradicts the paint
     (fitting.photo.checks); metrics['confidence'] holds those figures and their headroom."""
     o = with_changes(PhotoFitOptions, options, changes)
-    paths, grid_edges, skin, spacing_px = o.paths, o.grid_edges, o.skin, o.spacing_px
+    sec: dict[str, float] = {}
+    images = {"front": _rgb(front_img), "side": _rgb(side_img)}
+    names = {v: Path(p).name for v, p in zip(images, paths)} if (paths := o.paths) else None
+    images, cameras_json, lens = undistorted_photos(images, cameras_json, board_settings)
+    boards, cams = calibrated(images, board_settings, cameras_json, names, sec)
+    photos = _Photos(images, names, boards, cams, lens)
+    dets, outlines = detect_photos(images, boards, board_settings, sec)
+    try:
+        return _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec)
+    except InputError as refused:
+        # the grid refused along one paint is tried along the other (the default dark blue
+        # or the colour found in the photo): on the second renderer each fits pairs the
+        # other refuses (docs/photo_study.md, "Two paints"); the first refusal is the one told
+        other = {v: other_paint(d) for v, d in dets.items()}
+        dets, outlines = detect_photos(images, boards, board_settings, sec, other)
+        try:
+            res = _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec)
+        except InputError:
+            raise refused from None
+        res.metrics["grid_paint_retried"] = {"first_refusal": str(refused), "paint": other}
+        return res
+
+
+@dataclass(frozen=True)
+class _Photos:
+    """The fit's calibrated photos: images {view: (H, W, 3) uint8} without lens distortion,
+    names {view: file name} or None, boards and cams {view: ...} (fit_steps.calibrated) and
+    lens (the distortion removed, lens.undistorted_photos)."""
+
+    images: dict
+    names: dict | None
+    boards: dict
+    cams: dict
+    lens: dict
+
+
+def _fit_grid(scene_generic, feature_points: dict, photos: _Photos, dets: dict, outlines: dict, o: PhotoFitOptions,
+              sec: dict) -> PhotoFitResult:
+    """The fit of :func:`fit_neutral_to_photos` along one grid detection dets {view:
+    GridDetection} (outlines {view: Outline} found with it)."""
+    grid_edges, skin, spacing_px = o.grid_edges, o.skin, o.spacing_px
     single_view_weight, stiffness, texture = o.single_view_weight, o.stiffness, o.texture
     texture_size, unlabelled, deformation = o.texture_size, o.unlabelled, o.deformation
     seed_spacing_px, island_views, outline_weight = o.seed_spacing_px, o.island_views, o.outline_weight
     outline_rounds = o.outline_rounds
-
-    sec: dict[str, float] = {}
-    images = {"front": _rgb(front_img), "side": _rgb(side_img)}
-    names = {v: Path(p).name for v, p in zip(images, paths)} if paths else None
-    images, cameras_json, lens = undistorted_photos(images, cameras_json, board_settings)
-    boards, cams, dets, outlines = read_photos(images, board_settings, cameras_json, names, sec)
+    images, names, boards, cams, lens = photos.images, photos.names, photos.boards, photos.cams, photos.lens
+    check_junctions(dets, names)
 
     t = time.perf_counter()
     scene, ifs, Mskin, V0, F = working_skin(scene_generic, skin)
@@ -139,7 +177,7 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     allowed = allowed_vertices[gm.nodes]
     on_outline = outline_vertices(scene, skin, V0, F, unlabelled)
     M0, pose_info = place_generic(scene, cams, dets, outlines, V0, F, edges, on_outline, outline_weight)
-    sec["initial_pose_s"] = time.perf_counter() - t
+    sec["initial_pose_s"] = sec.get("initial_pose_s", 0.0) + time.perf_counter() - t
     # the face's own features: the last fallback start (they are not periodic like the grid, but
     # tried before the outline's starts they replaced better ones: docs/photo_study.md, "The
     # face's own features"), and afterwards a measure of where the fit put them
@@ -154,7 +192,8 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
                w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
                outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec,
                twin=mirror_nodes(V0, gm.nodes) if o.mirror_weight > 0 else None, mirror_weight=o.mirror_weight)
-    sec["label_s"] = sec["deform_s"] = 0.0
+    sec.setdefault("label_s", 0.0)
+    sec.setdefault("deform_s", 0.0)
     # the grid's own pose first, or the outline's when the grid's is off the outline; the
     # others (outline starts) run only when the first's labels cover poorly (a start one
     # column off leaves a cheek unlabelled or wrongly labelled): photo_starts.best_start

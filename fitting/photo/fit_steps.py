@@ -22,7 +22,7 @@ from fitting.photo.texture import photo_texture, texel_colors_at_vertices
 from fitting.rigid import invert, transform_points, umeyama
 from headmodel.geometry import vertex_normals
 
-__all__ = ["read_photos", "vertices_allowed", "outline_vertices", "place_generic", "face_landmarks",
+__all__ = ["read_photos", "calibrated", "detect_photos", "vertices_allowed", "outline_vertices", "place_generic", "face_landmarks",
            "feature_start", "best_start_rounds", "fit_evidence", "to_model_frame", "bake_texture"]
 
 
@@ -33,11 +33,27 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     {view: file name} or None) when its board is unusable, its camera model does not fit the
     board (checks.check_board) or its grid has too few junctions."""
 
+    boards, cams = calibrated(images, board_settings, cameras_json, names, sec)
+    dets, outlines = detect_photos(images, boards, board_settings, sec)
+    check_junctions(dets, names)
+    return boards, cams, dets, outlines
+
+
+def calibrated(images: dict, board_settings, cameras_json, names, sec: dict):
+    """(boards, cams) of :func:`read_photos`: its InputError when a board is unusable or
+    contradicts its camera model."""
+
     t = time.perf_counter()
     boards = calibrate_pair(images, board_settings, cameras_json, names)
     check_board(boards, names)
-    cams = {v: b.camera for v, b in boards.items()}
     sec["calibration_s"] = time.perf_counter() - t
+    return boards, {v: b.camera for v, b in boards.items()}
+
+
+def detect_photos(images: dict, boards: dict, board_settings, sec: dict, paint: dict | None = None):
+    """(dets, outlines) of :func:`read_photos` for photos whose boards are calibrated, not yet
+    checked (checks.check_junctions); paint {view: grid_detect.detect_grid's paint} (None:
+    'auto' in every view)."""
 
     t = time.perf_counter()
     square_mm = board_spec(board_settings).square_mm
@@ -48,14 +64,14 @@ def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
     dets = {}
     for v, img in images.items():
         quad, lines = board_quad_px(boards[v].camera, boards[v].obj, square_mm), thin_lines(img)
-        dets[v] = junctions_outside(detect_grid(img, paint_region=head_mask(img, quad, lines)),
+        dets[v] = junctions_outside(detect_grid(img, paint_region=head_mask(img, quad, lines),
+                                                paint=(paint or {}).get(v, "auto")),
                                     board_area(img.shape, quad) | ~lined_area(lines))
-    check_junctions(dets, names)
-    sec["grid_detect_s"] = time.perf_counter() - t
+    sec["grid_detect_s"] = sec.get("grid_detect_s", 0.0) + time.perf_counter() - t
     t = time.perf_counter()
     outlines = photo_outlines(images, boards, board_settings, dets)
-    sec["outline_s"] = time.perf_counter() - t
-    return boards, cams, dets, outlines
+    sec["outline_s"] = sec.get("outline_s", 0.0) + time.perf_counter() - t
+    return dets, outlines
 
 
 def vertices_allowed(unlabelled, F: np.ndarray, n: int) -> np.ndarray:
@@ -102,7 +118,7 @@ def face_landmarks(image: np.ndarray, det, cam, M0: np.ndarray, V0: np.ndarray, 
         marks = front_landmarks(image, det.mask, box)
     except ImportError as e:
         return None, {"unavailable": str(e)}
-    sec["face_features_s"] = time.perf_counter() - t
+    sec["face_features_s"] = sec.get("face_features_s", 0.0) + time.perf_counter() - t
     return marks, {"landmarks": 0 if marks is None else len(marks)}
 
 

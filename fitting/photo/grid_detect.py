@@ -7,11 +7,12 @@
    paint against its skin from them and takes the whole lines (JPEG's half-resolution
    colour breaks thin lines into cores a fixed test cannot join).
 2. :func:`skeleton`: ``cv2.ximgproc.thinning`` (Guo-Hall) to one-pixel centre lines.
-3. :func:`junctions`: skeleton pixels with >= 3 branches (crossing number), merged within a
-   couple of pixels (thinning splits an X into two T's); each is then placed at the least-
-   squares intersection of straight lines fitted to its branches a few pixels away, where
-   thinning no longer bends them (sub-pixel, independent of the skeleton's quantisation).
+3. :func:`junctions` (:mod:`fitting.photo.junctions`): skeleton pixels with >= 3 branches,
+   merged and placed at the least-squares intersection of their branches' lines, sub-pixel.
 4. :func:`junction_graph`: two junctions are linked when a skeleton branch joins them.
+5. :func:`detect_grid`: the default dark blue's grid, or the grid of the paint found by its
+   colour (:mod:`fitting.photo.paint_colour`) when that one clearly has more junctions, or
+   the one the caller asks for (``paint``).
 """
 
 from __future__ import annotations
@@ -21,13 +22,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from fitting.photo.checks import MIN_LABELLED
+from fitting.photo.junctions import (FIT_PX, MERGE_PX, junction_graph, junction_zones, junctions, placed,
+                                     ring_neighbours)
 from fitting.photo.paint_colour import direction_cores, find_paint_direction
 from fitting.photo.paint_model import PaintModelOptions, learned_paint_mask, thinned
 
 __all__ = ["SPUR_WIDTHS", "GridDetection", "paint_mask", "skeleton", "spurless", "pruned", "junctions", "junction_graph",
-           "detect_grid", "junctions_outside"]
+           "detect_grid", "other_paint", "junctions_outside"]
 
-_NB = np.array([(-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1)])  # ring order
 
 
 @dataclass
@@ -144,160 +146,11 @@ def _free_end(skel: np.ndarray) -> np.ndarray:
     """(H, W) bool pixels whose skeleton neighbours (at most 3) form one run round them: the
     end of a line, or a spur's root beside the line it leaves; taking one away keeps the rest
     connected."""
-    ring = _ring(skel).astype(np.int8)
+    ring = ring_neighbours(skel).astype(np.int8)
     runs = ((ring == 0) & (np.roll(ring, -1, axis=0) == 1)).sum(axis=0)
     count = ring.sum(axis=0)
     return skel & (runs == 1) & (count <= 3)
 
-
-def _ring(skel: np.ndarray) -> np.ndarray:
-    """(8, H, W) bool the 8 neighbours of every pixel, in ring order."""
-    p = np.pad(skel, 1)
-    H, W = skel.shape
-    return np.stack([p[1 + dy:1 + dy + H, 1 + dx:1 + dx + W] for dy, dx in _NB])
-
-
-def _branch_count(skel: np.ndarray) -> np.ndarray:
-    """(H, W) int crossing number: 0 -> 1 transitions around each skeleton pixel."""
-    ring = _ring(skel).astype(np.int8)
-    trans = ((ring == 0) & (np.roll(ring, -1, axis=0) == 1)).sum(axis=0)
-    # a neighbour pair (edge + corner) touching each other counts once; crossing number
-    # alone undercounts dense 4-connected clusters, so also take the plain count
-    count = ring.sum(axis=0)
-    return np.where(skel, np.maximum(trans, np.where(count >= 4, 3, 0)), 0)
-
-
-_MERGE_PX, _FIT_PX = 2.5, (3.0, 8.0)     # detect_grid's, split between _zones and _placed
-
-
-def junctions(skel: np.ndarray, strength: np.ndarray, merge_px: float = _MERGE_PX,
-              fit_px: tuple[float, float] = _FIT_PX):
-    """Junctions of a skeleton.
-
-    skel : (H, W) bool; strength : (H, W) float paint strength (0 off the paint); merge_px : junction pixels closer than this are one junction;
-    fit_px : (inner, outer) radius of the branch pixels used for the line fits
-    returns points (J, 2) float64 sub-pixel (x, y), label image (H, W) int32 of the junction
-    zones (0 none, k+1 junction k), the skeleton branches without the zones (H, W) int32, and
-    refined (J,) bool: two or more straight branches placed the junction (else it is a blob
-    or a tight bend, kept for the graph but not trusted as a position)
-    """
-    pts, zl, branches = _zones(skel, merge_px)
-    return _placed(pts, zl, branches, strength, fit_px)
-
-
-def _zones(skel: np.ndarray, merge_px: float):
-    """Junction zones of :func:`junctions` before their placement: centroids (J, 2), zone
-    labels and branch labels; J alone is what :func:`detect_grid` compares two paints by."""
-    import cv2
-
-    jp = _branch_count(skel) >= 3
-    k = int(np.ceil(merge_px))
-    zone = cv2.dilate(jp.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1)))
-    zone &= skel.astype(np.uint8)
-    n, zl = cv2.connectedComponents(zone, connectivity=8)
-    # a zone with few junction pixels stays; centroids as the starting point
-    ys, xs = np.nonzero(zl)
-    lab = zl[ys, xs] - 1
-    cnt = np.bincount(lab, minlength=n - 1).astype(np.float64)
-    cx = np.bincount(lab, xs, minlength=n - 1) / np.maximum(cnt, 1)
-    cy = np.bincount(lab, ys, minlength=n - 1) / np.maximum(cnt, 1)
-    rest = skel & (zl == 0)
-    _, branches = cv2.connectedComponents(rest.astype(np.uint8), connectivity=8)
-    return np.stack([cx, cy], axis=1), zl, branches
-
-
-def _placed(pts, zl, branches, strength, fit_px):
-    for _ in range(2):          # re-centre the annulus on the estimate
-        pts, ok = _refine(pts, strength, branches, fit_px)
-    return pts, zl.astype(np.int32), branches.astype(np.int32), ok
-
-
-def _refine(p0: np.ndarray, strength: np.ndarray, branches: np.ndarray, fit_px) -> np.ndarray:
-    """(J, 2) least-squares intersection of the branch lines around each start point (J, 2).
-
-    The lines are fitted to the paint itself (pixels weighted by ``strength`` (H, W), in an
-    annulus fit_px around the start), not to the skeleton, whose thinning shifts even-width
-    lines by half a pixel; each paint pixel belongs to the nearest skeleton branch
-    (``branches`` (H, W) int32 labels), so arms that touch near the crossing stay apart."""
-    from scipy.spatial import cKDTree
-
-    r0, r1 = fit_px
-    R = int(np.ceil(r1)) + 1
-    yy, xx = np.mgrid[-R:R + 1, -R:R + 1]
-    out = p0.copy()
-    ok = np.zeros(len(p0), bool)
-    H, W = strength.shape
-    for j, (x, y) in enumerate(p0):
-        ix, iy = int(round(x)), int(round(y))
-        if ix - R < 0 or iy - R < 0 or ix + R >= W or iy + R >= H:
-            continue
-        win = (slice(iy - R, iy + R + 1), slice(ix - R, ix + R + 1))
-        w, bl = strength[win], branches[win]
-        gx, gy = xx + ix, yy + iy
-        d = np.hypot(gx - x, gy - y)
-        ring = (w > 0) & (d >= r0) & (d <= r1)
-        sk = (bl > 0) & (d >= r0 - 1) & (d <= r1 + 1)
-        if ring.sum() < 8 or sk.sum() < 4:
-            continue
-        sp = np.stack([gx[sk], gy[sk]], axis=1).astype(np.float64)
-        q = np.stack([gx[ring], gy[ring]], axis=1).astype(np.float64)
-        dd, nn = cKDTree(sp).query(q)
-        lab = np.where(dd <= 3.0, bl[sk][nn], 0)
-        wq = w[ring]
-        A = np.zeros((2, 2))
-        b = np.zeros(2)
-        used = 0
-        for k in np.unique(lab[lab > 0]):
-            sel = lab == k
-            if sel.sum() < 4:
-                continue
-            qk, wk = q[sel], wq[sel]
-            c = (qk * wk[:, None]).sum(axis=0) / wk.sum()
-            C = ((qk - c) * wk[:, None]).T @ (qk - c) / wk.sum()
-            ev, evec = np.linalg.eigh(C)
-            if ev[1] < 4.0 * ev[0]:          # not a line piece (a blob, a tight bend)
-                continue
-            nrm = evec[:, 0]
-            A += np.outer(nrm, nrm)
-            b += nrm * (nrm @ c)
-            used += 1
-        if used >= 2 and np.linalg.cond(A + 1e-3 * np.eye(2)) < 1e3:
-            lam = 0.05
-            xr = np.linalg.solve(A + lam * np.eye(2), b + lam * p0[j])
-            if np.linalg.norm(xr - p0[j]) < r0 + 1.5:
-                out[j] = xr
-                ok[j] = True
-    return out, ok
-
-
-def junction_graph(zones: np.ndarray, branches: np.ndarray, n: int):
-    """Junction pairs joined by a skeleton branch: edges (E, 2) int64 (i < j), length (E,) px.
-
-    zones (H, W) int32 junction zone labels (k+1), branches (H, W) int32 branch labels"""
-    import cv2
-
-    # which zones each branch touches: look at branch pixels next to zone pixels
-    zd = cv2.dilate(zones.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int64)
-    # dilate by max label is biased when two zones touch one branch end; take both labels
-    ze = -cv2.dilate(-zones.astype(np.float32) - (zones == 0) * 1e9, np.ones((3, 3), np.uint8)).astype(np.int64)
-    bl = branches.astype(np.int64)
-    m = bl > 0
-    pairs = np.concatenate([np.stack([bl[m], zd[m]], 1), np.stack([bl[m], ze[m]], 1)])
-    pairs = pairs[(pairs[:, 1] > 0) & (pairs[:, 1] <= n)]
-    pairs = np.unique(pairs, axis=0)
-    length = np.bincount(bl[m], minlength=int(bl.max()) + 1).astype(np.float64)
-    order = np.argsort(pairs[:, 0], kind="stable")
-    pairs = pairs[order]
-    starts = np.flatnonzero(np.r_[True, pairs[1:, 0] != pairs[:-1, 0]])
-    counts = np.diff(np.r_[starts, len(pairs)])
-    two = starts[counts == 2]
-    e = np.stack([pairs[two, 1], pairs[two + 1, 1]], axis=1) - 1
-    L = length[pairs[two, 0]]
-    e = np.sort(e, axis=1)
-    keep = e[:, 0] != e[:, 1]
-    e, L = e[keep], L[keep]
-    e, idx = np.unique(e, axis=0, return_index=True)
-    return e.astype(np.int64), L[idx]
 
 
 SWITCH_RATIO = 1.5
@@ -308,7 +161,7 @@ white), while on blue paint the colour found is the blue, within a few junctions
 
 
 def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: bool = True,
-                paint_region: np.ndarray | None = None, **mask_options) -> GridDetection:
+                paint_region: np.ndarray | None = None, paint: str = "auto", **mask_options) -> GridDetection:
     """The grid of a photo (H, W, 3) uint8 RGB: junctions, graph, mask and skeleton.
 
     region : optional (H, W) bool where paint may be; mask_options go to :func:`paint_mask`
@@ -317,23 +170,39 @@ def detect_grid(image: np.ndarray, region: np.ndarray | None = None, *, learn: b
     paint_region : optional (H, W) bool the head (no board): the paint's colour is also
              looked for there (:mod:`fitting.photo.paint_colour`), and the grid taken along
              it when the default dark-blue paint gives fewer junctions than a fit needs, or
-             SWITCH_RATIO times fewer than the colour found"""
+             SWITCH_RATIO times fewer than the colour found
+    paint  : 'auto' (that choice), 'default' (the dark-blue test alone) or 'found' (the
+             colour found in paint_region, which it needs): the paint :func:`other_paint`
+             names, for a fit that tries the other one"""
+    if paint not in ("auto", "default", "found"):
+        raise ValueError(f"paint must be 'auto', 'default' or 'found', not {paint!r}")
+    if paint == "found" and paint_region is None:
+        raise ValueError("paint='found' looks for the paint's colour in paint_region: give one")
+    if paint_region is None or paint == "default":
+        return _finished(_lines(image, paint_mask(image, region=region, **mask_options), region, learn))
+    found = find_paint_direction(image, paint_region)
+    other = _lines(image, direction_cores(image, found.u, paint_region), region, learn)
+    if paint == "found":
+        return _finished(other, found.u)
     det = _lines(image, paint_mask(image, region=region, **mask_options), region, learn)
-    if paint_region is not None:
-        found = find_paint_direction(image, paint_region)
-        other = _lines(image, direction_cores(image, found.u, paint_region), region, learn)
-        # the two are compared by their junction count; only the paint taken has its
-        # junctions placed, the line fits being the slowest step left
-        if len(other.start) > len(det.start) and (len(det.start) < MIN_LABELLED
-                                                   or len(other.start) >= SWITCH_RATIO * len(det.start)):
-            return _finished(other, found.u)
+    # the two are compared by their junction count; only the paint taken has its junctions
+    # placed, the line fits being the slowest step left
+    if len(other.start) > len(det.start) and (len(det.start) < MIN_LABELLED
+                                               or len(other.start) >= SWITCH_RATIO * len(det.start)):
+        return _finished(other, found.u)
     return _finished(det)
+
+
+def other_paint(det: GridDetection) -> str:
+    """The ``paint`` of :func:`detect_grid` that det (GridDetection) was not taken along:
+    'default' when its paint was found by its colour, else 'found'."""
+    return "default" if det.paint_direction is not None else "found"
 
 
 @dataclass
 class _Lines:
     """A paint's mask (H, W) bool and, within its box (x0, y0, x1, y1), the line fits' weights,
-    centre lines and junction zones (start: the zones' centroids, :func:`_zones`)."""
+    centre lines and junction zones (start: the zones' centroids, junction_zones)."""
 
     mask: np.ndarray
     box: tuple
@@ -365,7 +234,7 @@ def _lines(image: np.ndarray, m: np.ndarray, region, learn: bool) -> _Lines:
     else:
         strength = np.where(mc, im[..., 2] - np.maximum(im[..., 0], im[..., 1]), 0.0)
     skc = skeleton(mc)
-    return _Lines(m, (x0, y0, x1, y1), strength, skc, *_zones(skc, _MERGE_PX))
+    return _Lines(m, (x0, y0, x1, y1), strength, skc, *junction_zones(skc, MERGE_PX))
 
 
 def _finished(ln: _Lines, paint_direction: np.ndarray | None = None) -> GridDetection:
@@ -376,7 +245,7 @@ def _finished(ln: _Lines, paint_direction: np.ndarray | None = None) -> GridDete
         return GridDetection(z, np.zeros((0, 2), np.int64), np.zeros(0), m, np.zeros_like(m), np.zeros(0, bool),
                              paint_direction, np.zeros(0, bool))
     x0, y0, x1, y1 = ln.box
-    pts, zones, branches, refined = _placed(ln.start, ln.zones, ln.branches, ln.strength, _FIT_PX)
+    pts, zones, branches, refined = placed(ln.start, ln.zones, ln.branches, ln.strength, FIT_PX)
     e, L = junction_graph(zones, branches, len(pts))
     sk = np.zeros_like(m)
     sk[y0:y1, x0:x1] = ln.skel
@@ -392,5 +261,5 @@ def _along_line(ln: _Lines) -> np.ndarray:
     if SPUR_WIDTHS <= 0 or len(ln.start) == 0:
         return np.zeros(len(ln.start), bool)
     x0, y0, x1, y1 = ln.box
-    cut = _zones(spurless(ln.skel, ln.mask[y0:y1, x0:x1]), _MERGE_PX)[0]
-    return cKDTree(cut).query(ln.start)[0] > _MERGE_PX + 1.0 if len(cut) else np.ones(len(ln.start), bool)
+    cut = junction_zones(spurless(ln.skel, ln.mask[y0:y1, x0:x1]), MERGE_PX)[0]
+    return cKDTree(cut).query(ln.start)[0] > MERGE_PX + 1.0 if len(cut) else np.ones(len(ln.start), bool)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from fitting.photo.grid_detect import detect_grid
+from fitting.photo.grid_detect import detect_grid, other_paint
 from fitting.photo.paint_colour import direction_cores, find_paint_direction
 from helpers.painted_lines import PAINT, SKIN, jpeg_420, paint_lines
 
@@ -82,6 +82,26 @@ def test_default_blue_paint_does_not_search():
     b = detect_grid(img, paint_region=np.ones(img.shape[:2], bool))
     assert len(a.points) >= 30
     np.testing.assert_array_equal(a.points, b.points)
+
+
+def test_either_paint_can_be_asked_for():
+    """A fit refused along one paint tries the other (fitting.photo.fit_photos): 'default' is
+    the dark-blue test alone, 'found' the colour found, and other_paint names the one a
+    detection was not taken along."""
+    img, _ = _photo(*CASES["green on medium skin"])
+    everywhere = np.ones(img.shape[:2], bool)
+    auto = detect_grid(img, paint_region=everywhere)
+    found = detect_grid(img, paint_region=everywhere, paint="found")
+    default = detect_grid(img, paint_region=everywhere, paint="default")
+    assert auto.paint_direction is not None and np.array_equal(auto.points, found.points)
+    assert default.paint_direction is None and len(default.points) < 30
+    assert other_paint(auto) == "default" and other_paint(default) == "found"
+    blue, _ = _photo(SKIN, PAINT)
+    assert detect_grid(blue, paint_region=everywhere, paint="found").paint_direction is not None
+    with pytest.raises(ValueError, match="paint_region"):
+        detect_grid(img, paint="found")
+    with pytest.raises(ValueError, match="paint must be"):
+        detect_grid(img, paint_region=everywhere, paint="blue")
 
 
 def test_bad_shapes_are_refused():

@@ -1,0 +1,80 @@
+"""A photo fit refused along one paint is tried along the other (fitting.photo.fit_photos):
+the default dark-blue test, or the colour found in the photo.  On the second renderer each
+paint fits pairs the other refuses (docs/photo_study.md, "Two paints"); here the refusal is
+made on purpose, on one synthetic person, so that what follows it can be seen."""
+
+import json
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from headmodel.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def photos(tmp_path_factory):
+    from headmodel.generic import load_generic_head
+    from helpers.photo_truth import photo_subject
+
+    subject, truth = photo_subject(tmp_path_factory.mktemp("retry"), 2)
+    scene, fps = load_generic_head()
+    board = json.loads((subject / "truth" / "cameras.json").read_text())["board"]
+    imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    return scene, fps, board, imgs, subject
+
+
+def _fit(photos):
+    from fitting.photo.fit_photos import fit_neutral_to_photos
+
+    scene, fps, board, imgs, subject = photos
+    return fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], board, subject / "photos" / "cameras.json",
+                                 texture=False, paths=("front.png", "side.png"))
+
+
+def _refusing(monkeypatch, times: int) -> list:
+    """The fit's last check made to refuse its first ``times`` calls; returns the list of the
+    paints each call's fit was along."""
+    from fitting.photo import checks, fit_photos
+
+    calls, real = [], checks.check_confidence
+    grid = fit_photos._fit_grid
+
+    def along(scene, fps, photos, dets, outlines, o, sec):
+        calls.append({v: d.paint_direction is not None for v, d in dets.items()})
+        return grid(scene, fps, photos, dets, outlines, o, sec)
+
+    def check(off, sq, names, *a):
+        if len(calls) <= times:
+            raise InputError(f"refused on purpose ({len(calls)})", path="front.png")
+        return real(off, sq, names, *a)
+
+    monkeypatch.setattr(fit_photos, "_fit_grid", along)
+    monkeypatch.setattr(fit_photos, "check_confidence", check)
+    return calls
+
+
+def test_a_refused_grid_is_fitted_again_along_the_paint_found_by_its_colour(photos, monkeypatch):
+    calls = _refusing(monkeypatch, 1)
+    res = _fit(photos)
+    # first along the default blue (its paint is blue), then along the colour found
+    assert calls == [{"front": False, "side": False}, {"front": True, "side": True}]
+    retried = res.metrics["grid_paint_retried"]
+    assert retried["paint"] == {"front": "found", "side": "found"}
+    assert "refused on purpose (1)" in retried["first_refusal"]
+    assert all(p.startswith("found") for p in res.metrics["grid_paint"].values())
+    assert res.metrics["confidence"]["headroom"] >= 0
+
+
+def test_when_both_paints_are_refused_the_first_refusal_is_told(photos, monkeypatch):
+    calls = _refusing(monkeypatch, 2)
+    with pytest.raises(InputError, match=r"refused on purpose \(1\)") as e:
+        _fit(photos)
+    assert len(calls) == 2 and "\n" not in str(e.value)
+
+
+def test_an_accepted_fit_is_not_fitted_again(photos, monkeypatch):
+    calls = _refusing(monkeypatch, 0)
+    res = _fit(photos)
+    assert len(calls) == 1 and "grid_paint_retried" not in res.metrics
+    assert np.isfinite(res.metrics["board_reprojection_rms_px"])
