@@ -5,8 +5,9 @@ section of docs/photo_study.md.
     PYTHONPATH=. .venv/bin/python bench/photo_paint_study.py [--seeds 1-3] [--paints black,green]
 
 Each synthetic person (``synth.photos.PhotoSettings`` defaults, its own skin tone) is
-photographed once per paint; the fit is run as the product runs it, with its last check's
-bounds lifted and then applied (``photo_study.fit_row``), so a refused fit's errors show.
+photographed once per paint; the fit is run as the product runs it (``photo_study.fit_row``:
+its checks and its second paint), and a refused one again with its last check's bounds
+lifted, so that its errors show.
 About 15-35 s a fit (the paint search adds ~5 s a view when the paint is not blue).
 """
 

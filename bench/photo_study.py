@@ -8,9 +8,10 @@ resolution (camera distance) and a side camera off 90 degrees.  Writes docs/phot
 ``--formats`` instead photographs each seed once and fits the same photos written as PNG,
 JPEG quality 90 and JPEG quality 75 (the synthetic subject's own writer, 4:2:0 chroma, as
 ``headforge synth --photo-format jpg``); it replaces the "File formats" section of
-docs/photo_study.md and leaves the rest.  Its rows carry the fit's confidence figures
-(fitting.photo.evidence) and whether checks.check_confidence accepts them; a fit it refuses
-is still measured against the truth.
+docs/photo_study.md and leaves the rest.  Each fit runs as the product runs it (its checks,
+and its second paint after a refusal); its rows carry the fit's confidence figures
+(fitting.photo.evidence) and the verdict; a refused fit is fitted again with the last
+check's bounds lifted and measured against the truth.
 
 Every variant is the same synthetic person (seed 1) photographed under one change from the
 defaults of ``synth.photos.PhotoSettings``; then other people (seeds 2..6, on which
@@ -197,20 +198,30 @@ def _refusal_lifted():
 
 def fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: str = "png") -> dict:
     """One fit of ``imgs`` {'front', 'side'} (H, W, 3) uint8 of ``subject``: a study row.
-    The fit's last check runs with its bounds lifted and the fit is then judged by them
-    (MAX_OFF_PAINT, MAX_SQUEEZED), so a refused fit's truth errors are in the row too."""
-    from fitting.photo import checks
+    The fit runs as the product runs it (its checks, and its second paint after a refusal:
+    fitting.photo.fit_photos); a refused fit is run once more with its last check's bounds
+    lifted, so that its truth errors are in the row too."""
     from fitting.photo.fit_photos import fit_neutral_to_photos
     from headmodel.errors import InputError
     from headmodel.generic import load_generic_head
     from helpers.photo_truth import shape_errors
 
     scene, fps = load_generic_head()
+
+    def fit():
+        return fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                     subject / "photos" / "cameras.json", texture=False,
+                                     paths=(f"front.{ext}", f"side.{ext}"))
+
     t = time.perf_counter()
+    refused = None
     try:
-        with _refusal_lifted():
-            res = fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
-                                        subject / "photos" / "cameras.json", texture=False)
+        try:
+            res = fit()
+        except InputError as e:
+            refused = str(e)
+            with _refusal_lifted():
+                res = fit()
     except InputError as e:
         return {"variant": name, "seed": seed, "error": str(e)}
     row = {"variant": name, "seed": seed, "seconds": time.perf_counter() - t,
@@ -221,11 +232,11 @@ def fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: s
     # where the fit put the eyes, mouth and nose against the front photo's landmarks
     row["face_features"] = res.metrics.get("face_features")
     row["start_covers"] = res.metrics["initial_pose"].get("start_covers")
-    try:
-        row["headroom"] = checks.check_confidence(c["off_paint"], c["squeezed"],
-                                                  {v: f"{v}.{ext}" for v in imgs})["headroom"]
-    except InputError as e:
-        row["refused"] = str(e)
+    row["paint_retried"] = "grid_paint_retried" in res.metrics
+    if refused is None:
+        row["headroom"] = c["headroom"]
+    else:
+        row["refused"] = refused
     return row
 
 
@@ -302,7 +313,9 @@ def _format_summary(rows) -> str:
 
 
 def _verdict(r) -> str:
-    return "refused" if "refused" in r else f"accepted (headroom {r['headroom']:.2f})"
+    if "refused" in r:
+        return "refused"
+    return f"accepted (headroom {r['headroom']:.2f}" + (", along the second paint)" if r.get("paint_retried") else ")")
 
 
 def _format_table(rows) -> str:
@@ -338,9 +351,10 @@ def write_format_section(rows, seeds, doc: Path) -> None:
                "that the files store chroma at half resolution both ways, 4:2:0).  Lines off paint: share of the "
                "fitted grid's lines next to labels whose projection lies over 3 px off the photo's painted lines; "
                "lines squeezed: share of the fitted grid's chains under 0.6 of the generic head's "
-               "(`fitting.photo.evidence`); judged: by `fitting.photo.checks.check_confidence` (bounds "
-               "MAX_OFF_PAINT, MAX_SQUEEZED; the study lifts the refusal, not the choice of start, so a refused "
-               "fit's errors show).\n\n"
+               "(`fitting.photo.evidence`); judged: as the product judges, by its checks (`fitting.photo.checks`, "
+               "`check_confidence`'s bounds MAX_OFF_PAINT and MAX_SQUEEZED), a fit refused along one paint "
+               "fitted again along the other; a refused fit's figures are its fit with `check_confidence`'s "
+               "bounds lifted (not the choice of start).\n\n"
                + _format_summary(rows) + "\n" + _format_table(rows))
     doc.write_text(before + section + after)
 

@@ -155,8 +155,11 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
     # the far half's depth from the near half's mirror image unless the subject says otherwise
     mirror = PhotoFitOptions.mirror_weight if subject.symmetric else 0.0
     res = fit_neutral_to_photos(generic, fps, front, side, subject.board, cams,
-                                paths=(subject.neutral_photos.front, subject.neutral_photos.side), mirror_weight=mirror)
+                                paths=(subject.neutral_photos.front, subject.neutral_photos.side), mirror_weight=mirror,
+                                progress=log)
     metrics = dict(res.metrics)
+    if "grid_paint_retried" in metrics:
+        log("kept the fit along the second paint (the first was refused)")
     conf = metrics.get("confidence") or {}
     if "headroom" in conf:
         off = ", ".join(f"{v} {d['share']:.1%}" for v, d in sorted(conf.get("off_paint", {}).items()))

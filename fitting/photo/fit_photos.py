@@ -82,6 +82,7 @@ class PhotoFitOptions:
     outline_weight: float = 0.1
     outline_rounds: int = 2
     mirror_weight: float = MIRROR_WEIGHT
+    progress: object = None
 
 
 def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.ndarray, side_img: np.ndarray,
@@ -116,10 +117,15 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     mirror_weight : weight of the depth target each node seen by one photo only gets from
     its triangulated mirror twin (default fitting.photo.symmetry.MIRROR_WEIGHT, where its
     study is; 0 leaves the far half the generic head's depth, for a markedly asymmetric face:
-    subject.toml's ``symmetric = false``).
+    subject.toml's ``symmetric = false``);
+    progress : None or a callable taking one line, told when a refused fit is tried again.
+    A fit refused along the paint its grid was found by (the default dark blue, or the
+    colour found in the photo: grid_detect.detect_grid) is done once more along the other
+    and kept when accepted (metrics['grid_paint_retried']: the first refusal and the paints).
     InputError naming the photo when its board is unusable, its grid is not found, the
     best start's labels take up too few junctions, or the fitted grid contradicts the paint
-    (fitting.photo.checks); metrics['confidence'] holds those figures and their headroom."""
+    (fitting.photo.checks), along both paints (the first paint's refusal is the one told);
+    metrics['confidence'] holds those figures and their headroom."""
     o = with_changes(PhotoFitOptions, options, changes)
     sec: dict[str, float] = {}
     images = {"front": _rgb(front_img), "side": _rgb(side_img)}
@@ -135,6 +141,9 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
         # or the colour found in the photo): on the second renderer each fits pairs the
         # other refuses (docs/photo_study.md, "Two paints"); the first refusal is the one told
         other = {v: other_paint(d) for v, d in dets.items()}
+        if o.progress is not None:
+            o.progress(f"{refused}; fitting once more along the "
+                       + ("paint found by its colour" if "found" in other.values() else "default dark-blue paint"))
         dets, outlines = detect_photos(images, boards, board_settings, sec, other)
         try:
             res = _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec)

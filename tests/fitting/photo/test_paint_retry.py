@@ -24,12 +24,12 @@ def photos(tmp_path_factory):
     return scene, fps, board, imgs, subject
 
 
-def _fit(photos):
+def _fit(photos, **changes):
     from fitting.photo.fit_photos import fit_neutral_to_photos
 
     scene, fps, board, imgs, subject = photos
     return fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], board, subject / "photos" / "cameras.json",
-                                 texture=False, paths=("front.png", "side.png"))
+                                 texture=False, paths=("front.png", "side.png"), **changes)
 
 
 def _refusing(monkeypatch, times: int) -> list:
@@ -55,8 +55,8 @@ def _refusing(monkeypatch, times: int) -> list:
 
 
 def test_a_refused_grid_is_fitted_again_along_the_paint_found_by_its_colour(photos, monkeypatch):
-    calls = _refusing(monkeypatch, 1)
-    res = _fit(photos)
+    calls, told = _refusing(monkeypatch, 1), []
+    res = _fit(photos, progress=told.append)
     # first along the default blue (its paint is blue), then along the colour found
     assert calls == [{"front": False, "side": False}, {"front": True, "side": True}]
     retried = res.metrics["grid_paint_retried"]
@@ -64,6 +64,8 @@ def test_a_refused_grid_is_fitted_again_along_the_paint_found_by_its_colour(phot
     assert "refused on purpose (1)" in retried["first_refusal"]
     assert all(p.startswith("found") for p in res.metrics["grid_paint"].values())
     assert res.metrics["confidence"]["headroom"] >= 0
+    # the user is told why the fit takes longer, in one line
+    assert told == ["front.png: refused on purpose (1); fitting once more along the paint found by its colour"]
 
 
 def test_when_both_paints_are_refused_the_first_refusal_is_told(photos, monkeypatch):
