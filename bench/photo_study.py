@@ -233,10 +233,7 @@ def fit_row(name: str, seed: int, subject: Path, imgs: dict, truth: dict, ext: s
     row["face_features"] = res.metrics.get("face_features")
     row["start_covers"] = res.metrics["initial_pose"].get("start_covers")
     row["paint_retried"] = "grid_paint_retried" in res.metrics
-    if refused is None:
-        row["headroom"] = c["headroom"]
-    else:
-        row["refused"] = refused
+    row.update({"headroom": c["headroom"]} if refused is None else {"refused": refused})
     return row
 
 
