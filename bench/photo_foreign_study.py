@@ -57,7 +57,10 @@ def look_for(seed: int):
     return look, ", ".join(words)
 
 
-def _fit(subject: Path, lifted: bool, options: dict):
+def fit_subject(subject: Path, lifted: bool, options: dict):
+    """The photo fit (PhotoFitResult) of a second-renderer subject folder, with the fit's
+    options (PhotoFitOptions changes); lifted: its refusals replaced by nothing, to measure
+    what a refused fit would have been."""
     import imageio.v3 as iio
 
     from fitting.photo import fit_photos
@@ -111,13 +114,13 @@ def study_row(seed: int, options: dict | None = None, sets: tuple = (), renders:
     t = time.perf_counter()
     with applied([parse_set(x) for x in sets]):
         try:
-            res = _fit(subject, lifted=False, options=options)
+            res = fit_subject(subject, lifted=False, options=options)
             row.update(fitted=True, **foreign_errors(res, truth), **_start_and_features(res))
             row["board_rms_px"] = res.metrics["board_reprojection_rms_px"]
         except InputError as e:
             row.update(fitted=False, refusal=str(e))
             try:
-                res = _fit(subject, lifted=True, options=options)
+                res = fit_subject(subject, lifted=True, options=options)
                 lifted = {**foreign_errors(res, truth), **_start_and_features(res)}
                 row.update({f"lifted_{k}": v for k, v in lifted.items()})
             except InputError as e2:

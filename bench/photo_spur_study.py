@@ -36,7 +36,7 @@ from _seeds import seed_list  # noqa: E402
 NEAR_PX = 3.0
 
 
-def _foreign_truth(seed: int, renders: Path, ict: dict, gm):
+def foreign_truth(seed: int, renders: Path, ict: dict, gm):
     """(subject folder, {view: (true node pixels (N, 2), shown (N,) bool)}) of a second-renderer
     seed, rendered once into renders; ict the ICT-FaceKit corpus (helpers.ict_family.load_ict),
     gm the generic grid (fitting.photo.pose.GridModel)."""
@@ -72,7 +72,7 @@ def _foreign_truth(seed: int, renders: Path, ict: dict, gm):
     return subject, out
 
 
-def _corpus_and_grid():
+def corpus_and_grid():
     """(the ICT-FaceKit corpus, the generic head's GridModel), read once for every seed."""
     from fitting.photo.pose import grid_model
     from headmodel.generic import load_generic_head
@@ -185,9 +185,9 @@ def main(argv=None) -> int:
     from helpers.foreign_subjects import BOARD
 
     foreign = seed_list(a.foreign) if a.foreign else []
-    ict, gm = _corpus_and_grid() if foreign or a.figure else (None, None)
+    ict, gm = corpus_and_grid() if foreign or a.figure else (None, None)
     if a.figure:
-        figure(*_foreign_truth(0, a.renders, ict, gm), ROOT / "docs" / "photo_spurs.png")
+        figure(*foreign_truth(0, a.renders, ict, gm), ROOT / "docs" / "photo_spurs.png")
     rows = []
     for seed in seed_list(a.synth) if a.synth else []:
         with tempfile.TemporaryDirectory() as tmp:
@@ -195,7 +195,7 @@ def main(argv=None) -> int:
             rows += [{"renderer": "synthetic", "seed": seed, **r} for r in _counts(subject, board, nodes, widths)]
         print(rows[-1], flush=True)
     for seed in foreign:
-        subject, nodes = _foreign_truth(seed, a.renders, ict, gm)
+        subject, nodes = foreign_truth(seed, a.renders, ict, gm)
         rows += [{"renderer": "second", "seed": seed, **r} for r in _counts(subject, BOARD, nodes, widths)]
         print(rows[-1], flush=True)
     text = table(rows, widths)
