@@ -158,7 +158,10 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
                                 paths=(subject.neutral_photos.front, subject.neutral_photos.side), mirror_weight=mirror,
                                 progress=log)
     metrics = dict(res.metrics)
-    if "grid_paint_retried" in metrics:
+    if "photo_upscale" in metrics:
+        log(f"kept the fit on the photos resampled {metrics['photo_upscale']:g} times finer (both paints were refused "
+            "on the photos as they are)")
+    elif "grid_paint_retried" in metrics:
         log("kept the fit along the second paint (the first was refused)")
     conf = metrics.get("confidence") or {}
     if "headroom" in conf:

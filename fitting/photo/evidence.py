@@ -96,14 +96,16 @@ def _median_distance(dist: np.ndarray, cam, V: np.ndarray, chain: np.ndarray) ->
 
 
 def off_paint_shares(cams: dict, skeletons: dict, labels: dict, V: np.ndarray, F: np.ndarray, occluder,
-                     gm, allowed: np.ndarray) -> dict:
+                     gm, allowed: np.ndarray, *, off_px: float = OFF_PAINT_PX) -> dict:
     """{view: {'share': share of judged chains off the paint, 'chains': how many judged}}.
 
     cams {view: Camera}; skeletons {view: (H, W) bool painted centre lines}; labels {view:
     (J,) int64}; V (n, 3), F (f, 3) the fitted Face; occluder (V (m, 3), F (f, 3)) the whole
     fitted head; allowed (N,) bool nodes that may be labelled.  Judged: chains whose end
     nodes are allowed, seen (SEEN_MIN_COS, not hidden) and labelled in that view or next
-    to a label: away from labels the fit follows the generic head, not the paint."""
+    to a label: away from labels the fit follows the generic head, not the paint.  off_px:
+    the median distance (px) past which a line is off the paint (OFF_PAINT_PX; more on
+    photos resampled finer, fitting.photo.upscale)."""
     a, b = gm.adj[:, 0], gm.adj[:, 1]
     N = vertex_normals(V, F)[gm.nodes]
     out = {}
@@ -112,7 +114,7 @@ def off_paint_shares(cams: dict, skeletons: dict, labels: dict, V: np.ndarray, F
         seen &= _near_labels(labels[v], gm)
         judged = np.flatnonzero(seen[a] & seen[b])
         dist = distance_transform_edt(~np.asarray(skeletons[v], bool))
-        off = [_median_distance(dist, cam, V, gm.chains[i]) > OFF_PAINT_PX for i in judged.tolist()]
+        off = [_median_distance(dist, cam, V, gm.chains[i]) > off_px for i in judged.tolist()]
         out[v] = {"share": float(np.mean(off)) if off else 0.0, "chains": int(len(judged))}
     return out
 

@@ -23,7 +23,7 @@ fitted Face with the generic Face takes the board frame to model coordinates
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -31,10 +31,12 @@ import numpy as np
 from fitting.photo.face_features import feature_miss
 from fitting.photo.fit_steps import (bake_texture, best_start_rounds, calibrated, detect_photos, face_landmarks,
                                      feature_start, outline_vertices, place_generic, to_model_frame, vertices_allowed)
+from fitting.photo.evidence import OFF_PAINT_PX
 from fitting.photo.grid_detect import other_paint
 from fitting.photo.rounds import default_unlabelled
 from fitting.photo.lens import undistorted_photos
 from fitting.photo.symmetry import MIRROR_WEIGHT, mirror_nodes
+from fitting.photo.upscale import UPSCALE, camera_downscaled, mask_downscaled, points_downscaled, upscaled_photos
 from fitting.neutral_fit import FitResult, fapu_metrics, working_skin
 from headmodel.options import with_changes
 from fitting.photo.checks import check_confidence, check_grid, check_junctions, check_labelling, check_outline
@@ -120,8 +122,11 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     subject.toml's ``symmetric = false``);
     progress : None or a callable taking one line, told when a refused fit is tried again.
     A fit refused along the paint its grid was found by (the default dark blue, or the
-    colour found in the photo: grid_detect.detect_grid) is done once more along the other
-    and kept when accepted (metrics['grid_paint_retried']: the first refusal and the paints).
+    colour found in the photo: grid_detect.detect_grid) is done once more along the other,
+    and if refused again once more on the photos resampled finer (fitting.photo.upscale:
+    its cameras, junctions and paint masks are returned in the photos' own pixels); the
+    first accepted is kept (metrics['grid_paint_retried']: the first refusal, the paints and
+    the resampling).
     InputError naming the photo when its board is unusable, its grid is not found, the
     best start's labels take up too few junctions, or the fitted grid contradicts the paint
     (fitting.photo.checks), along both paints (the first paint's refusal is the one told);
@@ -137,20 +142,64 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     try:
         return _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec)
     except InputError as refused:
-        # the grid refused along one paint is tried along the other (the default dark blue
-        # or the colour found in the photo): on the second renderer each fits pairs the
-        # other refuses (docs/photo_study.md, "Two paints"); the first refusal is the one told
-        other = {v: other_paint(d) for v, d in dets.items()}
-        if o.progress is not None:
-            o.progress(f"{refused}; fitting once more along the "
-                       + ("paint found by its colour" if "found" in other.values() else "default dark-blue paint"))
-        dets, outlines = detect_photos(images, boards, board_settings, sec, other)
-        try:
-            res = _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec)
-        except InputError:
+        res = _fit_again(scene_generic, feature_points, photos, dets, (board_settings, cameras_json), refused, o, sec)
+        if res is None:
             raise refused from None
+        return res
+
+
+def _fit_again(scene_generic, feature_points: dict, photos, dets: dict, setup: tuple, refused: InputError,
+               o, sec: dict) -> PhotoFitResult | None:
+    """The fit of :func:`fit_neutral_to_photos` once more after ``refused`` (its first try's
+    detections dets): along the other paint, then on the photos resampled finer; the first
+    accepted (its metrics say how), or None.  setup: (board_settings, cameras_json)."""
+    board_settings, cameras_json = setup
+    # the grid refused along one paint is tried along the other (the default dark blue or the
+    # colour found in the photo): on the second renderer each fits pairs the other refuses
+    # (docs/photo_study.md, "Two paints"); the first refusal is the one told
+    other = {v: other_paint(d) for v, d in dets.items()}
+    if o.progress is not None:
+        o.progress(f"{refused}; fitting once more along the "
+                   + ("paint found by its colour" if "found" in other.values() else "default dark-blue paint"))
+    dets, outlines = detect_photos(photos.images, photos.boards, board_settings, sec, other)
+    try:
+        res = _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec)
         res.metrics["grid_paint_retried"] = {"first_refusal": str(refused), "paint": other}
         return res
+    except InputError:
+        pass
+    # a camera's thin lines thin into cleaner crossings on the photos resampled finer
+    # (fitting.photo.upscale; docs/photo_study.md, "Photos resampled finer")
+    s = UPSCALE
+    if o.progress is not None:
+        o.progress(f"refused along both paints; fitting once more on the photos resampled {s:g} times finer")
+    images, cameras_fine = upscaled_photos(photos.images, cameras_json, s)
+    try:
+        boards, cams = calibrated(images, board_settings, cameras_fine, photos.names, sec)
+    except InputError:
+        return None
+    fine, paint, res = _Photos(images, photos.names, boards, cams, photos.lens), None, None
+    for _ in range(2):
+        # along the paint detect_grid takes there, then along the other
+        dets, outlines = detect_photos(images, boards, board_settings, sec, paint)
+        try:
+            res = _fit_grid(scene_generic, feature_points, fine, dets, outlines, o, sec, off_paint_px=OFF_PAINT_PX * s)
+            break
+        except InputError:
+            paint = {v: other_paint(d) for v, d in dets.items()}
+    if res is None:
+        return None
+    res.metrics["grid_paint_retried"] = {"first_refusal": str(refused), "paint": paint or "auto", "photo_upscale": s}
+    res.metrics["photo_upscale"] = s
+    return _in_photo_pixels(res, s, {v: img.shape[:2] for v, img in photos.images.items()})
+
+
+def _in_photo_pixels(res: PhotoFitResult, s: float, shapes: dict) -> PhotoFitResult:
+    """res of photos resampled by s with its cameras, junctions and paint masks back in the
+    photos' own pixels (shapes {view: (H, W)})."""
+    return replace(res, cameras={v: camera_downscaled(c, s, (shapes[v][1], shapes[v][0])) for v, c in res.cameras.items()},
+                   junctions={v: points_downscaled(j, s) for v, j in res.junctions.items()},
+                   paint={v: mask_downscaled(m, shapes[v]) for v, m in res.paint.items()})
 
 
 @dataclass(frozen=True)
@@ -167,9 +216,10 @@ class _Photos:
 
 
 def _fit_grid(scene_generic, feature_points: dict, photos: _Photos, dets: dict, outlines: dict, o: PhotoFitOptions,
-              sec: dict) -> PhotoFitResult:
+              sec: dict, off_paint_px: float = OFF_PAINT_PX) -> PhotoFitResult:
     """The fit of :func:`fit_neutral_to_photos` along one grid detection dets {view:
-    GridDetection} (outlines {view: Outline} found with it)."""
+    GridDetection} (outlines {view: Outline} found with it); off_paint_px: the photos'
+    distance (px) of a line off the paint (evidence.off_paint_shares)."""
     grid_edges, skin, spacing_px = o.grid_edges, o.skin, o.spacing_px
     single_view_weight, stiffness, texture = o.single_view_weight, o.stiffness, o.texture
     texture_size, unlabelled, deformation = o.texture_size, o.unlabelled, o.deformation
@@ -200,7 +250,8 @@ def _fit_grid(scene_generic, feature_points: dict, photos: _Photos, dets: dict, 
                island_views=island_views,
                w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
                outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec,
-               twin=mirror_nodes(V0, gm.nodes) if o.mirror_weight > 0 else None, mirror_weight=o.mirror_weight)
+               twin=mirror_nodes(V0, gm.nodes) if o.mirror_weight > 0 else None, mirror_weight=o.mirror_weight,
+               off_paint_px=off_paint_px)
     sec.setdefault("label_s", 0.0)
     sec.setdefault("deform_s", 0.0)
     # the grid's own pose first, or the outline's when the grid's is off the outline; the

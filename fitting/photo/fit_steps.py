@@ -177,7 +177,8 @@ def fit_evidence(ctx: dict, M0: np.ndarray, rest: np.ndarray, Vcur: np.ndarray, 
     occ_V[face_rows] = Vcur
     dets, cams, gm, allowed = ctx["dets"], ctx["cams"], ctx["gm"], ctx["allowed"]
     off = evidence.off_paint_shares(cams, {v: d.skel for v, d in dets.items()}, labels, Vcur, ctx["F"],
-                                    (occ_V, occ_F), gm, allowed)
+                                    (occ_V, occ_F), gm, allowed,
+                                    off_px=ctx.get("off_paint_px", evidence.OFF_PAINT_PX))
     sq = evidence.squeezed(rest, Vcur, gm, allowed, labels)
     cover = evidence.face_cover(cams, {v: d.points for v, d in dets.items()}, labels, Vcur, ctx["F"], (occ_V, occ_F),
                                 ctx["allowed_vertices"])

@@ -1,7 +1,9 @@
 """A photo fit refused along one paint is tried along the other (fitting.photo.fit_photos):
-the default dark-blue test, or the colour found in the photo.  On the second renderer each
-paint fits pairs the other refuses (docs/photo_study.md, "Two paints"); here the refusal is
-made on purpose, on one synthetic person, so that what follows it can be seen."""
+the default dark-blue test, or the colour found in the photo; refused along both, it is
+tried once more on the photos resampled finer (fitting.photo.upscale).  On the second
+renderer each of these fits pairs the tries before refuse (docs/photo_study.md, "Two
+paints", "Photos resampled finer"); here the refusal is made on purpose, on one synthetic
+person, so that what follows it can be seen."""
 
 import json
 
@@ -40,9 +42,10 @@ def _refusing(monkeypatch, times: int) -> list:
     calls, real = [], checks.check_confidence
     grid = fit_photos._fit_grid
 
-    def along(scene, fps, photos, dets, outlines, o, sec):
-        calls.append({v: d.paint_direction is not None for v, d in dets.items()})
-        return grid(scene, fps, photos, dets, outlines, o, sec)
+    def along(scene, fps, photos, dets, outlines, o, sec, **kw):
+        calls.append({v: d.paint_direction is not None for v, d in dets.items()}
+                     | {"width": photos.images["front"].shape[1]})
+        return grid(scene, fps, photos, dets, outlines, o, sec, **kw)
 
     def check(off, sq, names, *a):
         if len(calls) <= times:
@@ -58,7 +61,8 @@ def test_a_refused_grid_is_fitted_again_along_the_paint_found_by_its_colour(phot
     calls, told = _refusing(monkeypatch, 1), []
     res = _fit(photos, progress=told.append)
     # first along the default blue (its paint is blue), then along the colour found
-    assert calls == [{"front": False, "side": False}, {"front": True, "side": True}]
+    w = calls[0]["width"]
+    assert calls == [{"front": False, "side": False, "width": w}, {"front": True, "side": True, "width": w}]
     retried = res.metrics["grid_paint_retried"]
     assert retried["paint"] == {"front": "found", "side": "found"}
     assert "refused on purpose (1)" in retried["first_refusal"]
@@ -68,11 +72,35 @@ def test_a_refused_grid_is_fitted_again_along_the_paint_found_by_its_colour(phot
     assert told == ["front.png: refused on purpose (1); fitting once more along the paint found by its colour"]
 
 
-def test_when_both_paints_are_refused_the_first_refusal_is_told(photos, monkeypatch):
-    calls = _refusing(monkeypatch, 2)
+def test_refused_along_both_paints_the_photos_are_fitted_resampled_finer(photos, monkeypatch):
+    from fitting.photo.upscale import UPSCALE
+
+    calls, told = _refusing(monkeypatch, 2), []
+    res = _fit(photos, progress=told.append)
+    _, _, _, imgs, subject = photos
+    h, w = imgs["front"].shape[:2]
+    assert [c["width"] for c in calls] == [w, w, round(UPSCALE * w)]
+    assert res.metrics["photo_upscale"] == UPSCALE
+    assert res.metrics["grid_paint_retried"]["photo_upscale"] == UPSCALE
+    assert told[-1] == f"refused along both paints; fitting once more on the photos resampled {UPSCALE:g} times finer"
+    # handed back in the photo's own pixels: the stated K, junctions on the photo, its masks
+    stated = json.loads((subject / "photos" / "cameras.json").read_text())["cameras"]
+    for v in ("front", "side"):
+        assert np.allclose(res.cameras[v].K, np.asarray(stated[v]["K"]), atol=1e-6)
+        assert (res.cameras[v].width, res.cameras[v].height) == (imgs[v].shape[1], imgs[v].shape[0])
+        assert res.paint[v].shape == imgs[v].shape[:2]
+        J = res.junctions[v]
+        assert (J >= -0.5).all() and (J[:, 0] <= imgs[v].shape[1]).all() and (J[:, 1] <= imgs[v].shape[0]).all()
+
+
+def test_when_every_try_is_refused_the_first_refusal_is_told(photos, monkeypatch):
+    calls = _refusing(monkeypatch, 4)
     with pytest.raises(InputError, match=r"refused on purpose \(1\)") as e:
         _fit(photos)
-    assert len(calls) == 2 and "\n" not in str(e.value)
+    # both paints on the photos as they are, then both on the photos resampled finer
+    w = calls[0]["width"]
+    assert [c["width"] for c in calls] == [w, w, round(1.5 * w), round(1.5 * w)]
+    assert calls[2]["front"] != calls[3]["front"] and "\n" not in str(e.value)
 
 
 def test_an_accepted_fit_is_not_fitted_again(photos, monkeypatch):
