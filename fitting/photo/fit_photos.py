@@ -138,58 +138,62 @@ def fit_neutral_to_photos(scene_generic, feature_points: dict, front_img: np.nda
     images, cameras_json, lens = undistorted_photos(images, cameras_json, board_settings)
     boards, cams = calibrated(images, board_settings, cameras_json, names, sec)
     photos = _Photos(images, names, boards, cams, lens)
-    dets, outlines = detect_photos(images, boards, board_settings, sec)
     try:
-        return _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec)
+        res, paint, first = _fit_both_paints(scene_generic, feature_points, photos, board_settings, o, sec,
+                                             tell=o.progress)
+        if paint is not None:
+            res.metrics["grid_paint_retried"] = {"first_refusal": str(first), "paint": paint}
+        return res
     except InputError as refused:
-        res = _fit_again(scene_generic, feature_points, photos, dets, (board_settings, cameras_json), refused, o, sec)
+        res = _fit_finer(scene_generic, feature_points, photos, (board_settings, cameras_json), o, sec)
         if res is None:
             raise refused from None
+        res.metrics["grid_paint_retried"]["first_refusal"] = str(refused)
         return res
 
 
-def _fit_again(scene_generic, feature_points: dict, photos, dets: dict, setup: tuple, refused: InputError,
-               o, sec: dict) -> PhotoFitResult | None:
-    """The fit of :func:`fit_neutral_to_photos` once more after ``refused`` (its first try's
-    detections dets): along the other paint, then on the photos resampled finer; the first
-    accepted (its metrics say how), or None.  setup: (board_settings, cameras_json)."""
-    board_settings, cameras_json = setup
-    # the grid refused along one paint is tried along the other (the default dark blue or the
-    # colour found in the photo): on the second renderer each fits pairs the other refuses
-    # (docs/photo_study.md, "Two paints"); the first refusal is the one told
-    other = {v: other_paint(d) for v, d in dets.items()}
-    if o.progress is not None:
-        o.progress(f"{refused}; fitting once more along the "
-                   + ("paint found by its colour" if "found" in other.values() else "default dark-blue paint"))
-    dets, outlines = detect_photos(photos.images, photos.boards, board_settings, sec, other)
+def _fit_both_paints(scene_generic, feature_points: dict, photos, board_settings, o, sec: dict,
+                     off_paint_px: float = OFF_PAINT_PX, tell=None):
+    """(result, the paint it was fitted along or None for the one detect_grid takes, that
+    one's refusal or None) of the fit along the paint detect_grid takes and, refused, along
+    the other (the default dark blue or the colour found in the photo: on the second
+    renderer each fits pairs the other refuses, docs/photo_study.md "Two paints"); raises
+    the first refusal when both refuse.  tell: None or a callable told the retry in a line."""
+    def fit(dets, outlines):
+        return _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec, off_paint_px=off_paint_px)
+
+    dets, outlines = detect_photos(photos.images, photos.boards, board_settings, sec)
     try:
-        res = _fit_grid(scene_generic, feature_points, photos, dets, outlines, o, sec)
-        res.metrics["grid_paint_retried"] = {"first_refusal": str(refused), "paint": other}
-        return res
-    except InputError:
-        pass
-    # a camera's thin lines thin into cleaner crossings on the photos resampled finer
-    # (fitting.photo.upscale; docs/photo_study.md, "Photos resampled finer")
+        return fit(dets, outlines), None, None
+    except InputError as refused:
+        other = {v: other_paint(d) for v, d in dets.items()}
+        if tell is not None:
+            tell(f"{refused}; fitting once more along the "
+                 + ("paint found by its colour" if "found" in other.values() else "default dark-blue paint"))
+        try:
+            return fit(*detect_photos(photos.images, photos.boards, board_settings, sec, other)), other, refused
+        except InputError:
+            raise refused from None
+
+
+def _fit_finer(scene_generic, feature_points: dict, photos, setup: tuple, o, sec: dict) -> PhotoFitResult | None:
+    """The fit along both paints on the photos resampled UPSCALE times finer, after both
+    refused on the photos as they are (a camera's thin lines thin into cleaner crossings
+    there: fitting.photo.upscale, docs/photo_study.md "Photos resampled finer"), in the
+    photos' own pixels; None when refused.  setup: (board_settings, cameras_json)."""
+    board_settings, cameras_json = setup
     s = UPSCALE
     if o.progress is not None:
         o.progress(f"refused along both paints; fitting once more on the photos resampled {s:g} times finer")
     images, cameras_fine = upscaled_photos(photos.images, cameras_json, s)
     try:
         boards, cams = calibrated(images, board_settings, cameras_fine, photos.names, sec)
+        fine = _Photos(images, photos.names, boards, cams, photos.lens)
+        res, paint, _ = _fit_both_paints(scene_generic, feature_points, fine, board_settings, o, sec,
+                                         off_paint_px=OFF_PAINT_PX * s)
     except InputError:
         return None
-    fine, paint, res = _Photos(images, photos.names, boards, cams, photos.lens), None, None
-    for _ in range(2):
-        # along the paint detect_grid takes there, then along the other
-        dets, outlines = detect_photos(images, boards, board_settings, sec, paint)
-        try:
-            res = _fit_grid(scene_generic, feature_points, fine, dets, outlines, o, sec, off_paint_px=OFF_PAINT_PX * s)
-            break
-        except InputError:
-            paint = {v: other_paint(d) for v, d in dets.items()}
-    if res is None:
-        return None
-    res.metrics["grid_paint_retried"] = {"first_refusal": str(refused), "paint": paint or "auto", "photo_upscale": s}
+    res.metrics["grid_paint_retried"] = {"paint": paint or "auto", "photo_upscale": s}
     res.metrics["photo_upscale"] = s
     return _in_photo_pixels(res, s, {v: img.shape[:2] for v, img in photos.images.items()})
 
@@ -197,7 +201,8 @@ def _fit_again(scene_generic, feature_points: dict, photos, dets: dict, setup: t
 def _in_photo_pixels(res: PhotoFitResult, s: float, shapes: dict) -> PhotoFitResult:
     """res of photos resampled by s with its cameras, junctions and paint masks back in the
     photos' own pixels (shapes {view: (H, W)})."""
-    return replace(res, cameras={v: camera_downscaled(c, s, (shapes[v][1], shapes[v][0])) for v, c in res.cameras.items()},
+    cams = {v: camera_downscaled(c, s, (shapes[v][1], shapes[v][0])) for v, c in res.cameras.items()}
+    return replace(res, cameras=cams,
                    junctions={v: points_downscaled(j, s) for v, j in res.junctions.items()},
                    paint={v: mask_downscaled(m, shapes[v]) for v, m in res.paint.items()})
 
