@@ -163,6 +163,11 @@ def _fit_photos(subject, generic, fps, log) -> NeutralFit:
             "on the photos as they are)")
     elif "grid_paint_retried" in metrics:
         log("kept the fit along the second paint (the first was refused)")
+    if "patch_moved" in metrics:
+        m = metrics["patch_moved"]
+        moved = ", ".join(f"{x['junctions']} in the {x['view']} photo" for x in m["moves"])
+        log(f"moved patches of labelled junctions one node along the grid ({moved}): the grid's lines off the paint "
+            f"said they were a node off (headroom {m['headroom_before']:.2f} -> {m['headroom']:.2f})")
     conf = metrics.get("confidence") or {}
     if "headroom" in conf:
         off = ", ".join(f"{v} {d['share']:.1%}" for v, d in sorted(conf.get("off_paint", {}).items()))

@@ -20,6 +20,8 @@ Data flow, one module each::
     triangulate    labelled junctions -> 3D constraints -> the deformed Face
                    (symmetry: the mirror prior on what one photo alone sees)
     rounds         the label-and-deform rounds, coarse to fine, then with the outline
+    patch_shift    a start its evidence refuses: islands of labels moved one node along
+                   the grid, one after another, while the evidence says they were a node off
     evidence       what the photos say of a finished fit: grid lines off paint, squeezed
     checks         the fit's refusals: a camera model the board contradicts, too little
                    grid, labelling or outline, or evidence

@@ -11,7 +11,8 @@ nodes seen twice and hold nodes seen once to their ray (photo_triangulate), hold
 occluding contour to the outline's rays (photo_outline), deform the generic Face smoothly
 onto them -> the labelling checked (photo_checks: too few junctions labelled is refused, and
 so is a fit whose grid lines next to labels lie off the paint or are squeezed from every
-start: photo_evidence) -> eyes, teeth, tongue, hair and
+start: photo_evidence, once the kept start's islands have been moved a node along the grid
+where that evidence says they were a node off: patch_shift) -> eyes, teeth, tongue, hair and
 Transform centres carried along (carry_along) -> texture from both photos (photo_texture) ->
 metrics.
 
@@ -256,7 +257,7 @@ def _fit_grid(scene_generic, feature_points: dict, photos: _Photos, dets: dict, 
                w_single=single_view_weight, stiffness=stiffness, deformation=deformation,
                outline_weight=outline_weight, outline_rounds=outline_rounds, sec=sec,
                twin=mirror_nodes(V0, gm.nodes) if o.mirror_weight > 0 else None, mirror_weight=o.mirror_weight,
-               off_paint_px=off_paint_px)
+               off_paint_px=off_paint_px, progress=o.progress)
     sec.setdefault("label_s", 0.0)
     sec.setdefault("deform_s", 0.0)
     # the grid's own pose first, or the outline's when the grid's is off the outline; the

@@ -7,12 +7,24 @@ import time
 
 import numpy as np
 
-from fitting.photo.rounds import fit_rounds, grow_mask, occluder, rim_mask, unlabelled_mask
+from fitting.photo.rounds import fit_rounds, grow_mask, occluder, refit_labels, rim_mask, unlabelled_mask
+from fitting.photo.patch_shift import best_translation
+
+MAX_MOVES = 5
+"""Patches moved at most, one after another, in a fit its evidence refused (each move a search
+over every island: about 10-25 s)."""
+
+MIN_GAIN = 0.05
+"""How much a move must raise the evidence's headroom (fitting.photo.checks.confidence_headroom:
+1 nothing off, 0 at the bound) over the refit of the labels unmoved to be taken: about one
+and a half of a front photo's ~400 judged grid lines put back on the paint (docs/photo_study.md
+"A patch moved a node along the grid")."""
 from fitting.neutral_fit import move_all_but
 from fitting import carry_along
 from fitting.photo import evidence, starts as photo_starts
 from fitting.photo.cameras import board_spec, calibrate_pair
-from fitting.photo.checks import check_board, check_junctions, confidence_headroom
+from fitting.photo.checks import (MIN_COVER, MIN_VIEW_COVER, check_board, check_junctions, confidence_headroom,
+                                  labelling_shares)
 from fitting.photo.face_features import feature_pose, front_landmarks
 from fitting.photo.grid_detect import detect_grid, junctions_outside
 from fitting.photo.outline import (away_from_parts, board_area, board_quad_px, head_mask, lined_area, photo_outlines,
@@ -163,7 +175,51 @@ def best_start_rounds(M0: np.ndarray, pose_info: dict, ctx: dict, counted: dict,
         photo_starts.GOOD_COVER, sec=sec, covers=covers, passes=passes, counted=counted)
     report["initial_pose"] = {**pose_info, "starts_tried": tried, "start_covers": covers,
                               "start_face_covers": face_covers}
+    total, per = labelling_shares(labels, {v: int(c.sum()) for v, c in counted.items()}, counted)
+    # a labelling the checks refuse for its cover anyway is not worth the moves' refits
+    # (second renderer seed 7: 13 min spent in vain on a refusal)
+    if not passes((rest, Vcur, labels, report)) and total >= MIN_COVER and min(per.values()) >= MIN_VIEW_COVER:
+        Vcur, labels, report = _patch_moved(ctx, M0, rest, Vcur, labels, report)
     return (M0, rest, Vcur, labels, report), tried
+
+
+def _patch_moved(ctx: dict, M0: np.ndarray, rest: np.ndarray, Vcur: np.ndarray, labels: dict, report: dict):
+    """(Vcur, labels, report) of the kept start, refused by its evidence, with the islands
+    moved one node along the grid that its evidence says were a node off (fitting.photo.
+    patch_shift: the rounds' fixed point of a patch a node off), or as they were.  Moves are
+    taken one after another, each the best of a search over every island, while the best
+    beats the same refit of the labels unmoved by MIN_GAIN (a second patch a node off shows
+    once the first is back); at most MAX_MOVES; kept only when the last is accepted.  report['patch_moved'] says which islands
+    moved and the headroom before and after (its seconds: sec['patch_shift_s'])."""
+    t = time.perf_counter()
+    before = confidence_headroom(*report["evidence"])[1]
+    if ctx.get("progress") is not None:
+        ctx["progress"](f"the fitted grid's lines lie off the paint (headroom {before:.2f}); moving patches of its "
+                        "labels a node along the grid")
+    moves, state, room_now = [], (Vcur, labels, report), before
+
+    def judge(trial: dict):
+        V2, l2, rep = refit_labels(M0, ctx, rest, state[0], trial)
+        ev, cover = fit_evidence(ctx, M0, rest, V2, l2)
+        return confidence_headroom(*ev)[1], sum(int((x >= 0).sum()) for x in l2.values()), (V2, l2, rep, ev, cover)
+
+    for _ in range(MAX_MOVES):
+        # a move is judged against the same refit of the labels unmoved: the refit's own
+        # rounds move the headroom by up to 0.3 on the second renderer
+        null_room = judge(state[1])[0]
+        found = best_translation(state[1], {v: d.edges for v, d in ctx["dets"].items()}, ctx["gm"].adj,
+                                 ctx["allowed"], judge, at_least=null_room + MIN_GAIN)
+        if found is None:
+            break
+        room_now, (V2, l2, rep, ev, cover), info = found
+        state = (V2, l2, {**state[2], **rep, "evidence": ev, "face_cover": cover})
+        moves.append({**info, "headroom": round(room_now, 3)})
+    ctx["sec"]["patch_shift_s"] = ctx["sec"].get("patch_shift_s", 0.0) + time.perf_counter() - t
+    if not moves or room_now < 0:
+        return Vcur, labels, report
+    Vcur, labels, report = state
+    report["patch_moved"] = {"moves": moves, "headroom_before": round(before, 3), "headroom": moves[-1]["headroom"]}
+    return Vcur, labels, report
 
 
 def fit_evidence(ctx: dict, M0: np.ndarray, rest: np.ndarray, Vcur: np.ndarray, labels: dict):

@@ -39,7 +39,7 @@ from fitting.photo.grid_islands import drop_islands, drop_lone, shift_islands, t
 from headmodel.options import with_changes
 from collections import deque
 
-__all__ = ["LabelOptions", "label_view", "warp_prediction", "local_spacing"]
+__all__ = ["LabelOptions", "label_view", "warp_prediction", "local_spacing", "neighbours"]
 
 
 SEED_RATIO = 2.0
@@ -177,8 +177,8 @@ def label_view(junctions: np.ndarray, jedges: np.ndarray, pred: np.ndarray, pred
         if len(sel) < 12:
             sel = vis
         uv[sel] = warp_prediction(pred[sel], junctions)
-    jn = _neighbours(jedges, n_j)
-    mn = _neighbours(adj, n)
+    jn = neighbours(jedges, n_j)
+    mn = neighbours(adj, n)
     args = (junctions, pred_ok, jn, mn, seed_share, prop_share, min_spacing_px, seed_spacing_px, pred_near)
     labels, ok = _label_pass(uv, *args)
     if relabel:
@@ -224,7 +224,8 @@ def _label_pass(uv, junctions, pred_ok, jn, mn, seed_share, prop_share, min_spac
     return _propagate(labels, junctions, uv, ok, spacing, jn, mn, prop_share, uv[near], near), ok
 
 
-def _neighbours(edges: np.ndarray, n: int) -> list[set]:
+def neighbours(edges: np.ndarray, n: int) -> list[set]:
+    """Per point of n the set of its neighbours along edges (E, 2) int64."""
     out = [set() for _ in range(n)]
     for a, b in np.asarray(edges, dtype=np.int64).tolist():
         out[a].add(b)

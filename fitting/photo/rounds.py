@@ -19,7 +19,7 @@ from fitting.rigid import transform_points
 from headmodel.geometry import vertex_normals
 
 __all__ = ["OUTLINE_REACH_PX", "PRE_ROUNDS", "PRE_ANCHOR", "MIN_ISLAND", "LABEL_MIN_COS", "occluder", "default_unlabelled",
-           "unlabelled_mask", "rim_mask", "grow_mask", "fit_rounds"]
+           "unlabelled_mask", "rim_mask", "grow_mask", "fit_rounds", "refit_labels"]
 
 OUTLINE_REACH_PX = 15.0
 """How far (px, along the silhouette's normal) a contour vertex looks for the photo's outline."""
@@ -132,6 +132,34 @@ def fit_rounds(M0: np.ndarray, c: dict):
     report["outline_px"] = outline_distance(cams, outlines, Vcur, vertex_normals(Vcur, F), (occ_V, occ_F),
                                            c["on_outline"])
     return rest, Vcur, labels, report
+
+
+def refit_labels(M0: np.ndarray, c: dict, rest: np.ndarray, Vcur: np.ndarray, labels: dict):
+    """The end of :func:`fit_rounds` run again from other labels {view: (J,) int64} of the fit
+    Vcur (n, 3) of the start M0 (4, 4) (rest (n, 3) its placed generic Face; c the fit's
+    shared state): deformations onto them and the outline, the last labelling from that
+    shape, and the outline rounds after it (fitting.photo.patch_shift: a patch moved a node
+    off its fixed point).  returns Vcur (n, 3), labels {view: (J,)}, report."""
+    cams, dets, outlines, gm, F = c["cams"], c["dets"], c["outlines"], c["gm"], c["F"]
+    x_axis = M0[:3, :3] @ np.array([1.0, 0.0, 0.0])
+    c = {**c, "mirror_normal": x_axis / np.linalg.norm(x_axis)}
+    occ_V, occ_F, face_rows = occluder(c["scene"], c["skin"], M0)
+    n_outline = c["outline_rounds"] if c["outline_weight"] > 0 else 0
+    report: dict = {}
+    moved = max(1, n_outline)
+    for k in range(moved + 1 + n_outline):
+        occ_V[face_rows] = Vcur
+        if k == moved:
+            labels = _label_views(cams, dets, Vcur, F, gm, (occ_V, occ_F), c["allowed"],
+                                  (c["spacing_px"][-1], c["seed_px"]),
+                                  {v: MIN_ISLAND if v in c["island_views"] else 1 for v in dets}, last=True)
+        out = outline_terms(cams, outlines, Vcur, F, (occ_V, occ_F), c["on_outline"], c["outline_weight"],
+                            OUTLINE_REACH_PX)
+        Vcur, report = _solve(cams, dets, labels, rest, Vcur, F, gm, c, out)
+    occ_V[face_rows] = Vcur
+    report["outline_px"] = outline_distance(cams, outlines, Vcur, vertex_normals(Vcur, F), (occ_V, occ_F),
+                                           c["on_outline"])
+    return Vcur, labels, report
 
 
 def _label_views(cams, dets, Vcur, F, gm, occluder, allowed, spacing_px, min_island: dict,

@@ -65,21 +65,54 @@ def test_a_chain_shorter_than_its_share_of_the_generic_heads_is_squeezed():
     assert set(map(tuple, np.sort(ends[:, :, 0], axis=1).tolist())) == {(2, 3)}
 
 
-def test_seed_13_whose_forehead_is_labelled_a_row_up_is_refused_naming_the_front_photo(tmp_path):
-    """Seed 13 covers well (0.54 of its junctions labelled) and meets its labels (p90 0.4 px),
-    but its forehead is labelled a row up (front labels 0.76 right): feature points 4.3 mm
-    off where right fits end 0.6-2.0 mm.  The lines above its eyes lie off the paint."""
-    from fitting.photo.fit_photos import fit_neutral_to_photos
+@pytest.fixture(scope="module")
+def seed_13(tmp_path_factory):
     from headmodel.generic import load_generic_head
     from helpers.photo_truth import photo_subject
 
-    subject, truth = photo_subject(tmp_path, 13)
+    subject, truth = photo_subject(tmp_path_factory.mktemp("seed13"), 13)
     scene, fps = load_generic_head()
     imgs = {v: iio.imread(subject / "photos" / f"{v}.png") for v in ("front", "side")}
+    return subject, truth, scene, fps, imgs
+
+
+def _fit_13(seed_13, **changes):
+    from fitting.photo.fit_photos import fit_neutral_to_photos
+
+    subject, truth, scene, fps, imgs = seed_13
+    return fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
+                                 subject / "photos" / "cameras.json", texture=False, paths=("front.png", "side.png"),
+                                 **changes)
+
+
+def test_seed_13_whose_forehead_is_labelled_a_row_up_is_refused_naming_the_front_photo(seed_13, monkeypatch):
+    """Seed 13 covers well (0.54 of its junctions labelled) and meets its labels (p90 0.4 px),
+    but every start labels its forehead a row up (front labels 0.76 right): feature points
+    4.3 mm off where right fits end 0.6-2.0 mm.  The lines above its eyes lie off the paint:
+    with the patches left where the rounds put them (no moves), the fit is refused."""
+    from fitting.photo import fit_steps
+
+    monkeypatch.setattr(fit_steps, "MAX_MOVES", 0)
     with pytest.raises(InputError, match=r"^front\.png: \d+\.\d% of the fitted grid's \d+ lines next to labels lie off "
                                          r"the paint in this photo \(at most 7%\)"):
-        fit_neutral_to_photos(scene, fps, imgs["front"], imgs["side"], truth["board"],
-                              subject / "photos" / "cameras.json", texture=False, paths=("front.png", "side.png"))
+        _fit_13(seed_13)
+
+
+def test_seed_13_is_fitted_right_once_its_wrong_patches_are_moved_back(seed_13):
+    """The same refused labelling, its islands moved a node along the grid one after another
+    while the evidence improves (fitting.photo.patch_shift; docs/photo_study.md "A patch moved
+    a node along the grid"): the moves are reported, the fit is accepted with headroom, and
+    its feature points lie as right fits' do (0.6-2.0 mm; 4.3 mm unmoved)."""
+    from helpers.photo_truth import shape_errors
+
+    subject, truth, *_ = seed_13
+    told = []
+    res = _fit_13(seed_13, progress=told.append)
+    assert any("moving patches of its labels a node along the grid" in line for line in told), told
+    moved = res.metrics["patch_moved"]
+    assert moved["headroom_before"] < 0 <= moved["headroom"] == res.metrics["confidence"]["headroom"], moved
+    e = shape_errors(res, truth, subject / "truth")
+    assert e["feature_point_error_mm_median"] <= 2.0 and e["face_fit_to_truth_mm_median"] <= 0.5, e
 
 
 def test_seed_14_whose_upper_lip_a_start_labelled_a_row_off_is_fitted_right(tmp_path):

@@ -5,7 +5,7 @@ is left alone."""
 import numpy as np
 
 from fitting.photo.grid_islands import drop_lone, shift_islands
-from fitting.photo.grid_label import _neighbours
+from fitting.photo.grid_label import neighbours
 
 N = 6
 
@@ -15,7 +15,7 @@ def _grid(n=N):
     photo's junction graph (junction j is node j)."""
     e = [(r * n + c, r * n + c + 1) for r in range(n) for c in range(n - 1)]
     e += [(r * n + c, (r + 1) * n + c) for r in range(n - 1) for c in range(n)]
-    return _neighbours(np.array(e), n * n)
+    return neighbours(np.array(e), n * n)
 
 
 def test_a_patch_labelled_a_row_off_is_moved_back():

@@ -157,14 +157,14 @@ def test_a_patch_the_prediction_puts_a_column_off_is_relabelled(warped):
 
 def test_islands_contradicting_the_main_grid_are_not_trusted():
     from fitting.photo.grid_islands import drop_islands, trusted_junctions
-    from fitting.photo.grid_label import _neighbours
+    from fitting.photo.grid_label import neighbours
 
     # a path of 10 junctions along one grid line of nodes 0..11; junctions 6-8 labelled
     # one node along (7-9): a patch that agrees with itself
     jedges = np.stack([np.arange(9), np.arange(1, 10)], 1)
     adj = np.stack([np.arange(11), np.arange(1, 12)], 1)
     labels = np.array([0, 1, 2, 3, 4, -1, 7, 8, 9, -1])
-    jn, mn = _neighbours(jedges, 10), _neighbours(adj, 12)
+    jn, mn = neighbours(jedges, 10), neighbours(adj, 12)
     # junction 4 (label 4) is two photo edges from junction 6 (label 7): three grid edges
     assert trusted_junctions(labels, jn, mn, min_size=2).tolist() == [True] * 5 + [False] * 5
     assert (drop_islands(labels, jn, mn, min_size=4) == [0, 1, 2, 3, 4, -1, -1, -1, -1, -1]).all()
