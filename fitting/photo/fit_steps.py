@@ -9,16 +9,6 @@ import numpy as np
 
 from fitting.photo.rounds import fit_rounds, grow_mask, occluder, refit_labels, rim_mask, unlabelled_mask
 from fitting.photo.patch_shift import best_translation
-
-MAX_MOVES = 5
-"""Patches moved at most, one after another, in a fit its evidence refused (each move a search
-over every island: about 10-25 s)."""
-
-MIN_GAIN = 0.05
-"""How much a move must raise the evidence's headroom (fitting.photo.checks.confidence_headroom:
-1 nothing off, 0 at the bound) over the refit of the labels unmoved to be taken: about one
-and a half of a front photo's ~400 judged grid lines put back on the paint (docs/photo_study.md
-"A patch moved a node along the grid")."""
 from fitting.neutral_fit import move_all_but
 from fitting import carry_along
 from fitting.photo import evidence, starts as photo_starts
@@ -35,7 +25,17 @@ from fitting.rigid import invert, transform_points, umeyama
 from headmodel.geometry import vertex_normals
 
 __all__ = ["read_photos", "calibrated", "detect_photos", "vertices_allowed", "outline_vertices", "place_generic", "face_landmarks",
-           "feature_start", "best_start_rounds", "fit_evidence", "to_model_frame", "bake_texture"]
+           "feature_start", "best_start_rounds", "fit_evidence", "to_model_frame", "bake_texture", "MAX_MOVES", "MIN_GAIN"]
+
+MAX_MOVES = 5
+"""Patches moved at most, one after another, in a fit its evidence refused (each move a search
+over every island: about 10-25 s)."""
+
+MIN_GAIN = 0.05
+"""How much a move must raise the evidence's headroom (fitting.photo.checks.confidence_headroom:
+1 nothing off, 0 at the bound) over the refit of the labels unmoved to be taken: about one
+and a half of a front photo's ~400 judged grid lines put back on the paint (docs/photo_study.md
+"A patch moved a node along the grid")."""
 
 
 def read_photos(images: dict, board_settings, cameras_json, names, sec: dict):
@@ -189,8 +189,9 @@ def _patch_moved(ctx: dict, M0: np.ndarray, rest: np.ndarray, Vcur: np.ndarray, 
     patch_shift: the rounds' fixed point of a patch a node off), or as they were.  Moves are
     taken one after another, each the best of a search over every island, while the best
     beats the same refit of the labels unmoved by MIN_GAIN (a second patch a node off shows
-    once the first is back); at most MAX_MOVES; kept only when the last is accepted.  report['patch_moved'] says which islands
-    moved and the headroom before and after (its seconds: sec['patch_shift_s'])."""
+    once the first is back); at most MAX_MOVES; kept only when the last is accepted.
+    report['patch_moved'] says which islands moved and the headroom before and after (its
+    seconds: sec['patch_shift_s'])."""
     t = time.perf_counter()
     before = confidence_headroom(*report["evidence"])[1]
     if ctx.get("progress") is not None:

@@ -32,7 +32,6 @@ MIN_REACHED = 0.8
 at the grid's irregular nodes (three or five lines meet) a quad is not unique and those
 junctions are left unlabelled instead."""
 
-
 MAX_PATCHES = 6
 """Islands per photo whose moves are tried, largest first: each move costs a refit (about a
 second); a patch a row off is one of the larger islands (synthetic seed 13's forehead: the
@@ -41,15 +40,16 @@ second of four, 24 junctions)."""
 
 def best_translation(labels: dict, jedges: dict, adj: np.ndarray, allowed: np.ndarray, judge, *,
                      at_least: float = 0.0, max_patches: int = MAX_PATCHES):
-    """The best accepted refit over every island of every photo moved one node each way.
+    """The best refit over every island of every photo moved one node each way.
 
     labels {view: (J,) int64}; jedges {view: (E, 2) int64 junction graph}; adj (A, 2) int64
     grid-node adjacency; allowed (N,) bool nodes that may be labelled.  judge(labels {view:
     (J,)}) -> (headroom, labelled, result): the refit from those labels, its evidence's
     headroom (>= 0: accepted) and how many junctions its own labelling took.  A move counts
     only when its headroom is at least at_least (0: accepted) and it labels at least as many
-    junctions as labels did (a refit that drops labels also drops the lines they would judge).  returns (headroom, result, {'view',
-    'junctions': the island's size}) of the highest headroom, or None."""
+    junctions as labels did (a refit that drops labels also drops the lines they would
+    judge).  returns (headroom, result, {'view', 'junctions': the island's size}) of the
+    highest headroom, or None."""
     mn = neighbours(adj, len(allowed))
     before = sum(int((lab >= 0).sum()) for lab in labels.values())
     best = None
