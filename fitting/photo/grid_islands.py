@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["islands", "contradicts", "trusted_junctions", "warp_from_labels", "drop_islands", "drop_lone", "shift_islands"]
+__all__ = ["islands", "contradicts", "trusted_junctions", "warp_from_labels", "drop_islands", "drop_lone", "shift_islands",
+           "quad_corner"]
 
 
 def islands(labels: np.ndarray, jn: list, mn: list) -> np.ndarray:
@@ -155,6 +156,15 @@ def shift_islands(labels: np.ndarray, jn: list, mn: list, allowed: np.ndarray) -
     return out
 
 
+def quad_corner(mn: list, a1: int, a2: int, s1: int) -> set:
+    """Where a move that takes grid node a1 to its neighbour s1 takes a1's neighbour a2 (not
+    s1): the corner closing the grid quad (a1, a2, ?, s1), or a1 itself when a2 lies behind
+    a1 along the move; a set of more or fewer than one node where the grid is not a quad
+    there (three or five lines meet)."""
+    common = (mn[a2] & mn[s1]) - {s1}
+    return {a1} if common == {a1} else common - {a1}
+
+
 def _moved(members: np.ndarray, labels: np.ndarray, kept: np.ndarray, jn: list, mn: list, allowed):
     """(k,) the island's labels moved one node (see shift_islands), or None."""
     mem = set(members.tolist())
@@ -176,9 +186,7 @@ def _moved(members: np.ndarray, labels: np.ndarray, kept: np.ndarray, jn: list, 
             a2 = labels[j2]
             if j2 not in mem or j2 in sigma or a2 not in mn[a1] or a2 == s1:
                 continue
-            # the quad (a1, a2, sigma(a2), sigma(a1)); along the move, sigma(a2) is a1
-            common = (mn[a2] & mn[s1]) - {s1}
-            c = {a1} if common == {a1} else common - {a1}
+            c = quad_corner(mn, a1, a2, s1)
             if len(c) == 1:
                 sigma[j2] = next(iter(c))
                 queue.append(j2)

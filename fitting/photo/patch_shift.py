@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fitting.photo.grid_islands import islands
+from fitting.photo.grid_islands import islands, quad_corner
 from fitting.photo.grid_label import neighbours
 
 __all__ = ["MIN_PATCH", "MIN_REACHED", "MAX_PATCHES", "patch_islands", "translated", "best_translation"]
@@ -118,8 +118,7 @@ def _carried(anchor: int, target: int, mem: set, labels: np.ndarray, jn: list, m
                 # ahead along the move: the neighbour of s1 that is not a1 nor beside a1
                 c = {x for x in mn[s1] - {a1} if x not in mn[a1] and not (mn[x] & mn[a1]) - {s1}}
             else:
-                common = (mn[a2] & mn[s1]) - {s1}
-                c = {a1} if common == {a1} else common - {a1}
+                c = quad_corner(mn, a1, a2, s1)
             if len(c) == 1:
                 sigma[j2] = next(iter(c))
                 queue.append(j2)

@@ -97,8 +97,7 @@ def fit_rounds(M0: np.ndarray, c: dict):
 
     cams, dets, outlines, gm, F, sec = c["cams"], c["dets"], c["outlines"], c["gm"], c["F"], c["sec"]
     rest = transform_points(M0, c["V0"])
-    x_axis = M0[:3, :3] @ np.array([1.0, 0.0, 0.0])
-    c = {**c, "mirror_normal": x_axis / np.linalg.norm(x_axis)}
+    c = _with_mirror_normal(c, M0)
     occ_V, occ_F, face_rows = occluder(c["scene"], c["skin"], M0)
     Vcur = rest.copy()
     px0 = outline_distance(cams, outlines, rest, vertex_normals(rest, F), (occ_V, occ_F), c["on_outline"])
@@ -141,8 +140,7 @@ def refit_labels(M0: np.ndarray, c: dict, rest: np.ndarray, Vcur: np.ndarray, la
     shape, and the outline rounds after it (fitting.photo.patch_shift: a patch moved a node
     off its fixed point).  returns Vcur (n, 3), labels {view: (J,)}, report."""
     cams, dets, outlines, gm, F = c["cams"], c["dets"], c["outlines"], c["gm"], c["F"]
-    x_axis = M0[:3, :3] @ np.array([1.0, 0.0, 0.0])
-    c = {**c, "mirror_normal": x_axis / np.linalg.norm(x_axis)}
+    c = _with_mirror_normal(c, M0)
     occ_V, occ_F, face_rows = occluder(c["scene"], c["skin"], M0)
     n_outline = c["outline_rounds"] if c["outline_weight"] > 0 else 0
     report: dict = {}
@@ -160,6 +158,13 @@ def refit_labels(M0: np.ndarray, c: dict, rest: np.ndarray, Vcur: np.ndarray, la
     report["outline_px"] = outline_distance(cams, outlines, Vcur, vertex_normals(Vcur, F), (occ_V, occ_F),
                                            c["on_outline"])
     return Vcur, labels, report
+
+
+def _with_mirror_normal(c: dict, M0: np.ndarray) -> dict:
+    """The fit's shared state c with the start M0's (4, 4) left-right axis, the plane the
+    mirror prior reflects in (fitting.photo.symmetry)."""
+    x_axis = M0[:3, :3] @ np.array([1.0, 0.0, 0.0])
+    return {**c, "mirror_normal": x_axis / np.linalg.norm(x_axis)}
 
 
 def _label_views(cams, dets, Vcur, F, gm, occluder, allowed, spacing_px, min_island: dict,

@@ -94,12 +94,14 @@ def test_refused_along_both_paints_the_photos_are_fitted_resampled_finer(photos,
 
 
 def test_when_every_try_is_refused_the_first_refusal_is_told(photos, monkeypatch):
+    from fitting.photo.upscale import UPSCALE
+
     calls = _refusing(monkeypatch, 4)
     with pytest.raises(InputError, match=r"refused on purpose \(1\)") as e:
         _fit(photos)
     # both paints on the photos as they are, then both on the photos resampled finer
     w = calls[0]["width"]
-    assert [c["width"] for c in calls] == [w, w, round(1.5 * w), round(1.5 * w)]
+    assert [c["width"] for c in calls] == [w, w, round(UPSCALE * w), round(UPSCALE * w)]
     assert calls[2]["front"] != calls[3]["front"] and "\n" not in str(e.value)
 
 
